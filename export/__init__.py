@@ -1,0 +1,1 @@
+"""torch -> ONNX export with the model contract written into the ONNX metadata."""

@@ -1,0 +1,1 @@
+"""The ``hvio`` command line: one program, one module per subcommand group."""

@@ -1,0 +1,69 @@
+"""``hvio demo``: the main job end to end on a built-in default, as far as the pipeline exists.
+
+Stages run in order and each writes into the run folder; every later stage of the toolkit
+(simulation, estimation, census, reconstruction) joins this list when it lands.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+
+ORDER = 10
+
+
+def register(sub) -> None:
+    p = sub.add_parser("demo", help="run the whole pipeline on a built-in short example")
+    p.add_argument("--out", default="runs/demo", help="run folder (default: runs/demo)")
+    p.set_defaults(handler=run)
+
+
+def _stage_runtime_versions(out: Path) -> dict:
+    from hybrid_vio.runtime import native
+
+    return native.versions()
+
+
+def _stage_reliability_model(out: Path) -> dict:
+    """Exports the reliability net and runs it through the C++ runtime (ONNX Runtime)."""
+    import numpy as np
+    import torch
+
+    from export.reliability import export_reliability_net
+    from hybrid_vio.runtime import native
+    from reliability_net.model import EVIDENCE_FEATURES, ReliabilityNet
+
+    torch.manual_seed(0)
+    path = out / "models" / "reliability_net.onnx"
+    export_reliability_net(ReliabilityNet(), path, model_version="untrained-seed-0")
+    model = native.OnnxModel(str(path), "reliability_net")
+    evidence = np.random.default_rng(0).normal(size=(256, len(EVIDENCE_FEATURES))).astype(np.float32)
+    t0 = time.perf_counter()
+    (weights,) = model.run([evidence])
+    dt_ms = (time.perf_counter() - t0) * 1e3
+    return {"model": str(path), "n_features": int(weights.shape[0]),
+            "weight_range": [float(weights.min()), float(weights.max())], "cpp_inference_ms": round(dt_ms, 3)}
+
+
+STAGES = (
+    ("runtime", _stage_runtime_versions),
+    ("reliability_model", _stage_reliability_model),
+)
+
+
+def run(args) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = {}
+    for name, stage in STAGES:
+        t0 = time.perf_counter()
+        summary[name] = stage(out)
+        print(f"[demo] {name}: done in {time.perf_counter() - t0:.2f} s")
+    tmp = out / "demo.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2))
+    tmp.replace(out / "demo.json")
+    print(json.dumps(summary, indent=2))
+    print(f"[demo] summary written to {out / 'demo.json'}")
+    return 0

@@ -1,0 +1,45 @@
+"""``hvio export``: torch -> ONNX with the model contract (export/CONTRACT.md)."""
+
+from __future__ import annotations
+
+import json
+
+
+ORDER = 80
+
+
+def register(sub) -> None:
+    p = sub.add_parser("export", help="export a trained model to ONNX with its contract")
+    kinds = p.add_subparsers(dest="model_kind", metavar="MODEL")
+    kinds.required = True
+    r = kinds.add_parser("reliability", help="export reliability_net (a checkpoint, or --init for a seeded untrained net)")
+    src = r.add_mutually_exclusive_group(required=True)
+    src.add_argument("--checkpoint", help="state_dict saved by training (.pt, loaded with weights_only=True)")
+    src.add_argument("--init-seed", type=int, help="export an untrained net with this seed (pipeline checks)")
+    r.add_argument("--out", required=True, help="output .onnx path")
+    r.add_argument("--model-version", default="0.1.0")
+    r.set_defaults(handler=run_reliability)
+
+
+def run_reliability(args) -> int:
+    import torch
+
+    from export.reliability import export_reliability_net
+    from hybrid_vio.errors import ModelError
+    from hybrid_vio.runtime import native
+    from reliability_net.model import ReliabilityNet
+
+    model = ReliabilityNet()
+    if args.checkpoint:
+        try:
+            state = torch.load(args.checkpoint, map_location="cpu", weights_only=True)
+            model.load_state_dict(state)
+        except Exception as exc:  # torch raises UnpicklingError, RuntimeError, OSError, ...
+            raise ModelError(f"{args.checkpoint}: not a reliability_net state_dict ({exc})") from None
+    else:
+        torch.manual_seed(args.init_seed)
+    export_reliability_net(model, args.out, args.model_version)
+    info = native.model_info(args.out)  # the C++ runtime must accept what we wrote
+    print(json.dumps({"written": args.out, "contract": info["contract"],
+                      "checked_by": f"C++ runtime with onnxruntime {info['onnxruntime_version']}"}, indent=2))
+    return 0

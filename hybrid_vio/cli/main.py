@@ -1,0 +1,68 @@
+"""``hvio``: the toolkit's command line.
+
+Each subcommand lives in its own module ``hybrid_vio/cli/<name>_cmd.py`` that exposes
+``register(subparsers)`` (and optionally ``ORDER``, its place in --help); modules are found
+by name, so adding a command touches no other file. A handler returns an exit code or None. Library code raises typed
+errors (:mod:`hybrid_vio.errors`); this function is the one place that maps them to exit
+codes and prints them without a traceback (``HVIO_DEBUG=1`` shows it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import pkgutil
+import sys
+import traceback
+
+from hybrid_vio import __version__
+from hybrid_vio.errors import HvioError
+
+
+
+def _command_modules():
+    import hybrid_vio.cli as package
+
+    names = [m.name for m in pkgutil.iter_modules(package.__path__) if m.name.endswith("_cmd")]
+    modules = [importlib.import_module(f"hybrid_vio.cli.{n}") for n in names]
+    return sorted(modules, key=lambda m: (getattr(m, "ORDER", 100), m.__name__))
+
+DESCRIPTION = """\
+hybrid_vio: visual-inertial localisation and census of marine ranches for small AUVs.
+
+Start with `hvio demo` (a short end-to-end run on built-in data), then see each command's
+--help. Exit codes: 0 ok, 1 bad input, 2 bad command line, 3 bad config, 4 bad model,
+5 runtime failure.
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="hvio", description=DESCRIPTION,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"hvio {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for module in _command_modules():
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code = args.handler(args)
+        return 0 if code is None else int(code)
+    except HvioError as exc:
+        if os.environ.get("HVIO_DEBUG"):
+            traceback.print_exc()
+        print(f"hvio {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"hvio {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

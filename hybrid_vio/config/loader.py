@@ -1,0 +1,134 @@
+"""Strict YAML -> dataclass loading.
+
+Every field of the target dataclass must be present (unless it has a default), every key in
+the file must be a field, and every value must have the field's type. Violations raise
+:class:`~hybrid_vio.errors.ConfigError` naming the file and the dotted key. YAML is read with
+``yaml.safe_load``: a config is data, never code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+from pathlib import Path
+from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
+
+import yaml
+
+from hybrid_vio.errors import ConfigError
+
+T = TypeVar("T")
+
+
+def load_yaml(path: str | Path) -> Any:
+    """Reads a YAML file safely; ConfigError if it is missing or malformed."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: config file not readable ({exc.strerror})") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+
+
+def load_config(path: str | Path, cls: type[T]) -> T:
+    """Loads ``path`` into dataclass ``cls``, validating every key (see module doc)."""
+    data = load_yaml(path)
+    return from_mapping(data, cls, source=str(path))
+
+
+def from_mapping(data: Any, cls: type[T], source: str = "<mapping>", key_path: str = "") -> T:
+    """Builds dataclass ``cls`` from a mapping; ``source`` names the file in errors."""
+    if not isinstance(data, dict):
+        where = f"key '{key_path}'" if key_path else "top level"
+        raise ConfigError(f"{source}: {where} must be a mapping, got {type(data).__name__}")
+    hints = get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            raise ConfigError(f"{source}: unknown key '{_join(key_path, str(key))}'"
+                              f" (known: {', '.join(sorted(fields))})")
+    kwargs = {}
+    for name, field in fields.items():
+        dotted = _join(key_path, name)
+        if name not in data:
+            if field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
+                raise ConfigError(f"{source}: missing key '{dotted}'")
+            continue
+        kwargs[name] = _convert(data[name], hints[name], source, dotted)
+    obj = cls(**kwargs)
+    validate = getattr(obj, "validate", None)
+    if callable(validate):
+        try:
+            validate()
+        except ValueError as exc:
+            raise ConfigError(f"{source}: {_join(key_path, str(exc))}") from None
+    return obj
+
+
+def _join(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}" if prefix else key
+
+
+def _convert(value: Any, hint: Any, source: str, key: str) -> Any:
+    origin = get_origin(hint)
+    if dataclasses.is_dataclass(hint):
+        return from_mapping(value, hint, source, key)
+    if origin in (Union, types.UnionType):
+        options = get_args(hint)
+        if value is None and type(None) in options:
+            return None
+        for option in options:
+            if option is type(None):
+                continue
+            try:
+                return _convert(value, option, source, key)
+            except ConfigError:
+                continue
+        raise ConfigError(f"{source}: key '{key}' has value {value!r}, expected {hint}")
+    if origin is Literal:
+        if value not in get_args(hint):
+            allowed = ", ".join(repr(a) for a in get_args(hint))
+            raise ConfigError(f"{source}: key '{key}' has value {value!r}, expected one of {allowed}")
+        return value
+    if origin in (list, tuple):
+        if not isinstance(value, list):
+            raise ConfigError(f"{source}: key '{key}' has value {value!r}, expected a list")
+        args = get_args(hint)
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(value) != len(args):
+                raise ConfigError(f"{source}: key '{key}' needs {len(args)} items, got {len(value)}")
+            return tuple(_convert(v, a, source, f"{key}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+        item = args[0] if args else Any
+        items = [_convert(v, item, source, f"{key}[{i}]") for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{source}: key '{key}' has value {value!r}, expected a mapping")
+        k_t, v_t = get_args(hint) or (Any, Any)
+        return {_convert(k, k_t, source, key): _convert(v, v_t, source, f"{key}.{k}") for k, v in value.items()}
+    if hint is Any:
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{source}: key '{key}' has value {value!r}, expected true or false")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{source}: key '{key}' has value {value!r}, expected an integer")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"{source}: key '{key}' has value {value!r}, expected a finite number")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{source}: key '{key}' has value {value!r}, expected a string")
+        return value
+    raise ConfigError(f"{source}: key '{key}': unsupported field type {hint}")  # a schema bug
+
+
+__all__ = ["load_yaml", "load_config", "from_mapping"]

@@ -1,0 +1,52 @@
+"""Config schemas. Field names equal YAML keys; units in names (docs/conventions.md).
+
+``RuntimeConfig`` mirrors the C++ ``hvio::RuntimeOptions`` (runtime_cpp/include/hvio/
+runtime_options.h): both loaders read the same configs/runtime/*.yaml, and a test checks
+that they agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ImuNoiseConfig:
+    gyro_noise_density: float  # rad/s/sqrt(Hz)
+    accel_noise_density: float  # m/s^2/sqrt(Hz)
+    gyro_random_walk: float  # rad/s^2/sqrt(Hz)
+    accel_random_walk: float  # m/s^3/sqrt(Hz)
+    integration_sigma: float  # m/s^2
+    gravity_mps2: float
+
+    def validate(self) -> None:
+        for name, value in vars(self).items():
+            if not value > 0:
+                raise ValueError(f"{name} must be > 0, got {value}")
+
+
+@dataclass(frozen=True)
+class SmootherConfig:
+    lag_s: float
+
+    def validate(self) -> None:
+        if not self.lag_s > 0:
+            raise ValueError(f"lag_s must be > 0, got {self.lag_s}")
+
+
+@dataclass(frozen=True)
+class InferenceConfig:
+    onnx_library: str  # empty: $HVIO_ORT_LIBRARY, else the onnxruntime wheel's library
+    intra_op_threads: int
+
+    def validate(self) -> None:
+        if self.intra_op_threads < 1:
+            raise ValueError(f"intra_op_threads must be >= 1, got {self.intra_op_threads}")
+
+
+@dataclass(frozen=True)
+class RuntimeConfig:
+    name: str
+    imu: ImuNoiseConfig
+    smoother: SmootherConfig
+    inference: InferenceConfig

@@ -1,0 +1,92 @@
+# hybrid_vio onboard runtime: library (estimator, inference), hvio-run, Python extension, tests.
+# Dependencies come in through find_package and imported targets only, so a Jetson's own
+# GTSAM / OpenCV / ONNX Runtime installs work too. No host-specific compiler flags: the same
+# tree cross-builds for aarch64 with a toolchain file.
+cmake_minimum_required(VERSION 3.18)
+project(hvio_runtime VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
+
+option(HVIO_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(HVIO_BUILD_PYTHON "Build the hybrid_vio._runtime extension module" ON)
+set(HVIO_PYTHON_PACKAGE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../hybrid_vio" CACHE PATH
+    "Where the extension module is written (the editable Python package)")
+set(HVIO_DEFAULT_ORT_LIBRARY "libonnxruntime.so" CACHE STRING
+    "ONNX Runtime library dlopen()ed when neither the config nor HVIO_ORT_LIBRARY names one")
+
+find_package(GTSAM REQUIRED)
+# IncrementalFixedLagSmoother lives in gtsam_unstable up to GTSAM 4.1 and in gtsam from 4.2.
+find_package(GTSAM_UNSTABLE QUIET)
+set(HVIO_GTSAM_LIBS gtsam)
+# GTSAM's installed libraries carry no RPATH of their own, so libgtsam's dependency
+# libmetis-gtsam.so must be found through ours: DT_RPATH (unlike DT_RUNPATH) also serves the
+# dependencies of our dependencies.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  add_link_options(-Wl,--disable-new-dtags)
+endif()
+if(TARGET gtsam_unstable)
+  list(APPEND HVIO_GTSAM_LIBS gtsam_unstable)
+elseif(GTSAM_VERSION VERSION_LESS 4.2)
+  message(FATAL_ERROR "GTSAM ${GTSAM_VERSION} needs gtsam_unstable (fixed-lag smoothers); build it with GTSAM_BUILD_UNSTABLE=ON")
+endif()
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video features2d calib3d)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3.2 REQUIRED)
+find_package(Boost REQUIRED COMPONENTS serialization system filesystem thread timer chrono)
+
+# ONNX Runtime: headers only at build time (the library is dlopen()ed, see onnx_model.h).
+find_path(ONNXRUNTIME_INCLUDE_DIR onnxruntime_cxx_api.h
+          HINTS ${ONNXRUNTIME_ROOT} ENV ONNXRUNTIME_ROOT
+          PATH_SUFFIXES include include/onnxruntime include/onnxruntime/core/session)
+if(NOT ONNXRUNTIME_INCLUDE_DIR)
+  message(FATAL_ERROR "ONNX Runtime headers not found: set ONNXRUNTIME_ROOT (tools/setup/onnxruntime_sdk.sh)")
+endif()
+add_library(onnxruntime_headers INTERFACE)
+target_include_directories(onnxruntime_headers SYSTEM INTERFACE ${ONNXRUNTIME_INCLUDE_DIR})
+
+# One folder per domain (core, io, frontend, backend, inference, ...): a new .cpp joins the
+# library by being there.
+file(GLOB_RECURSE HVIO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(hvio_runtime ${HVIO_SOURCES})
+target_include_directories(hvio_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(hvio_runtime
+  PUBLIC ${HVIO_GTSAM_LIBS} Eigen3::Eigen ${OpenCV_LIBS} yaml-cpp nlohmann_json::nlohmann_json
+         Boost::serialization Boost::system Boost::filesystem Boost::thread Boost::timer Boost::chrono
+  PRIVATE onnxruntime_headers ${CMAKE_DL_LIBS})
+target_compile_definitions(hvio_runtime PRIVATE HVIO_DEFAULT_ORT_LIBRARY="${HVIO_DEFAULT_ORT_LIBRARY}")
+target_compile_options(hvio_runtime PRIVATE -Wall -Wextra -Wno-unused-parameter)
+
+add_executable(hvio-run apps/hvio_run.cpp)
+target_link_libraries(hvio-run PRIVATE hvio_runtime)
+install(TARGETS hvio-run RUNTIME DESTINATION bin)
+
+if(HVIO_BUILD_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+  # module.cpp plus one bind_<domain>.cpp per domain (declared in python/bindings.h).
+  file(GLOB HVIO_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/*.cpp)
+  pybind11_add_module(_runtime ${HVIO_BINDING_SOURCES})
+  target_link_libraries(_runtime PRIVATE hvio_runtime)
+  set_target_properties(_runtime PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${HVIO_PYTHON_PACKAGE_DIR})
+endif()
+
+if(HVIO_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  file(GLOB HVIO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_*.cpp)
+  add_executable(hvio_tests ${HVIO_TEST_SOURCES})
+  target_link_libraries(hvio_tests PRIVATE hvio_runtime GTest::gtest_main)
+  target_compile_definitions(hvio_tests PRIVATE
+    HVIO_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    HVIO_TEST_FIXTURES_DIR="${CMAKE_BINARY_DIR}/test_fixtures")
+  gtest_discover_tests(hvio_tests DISCOVERY_TIMEOUT 60)
+endif()

@@ -1,0 +1,50 @@
+// Python bindings of the inference domain: OnnxModel and model_info.
+#include "bindings.h"
+
+#include "hvio/commands.h"
+#include "hvio/inference/onnx_model.h"
+
+namespace hvio::python {
+namespace {
+
+hvio::inference::Tensor tensorFrom(const FloatArray& a) {
+  hvio::inference::Tensor t;
+  for (py::ssize_t i = 0; i < a.ndim(); ++i) t.shape.push_back(a.shape(i));
+  t.data.assign(a.data(), a.data() + a.size());
+  return t;
+}
+
+}  // namespace
+
+void bindInference(py::module_& m) {
+  m.def("model_info", [](const std::string& model, const std::string& config) {
+    return toPython(hvio::commands::modelInfo(model, optionsFrom(config)));
+  }, py::arg("model"), py::arg("config") = "");
+
+  py::class_<hvio::inference::OnnxModel>(m, "OnnxModel")
+      .def(py::init([](const std::string& path, const std::string& kind, int threads) {
+             hvio::inference::OnnxRuntimeOptions o;
+             o.intra_op_threads = threads;
+             return hvio::inference::OnnxModel(path, kind, o);
+           }),
+           py::arg("path"), py::arg("expected_kind") = "", py::arg("intra_op_threads") = 1)
+      .def_property_readonly("contract_json", [](const hvio::inference::OnnxModel& m) { return m.contract().raw_json; })
+      .def("run", [](const hvio::inference::OnnxModel& model, const std::vector<FloatArray>& inputs) {
+        std::vector<hvio::inference::Tensor> tensors;
+        for (const auto& a : inputs) tensors.push_back(tensorFrom(a));
+        std::vector<hvio::inference::Tensor> outputs;
+        {
+          py::gil_scoped_release release;
+          outputs = model.run(tensors);
+        }
+        py::list result;
+        for (auto& t : outputs) {
+          py::array_t<float> a(t.shape);
+          std::copy(t.data.begin(), t.data.end(), a.mutable_data());
+          result.append(a);
+        }
+        return result;
+      }, py::arg("inputs"));
+}
+
+}  // namespace hvio::python

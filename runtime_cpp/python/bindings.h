@@ -1,0 +1,27 @@
+// Shared helpers of the Python extension and the bind function of each domain.
+#pragma once
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "hvio/runtime_options.h"
+
+namespace py = pybind11;
+
+namespace hvio::python {
+
+using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+/// JSON document -> Python objects (dict/list/float), through the json module.
+py::object toPython(const nlohmann::json& j);
+/// A config path -> options; empty path -> built-in defaults.
+hvio::RuntimeOptions optionsFrom(const std::string& config_path);
+
+// One per domain, each in bind_<domain>.cpp; module.cpp calls them all.
+void bindInference(py::module_& m);
+
+}  // namespace hvio::python

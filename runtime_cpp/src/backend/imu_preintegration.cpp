@@ -1,0 +1,94 @@
+#include "hvio/backend/imu_preintegration.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "hvio/core/errors.h"
+
+namespace hvio::backend {
+
+ImuNoiseOptions ImuNoiseOptions::fromYaml(YamlReader r) {
+  ImuNoiseOptions o;
+  o.gyro_noise_density = r.get<double>("gyro_noise_density");
+  o.accel_noise_density = r.get<double>("accel_noise_density");
+  o.gyro_random_walk = r.get<double>("gyro_random_walk");
+  o.accel_random_walk = r.get<double>("accel_random_walk");
+  o.integration_sigma = r.get<double>("integration_sigma");
+  o.gravity_mps2 = r.get<double>("gravity_mps2");
+  r.finish();
+  o.validate(r.file());
+  return o;
+}
+
+void ImuNoiseOptions::validate(const std::string& where) const {
+  const std::pair<const char*, double> positive[] = {
+      {"gyro_noise_density", gyro_noise_density}, {"accel_noise_density", accel_noise_density},
+      {"gyro_random_walk", gyro_random_walk},     {"accel_random_walk", accel_random_walk},
+      {"integration_sigma", integration_sigma},   {"gravity_mps2", gravity_mps2}};
+  for (const auto& [name, value] : positive) {
+    if (!(value > 0.0) || !std::isfinite(value)) {
+      throw ConfigError(where + ": imu." + name + " must be a positive number, got " +
+                        std::to_string(value));
+    }
+  }
+}
+
+PreintegrationParamsPtr makePreintegrationParams(const ImuNoiseOptions& n) {
+  auto p = gtsam::PreintegrationCombinedParams::MakeSharedU(n.gravity_mps2);
+  const auto I3 = gtsam::Matrix33::Identity();
+  // Continuous-time densities squared; GTSAM divides by dt internally.
+  p->setGyroscopeCovariance(I3 * n.gyro_noise_density * n.gyro_noise_density);
+  p->setAccelerometerCovariance(I3 * n.accel_noise_density * n.accel_noise_density);
+  p->setBiasOmegaCovariance(I3 * n.gyro_random_walk * n.gyro_random_walk);
+  p->setBiasAccCovariance(I3 * n.accel_random_walk * n.accel_random_walk);
+  p->setIntegrationCovariance(I3 * n.integration_sigma * n.integration_sigma);
+  p->setBiasAccOmegaInt(gtsam::Matrix66::Identity() * 1e-5);
+  return p;
+}
+
+PreintegrationResult preintegrate(const std::vector<ImuSample>& samples, TimeNs t0_ns,
+                                  TimeNs t1_ns, const ImuNoiseOptions& noise,
+                                  const gtsam::imuBias::ConstantBias& bias, TimeNs max_gap_ns) {
+  if (t1_ns <= t0_ns) {
+    throw InputError("preintegrate: t1_ns " + std::to_string(t1_ns) + " is not after t0_ns " +
+                     std::to_string(t0_ns));
+  }
+  if (samples.empty() || samples.front().t_ns > t0_ns || samples.back().t_ns < t1_ns) {
+    throw InputError("preintegrate: IMU samples [" +
+                     (samples.empty() ? std::string("none")
+                                      : std::to_string(samples.front().t_ns) + ", " +
+                                            std::to_string(samples.back().t_ns)) +
+                     "] ns do not cover [" + std::to_string(t0_ns) + ", " +
+                     std::to_string(t1_ns) + "] ns");
+  }
+  PreintegrationResult result{0.0, 0, gtsam::Rot3(), Eigen::Vector3d::Zero(),
+                              Eigen::Vector3d::Zero(), Eigen::Matrix<double, 15, 15>::Zero(),
+                              gtsam::PreintegratedCombinedMeasurements(
+                                  makePreintegrationParams(noise), bias)};
+  // First sample at or before t0: it holds over the start of the interval.
+  auto it = std::upper_bound(samples.begin(), samples.end(), t0_ns,
+                             [](TimeNs t, const ImuSample& s) { return t < s.t_ns; });
+  --it;
+  for (; it != samples.end() && it->t_ns < t1_ns; ++it) {
+    const auto next = std::next(it);
+    const TimeNs seg_begin = std::max(it->t_ns, t0_ns);
+    const TimeNs seg_end = next == samples.end() ? t1_ns : std::min(next->t_ns, t1_ns);
+    if (next != samples.end() && next->t_ns - it->t_ns > max_gap_ns) {
+      throw InputError("preintegrate: IMU gap of " +
+                       std::to_string(nsToSeconds(next->t_ns - it->t_ns)) + " s after t_ns " +
+                       std::to_string(it->t_ns));
+    }
+    if (seg_end <= seg_begin) continue;
+    result.pim.integrateMeasurement(it->accel_b_mps2, it->gyro_b_radps,
+                                    nsToSeconds(seg_end - seg_begin));
+    ++result.n_samples;
+  }
+  result.dt_s = result.pim.deltaTij();
+  result.delta_R = result.pim.deltaRij();
+  result.delta_p = result.pim.deltaPij();
+  result.delta_v = result.pim.deltaVij();
+  result.covariance = result.pim.preintMeasCov();
+  return result;
+}
+
+}  // namespace hvio::backend

@@ -1,0 +1,24 @@
+"""Shared fixtures. Real data lives in ../shared/data beside the repository (never copied in);
+tests that need it are skipped, saying so, where it is absent."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO_ROOT.parent / "shared" / "data"
+
+
+@pytest.fixture
+def euroc_micro() -> Path:
+    path = SHARED_DATA / "euroc_v101_micro"
+    if not path.is_dir():
+        pytest.skip(f"real EuRoC fixture not found at {path} (../shared is absent)")
+    return path
+
+
+@pytest.fixture
+def repo_root() -> Path:
+    return REPO_ROOT
