@@ -1,0 +1,7 @@
+"""The data model: sensor messages, the rig, and sequences that stream them."""
+
+from hybrid_vio.data.messages import ImuSample, Message, MonoFrame, PressureSample, StereoFrame
+from hybrid_vio.data.rig import CameraModel, ImuModel, PressureModel, Rig
+
+__all__ = ["ImuSample", "Message", "MonoFrame", "PressureSample", "StereoFrame",
+           "CameraModel", "ImuModel", "PressureModel", "Rig"]
