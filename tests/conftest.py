@@ -3,12 +3,14 @@ tests that need it are skipped, saying so, where it is absent."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-SHARED_DATA = REPO_ROOT.parent / "shared" / "data"
+# ../shared/data beside the clone (CI, /work/main); HVIO_SHARED_DATA overrides it.
+SHARED_DATA = Path(os.environ.get("HVIO_SHARED_DATA", REPO_ROOT.parent / "shared" / "data"))
 
 
 @pytest.fixture
@@ -17,6 +19,13 @@ def euroc_micro() -> Path:
     if not path.is_dir():
         pytest.skip(f"real EuRoC fixture not found at {path} (../shared is absent)")
     return path
+
+
+@pytest.fixture
+def shared_data() -> Path:
+    if not SHARED_DATA.is_dir():
+        pytest.skip(f"shared data not found at {SHARED_DATA} (../shared is absent)")
+    return SHARED_DATA
 
 
 @pytest.fixture
