@@ -14,7 +14,7 @@ def test_real_euroc_micro_loads(euroc_micro):
     seq = AslSequence(euroc_micro)
     cam0, cam1 = seq.rig.cameras
     assert (cam0.width, cam0.height) == (752, 480)
-    assert cam0.fx == pytest.approx(458.654) and cam1.cx == pytest.approx(373.99)
+    assert cam0.fx == pytest.approx(458.654) and cam1.cx == pytest.approx(379.999)
     assert cam0.distortion == pytest.approx((-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05))
     assert cam0.T_b_c[0, 3] == pytest.approx(-0.0216401454975)
     assert seq.rig.imu.gyro_noise_density == pytest.approx(1.6968e-4)
