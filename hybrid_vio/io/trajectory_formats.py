@@ -1,0 +1,314 @@
+"""Trajectory files: read TUM, EuRoC/ASL ground truth, AQUALOC ground truth and KITTI poses;
+write TUM. Every reader checks what it reads and names the file and line of a bad value.
+
+| format  | file                                                | stamps            | tracked frame |
+|---------|-----------------------------------------------------|-------------------|---------------|
+| tum     | ``t[s] tx ty tz qx qy qz qw`` per line, ``#`` notes | seconds (decimal) | as stated     |
+| euroc   | ``state_groundtruth_estimate0/data.csv``:           | ns                | b (IMU)       |
+|         | ``t[ns], px, py, pz, qw, qx, qy, qz[, v, bg, ba]``  |                   |               |
+| aqualoc | COLMAP ``img_number tx ty tz qx qy qz qw`` (T_w_c)  | image csv t_ns    | c0 (camera)   |
+|         | joined with the image csv ``t_ns,filename``          |                   |               |
+| kitti   | 12 numbers per line, row-major 3x4 ``T_w_c``,       | times file, s     | c0 (camera)   |
+|         | one stamp per line in a separate times file         |                   |               |
+
+Seconds are parsed as decimal text, so ``1403715273.262140000`` is exactly 1403715273262140000
+ns (a float64 holds only ~256 ns at that magnitude).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from decimal import ROUND_HALF_EVEN, Decimal, InvalidOperation
+from pathlib import Path
+
+import numpy as np
+
+from hybrid_vio.errors import InputError
+from hybrid_vio.trajectory import Trajectory
+
+FORMATS = ("auto", "tum", "euroc", "aqualoc", "kitti")
+ASL_GT_RELPATH = Path("mav0") / "state_groundtruth_estimate0" / "data.csv"
+QUAT_NORM_TOL = 1e-3  # the value type's own tolerance (quaternions printed with ~6 digits pass)
+
+
+def _seconds_to_ns(token: str, where: str) -> int:
+    try:
+        d = Decimal(token)
+    except InvalidOperation:
+        raise InputError(f"{where}: timestamp '{token}' is not a number") from None
+    if not d.is_finite():
+        raise InputError(f"{where}: timestamp '{token}' is not finite")
+    ns = int((d * 1_000_000_000).to_integral_value(rounding=ROUND_HALF_EVEN))
+    if abs(ns) >= 2**63:
+        raise InputError(f"{where}: timestamp {token} s is beyond the int64 nanosecond range (292 years): it looks "
+                         "like nanoseconds, but this format stores seconds")
+    return ns
+
+
+def _read_rows(path: Path, sep: str | None, comment: str = "#") -> list[tuple[int, list[str]]]:
+    """(line number, fields) of each data line; a first line of non-numbers counts as a header."""
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    rows = []
+    with open(path, "r", encoding="utf-8", errors="replace") as f:
+        for lineno, line in enumerate(f, start=1):
+            s = line.strip()
+            if not s or s.startswith(comment) or s.startswith("%"):
+                continue
+            fields = [x.strip() for x in (s.split(sep) if sep else s.split())]
+            if not rows and not _is_number(fields[0]):
+                continue  # a header line without '#'
+            rows.append((lineno, fields))
+    if not rows:
+        raise InputError(f"{path}: no data lines")
+    return rows
+
+
+def _is_number(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
+def _floats(rows, cols: slice, path: Path, what: str) -> np.ndarray:
+    out = np.empty((len(rows), cols.stop - cols.start))
+    for k, (lineno, fields) in enumerate(rows):
+        try:
+            out[k] = [float(x) for x in fields[cols]]
+        except ValueError:
+            raise InputError(f"{path}: line {lineno}: {what} {fields[cols]} are not all numbers") from None
+    return out
+
+
+def _check_columns(rows, n: int | tuple[int, ...], path: Path, layout: str) -> None:
+    allowed = (n,) if isinstance(n, int) else n
+    for lineno, fields in rows:
+        if len(fields) not in allowed and not (isinstance(n, tuple) and len(fields) >= min(allowed)):
+            raise InputError(f"{path}: line {lineno}: expected {' or '.join(map(str, allowed))} columns "
+                             f"({layout}), got {len(fields)}")
+
+
+def _validated(t_ns: np.ndarray, p: np.ndarray, q_xyzw: np.ndarray, lines: list[int], path: Path, frame: str,
+               v: np.ndarray | None = None) -> Trajectory:
+    """Checks with line numbers (finite, unit quaternions, increasing stamps), then the value."""
+    finite = np.isfinite(p).all(1) & np.isfinite(q_xyzw).all(1)
+    if not finite.all():
+        k = int(np.flatnonzero(~finite)[0])
+        raise InputError(f"{path}: line {lines[k]}: pose is not finite (p = {p[k].tolist()}, q = {q_xyzw[k].tolist()})")
+    norms = np.linalg.norm(q_xyzw, axis=1)
+    bad = np.abs(norms - 1.0) > QUAT_NORM_TOL
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise InputError(f"{path}: line {lines[k]}: quaternion {q_xyzw[k].tolist()} has norm {norms[k]:.6f}, "
+                         f"not 1 (tolerance {QUAT_NORM_TOL}); {int(bad.sum())} such lines")
+    dt = np.diff(t_ns)
+    if (dt <= 0).any():
+        k = int(np.flatnonzero(dt <= 0)[0]) + 1
+        what = "repeats" if dt[k - 1] == 0 else "goes back"
+        raise InputError(f"{path}: line {lines[k]}: timestamp {what} ({t_ns[k - 1] * 1e-9:.9f} s on line "
+                         f"{lines[k - 1]}, then {t_ns[k] * 1e-9:.9f} s); the file must be sorted by time")
+    return Trajectory(t_ns, p, q_xyzw, frame=frame, source=str(path), v_w=v)
+
+
+def read_tum(path: str | os.PathLike, frame: str = "b") -> Trajectory:
+    path = Path(path)
+    rows = _read_rows(path, None)
+    _check_columns(rows, 8, path, "t tx ty tz qx qy qz qw")
+    t_ns = np.array([_seconds_to_ns(f[0], f"{path}: line {ln}") for ln, f in rows], dtype=np.int64)
+    vals = _floats(rows, slice(1, 8), path, "pose values")
+    return _validated(t_ns, vals[:, :3], vals[:, 3:7], [ln for ln, _ in rows], path, frame)
+
+
+def read_euroc_csv(path: str | os.PathLike) -> Trajectory:
+    """EuRoC/ASL ground truth (or any ``t_ns, p, q_wxyz[, ...]`` CSV); accepts the ASL folder."""
+    path = Path(path)
+    if path.is_dir():
+        path = asl_groundtruth_csv(path)
+    rows = _read_rows(path, ",")
+    _check_columns(rows, (8, 11, 17), path, "t[ns], px, py, pz, qw, qx, qy, qz[, vx, vy, vz[, bg, ba]]")
+    t_ns = np.empty(len(rows), dtype=np.int64)
+    for k, (ln, f) in enumerate(rows):
+        try:
+            t_ns[k] = int(f[0])
+        except ValueError:
+            raise InputError(f"{path}: line {ln}: timestamp '{f[0]}' is not an integer (EuRoC stamps are ns)") from None
+    vals = _floats(rows, slice(1, 8), path, "pose values")
+    q_xyzw = vals[:, [4, 5, 6, 3]]  # file order w, x, y, z
+    v = _floats(rows, slice(8, 11), path, "velocity values") if all(len(f) >= 11 for _, f in rows) else None
+    return _validated(t_ns, vals[:, :3], q_xyzw, [ln for ln, _ in rows], path, "b", v)
+
+
+def asl_groundtruth_csv(folder: str | os.PathLike) -> Path:
+    """The ground-truth CSV of an ASL sequence folder (``<seq>/`` or ``<seq>/mav0/``)."""
+    folder = Path(folder)
+    for cand in (folder / ASL_GT_RELPATH, folder / ASL_GT_RELPATH.relative_to("mav0")):
+        if cand.is_file():
+            return cand
+    raise InputError(f"{folder}: a folder given as a trajectory must be an ASL sequence holding "
+                     f"{ASL_GT_RELPATH} (not found)")
+
+
+def _number_in_name(name: str) -> int | None:
+    digits = re.findall(r"\d+", Path(name).stem)
+    return int(digits[-1]) if digits else None
+
+
+def read_image_stamps(path: str | os.PathLike) -> dict[int, int]:
+    """AQUALOC / ASL image csv ``t_ns,filename`` -> {image index: t_ns}.
+
+    The index is the number in the file name (``frame000123.png`` -> 123) when every name has a
+    distinct one, else the 0-based row. COLMAP's ``img_number`` refers to it.
+    """
+    path = Path(path)
+    rows = _read_rows(path, ",")
+    stamps, names = [], []
+    for ln, f in rows:
+        if len(f) < 2:
+            raise InputError(f"{path}: line {ln}: expected 't_ns,filename', got {','.join(f)}")
+        try:
+            stamps.append(int(f[0]))
+        except ValueError:
+            raise InputError(f"{path}: line {ln}: timestamp '{f[0]}' is not an integer (ns)") from None
+        names.append(f[1])
+    numbers = [_number_in_name(n) for n in names]
+    if all(n is not None for n in numbers) and len(set(numbers)) == len(numbers):
+        return dict(zip(numbers, stamps))
+    return dict(enumerate(stamps))
+
+
+def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike) -> Trajectory:
+    """AQUALOC ground truth: COLMAP poses T_w_c by image index, stamped from the image csv."""
+    path = Path(path)
+    if images_csv is None:
+        raise InputError(f"{path}: AQUALOC ground truth is indexed by image number; give the image csv "
+                         "(t_ns,filename) with --gt-images / --est-images")
+    index_to_ns = read_image_stamps(images_csv)
+    rows = _read_rows(path, None)
+    _check_columns(rows, 8, path, "img_number tx ty tz qx qy qz qw")
+    t_ns = np.empty(len(rows), dtype=np.int64)
+    for k, (ln, f) in enumerate(rows):
+        try:
+            idx = int(float(f[0]))
+        except ValueError:
+            raise InputError(f"{path}: line {ln}: image number '{f[0]}' is not a number") from None
+        if idx not in index_to_ns:
+            raise InputError(f"{path}: line {ln}: image number {idx} is not in {images_csv} "
+                             f"({len(index_to_ns)} images, numbers {min(index_to_ns)}..{max(index_to_ns)})")
+        t_ns[k] = index_to_ns[idx]
+    vals = _floats(rows, slice(1, 8), path, "pose values")
+    return _validated(t_ns, vals[:, :3], vals[:, 3:7], [ln for ln, _ in rows], path, "c0")
+
+
+def read_kitti(path: str | os.PathLike, times: str | os.PathLike) -> Trajectory:
+    """KITTI odometry poses (3x4 row-major T_w_c per line) with a times file (s per line)."""
+    from scipy.spatial.transform import Rotation
+
+    path = Path(path)
+    if times is None:
+        raise InputError(f"{path}: KITTI poses carry no stamps; give the sequence's times.txt with "
+                         "--gt-times / --est-times")
+    times = Path(times)
+    rows = _read_rows(path, None)
+    _check_columns(rows, 12, path, "r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz")
+    trows = _read_rows(times, None)
+    if len(trows) != len(rows):
+        raise InputError(f"{times}: {len(trows)} stamps for {len(rows)} poses in {path}")
+    t_ns = np.array([_seconds_to_ns(f[0], f"{times}: line {ln}") for ln, f in trows], dtype=np.int64)
+    M = _floats(rows, slice(0, 12), path, "matrix values").reshape(-1, 3, 4)
+    lines = [ln for ln, _ in rows]
+    if not np.isfinite(M).all():
+        k = int(np.flatnonzero(~np.isfinite(M).all((1, 2)))[0])
+        raise InputError(f"{path}: line {lines[k]}: pose is not finite")
+    R = M[:, :, :3]
+    orth = np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3)).max(axis=(1, 2))
+    if (orth > 1e-3).any() or (np.linalg.det(R) < 0).any():
+        k = int(np.flatnonzero((orth > 1e-3) | (np.linalg.det(R) < 0))[0])
+        raise InputError(f"{path}: line {lines[k]}: the 3x3 part is not a rotation (|R^T R - I| = {orth[k]:.2e})")
+    q = Rotation.from_matrix(R).as_quat()
+    # a times file may repeat a stamp where poses do not; report the times file line then
+    dt = np.diff(t_ns)
+    if (dt <= 0).any():
+        k = int(np.flatnonzero(dt <= 0)[0]) + 1
+        raise InputError(f"{times}: line {trows[k][0]}: stamps not strictly increasing "
+                         f"({t_ns[k - 1] * 1e-9:.9f} s then {t_ns[k] * 1e-9:.9f} s)")
+    return _validated(t_ns, M[:, :, 3], q, lines, path, "c0")
+
+
+def detect_format(path: str | os.PathLike) -> str:
+    """Guess a file's format from its name and first data line (never 'aqualoc' by content alone
+    unless the name says colmap: its lines look like TUM lines)."""
+    path = Path(path)
+    if path.is_dir():
+        asl_groundtruth_csv(path)
+        return "euroc"
+    if "colmap" in path.name.lower():
+        return "aqualoc"
+    lineno, line = _first_data_line(path)
+    if "," in line:
+        return "euroc"
+    n = len(line.split())
+    if n == 8:
+        return "tum"
+    if n == 12:
+        return "kitti"
+    raise InputError(f"{path}: cannot tell the format from line {lineno} ({n} fields); "
+                     f"name it with --gt-format / --est-format ({', '.join(FORMATS[1:])})")
+
+
+def _first_data_line(path: Path) -> tuple[int, str]:
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    with open(path, "r", encoding="utf-8", errors="replace") as f:
+        for lineno, line in enumerate(f, start=1):
+            s = line.strip()
+            if s and not s.startswith(("#", "%")) and _is_number(re.split(r"[,\s]+", s)[0]):
+                return lineno, s
+    raise InputError(f"{path}: no data lines")
+
+
+def read_trajectory(path: str | os.PathLike, fmt: str = "auto", *, times: str | os.PathLike | None = None,
+                    images: str | os.PathLike | None = None, frame: str = "b") -> Trajectory:
+    """Any supported trajectory file (or ASL folder); ``frame`` is the TUM file's tracked frame."""
+    if fmt not in FORMATS:
+        raise InputError(f"unknown trajectory format '{fmt}' (choose one of {', '.join(FORMATS)})")
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such file or folder")
+    if fmt == "auto":
+        fmt = detect_format(path)
+    if fmt == "tum":
+        return read_tum(path, frame)
+    if fmt == "euroc":
+        return read_euroc_csv(path)
+    if fmt == "aqualoc":
+        return read_aqualoc_colmap(path, images)
+    return read_kitti(path, times)
+
+
+def format_tum(traj: Trajectory) -> str:
+    lines = ["# timestamp[s] tx ty tz qx qy qz qw"]
+    for t, p, q in zip(traj.t_ns.tolist(), traj.p_w, traj.q_w_xyzw):
+        sec, frac = divmod(abs(t), 1_000_000_000)
+        lines.append(f"{'-' if t < 0 else ''}{sec}.{frac:09d} {p[0]:.9f} {p[1]:.9f} {p[2]:.9f} "
+                     f"{q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}")
+    return "\n".join(lines) + "\n"
+
+
+def write_tum(path: str | os.PathLike, traj: Trajectory) -> None:
+    """Write TUM atomically (temporary file in the same folder, then os.replace)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = format_tum(traj)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
