@@ -7,7 +7,7 @@ write TUM. Every reader checks what it reads and names the file and line of a ba
 | euroc   | ``state_groundtruth_estimate0/data.csv``:           | ns                | b (IMU)       |
 |         | ``t[ns], px, py, pz, qw, qx, qy, qz[, v, bg, ba]``  |                   |               |
 | aqualoc | COLMAP ``img_number tx ty tz qx qy qz qw`` (T_w_c)  | image csv t_ns    | c0 (camera)   |
-|         | joined with the image csv ``t_ns,filename``          |                   |               |
+|         | joined by row with the image csv ``t_ns,filename``   |                   |               |
 | kitti   | 12 numbers per line, row-major 3x4 ``T_w_c``,       | times file, s     | c0 (camera)   |
 |         | one stamp per line in a separate times file         |                   |               |
 
@@ -152,55 +152,52 @@ def asl_groundtruth_csv(folder: str | os.PathLike) -> Path:
                      f"{ASL_GT_RELPATH} (not found)")
 
 
-def _number_in_name(name: str) -> int | None:
-    digits = re.findall(r"\d+", Path(name).stem)
-    return int(digits[-1]) if digits else None
-
-
-def read_image_stamps(path: str | os.PathLike) -> dict[int, int]:
-    """AQUALOC / ASL image csv ``t_ns,filename`` -> {image index: t_ns}.
-
-    The index is the number in the file name (``frame000123.png`` -> 123) when every name has a
-    distinct one, else the 0-based row. COLMAP's ``img_number`` refers to it.
-    """
+def read_image_stamps(path: str | os.PathLike) -> np.ndarray:
+    """int64 stamps of an image csv ``t_ns,filename`` (AQUALOC, ASL), in row order."""
     path = Path(path)
     rows = _read_rows(path, ",")
-    stamps, names = [], []
-    for ln, f in rows:
+    stamps = np.empty(len(rows), dtype=np.int64)
+    for k, (ln, f) in enumerate(rows):
         if len(f) < 2:
             raise InputError(f"{path}: line {ln}: expected 't_ns,filename', got {','.join(f)}")
         try:
-            stamps.append(int(f[0]))
+            stamps[k] = int(f[0])
         except ValueError:
             raise InputError(f"{path}: line {ln}: timestamp '{f[0]}' is not an integer (ns)") from None
-        names.append(f[1])
-    numbers = [_number_in_name(n) for n in names]
-    if all(n is not None for n in numbers) and len(set(numbers)) == len(numbers):
-        return dict(zip(numbers, stamps))
-    return dict(enumerate(stamps))
+    return stamps
 
 
-def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike) -> Trajectory:
-    """AQUALOC ground truth: COLMAP poses T_w_c by image index, stamped from the image csv."""
+def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike | None,
+                        index_base: int = 0) -> Trajectory:
+    """AQUALOC ground truth: COLMAP poses T_w_c by image number, stamped from the image csv.
+
+    ``img_number`` n is row ``n - index_base`` of the image csv (0-based rows by default, the
+    AQUALOC numbering); lines may come in any order (COLMAP's), they are sorted by image.
+    """
     path = Path(path)
     if images_csv is None:
         raise InputError(f"{path}: AQUALOC ground truth is indexed by image number; give the image csv "
                          "(t_ns,filename) with --gt-images / --est-images")
-    index_to_ns = read_image_stamps(images_csv)
+    stamps = read_image_stamps(images_csv)
     rows = _read_rows(path, None)
     _check_columns(rows, 8, path, "img_number tx ty tz qx qy qz qw")
-    t_ns = np.empty(len(rows), dtype=np.int64)
+    idx = np.empty(len(rows), dtype=np.int64)
     for k, (ln, f) in enumerate(rows):
         try:
-            idx = int(float(f[0]))
+            idx[k] = int(float(f[0])) - index_base
         except ValueError:
             raise InputError(f"{path}: line {ln}: image number '{f[0]}' is not a number") from None
-        if idx not in index_to_ns:
-            raise InputError(f"{path}: line {ln}: image number {idx} is not in {images_csv} "
-                             f"({len(index_to_ns)} images, numbers {min(index_to_ns)}..{max(index_to_ns)})")
-        t_ns[k] = index_to_ns[idx]
-    vals = _floats(rows, slice(1, 8), path, "pose values")
-    return _validated(t_ns, vals[:, :3], vals[:, 3:7], [ln for ln, _ in rows], path, "c0")
+        if not 0 <= idx[k] < stamps.size:
+            raise InputError(f"{path}: line {ln}: image number {f[0]} is not in {images_csv} ({stamps.size} "
+                             f"images, numbers {index_base}..{stamps.size - 1 + index_base})")
+    order = np.argsort(idx, kind="stable")  # COLMAP lists images in its own order
+    dup = np.flatnonzero(np.diff(idx[order]) == 0)
+    if dup.size:
+        ln = rows[order[dup[0] + 1]][0]
+        raise InputError(f"{path}: line {ln}: image number {idx[order[dup[0]]] + index_base} appears twice")
+    vals = _floats(rows, slice(1, 8), path, "pose values")[order]
+    lines = [rows[k][0] for k in order]
+    return _validated(stamps[idx[order]], vals[:, :3], vals[:, 3:7], lines, path, "c0")
 
 
 def read_kitti(path: str | os.PathLike, times: str | os.PathLike) -> Trajectory:
