@@ -74,7 +74,7 @@ def plot_suite_top_view(sequence: str, evaluations: dict[str, TrajectoryEvaluati
                 label=f"{method} (ATE {ev.ate.trans.rmse:.3f} m)")
     ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3), ax.legend(loc="best", fontsize=8)
-    ax.set_title(f"{sequence}: top view, estimates aligned ({first.options.align})")
+    ax.set_title(f"{sequence}: top view, first good run of each method, aligned ({first.options.align})", fontsize=10)
     fig.tight_layout()
     _save(fig, path)
 
@@ -108,6 +108,8 @@ def plot_suite_box(ate_by_method_sequence: dict[str, dict[str, list[float]]], pa
                             patch_artist=True, manage_ticks=False)
             for b in bp["boxes"]:
                 b.set_facecolor(f"C{k}"), b.set_alpha(0.6)
+            for p, d in keep:  # the runs themselves: with few runs a box hides them
+                ax.plot(np.full(len(d), p), d, "o", ms=3.5, color="k", alpha=0.7, zorder=3)
         ax.plot([], [], "s", color=f"C{k}", label=m)
     ax.set_xticks(range(len(sequences)), sequences, rotation=20)
     ax.set_ylabel(f"ATE RMSE [m] ({align}-aligned)"), ax.grid(alpha=0.3, axis="y"), ax.legend(fontsize=8)
