@@ -33,7 +33,7 @@ class Alignment:
     s: float  # scale, 1 unless sim3
 
     def apply(self, p: np.ndarray, R_w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.s * p @ self.R.T + self.t, np.einsum("ij,njk->nik", self.R, R_w)
+        return self.s * p @ self.R.T + self.t, self.R @ R_w
 
     def matrix(self) -> np.ndarray:
         """4x4 similarity [sR t; 0 1]."""

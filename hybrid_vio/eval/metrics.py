@@ -50,12 +50,13 @@ class ErrorStats:
 
 
 def rotation_angle_rad(R: np.ndarray) -> np.ndarray:
-    """Angle of each rotation matrix [N, 3, 3] (the norm of its rotation vector), in [0, pi]."""
-    from scipy.spatial.transform import Rotation
+    """Angle of each rotation matrix [N, 3, 3] (the norm of its rotation vector), in [0, pi].
 
-    if R.shape[0] == 0:
-        return np.zeros(0)
-    return Rotation.from_matrix(R).magnitude()
+    atan2(|skew part|, trace - 1) is accurate near 0 and near pi, unlike arccos of the trace.
+    """
+    c = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0  # 2 cos(theta)
+    s = np.sqrt((R[:, 2, 1] - R[:, 1, 2]) ** 2 + (R[:, 0, 2] - R[:, 2, 0]) ** 2 + (R[:, 1, 0] - R[:, 0, 1]) ** 2)
+    return np.arctan2(s, c)  # s = 2 sin(theta) >= 0
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ class AteResult:
 def ate(pair: PosePair) -> AteResult:
     """Absolute trajectory error of an (already aligned) pose pair."""
     trans = np.linalg.norm(pair.p_est - pair.p_gt, axis=1)
-    rot = rotation_angle_rad(np.einsum("nji,njk->nik", pair.R_est, pair.R_gt))
+    rot = rotation_angle_rad(np.transpose(pair.R_est, (0, 2, 1)) @ pair.R_gt)
     return AteResult(pair.t_ns, trans, rot, ErrorStats.of(trans), ErrorStats.of(rot))
 
 
@@ -146,9 +147,9 @@ def rpe(pair: PosePair, delta: float, delta_unit: str = "frames", pairs_from: st
     Rg_i_T = np.transpose(pair.R_gt[i], (0, 2, 1))
     Re_i_T = np.transpose(pair.R_est[i], (0, 2, 1))
     Rq = Rg_i_T @ pair.R_gt[j]  # Q_i^-1 Q_j
-    tq = np.einsum("nij,nj->ni", Rg_i_T, pair.p_gt[j] - pair.p_gt[i])
+    tq = (Rg_i_T @ (pair.p_gt[j] - pair.p_gt[i])[:, :, None])[:, :, 0]
     Rp = Re_i_T @ pair.R_est[j]  # P_i^-1 P_j
-    tp = np.einsum("nij,nj->ni", Re_i_T, pair.p_est[j] - pair.p_est[i])
+    tp = (Re_i_T @ (pair.p_est[j] - pair.p_est[i])[:, :, None])[:, :, 0]
     # E = Q_rel^-1 P_rel: R_E = Rq^T Rp, t_E = Rq^T (tp - tq), and ||t_E|| = ||tp - tq||.
     trans = np.linalg.norm(tp - tq, axis=1)
     rot = rotation_angle_rad(np.transpose(Rq, (0, 2, 1)) @ Rp)

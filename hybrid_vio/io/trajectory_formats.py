@@ -33,7 +33,14 @@ ASL_GT_RELPATH = Path("mav0") / "state_groundtruth_estimate0" / "data.csv"
 QUAT_NORM_TOL = 1e-3  # the value type's own tolerance (quaternions printed with ~6 digits pass)
 
 
+_PLAIN_DECIMAL = re.compile(r"(-?)(\d+)(?:\.(\d{0,9}))?")
+
+
 def _seconds_to_ns(token: str, where: str) -> int:
+    m = _PLAIN_DECIMAL.fullmatch(token)
+    if m and len(m.group(2)) <= 10:  # the common case, in integer arithmetic: '1403715273.262140000'
+        ns = int(m.group(2)) * 1_000_000_000 + int((m.group(3) or "").ljust(9, "0"))
+        return -ns if m.group(1) else ns
     try:
         d = Decimal(token)
     except InvalidOperation:
@@ -75,6 +82,10 @@ def _is_number(s: str) -> bool:
 
 
 def _floats(rows, cols: slice, path: Path, what: str) -> np.ndarray:
+    try:  # fast path; on failure, find the bad line
+        return np.array([f[cols] for _, f in rows], dtype=np.float64).reshape(len(rows), cols.stop - cols.start)
+    except ValueError:
+        pass
     out = np.empty((len(rows), cols.stop - cols.start))
     for k, (lineno, fields) in enumerate(rows):
         try:
