@@ -89,6 +89,18 @@ def test_ate_and_rpe_match_evo_python_api(name, gt, est, offset, mode):
             _assert_stats(stats, res.stats, f"{name}/{mode} RPE {d.label()} {rel.value}")
 
 
+@pytest.mark.parametrize("mode", ["se3", "sim3"])
+def test_align_on_first_matches_follows_evo_n_to_align(mode):
+    _, gt, est, offset = next(p for p in PAIRS if p[0] == "drift")
+    ref_s, est_s = sync.associate_trajectories(_evo_traj(gt), _evo_traj(est), max_diff=0.01, offset_2=offset)
+    ours = evaluate_trajectory(gt, est, EvalOptions(align=mode, align_first=60, rpe_deltas=()))
+    al, cs = EVO_ALIGN[mode]
+    res = evo_ape(ref_s, est_s, evo_metrics.PoseRelation.translation_part, align=al, correct_scale=cs, n_to_align=60)
+    _assert_stats(ours.ate.trans, res.stats, f"{mode} aligned on 60")
+    full = evaluate_trajectory(gt, est, EvalOptions(align=mode, rpe_deltas=()))
+    assert ours.ate.trans.rmse > full.ate.trans.rmse + 1e-3  # it did align on fewer poses
+
+
 def test_pairs_cover_the_required_perturbations():
     # acceptance 1 asks for >= 5 pairs with noise, drift, scale error and time offset
     assert len(PAIRS) >= 5

@@ -95,12 +95,13 @@ def _floats(rows, cols: slice, path: Path, what: str) -> np.ndarray:
     return out
 
 
-def _check_columns(rows, n: int | tuple[int, ...], path: Path, layout: str) -> None:
-    allowed = (n,) if isinstance(n, int) else n
+def _check_columns(rows, allowed: tuple[int, ...], path: Path, layout: str, at_least: bool = False) -> None:
+    """Each row has one of ``allowed`` field counts (or at least the smallest, if ``at_least``)."""
     for lineno, fields in rows:
-        if len(fields) not in allowed and not (isinstance(n, tuple) and len(fields) >= min(allowed)):
-            raise InputError(f"{path}: line {lineno}: expected {' or '.join(map(str, allowed))} columns "
-                             f"({layout}), got {len(fields)}")
+        n = len(fields)
+        if not (n >= min(allowed) if at_least else n in allowed):
+            want = f"at least {min(allowed)}" if at_least else " or ".join(map(str, allowed))
+            raise InputError(f"{path}: line {lineno}: expected {want} columns ({layout}), got {n}")
 
 
 def _validated(t_ns: np.ndarray, p: np.ndarray, q_xyzw: np.ndarray, lines: list[int], path: Path, frame: str,
@@ -128,7 +129,7 @@ def _validated(t_ns: np.ndarray, p: np.ndarray, q_xyzw: np.ndarray, lines: list[
 def read_tum(path: str | os.PathLike, frame: str = "b") -> Trajectory:
     path = Path(path)
     rows = _read_rows(path, None)
-    _check_columns(rows, 8, path, "t tx ty tz qx qy qz qw")
+    _check_columns(rows, (8,), path, "t tx ty tz qx qy qz qw")
     t_ns = np.array([_seconds_to_ns(f[0], f"{path}: line {ln}") for ln, f in rows], dtype=np.int64)
     vals = _floats(rows, slice(1, 8), path, "pose values")
     return _validated(t_ns, vals[:, :3], vals[:, 3:7], [ln for ln, _ in rows], path, frame)
@@ -140,7 +141,7 @@ def read_euroc_csv(path: str | os.PathLike) -> Trajectory:
     if path.is_dir():
         path = asl_groundtruth_csv(path)
     rows = _read_rows(path, ",")
-    _check_columns(rows, (8, 11, 17), path, "t[ns], px, py, pz, qw, qx, qy, qz[, vx, vy, vz[, bg, ba]]")
+    _check_columns(rows, (8,), path, "t[ns], px, py, pz, qw, qx, qy, qz[, vx, vy, vz[, bg, ba]]", at_least=True)
     t_ns = np.empty(len(rows), dtype=np.int64)
     for k, (ln, f) in enumerate(rows):
         try:
@@ -191,7 +192,7 @@ def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike |
                          "(t_ns,filename) with --gt-images / --est-images")
     stamps = read_image_stamps(images_csv)
     rows = _read_rows(path, None)
-    _check_columns(rows, 8, path, "img_number tx ty tz qx qy qz qw")
+    _check_columns(rows, (8,), path, "img_number tx ty tz qx qy qz qw")
     idx = np.empty(len(rows), dtype=np.int64)
     for k, (ln, f) in enumerate(rows):
         try:
@@ -221,7 +222,7 @@ def read_kitti(path: str | os.PathLike, times: str | os.PathLike) -> Trajectory:
                          "--gt-times / --est-times")
     times = Path(times)
     rows = _read_rows(path, None)
-    _check_columns(rows, 12, path, "r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz")
+    _check_columns(rows, (12,), path, "r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz")
     trows = _read_rows(times, None)
     if len(trows) != len(rows):
         raise InputError(f"{times}: {len(trows)} stamps for {len(rows)} poses in {path}")
