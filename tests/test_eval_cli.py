@@ -208,3 +208,16 @@ def test_exit_code_and_no_traceback_from_the_real_program(tmp_path, pair_files):
                        capture_output=True, text=True)
     assert p.returncode == 1
     assert "Traceback" not in p.stderr and "hvio eval: error:" in p.stderr and "line 3: timestamp goes back" in p.stderr
+
+
+def test_rpe_gives_drift_rates_back(tmp_path, real_gt, capsys):
+    """Position drift v and heading drift w: over one 50 ms frame every pair errs by |v| dt and w dt."""
+    dt = 0.05  # the ground truth is 20 Hz
+    est = _perturbed(tmp_path, real_gt, Perturbation(drift_m_per_s=(0.003, 0.0, 0.004)), "v.tum")
+    r = _eval(capsys, real_gt, est, "--align", "none", "--rpe", "1f")["rpe"][0]["trans_m"]
+    assert r["min"] == pytest.approx(0.005 * dt, abs=1e-9) and r["max"] == pytest.approx(0.005 * dt, abs=1e-9)
+    est = _perturbed(tmp_path, real_gt, Perturbation(yaw_drift_rad_per_s=0.002), "w.tum")
+    r = _eval(capsys, real_gt, est, "--align", "none", "--rpe", "1f", "--rpe", "10f")["rpe"]
+    for k, frames in enumerate((1, 10)):
+        assert r[k]["rot_rad"]["min"] == pytest.approx(0.002 * dt * frames, abs=1e-8)
+        assert r[k]["rot_rad"]["max"] == pytest.approx(0.002 * dt * frames, abs=1e-8)

@@ -147,7 +147,8 @@ def read_euroc_csv(path: str | os.PathLike) -> Trajectory:
         try:
             t_ns[k] = int(f[0])
         except ValueError:
-            raise InputError(f"{path}: line {ln}: timestamp '{f[0]}' is not an integer (EuRoC stamps are ns)") from None
+            hint = " (it looks like seconds: a TUM-like file? use --est-format/--gt-format tum)" if _is_number(f[0]) else ""
+            raise InputError(f"{path}: line {ln}: timestamp '{f[0]}' is not an integer (EuRoC stamps are ns){hint}") from None
     vals = _floats(rows, slice(1, 8), path, "pose values")
     q_xyzw = vals[:, [4, 5, 6, 3]]  # file order w, x, y, z
     v = _floats(rows, slice(8, 11), path, "velocity values") if all(len(f) >= 11 for _, f in rows) else None
