@@ -109,3 +109,10 @@ def test_kitti_poses_with_times(tmp_path):
 def test_folder_without_groundtruth_is_refused(tmp_path):
     with pytest.raises(InputError, match="ASL sequence"):
         read_trajectory(tmp_path)
+
+
+def test_tum_written_with_commas_is_read_as_tum(tmp_path):
+    path = tmp_path / "est.csv"
+    path.write_text("#t,x,y,z,qx,qy,qz,qw\n1.5,0,0,0,0,0,0,1\n2.25,1,0,0,0,0,0,1\n")
+    assert detect_format(path) == "tum"
+    assert read_trajectory(path).t_ns.tolist() == [1_500_000_000, 2_250_000_000]

@@ -64,7 +64,8 @@ def _read_rows(path: Path, sep: str | None, comment: str = "#") -> list[tuple[in
             s = line.strip()
             if not s or s.startswith(comment) or s.startswith("%"):
                 continue
-            fields = [x.strip() for x in (s.split(sep) if sep else s.split())]
+            # whitespace formats also take commas (some tools write TUM as CSV)
+            fields = [x.strip() for x in (s.split(sep) if sep else s.replace(",", " ").split())]
             if not rows and not _is_number(fields[0]):
                 continue  # a header line without '#'
             rows.append((lineno, fields))
@@ -258,8 +259,9 @@ def detect_format(path: str | os.PathLike) -> str:
     if "colmap" in path.name.lower():
         return "aqualoc"
     lineno, line = _first_data_line(path)
-    if "," in line:
-        return "euroc"
+    if "," in line:  # EuRoC CSV stamps are integer ns; a decimal stamp is a TUM file written as CSV
+        first = line.split(",")[0].strip()
+        return "tum" if re.fullmatch(r"-?\d+", first) is None and len(line.split(",")) == 8 else "euroc"
     n = len(line.split())
     if n == 8:
         return "tum"
