@@ -84,7 +84,11 @@ def _mean(v):
 
 def suite_rows(res: SuiteResult) -> list[dict]:
     rows = []
-    first_delta = res.options.rpe_deltas[0].label() if res.options.rpe_deltas else ""
+    d0 = res.options.rpe_deltas[0] if res.options.rpe_deltas else None
+    first_delta = d0.label() if d0 else ""
+
+    def first_rpe(ev):  # the table's RPE column is the first requested delta (None where it was skipped)
+        return next((r for r in ev.rpe if d0 and (r.delta, r.delta_unit) == (float(d0.value), d0.unit)), None)
     for m in res.methods():
         for s in res.sequences():
             cell = res.cell(m, s)
@@ -92,8 +96,9 @@ def suite_rows(res: SuiteResult) -> list[dict]:
                 continue
             ok = [r for r in cell if r.evaluation is not None]
             ate = [r.evaluation.ate.trans.rmse for r in ok]
-            rpe_t = [r.evaluation.rpe[0].trans.rmse for r in ok if r.evaluation.rpe]
-            rpe_r = [np.degrees(r.evaluation.rpe[0].rot.rmse) for r in ok if r.evaluation.rpe]
+            rpes = [x for x in (first_rpe(r.evaluation) for r in ok) if x is not None]
+            rpe_t = [x.trans.rmse for x in rpes]
+            rpe_r = [float(np.degrees(x.rot.rmse)) for x in rpes]
             path = _mean([r.evaluation.gt_path_length_m for r in ok])
             rates = [r.rate_hz for r in cell if math.isfinite(r.rate_hz)]
             ms = [r.frame_ms for r in cell if math.isfinite(r.frame_ms)]
