@@ -21,12 +21,9 @@ reader adds ``time_offset_ns`` of the rig so every message is on the IMU clock.
 from __future__ import annotations
 
 import csv
-import heapq
 import os
 import shutil
 import tempfile
-import warnings
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
@@ -34,7 +31,9 @@ import cv2
 import numpy as np
 import yaml
 
-from hybrid_vio.data.messages import ImuSample, Message, MonoFrame, PressureSample, StereoFrame
+from hybrid_vio.data.encoded import EncodedFrame, EncodedImage
+from hybrid_vio.data.messages import ImuSample, MonoFrame, PressureSample, StereoFrame
+from hybrid_vio.data.sequence import ReadReport, Sequence
 from hybrid_vio.data.rig import CameraModel, ImuModel, PressureModel, Rig
 from hybrid_vio.errors import InputError
 from hybrid_vio.trajectory import Trajectory
@@ -186,16 +185,7 @@ def _floats(cells: list[str], path: Path, line_no: int, names: tuple[str, ...]) 
 
 # ----------------------------------------------------------------------------- reader
 
-@dataclass
-class ReadReport:
-    """Recoverable oddities met while reading (skipped, counted, warned once each)."""
-
-    missing_images: int = 0
-    unpaired_stereo: int = 0
-    notes: list[str] = field(default_factory=list)
-
-
-class AslSequence:
+class AslSequence(Sequence):
     """Streams an ASL folder as time-ordered messages without loading the dive into memory."""
 
     def __init__(self, root: str | Path) -> None:
@@ -203,7 +193,9 @@ class AslSequence:
         self.mav0 = self.root / "mav0" if (self.root / "mav0").is_dir() else self.root
         if not (self.mav0 / "imu0").is_dir():
             raise InputError(f"{self.root}: not an ASL folder (no mav0/imu0)")
+        self.source = str(self.root)
         self.report = ReadReport()
+        self._counted: set[int] = set()
         self.rig = self._read_rig()
 
     def _read_rig(self) -> Rig:
@@ -224,10 +216,20 @@ class AslSequence:
             pressure = PressureModel(rate_hz=float(p.get("rate_hz", 10.0)), noise_pa=float(p.get("noise_pa", 0.0)),
                                      water_density_kgpm3=float(p.get("water_density_kgpm3", 1025.0)),
                                      surface_pressure_pa=float(p.get("surface_pressure_pa", 101325.0)))
-        return Rig(name=self.root.name, cameras=tuple(cams), imu=imu, pressure=pressure)
+        name = self.root.name
+        body = self.mav0 / "body.yaml"
+        if body.exists():  # our writer records the rig's name there
+            for line in body.read_text(encoding="utf-8", errors="replace").splitlines():
+                if line.startswith("comment: hybrid_vio rig "):
+                    name = line[len("comment: hybrid_vio rig "):].strip() or name
+        return Rig(name=name, cameras=tuple(cams), imu=imu, pressure=pressure)
+
+    def _where(self, stream: str) -> str:
+        folder = {"imu": "imu0", "pressure": "pressure0"}.get(stream, stream)
+        return f"{self.mav0 / folder / 'data.csv'}"
 
     # Individual streams -------------------------------------------------------------
-    def iter_imu(self) -> Iterator[ImuSample]:
+    def _read_imu(self) -> Iterator[ImuSample]:
         path = self.mav0 / "imu0" / "data.csv"
         prev = None
         names = ("w_RS_S_x", "w_RS_S_y", "w_RS_S_z", "a_RS_S_x", "a_RS_S_y", "a_RS_S_z")
@@ -239,48 +241,37 @@ class AslSequence:
 
     def camera_index(self, cam_id: int) -> list[tuple[int, Path]]:
         """(t_ns on the IMU clock, image path) of a camera; rows without image are skipped."""
+        return list(self._camera_rows(cam_id))
+
+    def _camera_rows(self, cam_id: int) -> Iterator[tuple[int, Path]]:
         d = self.mav0 / f"cam{cam_id}"
         path = d / "data.csv"
         offset = self.rig.cameras[cam_id].time_offset_ns
-        out, prev = [], None
+        prev = None
+        missing = 0
         for line_no, cells in _read_rows(path, 2, "image list"):
             t = _stamp(cells[0], path, line_no, prev)
             prev = t
             img = d / "data" / cells[1]
             if not img.exists():
-                self.report.missing_images += 1
+                missing += 1
                 continue
-            out.append((t + offset, img))
-        if self.report.missing_images:
-            msg = f"{self.mav0}: {self.report.missing_images} listed frames have no image file; skipped"
-            if msg not in self.report.notes:
-                self.report.notes.append(msg)
-                warnings.warn(msg, stacklevel=2)
-        return out
+            yield t + offset, img
+        if missing and cam_id not in self._counted:  # count once however often a stream is read
+            self._counted.add(cam_id)
+            self.report.missing_images += missing
+            self.report.note(f"{path}: {missing} listed frames have no image file; skipped")
 
-    def _load_image(self, path: Path, cam: CameraModel) -> np.ndarray:
-        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if img is None or img.size == 0:
-            raise InputError(f"{path}: image is empty or not decodable")
-        if img.shape[:2] != (cam.height, cam.width):
-            raise InputError(f"{path}: image size {img.shape[1]}x{img.shape[0]} differs from {cam.name}'s "
-                             f"calibrated resolution {cam.width}x{cam.height}")
-        return img
+    def _read_images(self, cam_id: int) -> Iterator[EncodedFrame]:
+        for t, p in self._camera_rows(cam_id):
+            try:
+                data = p.read_bytes()
+            except OSError as exc:
+                raise InputError(f"{p}: cannot read image ({exc.strerror})") from None
+            fmt = "jpeg" if p.suffix.lower() in (".jpg", ".jpeg") else "png"
+            yield EncodedFrame(t, cam_id, EncodedImage(data, fmt, str(p)))
 
-    def iter_frames(self) -> Iterator[MonoFrame | StereoFrame]:
-        left = self.camera_index(0)
-        if not self.rig.is_stereo:
-            for t, p in left:
-                yield MonoFrame(t, 0, self._load_image(p, self.rig.cameras[0]))
-            return
-        right = dict(self.camera_index(1))
-        for t, p in left:
-            if t not in right:
-                self.report.unpaired_stereo += 1
-                continue
-            yield StereoFrame(t, self._load_image(p, self.rig.cameras[0]), self._load_image(right[t], self.rig.cameras[1]))
-
-    def iter_pressure(self) -> Iterator[PressureSample]:
+    def _read_pressure(self) -> Iterator[PressureSample]:
         path = self.mav0 / "pressure0" / "data.csv"
         if not path.exists():
             return
@@ -291,11 +282,6 @@ class AslSequence:
             pa = float(cells[1]) if cells[1] else None
             depth = float(cells[2]) if cells[2] else None
             yield PressureSample(t, pa, depth)
-
-    def iter_messages(self) -> Iterator[Message]:
-        """All messages merged by time; at equal stamps IMU comes first, then pressure, then
-        the frame, so a frame always follows the IMU reading that reaches it."""
-        yield from heapq.merge(self.iter_imu(), self.iter_pressure(), self.iter_frames(), key=lambda m: m.t_ns)
 
     @property
     def groundtruth(self) -> Trajectory | None:
@@ -420,6 +406,15 @@ class AslWriter:
         name = f"{t_cam}.png"
         (self.mav0 / key / "data" / name).write_bytes(png_bytes)
         self._files[key].write(f"{t_cam},{name}\n")
+
+    def write_encoded(self, frame: EncodedFrame) -> None:
+        """Writes an image as its source stored it: PNG bytes unchanged, anything else as PNG."""
+        cam = self.rig.cameras[frame.cam_id]
+        w, h = frame.image.size()
+        if (w, h) != (cam.width, cam.height):
+            raise InputError(f"{self.root}: cam{frame.cam_id} image at {frame.t_ns} ns is {w}x{h}, "
+                             f"the rig says {cam.width}x{cam.height}")
+        self.write_image_bytes(frame.cam_id, frame.t_ns, frame.image.to_png(self.png_params[1]))
 
     def write_depth(self, cam_id: int, t_ns: int, depth_m: np.ndarray) -> None:
         """Depth along the optical axis, metres (NaN/<=0 = unknown), stored as 16-bit mm PNG."""
