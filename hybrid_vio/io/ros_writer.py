@@ -97,6 +97,7 @@ class RosWriter:
     def write_groundtruth(self, traj: Trajectory, b_g=None, b_a=None) -> None:
         if not self.tm.groundtruth:
             raise InputError(f"{self.c.path}: topic map '{self.tm.name}' has no ground-truth topic")
+        self.tm = dataclasses.replace(self.tm, groundtruth_frame=traj.frame)  # recorded in the embedded map
         for i in range(len(traj)):
             t = int(traj.t_ns[i])
             self._put(self.tm.groundtruth, rm.POSE_STAMPED,

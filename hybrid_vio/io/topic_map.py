@@ -80,5 +80,6 @@ def default_topic_map(n_cameras: int, pressure: bool, groundtruth: bool) -> Topi
     cams = [CameraTopics(image=f"/cam{k}/image", camera_info=f"/cam{k}/camera_info", frame_id=f"cam{k}")
             for k in range(n_cameras)]
     return TopicMap(name="hvio", cameras=cams, imu="/imu0", pressure="/pressure0" if pressure else "",
+                    depth="/depth0" if pressure else "",
                     groundtruth="/groundtruth/pose" if groundtruth else "", groundtruth_frame="b",
                     image_transport="compressed")
