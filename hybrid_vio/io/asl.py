@@ -117,7 +117,7 @@ def imu_from_sensor_yaml(path: Path) -> ImuModel:
 
 
 def _yaml_matrix(T: np.ndarray) -> str:
-    rows = [", ".join(f"{v:.12g}" for v in row) for row in np.asarray(T)]
+    rows = [", ".join(repr(float(v)) for v in row) for row in np.asarray(T)]  # repr: exact round trip
     return "T_BS:\n  cols: 4\n  rows: 4\n  data: [" + ",\n         ".join(rows) + "]\n"
 
 
@@ -125,9 +125,9 @@ def camera_sensor_yaml(cam: CameraModel) -> str:
     model = {"radtan": "radial-tangential", "equidistant": "equidistant", "none": "none"}[cam.distortion_model]
     return ("%YAML:1.0\nsensor_type: camera\ncomment: written by hybrid_vio\n\n" + _yaml_matrix(cam.T_b_c) +
             f"\nrate_hz: {cam.rate_hz:g}\nresolution: [{cam.width}, {cam.height}]\ncamera_model: pinhole\n"
-            f"intrinsics: [{cam.fx:.12g}, {cam.fy:.12g}, {cam.cx:.12g}, {cam.cy:.12g}] #fu, fv, cu, cv\n"
+            f"intrinsics: [{cam.fx!r}, {cam.fy!r}, {cam.cx!r}, {cam.cy!r}] #fu, fv, cu, cv\n"
             f"distortion_model: {model}\n"
-            f"distortion_coefficients: [{', '.join(f'{c:.12g}' for c in cam.distortion)}]\n"
+            f"distortion_coefficients: [{', '.join(repr(c) for c in cam.distortion)}]\n"
             f"time_offset_ns: {cam.time_offset_ns}  # hybrid_vio: t_imu = t_cam + offset\n")
 
 

@@ -129,7 +129,7 @@ def camchain_yaml(cameras, topics: list[str] | None = None) -> str:
              "timeshift_cam_imu": c.time_offset_ns * 1e-9}
         if k:
             e["T_cn_cnm1"] = (np.linalg.inv(c.T_b_c) @ cameras[k - 1].T_b_c).tolist()
-        if topics:
+        if topics and k < len(topics):
             e["rostopic"] = topics[k]
         out[f"cam{k}"] = e
     return yaml.safe_dump(out, sort_keys=False, default_flow_style=None)

@@ -98,7 +98,19 @@ def rig_to_yaml(rig: Rig, comment: str = "") -> str:
     head = "# hybrid_vio rig (docs/datasets.md). T_b_c: camera in body (= IMU) frame; t_imu = t_cam + time_offset_ns\n"
     if comment:
         head += "".join(f"# {line}\n" for line in comment.splitlines())
-    return head + yaml.safe_dump(rig_to_mapping(rig), sort_keys=False, default_flow_style=None, width=120)
+    return head + yaml.dump(rig_to_mapping(rig), Dumper=_Dumper, sort_keys=False, width=120)
+
+
+class _Dumper(yaml.SafeDumper):
+    """Block mappings, lists of numbers on one line (readable, and simple for the C++ reader)."""
+
+
+def _flow_list(dumper, data):
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data,
+                                     flow_style=all(not isinstance(v, (dict, list)) for v in data))
+
+
+_Dumper.add_representer(list, _flow_list)
 
 
 def rig_from_mapping(data, source: str) -> Rig:

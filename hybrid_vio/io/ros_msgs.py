@@ -100,11 +100,12 @@ class Codec:
                                    encoding=img.encoding, is_bigendian=0, step=img.step, data=data)
         return COMPRESSED, T[COMPRESSED](header=self.header(t_ns, frame_id, seq), format=img.format, data=data)
 
-    def camera_info(self, cam: CameraModel, t_ns: int, frame_id: str, seq: int = 0):
+    def camera_info(self, cam: CameraModel, t_ns: int, frame_id: str, seq: int = 0, tx_m: float = 0.0):
+        """``tx_m``: x of the left camera's origin in this camera (ROS stereo: P[3] = fx * tx_m)."""
         T = self.ts.types
         K = cam.K.reshape(-1)
         P = np.zeros(12)
-        P[[0, 2, 5, 6, 10]] = [cam.fx, cam.cx, cam.fy, cam.cy, 1.0]
+        P[[0, 2, 3, 5, 6, 10]] = [cam.fx, cam.cx, cam.fx * tx_m, cam.fy, cam.cy, 1.0]
         model = {"radtan": "plumb_bob", "equidistant": "equidistant", "none": "plumb_bob"}[cam.distortion_model]
         D = np.array(cam.distortion + ((0.0,) if model == "plumb_bob" else ()), dtype=np.float64)
         if cam.distortion_model == "none":

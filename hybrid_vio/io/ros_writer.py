@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import yaml
 
 from hybrid_vio.data.encoded import EncodedFrame, EncodedImage
@@ -73,7 +74,8 @@ class RosWriter:
         msgtype, msg = self.codec.image(img, t_cam, frame_id, seq)
         self._put(ct.image, msgtype, msg, t_cam)
         if ct.camera_info:
-            self._put(ct.camera_info, rm.CAMERA_INFO, self.codec.camera_info(cam, t_cam, frame_id, seq), t_cam)
+            tx = (np.linalg.inv(cam.T_b_c) @ self.rig.cameras[0].T_b_c)[0, 3] if f.cam_id else 0.0
+            self._put(ct.camera_info, rm.CAMERA_INFO, self.codec.camera_info(cam, t_cam, frame_id, seq, tx), t_cam)
 
     def write_frame(self, frame: MonoFrame | StereoFrame) -> None:
         pairs = [(frame.cam_id, frame.image)] if isinstance(frame, MonoFrame) else [(0, frame.left), (1, frame.right)]
