@@ -60,11 +60,11 @@ def open_sequence(path: str | Path, kind: str | None = None, topic_map: TopicMap
     path = Path(path)
     if not path.exists():
         raise InputError(f"{path}: no such file or folder")
+    if isinstance(topic_map, (str, Path)):
+        topic_map = load_topic_map(topic_map)
     kind = kind or detect_kind(path)
     if kind not in KINDS:
         raise InputError(f"kind '{kind}' is not one of {', '.join(KINDS)}")
-    if isinstance(topic_map, (str, Path)):
-        topic_map = load_topic_map(topic_map)
     the_rig = _calibrated_rig(calib, rig)
     if kind == "asl":
         from hybrid_vio.io.asl import AslSequence
