@@ -56,7 +56,9 @@ class McapSource:
 
         try:
             with self.path.open("rb") as f:
-                for _, _, message in make_reader(f).iter_messages(topics=[topic], log_time_order=False):
+                # log_time_order=True reads a chunk only when its turn comes; insert order
+                # (False) queues every chunk's messages before yielding one: the whole file.
+                for _, _, message in make_reader(f).iter_messages(topics=[topic], log_time_order=True):
                     yield message.data
         except InputError:
             raise
