@@ -23,6 +23,8 @@ from hybrid_vio.io.ros_writer import bag_writer, mcap_writer
 from hybrid_vio.io.topic_map import load_topic_map
 
 AQ = load_topic_map("aqualoc")
+# the hand-made bags below lack the optional AQUALOC topics on purpose
+pytestmark = pytest.mark.filterwarnings("ignore:.*optional topic")
 
 
 def aqualoc_bag(tmp_path, imu_stamps=None, images=None, pressure_values=None):
@@ -193,5 +195,6 @@ def test_listed_frame_without_image_is_skipped_and_counted(tmp_path):
         sum(1 for _ in seq.iter_frames())  # a second pass does not count twice
     assert n == len(frames) - 1 and seq.report.missing_images == 1
     assert any("1 listed frames have no image file; skipped" in str(w.message) for w in caught)
-    assert main(["convert", str(tmp_path / "a"), str(tmp_path / "b.mcap"), "--to", "mcap", "--no-progress"]) == 0
+    with pytest.warns(UserWarning, match="1 listed frames have no image file"):
+        assert main(["convert", str(tmp_path / "a"), str(tmp_path / "b.mcap"), "--to", "mcap", "--no-progress"]) == 0
     assert sum(1 for _ in open_sequence(tmp_path / "b.mcap").iter_frames()) == len(frames) - 1

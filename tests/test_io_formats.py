@@ -200,8 +200,8 @@ def test_real_euroc_asl_mcap_asl_is_lossless(euroc_micro, tmp_path):
         _, mismatch, errors = filecmp.cmpfiles(a / cam / "data", b / cam / "data", names, shallow=False)
         assert len(names) == 45 and not mismatch and not errors
     assert rig_to_mapping(open_sequence(euroc_micro).rig) == rig_to_mapping(open_sequence(tmp_path / "back").rig)
-    imu_a = np.loadtxt(a / "imu0" / "data.csv", delimiter=",", dtype=str)
-    imu_b = np.loadtxt(b / "imu0" / "data.csv", delimiter=",", dtype=str)
+    imu_a = np.loadtxt(a / "imu0" / "data.csv", delimiter=",", dtype=str, skiprows=1)
+    imu_b = np.loadtxt(b / "imu0" / "data.csv", delimiter=",", dtype=str, skiprows=1)
     np.testing.assert_array_equal(imu_a[:, 0], imu_b[:, 0])  # stamps
     np.testing.assert_array_equal(imu_a[:, 1:].astype(float), imu_b[:, 1:].astype(float))  # same doubles
 
