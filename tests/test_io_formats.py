@@ -217,3 +217,19 @@ def test_convert_to_aqualoc_like_bag_and_back(tmp_path):
     assert rig_to_mapping(seq.rig) == rig_to_mapping(rig)
     assert_same_frames(list(seq.iter_frames()), frames)
     assert isinstance(next(seq.iter_messages()), (ImuSample, PressureSample, MonoFrame, StereoFrame))
+
+
+def test_aqualoc_bag_to_asl_keeps_depth_and_moves_groundtruth_to_the_body(tmp_path):
+    rig = mono_rig()
+    imu, frames, pressure, _ = streams(rig, seconds=0.3)
+    site, bag = aqualoc_site(tmp_path, rig, imu, frames, pressure)
+    write_colmap(site / "harbor_groundtruth_files" / "new_harbor_colmap_traj_sequence_01.txt", [1, 4])
+    src = open_sequence(bag)
+    convert(src, tmp_path / "asl", "asl")
+    out = open_sequence(tmp_path / "asl")
+    assert [s.depth_m for s in out.iter_pressure()] == [s.depth_m for s in pressure]
+    T_w_c = src.groundtruth.matrices()
+    T_w_b = out.groundtruth.matrices()
+    np.testing.assert_allclose(T_w_b, T_w_c @ np.linalg.inv(src.rig.cameras[0].T_b_c), atol=1e-9)
+    assert out.groundtruth.frame == "b"
+    np.testing.assert_array_equal(out.groundtruth.t_ns, [frames[1].t_ns, frames[4].t_ns])
