@@ -164,11 +164,19 @@ def _csv_rows(path: Path, n_cols: int) -> Iterator[tuple[int, list[str]]]:
             cells = [c.strip() for c in line.strip().split(",")]
             if not cells or not cells[0] or cells[0].startswith("#"):
                 continue
-            if line_no == 1 and not cells[0].lstrip("-").isdigit():
-                continue  # a header line
+            if line_no == 1 and not _is_number(cells[0]):
+                continue  # a header line (a first row of numbers is data, checked like the rest)
             if len(cells) < n_cols:
                 raise InputError(f"{path}:{line_no}: expected {n_cols} columns, found {len(cells)}")
             yield line_no, cells
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+        return True
+    except ValueError:
+        return False
 
 
 def _int_stamp(cell: str, path: Path, line_no: int) -> int:
