@@ -233,3 +233,20 @@ def test_aqualoc_bag_to_asl_keeps_depth_and_moves_groundtruth_to_the_body(tmp_pa
     np.testing.assert_allclose(T_w_b, T_w_c @ np.linalg.inv(src.rig.cameras[0].T_b_c), atol=1e-9)
     assert out.groundtruth.frame == "b"
     np.testing.assert_array_equal(out.groundtruth.t_ns, [frames[1].t_ns, frames[4].t_ns])
+
+
+def test_convert_to_the_aqualoc_layout_reads_back_without_kalibr_files(tmp_path):
+    from hybrid_vio.cli.main import main
+
+    rig = mono_rig()
+    imu, frames, pressure, _ = streams(rig, seconds=0.3)
+    with AslWriter(tmp_path / "src", rig) as w:
+        write_all(w, imu, frames, pressure)
+    dst = tmp_path / "harbor_sequence_07.bag"
+    assert main(["convert", str(tmp_path / "src"), str(dst), "--to", "bag", "--out-topic-map", "aqualoc",
+                 "--no-progress"]) == 0
+    seq = open_sequence(dst)
+    assert isinstance(seq, AqualocBag) and rig_to_mapping(seq.rig) == rig_to_mapping(rig)
+    assert seq.container.topics["/camera/image_raw"] == "sensor_msgs/msg/Image"  # raw mono8, as published
+    assert_same_frames(list(seq.iter_frames()), frames)
+    assert [s.depth_m for s in seq.iter_pressure()] == [s.depth_m for s in pressure]

@@ -135,9 +135,22 @@ class AqualocBag(RosSequence):
                  max_imu_gap_ns: int | None = None) -> None:
         path = Path(path)
         site = site_of(path)
+        rig = None
         if camchain is None or imu_noises is None:
-            camchain, imu_noises = find_calibration(path, site)
-        rig = aqualoc_rig(Path(camchain), Path(imu_noises), site, f"aqualoc_{site}:{path.stem}")
+            try:
+                camchain, imu_noises = find_calibration(path, site)
+            except InputError:
+                # an AQUALOC-layout bag that hybrid_vio wrote carries its rig; else the error stands
+                from hybrid_vio.io.mcap_io import open_container
+                from hybrid_vio.io.rig_yaml import rig_from_mapping
+                from hybrid_vio.io.ros_sequence import embedded_layout
+
+                rig_map, _ = embedded_layout(open_container(path))
+                if rig_map is None:
+                    raise
+                rig = rig_from_mapping(rig_map, f"{path} (embedded rig)")
+        if rig is None:
+            rig = aqualoc_rig(Path(camchain), Path(imu_noises), site, f"aqualoc_{site}:{path.stem}")
         super().__init__(path, topic_map or load_topic_map("aqualoc"), rig, max_imu_gap_ns)
         self.gt_path = Path(groundtruth) if groundtruth else find_groundtruth(path, site, sequence_number(path))
         self.gt_index_base = gt_index_base
