@@ -79,7 +79,7 @@ def test_aqualoc_colmap_joins_by_image_row_and_sorts(tmp_path, euroc_micro):
         read_trajectory(gt)
     bad = tmp_path / "colmap_bad.txt"
     bad.write_text("999 0 0 0 0 0 0 1\n")
-    with pytest.raises(InputError, match=r"line 1: image number 999 is not in .*45 images"):
+    with pytest.raises(InputError, match=r"line 1: column .img_number. value 999 points past the last image .45 images"):
         read_aqualoc_colmap(bad, img_csv)
 
 

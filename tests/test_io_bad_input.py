@@ -151,7 +151,7 @@ def test_groundtruth_index_past_the_last_image(tmp_path):
     bag = aqualoc_bag(tmp_path)  # 5 images
     gt = bag.parent / "harbor_groundtruth_files" / "new_harbor_colmap_traj_sequence_01.txt"
     write_colmap(gt, [0, 4, 5])
-    with pytest.raises(InputError, match=rf"{gt}:3: column 'img_number' value 5 points past the last image "
+    with pytest.raises(InputError, match=rf"{gt}: line 3: column 'img_number' value 5 points past the last image "
                                          r"\(5 images in .*topic /camera/image_raw"):
         open_sequence(bag).groundtruth
 

@@ -97,34 +97,9 @@ def aqualoc_rig(camchain: Path, imu_noises: Path, site: str, name: str) -> Rig:
 def read_colmap_groundtruth(path: Path, image_stamps_ns: np.ndarray, image_list: str,
                             index_base: int = 0) -> Trajectory:
     """COLMAP trajectory joined to image stamps: T_w_c0 poses at the indexed images' times."""
-    n = len(image_stamps_ns)
-    t, p, q = [], [], []
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ground truth ({exc.strerror})") from None
-    for line_no, line in enumerate(lines, start=1):
-        cells = line.replace(",", " ").split()
-        if not cells or cells[0].startswith("#"):
-            continue
-        if len(cells) != 8:
-            raise InputError(f"{path}:{line_no}: expected 8 columns (img_number tx ty tz qx qy qz qw), "
-                             f"found {len(cells)}")
-        try:
-            idx = int(float(cells[0]))
-            vals = [float(c) for c in cells[1:]]
-        except ValueError:
-            raise InputError(f"{path}:{line_no}: not numbers: {line.strip()!r}") from None
-        k = idx - index_base
-        if not 0 <= k < n:
-            raise InputError(f"{path}:{line_no}: column 'img_number' value {idx} points past the last image "
-                             f"({n} images in {image_list}, index base {index_base})")
-        t.append(int(image_stamps_ns[k]))
-        p.append(vals[:3])
-        q.append(vals[3:])
-    order = np.argsort(t, kind="stable")  # COLMAP writes images in its own order
-    return Trajectory(np.array(t, dtype=np.int64)[order], np.array(p)[order], np.array(q)[order],
-                      frame="c0", source=str(path))
+    from hybrid_vio.io.trajectory_formats import colmap_poses_at_images
+
+    return colmap_poses_at_images(path, image_stamps_ns, image_list, index_base)
 
 
 class AqualocBag(RosSequence):

@@ -192,7 +192,15 @@ def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike |
     if images_csv is None:
         raise InputError(f"{path}: AQUALOC ground truth is indexed by image number; give the image csv "
                          "(t_ns,filename) with --gt-images / --est-images")
-    stamps = read_image_stamps(images_csv)
+    return colmap_poses_at_images(path, read_image_stamps(images_csv), str(images_csv), index_base)
+
+
+def colmap_poses_at_images(path: str | os.PathLike, stamps: np.ndarray, stamps_source: str,
+                           index_base: int = 0) -> Trajectory:
+    """The join behind AQUALOC ground truth: line ``img_number tx ty tz qx qy qz qw`` gets the
+    stamp of image ``img_number - index_base`` in ``stamps`` (from ``stamps_source``: a csv or
+    a bag topic, named in errors)."""
+    path = Path(path)
     rows = _read_rows(path, None)
     _check_columns(rows, (8,), path, "img_number tx ty tz qx qy qz qw")
     idx = np.empty(len(rows), dtype=np.int64)
@@ -202,8 +210,9 @@ def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike |
         except ValueError:
             raise InputError(f"{path}: line {ln}: image number '{f[0]}' is not a number") from None
         if not 0 <= idx[k] < stamps.size:
-            raise InputError(f"{path}: line {ln}: image number {f[0]} is not in {images_csv} ({stamps.size} "
-                             f"images, numbers {index_base}..{stamps.size - 1 + index_base})")
+            raise InputError(f"{path}: line {ln}: column 'img_number' value {f[0]} points past the last image "
+                             f"({stamps.size} images in {stamps_source}, numbers {index_base}.."
+                             f"{stamps.size - 1 + index_base})")
     order = np.argsort(idx, kind="stable")  # COLMAP lists images in its own order
     dup = np.flatnonzero(np.diff(idx[order]) == 0)
     if dup.size:
@@ -211,7 +220,7 @@ def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike |
         raise InputError(f"{path}: line {ln}: image number {idx[order[dup[0]]] + index_base} appears twice")
     vals = _floats(rows, slice(1, 8), path, "pose values")[order]
     lines = [rows[k][0] for k in order]
-    return _validated(stamps[idx[order]], vals[:, :3], vals[:, 3:7], lines, path, "c0")
+    return _validated(np.asarray(stamps, dtype=np.int64)[idx[order]], vals[:, :3], vals[:, 3:7], lines, path, "c0")
 
 
 def read_kitti(path: str | os.PathLike, times: str | os.PathLike) -> Trajectory:
