@@ -1,0 +1,19 @@
+// Corner detection with spatial bucketing: the image is cut into a grid and each cell is
+// filled up to its quota, so features spread over weak-texture images instead of clumping
+// on the one textured rock.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "hvio/frontend/frontend_options.h"
+
+namespace hvio::frontend {
+
+/// New corners in `grey` (CV_8UC1), at least min_distance_px from `existing` and from each
+/// other, at most max_features - existing.size() of them, best response first per cell.
+std::vector<cv::Point2f> detectFeatures(const cv::Mat& grey, const std::vector<cv::Point2f>& existing,
+                                        const DetectorOptions& o);
+
+}  // namespace hvio::frontend

@@ -1,0 +1,96 @@
+// The visual front-end: images in, hvio::FrameFeatures out (docs/architecture.md). Per frame:
+// quality check -> CLAHE -> KLT with forward-backward check -> RANSAC -> bucketed detection ->
+// stereo matching -> evidence -> hand-made weight (M3) -> keyframe decision.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "hvio/core/features.h"
+#include "hvio/frontend/camera_model.h"
+#include "hvio/frontend/frontend_options.h"
+#include "hvio/frontend/keyframe_policy.h"
+#include "hvio/frontend/klt_tracker.h"
+
+namespace hvio::frontend {
+
+/// Counts and timings of one frame, for logs and benches.
+struct FrontendStats {
+  int tracked = 0;             ///< tracks continued from the previous frame
+  int lost_klt = 0;            ///< KLT failed or left the image
+  int rejected_fb = 0;         ///< e_fb above the threshold
+  int rejected_ransac = 0;     ///< geometric outliers
+  int detected = 0;            ///< new features this frame
+  int stereo_matched = 0;
+  std::string ransac_model;    ///< "essential", "translation_given_rotation" or "none"
+  double noise_sigma = 0.0;    ///< grey levels, estimated on cam0
+  double parallax_px = 0.0;    ///< since the last keyframe
+  double tracked_fraction = 0.0;
+  std::string keyframe_reason;
+  double elapsed_ms = 0.0;     ///< wall time of this call
+  double cpu_ms = 0.0;         ///< CPU time of the calling thread (all of it when cv::setNumThreads(1))
+  // Wall time per stage, ms: quality + CLAHE + pyramid, KLT, RANSAC, detection, stereo
+  // (right CLAHE + pyramid + matching), evidence + weight + patches.
+  double preprocess_ms = 0.0, klt_ms = 0.0, ransac_ms = 0.0, detect_ms = 0.0, stereo_ms = 0.0, evidence_ms = 0.0;
+};
+
+struct FrontendResult {
+  FrameFeatures features;
+  std::vector<std::string> warnings;  ///< degenerate frames, too few features, ...
+  FrontendStats stats;
+};
+
+class Frontend {
+ public:
+  /// Stereo when `right` is given. Throws InputError for an invalid calibration.
+  Frontend(FrontendOptions options, CameraCalibration left, std::optional<CameraCalibration> right = std::nullopt);
+  ~Frontend();
+  Frontend(Frontend&&) noexcept;
+  Frontend& operator=(Frontend&&) noexcept;
+
+  /// 8-bit grey or BGR images of the calibrated size (else InputError), t_ns increasing (else
+  /// InputError). `R_c_prev` (optional): rotation taking prev-camera vectors into the current
+  /// camera (IMU prediction); it seeds KLT and lets RANSAC solve for translation only.
+  FrontendResult processStereo(TimeNs t_ns, const cv::Mat& left, const cv::Mat& right,
+                               const Eigen::Matrix3d* R_c_prev = nullptr);
+  FrontendResult processMono(TimeNs t_ns, const cv::Mat& image, const Eigen::Matrix3d* R_c_prev = nullptr);
+
+  /// Forgets all tracks (the next frame starts fresh with new track ids).
+  void reset();
+
+  const FrontendOptions& options() const { return options_; }
+  bool isStereo() const { return right_.has_value(); }
+  const CameraModel& leftCamera() const { return left_; }
+
+ private:
+  struct Track {
+    std::int64_t id;
+    cv::Point2f uv;
+    int length;
+    double epi_sq_sum;  ///< sum of squared RANSAC residuals, px^2
+    int epi_n;
+  };
+  FrontendResult process(TimeNs t_ns, const cv::Mat& left, const cv::Mat* right, const Eigen::Matrix3d* R);
+  cv::Mat toGrey(const cv::Mat& image, const CameraModel& cam, const char* which) const;
+
+  FrontendOptions options_;
+  CameraModel left_;
+  std::optional<CameraModel> right_;
+  Eigen::Isometry3d T_c1_c0_ = Eigen::Isometry3d::Identity();
+  cv::Ptr<cv::CLAHE> clahe_;
+  KeyframePolicy keyframes_;
+  std::vector<Track> tracks_;
+  Pyramid prev_pyr_;
+  bool has_prev_ = false;
+  TimeNs last_t_ns_ = 0;
+  bool has_time_ = false;
+  std::int64_t next_id_ = 0;
+};
+
+}  // namespace hvio::frontend

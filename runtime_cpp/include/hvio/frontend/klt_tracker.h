@@ -1,0 +1,31 @@
+// Pyramidal Lucas-Kanade tracking with the forward-backward check: track a -> b, then the
+// result back b -> a; the distance between the start and the returned point is e_fb, the
+// paper's "perceptual asymmetry" (method.md M3). It is kept per feature as evidence.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "hvio/frontend/frontend_options.h"
+
+namespace hvio::frontend {
+
+/// An image pyramid as cv::calcOpticalFlowPyrLK takes it (built once, used for several calls).
+using Pyramid = std::vector<cv::Mat>;
+Pyramid buildPyramid(const cv::Mat& grey, const KltOptions& o);
+
+struct KltResult {
+  std::vector<cv::Point2f> pts;      ///< position in image b
+  std::vector<float> fb_error_px;    ///< forward-backward error (inf where the track failed)
+  std::vector<unsigned char> ok;     ///< tracked, inside image b, and e_fb <= max_fb_error_px
+};
+
+/// Tracks `from` (in image a) into image b. `initial` (optional, same size) is the predicted
+/// position in b (e.g. from an IMU rotation or a stereo prior); otherwise b's search starts at
+/// `from`.
+KltResult trackForwardBackward(const Pyramid& a, const Pyramid& b, const std::vector<cv::Point2f>& from,
+                               const std::vector<cv::Point2f>* initial, const KltOptions& o,
+                               double max_fb_error_px);
+
+}  // namespace hvio::frontend

@@ -1,0 +1,26 @@
+// The hand-made reliability weight of method.md (M3): w = f(contrast, consistency) in (0, 1].
+// It is the baseline the learned weight (reliability_net) must beat.
+#pragma once
+
+#include "hvio/core/features.h"
+#include "hvio/frontend/frontend_options.h"
+
+namespace hvio::frontend {
+
+/// method.md (M3), hand-made f. With the evidence e and the parameters p (WeightOptions):
+///
+///   contrast     c   = s^2 / (s^2 + snr_half^2),                   s = e.gradient_snr
+///   consistency  k   = exp(-(e.fb_error_px        / sigma_fb_px)^2       / 2)
+///                    * exp(-(e.stereo_residual_px / sigma_stereo_px)^2   / 2)   (1 for mono)
+///                    * exp(-(e.reprojection_rms_px / sigma_epipolar_px)^2 / 2)
+///                    * (1 - (1 - young_weight) * exp(-(e.track_length - 1) / length_scale_frames))
+///   saturation   q   = 1 - e.patch_saturation
+///   w = clamp(c * k * q, w_min, 1)
+///
+/// c is a saturating SNR curve (0.5 at snr_half): turbid, flat patches lose weight. Each
+/// consistency term is a Gaussian kernel of a residual in pixels, so sigma_* read as the
+/// residual a "good" feature has; a newborn track starts at young_weight and earns trust
+/// over length_scale_frames frames. Saturated pixels carry no gradient information.
+float handMadeWeight(const FeatureEvidence& e, bool has_stereo, const WeightOptions& p);
+
+}  // namespace hvio::frontend

@@ -1,0 +1,34 @@
+// Left -> right matching by KLT on the raw (unrectified) images of either distortion model,
+// checked against the calibration: distance to the epipolar line and the triangulated depth
+// (the disparity-range check of a rectified rig, written for an unrectified one).
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "hvio/frontend/camera_model.h"
+#include "hvio/frontend/frontend_options.h"
+#include "hvio/frontend/klt_tracker.h"
+
+namespace hvio::frontend {
+
+struct StereoMatches {
+  std::vector<cv::Point2f> uv1;           ///< pixel in the right image
+  std::vector<unsigned char> ok;          ///< passed KLT, fb, epipolar and depth checks
+  std::vector<float> epipolar_px;         ///< distance to the epipolar line, right-camera px
+  std::vector<float> depth_m;             ///< triangulated depth along the left optical axis
+};
+
+/// Distance (right-camera pixels, measured on the undistorted normalised plane times fx) of
+/// the right observation from the epipolar line of the left one, and the triangulated depth
+/// z in the left camera (NaN if the rays do not meet in front of both cameras).
+void epipolarCheck(const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
+                   const cv::Point2f& uv0, const cv::Point2f& uv1, float* epipolar_px, float* depth_m);
+
+StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, const std::vector<cv::Point2f>& uv0,
+                          const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
+                          const StereoOptions& s, const KltOptions& klt);
+
+}  // namespace hvio::frontend

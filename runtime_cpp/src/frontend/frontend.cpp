@@ -1,0 +1,272 @@
+#include "hvio/frontend/frontend.h"
+
+#include <chrono>
+#include <cmath>
+#include <ctime>
+
+#include <opencv2/imgproc.hpp>
+
+#include "hvio/core/errors.h"
+#include "hvio/frontend/evidence.h"
+#include "hvio/frontend/feature_detector.h"
+#include "hvio/frontend/image_quality.h"
+#include "hvio/frontend/outlier_rejection.h"
+#include "hvio/frontend/reliability_weight.h"
+#include "hvio/frontend/stereo_matcher.h"
+
+namespace hvio::frontend {
+namespace {
+
+// CPU time of this thread: on a loaded machine it measures the work, not the wait.
+double threadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+}  // namespace
+
+Frontend::Frontend(FrontendOptions options, CameraCalibration left, std::optional<CameraCalibration> right)
+    : options_(std::move(options)), left_(std::move(left)), keyframes_(options_.keyframe) {
+  options_.validate("FrontendOptions");
+  if (right) {
+    right_.emplace(*right);
+    StereoCalibration s{left_.calibration(), *right};
+    T_c1_c0_ = s.T_c0_c1().inverse();
+    if (T_c1_c0_.translation().norm() < 1e-6) {
+      throw InputError("stereo calibration " + left_.calibration().name + "/" + right->name +
+                       ": baseline is zero (T_b_c of both cameras equal)");
+    }
+  }
+  if (options_.detector.clahe) {
+    clahe_ = cv::createCLAHE(options_.detector.clahe_clip_limit,
+                             cv::Size(options_.detector.clahe_tiles, options_.detector.clahe_tiles));
+  }
+}
+
+Frontend::~Frontend() = default;
+Frontend::Frontend(Frontend&&) noexcept = default;
+Frontend& Frontend::operator=(Frontend&&) noexcept = default;
+
+void Frontend::reset() {
+  tracks_.clear();
+  prev_pyr_.clear();
+  has_prev_ = false;
+  keyframes_.reset();
+}
+
+cv::Mat Frontend::toGrey(const cv::Mat& image, const CameraModel& cam, const char* which) const {
+  const auto& c = cam.calibration();
+  if (image.empty()) throw InputError(std::string(which) + " image (" + c.name + ") is empty");
+  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
+    throw InputError(std::string(which) + " image (" + c.name + ") must be 8-bit grey or BGR, got type " +
+                     std::to_string(image.type()));
+  }
+  if (image.cols != c.width || image.rows != c.height) {
+    throw InputError(std::string(which) + " image (" + c.name + ") is " + std::to_string(image.cols) + "x" +
+                     std::to_string(image.rows) + ", the calibration says " + std::to_string(c.width) + "x" +
+                     std::to_string(c.height));
+  }
+  if (image.channels() == 1) return image;
+  cv::Mat grey;
+  cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  return grey;
+}
+
+FrontendResult Frontend::processStereo(TimeNs t_ns, const cv::Mat& left, const cv::Mat& right,
+                                       const Eigen::Matrix3d* R_c_prev) {
+  if (!right_) throw InputError("processStereo called on a mono front-end (no right calibration given)");
+  return process(t_ns, left, &right, R_c_prev);
+}
+
+FrontendResult Frontend::processMono(TimeNs t_ns, const cv::Mat& image, const Eigen::Matrix3d* R_c_prev) {
+  return process(t_ns, image, nullptr, R_c_prev);
+}
+
+FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::Mat* right_in,
+                                 const Eigen::Matrix3d* R) {
+  const auto t_start = std::chrono::steady_clock::now();
+  const double cpu_start = threadCpuMs();
+  FrontendResult out;
+  out.features.t_ns = t_ns;
+  if (has_time_ && t_ns <= last_t_ns_) {
+    throw InputError("frame t_ns=" + std::to_string(t_ns) + " is not after the previous frame's " +
+                     std::to_string(last_t_ns_));
+  }
+  const cv::Mat grey = toGrey(left_in, left_, "left");
+  cv::Mat grey_r;
+  if (right_in) grey_r = toGrey(*right_in, *right_, "right");
+  has_time_ = true;
+  last_t_ns_ = t_ns;
+  const auto& opt = options_;
+  auto lap = [last = t_start]() mutable {
+    const auto now = std::chrono::steady_clock::now();
+    const double ms = std::chrono::duration<double, std::milli>(now - last).count();
+    last = now;
+    return ms;
+  };
+  auto finish = [&]() {
+    out.stats.cpu_ms = threadCpuMs() - cpu_start;
+    out.stats.elapsed_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();
+    return out;
+  };
+
+  // 1. A frame nothing can be tracked in (black, saturated, one grey): no features, a warning,
+  //    and the tracks end here (KLT across it would only invent motion).
+  const ImageQuality q = assessImage(grey, opt.quality, opt.evidence.saturation_level);
+  if (q.degenerate) {
+    out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + left_.calibration().name +
+                           ": degenerate frame, " + q.reason + "; no features, tracks reset");
+    reset();
+    return finish();
+  }
+  bool use_right = right_in != nullptr && opt.stereo.enabled;
+  if (use_right) {
+    const ImageQuality qr = assessImage(grey_r, opt.quality, opt.evidence.saturation_level);
+    if (qr.degenerate) {
+      out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + right_->calibration().name +
+                             ": degenerate frame, " + qr.reason + "; no stereo matches this frame");
+      use_right = false;
+    }
+  }
+
+  // 2. Contrast normalisation, pyramid.
+  cv::Mat proc;
+  if (clahe_) clahe_->apply(grey, proc); else proc = grey;
+  Pyramid pyr = buildPyramid(proc, opt.klt);
+  out.stats.preprocess_ms = lap();
+
+  // 3. Frame-to-frame KLT with the forward-backward check.
+  std::vector<Track> kept;
+  std::vector<float> fb_kept;
+  if (has_prev_ && !tracks_.empty()) {
+    std::vector<cv::Point2f> from(tracks_.size());
+    for (size_t i = 0; i < tracks_.size(); ++i) from[i] = tracks_[i].uv;
+    std::vector<cv::Point2f> guess;
+    if (R != nullptr) {  // IMU rotation prior: where the point goes if it were at infinity
+      guess = from;
+      for (size_t i = 0; i < from.size(); ++i) {
+        Eigen::Vector3d b;
+        cv::Point2d uv;
+        if (left_.unproject(from[i], &b) && left_.project(*R * b, &uv)) guess[i] = cv::Point2f(uv);
+      }
+    }
+    const KltResult klt = trackForwardBackward(prev_pyr_, pyr, from, R ? &guess : nullptr, opt.klt,
+                                               opt.klt.max_fb_error_px);
+    const float border = 1.0f;
+    std::vector<size_t> idx;
+    for (size_t i = 0; i < from.size(); ++i) {
+      if (!std::isfinite(klt.fb_error_px[i]) || !left_.inImage(klt.pts[i], border)) {
+        ++out.stats.lost_klt;
+      } else if (!klt.ok[i]) {
+        ++out.stats.rejected_fb;
+      } else {
+        idx.push_back(i);
+      }
+    }
+    out.stats.klt_ms = lap();
+    // 4. Geometric outlier rejection on undistorted coordinates.
+    std::vector<cv::Point2d> x_prev, x_cur;
+    std::vector<size_t> idx_ok;
+    for (size_t i : idx) {
+      cv::Point2d a, b;
+      if (left_.undistortToNormalised(from[i], &a) && left_.undistortToNormalised(klt.pts[i], &b)) {
+        x_prev.push_back(a);
+        x_cur.push_back(b);
+        idx_ok.push_back(i);
+      } else {
+        ++out.stats.lost_klt;
+      }
+    }
+    const OutlierRejection rej = rejectOutliers(x_prev, x_cur, left_.calibration().fx, opt.ransac, R);
+    out.stats.ransac_model = rej.model;
+    for (size_t k = 0; k < idx_ok.size(); ++k) {
+      if (!rej.inlier[k]) {
+        ++out.stats.rejected_ransac;
+        continue;
+      }
+      Track t = tracks_[idx_ok[k]];
+      t.uv = klt.pts[idx_ok[k]];
+      t.length += 1;
+      if (rej.ran) {
+        t.epi_sq_sum += static_cast<double>(rej.residual_px[k]) * rej.residual_px[k];
+        t.epi_n += 1;
+      }
+      kept.push_back(t);
+      fb_kept.push_back(klt.fb_error_px[idx_ok[k]]);
+    }
+    out.stats.ransac_ms = lap();
+  }
+  out.stats.tracked = static_cast<int>(kept.size());
+
+  // 5. New features where the grid has room.
+  std::vector<cv::Point2f> existing(kept.size());
+  for (size_t i = 0; i < kept.size(); ++i) existing[i] = kept[i].uv;
+  const std::vector<cv::Point2f> fresh = detectFeatures(proc, existing, opt.detector);
+  for (const auto& p : fresh) {
+    kept.push_back(Track{next_id_++, p, 1, 0.0, 0});
+    fb_kept.push_back(0.f);
+  }
+  out.stats.detected = static_cast<int>(fresh.size());
+  out.stats.detect_ms = lap();
+
+  // 6. Stereo.
+  const size_t n = kept.size();
+  std::vector<cv::Point2f> uv0(n);
+  for (size_t i = 0; i < n; ++i) uv0[i] = kept[i].uv;
+  StereoMatches st;
+  if (use_right && n > 0) {
+    cv::Mat proc_r;
+    if (clahe_) clahe_->apply(grey_r, proc_r); else proc_r = grey_r;
+    const Pyramid pyr_r = buildPyramid(proc_r, opt.klt);
+    st = matchStereo(pyr, pyr_r, uv0, left_, *right_, T_c1_c0_, opt.stereo, opt.klt);
+  }
+
+  out.stats.stereo_ms = lap();
+
+  // 7. Evidence and the hand-made weight (M3).
+  out.stats.noise_sigma = estimateNoiseSigma(grey);
+  out.features.obs.resize(n);
+  std::vector<std::int64_t> ids(n);
+  for (size_t i = 0; i < n; ++i) {
+    FeatureObs& o = out.features.obs[i];
+    const Track& t = kept[i];
+    o.track_id = t.id;
+    ids[i] = t.id;
+    o.uv0 = t.uv;
+    patchEvidence(grey, t.uv, out.stats.noise_sigma, opt.evidence, &o.evidence);
+    o.evidence.fb_error_px = fb_kept[i];
+    o.evidence.track_length = static_cast<float>(t.length);
+    o.evidence.reprojection_rms_px = t.epi_n > 0 ? static_cast<float>(std::sqrt(t.epi_sq_sum / t.epi_n)) : 0.f;
+    if (!st.ok.empty() && st.ok[i]) {
+      o.has_right = true;
+      o.uv1 = st.uv1[i];
+      o.evidence.stereo_residual_px = st.epipolar_px[i];
+      ++out.stats.stereo_matched;
+    }
+    o.weight = handMadeWeight(o.evidence, o.has_right, opt.weight);
+    o.patch = exportPatch(grey, t.uv, opt.evidence);
+  }
+
+  out.stats.evidence_ms = lap();
+
+  // 8. Keyframe.
+  const KeyframeDecision kf = keyframes_.decide(t_ns, ids, uv0);
+  out.features.is_keyframe = kf.is_keyframe;
+  out.stats.parallax_px = kf.parallax_px;
+  out.stats.tracked_fraction = kf.tracked_fraction;
+  out.stats.keyframe_reason = kf.reason;
+
+  if (static_cast<int>(n) < opt.quality.min_features_warning) {
+    out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + left_.calibration().name + ": only " +
+                           std::to_string(n) + " features (< " + std::to_string(opt.quality.min_features_warning) +
+                           "): weak texture or low contrast");
+  }
+  tracks_ = std::move(kept);
+  prev_pyr_ = std::move(pyr);
+  has_prev_ = true;
+  return finish();
+}
+
+}  // namespace hvio::frontend

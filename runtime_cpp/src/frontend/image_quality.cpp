@@ -1,0 +1,55 @@
+#include "hvio/frontend/image_quality.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/imgproc.hpp>
+
+namespace hvio::frontend {
+
+ImageQuality assessImage(const cv::Mat& grey, const QualityOptions& q, int saturation_level) {
+  ImageQuality out;
+  cv::Scalar mean, std;
+  cv::meanStdDev(grey, mean, std);
+  out.mean = mean[0];
+  out.std = std[0];
+  out.saturated_fraction =
+      static_cast<double>(cv::countNonZero(grey >= saturation_level)) / static_cast<double>(grey.total());
+  char buf[200];
+  if (out.std < q.min_image_std) {
+    std::snprintf(buf, sizeof buf, "uniform image (mean %.1f, std %.2f grey levels < %.2f)", out.mean, out.std,
+                  q.min_image_std);
+    out.degenerate = true;
+    out.reason = buf;
+  } else if (out.saturated_fraction > q.max_saturated_fraction) {
+    std::snprintf(buf, sizeof buf, "saturated image (%.1f %% of pixels >= %d, limit %.1f %%)",
+                  100.0 * out.saturated_fraction, saturation_level, 100.0 * q.max_saturated_fraction);
+    out.degenerate = true;
+    out.reason = buf;
+  }
+  return out;
+}
+
+double estimateNoiseSigma(const cv::Mat& grey) {
+  // Kernel N = [1 -2 1; -2 4 -2; 1 -2 1]; sigma = sqrt(pi/2) / (6 (W-2)(H-2)) * sum |I * N|.
+  // Every second row is enough for a global estimate and halves the cost.
+  const int W = grey.cols, H = grey.rows;
+  if (W < 3 || H < 3) return 0.5;
+  double sum = 0.0;
+  long count = 0;
+  for (int y = 1; y < H - 1; y += 2) {
+    const uchar* a = grey.ptr<uchar>(y - 1);
+    const uchar* b = grey.ptr<uchar>(y);
+    const uchar* c = grey.ptr<uchar>(y + 1);
+    for (int x = 1; x < W - 1; ++x) {
+      const int v = a[x - 1] - 2 * a[x] + a[x + 1] - 2 * (b[x - 1] - 2 * b[x] + b[x + 1]) + c[x - 1] - 2 * c[x] +
+                    c[x + 1];
+      sum += std::abs(v);
+    }
+    count += W - 2;
+  }
+  const double sigma = std::sqrt(M_PI / 2.0) * sum / (6.0 * static_cast<double>(count));
+  return std::max(sigma, 0.5);
+}
+
+}  // namespace hvio::frontend

@@ -1,0 +1,50 @@
+#include "hvio/frontend/klt_tracker.h"
+
+#include <cmath>
+#include <limits>
+
+#include <opencv2/video/tracking.hpp>
+
+namespace hvio::frontend {
+
+Pyramid buildPyramid(const cv::Mat& grey, const KltOptions& o) {
+  Pyramid pyr;
+  cv::buildOpticalFlowPyramid(grey, pyr, cv::Size(o.window_px, o.window_px), o.pyramid_levels, true);
+  return pyr;
+}
+
+KltResult trackForwardBackward(const Pyramid& a, const Pyramid& b, const std::vector<cv::Point2f>& from,
+                               const std::vector<cv::Point2f>* initial, const KltOptions& o,
+                               double max_fb_error_px) {
+  KltResult r;
+  const size_t n = from.size();
+  r.fb_error_px.assign(n, std::numeric_limits<float>::infinity());
+  r.ok.assign(n, 0);
+  if (n == 0) return r;
+  const cv::Size win(o.window_px, o.window_px);
+  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, o.max_iterations, o.epsilon);
+  std::vector<unsigned char> st_f, st_b;
+  std::vector<float> err;
+  int flags = 0;
+  if (initial != nullptr && initial->size() == n) {
+    r.pts = *initial;
+    flags = cv::OPTFLOW_USE_INITIAL_FLOW;
+  }
+  cv::calcOpticalFlowPyrLK(a, b, from, r.pts, st_f, err, win, o.pyramid_levels, crit, flags);
+  // Backward without a prior (the search starts where the forward pass ended): seeding it with
+  // the start point would pull the answer towards it and hide the asymmetry we measure.
+  std::vector<cv::Point2f> back;
+  cv::calcOpticalFlowPyrLK(b, a, r.pts, back, st_b, err, win, o.pyramid_levels, crit, 0);
+  const cv::Size size_b = b[0].size();
+  for (size_t i = 0; i < n; ++i) {
+    if (!st_f[i] || !st_b[i]) continue;
+    const cv::Point2f& p = r.pts[i];
+    if (!(p.x >= 0.f && p.y >= 0.f && p.x <= size_b.width - 1.f && p.y <= size_b.height - 1.f)) continue;
+    const float e = std::hypot(back[i].x - from[i].x, back[i].y - from[i].y);
+    r.fb_error_px[i] = e;
+    r.ok[i] = e <= max_fb_error_px ? 1 : 0;
+  }
+  return r;
+}
+
+}  // namespace hvio::frontend

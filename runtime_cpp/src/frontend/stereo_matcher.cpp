@@ -1,0 +1,66 @@
+#include "hvio/frontend/stereo_matcher.h"
+
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Dense>
+
+namespace hvio::frontend {
+
+void epipolarCheck(const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
+                   const cv::Point2f& uv0, const cv::Point2f& uv1, float* epipolar_px, float* depth_m) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  *epipolar_px = nan;
+  *depth_m = nan;
+  cv::Point2d n0, n1;
+  if (!left.undistortToNormalised(uv0, &n0) || !right.undistortToNormalised(uv1, &n1)) return;
+  const Eigen::Vector3d x0(n0.x, n0.y, 1.0), x1(n1.x, n1.y, 1.0);
+  const Eigen::Matrix3d R = T_c1_c0.rotation();
+  const Eigen::Vector3d t = T_c1_c0.translation();
+  // Epipolar line of x0 in the right normalised plane: l = [t]x R x0 (essential matrix).
+  const Eigen::Vector3d l = t.cross(R * x0);
+  const double ln = std::hypot(l.x(), l.y());
+  if (ln < 1e-12) return;
+  *epipolar_px = static_cast<float>(std::abs(x1.dot(l)) / ln * right.calibration().fx);
+  // Triangulate: z1 x1 = z0 R x0 + t, least squares in (z0, z1).
+  Eigen::Matrix<double, 3, 2> A;
+  A.col(0) = R * x0;
+  A.col(1) = -x1;
+  const Eigen::Vector2d z = A.colPivHouseholderQr().solve(-t);
+  if (z[0] > 0 && z[1] > 0) *depth_m = static_cast<float>(z[0]);
+}
+
+StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, const std::vector<cv::Point2f>& uv0,
+                          const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
+                          const StereoOptions& s, const KltOptions& klt) {
+  StereoMatches m;
+  const size_t n = uv0.size();
+  m.ok.assign(n, 0);
+  m.epipolar_px.assign(n, std::numeric_limits<float>::quiet_NaN());
+  m.depth_m.assign(n, std::numeric_limits<float>::quiet_NaN());
+  if (n == 0) {
+    return m;
+  }
+  // Prior: the left ray at init_depth_m, seen by the right camera.
+  std::vector<cv::Point2f> guess(n);
+  for (size_t i = 0; i < n; ++i) {
+    guess[i] = uv0[i];
+    cv::Point2d xy, uv;
+    if (left.undistortToNormalised(uv0[i], &xy) &&
+        right.project(T_c1_c0 * (Eigen::Vector3d(xy.x, xy.y, 1.0) * s.init_depth_m), &uv)) {
+      guess[i] = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
+    }
+  }
+  KltResult r = trackForwardBackward(left_pyr, right_pyr, uv0, &guess, klt, s.max_fb_error_px);
+  m.uv1 = r.pts;
+  for (size_t i = 0; i < n; ++i) {
+    if (!r.ok[i]) continue;
+    epipolarCheck(left, right, T_c1_c0, uv0[i], m.uv1[i], &m.epipolar_px[i], &m.depth_m[i]);
+    const float e = m.epipolar_px[i], z = m.depth_m[i];
+    m.ok[i] = std::isfinite(e) && e <= s.max_epipolar_px && std::isfinite(z) && z >= s.min_depth_m &&
+              z <= s.max_depth_m;
+  }
+  return m;
+}
+
+}  // namespace hvio::frontend
