@@ -79,7 +79,11 @@ std::vector<cv::Point2f> detectFeatures(const cv::Mat& grey, const std::vector<c
   const int budget = o.max_features - static_cast<int>(existing.size());
   if (budget <= 0) return added;
   const int n_cells = o.grid_cols * o.grid_rows;
-  const int quota = (o.max_features + n_cells - 1) / n_cells;
+  // Pass 1 fills every cell up to an equal share; pass 2 spends what is left of the budget on
+  // the strongest remaining corners anywhere (a rounded-up share would run out of budget
+  // before the last rows of cells).
+  const int quota = std::max(1, o.max_features / n_cells);
+  std::vector<Candidate> leftovers;
   const cv::Rect usable(o.border_px, o.border_px, grey.cols - 2 * o.border_px, grey.rows - 2 * o.border_px);
   if (usable.width <= 0 || usable.height <= 0) return added;
 
@@ -106,15 +110,27 @@ std::vector<cv::Point2f> detectFeatures(const cv::Mat& grey, const std::vector<c
       if (cands.empty() && o.type == "fast" && o.fast_threshold_min < o.fast_threshold) {
         cands = detectInCell(grey, cell, need, o, o.fast_threshold_min);
       }
-      int taken = 0;
+      int taken = 0, spare = 0;
       for (const auto& c : cands) {
-        if (taken >= need || static_cast<int>(added.size()) >= budget) break;
+        if (taken >= need || static_cast<int>(added.size()) >= budget) {
+          if (spare++ >= 2 * quota) break;  // enough reserve from one cell
+          leftovers.push_back(c);
+          continue;
+        }
         if (!spacing.free(c.p)) continue;
         spacing.add(c.p);
         added.push_back(c.p);
         ++taken;
       }
     }
+  }
+  std::stable_sort(leftovers.begin(), leftovers.end(),
+                   [](const Candidate& a, const Candidate& b) { return a.response > b.response; });
+  for (const auto& c : leftovers) {
+    if (static_cast<int>(added.size()) >= budget) break;
+    if (!spacing.free(c.p)) continue;
+    spacing.add(c.p);
+    added.push_back(c.p);
   }
   return added;
 }

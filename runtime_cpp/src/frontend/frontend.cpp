@@ -1,6 +1,8 @@
 #include "hvio/frontend/frontend.h"
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 #include <cmath>
 #include <ctime>
 
@@ -16,6 +18,15 @@
 
 namespace hvio::frontend {
 namespace {
+
+// Global gain and offset to mean 128, std 48: one affine map per image, so KLT's brightness
+// constancy holds across exposure changes without CLAHE's tile-wise (content-dependent) mapping.
+cv::Mat normaliseBrightness(const cv::Mat& grey, double mean, double std) {
+  cv::Mat out;
+  const double gain = 48.0 / std::max(std, 1.0);
+  grey.convertTo(out, CV_8U, gain, 128.0 - gain * mean);
+  return out;
+}
 
 // CPU time of this thread: on a loaded machine it measures the work, not the wait.
 double threadCpuMs() {
@@ -99,9 +110,9 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   has_time_ = true;
   last_t_ns_ = t_ns;
   const auto& opt = options_;
-  auto lap = [last = t_start]() mutable {
-    const auto now = std::chrono::steady_clock::now();
-    const double ms = std::chrono::duration<double, std::milli>(now - last).count();
+  auto lap = [last = cpu_start]() mutable {
+    const double now = threadCpuMs();
+    const double ms = now - last;
     last = now;
     return ms;
   };
@@ -122,8 +133,9 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     return finish();
   }
   bool use_right = right_in != nullptr && opt.stereo.enabled;
+  ImageQuality qr;
   if (use_right) {
-    const ImageQuality qr = assessImage(grey_r, opt.quality, opt.evidence.saturation_level);
+    qr = assessImage(grey_r, opt.quality, opt.evidence.saturation_level);
     if (qr.degenerate) {
       out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + right_->calibration().name +
                              ": degenerate frame, " + qr.reason + "; no stereo matches this frame");
@@ -131,10 +143,11 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     }
   }
 
-  // 2. Contrast normalisation, pyramid.
+  // 2. Contrast normalisation for detection (CLAHE), brightness normalisation for tracking.
   cv::Mat proc;
   if (clahe_) clahe_->apply(grey, proc); else proc = grey;
-  Pyramid pyr = buildPyramid(proc, opt.klt);
+  const cv::Mat track_img = opt.klt.normalise_brightness ? normaliseBrightness(grey, q.mean, q.std) : grey;
+  Pyramid pyr = buildPyramid(track_img, opt.klt);
   out.stats.preprocess_ms = lap();
 
   // 3. Frame-to-frame KLT with the forward-backward check.
@@ -205,7 +218,7 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   for (size_t i = 0; i < kept.size(); ++i) existing[i] = kept[i].uv;
   const std::vector<cv::Point2f> fresh = detectFeatures(proc, existing, opt.detector);
   for (const auto& p : fresh) {
-    kept.push_back(Track{next_id_++, p, 1, 0.0, 0});
+    kept.push_back(Track{next_id_++, p, 1, 0.0, 0, std::numeric_limits<float>::quiet_NaN()});
     fb_kept.push_back(0.f);
   }
   out.stats.detected = static_cast<int>(fresh.size());
@@ -217,10 +230,21 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   for (size_t i = 0; i < n; ++i) uv0[i] = kept[i].uv;
   StereoMatches st;
   if (use_right && n > 0) {
-    cv::Mat proc_r;
-    if (clahe_) clahe_->apply(grey_r, proc_r); else proc_r = grey_r;
-    const Pyramid pyr_r = buildPyramid(proc_r, opt.klt);
-    st = matchStereo(pyr, pyr_r, uv0, left_, *right_, T_c1_c0_, opt.stereo, opt.klt);
+    const cv::Mat track_r = opt.klt.normalise_brightness ? normaliseBrightness(grey_r, qr.mean, qr.std) : grey_r;
+    const Pyramid pyr_r = buildPyramid(track_r, opt.klt);
+    // Stereo prior: a track's last depth; for new features the median depth of the others.
+    std::vector<float> prior(n), known;
+    for (size_t i = 0; i < n; ++i) {
+      prior[i] = kept[i].depth_m;
+      if (std::isfinite(prior[i])) known.push_back(prior[i]);
+    }
+    if (!known.empty()) {
+      std::nth_element(known.begin(), known.begin() + known.size() / 2, known.end());
+      for (auto& z : prior) {
+        if (!std::isfinite(z)) z = known[known.size() / 2];
+      }
+    }
+    st = matchStereo(pyr, pyr_r, uv0, left_, *right_, T_c1_c0_, opt.stereo, opt.klt, &prior);
   }
 
   out.stats.stereo_ms = lap();
@@ -244,6 +268,9 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
       o.uv1 = st.uv1[i];
       o.evidence.stereo_residual_px = st.epipolar_px[i];
       ++out.stats.stereo_matched;
+      kept[i].depth_m = st.depth_m[i];
+    } else {
+      kept[i].depth_m = std::numeric_limits<float>::quiet_NaN();
     }
     o.weight = handMadeWeight(o.evidence, o.has_right, opt.weight);
     o.patch = exportPatch(grey, t.uv, opt.evidence);

@@ -32,6 +32,7 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
     o.klt.max_iterations = s.get<int>("max_iterations");
     o.klt.epsilon = s.get<double>("epsilon");
     o.klt.max_fb_error_px = s.get<double>("max_fb_error_px");
+    o.klt.normalise_brightness = s.get<bool>("normalise_brightness");
     s.finish();
   }
   {
@@ -172,7 +173,7 @@ std::string FrontendOptions::toJson() const {
                    {"clahe_clip_limit", d.clahe_clip_limit}, {"clahe_tiles", d.clahe_tiles}};
   j["klt"] = {{"window_px", klt.window_px}, {"pyramid_levels", klt.pyramid_levels},
               {"max_iterations", klt.max_iterations}, {"epsilon", klt.epsilon},
-              {"max_fb_error_px", klt.max_fb_error_px}};
+              {"max_fb_error_px", klt.max_fb_error_px}, {"normalise_brightness", klt.normalise_brightness}};
   j["stereo"] = {{"enabled", stereo.enabled}, {"max_epipolar_px", stereo.max_epipolar_px},
                  {"max_fb_error_px", stereo.max_fb_error_px}, {"min_depth_m", stereo.min_depth_m},
                  {"max_depth_m", stereo.max_depth_m}, {"init_depth_m", stereo.init_depth_m}};

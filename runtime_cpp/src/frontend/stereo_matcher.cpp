@@ -32,7 +32,7 @@ void epipolarCheck(const CameraModel& left, const CameraModel& right, const Eige
 
 StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, const std::vector<cv::Point2f>& uv0,
                           const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
-                          const StereoOptions& s, const KltOptions& klt) {
+                          const StereoOptions& s, const KltOptions& klt, const std::vector<float>* prior_depth_m) {
   StereoMatches m;
   const size_t n = uv0.size();
   m.ok.assign(n, 0);
@@ -41,20 +41,23 @@ StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, con
   if (n == 0) {
     return m;
   }
-  // Prior: the left ray at init_depth_m, seen by the right camera.
+  // Prior: the left ray at the prior depth (or init_depth_m), seen by the right camera.
   std::vector<cv::Point2f> guess(n);
   for (size_t i = 0; i < n; ++i) {
     guess[i] = uv0[i];
     cv::Point2d xy, uv;
+    double z = s.init_depth_m;
+    if (prior_depth_m && i < prior_depth_m->size() && std::isfinite((*prior_depth_m)[i])) z = (*prior_depth_m)[i];
     if (left.undistortToNormalised(uv0[i], &xy) &&
-        right.project(T_c1_c0 * (Eigen::Vector3d(xy.x, xy.y, 1.0) * s.init_depth_m), &uv)) {
+        right.project(T_c1_c0 * (Eigen::Vector3d(xy.x, xy.y, 1.0) * z), &uv)) {
       guess[i] = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
     }
   }
   KltResult r = trackForwardBackward(left_pyr, right_pyr, uv0, &guess, klt, s.max_fb_error_px);
   m.uv1 = r.pts;
   for (size_t i = 0; i < n; ++i) {
-    if (!r.ok[i]) continue;
+    // Within 2 px of the edge the KLT window is mostly border padding: not a measurement.
+    if (!r.ok[i] || !right.inImage(m.uv1[i], 2.f)) continue;
     epipolarCheck(left, right, T_c1_c0, uv0[i], m.uv1[i], &m.epipolar_px[i], &m.depth_m[i]);
     const float e = m.epipolar_px[i], z = m.depth_m[i];
     m.ok[i] = std::isfinite(e) && e <= s.max_epipolar_px && std::isfinite(z) && z >= s.min_depth_m &&

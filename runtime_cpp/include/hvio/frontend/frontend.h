@@ -35,7 +35,7 @@ struct FrontendStats {
   std::string keyframe_reason;
   double elapsed_ms = 0.0;     ///< wall time of this call
   double cpu_ms = 0.0;         ///< CPU time of the calling thread (all of it when cv::setNumThreads(1))
-  // Wall time per stage, ms: quality + CLAHE + pyramid, KLT, RANSAC, detection, stereo
+  // Thread CPU time per stage, ms: quality + CLAHE + pyramid, KLT, RANSAC, detection, stereo
   // (right CLAHE + pyramid + matching), evidence + weight + patches.
   double preprocess_ms = 0.0, klt_ms = 0.0, ransac_ms = 0.0, detect_ms = 0.0, stereo_ms = 0.0, evidence_ms = 0.0;
 };
@@ -75,6 +75,7 @@ class Frontend {
     int length;
     double epi_sq_sum;  ///< sum of squared RANSAC residuals, px^2
     int epi_n;
+    float depth_m;      ///< last stereo depth, NaN if none: the next frame's stereo prior
   };
   FrontendResult process(TimeNs t_ns, const cv::Mat& left, const cv::Mat* right, const Eigen::Matrix3d* R);
   cv::Mat toGrey(const cv::Mat& image, const CameraModel& cam, const char* which) const;

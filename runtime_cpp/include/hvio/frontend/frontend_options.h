@@ -17,17 +17,21 @@ struct DetectorOptions {
   double shi_tomasi_quality = 0.01; ///< relative to the cell's best corner
   double min_distance_px = 12.0;    ///< between features
   int border_px = 10;               ///< no features this close to the image edge
-  bool clahe = true;                ///< contrast normalisation before detection and tracking
+  bool clahe = true;                ///< contrast normalisation (CLAHE) before detection only
   double clahe_clip_limit = 2.0;
   int clahe_tiles = 8;              ///< tiles per image side
 };
 
 struct KltOptions {
-  int window_px = 21;               ///< odd
+  int window_px = 15;               ///< odd
   int pyramid_levels = 3;           ///< levels above the base image
   int max_iterations = 30;
   double epsilon = 0.01;            ///< px
   double max_fb_error_px = 0.5;     ///< forward-backward threshold: larger e_fb -> dropped
+  /// Track on images normalised by a global gain and offset (mean 128, std 48): it evens out
+  /// exposure between frames and between the two cameras. CLAHE is not used for tracking: its
+  /// tile-wise mapping changes as content moves across tiles, which biases KLT.
+  bool normalise_brightness = true;
 };
 
 struct StereoOptions {

@@ -27,8 +27,11 @@ struct StereoMatches {
 void epipolarCheck(const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
                    const cv::Point2f& uv0, const cv::Point2f& uv1, float* epipolar_px, float* depth_m);
 
+/// `prior_depth_m` (optional, one per point; NaN = unknown -> init_depth_m): where the search
+/// in the right image starts (a track's last stereo depth saves KLT iterations).
 StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, const std::vector<cv::Point2f>& uv0,
                           const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
-                          const StereoOptions& s, const KltOptions& klt);
+                          const StereoOptions& s, const KltOptions& klt,
+                          const std::vector<float>* prior_depth_m = nullptr);
 
 }  // namespace hvio::frontend
