@@ -42,6 +42,11 @@ EVIDENCE_NAMES = ("rms_contrast", "gradient_snr", "fb_error_px", "track_length",
                   "reprojection_rms_px", "patch_mean", "patch_saturation")
 
 
+# OpenCV's default undistortion stops after 5 iterations: far from exact in the corners of a
+# strongly distorted image. Truth needs the exact inverse.
+_EXACT = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-14)
+
+
 # ---------------------------------------------------------------- truth (independent of hvio)
 @dataclass
 class Cam:
@@ -84,9 +89,10 @@ class Cam:
         """[N, 2] pixels -> [N, 2] undistorted normalised coordinates."""
         pts = uv.reshape(-1, 1, 2).astype(np.float64)
         if self.model == "equidistant":
-            xy = cv2.fisheye.undistortPoints(pts, self.K, self.D)
+            xy = cv2.fisheye.undistortPoints(pts, self.K, self.D, criteria=_EXACT)
         else:
-            xy = cv2.undistortPoints(pts, self.K, self.D if self.model == "radtan" else None)
+            xy = cv2.undistortPoints(pts, self.K, self.D if self.model == "radtan" else np.zeros(4),
+                                     R=np.eye(3), P=np.eye(3), criteria=_EXACT)
         return xy.reshape(-1, 2)
 
 

@@ -31,6 +31,11 @@ DISTORTION = {
 }
 
 
+# OpenCV's default undistortion stops after 5 iterations: far from exact in the corners of a
+# strongly distorted image. Truth needs the exact inverse.
+_EXACT = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-14)
+
+
 @dataclass(frozen=True)
 class PlaneSequenceSpec:
     n_frames: int = 40
@@ -82,9 +87,10 @@ def _rays(cam: dict) -> np.ndarray:
     K = np.array([[cam["fx"], 0, cam["cx"]], [0, cam["fy"], cam["cy"]], [0, 0, 1.0]])
     D = np.array(cam["distortion"], np.float64)
     if cam["model"] == "equidistant":
-        xy = cv2.fisheye.undistortPoints(pts, K, D)
+        xy = cv2.fisheye.undistortPoints(pts, K, D, criteria=_EXACT)
     else:
-        xy = cv2.undistortPoints(pts, K, D if cam["model"] == "radtan" else None)
+        xy = cv2.undistortPoints(pts, K, D if cam["model"] == "radtan" else np.zeros(4), R=np.eye(3), P=np.eye(3),
+                                 criteria=_EXACT)
     xy = xy.reshape(h, w, 2)
     return np.concatenate([xy, np.ones((h, w, 1))], axis=2)
 
