@@ -245,7 +245,7 @@ class Report:
         return s
 
 
-def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = True) -> dict:
+def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = True, dump: str | None = None) -> dict:
     truth = Truth(seq)
     mav0 = seq / "mav0"
     left = rt.read_euroc_camera(str(mav0 / "cam0" / "sensor.yaml"), "cam0")
@@ -325,6 +325,11 @@ def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = Tr
                 rep.stereo_err += e[np.isfinite(e)].tolist()
         prev = {int(tid): uv[j] for j, tid in enumerate(ids)}
         prev_t = t
+    if dump:  # per-observation evidence, weight and true error (e.g. to fit the weight)
+        tmp = dump + ".tmp.npz"
+        np.savez(tmp, evidence=np.array(rep.step_evidence, np.float32).reshape(-1, 8),
+                 weight=np.array(rep.step_weight, np.float32), error_px=np.array(rep.step_err, np.float32))
+        os.replace(tmp, dump)
     s = rep.summary()
     s["sequence"] = str(seq)
     s["resolution"] = f"{left.width}x{left.height}"
@@ -369,6 +374,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--particles", type=int, default=0, help="synthetic: marine-snow blobs per frame")
     ap.add_argument("--distortion", default="radtan", choices=["none", "radtan", "equidistant"])
     ap.add_argument("--json", help="also write the figures to this JSON file")
+    ap.add_argument("--dump", help="write per-observation evidence, weight and true error to this .npz")
     a = ap.parse_args(argv)
     if a.synthetic:
         from bench.plane_sequence import PlaneSequenceSpec, write_plane_sequence
@@ -379,7 +385,7 @@ def main(argv: list[str] | None = None) -> int:
         seq = Path(a.sequence)
     else:
         ap.error("give a SEQUENCE folder or --synthetic DIR")
-    s = evaluate(Path(seq), a.config, a.max_frames, stereo=not a.mono)
+    s = evaluate(Path(seq), a.config, a.max_frames, stereo=not a.mono, dump=a.dump)
     print_summary(s)
     if a.json:
         tmp = a.json + ".tmp"

@@ -2,7 +2,7 @@
 frontend:
   detector:
     type: fast                # fast | shi_tomasi, run per grid cell
-    max_features: 200
+    max_features: 150
     grid_cols: 8
     grid_rows: 6
     fast_threshold: 20        # grey levels
@@ -16,8 +16,8 @@ frontend:
   klt:
     window_px: 15
     pyramid_levels: 3
-    max_iterations: 30
-    epsilon: 0.01
+    max_iterations: 20
+    epsilon: 0.02
     max_fb_error_px: 0.5      # forward-backward ("perceptual asymmetry") threshold
     normalise_brightness: true  # track on gain/offset-normalised images (evens exposure)
   stereo:
@@ -27,6 +27,7 @@ frontend:
     min_depth_m: 0.1
     max_depth_m: 60.0
     init_depth_m: 3.0
+    pyramid_levels: 2         # left -> right KLT levels (a track's last depth is the prior)
   ransac:
     enabled: true
     threshold_px: 1.0
@@ -37,12 +38,13 @@ frontend:
     patch_radius_px: 5
     saturation_level: 250
     export_patch_px: 16
-  weight:                     # hand-made reliability weight, method.md (M3)
-    snr_half: 4.0
-    sigma_fb_px: 0.25
-    sigma_stereo_px: 1.0
+  weight:                     # hand-made reliability weight, method.md (M3); values picked on
+                              # bench/plane_sequence.py scenes (bench_frontend.py --dump), not on the simulator
+    snr_half: 2.5
+    sigma_fb_px: 0.1
+    sigma_stereo_px: 0.5
     sigma_epipolar_px: 1.0
-    young_weight: 0.5
+    young_weight: 0.8
     length_scale_frames: 3.0
     w_min: 0.05
   keyframe:

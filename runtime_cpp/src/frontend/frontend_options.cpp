@@ -43,6 +43,7 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
     o.stereo.min_depth_m = s.get<double>("min_depth_m");
     o.stereo.max_depth_m = s.get<double>("max_depth_m");
     o.stereo.init_depth_m = s.get<double>("init_depth_m");
+    o.stereo.pyramid_levels = s.get<int>("pyramid_levels");
     s.finish();
   }
   {
@@ -135,6 +136,8 @@ void FrontendOptions::validate(const std::string& file) const {
   require(stereo.min_depth_m > 0, file, "stereo.min_depth_m", "> 0", stereo.min_depth_m);
   require(stereo.max_depth_m > stereo.min_depth_m, file, "stereo.max_depth_m", "> min_depth_m", stereo.max_depth_m);
   require(stereo.init_depth_m > 0, file, "stereo.init_depth_m", "> 0", stereo.init_depth_m);
+  require(stereo.pyramid_levels >= 0 && stereo.pyramid_levels <= klt.pyramid_levels, file, "stereo.pyramid_levels",
+          "in [0, klt.pyramid_levels]", stereo.pyramid_levels);
   require(ransac.threshold_px > 0, file, "ransac.threshold_px", "> 0", ransac.threshold_px);
   require(ransac.confidence > 0 && ransac.confidence < 1, file, "ransac.confidence", "in (0, 1)", ransac.confidence);
   require(ransac.max_iterations >= 1, file, "ransac.max_iterations", ">= 1", ransac.max_iterations);
@@ -176,7 +179,8 @@ std::string FrontendOptions::toJson() const {
               {"max_fb_error_px", klt.max_fb_error_px}, {"normalise_brightness", klt.normalise_brightness}};
   j["stereo"] = {{"enabled", stereo.enabled}, {"max_epipolar_px", stereo.max_epipolar_px},
                  {"max_fb_error_px", stereo.max_fb_error_px}, {"min_depth_m", stereo.min_depth_m},
-                 {"max_depth_m", stereo.max_depth_m}, {"init_depth_m", stereo.init_depth_m}};
+                 {"max_depth_m", stereo.max_depth_m}, {"init_depth_m", stereo.init_depth_m},
+                 {"pyramid_levels", stereo.pyramid_levels}};
   j["ransac"] = {{"enabled", ransac.enabled}, {"threshold_px", ransac.threshold_px},
                  {"confidence", ransac.confidence}, {"max_iterations", ransac.max_iterations},
                  {"min_points", ransac.min_points}};

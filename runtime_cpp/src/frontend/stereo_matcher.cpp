@@ -1,5 +1,6 @@
 #include "hvio/frontend/stereo_matcher.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -53,7 +54,9 @@ StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, con
       guess[i] = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
     }
   }
-  KltResult r = trackForwardBackward(left_pyr, right_pyr, uv0, &guess, klt, s.max_fb_error_px);
+  KltOptions stereo_klt = klt;
+  stereo_klt.pyramid_levels = std::min(klt.pyramid_levels, s.pyramid_levels);
+  KltResult r = trackForwardBackward(left_pyr, right_pyr, uv0, &guess, stereo_klt, s.max_fb_error_px);
   m.uv1 = r.pts;
   for (size_t i = 0; i < n; ++i) {
     // Within 2 px of the edge the KLT window is mostly border padding: not a measurement.

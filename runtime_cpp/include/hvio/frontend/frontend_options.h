@@ -10,7 +10,7 @@ namespace hvio::frontend {
 
 struct DetectorOptions {
   std::string type = "fast";        ///< "fast" | "shi_tomasi" (run per grid cell)
-  int max_features = 200;           ///< per frame, tracked + new
+  int max_features = 150;           ///< per frame, tracked + new
   int grid_cols = 8, grid_rows = 6; ///< bucketing grid: features spread over weak texture
   int fast_threshold = 20;          ///< grey levels
   int fast_threshold_min = 6;       ///< retried in cells where the first pass found nothing
@@ -25,8 +25,8 @@ struct DetectorOptions {
 struct KltOptions {
   int window_px = 15;               ///< odd
   int pyramid_levels = 3;           ///< levels above the base image
-  int max_iterations = 30;
-  double epsilon = 0.01;            ///< px
+  int max_iterations = 20;
+  double epsilon = 0.02;            ///< px
   double max_fb_error_px = 0.5;     ///< forward-backward threshold: larger e_fb -> dropped
   /// Track on images normalised by a global gain and offset (mean 128, std 48): it evens out
   /// exposure between frames and between the two cameras. CLAHE is not used for tracking: its
@@ -41,6 +41,7 @@ struct StereoOptions {
   double min_depth_m = 0.1;         ///< disparity-range check, via the triangulated depth
   double max_depth_m = 60.0;
   double init_depth_m = 3.0;        ///< depth at which the right-image initial guess is placed
+  int pyramid_levels = 2;           ///< KLT levels for left -> right (the depth prior is close)
 };
 
 struct RansacOptions {
@@ -59,11 +60,11 @@ struct EvidenceOptions {
 
 /// Parameters of the hand-made reliability weight, method.md (M3); formula in reliability_weight.h.
 struct WeightOptions {
-  double snr_half = 4.0;            ///< gradient SNR where the contrast term is 0.5
-  double sigma_fb_px = 0.25;        ///< scale of the forward-backward term
-  double sigma_stereo_px = 1.0;     ///< scale of the stereo-residual term
+  double snr_half = 2.5;            ///< gradient SNR where the contrast term is 0.5
+  double sigma_fb_px = 0.1;         ///< scale of the forward-backward term
+  double sigma_stereo_px = 0.5;     ///< scale of the stereo-residual term
   double sigma_epipolar_px = 1.0;   ///< scale of the epipolar-history term
-  double young_weight = 0.5;        ///< length term of a newborn track
+  double young_weight = 0.8;        ///< length term of a newborn track
   double length_scale_frames = 3.0; ///< frames for the length term to approach 1
   double w_min = 0.05;              ///< floor, so no factor gets an infinite sigma
 };
