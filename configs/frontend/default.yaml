@@ -27,7 +27,7 @@ frontend:
     min_depth_m: 0.1
     max_depth_m: 60.0
     init_depth_m: 3.0
-    pyramid_levels: 2         # left -> right KLT levels (a track's last depth is the prior)
+    pyramid_levels: 3         # left -> right KLT levels (2 is faster where disparities are small)
   ransac:
     enabled: true
     threshold_px: 1.0

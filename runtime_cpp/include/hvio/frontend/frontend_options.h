@@ -41,7 +41,7 @@ struct StereoOptions {
   double min_depth_m = 0.1;         ///< disparity-range check, via the triangulated depth
   double max_depth_m = 60.0;
   double init_depth_m = 3.0;        ///< depth at which the right-image initial guess is placed
-  int pyramid_levels = 2;           ///< KLT levels for left -> right (the depth prior is close)
+  int pyramid_levels = 3;           ///< KLT levels for left -> right (2 is faster for small disparities)
 };
 
 struct RansacOptions {
