@@ -262,6 +262,8 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     patchEvidence(grey, t.uv, out.stats.noise_sigma, opt.evidence, &o.evidence);
     o.evidence.fb_error_px = fb_kept[i];
     o.evidence.track_length = static_cast<float>(t.length);
+    // The front-end has no landmarks: its "reprojection history" is the RMS of the track's
+    // epipolar residuals against each frame's RANSAC model; the back-end may overwrite it.
     o.evidence.reprojection_rms_px = t.epi_n > 0 ? static_cast<float>(std::sqrt(t.epi_sq_sum / t.epi_n)) : 0.f;
     if (!st.ok.empty() && st.ok[i]) {
       o.has_right = true;
