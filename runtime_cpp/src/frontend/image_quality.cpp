@@ -1,5 +1,6 @@
 #include "hvio/frontend/image_quality.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -9,12 +10,22 @@ namespace hvio::frontend {
 
 ImageQuality assessImage(const cv::Mat& grey, const QualityOptions& q, int saturation_level) {
   ImageQuality out;
-  cv::Scalar mean, std;
-  cv::meanStdDev(grey, mean, std);
-  out.mean = mean[0];
-  out.std = std[0];
-  out.saturated_fraction =
-      static_cast<double>(cv::countNonZero(grey >= saturation_level)) / static_cast<double>(grey.total());
+  // One pass: a 256-bin histogram gives mean, spread and saturation.
+  int hist[256] = {0};
+  for (int y = 0; y < grey.rows; ++y) {
+    const uchar* row = grey.ptr<uchar>(y);
+    for (int x = 0; x < grey.cols; ++x) ++hist[row[x]];
+  }
+  double n = 0, sum = 0, sum2 = 0, saturated = 0;
+  for (int v = 0; v < 256; ++v) {
+    n += hist[v];
+    sum += static_cast<double>(v) * hist[v];
+    sum2 += static_cast<double>(v) * v * hist[v];
+    if (v >= saturation_level) saturated += hist[v];
+  }
+  out.mean = n > 0 ? sum / n : 0.0;
+  out.std = n > 0 ? std::sqrt(std::max(0.0, sum2 / n - out.mean * out.mean)) : 0.0;
+  out.saturated_fraction = n > 0 ? saturated / n : 0.0;
   char buf[200];
   if (out.std < q.min_image_std) {
     std::snprintf(buf, sizeof buf, "uniform image (mean %.1f, std %.2f grey levels < %.2f)", out.mean, out.std,
