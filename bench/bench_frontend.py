@@ -12,6 +12,7 @@ disagrees by more than 5 %.
 
   .venv/bin/python bench/bench_frontend.py SEQUENCE_DIR [--config configs/frontend/default.yaml]
   .venv/bin/python bench/bench_frontend.py --synthetic /tmp/plane --turbidity 0.3 --particles 8
+  .venv/bin/python bench/bench_frontend.py ../shared/data/euroc_v101_micro --epipolar   (real stereo)
 """
 
 from __future__ import annotations
@@ -338,6 +339,40 @@ def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = Tr
     return s
 
 
+def stereo_epipolar(seq: Path, config: str = "") -> dict:
+    """Real stereo without ground truth (e.g. EuRoC): distance of every stereo match from the
+    epipolar line of the calibration, computed here with OpenCV and numpy, right-camera px."""
+    mav0 = seq / "mav0"
+    c0, c1 = Cam.from_sensor_yaml(mav0 / "cam0" / "sensor.yaml"), Cam.from_sensor_yaml(mav0 / "cam1" / "sensor.yaml")
+    T_c1_c0 = np.linalg.inv(c1.T_b_c) @ c0.T_b_c
+    R, t = T_c1_c0[:3, :3], T_c1_c0[:3, 3]
+    E = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]]) @ R
+    fe = rt.Frontend(rt.read_euroc_camera(str(mav0 / "cam0" / "sensor.yaml")),
+                     rt.read_euroc_camera(str(mav0 / "cam1" / "sensor.yaml")), config)
+    t0, p0, _ = rt.read_asl_images(str(mav0 / "cam0"))
+    t1, p1, _ = rt.read_asl_images(str(mav0 / "cam1"))
+    right = {int(a): b for a, b in zip(t1, p1)}
+    errors, matches, features = [], [], []
+    for t_ns, path in zip(t0, p0):
+        if int(t_ns) not in right:
+            continue
+        r = fe.process_stereo(int(t_ns), cv2.imread(path, cv2.IMREAD_GRAYSCALE),
+                              cv2.imread(right[int(t_ns)], cv2.IMREAD_GRAYSCALE))
+        m = r["has_right"]
+        features.append(len(m))
+        matches.append(int(m.sum()))
+        if not m.any():
+            continue
+        h0 = np.c_[c0.normalised(r["uv0"][m]), np.ones(int(m.sum()))]
+        h1 = np.c_[c1.normalised(r["uv1"][m]), np.ones(int(m.sum()))]
+        lines = h0 @ E.T
+        errors += (np.abs(np.sum(h1 * lines, axis=1)) / np.linalg.norm(lines[:, :2], axis=1) * c1.K[0, 0]).tolist()
+    e = np.array(errors)
+    return dict(sequence=str(seq), frames=len(features), features_per_frame_mean=float(np.mean(features)),
+                stereo_matches_per_frame_mean=float(np.mean(matches)), epipolar_median_px=float(np.median(e)),
+                epipolar_p95_px=float(np.percentile(e, 95)), epipolar_max_px=float(e.max()))
+
+
 def print_summary(s: dict) -> None:
     print(f"sequence {s['sequence']}  ({s['resolution']}, {'stereo' if s['stereo'] else 'mono'}, "
           f"{s['frames']} frames, {s['keyframes']} keyframes, {s['warnings']} warnings)")
@@ -374,6 +409,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--particles", type=int, default=0, help="synthetic: marine-snow blobs per frame")
     ap.add_argument("--distortion", default="radtan", choices=["none", "radtan", "equidistant"])
     ap.add_argument("--json", help="also write the figures to this JSON file")
+    ap.add_argument("--epipolar", action="store_true",
+                    help="real stereo without ground truth: only the epipolar error of the matches")
     ap.add_argument("--dump", help="write per-observation evidence, weight and true error to this .npz")
     a = ap.parse_args(argv)
     if a.synthetic:
@@ -385,6 +422,12 @@ def main(argv: list[str] | None = None) -> int:
         seq = Path(a.sequence)
     else:
         ap.error("give a SEQUENCE folder or --synthetic DIR")
+    if a.epipolar:
+        e = stereo_epipolar(Path(seq), a.config)
+        print(f"sequence {e['sequence']}: {e['frames']} stereo pairs, features/frame {e['features_per_frame_mean']:.1f}, "
+              f"stereo matches/frame {e['stereo_matches_per_frame_mean']:.1f}; epipolar error median "
+              f"{e['epipolar_median_px']:.3f} px, p95 {e['epipolar_p95_px']:.3f} px, max {e['epipolar_max_px']:.3f} px")
+        return 0
     s = evaluate(Path(seq), a.config, a.max_frames, stereo=not a.mono, dump=a.dump)
     print_summary(s)
     if a.json:
