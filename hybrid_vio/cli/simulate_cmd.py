@@ -1,0 +1,45 @@
+"""``hvio simulate``: a ground-truth underwater sequence (ASL layout) from a bench scene.
+
+    hvio simulate --scene tank_survey --seed 0 --short --out runs/sim/tank
+
+Scenes are configs/bench/<scene>.yaml (or a path to a scene YAML). See docs/simulator.md.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+ORDER = 20
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="simulate a ground-truth underwater sequence (stereo/mono + IMU + "
+                                        "pressure + animals) into an ASL folder")
+    p.add_argument("--scene", required=True, help="bench scene name (configs/bench/<name>.yaml) or a scene .yaml")
+    p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same bytes)")
+    p.add_argument("--duration", type=float, default=None, help="seconds to simulate (default: the scene's)")
+    p.add_argument("--short", action="store_true", help="the scene's short variant (seconds to generate)")
+    p.add_argument("--out", required=True, help="output folder (written atomically)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
+    p.add_argument("--no-depth", action="store_true", help="do not write the per-frame depth maps")
+    p.add_argument("--noise-free-imu", action="store_true", help="IMU without noise and bias (checks)")
+    p.add_argument("--scale", type=float, default=1.0, help="image resolution scale (0.1..1; intrinsics follow)")
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    from hybrid_vio.sim.config import load_scene
+    from hybrid_vio.sim.simulate import simulate
+
+    scene = load_scene(args.scene)
+
+    def progress(i: int, n: int) -> None:
+        if sys.stderr.isatty() and (i % 20 == 0 or i == n):
+            print(f"\r[simulate] frame {i}/{n}", end="" if i < n else "\n", file=sys.stderr)
+
+    summary = simulate(scene, args.seed, args.out, duration_s=args.duration, short=args.short,
+                       write_depth=not args.no_depth, imu_noise=not args.noise_free_imu,
+                       overwrite=args.overwrite, render_scale=args.scale, progress=progress)
+    print(json.dumps({"written": args.out, **summary}, indent=1))
+    return 0

@@ -1,0 +1,203 @@
+"""Writer glue: a scene config + seed -> an ASL sequence with ground truth.
+
+Layout written (through hybrid_vio.io.asl.AslWriter, atomically):
+  mav0/imu0, mav0/camK (data/, depth/, sensor.yaml, annotations.json), mav0/pressure0,
+  mav0/state_groundtruth_estimate0 (body = IMU poses, velocity, true biases), animals.json,
+  sim.json (scene, seed, duration and what was generated).
+Deterministic per seed: every random draw comes from generators seeded by (seed, purpose).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hybrid_vio.data.messages import ImuSample, MonoFrame, PressureSample, StereoFrame
+from hybrid_vio.errors import InputError
+from hybrid_vio.io.asl import AslWriter
+from hybrid_vio.sim.animals import Animal, place_animals, write_animals_json
+from hybrid_vio.sim.annotations import CocoWriter
+from hybrid_vio.sim.config import SceneConfig
+from hybrid_vio.sim.imu import ImuSeries, sample_offsets_ns, synthesize_imu
+from hybrid_vio.sim.kinematics import build_rig, rig_kinematics, sensor_poses
+from hybrid_vio.sim.pressure import synthesize_pressure
+from hybrid_vio.sim.renderer import Renderer
+from hybrid_vio.sim.seabed import Seabed, make_seabed
+from hybrid_vio.sim.sensor import expose, motion_blur, vignette
+from hybrid_vio.sim.snow import MarineSnow
+from hybrid_vio.sim.trajectory import SmoothTrajectory, make_survey
+from hybrid_vio.trajectory import Trajectory
+
+torch.set_num_threads(1)  # elementwise ops on a shared 2-core machine: 1 thread is 5x faster; determinism
+
+
+@dataclass
+class World:
+    """Everything static of a simulated dive, built once from (scene, seed)."""
+
+    scene: SceneConfig
+    seed: int
+    rig: object
+    kin: object
+    seabed: Seabed
+    animals: list[Animal]
+    traj: SmoothTrajectory
+    renderer: Renderer
+    snow: MarineSnow
+
+
+def scaled_scene(scene: SceneConfig, scale: float) -> SceneConfig:
+    """The scene at a lower image resolution (tests): intrinsics scale with the image."""
+    if scale == 1.0:
+        return scene
+    if not 0.1 <= scale <= 1.0:
+        raise InputError(f"render scale {scale} must be within 0.1..1")
+    cams = tuple(replace(c, width=int(round(c.width * scale)), height=int(round(c.height * scale)),
+                         fx=c.fx * scale, fy=c.fy * scale, cx=(c.cx + 0.5) * scale - 0.5, cy=(c.cy + 0.5) * scale - 0.5)
+                 for c in scene.rig.cameras)
+    return replace(scene, rig=replace(scene.rig, cameras=cams))
+
+
+def resolve_duration(scene: SceneConfig, duration_s: float | None, short: bool) -> float:
+    if duration_s is not None:
+        if not (np.isfinite(duration_s) and duration_s > 0):
+            raise InputError(f"--duration {duration_s} s must be a positive number of seconds")
+        return float(duration_s)
+    return scene.short_duration_s if short else scene.duration_s
+
+
+def build_world(scene: SceneConfig, seed: int, duration_s: float) -> World:
+    if seed < 0:
+        raise InputError(f"--seed {seed} must be >= 0")
+    torch.manual_seed(seed)
+    kin = rig_kinematics(scene.rig)
+    rig = build_rig(scene.name, scene.rig, kin)
+    seabed = make_seabed(scene.seabed, seed)
+    animals = place_animals(scene.animals.counts, scene.seabed.size_m,
+                            lambda xy: seabed.height_at(torch.as_tensor(xy, dtype=torch.float32)).numpy(),
+                            seed, scene.animals.clustered)
+    try:
+        traj = make_survey(scene.trajectory, scene.seabed, duration_s, seed)
+    except ValueError as exc:
+        raise InputError(f"scene {scene.name}: trajectory: {exc}") from None
+    T_c_lamps = []
+    for link in kin.camera_links:
+        T_c_b = np.linalg.inv(kin.T_b(link))
+        T_c_lamps.append([T_c_b @ kin.T_b(l) for l in kin.light_links])
+    renderer = Renderer(scene, list(rig.cameras), T_c_lamps, seabed, animals)
+    snow = MarineSnow(scene.water.snow_per_m3, seed)
+    return World(scene, seed, rig, kin, seabed, animals, traj, renderer, snow)
+
+
+def camera_offsets_ns(world: World) -> np.ndarray:
+    """Frame stamps (mid-exposure) from the start, leaving half an exposure at both ends."""
+    rate = world.scene.rig.camera_rate_hz
+    half = world.scene.render.exposure_s / 2
+    offs = np.rint(np.arange(int(np.floor((world.traj.duration_s - 2 * half) * rate)) + 1) * (1e9 / rate)
+                   + half * 1e9).astype(np.int64)
+    return offs[offs * 1e-9 <= world.traj.duration_s - half]
+
+
+def in_blackout(scene: SceneConfig, t_s: float) -> bool:
+    return any(a <= t_s < b for a, b in scene.blackouts_s)
+
+
+def render_frame(world: World, t_s: float, frame_index: int) -> tuple[list[np.ndarray], list]:
+    """Images (uint8) and the RenderOut of every camera at time t_s (mid-exposure)."""
+    scene = world.scene
+    r = world.renderer
+    dark = in_blackout(scene, t_s)
+    r.ambient_on, r.lamps_on = (0.015, 0.0) if dark else (1.0, 1.0)
+    T_w_b = world.traj.matrices(np.array([t_s]))
+    T_w_cs = [sensor_poses(T_w_b, world.kin.T_b(l))[0] for l in world.kin.camera_links]
+    outs = r.render(T_w_cs)
+    taps = scene.render.blur_taps
+    images = []
+    for k, (cs, out, T_w_c) in enumerate(zip(r.cams, outs, T_w_cs)):
+        img = out.radiance
+        if scene.water.snow_per_m3 > 0:
+            img = img + world.snow.render(cs.cam, T_w_c, cs.lamps, scene.lights, scene.water, r.ambient_on,
+                                          r.lamps_on, out.depth_m)
+        if taps > 1:
+            half = scene.render.exposure_s / 2
+            ts = np.clip(np.array([t_s - half, t_s + half]), 0.0, world.traj.duration_s)
+            T_ends = sensor_poses(world.traj.matrices(ts), world.kin.T_b(world.kin.camera_links[k]))
+            img = motion_blur(img, out.depth_m, cs.cam, cs.rays_c, T_w_c, T_ends[0], T_ends[1], taps)
+        gen = torch.Generator().manual_seed(int(world.seed) * 1_000_003 + frame_index * 17 + k)
+        vig = vignette(cs.cam, cs.rays_c, scene.render.vignetting)
+        images.append(expose(img, vig, scene.render, gen, scene.rig.colour))
+    return images, outs
+
+
+def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: float | None = None,
+             short: bool = False, write_depth: bool = True, imu_noise: bool = True, overwrite: bool = False,
+             render_scale: float = 1.0, progress=None) -> dict:
+    """Writes the sequence; returns a summary (counts, timings)."""
+    t_start = time.perf_counter()
+    duration = resolve_duration(scene, duration_s, short)
+    scene = scaled_scene(scene, render_scale)
+    world = build_world(scene, seed, duration)
+    rig = world.rig
+    t0 = int(scene.t0_ns)
+    rng_imu = np.random.default_rng([seed, 1])
+    imu = synthesize_imu(world.traj, scene.rig.imu, rng_imu, noise=imu_noise)
+    imu_ns = t0 + sample_offsets_ns(world.traj.duration_s, scene.rig.imu.rate_hz)[:-1]
+    cam_ns = camera_offsets_ns(world)
+    out_dir = Path(out_dir)
+    n_frames = 0
+    t_render = 0.0
+    with AslWriter(out_dir, rig, overwrite=overwrite) as w:
+        for k in range(len(imu.t_s)):
+            w.write_imu(ImuSample(int(imu_ns[k]), imu.gyro_b_radps[k], imu.accel_b_mps2[k]))
+        _write_groundtruth(w, world, imu, imu_ns)
+        if rig.pressure is not None:
+            for s in synthesize_pressure(world.traj, scene.rig.pressure, scene.water.surface_z_m, t0,
+                                         np.random.default_rng([seed, 2])):
+                w.write_pressure(s)
+        cocos = [CocoWriter(cam) for cam in rig.cameras]
+        for i, off in enumerate(cam_ns):
+            t_ns = t0 + int(off)
+            t1 = time.perf_counter()
+            images, outs = render_frame(world, off * 1e-9, i)
+            t_render += time.perf_counter() - t1
+            if rig.is_stereo:
+                w.write_frame(StereoFrame(t_ns, images[0], images[1]))
+            else:
+                w.write_frame(MonoFrame(t_ns, 0, images[0]))
+            for k, (cam, o) in enumerate(zip(rig.cameras, outs)):
+                if write_depth:
+                    w.write_depth(k, t_ns, o.depth_m.numpy())
+                cocos[k].add_frame(t_ns - cam.time_offset_ns, o.instance.numpy(), world.animals)
+            n_frames += 1
+            if progress is not None:
+                progress(i + 1, len(cam_ns))
+        for k, coco in enumerate(cocos):
+            coco.write(w.mav0 / f"cam{k}" / "annotations.json")
+        write_animals_json(w.tmp / "animals.json", world.animals, scene.name, seed)
+        summary = {"scene": scene.name, "seed": seed, "duration_s": world.traj.duration_s,
+                   "frames": n_frames, "cameras": len(rig.cameras), "imu_samples": len(imu.t_s),
+                   "animals": len(world.animals), "imu_noise": imu_noise, "depth_maps": write_depth,
+                   "path_length_m": float(np.linalg.norm(np.diff(world.traj.position(imu.t_s), axis=0), axis=1).sum()),
+                   "render_s": round(t_render, 3), "blackouts_s": [list(b) for b in scene.blackouts_s]}
+        tmp = w.tmp / "sim.json.tmp"
+        tmp.write_text(json.dumps(summary, indent=1))
+        os.replace(tmp, w.tmp / "sim.json")
+    summary["total_s"] = round(time.perf_counter() - t_start, 3)
+    return summary
+
+
+def _write_groundtruth(w: AslWriter, world: World, imu: ImuSeries, imu_ns: np.ndarray) -> None:
+    t = imu.t_s
+    q = world.traj.rotation(t).as_quat()
+    traj = Trajectory(imu_ns, world.traj.position(t), q, frame="b", source=f"sim:{world.scene.name}",
+                      v_w=world.traj.velocity(t))
+    w.write_groundtruth(traj, imu.b_g, imu.b_a)
+
+
+__all__ = ["simulate", "build_world", "render_frame", "World", "asdict"]

@@ -1,0 +1,138 @@
+"""Smooth vehicle trajectories with analytic derivatives: a lawn-mower survey with row overlap,
+a loop-closing revisit, and agile segments (fast yaw swings, heave).
+
+Position is a quintic B-spline in time (C^4: acceleration and jerk are continuous, so the IMU
+is smooth); orientation is R_w_b = Rz(yaw) Ry(pitch) Rx(roll) with each angle a quintic
+B-spline. Velocity, acceleration and body angular rate come from the splines' exact
+derivatives, never from finite differences of sampled poses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import BSpline
+from scipy.spatial.transform import Rotation
+
+from hybrid_vio.sim.config import SeabedConfig, TrajectoryConfig
+
+DEGREE = 5
+CTRL_DT_S = 1.0  # control-point spacing in time
+
+
+def _uniform_spline(ctrl: np.ndarray, dt: float) -> BSpline:
+    """Uniform (unclamped) B-spline, valid over [0, (n - DEGREE) * dt]: no end-clamping, so the
+    speed near the start is that of the control polygon rather than DEGREE times it."""
+    n = len(ctrl)
+    knots = (np.arange(n + DEGREE + 1) - DEGREE) * dt
+    return BSpline(knots, ctrl, DEGREE, extrapolate=False)
+
+
+@dataclass
+class SmoothTrajectory:
+    """T_w_b(t) for t in [0, duration_s] seconds from the start."""
+
+    pos: BSpline  # -> [3]
+    euler: BSpline  # -> [3] (roll, pitch, yaw), rad
+    duration_s: float
+
+    def __post_init__(self) -> None:
+        self.vel = self.pos.derivative(1)
+        self.acc = self.pos.derivative(2)
+        self.euler_d = self.euler.derivative(1)
+
+    def _t(self, t_s) -> np.ndarray:
+        t = np.asarray(t_s, dtype=np.float64)
+        if t.size and (t.min() < -1e-12 or t.max() > self.duration_s + 1e-12):
+            raise ValueError(f"time outside the trajectory [0, {self.duration_s}] s")
+        return np.clip(t, 0.0, self.duration_s)
+
+    def position(self, t_s) -> np.ndarray:
+        return self.pos(self._t(t_s))
+
+    def velocity(self, t_s) -> np.ndarray:
+        return self.vel(self._t(t_s))
+
+    def acceleration(self, t_s) -> np.ndarray:
+        return self.acc(self._t(t_s))
+
+    def rotation(self, t_s) -> Rotation:
+        e = self.euler(self._t(t_s))
+        return Rotation.from_euler("ZYX", e[..., ::-1])  # intrinsic z-y'-x'' = Rz(yaw) Ry(pitch) Rx(roll)
+
+    def omega_b(self, t_s) -> np.ndarray:
+        """Body angular rate from the Euler-angle rates (ZYX kinematics), rad/s."""
+        t = self._t(t_s)
+        roll, pitch, _ = np.moveaxis(self.euler(t), -1, 0)
+        dr, dp, dy = np.moveaxis(self.euler_d(t), -1, 0)
+        return np.stack([dr - dy * np.sin(pitch),
+                         dp * np.cos(roll) + dy * np.sin(roll) * np.cos(pitch),
+                         -dp * np.sin(roll) + dy * np.cos(roll) * np.cos(pitch)], axis=-1)
+
+    def matrices(self, t_s) -> np.ndarray:
+        t = self._t(t_s)
+        T = np.tile(np.eye(4), (t.size, 1, 1))
+        T[:, :3, :3] = self.rotation(t).as_matrix().reshape(-1, 3, 3)
+        T[:, :3, 3] = self.position(t).reshape(-1, 3)
+        return T
+
+
+def survey_polyline(traj: TrajectoryConfig, seabed: SeabedConfig) -> np.ndarray:
+    """Waypoints [M, 2] of the lawn-mower (lanes along x), then the revisit of lane 1."""
+    sx, sy = seabed.size_m
+    m = traj.margin_m
+    x0, x1 = m, sx - m
+    ys = m + np.arange(traj.lanes) * traj.lane_spacing_m
+    if ys[-1] > sy - m + 1e-9:
+        raise ValueError(f"{traj.lanes} lanes at {traj.lane_spacing_m} m do not fit a {sy} m wide region")
+    pts = []
+    for k, y in enumerate(ys):
+        a, b = (x0, x1) if k % 2 == 0 else (x1, x0)
+        pts += [(a, y), (b, y)]
+    if traj.revisit:
+        # back to the start across the rows, then re-fly the first half of lane 1: a loop closure
+        pts += [(x0 + 0.1 * (x1 - x0), ys[0] + 0.5 * (ys[-1] - ys[0])), (x0, ys[0]), (0.5 * (x0 + x1), ys[0])]
+    return np.asarray(pts, dtype=np.float64)
+
+
+def _resample(poly: np.ndarray, step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    q = np.arange(0.0, s[-1], step_m)
+    xy = np.stack([np.interp(q, s, poly[:, 0]), np.interp(q, s, poly[:, 1])], axis=1)
+    idx = np.clip(np.searchsorted(s, q, side="right") - 1, 0, len(seg) - 1)
+    d = np.diff(poly, axis=0)[idx]
+    return xy, np.arctan2(d[:, 1], d[:, 0])
+
+
+def make_survey(traj: TrajectoryConfig, seabed: SeabedConfig, duration_s: float, seed: int,
+                floor_z: float = 0.0) -> SmoothTrajectory:
+    """The survey trajectory cut to ``duration_s`` (the pattern repeats if the dive is longer)."""
+    rng = np.random.default_rng([seed, 17])
+    poly = survey_polyline(traj, seabed)
+    xy, yaw = _resample(poly, traj.speed_mps * CTRL_DT_S)
+    n_needed = int(np.ceil(duration_s / CTRL_DT_S)) + DEGREE + 1
+    while len(xy) < n_needed:  # repeat the pattern (back and forth) for long dives
+        xy = np.concatenate([xy, xy[::-1]])
+        yaw = np.concatenate([yaw, yaw[::-1] + np.pi])
+    xy, yaw = xy[:n_needed], np.unwrap(yaw[:n_needed])
+    t = np.arange(n_needed) * CTRL_DT_S
+    z = np.full(n_needed, floor_z + traj.altitude_m) + rng.normal(0.0, 0.03, n_needed)
+    wob = np.deg2rad(traj.wobble_deg)
+    roll = rng.normal(0.0, wob, n_needed)
+    pitch = rng.normal(0.0, wob, n_needed)
+    if traj.fast_yaw_deg > 0 or traj.heave_m > 0:
+        # agile segments: every agile_every_s, one period of a yaw swing and of heave
+        phase = t % traj.agile_every_s
+        start = 0.3 * traj.agile_every_s
+        w = (phase >= start) & (phase < start + traj.fast_yaw_period_s)
+        yaw = yaw + np.where(w, np.deg2rad(traj.fast_yaw_deg) *
+                             np.sin(2 * np.pi * (phase - start) / traj.fast_yaw_period_s), 0.0)
+        h = (phase >= start) & (phase < start + traj.heave_period_s)
+        z = z + np.where(h, traj.heave_m * np.sin(2 * np.pi * (phase - start) / traj.heave_period_s), 0.0)
+    # the spline runs over [0, (n - DEGREE) * dt]; starts at rest-ish at the first waypoint
+    pos = _uniform_spline(np.stack([xy[:, 0], xy[:, 1], z], axis=1), CTRL_DT_S)
+    euler = _uniform_spline(np.stack([roll, pitch, yaw], axis=1), CTRL_DT_S)
+    span = (n_needed - DEGREE) * CTRL_DT_S
+    return SmoothTrajectory(pos, euler, min(duration_s, span))
