@@ -6,7 +6,7 @@ are ConfigErrors naming the file and key). Units in the names; colours are linea
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -199,15 +199,14 @@ class SceneConfig:
     animals: AnimalsConfig
     trajectory: TrajectoryConfig
     render: RenderConfig
-    blackouts_s: tuple[tuple[float, float], ...] = field(default_factory=tuple)  # [t0, t1] from the start
+    blackout_s: float = 0.0  # > 0: lights fail for this long, centred in the run (near-black frames)
     t0_ns: int = 1_400_000_000_000_000_000  # first stamp (EuRoC-like epoch)
 
     def validate(self) -> None:
         if not self.duration_s > 0 or not self.short_duration_s > 0:
             raise ValueError(f"duration_s {self.duration_s} and short_duration_s {self.short_duration_s} must be > 0")
-        for a, b in self.blackouts_s:
-            if not 0 <= a < b:
-                raise ValueError(f"blackouts_s [{a}, {b}] must satisfy 0 <= t0 < t1")
+        if self.blackout_s < 0:
+            raise ValueError(f"blackout_s {self.blackout_s} must be >= 0")
 
 
 def scene_names() -> list[str]:

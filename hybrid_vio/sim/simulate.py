@@ -48,7 +48,7 @@ class World:
     seabed: Seabed
     animals: list[Animal]
     traj: SmoothTrajectory
-    renderer: Renderer
+    renderer: Renderer | None
     snow: MarineSnow
 
 
@@ -72,7 +72,7 @@ def resolve_duration(scene: SceneConfig, duration_s: float | None, short: bool) 
     return scene.short_duration_s if short else scene.duration_s
 
 
-def build_world(scene: SceneConfig, seed: int, duration_s: float) -> World:
+def build_world(scene: SceneConfig, seed: int, duration_s: float, render: bool = True) -> World:
     if seed < 0:
         raise InputError(f"--seed {seed} must be >= 0")
     torch.manual_seed(seed)
@@ -90,7 +90,7 @@ def build_world(scene: SceneConfig, seed: int, duration_s: float) -> World:
     for link in kin.camera_links:
         T_c_b = np.linalg.inv(kin.T_b(link))
         T_c_lamps.append([T_c_b @ kin.T_b(l) for l in kin.light_links])
-    renderer = Renderer(scene, list(rig.cameras), T_c_lamps, seabed, animals)
+    renderer = Renderer(scene, list(rig.cameras), T_c_lamps, seabed, animals) if render else None
     snow = MarineSnow(scene.water.snow_per_m3, seed)
     return World(scene, seed, rig, kin, seabed, animals, traj, renderer, snow)
 
@@ -104,15 +104,23 @@ def camera_offsets_ns(world: World) -> np.ndarray:
     return offs[offs * 1e-9 <= world.traj.duration_s - half]
 
 
-def in_blackout(scene: SceneConfig, t_s: float) -> bool:
-    return any(a <= t_s < b for a, b in scene.blackouts_s)
+def blackout_window(world: World) -> tuple[float, float]:
+    """[t0, t1) s of the scene's blackout, centred in the run (empty if none)."""
+    b = world.scene.blackout_s
+    mid = world.traj.duration_s / 2
+    return (mid - b / 2, mid + b / 2) if b > 0 else (0.0, 0.0)
+
+
+def in_blackout(world: World, t_s: float) -> bool:
+    a, b = blackout_window(world)
+    return a <= t_s < b
 
 
 def render_frame(world: World, t_s: float, frame_index: int) -> tuple[list[np.ndarray], list]:
     """Images (uint8) and the RenderOut of every camera at time t_s (mid-exposure)."""
     scene = world.scene
     r = world.renderer
-    dark = in_blackout(scene, t_s)
+    dark = in_blackout(world, t_s)
     r.ambient_on, r.lamps_on = (0.015, 0.0) if dark else (1.0, 1.0)
     T_w_b = world.traj.matrices(np.array([t_s]))
     T_w_cs = [sensor_poses(T_w_b, world.kin.T_b(l))[0] for l in world.kin.camera_links]
@@ -137,18 +145,19 @@ def render_frame(world: World, t_s: float, frame_index: int) -> tuple[list[np.nd
 
 def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: float | None = None,
              short: bool = False, write_depth: bool = True, imu_noise: bool = True, overwrite: bool = False,
-             render_scale: float = 1.0, progress=None) -> dict:
-    """Writes the sequence; returns a summary (counts, timings)."""
+             render_scale: float = 1.0, frames: bool = True, progress=None) -> dict:
+    """Writes the sequence; returns a summary (counts, timings). ``frames=False`` writes the
+    inertial part only (IMU, pressure, ground truth, animals): for IMU checks in seconds."""
     t_start = time.perf_counter()
     duration = resolve_duration(scene, duration_s, short)
     scene = scaled_scene(scene, render_scale)
-    world = build_world(scene, seed, duration)
+    world = build_world(scene, seed, duration, render=frames)
     rig = world.rig
     t0 = int(scene.t0_ns)
     rng_imu = np.random.default_rng([seed, 1])
     imu = synthesize_imu(world.traj, scene.rig.imu, rng_imu, noise=imu_noise)
     imu_ns = t0 + sample_offsets_ns(world.traj.duration_s, scene.rig.imu.rate_hz)[:-1]
-    cam_ns = camera_offsets_ns(world)
+    cam_ns = camera_offsets_ns(world) if frames else np.zeros(0, dtype=np.int64)
     out_dir = Path(out_dir)
     n_frames = 0
     t_render = 0.0
@@ -184,7 +193,7 @@ def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: flo
                    "frames": n_frames, "cameras": len(rig.cameras), "imu_samples": len(imu.t_s),
                    "animals": len(world.animals), "imu_noise": imu_noise, "depth_maps": write_depth,
                    "path_length_m": float(np.linalg.norm(np.diff(world.traj.position(imu.t_s), axis=0), axis=1).sum()),
-                   "render_s": round(t_render, 3), "blackouts_s": [list(b) for b in scene.blackouts_s]}
+                   "render_s": round(t_render, 3), "blackout_window_s": list(blackout_window(world))}
         tmp = w.tmp / "sim.json.tmp"
         tmp.write_text(json.dumps(summary, indent=1))
         os.replace(tmp, w.tmp / "sim.json")

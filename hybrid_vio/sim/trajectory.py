@@ -13,12 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import BSpline
+from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 from hybrid_vio.sim.config import SeabedConfig, TrajectoryConfig
 
 DEGREE = 5
-CTRL_DT_S = 1.0  # control-point spacing in time
+CTRL_DT_S = 0.5  # control-point spacing in time (agile swings of 2-3 s survive the smoothing)
 
 
 def _uniform_spline(ctrl: np.ndarray, dt: float) -> BSpline:
@@ -117,6 +118,10 @@ def make_survey(traj: TrajectoryConfig, seabed: SeabedConfig, duration_s: float,
         xy = np.concatenate([xy, xy[::-1]])
         yaw = np.concatenate([yaw, yaw[::-1] + np.pi])
     xy, yaw = xy[:n_needed], np.unwrap(yaw[:n_needed])
+    # round the lane-end corners and ease the heading changes, as a vehicle's controller does
+    # (about 0.15 m/s^2 and 0.3 rad/s peak in the turns of a 0.4 m/s survey)
+    xy = gaussian_filter1d(xy, 2.5 / CTRL_DT_S, axis=0, mode="nearest")
+    yaw = gaussian_filter1d(yaw, 2.0 / CTRL_DT_S, mode="nearest")
     t = np.arange(n_needed) * CTRL_DT_S
     z = np.full(n_needed, floor_z + traj.altitude_m) + rng.normal(0.0, 0.03, n_needed)
     wob = np.deg2rad(traj.wobble_deg)
@@ -125,7 +130,7 @@ def make_survey(traj: TrajectoryConfig, seabed: SeabedConfig, duration_s: float,
     if traj.fast_yaw_deg > 0 or traj.heave_m > 0:
         # agile segments: every agile_every_s, one period of a yaw swing and of heave
         phase = t % traj.agile_every_s
-        start = 0.3 * traj.agile_every_s
+        start = 0.1 * traj.agile_every_s
         w = (phase >= start) & (phase < start + traj.fast_yaw_period_s)
         yaw = yaw + np.where(w, np.deg2rad(traj.fast_yaw_deg) *
                              np.sin(2 * np.pi * (phase - start) / traj.fast_yaw_period_s), 0.0)
