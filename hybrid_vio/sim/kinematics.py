@@ -41,10 +41,14 @@ def _load_chain(path: Path):
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(f"{path}: cannot read the rig URDF ({exc.strerror})") from None
+    previous = torch.get_default_dtype()
+    torch.set_default_dtype(torch.float64)  # the parser builds joint offsets in the default dtype
     try:
         return pk.build_chain_from_urdf(text)
     except Exception as exc:  # the URDF parser raises assorted errors on bad XML
         raise InputError(f"{path}: not a valid URDF ({exc})") from None
+    finally:
+        torch.set_default_dtype(previous)
 
 
 def link_poses(urdf_path: Path, joint_values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -64,6 +68,17 @@ def link_poses(urdf_path: Path, joint_values: dict[str, np.ndarray]) -> dict[str
     return {k: v.get_matrix().numpy() for k, v in fk.items()}
 
 
+def _clean(T: np.ndarray) -> np.ndarray:
+    """pytorch-kinematics parses URDF origins in float32 (~1e-8 m / 1e-7 rad off): snap the
+    translation to 0.1 um (URDF offsets are given to the mm) and re-orthonormalise R."""
+    U, _, Vt = np.linalg.svd(T[:3, :3])
+    out = np.eye(4)
+    out[:3, :3] = U @ Vt
+    out[:3, 3] = np.round(T[:3, 3], 7)
+    out[np.abs(out) < 1e-9] = 0.0
+    return out
+
+
 def rig_kinematics(cfg: RigSimConfig) -> RigKinematics:
     path = resolve_repo_path(cfg.urdf)
     if not path.exists():
@@ -73,7 +88,7 @@ def rig_kinematics(cfg: RigSimConfig) -> RigKinematics:
         raise InputError(f"{path}: the URDF has no link '{IMU_LINK}' (the body frame is the IMU)")
     T_base_imu = poses[IMU_LINK][0]
     T_imu_base = np.linalg.inv(T_base_imu)
-    T_b = {k: T_imu_base @ v[0] for k, v in poses.items()}
+    T_b = {k: _clean(T_imu_base @ v[0]) for k, v in poses.items()}
     cams = tuple(sorted(k for k in T_b if k.startswith("cam") and k.endswith("_optical")))
     if not cams:
         raise InputError(f"{path}: the rig has no camera (no link named cam<K>_optical)")

@@ -193,10 +193,11 @@ def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: flo
                    "frames": n_frames, "cameras": len(rig.cameras), "imu_samples": len(imu.t_s),
                    "animals": len(world.animals), "imu_noise": imu_noise, "depth_maps": write_depth,
                    "path_length_m": float(np.linalg.norm(np.diff(world.traj.position(imu.t_s), axis=0), axis=1).sum()),
-                   "render_s": round(t_render, 3), "blackout_window_s": list(blackout_window(world))}
+                   "blackout_window_s": list(blackout_window(world))}
         tmp = w.tmp / "sim.json.tmp"
-        tmp.write_text(json.dumps(summary, indent=1))
+        tmp.write_text(json.dumps(summary, indent=1))  # no timings here: same seed, same bytes
         os.replace(tmp, w.tmp / "sim.json")
+    summary["render_s"] = round(t_render, 3)
     summary["total_s"] = round(time.perf_counter() - t_start, 3)
     return summary
 
