@@ -7,7 +7,7 @@ short_duration_s: 4.0
 blackout_s: 2.0
 rig:
   urdf: configs/rigs/auv_stereo.urdf
-  camera_tilt_deg: 35.0
+  camera_tilt_deg: 45.0
   camera_rate_hz: 20.0
   colour: true
   cameras:
@@ -19,10 +19,10 @@ rig:
         gyro_random_walk: 1.9e-5, accel_random_walk: 3.0e-3, gyro_bias_sigma: 2.0e-3, accel_bias_sigma: 2.0e-2}
   pressure: {rate_hz: 20.0, noise_pa: 40.0}
 water:
-  beta_per_m: [0.45, 0.16, 0.22]
-  veil_rgb: [0.10, 0.42, 0.26]
+  beta_per_m: [0.80, 0.17, 0.30]
+  veil_rgb: [0.05, 0.40, 0.21]
   surface_z_m: 2.0
-  ambient_rgb: [0.20, 0.55, 0.35]
+  ambient_rgb: [0.12, 0.60, 0.32]
   snow_per_m3: 60.0
   scatter_albedo: 0.5
 lights: {intensity: 1.2, cone_half_angle_deg: 40.0}
@@ -38,7 +38,7 @@ animals:
   clustered: true
 trajectory:
   speed_mps: 0.4
-  altitude_m: 1.0
+  altitude_m: 0.8
   lanes: 4
   lane_spacing_m: 1.6
   margin_m: 1.5

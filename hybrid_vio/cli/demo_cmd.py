@@ -47,7 +47,17 @@ def _stage_reliability_model(out: Path) -> dict:
             "weight_range": [float(weights.min()), float(weights.max())], "cpp_inference_ms": round(dt_ms, 3)}
 
 
+def _stage_simulate(out: Path) -> dict:
+    """A short simulated tank survey (stereo + IMU + pressure + animals, half resolution)."""
+    from hybrid_vio.sim.config import load_scene
+    from hybrid_vio.sim.simulate import simulate
+
+    return simulate(load_scene("tank_survey"), seed=0, out_dir=out / "sequence", short=True, overwrite=True,
+                    render_scale=0.5)
+
+
 STAGES = (
+    ("simulate", _stage_simulate),
     ("runtime", _stage_runtime_versions),
     ("reliability_model", _stage_reliability_model),
 )

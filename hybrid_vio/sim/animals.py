@@ -28,9 +28,9 @@ _SHAPE = {
     "starfish": ((0.10, 0.20), 1.0, 0.12),
 }
 _TONES = {
-    "sea_cucumber": ((0.42, 0.30, 0.14), (0.16, 0.10, 0.05)),
-    "sea_urchin": ((0.05, 0.045, 0.05), (0.16, 0.10, 0.14)),
-    "scallop": ((0.75, 0.62, 0.50), (0.52, 0.32, 0.25)),
+    "sea_cucumber": ((0.50, 0.36, 0.16), (0.12, 0.08, 0.04)),
+    "sea_urchin": ((0.025, 0.025, 0.03), (0.12, 0.08, 0.10)),
+    "scallop": ((0.85, 0.75, 0.62), (0.55, 0.36, 0.28)),
     "starfish": ((0.78, 0.36, 0.12), (0.55, 0.18, 0.10)),
 }
 
@@ -50,7 +50,7 @@ class Animal:
 
     @property
     def bounding_radius_m(self) -> float:
-        return float(self.semi_axes_m.max() * (1.35 if self.cls == "sea_urchin" else 1.05))
+        return float(self.semi_axes_m.max() * (1.6 if self.cls == "sea_urchin" else 1.05))
 
     def to_json(self) -> dict:
         return {"id": self.id, "class": self.cls, "category_id": self.class_id,
@@ -80,7 +80,7 @@ def place_animals(counts: dict[str, int], size_m: tuple[float, float], height_at
             for _try in range(200):
                 if clustered:
                     c = centres[rng.integers(len(centres))]
-                    xy = c + rng.normal(0, 1.1, 2)
+                    xy = c + rng.normal(0, 0.8, 2)
                 else:
                     xy = rng.uniform([margin_m, margin_m], [sx - margin_m, sy - margin_m])
                 if not (margin_m <= xy[0] <= sx - margin_m and margin_m <= xy[1] <= sy - margin_m):

@@ -24,7 +24,7 @@ from hybrid_vio.sim.noise import hash_noise3
 from hybrid_vio.sim.seabed import Seabed
 from hybrid_vio.sim.water import Lamp, attenuate, backscatter_table, lookup_backscatter, spot
 
-NEWTON_STEPS = 4
+NEWTON_STEPS = 3
 T_MAX_M = 40.0
 SNELL_COS = math.cos(math.asin(1 / 1.33))  # Snell's window half angle 48.8 deg
 
@@ -174,8 +174,8 @@ class Renderer:
             rmin = qc.norm(dim=1)
             dirn = qc / rmin[:, None].clamp(min=1e-6)
             fr, ph = self.tex_freqs["sea_urchin"]
-            spikes = hash_noise3(dirn * 0.04, fr, ph)
-            fringe = (~hit) & (rmin < 1.35) & (spikes > 0.3 + 1.6 * (rmin - 1.0))
+            spikes = hash_noise3(dirn * 0.07, fr, ph)
+            fringe = (~hit) & (rmin < 1.55) & (spikes > 0.1 + 1.5 * (rmin - 1.0))
             t = torch.where(fringe, tc, t)
             q = torch.where(fringe[:, None], dirn, q)
             hit = hit | fringe
@@ -203,10 +203,11 @@ class Renderer:
         fr, ph = self.tex_freqs[a.cls]
         nse = hash_noise3(p, fr, ph)
         if a.cls == "sea_cucumber":
-            warts = (nse > 0.35).float()[:, None]
-            m = torch.clamp(0.5 + 0.6 * hash_noise3(p * 0.3, fr, ph), 0, 1)[:, None]
+            warts = (nse > 0.25).float()[:, None]  # papillae: bright tips, dark bases
+            pits = (nse < -0.6).float()[:, None]
+            m = torch.clamp(0.5 + 0.8 * hash_noise3(p * 0.3, fr, ph), 0, 1)[:, None]
             out = ta * (1 - m) + tb * m
-            out = out * (1 - 0.5 * warts) + 0.25 * warts * ta
+            out = out * (1 - 0.6 * pits) + 0.5 * warts * ta
             belly = (q[:, 2] < -0.2).float()[:, None]  # paler underside seen at the edges
             return out * (1 - 0.3 * belly) + 0.3 * belly * ta * 1.4
         if a.cls == "sea_urchin":
@@ -239,11 +240,19 @@ class Renderer:
         kind = torch.zeros_like(t, dtype=torch.int64)  # 0 floor, 1 wall, 2 surface, 3 open water
         uv = None
         if self.seabed.walls_height_m > 0:
-            tw, nw, uv = self._walls(o, d)
-            wall = tw < t
-            t = torch.where(wall, tw, t)
-            n = torch.where(wall[:, None], nw, n)
-            kind = torch.where(wall, torch.ones_like(kind), kind)
+            # a wall can come first only if the floor hit is outside the tank (the tank is convex)
+            sx, sy = self.seabed.size_m
+            xf = o[:2] + torch.where(torch.isfinite(t), t, torch.full_like(t, T_MAX_M))[:, None] * d[:, :2]
+            cand = torch.nonzero(~((xf[:, 0] > 0) & (xf[:, 0] < sx) & (xf[:, 1] > 0) & (xf[:, 1] < sy))).squeeze(1)
+            uv = torch.zeros(d.shape[0], 2)
+            if cand.numel():
+                tw, nw, uvw = self._walls(o, d[cand])
+                wall = tw < t[cand]
+                wi = cand[wall]
+                t[wi] = tw[wall]
+                n[wi] = nw[wall]
+                uv[wi] = uvw[wall]
+                kind[wi] = 1
         up = d[:, 2] > 1e-4
         ts = torch.where(up, (self.water.surface_z_m - o[2]) / d[:, 2].clamp(min=1e-4), torch.full_like(t, math.inf))
         surf = ts < t

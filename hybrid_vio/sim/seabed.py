@@ -91,12 +91,12 @@ def _texture(cfg: SeabedConfig, gen: torch.Generator) -> torch.Tensor:
         base, alt, silt = (0.30, 0.27, 0.20), (0.22, 0.21, 0.17), (0.27, 0.25, 0.20)
     else:  # harbour: dark mud, shell hash, rubble
         base, alt, silt = (0.26, 0.25, 0.21), (0.18, 0.18, 0.16), (0.24, 0.23, 0.20)
-    tex = _mix(_colour(base, h, w), _colour(alt, h, w), torch.clamp(0.5 + coarse, 0, 1))
+    tex = _mix(_colour(base, h, w), _colour(alt, h, w), torch.clamp(0.5 + 1.5 * coarse, 0, 1))
     # sand ripples: wave crests perpendicular to a slowly turning direction
     ang = 0.6 + 0.8 * fbm(h, w, 6.0 / t, 2, gen)
     phase = (X * torch.cos(ang) + Y * torch.sin(ang)) / 0.09 * 2 * math.pi + 4.0 * coarse
     ripple = torch.sin(phase) * (0.10 if cfg.texture == "sand" else 0.04)
-    grains = 0.22 * fine + 0.10 * value_noise(h, w, 0.008 / t + 1.0, gen)
+    grains = 0.30 * fine + 0.16 * value_noise(h, w, 0.008 / t + 1.0, gen)
     tex = tex * (1.0 + ripple + grains)[None]
     # pebbles and shell fragments: sparse bright/dark blobs at 1-3 cm
     blobs = value_noise(h, w, 0.012 / t + 1.0, gen)

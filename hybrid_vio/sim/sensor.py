@@ -34,13 +34,13 @@ def motion_blur(img: torch.Tensor, depth: torch.Tensor, cam: CameraModel, rays_c
     d = depth.reshape(-1)
     dd = torch.where(torch.isfinite(d), d, torch.full_like(d, 20.0))  # open water: far
     Xc = rays_c * dd[:, None]
-    ends = []
-    for T in (T_w_c_start, T_w_c_end):
-        T_c_mid = np.linalg.inv(T) @ T_w_c_mid  # mid camera -> camera at the exposure end
-        R = torch.as_tensor(T_c_mid[:3, :3], dtype=torch.float32)
-        ends.append(project_torch(cam, Xc @ R.T + torch.as_tensor(T_c_mid[:3, 3], dtype=torch.float32)))
-    u0 = project_torch(cam, Xc)
-    f0, f1 = ends[0] - u0, ends[1] - u0
+    # the motion over a shutter time is linear to first order: project at the end only and
+    # mirror for the start (start and end poses are symmetric about the mid-exposure pose)
+    del T_w_c_start
+    T_c_mid = np.linalg.inv(T_w_c_end) @ T_w_c_mid  # mid camera -> camera at the exposure end
+    R = torch.as_tensor(T_c_mid[:3, :3], dtype=torch.float32)
+    f1 = project_torch(cam, Xc @ R.T + torch.as_tensor(T_c_mid[:3, 3], dtype=torch.float32)) - project_torch(cam, Xc)
+    f0 = -f1
     if float(torch.maximum(f0.abs().max(), f1.abs().max())) < 0.35:
         return img  # sub-pixel motion: no visible blur
     acc = torch.zeros_like(img)

@@ -64,15 +64,25 @@ class MarineSnow:
             px_area = (size * cam.fx / z) ** 2
             rad = E * bright[:, None] * 0.6 * np.minimum(px_area, 1.0)[:, None] * np.exp(-beta[None] * r[:, None])
             layer = (z < 0.5).astype(np.int64)
-            for c in range(3):
-                np.add.at(out[:, c], (layer, vi, ui), (rad[:, c] * np.maximum(px_area, 1.0)).astype(np.float32))
+            energy = rad * np.maximum(px_area, 1.0)[:, None]
+            # bilinear splat (sub-pixel positions, anti-aliased); near ones are blurred below
+            fu, fv = uv[ok][vis, 0] - 0.5 - ui, uv[ok][vis, 1] - 0.5 - vi
+            for du, dv, wgt in ((0, 0, (1 - fu) * (1 - fv)), (1, 0, fu * (1 - fv)), (0, 1, (1 - fu) * fv),
+                                (1, 1, fu * fv)):
+                uu, vv = np.clip(ui + du, 0, W - 1), np.clip(vi + dv, 0, H - 1)
+                for c in range(3):
+                    np.add.at(out[:, c], (layer, vv, uu), (energy[:, c] * wgt).astype(np.float32))
         t = torch.from_numpy(out)
-        sharp = _blur(t[0], 0.8)
-        soft = _blur(t[1], 3.0)
-        return sharp + soft
+        sharp = t[0]
+        # defocused near particles: blur at quarter resolution (pooling and upsampling keep the energy)
+        small = F.avg_pool2d(t[1][None], 4, ceil_mode=True)
+        soft = F.interpolate(_blur(small[0], 0.75)[None], scale_factor=4, mode="bilinear", align_corners=False)
+        return sharp + soft[0, :, :H, :W]
 
 
 def _blur(img: torch.Tensor, sigma: float) -> torch.Tensor:
+    if not bool(img.any()):
+        return img
     k = int(math.ceil(3 * sigma)) * 2 + 1
     x = torch.arange(k, dtype=torch.float32) - k // 2
     g = torch.exp(-x ** 2 / (2 * sigma ** 2))

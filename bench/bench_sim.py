@@ -1,0 +1,61 @@
+"""Rendered frames per second of the simulator (target: >= 10 stereo 640x480 frames/s).
+
+    .venv/bin/python bench/bench_sim.py [--scene tank_survey] [--frames 20] [--threads 1]
+
+Times render_frame (ray casting, shading, water, lamps' backscatter, marine snow, motion blur,
+sensor noise, 8-bit) for consecutive frames of a scene, without PNG writing; prints the machine
+load beside the figure since this machine is shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scene", default="tank_survey")
+    ap.add_argument("--frames", type=int, default=20)
+    ap.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    import numpy as np
+    import torch
+
+    from hybrid_vio.sim.config import load_scene
+    from hybrid_vio.sim.simulate import build_world, camera_offsets_ns, render_frame
+
+    scene = load_scene(args.scene)
+    t0 = time.perf_counter()
+    world = build_world(scene, args.seed, 60.0)
+    torch.set_num_threads(args.threads)
+    t_build = time.perf_counter() - t0
+    offs = camera_offsets_ns(world)[: args.frames + 2]
+    render_frame(world, offs[0] * 1e-9, 0)  # warm-up
+    load0 = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    cpu0 = time.process_time()
+    for i, off in enumerate(offs[1: args.frames + 1]):
+        render_frame(world, off * 1e-9, i + 1)
+    wall = time.perf_counter() - t0
+    cpu = time.process_time() - cpu0
+    cams = world.rig.cameras
+    n = len(offs[1: args.frames + 1])
+    kind = "stereo" if len(cams) > 1 else "mono"
+    print(f"scene {scene.name}: {kind} {cams[0].width}x{cams[0].height}, {n} frames, torch threads {args.threads}")
+    print(f"world build (textures, backscatter tables): {t_build:.2f} s")
+    print(f"rendered {kind} frames/s: {n / wall:.2f}  (wall {wall / n * 1e3:.0f} ms/frame, "
+          f"CPU {cpu / n * 1e3:.0f} ms/frame -> {n / max(cpu, 1e-9):.2f} frames per CPU-second)")
+    print(f"load average (1 min) at start/end: {load0:.2f} / {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
