@@ -22,7 +22,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 BINS_M = (0.5, 1.0, 1.4, 1.8, 2.3, 3.0, 4.5)
-DOC_TIMES_S = {"tank_survey": None, "harbor_turbid": None, "pool_repetitive": 30.0, "agile_blur": None,
+DOC_TIMES_S = {"tank_survey": None, "harbor_turbid": 40.0, "pool_repetitive": 30.0, "agile_blur": None,
                "blackout": None}
 
 
@@ -48,28 +48,17 @@ def contrast_vs_distance(grey: np.ndarray, dist: np.ndarray) -> list[str]:
     return out
 
 
-def fit_water(rgb: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sea-thru-style backscatter fit: the darkest pixels at each distance are (almost) pure
-    veiling light, B_c (1 - exp(-beta_c d)); bounded least squares per channel (0..1 scale)."""
-    from scipy.optimize import least_squares
-
-    ok = np.isfinite(depth) & (depth > 0.3)
-    d, x = depth[ok], rgb[ok].astype(np.float64) / 255.0
-    edges = np.quantile(d, np.linspace(0, 1, 11))
-    ds, dark = [], []
-    for a, b in zip(edges[:-1], edges[1:]):
-        m = (d >= a) & (d <= b)
-        if m.sum() > 200:
-            ds.append(np.median(d[m]))
-            dark.append(np.percentile(x[m], 1.0, axis=0))
-    ds, dark = np.array(ds), np.array(dark)
-    betas, Bs = [], []
-    for c in range(3):
-        res = least_squares(lambda p: p[1] * (1 - np.exp(-p[0] * ds)) - dark[:, c], x0=[0.5, 0.5],
-                            bounds=([1e-3, 0.0], [10.0, 1.0]))
-        betas.append(res.x[0])
-        Bs.append(res.x[1])
-    return np.array(betas), np.array(Bs)
+def fit_water(rgb: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """M7 on a real frame: B_c from the open water (pixels without depth: the pile's depth map
+    covers only the pile, 0.65-1.23 m away), then beta_c from the darkest pile pixels, which
+    are nearly pure backscatter: dark_c = B_c (1 - exp(-beta_c d)) at their median distance d."""
+    x = (rgb.astype(np.float64) / 255.0) ** 2.2  # to linear radiance, as the simulator's gamma
+    ok = np.isfinite(depth) & (depth > 0.1)
+    B = np.percentile(x[~ok], 75, axis=0)
+    d = float(np.median(depth[ok]))
+    dark = np.percentile(x[ok], 1.0, axis=0)
+    beta = -np.log(np.clip(1 - dark / np.maximum(B, 1e-6), 1e-6, 1.0)) / d
+    return beta, B, d
 
 
 def main() -> int:
@@ -77,6 +66,7 @@ def main() -> int:
     ap.add_argument("--data", default=os.environ.get("HVIO_SHARED_DATA", str(ROOT.parent / "shared" / "data")))
     ap.add_argument("--frames", type=int, default=6, help="rendered frames per scene for the statistics")
     ap.add_argument("--write-docs", action="store_true", help="write docs/sim/<scene>.png sample frames")
+    ap.add_argument("--real-only", action="store_true", help="only the real frames' statistics and fits")
     args = ap.parse_args()
     data = Path(args.data)
 
@@ -101,11 +91,14 @@ def main() -> int:
             depth = cv2.imread(str(data / "seathru_pile" / "depths" / f"depth_{stamp}.tif"), cv2.IMREAD_UNCHANGED)
             depth = np.where(np.isfinite(depth) & (depth > 0), depth, np.nan).astype(np.float64)
             m, s = channel_stats([rgb])
-            beta, B = fit_water(rgb, depth)
+            beta, B, d = fit_water(rgb, depth)
             grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
-            print(f"seathru_pile {stamp}: RGB mean {fmt(m[0])} std {fmt(s[0])}  fitted beta_c {np.round(beta, 3)} "
-                  f"/m  B_c {np.round(B, 3)}")
+            lum = 0.299 * m[0, 0] + 0.587 * m[0, 1] + 0.114 * m[0, 2]
+            print(f"seathru_pile {stamp}: RGB mean {fmt(m[0])} std {fmt(s[0])} grey mean {lum:5.1f} "
+                  f"std {grey.std():5.1f}; M7 fit (linear): B_c {np.round(B, 3)}, beta_c {np.round(beta, 2)} /m (pile at {d:.2f} m)")
             print(f"   contrast (std/mean of grey) per distance bin {BINS_M}: {' '.join(contrast_vs_distance(grey, depth))}")
+    if args.real_only:
+        return 0
     print("== rendered frames (left camera) ==")
     docs = ROOT / "docs" / "sim"
     for name in scene_names():
@@ -122,7 +115,9 @@ def main() -> int:
             dist = outs[0].depth_m.numpy() * world.renderer.cams[0].ray_len.reshape(outs[0].depth_m.shape).numpy()
             conts.append(contrast_vs_distance(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), dist))
         m, s = channel_stats(ims)
-        print(f"{name}: RGB mean {fmt(m.mean(0))} [min {fmt(m.min(0))} .. max {fmt(m.max(0))}]  std {fmt(s.mean(0))}")
+        grey = np.mean([cv2.cvtColor(im, cv2.COLOR_RGB2GRAY).std() for im in ims])
+        print(f"{name}: RGB mean {fmt(m.mean(0))} [min {fmt(m.min(0))} .. max {fmt(m.max(0))}]  std {fmt(s.mean(0))}"
+              f" grey std {grey:5.1f}")
         print(f"   contrast per distance bin {BINS_M}: {' '.join(conts[len(conts) // 2])}")
         if args.write_docs:
             docs.mkdir(parents=True, exist_ok=True)

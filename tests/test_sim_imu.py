@@ -92,3 +92,29 @@ def test_imu_noise_matches_the_densities():
     assert white_a.std() == pytest.approx(cfg.accel_noise_density * np.sqrt(cfg.rate_hz), rel=0.05)
     steps = np.diff(noisy.b_a, axis=0)
     assert steps.std() == pytest.approx(cfg.accel_random_walk / np.sqrt(cfg.rate_hz), rel=0.05)
+
+
+def test_pressure_and_animals_ground_truth(tmp_path):
+    import json
+
+    scene = load_scene("harbor_turbid")
+    out = tmp_path / "seq"
+    simulate(scene, seed=2, out_dir=out, duration_s=5.0, frames=False)
+    seq = AslSequence(out)
+    gt = seq.groundtruth
+    p = list(seq.iter_pressure())
+    assert len(p) == pytest.approx(5.0 * scene.rig.pressure.rate_hz, abs=1)
+    t = np.array([s.t_ns for s in p])
+    z = np.interp(t, gt.t_ns, gt.p_w[:, 2])
+    depth = np.array([s.depth_m for s in p])
+    resid = depth - (scene.water.surface_z_m - z)
+    sigma_m = scene.rig.pressure.noise_pa / (1025.0 * 9.81)
+    assert abs(resid.mean()) < 3 * sigma_m and resid.std() == pytest.approx(sigma_m, rel=0.35)
+    doc = json.loads((out / "animals.json").read_text())
+    animals = doc["animals"]
+    assert len(animals) == sum(scene.animals.counts.values())
+    for a in animals:
+        assert a["class"] in ("sea_cucumber", "sea_urchin", "scallop", "starfish")
+        T = np.array(a["T_w_animal"])
+        assert T.shape == (4, 4) and np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-9)
+        assert 0.01 < a["size_m"]["length"] < 0.3 and all(e > 0 for e in a["extent_m"])

@@ -19,9 +19,9 @@ rig:
   pressure: {rate_hz: 20.0, noise_pa: 40.0}
 water:
   beta_per_m: [0.80, 0.17, 0.30]
-  veil_rgb: [0.05, 0.40, 0.21]
+  veil_rgb: [0.03, 0.40, 0.20]
   surface_z_m: 2.0
-  ambient_rgb: [0.12, 0.60, 0.32]
+  ambient_rgb: [0.075, 0.60, 0.30]
   snow_per_m3: 60.0
   scatter_albedo: 0.5
 lights: {intensity: 1.2, cone_half_angle_deg: 40.0}
@@ -47,4 +47,4 @@ trajectory:
   heave_m: 0.35
   heave_period_s: 3.0
   agile_every_s: 8.0
-render: {exposure_s: 0.02, gain: 1.0, read_noise: 0.006, shot_noise: 0.0015, vignetting: 0.35, blur_taps: 7}
+render: {exposure_s: 0.02, gain: 0.85, read_noise: 0.006, shot_noise: 0.0015, vignetting: 0.35, blur_taps: 7}

@@ -20,9 +20,9 @@ rig:
   pressure: {rate_hz: 20.0, noise_pa: 40.0}
 water:
   beta_per_m: [0.80, 0.17, 0.30]
-  veil_rgb: [0.05, 0.40, 0.21]
+  veil_rgb: [0.03, 0.40, 0.20]
   surface_z_m: 2.0
-  ambient_rgb: [0.12, 0.60, 0.32]
+  ambient_rgb: [0.075, 0.60, 0.30]
   snow_per_m3: 60.0
   scatter_albedo: 0.5
 lights: {intensity: 1.2, cone_half_angle_deg: 40.0}
@@ -43,4 +43,4 @@ trajectory:
   lane_spacing_m: 1.6
   margin_m: 1.5
   revisit: true
-render: {exposure_s: 0.008, gain: 1.0, read_noise: 0.006, shot_noise: 0.0015, vignetting: 0.35, blur_taps: 3}
+render: {exposure_s: 0.008, gain: 0.85, read_noise: 0.006, shot_noise: 0.0015, vignetting: 0.35, blur_taps: 3}

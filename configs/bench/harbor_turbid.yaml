@@ -1,5 +1,5 @@
 # AQUALOC-like harbour dive: monochrome fisheye (equidistant) 640x512 @ 20 Hz, IMU 200 Hz,
-# pressure; turbid blue-green water (beta, B fitted to the real seathru_pile frames, see
+# pressure; turbid blue-green water (beta_c, B_c inside the range fitted on the two real seathru_pile frames, see
 # docs/simulator.md), weak-texture mud with rubble, a few starfish and urchins.
 name: harbor_turbid
 description: "mono fisheye + IMU + pressure over a turbid harbour floor, weak texture"
@@ -23,13 +23,13 @@ water:
   ambient_rgb: [0.08, 0.40, 0.50]
   snow_per_m3: 400.0
   scatter_albedo: 0.8
-lights: {intensity: 1.6, cone_half_angle_deg: 35.0}
+lights: {intensity: 2.5, cone_half_angle_deg: 30.0}
 seabed:
   size_m: [40.0, 16.0]
   texture: harbour
   relief_m: 0.25
   texel_m: 0.015
-  weak_texture_fraction: 0.5
+  weak_texture_fraction: 0.35
 animals:
   counts: {starfish: 18, sea_urchin: 14}
   clustered: false

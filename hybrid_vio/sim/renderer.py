@@ -24,7 +24,7 @@ from hybrid_vio.sim.noise import hash_noise3
 from hybrid_vio.sim.seabed import Seabed
 from hybrid_vio.sim.water import Lamp, attenuate, backscatter_table, lookup_backscatter, spot
 
-NEWTON_STEPS = 3
+NEWTON_STEPS = 4
 T_MAX_M = 40.0
 SNELL_COS = math.cos(math.asin(1 / 1.33))  # Snell's window half angle 48.8 deg
 
@@ -94,7 +94,8 @@ class Renderer:
             f = o[:, 2] + t * d[:, 2] - hg[0]
             fp = d[:, 2] - hg[1] * d[:, 0] - hg[2] * d[:, 1]
             fp = torch.where(fp < -1e-4, fp, torch.full_like(fp, -1e-4))
-            t = (t - f / fp).clamp(0.02, T_MAX_M)
+            step = (f / fp).clamp(-0.3 * t, 0.3 * t)  # damped: no jumps across ridges to a far root
+            t = (t - step).clamp(0.02, T_MAX_M)
         n = torch.stack([-hg[1], -hg[2], torch.ones_like(t)], dim=1)
         n = n / n.norm(dim=1, keepdim=True)
         t = torch.where(down & (t < T_MAX_M - 1e-3), t, torch.full_like(t, math.inf))

@@ -48,8 +48,9 @@ def _relief(cfg: SeabedConfig, gen: torch.Generator) -> torch.Tensor:
     w, h = int(math.ceil(sx / HEIGHT_CELL_M)), int(math.ceil(sy / HEIGHT_CELL_M))
     z = cfg.relief_m * fbm(h, w, 2.5 / HEIGHT_CELL_M, 4, gen, 0.45)
     if cfg.texture == "harbour":  # scattered boulders and a rubble berm
-        rocks = value_noise(h, w, 0.6 / HEIGHT_CELL_M, gen)
-        z = z + 0.25 * torch.clamp(rocks - 0.55, min=0.0) * 3.0
+        # smooth (C1) mounds: no slope kinks, slopes below ~0.6 so rays meet them cleanly
+        rocks = value_noise(h, w, 1.0 / HEIGHT_CELL_M, gen)
+        z = z + 0.9 * torch.clamp(rocks - 0.45, min=0.0) ** 2
     # the gradient by central differences on the grid: normals consistent with bilinear h
     zp = F.pad(z[None, None], (1, 1, 1, 1), mode="replicate")[0, 0]
     dzdx = (zp[1:-1, 2:] - zp[1:-1, :-2]) / (2 * HEIGHT_CELL_M)
@@ -102,6 +103,9 @@ def _texture(cfg: SeabedConfig, gen: torch.Generator) -> torch.Tensor:
     blobs = value_noise(h, w, 0.012 / t + 1.0, gen)
     tex = _mix(tex, tex * 0.55, torch.clamp((blobs - 0.72) * 8, 0, 1)[None].expand_as(tex))
     tex = _mix(tex, tex * 1.35, torch.clamp((-blobs - 0.75) * 8, 0, 1)[None].expand_as(tex))
+    if cfg.texture == "harbour":  # rubble, shell hash and dark holes: a high-contrast floor
+        rubble = value_noise(h, w, 0.05 / t + 1.0, gen)
+        tex = tex * (1.0 + 0.9 * torch.clamp(rubble - 0.35, min=0) * 2.5 - 0.6 * torch.clamp(-rubble - 0.4, min=0) * 2.5)[None]
     # weak texture: silt veneer over a share of the floor, almost featureless
     if cfg.weak_texture_fraction > 0:
         m = fbm(h, w, 4.0 / t, 3, gen)
@@ -122,9 +126,13 @@ def _wall_texture(gen: torch.Generator, texel_m: float) -> torch.Tensor:
     return torch.clamp(tex, 0, 1)[None]
 
 
-def make_seabed(cfg: SeabedConfig, seed: int) -> Seabed:
+def make_seabed(cfg: SeabedConfig, seed: int, texture: bool = True) -> Seabed:
+    """The floor of a scene; ``texture=False`` skips the albedo (inertial-only runs): the
+    relief is drawn first, so heights (and the animals resting on them) are the same."""
     gen = torch.Generator().manual_seed(int(seed) * 7919 + 1)
     height = _relief(cfg, gen)
+    if not texture:
+        return Seabed(tuple(cfg.size_m), height, [], cfg.texel_m, None, 0.01, cfg.walls_height_m)
     tex = _texture(cfg, gen)
     levels = [tex]
     for _ in range(3):  # mip pyramid against aliasing of far texture

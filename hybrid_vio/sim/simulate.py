@@ -78,7 +78,7 @@ def build_world(scene: SceneConfig, seed: int, duration_s: float, render: bool =
     torch.manual_seed(seed)
     kin = rig_kinematics(scene.rig)
     rig = build_rig(scene.name, scene.rig, kin)
-    seabed = make_seabed(scene.seabed, seed)
+    seabed = make_seabed(scene.seabed, seed, texture=render)
     animals = place_animals(scene.animals.counts, scene.seabed.size_m,
                             lambda xy: seabed.height_at(torch.as_tensor(xy, dtype=torch.float32)).numpy(),
                             seed, scene.animals.clustered)
