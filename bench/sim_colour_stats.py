@@ -125,6 +125,14 @@ def main() -> int:
     return 0
 
 
+def save_small_png(bgr: np.ndarray, path: Path) -> None:
+    """A 256-colour palette PNG (a few tens of KB): small enough for the repository."""
+    from PIL import Image
+
+    Image.fromarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)).quantize(256, dither=Image.Dither.NONE).save(
+        path, optimize=True)
+
+
 def write_doc_frame(name: str, docs: Path) -> None:
     """A full-resolution frame of the scene, at a moment with animals in view, 320 px wide."""
     from hybrid_vio.sim.config import load_scene
@@ -152,8 +160,7 @@ def write_doc_frame(name: str, docs: Path) -> None:
             im = im if im.ndim == 3 else cv2.cvtColor(im, cv2.COLOR_GRAY2BGR)
             tiles.append(cv2.resize(im, (320, int(round(320 * im.shape[0] / im.shape[1]))),
                                     interpolation=cv2.INTER_AREA))
-    out = np.hstack(tiles)
-    cv2.imwrite(str(docs / f"{name}.png"), out, [cv2.IMWRITE_PNG_COMPRESSION, 9])
+    save_small_png(np.hstack(tiles), docs / f"{name}.png")
     print(f"   wrote {docs / (name + '.png')} (t = {', '.join(f'{t:.1f}' for t in times)} s)")
 
 

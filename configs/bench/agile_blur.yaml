@@ -2,7 +2,7 @@
 # (20 ms): motion blur along the exact per-pixel image motion.
 name: agile_blur
 description: "fast yaw swings and heave over the tank floor: strong motion blur"
-duration_s: 150.0
+duration_s: 180.0
 short_duration_s: 3.0
 rig:
   urdf: configs/rigs/auv_stereo.urdf

@@ -3,7 +3,7 @@
 # docs/simulator.md), weak-texture mud with rubble, a few starfish and urchins.
 name: harbor_turbid
 description: "mono fisheye + IMU + pressure over a turbid harbour floor, weak texture"
-duration_s: 200.0
+duration_s: 330.0
 short_duration_s: 3.0
 rig:
   urdf: configs/rigs/auv_mono.urdf

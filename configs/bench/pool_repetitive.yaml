@@ -2,7 +2,7 @@
 # water over identical tiles with lane lines (repetitive texture: a trap for place recognition).
 name: pool_repetitive
 description: "stereo over a tiled pool: repetitive texture, clear blue water"
-duration_s: 180.0
+duration_s: 300.0
 short_duration_s: 2.0
 rig:
   urdf: configs/rigs/auv_stereo.urdf

@@ -2,7 +2,7 @@
 # scallops in ranch-like patches; clear (but green) water; stereo, cameras tilted 45 deg down.
 name: tank_survey
 description: "stereo survey of a 23 x 8 x 2 m tank with dozens of animals, clear water"
-duration_s: 240.0
+duration_s: 270.0
 short_duration_s: 3.0
 rig:
   urdf: configs/rigs/auv_stereo.urdf

@@ -294,7 +294,6 @@ class Renderer:
             J = torch.where(surf[:, None], sky, J)
         J = torch.where(hit[:, None], J, torch.zeros_like(J))
         I = attenuate(J.T.reshape(3, H, W), dist.reshape(H, W), self.water)
-        I = I * self.ambient_on ** 0 * 1.0
         veil_scale = self.ambient_on
         if veil_scale != 1.0:  # the veil is ambient light scattered: it dims with it
             B = torch.tensor(self.water.veil_rgb).view(3, 1, 1)
