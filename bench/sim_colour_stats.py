@@ -22,7 +22,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 BINS_M = (0.5, 1.0, 1.4, 1.8, 2.3, 3.0, 4.5)
-DOC_TIMES_S = {"tank_survey": None, "harbor_turbid": 40.0, "pool_repetitive": 30.0, "agile_blur": None,
+DOC_TIMES_S = {"tank_survey": 2.5, "harbor_turbid": 40.0, "pool_repetitive": 30.0, "agile_blur": None,
                "blackout": None}
 
 

@@ -62,14 +62,18 @@ class Animal:
 
 
 def place_animals(counts: dict[str, int], size_m: tuple[float, float], height_at, seed: int,
-                  clustered: bool = True, margin_m: float = 0.8) -> list[Animal]:
+                  clustered: bool = True, margin_m: float = 0.8, first_patch_xy=None) -> list[Animal]:
     """Animals on the floor, in ranch-like patches when ``clustered``, never interpenetrating.
 
     ``height_at(xy [N, 2]) -> z [N]`` gives the floor height; animals rest on it.
+    ``first_patch_xy``: centre of one patch (the simulator puts it just ahead of the start of
+    the survey, so that even a seconds-long run sees animals).
     """
     rng = np.random.default_rng([seed, 4242])
     sx, sy = size_m
     centres = rng.uniform([margin_m + 1, margin_m + 0.5], [sx - margin_m - 1, sy - margin_m - 0.5], (6, 2))
+    if first_patch_xy is not None:
+        centres[0] = first_patch_xy
     out: list[Animal] = []
     placed: list[tuple[np.ndarray, float]] = []
     for cls in CLASSES:

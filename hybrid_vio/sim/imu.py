@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from hybrid_vio.conventions import G_W
 from hybrid_vio.sim.config import ImuSimConfig
@@ -78,4 +77,4 @@ def instantaneous_imu(traj: SmoothTrajectory, t_s: np.ndarray) -> tuple[np.ndarr
     return traj.omega_b(t_s), R.inv().apply(traj.acceleration(t_s) - G_W)
 
 
-__all__ = ["ImuSeries", "synthesize_imu", "ideal_imu", "instantaneous_imu", "sample_offsets_ns", "Rotation"]
+__all__ = ["ImuSeries", "synthesize_imu", "ideal_imu", "instantaneous_imu", "sample_offsets_ns"]

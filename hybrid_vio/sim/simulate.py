@@ -12,13 +12,13 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from hybrid_vio.data.messages import ImuSample, MonoFrame, PressureSample, StereoFrame
+from hybrid_vio.data.messages import ImuSample, MonoFrame, StereoFrame
 from hybrid_vio.errors import InputError
 from hybrid_vio.io.asl import AslWriter
 from hybrid_vio.sim.animals import Animal, place_animals, write_animals_json
@@ -79,13 +79,14 @@ def build_world(scene: SceneConfig, seed: int, duration_s: float, render: bool =
     kin = rig_kinematics(scene.rig)
     rig = build_rig(scene.name, scene.rig, kin)
     seabed = make_seabed(scene.seabed, seed, texture=render)
-    animals = place_animals(scene.animals.counts, scene.seabed.size_m,
-                            lambda xy: seabed.height_at(torch.as_tensor(xy, dtype=torch.float32)).numpy(),
-                            seed, scene.animals.clustered)
     try:
         traj = make_survey(scene.trajectory, scene.seabed, duration_s, seed)
     except ValueError as exc:
         raise InputError(f"scene {scene.name}: trajectory: {exc}") from None
+    ahead = traj.position(0.0)[:2] + traj.rotation(0.0).apply([1.6, 0.0, 0.0])[:2]
+    animals = place_animals(scene.animals.counts, scene.seabed.size_m,
+                            lambda xy: seabed.height_at(torch.as_tensor(xy, dtype=torch.float32)).numpy(),
+                            seed, scene.animals.clustered, first_patch_xy=ahead)
     T_c_lamps = []
     for link in kin.camera_links:
         T_c_b = np.linalg.inv(kin.T_b(link))
@@ -210,4 +211,4 @@ def _write_groundtruth(w: AslWriter, world: World, imu: ImuSeries, imu_ns: np.nd
     w.write_groundtruth(traj, imu.b_g, imu.b_a)
 
 
-__all__ = ["simulate", "build_world", "render_frame", "World", "asdict"]
+__all__ = ["simulate", "build_world", "render_frame", "World"]
