@@ -74,6 +74,9 @@ class Renderer:
         self.tex_freqs = {c: _texture_freqs(100 + i, 24, f) for i, (c, f) in
                           enumerate([("sea_cucumber", 55.0), ("sea_urchin", 90.0), ("scallop", 40.0),
                                      ("starfish", 60.0)])}
+        # Newton steps on the height field: a gentle floor converges in 2 (checked: residual
+        # below 1 mm), relief with mounds needs 4
+        self.newton_steps = 2 if scene.seabed.relief_m <= 0.1 else NEWTON_STEPS
         self.ambient_on = 1.0
         self.lamps_on = 1.0
 
@@ -87,7 +90,7 @@ class Renderer:
         t = t.clamp(0.02, T_MAX_M)
         grid_scale = torch.tensor([2.0 / sx, 2.0 / sy])
         hg = None
-        for _ in range(NEWTON_STEPS):
+        for _ in range(self.newton_steps):
             x = o[:, :2] + t[:, None] * d[:, :2]
             g = (x * grid_scale - 1.0).view(1, 1, -1, 2)
             hg = F.grid_sample(sb.height, g, mode="bilinear", padding_mode="reflection", align_corners=False)[0, :, 0]

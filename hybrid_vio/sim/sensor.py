@@ -23,6 +23,17 @@ def vignette(cam: CameraModel, rays_c: torch.Tensor, strength: float) -> torch.T
     return ((1 - strength) + strength * cos ** 4).reshape(cam.height, cam.width)
 
 
+_BASE: dict[tuple[int, int], torch.Tensor] = {}
+
+
+def _base_grid(W: int, H: int) -> torch.Tensor:
+    if (W, H) not in _BASE:
+        uv = torch.stack(torch.meshgrid(torch.arange(W, dtype=torch.float32), torch.arange(H, dtype=torch.float32),
+                                        indexing="xy"), -1).reshape(-1, 2)
+        _BASE[(W, H)] = (uv + 0.5) * torch.tensor([2.0 / W, 2.0 / H]) - 1.0
+    return _BASE[(W, H)]
+
+
 def motion_blur(img: torch.Tensor, depth: torch.Tensor, cam: CameraModel, rays_c: torch.Tensor,
                 T_w_c_mid: np.ndarray, T_w_c_start: np.ndarray, T_w_c_end: np.ndarray, taps: int) -> torch.Tensor:
     """Averages ``img`` [3, H, W] (rendered at the mid-exposure pose) along each pixel's motion.
@@ -44,13 +55,11 @@ def motion_blur(img: torch.Tensor, depth: torch.Tensor, cam: CameraModel, rays_c
     if float(torch.maximum(f0.abs().max(), f1.abs().max())) < 0.35:
         return img  # sub-pixel motion: no visible blur
     acc = torch.zeros_like(img)
-    base = torch.stack(torch.meshgrid(torch.arange(W, dtype=torch.float32), torch.arange(H, dtype=torch.float32),
-                                      indexing="xy"), -1).reshape(-1, 2)
+    base = _base_grid(W, H)  # normalised pixel centres
     scale = torch.tensor([2.0 / W, 2.0 / H])
     for a in np.linspace(0.0, 1.0, taps):
-        flow = f0 * (1 - a) + f1 * a
         # the pixel u at time tau sees what the mid image shows at u - flow(u)
-        g = ((base - flow + 0.5) * scale - 1.0).view(1, H, W, 2)
+        g = (base - (f0 * (1 - a) + f1 * a) * scale).view(1, H, W, 2)
         acc += F.grid_sample(img[None], g, mode="bilinear", padding_mode="border", align_corners=False)[0]
     return acc / taps
 
