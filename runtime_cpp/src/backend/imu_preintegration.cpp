@@ -53,7 +53,9 @@ PreintegrationResult preintegrate(const std::vector<ImuSample>& samples, TimeNs 
     throw InputError("preintegrate: t1_ns " + std::to_string(t1_ns) + " is not after t0_ns " +
                      std::to_string(t0_ns));
   }
-  if (samples.empty() || samples.front().t_ns > t0_ns || samples.back().t_ns < t1_ns) {
+  // The last reading may be held up to max_gap_ns past its stamp (a frame that arrives just
+  // after the latest IMU sample).
+  if (samples.empty() || samples.front().t_ns > t0_ns || samples.back().t_ns + max_gap_ns < t1_ns) {
     throw InputError("preintegrate: IMU samples [" +
                      (samples.empty() ? std::string("none")
                                       : std::to_string(samples.front().t_ns) + ", " +

@@ -1,0 +1,45 @@
+// Options of the visual-inertial estimator (method.md section 1), read strictly from the
+// `estimator:` section of configs/runtime/<name>.yaml.
+#pragma once
+
+#include <string>
+
+#include "hvio/core/yaml_reader.h"
+
+namespace hvio::backend {
+
+struct EstimatorOptions {
+  // Fixed-lag smoothing (M5).
+  double lag_s = 3.0;                   ///< window length
+  double keyframe_interval_s = 0.25;    ///< a keyframe at least this often (also in blackouts)
+  int relinearize_skip = 1;             ///< iSAM2: relinearise every n updates
+
+  // Visual factors (M2, M3): Robust(Huber(k), Isotropic(sigma_px / sqrt(w))).
+  double pixel_sigma_px = 1.0;
+  bool use_huber = true;
+  double huber_k = 1.345;               ///< in units of sigma
+  std::string weight_mode = "handmade"; ///< "uniform" | "handmade" | "learned" (as the front-end set it)
+  double min_weight = 0.05;             ///< floor of w, so no factor gets an infinite sigma
+  int min_track_observations = 2;       ///< keyframe observations before a mono landmark enters
+  double min_depth_m = 0.2, max_depth_m = 25.0;  ///< accepted stereo triangulation depths
+  double max_reprojection_px = 8.0;     ///< observations further than this from the estimate are dropped
+  int min_features = 12;                ///< below this a frame is a visual gap (IMU-only)
+
+  // Priors and initialisation.
+  double init_velocity_sigma_mps = 0.3; ///< unknown start speed (AUVs move at 0.2-0.6 m/s)
+  double init_accel_bias_sigma = 0.05;  ///< m/s^2
+  double init_gyro_bias_sigma = 0.01;   ///< rad/s
+  double init_imu_window_s = 0.5;       ///< accelerometer average for the gravity direction
+
+  // Pressure / depth factor.
+  bool use_depth = true;                ///< if the sequence has pressure
+  double depth_sigma_m = 0.02;
+
+  // Failure detection (never crash: report, re-initialise, go on).
+  double max_speed_mps = 4.0;           ///< above this the state is declared divergent
+  double max_imu_gap_s = 0.5;           ///< IMU gaps longer than this are reported as gaps
+
+  static EstimatorOptions fromYaml(YamlReader reader);
+};
+
+}  // namespace hvio::backend

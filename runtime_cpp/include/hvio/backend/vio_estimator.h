@@ -1,0 +1,96 @@
+// Tightly coupled visual-inertial estimator on GTSAM (method.md section 1).
+//
+// States per keyframe k: X(k) = T_w_b, V(k) = v_w_b, B(k) = IMU biases. Landmarks L(j) are
+// 3D points in the world (stereo: triangulated from the pair at first sight; mono: from two
+// or more keyframes once there is parallax). We keep explicit points rather than smart
+// factors because the biological map (back-projection of detections, M6 deformation) needs
+// the landmarks themselves, and because an explicit point keeps the reliability weight per
+// observation (a smart factor has one noise model for all its views).
+//
+// Factors: CombinedImuFactor between keyframes (r_B of M2); one reprojection factor per
+// camera observation with noise Robust(Huber(k), Isotropic(2, sigma_px / sqrt(w))) (M2, M3);
+// DepthFactor from the pressure sensor; priors at (re-)initialisation. Fixed-lag smoothing
+// with IncrementalFixedLagSmoother marginalises old keyframes into a linear prior (M5);
+// non-keyframes are only predicted through IMU pre-integration.
+//
+// Failure handling: IMU-only keyframes through visual gaps; divergence (NaN, absurd speed,
+// a solver exception) and IMU gaps re-initialise the smoother from the last good state, so the
+// trajectory stays continuous; every such event is recorded, nothing throws out of addFrame.
+#pragma once
+
+#include <gtsam/navigation/CombinedImuFactor.h>
+#include <gtsam/navigation/ImuBias.h>
+
+#include <deque>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hvio/backend/estimator_options.h"
+#include "hvio/backend/imu_preintegration.h"
+#include "hvio/core/features.h"
+#include "hvio/core/messages.h"
+
+namespace hvio::backend {
+
+/// One camera as the back-end sees it: measurements arrive undistorted (FeatureObs::xn*),
+/// so an ideal pinhole with the camera's focal length keeps sigma in pixels.
+struct CameraGeometry {
+  gtsam::Pose3 T_b_c;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+};
+
+struct RigGeometry {
+  std::vector<CameraGeometry> cameras;  ///< 1 (mono) or 2 (stereo)
+  gtsam::Point3 pressure_lever_arm_b{0, 0, 0};
+};
+
+struct EstimatorState {
+  TimeNs t_ns = 0;
+  gtsam::Pose3 T_w_b;
+  gtsam::Vector3 v_w = gtsam::Vector3::Zero();
+  gtsam::imuBias::ConstantBias bias;
+  bool is_keyframe = false;
+  bool initialised = false;
+  int n_visual_factors = 0;  ///< reprojection factors added with this frame
+};
+
+struct EstimatorEvent {
+  TimeNs t_ns = 0;
+  std::string kind;    ///< imu_gap, visual_gap, divergence, reinit, time_jump, nan_measurement
+  std::string detail;
+};
+
+struct LandmarkEstimate {
+  std::int64_t track_id;
+  gtsam::Point3 p_w;
+  int n_observations;
+};
+
+class VioEstimator {
+ public:
+  VioEstimator(const EstimatorOptions& options, const ImuNoiseOptions& imu, const RigGeometry& rig);
+  ~VioEstimator();
+
+  void addImu(const ImuSample& sample);
+  void addPressure(const PressureSample& sample);
+  /// Processes one frame's features; returns the state at the frame's time.
+  EstimatorState addFrame(const FrameFeatures& features);
+
+  const std::vector<EstimatorEvent>& events() const { return events_; }
+  /// Keyframe poses, the latest estimate of each (smoothed while in the window).
+  std::vector<std::pair<TimeNs, gtsam::Pose3>> keyframePoses() const;
+  /// Landmarks currently in the window.
+  std::vector<LandmarkEstimate> landmarks() const;
+  int reinitCount() const { return reinit_count_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::vector<EstimatorEvent> events_;
+  int reinit_count_ = 0;
+};
+
+}  // namespace hvio::backend

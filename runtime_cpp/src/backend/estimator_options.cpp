@@ -1,0 +1,51 @@
+#include "hvio/backend/estimator_options.h"
+
+namespace hvio::backend {
+
+EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
+  EstimatorOptions o;
+  o.lag_s = r.get<double>("lag_s");
+  o.keyframe_interval_s = r.get<double>("keyframe_interval_s");
+  o.relinearize_skip = r.get<int>("relinearize_skip");
+  o.pixel_sigma_px = r.get<double>("pixel_sigma_px");
+  o.use_huber = r.get<bool>("use_huber");
+  o.huber_k = r.get<double>("huber_k");
+  o.weight_mode = r.get<std::string>("weight_mode");
+  o.min_weight = r.get<double>("min_weight");
+  o.min_track_observations = r.get<int>("min_track_observations");
+  o.min_depth_m = r.get<double>("min_depth_m");
+  o.max_depth_m = r.get<double>("max_depth_m");
+  o.max_reprojection_px = r.get<double>("max_reprojection_px");
+  o.min_features = r.get<int>("min_features");
+  o.init_velocity_sigma_mps = r.get<double>("init_velocity_sigma_mps");
+  o.init_accel_bias_sigma = r.get<double>("init_accel_bias_sigma");
+  o.init_gyro_bias_sigma = r.get<double>("init_gyro_bias_sigma");
+  o.init_imu_window_s = r.get<double>("init_imu_window_s");
+  o.use_depth = r.get<bool>("use_depth");
+  o.depth_sigma_m = r.get<double>("depth_sigma_m");
+  o.max_speed_mps = r.get<double>("max_speed_mps");
+  o.max_imu_gap_s = r.get<double>("max_imu_gap_s");
+  r.finish();
+  const std::string& f = r.file();
+  auto positive = [&](const char* key, double v) {
+    if (!(v > 0.0)) throw ConfigError(f + ": key 'estimator." + key + "' must be > 0, got " + std::to_string(v));
+  };
+  positive("lag_s", o.lag_s);
+  positive("keyframe_interval_s", o.keyframe_interval_s);
+  positive("pixel_sigma_px", o.pixel_sigma_px);
+  positive("huber_k", o.huber_k);
+  positive("min_weight", o.min_weight);
+  positive("depth_sigma_m", o.depth_sigma_m);
+  positive("max_speed_mps", o.max_speed_mps);
+  if (o.weight_mode != "uniform" && o.weight_mode != "handmade" && o.weight_mode != "learned") {
+    throw ConfigError(f + ": key 'estimator.weight_mode' is '" + o.weight_mode +
+                      "', expected uniform, handmade or learned");
+  }
+  if (o.lag_s < 2 * o.keyframe_interval_s) {
+    throw ConfigError(f + ": key 'estimator.lag_s' (" + std::to_string(o.lag_s) +
+                      ") must hold at least two keyframe intervals");
+  }
+  return o;
+}
+
+}  // namespace hvio::backend

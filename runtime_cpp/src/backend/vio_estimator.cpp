@@ -1,0 +1,522 @@
+#include "hvio/backend/vio_estimator.h"
+
+#include <gtsam/geometry/Cal3_S2.h>
+#include <gtsam/geometry/PinholeCamera.h>
+#include <gtsam/geometry/triangulation.h>
+#include <gtsam/inference/Symbol.h>
+#include <gtsam/nonlinear/NonlinearFactorGraph.h>
+#include <gtsam/slam/PriorFactor.h>
+#include <gtsam/slam/ProjectionFactor.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "hvio/backend/depth_factor.h"
+#include "hvio/backend/gtsam_compat.h"
+#include "hvio/core/errors.h"
+
+namespace hvio::backend {
+
+using gtsam::symbol_shorthand::B;
+using gtsam::symbol_shorthand::L;
+using gtsam::symbol_shorthand::V;
+using gtsam::symbol_shorthand::X;
+using ProjectionFactor = gtsam::GenericProjectionFactor<gtsam::Pose3, gtsam::Point3, gtsam::Cal3_S2>;
+
+namespace {
+
+bool finite(const gtsam::Vector& v) { return v.allFinite(); }
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(4);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+struct VioEstimator::Impl {
+  EstimatorOptions opt;
+  ImuNoiseOptions imu_noise;
+  RigGeometry rig;
+  std::vector<gtsam::Cal3_S2::shared_ptr> K;
+  std::vector<EstimatorEvent>* events = nullptr;
+  int* reinit_count = nullptr;
+
+  std::vector<ImuSample> imu;            // buffer since the last keyframe (plus one before)
+  std::deque<PressureSample> pressure;   // recent depth readings
+  std::unique_ptr<gtsam::IncrementalFixedLagSmoother> smoother;
+
+  bool initialised = false;
+  int kf = -1;                           // index of the latest keyframe
+  TimeNs kf_t_ns = 0;
+  gtsam::NavState kf_state;              // latest estimate of keyframe kf
+  gtsam::imuBias::ConstantBias kf_bias;
+  double z_ref_w = 0.0;                  // surface height for the depth factor
+  bool have_z_ref = false;
+  bool in_visual_gap = false;
+
+  // track_id -> landmark key index (a new index each time a track re-enters the graph)
+  std::map<std::int64_t, std::uint64_t> landmark_of_track;
+  std::map<std::uint64_t, std::int64_t> track_of_landmark;
+  std::map<std::uint64_t, int> landmark_observations;
+  std::uint64_t next_landmark = 0;
+  // mono tracks waiting for parallax: track -> (keyframe index, measurement px, weight)
+  struct PendingObs { int kf; gtsam::Point2 px; float w; };
+  std::map<std::int64_t, std::vector<PendingObs>> pending;
+
+  std::map<int, TimeNs> kf_stamps;
+  std::map<int, gtsam::Pose3> kf_poses;  // latest known estimate of every keyframe
+
+  Impl(const EstimatorOptions& o, const ImuNoiseOptions& n, const RigGeometry& r) : opt(o), imu_noise(n), rig(r) {
+    if (rig.cameras.empty() || rig.cameras.size() > 2) {
+      throw ConfigError("estimator: the rig needs 1 (mono) or 2 (stereo) cameras, got " +
+                        std::to_string(rig.cameras.size()));
+    }
+    for (const auto& c : rig.cameras) K.emplace_back(new gtsam::Cal3_S2(c.fx, c.fy, 0.0, c.cx, c.cy));
+    resetSmoother();
+  }
+
+  void event(TimeNs t, const std::string& kind, const std::string& detail) {
+    events->push_back({t, kind, detail});
+  }
+
+  void resetSmoother() {
+    gtsam::ISAM2Params p;
+    p.relinearizeThreshold = 0.01;
+    p.relinearizeSkip = std::max(1, opt.relinearize_skip);
+    p.findUnusedFactorSlots = true;
+    smoother = std::make_unique<gtsam::IncrementalFixedLagSmoother>(opt.lag_s, p);
+    landmark_of_track.clear();
+    track_of_landmark.clear();
+    landmark_observations.clear();
+    pending.clear();
+  }
+
+  bool stereo() const { return rig.cameras.size() == 2; }
+
+  gtsam::SharedNoiseModel pixelNoise(float weight) const {
+    const double w = opt.weight_mode == "uniform" ? 1.0 : std::max<double>(opt.min_weight, std::min<double>(1.0, weight));
+    auto base = gtsam::noiseModel::Isotropic::Sigma(2, opt.pixel_sigma_px / std::sqrt(w));
+    if (!opt.use_huber) return base;
+    return gtsam::noiseModel::Robust::Create(gtsam::noiseModel::mEstimator::Huber::Create(opt.huber_k), base);
+  }
+
+  gtsam::Point2 pixelOf(int cam, const cv::Point2f& xn) const {
+    const auto& c = rig.cameras[cam];
+    return {c.fx * xn.x + c.cx, c.fy * xn.y + c.cy};
+  }
+
+  std::optional<double> depthAt(TimeNs t) const {
+    if (pressure.empty()) return std::nullopt;
+    const PressureSample* best = nullptr;
+    for (const auto& p : pressure) {
+      if (!best || std::llabs(p.t_ns - t) < std::llabs(best->t_ns - t)) best = &p;
+    }
+    if (std::llabs(best->t_ns - t) > 200000000LL || !std::isfinite(best->depth_m)) return std::nullopt;
+    return best->depth_m;
+  }
+
+  // Gravity direction from the mean specific force over the first window (vehicle near rest
+  // or moving slowly: an AUV's accelerations of a few cm/s^2 tilt it by under 0.3 deg).
+  gtsam::Rot3 gravityAlignedAttitude(TimeNs t) const {
+    gtsam::Vector3 f = gtsam::Vector3::Zero();
+    int n = 0;
+    const TimeNs window = secondsToNs(opt.init_imu_window_s);
+    for (const auto& s : imu) {
+      if (s.t_ns <= t && s.t_ns >= t - window) {
+        f += s.accel_b_mps2;
+        ++n;
+      }
+    }
+    if (n == 0 || f.norm() < 1e-6) return gtsam::Rot3();
+    const gtsam::Vector3 up_b = f.normalized();  // at rest the accelerometer measures +g up
+    // Rotation taking up_b onto world z, with no yaw (the world's heading is the start's).
+    const gtsam::Vector3 z_w(0, 0, 1);
+    const gtsam::Vector3 axis = up_b.cross(z_w);
+    const double s = axis.norm(), c = up_b.dot(z_w);
+    if (s < 1e-9) return c > 0 ? gtsam::Rot3() : gtsam::Rot3::Rx(M_PI);
+    return gtsam::Rot3::AxisAngle(gtsam::Unit3(axis / s).point3(), std::atan2(s, c));
+  }
+
+  // Inserts keyframe k at t with priors around `state` (first start and re-initialisation).
+  void anchor(TimeNs t, const gtsam::NavState& state, const gtsam::imuBias::ConstantBias& bias,
+              double pos_sigma, double rot_sigma, gtsam::NonlinearFactorGraph& graph,
+              gtsam::Values& values, gtsam::FixedLagSmoother::KeyTimestampMap& stamps) {
+    ++kf;
+    const double ts = nsToSeconds(t);
+    values.insert(X(kf), state.pose());
+    values.insert(V(kf), gtsam::Vector3(state.velocity()));
+    values.insert(B(kf), bias);
+    stamps[X(kf)] = stamps[V(kf)] = stamps[B(kf)] = ts;
+    gtsam::Vector6 pose_sigmas;
+    pose_sigmas << rot_sigma, rot_sigma, rot_sigma, pos_sigma, pos_sigma, pos_sigma;
+    graph.addPrior(X(kf), state.pose(), gtsam::noiseModel::Diagonal::Sigmas(pose_sigmas));
+    graph.addPrior(V(kf), gtsam::Vector3(state.velocity()),
+                   gtsam::noiseModel::Isotropic::Sigma(3, opt.init_velocity_sigma_mps));
+    gtsam::Vector6 bias_sigmas;
+    bias_sigmas << gtsam::Vector3::Constant(opt.init_accel_bias_sigma), gtsam::Vector3::Constant(opt.init_gyro_bias_sigma);
+    graph.addPrior(B(kf), bias, gtsam::noiseModel::Diagonal::Sigmas(bias_sigmas));
+    kf_t_ns = t;
+    kf_stamps[kf] = t;
+  }
+
+  // Stereo triangulation from normalised coordinates of both cameras (midpoint of the two
+  // rays in camera 0), checked against the configured depth range.
+  std::optional<gtsam::Point3> triangulateStereo(const FeatureObs& o, const gtsam::Pose3& T_w_b) const {
+    const gtsam::Pose3 T_c0_c1 = rig.cameras[0].T_b_c.between(rig.cameras[1].T_b_c);
+    const gtsam::Vector3 d0(o.xn0.x, o.xn0.y, 1.0);
+    const gtsam::Vector3 d1 = T_c0_c1.rotation().matrix() * gtsam::Vector3(o.xn1.x, o.xn1.y, 1.0);
+    const gtsam::Vector3 b = T_c0_c1.translation();
+    // Solve s*d0 - u*d1 = b in least squares.
+    Eigen::Matrix<double, 3, 2> A;
+    A << d0, -d1;
+    const Eigen::Vector2d su = A.colPivHouseholderQr().solve(b);
+    const double depth0 = su(0);
+    if (!(depth0 > opt.min_depth_m && depth0 < opt.max_depth_m) || su(1) <= 0) return std::nullopt;
+    const gtsam::Point3 p_c0 = 0.5 * (su(0) * d0 + (b + su(1) * d1));
+    return T_w_b.compose(rig.cameras[0].T_b_c).transformFrom(p_c0);
+  }
+
+  double reprojectionErrorPx(int cam, const gtsam::Pose3& T_w_b, const gtsam::Point3& p_w,
+                             const gtsam::Point2& measured) const {
+    const gtsam::Point3 p_c = T_w_b.compose(rig.cameras[cam].T_b_c).transformTo(p_w);
+    if (p_c.z() <= 1e-3) return 1e9;
+    const auto& c = rig.cameras[cam];
+    const gtsam::Point2 uv(c.fx * p_c.x() / p_c.z() + c.cx, c.fy * p_c.y() / p_c.z() + c.cy);
+    return (uv - measured).norm();
+  }
+
+  int addVisualFactors(const FrameFeatures& ff, const gtsam::Pose3& T_w_b_pred, gtsam::NonlinearFactorGraph& graph,
+                       gtsam::Values& values, gtsam::FixedLagSmoother::KeyTimestampMap& stamps) {
+    const double ts = nsToSeconds(ff.t_ns);
+    const gtsam::Values& lin = smoother->getLinearizationPoint();
+    int n = 0;
+    for (const FeatureObs& o : ff.obs) {
+      if (o.track_id < 0) continue;
+      const gtsam::Point2 px0 = pixelOf(0, o.xn0);
+      auto it = landmark_of_track.find(o.track_id);
+      bool known = it != landmark_of_track.end() && (lin.exists(L(it->second)) || values.exists(L(it->second)));
+      if (known) {
+        const gtsam::Key key = L(it->second);
+        const gtsam::Point3 p_w = values.exists(key) ? values.at<gtsam::Point3>(key) : lin.at<gtsam::Point3>(key);
+        // Gross outliers (a moving animal, a wrong match) do not enter; Huber handles the rest.
+        if (reprojectionErrorPx(0, T_w_b_pred, p_w, px0) > opt.max_reprojection_px * 4) continue;
+        graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
+        ++n;
+        if (stereo() && o.has_right) {
+          graph.emplace_shared<ProjectionFactor>(pixelOf(1, o.xn1), pixelNoise(o.weight), X(kf), key, K[1],
+                                                 rig.cameras[1].T_b_c);
+          ++n;
+        }
+        stamps[key] = ts;
+        ++landmark_observations[it->second];
+        continue;
+      }
+      if (it != landmark_of_track.end()) {  // its landmark was marginalised: start afresh
+        track_of_landmark.erase(it->second);
+        landmark_of_track.erase(it);
+      }
+      std::optional<gtsam::Point3> p_w;
+      std::vector<PendingObs> earlier;
+      if (stereo()) {
+        if (!o.has_right) continue;
+        p_w = triangulateStereo(o, T_w_b_pred);
+      } else {
+        auto& obs = pending[o.track_id];
+        obs.push_back({kf, px0, o.weight});
+        // Keep only keyframes still in the window.
+        obs.erase(std::remove_if(obs.begin(), obs.end(), [&](const PendingObs& q) {
+                    return q.kf != kf && !lin.exists(X(q.kf));
+                  }), obs.end());
+        if (static_cast<int>(obs.size()) < std::max(2, opt.min_track_observations)) continue;
+        gtsam::CameraSet<gtsam::PinholeCamera<gtsam::Cal3_S2>> cams;
+        gtsam::Point2Vector meas;
+        for (const auto& q : obs) {
+          const gtsam::Pose3 T = q.kf == kf ? T_w_b_pred : lin.at<gtsam::Pose3>(X(q.kf));
+          cams.emplace_back(T.compose(rig.cameras[0].T_b_c), *K[0]);
+          meas.push_back(q.px);
+        }
+        // Enough parallax? Angle between the first and the last ray.
+        const gtsam::Unit3 r0 = cams.front().backprojectPointAtInfinity(meas.front());
+        const gtsam::Unit3 r1 = cams.back().backprojectPointAtInfinity(meas.back());
+        if (std::acos(std::clamp(r0.dot(r1), -1.0, 1.0)) < 1.5 * M_PI / 180.0) continue;
+        try {
+          p_w = gtsam::triangulatePoint3<gtsam::Cal3_S2>(cams, meas, 1e-9, true);
+        } catch (const std::exception&) {
+          continue;  // cheirality or degenerate: wait for more views
+        }
+        bool ok = true;
+        for (size_t i = 0; i < cams.size() && ok; ++i) {
+          const double d = cams[i].pose().transformTo(*p_w).z();
+          ok = d > opt.min_depth_m && d < opt.max_depth_m &&
+               (cams[i].project(*p_w) - meas[i]).norm() < opt.max_reprojection_px;
+        }
+        if (!ok) p_w.reset();
+        earlier = obs;
+        pending.erase(o.track_id);
+      }
+      if (!p_w) continue;
+      const std::uint64_t id = next_landmark++;
+      const gtsam::Key key = L(id);
+      landmark_of_track[o.track_id] = id;
+      track_of_landmark[id] = o.track_id;
+      values.insert(key, *p_w);
+      stamps[key] = ts;
+      if (stereo()) {
+        graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
+        graph.emplace_shared<ProjectionFactor>(pixelOf(1, o.xn1), pixelNoise(o.weight), X(kf), key, K[1],
+                                               rig.cameras[1].T_b_c);
+        n += 2;
+        landmark_observations[id] = 1;
+      } else {
+        for (const auto& q : earlier) {
+          graph.emplace_shared<ProjectionFactor>(q.px, pixelNoise(q.w), X(q.kf), key, K[0], rig.cameras[0].T_b_c);
+          ++n;
+        }
+        landmark_observations[id] = static_cast<int>(earlier.size());
+      }
+    }
+    return n;
+  }
+
+  bool stateSane(const gtsam::NavState& s, const gtsam::imuBias::ConstantBias& b, std::string* why) const {
+    if (!finite(s.pose().translation()) || !finite(s.velocity()) || !s.pose().rotation().matrix().allFinite() ||
+        !finite(b.vector())) {
+      *why = "non-finite state";
+      return false;
+    }
+    if (s.velocity().norm() > opt.max_speed_mps) {
+      *why = "speed " + fmt(s.velocity().norm()) + " m/s above max_speed_mps " + fmt(opt.max_speed_mps);
+      return false;
+    }
+    if (b.accelerometer().norm() > 2.0 || b.gyroscope().norm() > 0.5) {
+      *why = "IMU bias out of range (|b_a| " + fmt(b.accelerometer().norm()) + " m/s^2, |b_g| " +
+             fmt(b.gyroscope().norm()) + " rad/s)";
+      return false;
+    }
+    return true;
+  }
+
+  void pruneImu(TimeNs keep_from) {
+    // Keep the last sample at or before keep_from: it holds over the start of the next interval.
+    auto it = std::upper_bound(imu.begin(), imu.end(), keep_from,
+                               [](TimeNs t, const ImuSample& s) { return t < s.t_ns; });
+    if (it != imu.begin()) --it;
+    imu.erase(imu.begin(), it);
+    while (pressure.size() > 64) pressure.pop_front();
+  }
+
+  // Re-initialises from `state` (the last good one, or a prediction) at time t.
+  void reinitialise(TimeNs t, const gtsam::NavState& state, const gtsam::imuBias::ConstantBias& bias,
+                    const std::string& why, double pos_sigma) {
+    event(t, "reinit", why);
+    ++*reinit_count;
+    resetSmoother();
+    gtsam::NonlinearFactorGraph graph;
+    gtsam::Values values;
+    gtsam::FixedLagSmoother::KeyTimestampMap stamps;
+    anchor(t, state, bias, pos_sigma, 0.01, graph, values, stamps);
+    smoother->update(graph, values, stamps);
+    kf_state = state;
+    kf_bias = bias;
+    kf_poses[kf] = state.pose();
+  }
+
+  EstimatorState process(const FrameFeatures& ff) {
+    EstimatorState out;
+    out.t_ns = ff.t_ns;
+    const bool enough = static_cast<int>(ff.obs.size()) >= opt.min_features;
+    if (!initialised) {
+      if (imu.empty() || imu.front().t_ns > ff.t_ns - secondsToNs(opt.init_imu_window_s) / 2) {
+        return out;  // not enough IMU history yet to find gravity
+      }
+      gtsam::NonlinearFactorGraph graph;
+      gtsam::Values values;
+      gtsam::FixedLagSmoother::KeyTimestampMap stamps;
+      const gtsam::NavState s0(gravityAlignedAttitude(ff.t_ns), gtsam::Point3(0, 0, 0), gtsam::Vector3::Zero());
+      anchor(ff.t_ns, s0, gtsam::imuBias::ConstantBias(), 1e-4, 1e-4, graph, values, stamps);
+      if (auto d = depthAt(ff.t_ns); d && opt.use_depth) {
+        z_ref_w = s0.pose().transformFrom(rig.pressure_lever_arm_b).z() + *d;
+        have_z_ref = true;
+      }
+      out.n_visual_factors = addVisualFactors(ff, s0.pose(), graph, values, stamps);
+      try {
+        smoother->update(graph, values, stamps);
+      } catch (const std::exception& e) {
+        event(ff.t_ns, "divergence", std::string("initialisation failed: ") + e.what());
+        resetSmoother();
+        kf = -1;
+        return out;
+      }
+      initialised = true;
+      kf_state = s0;
+      kf_bias = gtsam::imuBias::ConstantBias();
+      kf_poses[kf] = s0.pose();
+      pruneImu(ff.t_ns);
+      out.T_w_b = s0.pose();
+      out.initialised = out.is_keyframe = true;
+      return out;
+    }
+
+    // IMU pre-integration from the last keyframe to this frame.
+    std::optional<PreintegrationResult> pim;
+    try {
+      pim = preintegrate(imu, kf_t_ns, ff.t_ns, imu_noise, kf_bias, secondsToNs(opt.max_imu_gap_s));
+    } catch (const InputError& e) {
+      // An IMU gap: nothing to integrate across. Continue from a constant-velocity guess with
+      // a loose position prior and say so.
+      const double dt = nsToSeconds(ff.t_ns - kf_t_ns);
+      event(ff.t_ns, "imu_gap", e.what());
+      const gtsam::NavState guess(kf_state.pose().rotation(), kf_state.pose().translation() + kf_state.velocity() * dt,
+                                  kf_state.velocity());
+      reinitialise(ff.t_ns, guess, kf_bias, "IMU gap of " + fmt(dt) + " s", 0.1 + opt.init_velocity_sigma_mps * dt);
+      pruneImu(ff.t_ns);
+      out.T_w_b = guess.pose();
+      out.v_w = guess.velocity();
+      out.initialised = out.is_keyframe = true;
+      return out;
+    }
+    const gtsam::NavState predicted = pim->pim.predict(kf_state, kf_bias);
+
+    if (!enough && !in_visual_gap) {
+      event(ff.t_ns, "visual_gap", "only " + std::to_string(ff.obs.size()) + " features (min_features " +
+                                       std::to_string(opt.min_features) + "): IMU-only");
+      in_visual_gap = true;
+    } else if (enough && in_visual_gap) {
+      event(ff.t_ns, "visual_recovered", std::to_string(ff.obs.size()) + " features");
+      in_visual_gap = false;
+    }
+    const bool time_due = nsToSeconds(ff.t_ns - kf_t_ns) >= opt.keyframe_interval_s - 1e-6;
+    const bool make_kf = time_due || (ff.is_keyframe && enough && nsToSeconds(ff.t_ns - kf_t_ns) > 0.02);
+    if (!make_kf) {
+      out.T_w_b = predicted.pose();
+      out.v_w = predicted.velocity();
+      out.bias = kf_bias;
+      out.initialised = true;
+      return out;
+    }
+
+    gtsam::NonlinearFactorGraph graph;
+    gtsam::Values values;
+    gtsam::FixedLagSmoother::KeyTimestampMap stamps;
+    const int prev = kf;
+    ++kf;
+    const double ts = nsToSeconds(ff.t_ns);
+    values.insert(X(kf), predicted.pose());
+    values.insert(V(kf), gtsam::Vector3(predicted.velocity()));
+    values.insert(B(kf), kf_bias);
+    stamps[X(kf)] = stamps[V(kf)] = stamps[B(kf)] = ts;
+    graph.emplace_shared<gtsam::CombinedImuFactor>(X(prev), V(prev), X(kf), V(kf), B(prev), B(kf), pim->pim);
+    if (auto d = depthAt(ff.t_ns); d && opt.use_depth) {
+      if (!have_z_ref) {
+        z_ref_w = predicted.pose().transformFrom(rig.pressure_lever_arm_b).z() + *d;
+        have_z_ref = true;
+      }
+      graph.emplace_shared<DepthFactor>(X(kf), *d, z_ref_w, rig.pressure_lever_arm_b,
+                                        gtsam::noiseModel::Isotropic::Sigma(1, opt.depth_sigma_m));
+    }
+    if (enough) out.n_visual_factors = addVisualFactors(ff, predicted.pose(), graph, values, stamps);
+    kf_stamps[kf] = ff.t_ns;
+
+    std::string why;
+    gtsam::NavState est;
+    gtsam::imuBias::ConstantBias bias;
+    bool ok = true;
+    try {
+      smoother->update(graph, values, stamps);
+      est = gtsam::NavState(smoother->calculateEstimate<gtsam::Pose3>(X(kf)),
+                            smoother->calculateEstimate<gtsam::Vector3>(V(kf)));
+      bias = smoother->calculateEstimate<gtsam::imuBias::ConstantBias>(B(kf));
+      ok = stateSane(est, bias, &why);
+    } catch (const std::exception& e) {
+      ok = false;
+      why = std::string("solver: ") + e.what();
+      why = why.substr(0, why.find('\n', 40));
+    }
+    if (!ok) {
+      event(ff.t_ns, "divergence", why);
+      kf_t_ns = ff.t_ns;
+      // The IMU prediction from the last good keyframe is the best continuation we have.
+      reinitialise(ff.t_ns, predicted, kf_bias, why, 0.05);
+      pruneImu(ff.t_ns);
+      out.T_w_b = predicted.pose();
+      out.v_w = predicted.velocity();
+      out.initialised = out.is_keyframe = true;
+      return out;
+    }
+    kf_t_ns = ff.t_ns;
+    kf_state = est;
+    kf_bias = bias;
+    // Refresh the stored estimates of the keyframes still in the window.
+    const gtsam::Values& lin = smoother->getLinearizationPoint();
+    for (auto it = kf_poses.lower_bound(std::max(0, kf - 64)); it != kf_poses.end(); ++it) {
+      if (lin.exists(X(it->first))) it->second = smoother->calculateEstimate<gtsam::Pose3>(X(it->first));
+    }
+    kf_poses[kf] = est.pose();
+    pruneImu(ff.t_ns);
+    out.T_w_b = est.pose();
+    out.v_w = est.velocity();
+    out.bias = bias;
+    out.is_keyframe = true;
+    out.initialised = true;
+    return out;
+  }
+};
+
+VioEstimator::VioEstimator(const EstimatorOptions& options, const ImuNoiseOptions& imu, const RigGeometry& rig)
+    : impl_(std::make_unique<Impl>(options, imu, rig)) {
+  impl_->events = &events_;
+  impl_->reinit_count = &reinit_count_;
+}
+
+VioEstimator::~VioEstimator() = default;
+
+void VioEstimator::addImu(const ImuSample& s) {
+  if (!s.gyro_b_radps.allFinite() || !s.accel_b_mps2.allFinite()) {
+    impl_->event(s.t_ns, "nan_measurement", "IMU sample at " + std::to_string(s.t_ns) + " ns is not finite; dropped");
+    return;
+  }
+  if (!impl_->imu.empty() && s.t_ns <= impl_->imu.back().t_ns) {
+    impl_->event(s.t_ns, "time_jump", "IMU stamp " + std::to_string(s.t_ns) + " ns is not after " +
+                                          std::to_string(impl_->imu.back().t_ns) + " ns; dropped");
+    return;
+  }
+  impl_->imu.push_back(s);
+}
+
+void VioEstimator::addPressure(const PressureSample& s) {
+  if (!std::isfinite(s.depth_m)) return;
+  impl_->pressure.push_back(s);
+}
+
+EstimatorState VioEstimator::addFrame(const FrameFeatures& ff) {
+  if (impl_->initialised && ff.t_ns <= impl_->kf_t_ns) {
+    impl_->event(ff.t_ns, "time_jump", "frame stamp " + std::to_string(ff.t_ns) + " ns is not after the keyframe at " +
+                                           std::to_string(impl_->kf_t_ns) + " ns; frame skipped");
+    EstimatorState s;
+    s.t_ns = ff.t_ns;
+    return s;
+  }
+  return impl_->process(ff);
+}
+
+std::vector<std::pair<TimeNs, gtsam::Pose3>> VioEstimator::keyframePoses() const {
+  std::vector<std::pair<TimeNs, gtsam::Pose3>> out;
+  for (const auto& [k, pose] : impl_->kf_poses) out.emplace_back(impl_->kf_stamps.at(k), pose);
+  return out;
+}
+
+std::vector<LandmarkEstimate> VioEstimator::landmarks() const {
+  std::vector<LandmarkEstimate> out;
+  const gtsam::Values est = impl_->smoother->calculateEstimate();
+  for (const auto& [id, track] : impl_->track_of_landmark) {
+    if (!est.exists(L(id))) continue;
+    out.push_back({track, est.at<gtsam::Point3>(L(id)), impl_->landmark_observations[id]});
+  }
+  return out;
+}
+
+}  // namespace hvio::backend

@@ -1,0 +1,65 @@
+// A small synthetic visual-inertial scenario with exact truth for estimator tests: a smooth
+// survey-like trajectory over a textured seabed of point landmarks, seen by a forward-down
+// stereo rig. IMU readings are consistent with GTSAM's zero-order-hold integration.
+#pragma once
+
+#include <gtsam/geometry/Pose3.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "hvio/backend/vio_estimator.h"
+
+namespace hvio::testing {
+
+struct Scenario {
+  double speed_mps = 0.4;
+  double duration_s = 12.0;
+  double imu_rate_hz = 200.0;
+  double cam_rate_hz = 20.0;
+  double pixel_noise_px = 0.3;
+
+  // Lawn-mower-like leg with a gentle turn and heave; yaw follows the direction of travel.
+  gtsam::Pose3 pose(double t) const {
+    const double x = speed_mps * t, y = 0.8 * std::sin(0.25 * t), z = 0.15 * std::sin(0.4 * t);
+    const double yaw = std::atan2(0.8 * 0.25 * std::cos(0.25 * t), speed_mps);
+    return gtsam::Pose3(gtsam::Rot3::Ypr(yaw, 0.03 * std::sin(0.5 * t), 0.02 * std::cos(0.3 * t)), gtsam::Point3(x, y, z));
+  }
+  gtsam::Vector3 velocity(double t) const {
+    const double h = 1e-5;
+    return (pose(t + h).translation() - pose(t - h).translation()) / (2 * h);
+  }
+  // Specific force and angular rate in the body at t, from central differences of the exact
+  // pose; held over [t, t + dt) as GTSAM integrates them.
+  void imu(double t, gtsam::Vector3* f_b, gtsam::Vector3* w_b) const {
+    const double dt = 1.0 / imu_rate_hz;
+    // Mean world acceleration over the step: exact for ZOH integration of position/velocity.
+    const gtsam::Vector3 a_w = (velocity(t + dt) - velocity(t)) / dt;
+    const gtsam::Rot3 R = pose(t).rotation();
+    *f_b = R.unrotate(a_w - gtsam::Vector3(0, 0, -9.81));
+    *w_b = gtsam::Rot3::Logmap(R.between(pose(t + dt).rotation())) / dt;
+  }
+
+  backend::RigGeometry rig() const {
+    // Forward-looking cameras tilted 30 deg down; optical z forward, x right, y down.
+    const gtsam::Rot3 R_b_c = gtsam::Rot3::Ry(M_PI / 2) * gtsam::Rot3::Rz(-M_PI / 2);
+    const gtsam::Rot3 tilt = gtsam::Rot3::Rx(-M_PI / 6);
+    backend::RigGeometry r;
+    backend::CameraGeometry c0{gtsam::Pose3(R_b_c * tilt, gtsam::Point3(0.2, 0.06, 0.0)), 400, 400, 320, 240};
+    backend::CameraGeometry c1 = c0;
+    c1.T_b_c = gtsam::Pose3(R_b_c * tilt, gtsam::Point3(0.2, -0.06, 0.0));
+    r.cameras = {c0, c1};
+    return r;
+  }
+
+  std::vector<gtsam::Point3> landmarks(unsigned seed = 1) const {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> ux(-3, speed_mps * duration_s + 6), uy(-5, 5), uz(-0.3, 0.3);
+    std::vector<gtsam::Point3> pts;
+    for (int i = 0; i < 2500; ++i) pts.emplace_back(ux(rng), uy(rng), -2.0 + uz(rng));  // seabed 2 m below
+    return pts;
+  }
+};
+
+}  // namespace hvio::testing

@@ -1,0 +1,193 @@
+// The VIO estimator on a synthetic stereo scenario with exact truth, its failure handling,
+// and numerical Jacobians of every factor it uses.
+#include <gtest/gtest.h>
+#include <gtsam/geometry/Cal3_S2.h>
+#include <gtsam/inference/Symbol.h>
+#include <gtsam/nonlinear/factorTesting.h>
+#include <gtsam/slam/ProjectionFactor.h>
+
+#include "hvio/backend/depth_factor.h"
+#include "sim_scenario.h"
+
+using hvio::testing::Scenario;
+
+namespace {
+
+struct RunResult {
+  double max_pos_err_m = 0, final_pos_err_m = 0;
+  int n_frames = 0, n_keyframes = 0;
+  std::vector<hvio::backend::EstimatorEvent> events;
+  int reinits = 0;
+};
+
+hvio::backend::EstimatorOptions testOptions() {
+  hvio::backend::EstimatorOptions o;
+  o.lag_s = 2.0;
+  o.keyframe_interval_s = 0.25;
+  return o;
+}
+
+// Feeds the scenario to the estimator. `drop_imu_from/to`: an IMU gap; `dark_from/to`: frames
+// with no features (a blackout).
+RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, double drop_imu_from = -1,
+              double drop_imu_to = -1, double dark_from = -1, double dark_to = -1) {
+  hvio::backend::ImuNoiseOptions noise;
+  hvio::backend::VioEstimator est(opt, noise, sc.rig());
+  const auto rig = sc.rig();
+  const auto lms = sc.landmarks();
+  std::mt19937 rng(5);
+  std::normal_distribution<double> px_noise(0.0, sc.pixel_noise_px);
+  const hvio::TimeNs t0 = 1000000000000LL;
+  const hvio::TimeNs imu_dt = hvio::secondsToNs(1.0 / sc.imu_rate_hz);
+  const int imu_per_frame = static_cast<int>(std::lround(sc.imu_rate_hz / sc.cam_rate_hz));
+  RunResult r;
+  hvio::TimeNs t_imu = t0;
+  const int n_frames = static_cast<int>(sc.duration_s * sc.cam_rate_hz);
+  hvio::TimeNs first_t = -1;
+  for (int f = 0; f < n_frames; ++f) {
+    const hvio::TimeNs t_frame = t0 + f * imu_per_frame * imu_dt;
+    for (; t_imu <= t_frame; t_imu += imu_dt) {
+      const double ts = hvio::nsToSeconds(t_imu - t0);
+      if (ts < 0 || (ts >= drop_imu_from && ts < drop_imu_to)) continue;
+      hvio::ImuSample s;
+      s.t_ns = t_imu;
+      sc.imu(ts, &s.accel_b_mps2, &s.gyro_b_radps);
+      est.addImu(s);
+    }
+    const double tf = hvio::nsToSeconds(t_frame - t0);
+    if (tf < 0.5) continue;  // frames start once 0.5 s of IMU (moving) is there
+    hvio::FrameFeatures ff;
+    ff.t_ns = t_frame;
+    const gtsam::Pose3 T_w_b = sc.pose(tf);
+    if (!(tf >= dark_from && tf < dark_to)) {
+      for (size_t j = 0; j < lms.size(); ++j) {
+        hvio::FeatureObs o;
+        bool visible = true;
+        for (int c = 0; c < 2 && visible; ++c) {
+          const gtsam::Point3 p_c = T_w_b.compose(rig.cameras[c].T_b_c).transformTo(lms[j]);
+          const double u = 400 * p_c.x() / p_c.z() + 320 + px_noise(rng), v = 400 * p_c.y() / p_c.z() + 240 + px_noise(rng);
+          visible = p_c.z() > 0.3 && p_c.z() < 12 && u > 0 && u < 640 && v > 0 && v < 480;
+          const cv::Point2f xn(static_cast<float>((u - 320) / 400), static_cast<float>((v - 240) / 400));
+          (c == 0 ? o.xn0 : o.xn1) = xn;
+          (c == 0 ? o.uv0 : o.uv1) = cv::Point2f(static_cast<float>(u), static_cast<float>(v));
+        }
+        if (!visible) continue;
+        o.track_id = static_cast<std::int64_t>(j);
+        o.has_right = true;
+        ff.obs.push_back(o);
+        if (ff.obs.size() >= 150) break;
+      }
+    }
+    const auto state = est.addFrame(ff);
+    if (!state.initialised) continue;
+    if (first_t < 0) first_t = t_frame;
+    ++r.n_frames;
+    r.n_keyframes += state.is_keyframe;
+    // The estimator's world starts at the first body position with the first heading as yaw 0.
+    const gtsam::Pose3 T0 = sc.pose(hvio::nsToSeconds(first_t - t0));
+    const gtsam::Pose3 T_est_truth(gtsam::Rot3::Rz(-T0.rotation().yaw()), gtsam::Point3(0, 0, 0));
+    const gtsam::Point3 p_truth = T_est_truth.transformFrom(T_w_b.translation() - T0.translation());
+    const double err = (state.T_w_b.translation() - p_truth).norm();
+    // Errors after 1 s: the start speed is unknown to the estimator (prior 0 +- 0.3 m/s).
+    if (tf - hvio::nsToSeconds(first_t - t0) > 1.0) r.max_pos_err_m = std::max(r.max_pos_err_m, err);
+    r.final_pos_err_m = err;
+  }
+  r.events = est.events();
+  r.reinits = est.reinitCount();
+  return r;
+}
+
+bool hasEvent(const RunResult& r, const std::string& kind) {
+  for (const auto& e : r.events)
+    if (e.kind == kind) return true;
+  return false;
+}
+
+}  // namespace
+
+TEST(VioEstimator, StereoScenarioTracksTruth) {
+  Scenario sc;
+  const RunResult r = run(sc, testOptions());
+  EXPECT_GT(r.n_frames, 200);
+  EXPECT_GT(r.n_keyframes, 40);
+  EXPECT_EQ(r.reinits, 0);
+  // 4.8 m of travel with 0.3 px noise: errors of a few centimetres at most.
+  EXPECT_LT(r.max_pos_err_m, 0.05) << "final " << r.final_pos_err_m;
+  for (const auto& e : r.events) ADD_FAILURE() << e.kind << ": " << e.detail;
+}
+
+TEST(VioEstimator, BlackoutIsBridgedByImuAndReported) {
+  Scenario sc;
+  const RunResult r = run(sc, testOptions(), -1, -1, 4.0, 6.0);
+  EXPECT_TRUE(hasEvent(r, "visual_gap"));
+  EXPECT_TRUE(hasEvent(r, "visual_recovered"));
+  EXPECT_LT(r.max_pos_err_m, 0.15);
+}
+
+TEST(VioEstimator, ImuGapIsReportedAndTheRunGoesOn) {
+  Scenario sc;
+  const RunResult r = run(sc, testOptions(), 5.0, 8.0);  // a 3-s IMU gap
+  EXPECT_TRUE(hasEvent(r, "imu_gap"));
+  EXPECT_TRUE(hasEvent(r, "reinit"));
+  EXPECT_GT(r.n_frames, 200);  // it went on to the end
+  // 3 s without IMU on a turning path cannot be bridged exactly; it must stay bounded.
+  EXPECT_LT(r.final_pos_err_m, 1.5);
+}
+
+TEST(VioEstimator, BadImuSamplesAreDroppedAndReported) {
+  hvio::backend::VioEstimator est(testOptions(), {}, Scenario().rig());
+  hvio::ImuSample s;
+  s.t_ns = 2000000000;
+  s.accel_b_mps2 = {0, 0, 9.81};
+  est.addImu(s);
+  s.t_ns = 1000000000;  // backwards
+  est.addImu(s);
+  s.t_ns = 3000000000;
+  s.accel_b_mps2.x() = std::nan("");
+  est.addImu(s);
+  ASSERT_EQ(est.events().size(), 2u);
+  EXPECT_EQ(est.events()[0].kind, "time_jump");
+  EXPECT_EQ(est.events()[1].kind, "nan_measurement");
+}
+
+TEST(FactorJacobians, DepthFactorMatchesNumerical) {
+  using gtsam::symbol_shorthand::X;
+  hvio::backend::DepthFactor f(X(0), 3.2, 0.5, gtsam::Point3(0.1, -0.2, 0.3), gtsam::noiseModel::Isotropic::Sigma(1, 0.02));
+  gtsam::Values v;
+  v.insert(X(0), gtsam::Pose3(gtsam::Rot3::RzRyRx(0.3, -0.2, 0.7), gtsam::Point3(1, 2, -3)));
+  EXPECT_TRUE(gtsam::internal::testFactorJacobians("DepthFactor", f, v, 1e-6, 1e-7));
+  // The residual itself: surface at z = 0.5, sensor at z_w, measured depth 3.2.
+  const double z_w = v.at<gtsam::Pose3>(X(0)).transformFrom(gtsam::Point3(0.1, -0.2, 0.3)).z();
+  EXPECT_NEAR(f.unwhitenedError(v)(0), (0.5 - z_w) - 3.2, 1e-12);
+}
+
+TEST(FactorJacobians, ImuAndProjectionFactorsMatchNumerical) {
+  using gtsam::symbol_shorthand::B;
+  using gtsam::symbol_shorthand::L;
+  using gtsam::symbol_shorthand::V;
+  using gtsam::symbol_shorthand::X;
+  Scenario sc;
+  auto params = hvio::backend::makePreintegrationParams(hvio::backend::ImuNoiseOptions{});
+  gtsam::PreintegratedCombinedMeasurements pim(params, gtsam::imuBias::ConstantBias());
+  for (double t = 0; t < 0.5; t += 0.005) {
+    gtsam::Vector3 f, w;
+    sc.imu(t, &f, &w);
+    pim.integrateMeasurement(f, w, 0.005);
+  }
+  gtsam::CombinedImuFactor imu(X(0), V(0), X(1), V(1), B(0), B(1), pim);
+  gtsam::Values v;
+  v.insert(X(0), sc.pose(0));
+  v.insert(V(0), gtsam::Vector3(sc.velocity(0)));
+  v.insert(X(1), sc.pose(0.5).compose(gtsam::Pose3(gtsam::Rot3::Rz(0.01), gtsam::Point3(0.01, 0, 0))));
+  v.insert(V(1), gtsam::Vector3(sc.velocity(0.5)));
+  v.insert(B(0), gtsam::imuBias::ConstantBias(gtsam::Vector3(0.01, 0, 0), gtsam::Vector3(0, 0.001, 0)));
+  v.insert(B(1), gtsam::imuBias::ConstantBias());
+  EXPECT_TRUE(gtsam::internal::testFactorJacobians("CombinedImuFactor", imu, v, 1e-5, 1e-5));
+
+  const auto rig = sc.rig();
+  gtsam::Cal3_S2::shared_ptr K(new gtsam::Cal3_S2(400, 400, 0, 320, 240));
+  gtsam::GenericProjectionFactor<gtsam::Pose3, gtsam::Point3, gtsam::Cal3_S2> proj(
+      gtsam::Point2(300, 250), gtsam::noiseModel::Isotropic::Sigma(2, 1.0), X(0), L(0), K, rig.cameras[0].T_b_c);
+  v.insert(L(0), gtsam::Point3(2.0, 0.1, -2.0));
+  EXPECT_TRUE(gtsam::internal::testFactorJacobians("ProjectionFactor", proj, v, 1e-6, 1e-5));
+}
