@@ -8,6 +8,7 @@ that they agree.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,37 @@ class SmootherConfig:
 
 
 @dataclass(frozen=True)
+class EstimatorConfig:
+    """runtime_cpp/include/hvio/backend/estimator_options.h says what each field does."""
+
+    keyframe_interval_s: float
+    relinearize_skip: int
+    pixel_sigma_px: float
+    use_huber: bool
+    huber_k: float
+    weight_mode: Literal["uniform", "handmade", "learned"]
+    min_weight: float
+    min_track_observations: int
+    min_depth_m: float
+    max_depth_m: float
+    max_reprojection_px: float
+    min_features: int
+    init_velocity_sigma_mps: float
+    init_accel_bias_sigma: float
+    init_gyro_bias_sigma: float
+    init_imu_window_s: float
+    use_depth: bool
+    depth_sigma_m: float
+    max_speed_mps: float
+    max_imu_gap_s: float
+
+    def validate(self) -> None:
+        for name in ("keyframe_interval_s", "pixel_sigma_px", "huber_k", "min_weight", "depth_sigma_m", "max_speed_mps"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
 class InferenceConfig:
     onnx_library: str  # empty: $HVIO_ORT_LIBRARY, else the onnxruntime wheel's library
     intra_op_threads: int
@@ -49,4 +81,10 @@ class RuntimeConfig:
     name: str
     imu: ImuNoiseConfig
     smoother: SmootherConfig
+    estimator: EstimatorConfig
     inference: InferenceConfig
+
+    def validate(self) -> None:
+        if self.smoother.lag_s < 2 * self.estimator.keyframe_interval_s:
+            raise ValueError(f"smoother.lag_s ({self.smoother.lag_s} s) must hold at least two "
+                             "estimator.keyframe_interval_s")

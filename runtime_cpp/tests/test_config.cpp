@@ -25,6 +25,27 @@ imu:
   gravity_mps2: 9.81
 smoother:
   lag_s: 2.0
+estimator:
+  keyframe_interval_s: 0.25
+  relinearize_skip: 1
+  pixel_sigma_px: 1.0
+  use_huber: true
+  huber_k: 1.345
+  weight_mode: handmade
+  min_weight: 0.05
+  min_track_observations: 2
+  min_depth_m: 0.2
+  max_depth_m: 25.0
+  max_reprojection_px: 8.0
+  min_features: 12
+  init_velocity_sigma_mps: 0.3
+  init_accel_bias_sigma: 0.05
+  init_gyro_bias_sigma: 0.01
+  init_imu_window_s: 0.5
+  use_depth: true
+  depth_sigma_m: 0.02
+  max_speed_mps: 4.0
+  max_imu_gap_s: 0.5
 inference:
   onnx_library: ""
   intra_op_threads: 1

@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "hvio/backend/estimator_options.h"
 #include "hvio/backend/imu_preintegration.h"
 #include "hvio/inference/onnx_model.h"
 
@@ -17,6 +18,7 @@ struct RuntimeOptions {
   std::string name;  ///< config name, echoed into run.json
   backend::ImuNoiseOptions imu;
   SmootherOptions smoother;
+  backend::EstimatorOptions estimator;
   inference::OnnxRuntimeOptions inference;
 
   /// Throws ConfigError naming the file and key.

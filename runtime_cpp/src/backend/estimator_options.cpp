@@ -4,7 +4,6 @@ namespace hvio::backend {
 
 EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   EstimatorOptions o;
-  o.lag_s = r.get<double>("lag_s");
   o.keyframe_interval_s = r.get<double>("keyframe_interval_s");
   o.relinearize_skip = r.get<int>("relinearize_skip");
   o.pixel_sigma_px = r.get<double>("pixel_sigma_px");
@@ -30,7 +29,6 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   auto positive = [&](const char* key, double v) {
     if (!(v > 0.0)) throw ConfigError(f + ": key 'estimator." + key + "' must be > 0, got " + std::to_string(v));
   };
-  positive("lag_s", o.lag_s);
   positive("keyframe_interval_s", o.keyframe_interval_s);
   positive("pixel_sigma_px", o.pixel_sigma_px);
   positive("huber_k", o.huber_k);
@@ -40,10 +38,6 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   if (o.weight_mode != "uniform" && o.weight_mode != "handmade" && o.weight_mode != "learned") {
     throw ConfigError(f + ": key 'estimator.weight_mode' is '" + o.weight_mode +
                       "', expected uniform, handmade or learned");
-  }
-  if (o.lag_s < 2 * o.keyframe_interval_s) {
-    throw ConfigError(f + ": key 'estimator.lag_s' (" + std::to_string(o.lag_s) +
-                      ") must hold at least two keyframe intervals");
   }
   return o;
 }

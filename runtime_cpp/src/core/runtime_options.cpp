@@ -17,6 +17,12 @@ RuntimeOptions RuntimeOptions::fromFile(const std::string& path) {
       throw ConfigError(path + ": key 'smoother.lag_s' must be > 0, got " + std::to_string(o.smoother.lag_s));
     }
   }
+  o.estimator = backend::EstimatorOptions::fromYaml(root.child("estimator"));
+  o.estimator.lag_s = o.smoother.lag_s;  // one window length, stated once in smoother.lag_s
+  if (o.smoother.lag_s < 2 * o.estimator.keyframe_interval_s) {
+    throw ConfigError(path + ": key 'smoother.lag_s' (" + std::to_string(o.smoother.lag_s) +
+                      " s) must hold at least two estimator.keyframe_interval_s");
+  }
   {
     YamlReader inf = root.child("inference");
     o.inference.library_path = inf.get<std::string>("onnx_library");
@@ -41,6 +47,17 @@ std::string RuntimeOptions::toJson() const {
               {"integration_sigma", imu.integration_sigma},
               {"gravity_mps2", imu.gravity_mps2}};
   j["smoother"] = {{"lag_s", smoother.lag_s}};
+  const auto& e = estimator;
+  j["estimator"] = {{"keyframe_interval_s", e.keyframe_interval_s}, {"relinearize_skip", e.relinearize_skip},
+                    {"pixel_sigma_px", e.pixel_sigma_px}, {"use_huber", e.use_huber}, {"huber_k", e.huber_k},
+                    {"weight_mode", e.weight_mode}, {"min_weight", e.min_weight},
+                    {"min_track_observations", e.min_track_observations}, {"min_depth_m", e.min_depth_m},
+                    {"max_depth_m", e.max_depth_m}, {"max_reprojection_px", e.max_reprojection_px},
+                    {"min_features", e.min_features}, {"init_velocity_sigma_mps", e.init_velocity_sigma_mps},
+                    {"init_accel_bias_sigma", e.init_accel_bias_sigma}, {"init_gyro_bias_sigma", e.init_gyro_bias_sigma},
+                    {"init_imu_window_s", e.init_imu_window_s}, {"use_depth", e.use_depth},
+                    {"depth_sigma_m", e.depth_sigma_m}, {"max_speed_mps", e.max_speed_mps},
+                    {"max_imu_gap_s", e.max_imu_gap_s}};
   j["inference"] = {{"onnx_library", inference.library_path},
                     {"intra_op_threads", inference.intra_op_threads}};
   return j.dump(2);

@@ -10,7 +10,7 @@ namespace hvio::backend {
 
 struct EstimatorOptions {
   // Fixed-lag smoothing (M5).
-  double lag_s = 3.0;                   ///< window length
+  double lag_s = 3.0;                   ///< window length (from smoother.lag_s of the config)
   double keyframe_interval_s = 0.25;    ///< a keyframe at least this often (also in blackouts)
   int relinearize_skip = 1;             ///< iSAM2: relinearise every n updates
 
