@@ -81,6 +81,9 @@ class RuntimeConfig:
     name: str
     imu: ImuNoiseConfig
     smoother: SmootherConfig
+    # The front-end's ~50 options are read and validated by the C++ runtime alone
+    # (FrontendOptions::fromYaml; `hvio check-config` runs it); Python only carries them.
+    frontend: dict
     estimator: EstimatorConfig
     inference: InferenceConfig
 

@@ -7,6 +7,7 @@
 
 #include "hvio/commands.h"
 #include "hvio/core/errors.h"
+#include "hvio/pipeline/pipeline.h"
 
 namespace {
 
@@ -18,6 +19,10 @@ commands:
   preintegrate --imu CSV --t0-ns N --t1-ns N [--config YAML]
                                            IMU pre-integration of an ASL imu0/data.csv (JSON)
   model-info --model ONNX [--config YAML]  load a model, check its contract, print it (JSON)
+  run --seq ASL_DIR --config YAML --out DIR [--max-duration-s S]
+                                           front-end + estimator on an ASL folder; writes the
+                                           run folder (trajectory.tum, keyframes.tum,
+                                           landmarks.ply, timing.csv, run.json)
 
 exit codes: 0 ok, 1 bad input, 2 bad command line, 3 bad config, 4 bad model, 5 runtime failure
 )";
@@ -86,6 +91,15 @@ int main(int argc, char** argv) {
                 << "\n";
     } else if (command == "model-info") {
       std::cout << hvio::commands::modelInfo(need(flags, "model"), optionsFrom(flags)).dump(2) << "\n";
+    } else if (command == "run") {
+      hvio::pipeline::RunRequest req;
+      req.sequence_dir = need(flags, "seq");
+      req.out_dir = need(flags, "out");
+      req.config_path = need(flags, "config");
+      if (flags.count("max-duration-s")) req.max_duration_s = std::stod(flags.at("max-duration-s"));
+      const auto summary = hvio::pipeline::runAslSequence(req, hvio::RuntimeOptions::fromFile(req.config_path));
+      std::cout << nlohmann::json{{"counts", summary["counts"]}, {"timing", summary["timing"]},
+                                  {"failures", summary["failures"]}}.dump(2) << "\n";
     } else {
       throw UsageError("unknown command '" + command + "'");
     }

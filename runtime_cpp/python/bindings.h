@@ -23,6 +23,7 @@ hvio::RuntimeOptions optionsFrom(const std::string& config_path);
 
 // One per domain, each in bind_<domain>.cpp; module.cpp calls them all.
 void bindInference(py::module_& m);
+void bindPipeline(py::module_& m);
 void bindFrontend(py::module_& m);
 
 }  // namespace hvio::python

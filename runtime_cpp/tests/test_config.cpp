@@ -3,6 +3,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 
 #include "hvio/core/errors.h"
 #include "hvio/runtime_options.h"
@@ -15,41 +16,14 @@ std::string writeTemp(const std::string& name, const std::string& text) {
   return path;
 }
 
-const char* kValid = R"(name: test
-imu:
-  gyro_noise_density: 1.7e-4
-  accel_noise_density: 2.0e-3
-  gyro_random_walk: 1.9e-5
-  accel_random_walk: 3.0e-3
-  integration_sigma: 1.0e-8
-  gravity_mps2: 9.81
-smoother:
-  lag_s: 2.0
-estimator:
-  keyframe_interval_s: 0.25
-  relinearize_skip: 1
-  pixel_sigma_px: 1.0
-  use_huber: true
-  huber_k: 1.345
-  weight_mode: handmade
-  min_weight: 0.05
-  min_track_observations: 2
-  min_depth_m: 0.2
-  max_depth_m: 25.0
-  max_reprojection_px: 8.0
-  min_features: 12
-  init_velocity_sigma_mps: 0.3
-  init_accel_bias_sigma: 0.05
-  init_gyro_bias_sigma: 0.01
-  init_imu_window_s: 0.5
-  use_depth: true
-  depth_sigma_m: 0.02
-  max_speed_mps: 4.0
-  max_imu_gap_s: 0.5
-inference:
-  onnx_library: ""
-  intra_op_threads: 1
-)";
+// The shipped default, as text, is the valid base that each test breaks in one place.
+std::string readDefault() {
+  std::ifstream in(std::string(HVIO_SOURCE_DIR) + "/../configs/runtime/default.yaml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+const std::string kValid = readDefault();
 
 void expectConfigError(const std::string& text, const std::string& fragment) {
   const std::string path = writeTemp("bad.yaml", text);
@@ -81,14 +55,16 @@ TEST(RuntimeConfig, ValidFileRoundTrips) {
   const auto o = hvio::RuntimeOptions::fromFile(writeTemp("ok.yaml", kValid));
   EXPECT_DOUBLE_EQ(o.imu.accel_random_walk, 3.0e-3);
   EXPECT_DOUBLE_EQ(o.smoother.lag_s, 2.0);
+  EXPECT_EQ(o.estimator.weight_mode, "handmade");
+  EXPECT_EQ(o.frontend.detector.max_features, 200);
 }
 
 TEST(RuntimeConfig, UnknownKeyNamesKeyAndFile) {
-  expectConfigError(replace(kValid, "  lag_s: 2.0\n", "  lag_s: 2.0\n  lag_frames: 3\n"), "smoother.lag_frames");
+  expectConfigError(replace(kValid, "  lag_s: 2.0", "  lag_s: 2.0\n  lag_frames: 3"), "smoother.lag_frames");
 }
 
 TEST(RuntimeConfig, MissingKeyNamesKeyAndFile) {
-  expectConfigError(replace(kValid, "  gravity_mps2: 9.81\n", ""), "imu.gravity_mps2");
+  expectConfigError(replace(kValid, "  gravity_mps2: 9.81", ""), "imu.gravity_mps2");
 }
 
 TEST(RuntimeConfig, WrongTypeNamesKeyAndValue) {
@@ -96,7 +72,7 @@ TEST(RuntimeConfig, WrongTypeNamesKeyAndValue) {
 }
 
 TEST(RuntimeConfig, OutOfRangeValueNamesKey) {
-  expectConfigError(replace(kValid, "gyro_noise_density: 1.7e-4", "gyro_noise_density: -1"), "gyro_noise_density");
+  expectConfigError(replace(kValid, "gyro_noise_density: 1.6968e-4", "gyro_noise_density: -1"), "gyro_noise_density");
 }
 
 TEST(RuntimeConfig, MissingFileAndBadYaml) {

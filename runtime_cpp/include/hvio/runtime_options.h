@@ -6,6 +6,7 @@
 
 #include "hvio/backend/estimator_options.h"
 #include "hvio/backend/imu_preintegration.h"
+#include "hvio/frontend/frontend_options.h"
 #include "hvio/inference/onnx_model.h"
 
 namespace hvio {
@@ -18,6 +19,7 @@ struct RuntimeOptions {
   std::string name;  ///< config name, echoed into run.json
   backend::ImuNoiseOptions imu;
   SmootherOptions smoother;
+  frontend::FrontendOptions frontend;
   backend::EstimatorOptions estimator;
   inference::OnnxRuntimeOptions inference;
 

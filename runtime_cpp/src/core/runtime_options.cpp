@@ -17,6 +17,7 @@ RuntimeOptions RuntimeOptions::fromFile(const std::string& path) {
       throw ConfigError(path + ": key 'smoother.lag_s' must be > 0, got " + std::to_string(o.smoother.lag_s));
     }
   }
+  o.frontend = frontend::FrontendOptions::fromYaml(root.child("frontend"));
   o.estimator = backend::EstimatorOptions::fromYaml(root.child("estimator"));
   o.estimator.lag_s = o.smoother.lag_s;  // one window length, stated once in smoother.lag_s
   if (o.smoother.lag_s < 2 * o.estimator.keyframe_interval_s) {
@@ -47,6 +48,7 @@ std::string RuntimeOptions::toJson() const {
               {"integration_sigma", imu.integration_sigma},
               {"gravity_mps2", imu.gravity_mps2}};
   j["smoother"] = {{"lag_s", smoother.lag_s}};
+  j["frontend"] = nlohmann::json::parse(frontend.toJson());
   const auto& e = estimator;
   j["estimator"] = {{"keyframe_interval_s", e.keyframe_interval_s}, {"relinearize_skip", e.relinearize_skip},
                     {"pixel_sigma_px", e.pixel_sigma_px}, {"use_huber", e.use_huber}, {"huber_k", e.huber_k},
