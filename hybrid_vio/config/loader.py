@@ -112,6 +112,10 @@ def _convert(value: Any, hint: Any, source: str, key: str) -> Any:
         return {_convert(k, k_t, source, key): _convert(v, v_t, source, f"{key}.{k}") for k, v in value.items()}
     if hint is Any:
         return value
+    if hint is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{source}: key '{key}' has value {value!r}, expected a mapping")
+        return value
     if hint is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{source}: key '{key}' has value {value!r}, expected true or false")
