@@ -21,15 +21,16 @@ frontend:
     shi_tomasi_quality: 0.01
     min_distance_px: 12.0
     border_px: 10
-    clahe: true               # contrast normalisation before detection and tracking
+    clahe: true               # contrast normalisation (CLAHE) before detection only
     clahe_clip_limit: 2.0
     clahe_tiles: 8
   klt:
-    window_px: 21
+    window_px: 15
     pyramid_levels: 3
     max_iterations: 30
     epsilon: 0.01
     max_fb_error_px: 0.5      # forward-backward ("perceptual asymmetry") threshold
+    normalise_brightness: true  # track on gain/offset-normalised images (evens exposure)
   stereo:
     enabled: true
     max_epipolar_px: 1.5

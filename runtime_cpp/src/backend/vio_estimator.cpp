@@ -67,6 +67,7 @@ struct VioEstimator::Impl {
   struct PendingObs { int kf; gtsam::Point2 px; float w; };
   std::map<std::int64_t, std::vector<PendingObs>> pending;
 
+  gtsam::SharedNoiseModel landmark_prior = gtsam::noiseModel::Isotropic::Sigma(3, 5.0);
   std::map<int, TimeNs> kf_stamps;
   std::map<int, gtsam::Pose3> kf_poses;  // latest known estimate of every keyframe
 
@@ -142,8 +143,10 @@ struct VioEstimator::Impl {
   }
 
   // Inserts keyframe k at t with priors around `state` (first start and re-initialisation).
+  // Roll and pitch get `tilt_sigma` (gravity makes them observable once the vehicle moves);
+  // yaw and position are the gauge and get the tight `rot_sigma` / `pos_sigma`.
   void anchor(TimeNs t, const gtsam::NavState& state, const gtsam::imuBias::ConstantBias& bias,
-              double pos_sigma, double rot_sigma, gtsam::NonlinearFactorGraph& graph,
+              double pos_sigma, double rot_sigma, double tilt_sigma, gtsam::NonlinearFactorGraph& graph,
               gtsam::Values& values, gtsam::FixedLagSmoother::KeyTimestampMap& stamps) {
     ++kf;
     const double ts = nsToSeconds(t);
@@ -151,9 +154,14 @@ struct VioEstimator::Impl {
     values.insert(V(kf), gtsam::Vector3(state.velocity()));
     values.insert(B(kf), bias);
     stamps[X(kf)] = stamps[V(kf)] = stamps[B(kf)] = ts;
-    gtsam::Vector6 pose_sigmas;
-    pose_sigmas << rot_sigma, rot_sigma, rot_sigma, pos_sigma, pos_sigma, pos_sigma;
-    graph.addPrior(X(kf), state.pose(), gtsam::noiseModel::Diagonal::Sigmas(pose_sigmas));
+    // Pose3's tangent is (rotation in the body frame, translation in the body frame): a world
+    // covariance C_w maps to R^T C_w R in the body.
+    const gtsam::Matrix3 R = state.pose().rotation().matrix();
+    const gtsam::Vector3 rot_var_w(tilt_sigma * tilt_sigma, tilt_sigma * tilt_sigma, rot_sigma * rot_sigma);
+    gtsam::Matrix6 cov = gtsam::Matrix6::Zero();
+    cov.topLeftCorner<3, 3>() = R.transpose() * rot_var_w.asDiagonal() * R;
+    cov.bottomRightCorner<3, 3>() = gtsam::Matrix3::Identity() * pos_sigma * pos_sigma;
+    graph.addPrior(X(kf), state.pose(), gtsam::noiseModel::Gaussian::Covariance(cov));
     graph.addPrior(V(kf), gtsam::Vector3(state.velocity()),
                    gtsam::noiseModel::Isotropic::Sigma(3, opt.init_velocity_sigma_mps));
     gtsam::Vector6 bias_sigmas;
@@ -265,6 +273,9 @@ struct VioEstimator::Impl {
       track_of_landmark[id] = o.track_id;
       values.insert(key, *p_w);
       stamps[key] = ts;
+      // A very weak prior (sigma 5 m, against pixel constraints worth millimetres) keeps a
+      // landmark whose views Huber has all but switched off from making the system singular.
+      graph.addPrior(key, *p_w, landmark_prior);
       if (stereo()) {
         graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
         graph.emplace_shared<ProjectionFactor>(pixelOf(1, o.xn1), pixelNoise(o.weight), X(kf), key, K[1],
@@ -318,7 +329,7 @@ struct VioEstimator::Impl {
     gtsam::NonlinearFactorGraph graph;
     gtsam::Values values;
     gtsam::FixedLagSmoother::KeyTimestampMap stamps;
-    anchor(t, state, bias, pos_sigma, 0.01, graph, values, stamps);
+    anchor(t, state, bias, pos_sigma, 0.01, 0.02, graph, values, stamps);
     smoother->update(graph, values, stamps);
     kf_state = state;
     kf_bias = bias;
@@ -337,7 +348,9 @@ struct VioEstimator::Impl {
       gtsam::Values values;
       gtsam::FixedLagSmoother::KeyTimestampMap stamps;
       const gtsam::NavState s0(gravityAlignedAttitude(ff.t_ns), gtsam::Point3(0, 0, 0), gtsam::Vector3::Zero());
-      anchor(ff.t_ns, s0, gtsam::imuBias::ConstantBias(), 1e-4, 1e-4, graph, values, stamps);
+      // Tilt from the accelerometer is off by the vehicle's acceleration over the window
+      // (about 1 deg per 0.17 m/s^2): 3 deg of slack, refined by the smoother.
+      anchor(ff.t_ns, s0, gtsam::imuBias::ConstantBias(), 1e-4, 1e-4, 0.05, graph, values, stamps);
       if (auto d = depthAt(ff.t_ns); d && opt.use_depth) {
         z_ref_w = s0.pose().transformFrom(rig.pressure_lever_arm_b).z() + *d;
         have_z_ref = true;
@@ -434,7 +447,8 @@ struct VioEstimator::Impl {
     } catch (const std::exception& e) {
       ok = false;
       why = std::string("solver: ") + e.what();
-      why = why.substr(0, why.find('\n', 40));
+      std::replace(why.begin(), why.end(), '\n', ' ');
+      why = why.substr(0, 160);
     }
     if (!ok) {
       event(ff.t_ns, "divergence", why);
