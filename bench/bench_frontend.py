@@ -10,7 +10,7 @@ A feature at pixel u in frame a is lifted with the depth of frame a, moved with 
 and projected into frame b (and into cam1 for stereo); it is occluded if frame b's depth there
 disagrees by more than 5 %.
 
-  .venv/bin/python bench/bench_frontend.py SEQUENCE_DIR [--config configs/frontend/default.yaml]
+  .venv/bin/python bench/bench_frontend.py SEQUENCE_DIR [--config configs/runtime/default.yaml]
   .venv/bin/python bench/bench_frontend.py --synthetic /tmp/plane --turbidity 0.3 --particles 8
   .venv/bin/python bench/bench_frontend.py ../shared/data/euroc_v101_micro --epipolar   (real stereo)
 """

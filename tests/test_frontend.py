@@ -18,7 +18,7 @@ from hybrid_vio.errors import ConfigError, InputError
 from reliability_net.model import EVIDENCE_FEATURES
 
 REPO = Path(__file__).resolve().parents[1]
-DEFAULT_CONFIG = str(REPO / "configs" / "frontend" / "default.yaml")
+DEFAULT_CONFIG = str(REPO / "configs" / "runtime" / "default.yaml")
 
 
 def _sensor_yaml(path: Path) -> dict:

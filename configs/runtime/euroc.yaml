@@ -10,10 +10,10 @@ imu:                          # Kalibr / EuRoC units (docs/conventions.md)
   gravity_mps2: 9.81
 smoother:
   lag_s: 2.0                  # fixed-lag window (method.md M5)
-frontend:
+frontend:                     # runtime_cpp/include/hvio/frontend/frontend_options.h documents each key
   detector:
     type: fast                # fast | shi_tomasi, run per grid cell
-    max_features: 200
+    max_features: 150
     grid_cols: 8
     grid_rows: 6
     fast_threshold: 20        # grey levels
@@ -27,8 +27,8 @@ frontend:
   klt:
     window_px: 15
     pyramid_levels: 3
-    max_iterations: 30
-    epsilon: 0.01
+    max_iterations: 20
+    epsilon: 0.02
     max_fb_error_px: 0.5      # forward-backward ("perceptual asymmetry") threshold
     normalise_brightness: true  # track on gain/offset-normalised images (evens exposure)
   stereo:
@@ -38,6 +38,7 @@ frontend:
     min_depth_m: 0.1
     max_depth_m: 60.0
     init_depth_m: 3.0
+    pyramid_levels: 3         # left -> right KLT levels (2 is faster where disparities are small)
   ransac:
     enabled: true
     threshold_px: 1.0
@@ -48,12 +49,13 @@ frontend:
     patch_radius_px: 5
     saturation_level: 250
     export_patch_px: 16
-  weight:                     # hand-made reliability weight, method.md (M3)
-    snr_half: 4.0
-    sigma_fb_px: 0.25
-    sigma_stereo_px: 1.0
+  weight:                     # hand-made reliability weight, method.md (M3); values picked on
+                              # bench/plane_sequence.py scenes (bench_frontend.py --dump), not on the simulator
+    snr_half: 2.5
+    sigma_fb_px: 0.1
+    sigma_stereo_px: 0.5
     sigma_epipolar_px: 1.0
-    young_weight: 0.5
+    young_weight: 0.8
     length_scale_frames: 3.0
     w_min: 0.05
   keyframe:

@@ -56,7 +56,7 @@ TEST(RuntimeConfig, ValidFileRoundTrips) {
   EXPECT_DOUBLE_EQ(o.imu.accel_random_walk, 3.0e-3);
   EXPECT_DOUBLE_EQ(o.smoother.lag_s, 2.0);
   EXPECT_EQ(o.estimator.weight_mode, "handmade");
-  EXPECT_EQ(o.frontend.detector.max_features, 200);
+  EXPECT_EQ(o.frontend.detector.max_features, 150);
 }
 
 TEST(RuntimeConfig, UnknownKeyNamesKeyAndFile) {

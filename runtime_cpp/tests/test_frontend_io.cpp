@@ -51,13 +51,13 @@ distortion_coefficients: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]
 }  // namespace
 
 TEST(FrontendOptionsYaml, DefaultFileEqualsBuiltInDefaults) {
-  const auto o = frontend::FrontendOptions::fromFile(std::string(HVIO_SOURCE_DIR) + "/../configs/frontend/default.yaml");
+  const auto o = frontend::FrontendOptions::fromFile(std::string(HVIO_SOURCE_DIR) + "/../configs/runtime/default.yaml");
   EXPECT_EQ(nlohmann::json::parse(o.toJson()), nlohmann::json::parse(frontend::FrontendOptions{}.toJson()));
 }
 
 TEST(FrontendOptionsYaml, UnknownMissingAndOutOfRangeKeysAreConfigErrors) {
   const fs::path d = tempDir("opts");
-  std::ifstream in(std::string(HVIO_SOURCE_DIR) + "/../configs/frontend/default.yaml");
+  std::ifstream in(std::string(HVIO_SOURCE_DIR) + "/../configs/runtime/default.yaml");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   auto expectError = [&](const std::string& edited, const std::string& needle) {
     write(d / "f.yaml", edited);

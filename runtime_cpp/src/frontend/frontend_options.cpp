@@ -94,9 +94,7 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
 
 FrontendOptions FrontendOptions::fromFile(const std::string& path) {
   YamlReader root = YamlReader::fromFile(path);
-  FrontendOptions o = fromYaml(root.child("frontend"));
-  root.finish();
-  return o;
+  return fromYaml(root.child("frontend"));
 }
 
 namespace {

@@ -1,5 +1,5 @@
 // Options of the visual front-end, read strictly (every key known, none missing) from the
-// `frontend:` section of a YAML file (configs/frontend/default.yaml).
+// `frontend:` section of a runtime config (configs/runtime/<name>.yaml).
 #pragma once
 
 #include <string>
@@ -93,7 +93,7 @@ struct FrontendOptions {
 
   /// Reads the `frontend` section given as `section`; throws ConfigError naming the key.
   static FrontendOptions fromYaml(YamlReader section);
-  /// Reads a file whose only top-level key is `frontend`.
+  /// Reads the `frontend` section of a runtime config; the other sections are RuntimeOptions'.
   static FrontendOptions fromFile(const std::string& path);
   /// Throws ConfigError (naming `file` and the key) for an out-of-range value.
   void validate(const std::string& file) const;
