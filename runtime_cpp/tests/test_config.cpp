@@ -3,6 +3,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 
 #include "hvio/core/errors.h"
 #include "hvio/runtime_options.h"
@@ -15,20 +16,14 @@ std::string writeTemp(const std::string& name, const std::string& text) {
   return path;
 }
 
-const char* kValid = R"(name: test
-imu:
-  gyro_noise_density: 1.7e-4
-  accel_noise_density: 2.0e-3
-  gyro_random_walk: 1.9e-5
-  accel_random_walk: 3.0e-3
-  integration_sigma: 1.0e-8
-  gravity_mps2: 9.81
-smoother:
-  lag_s: 2.0
-inference:
-  onnx_library: ""
-  intra_op_threads: 1
-)";
+// The shipped default, as text, is the valid base that each test breaks in one place.
+std::string readDefault() {
+  std::ifstream in(std::string(HVIO_SOURCE_DIR) + "/../configs/runtime/default.yaml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+const std::string kValid = readDefault();
 
 void expectConfigError(const std::string& text, const std::string& fragment) {
   const std::string path = writeTemp("bad.yaml", text);
@@ -60,14 +55,16 @@ TEST(RuntimeConfig, ValidFileRoundTrips) {
   const auto o = hvio::RuntimeOptions::fromFile(writeTemp("ok.yaml", kValid));
   EXPECT_DOUBLE_EQ(o.imu.accel_random_walk, 3.0e-3);
   EXPECT_DOUBLE_EQ(o.smoother.lag_s, 2.0);
+  EXPECT_EQ(o.estimator.weight_mode, "handmade");
+  EXPECT_EQ(o.frontend.detector.max_features, 150);
 }
 
 TEST(RuntimeConfig, UnknownKeyNamesKeyAndFile) {
-  expectConfigError(replace(kValid, "  lag_s: 2.0\n", "  lag_s: 2.0\n  lag_frames: 3\n"), "smoother.lag_frames");
+  expectConfigError(replace(kValid, "  lag_s: 2.0", "  lag_s: 2.0\n  lag_frames: 3"), "smoother.lag_frames");
 }
 
 TEST(RuntimeConfig, MissingKeyNamesKeyAndFile) {
-  expectConfigError(replace(kValid, "  gravity_mps2: 9.81\n", ""), "imu.gravity_mps2");
+  expectConfigError(replace(kValid, "  gravity_mps2: 9.81", ""), "imu.gravity_mps2");
 }
 
 TEST(RuntimeConfig, WrongTypeNamesKeyAndValue) {
@@ -75,7 +72,7 @@ TEST(RuntimeConfig, WrongTypeNamesKeyAndValue) {
 }
 
 TEST(RuntimeConfig, OutOfRangeValueNamesKey) {
-  expectConfigError(replace(kValid, "gyro_noise_density: 1.7e-4", "gyro_noise_density: -1"), "gyro_noise_density");
+  expectConfigError(replace(kValid, "gyro_noise_density: 1.6968e-4", "gyro_noise_density: -1"), "gyro_noise_density");
 }
 
 TEST(RuntimeConfig, MissingFileAndBadYaml) {

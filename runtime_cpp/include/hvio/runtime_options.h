@@ -4,7 +4,9 @@
 
 #include <string>
 
+#include "hvio/backend/estimator_options.h"
 #include "hvio/backend/imu_preintegration.h"
+#include "hvio/frontend/frontend_options.h"
 #include "hvio/inference/onnx_model.h"
 
 namespace hvio {
@@ -17,6 +19,8 @@ struct RuntimeOptions {
   std::string name;  ///< config name, echoed into run.json
   backend::ImuNoiseOptions imu;
   SmootherOptions smoother;
+  frontend::FrontendOptions frontend;
+  backend::EstimatorOptions estimator;
   inference::OnnxRuntimeOptions inference;
 
   /// Throws ConfigError naming the file and key.
