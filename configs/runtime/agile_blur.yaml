@@ -1,0 +1,93 @@
+# Simulated agile run (configs/bench/agile_blur.yaml): fast yaw and heave, motion blur.
+# Every key is required; unknown keys are errors (C++ RuntimeOptions, Python RuntimeConfig).
+# Loaded by both runtime_cpp (RuntimeOptions) and hybrid_vio.config (RuntimeConfig).
+name: agile_blur
+imu:                          # Kalibr / EuRoC units (docs/conventions.md)
+  gyro_noise_density: 1.7e-4   # rad/s/sqrt(Hz)
+  accel_noise_density: 2.0e-3     # m/s^2/sqrt(Hz)
+  gyro_random_walk: 1.9e-5     # rad/s^2/sqrt(Hz)
+  accel_random_walk: 3.0e-3       # m/s^3/sqrt(Hz)
+  integration_sigma: 1.0e-8       # m/s^2
+  gravity_mps2: 9.81
+smoother:
+  lag_s: 2.0                  # fixed-lag window (method.md M5)
+frontend:                     # runtime_cpp/include/hvio/frontend/frontend_options.h documents each key
+  detector:
+    type: fast                # fast | shi_tomasi, run per grid cell
+    max_features: 150
+    grid_cols: 8
+    grid_rows: 6
+    fast_threshold: 20        # grey levels
+    fast_threshold_min: 6     # second pass in cells the first left empty (weak texture)
+    shi_tomasi_quality: 0.01
+    min_distance_px: 12.0
+    border_px: 10
+    clahe: true               # contrast normalisation (CLAHE) before detection only
+    clahe_clip_limit: 2.0
+    clahe_tiles: 8
+  klt:
+    window_px: 15
+    pyramid_levels: 3
+    max_iterations: 20
+    epsilon: 0.02
+    max_fb_error_px: 0.5      # forward-backward ("perceptual asymmetry") threshold
+    normalise_brightness: true  # track on gain/offset-normalised images (evens exposure)
+  stereo:
+    enabled: true
+    max_epipolar_px: 1.5
+    max_fb_error_px: 1.0
+    min_depth_m: 0.1
+    max_depth_m: 60.0
+    init_depth_m: 3.0
+    pyramid_levels: 3         # left -> right KLT levels (2 is faster where disparities are small)
+  ransac:
+    enabled: true
+    threshold_px: 1.0
+    confidence: 0.99
+    max_iterations: 200
+    min_points: 10
+  evidence:
+    patch_radius_px: 5
+    saturation_level: 250
+    export_patch_px: 16
+  weight:                     # hand-made reliability weight, method.md (M3); values picked on
+                              # bench/plane_sequence.py scenes (bench_frontend.py --dump), not on the simulator
+    snr_half: 2.5
+    sigma_fb_px: 0.1
+    sigma_stereo_px: 0.5
+    sigma_epipolar_px: 1.0
+    young_weight: 0.8
+    length_scale_frames: 3.0
+    w_min: 0.05
+  keyframe:
+    min_parallax_px: 12.0
+    min_tracked_fraction: 0.6
+    max_interval_s: 0.5
+  quality:
+    min_image_std: 2.0
+    max_saturated_fraction: 0.95
+    min_features_warning: 30
+estimator:                    # method.md section 1 (runtime_cpp/include/hvio/backend/estimator_options.h)
+  keyframe_interval_s: 0.15   # a keyframe at least this often (also through visual gaps)
+  relinearize_skip: 1
+  pixel_sigma_px: 1.0         # visual noise: Robust(Huber(huber_k), Isotropic(sigma / sqrt(w)))
+  use_huber: true
+  huber_k: 1.345
+  weight_mode: handmade       # uniform | handmade | learned
+  min_weight: 0.05
+  min_track_observations: 2
+  min_depth_m: 0.2
+  max_depth_m: 25.0
+  max_reprojection_px: 8.0
+  min_features: 12            # fewer tracked features: a visual gap, IMU only
+  init_velocity_sigma_mps: 0.5
+  init_accel_bias_sigma: 0.05
+  init_gyro_bias_sigma: 0.01
+  init_imu_window_s: 0.5
+  use_depth: true             # pressure/depth factor where the sequence has pressure
+  depth_sigma_m: 0.02
+  max_speed_mps: 4.0          # faster: divergence, re-initialise
+  max_imu_gap_s: 0.5
+inference:
+  onnx_library: ""            # empty: $HVIO_ORT_LIBRARY, else the onnxruntime wheel's library
+  intra_op_threads: 1
