@@ -56,8 +56,31 @@ def _stage_simulate(out: Path) -> dict:
                     render_scale=0.5)
 
 
+def _stage_estimate(out: Path) -> dict:
+    """The onboard pipeline (C++ front-end + GTSAM estimator) on the simulated survey, scored
+    against the simulator's ground truth with the evaluation suite (SE3 alignment)."""
+    from hybrid_vio.eval.evaluate import EvalOptions, evaluate_trajectory
+    from hybrid_vio.eval.plots import plot_traj_evaluation
+    from hybrid_vio.io.asl import AslSequence
+    from hybrid_vio.io.trajectory_formats import read_tum
+    from hybrid_vio.runtime import native
+
+    config = Path(__file__).resolve().parents[2] / "configs" / "runtime" / "tank_survey.yaml"
+    run_dir = out / "run"
+    summary = native.run_sequence(str(out / "sequence"), str(config), str(run_dir))
+    ev = evaluate_trajectory(AslSequence(out / "sequence").groundtruth, read_tum(run_dir / "trajectory.tum"),
+                             EvalOptions(align="se3"), skip_empty_rpe=True)
+    plot_traj_evaluation(ev, run_dir / "trajectory.png", title="hvio demo: tank survey (simulated)")
+    return {"run": str(run_dir), "frames": summary["counts"]["frames"], "keyframes": summary["counts"]["keyframes"],
+            "divergences": summary["failures"]["divergences"], "ate_rmse_m": round(ev.ate.trans.rmse, 4),
+            "ate_percent_of_path": round(ev.ate_percent_of_path, 3), "path_m": round(ev.gt_path_length_m, 3),
+            "realtime_factor": round(summary["timing"]["realtime_factor"], 2),
+            "plot": str(run_dir / "trajectory.png")}
+
+
 STAGES = (
     ("simulate", _stage_simulate),
+    ("estimate", _stage_estimate),
     ("runtime", _stage_runtime_versions),
     ("reliability_model", _stage_reliability_model),
 )
