@@ -71,11 +71,14 @@ def _stage_estimate(out: Path) -> dict:
     ev = evaluate_trajectory(AslSequence(out / "sequence").groundtruth, read_tum(run_dir / "trajectory.tum"),
                              EvalOptions(align="se3"), skip_empty_rpe=True)
     plot_traj_evaluation(ev, run_dir / "trajectory.png", title="hvio demo: tank survey (simulated)")
+    from hybrid_vio.io.run_mcap import write_run_mcap
+
+    write_run_mcap(run_dir, out / "sequence")
     return {"run": str(run_dir), "frames": summary["counts"]["frames"], "keyframes": summary["counts"]["keyframes"],
             "divergences": summary["failures"]["divergences"], "ate_rmse_m": round(ev.ate.trans.rmse, 4),
             "ate_percent_of_path": round(ev.ate_percent_of_path, 3), "path_m": round(ev.gt_path_length_m, 3),
             "realtime_factor": round(summary["timing"]["realtime_factor"], 2),
-            "plot": str(run_dir / "trajectory.png")}
+            "plot": str(run_dir / "trajectory.png"), "foxglove": str(run_dir / "run.mcap")}
 
 
 STAGES = (

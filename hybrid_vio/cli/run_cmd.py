@@ -16,11 +16,12 @@ def register(sub) -> None:
     p = sub.add_parser("run", help="run the estimator on a sequence and write a run folder",
                        description="Front-end + visual-inertial estimator on an ASL/EuRoC folder. Writes "
                                    "trajectory.tum (every frame, T_w_b, body = IMU), keyframes.tum, landmarks.ply, "
-                                   "timing.csv and run.json (config echo, versions, events, failures) into --out.")
+                                   "timing.csv, run.json (config echo, versions, events, failures) and run.mcap (for Foxglove) into --out.")
     p.add_argument("--seq", required=True, help="ASL / EuRoC folder (e.g. written by hvio simulate or hvio convert)")
     p.add_argument("--config", required=True, help="runtime config, configs/runtime/<name>.yaml")
     p.add_argument("--out", required=True, help="run folder to write")
     p.add_argument("--max-duration-s", type=float, default=0.0, help="stop after this much sequence time (0: all)")
+    p.add_argument("--no-mcap", action="store_true", help="skip run.mcap (poses, landmarks, images for Foxglove)")
     p.set_defaults(handler=run)
 
 
@@ -41,6 +42,10 @@ def run(args) -> int:
                                    "config_path": str(args.config)}, indent=2))
         tmp.replace(out / "run.json")
         raise
+    if not args.no_mcap:
+        from hybrid_vio.io.run_mcap import write_run_mcap
+
+        write_run_mcap(out, args.seq)
     print(json.dumps({"run": str(out), "counts": summary["counts"], "timing": summary["timing"],
                       "failures": {k: v for k, v in summary["failures"].items() if k != "bad_frames"}}, indent=2))
     return 0

@@ -1,0 +1,45 @@
+"""hvio run: the C++ pipeline from the command line, its run folder, and bad input."""
+
+from __future__ import annotations
+
+import json
+
+from hybrid_vio.cli.main import main
+from hybrid_vio.eval.evaluate import EvalOptions
+from hybrid_vio.eval.suite import evaluate_suite
+
+
+def test_run_folder_on_real_euroc(euroc_micro, repo_root, tmp_path, capsys):
+    out = tmp_path / "runs" / "hvio" / "V101" / "run_0"
+    code = main(["run", "--seq", str(euroc_micro), "--config", str(repo_root / "configs/runtime/euroc.yaml"),
+                 "--out", str(out)])
+    assert code == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["counts"]["frames"] == 45
+    for name in ("trajectory.tum", "keyframes.tum", "landmarks.ply", "timing.csv", "run.json", "run.mcap"):
+        assert (out / name).stat().st_size > 0, name
+    run = json.loads((out / "run.json").read_text())
+    assert run["config"]["name"] == "euroc" and run["versions"]["gtsam"].startswith("4.")
+    assert len((out / "timing.csv").read_text().splitlines()) == 46  # header + every frame
+    # The suite reads what hvio run wrote (ground truth: the sequence's TUM file by name).
+    gt_root = tmp_path / "gt"
+    gt_root.mkdir()
+    (gt_root / "V101.tum").write_text((euroc_micro / "V101_groundtruth_tum.txt").read_text())
+    res = evaluate_suite(tmp_path / "runs", gt_root, EvalOptions(align="se3", rpe_deltas=()))
+    (r,) = res.runs
+    assert r.failure is None and r.evaluation.ate.trans.rmse < 0.05
+
+
+def test_bad_config_stops_before_running(euroc_micro, repo_root, tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((repo_root / "configs/runtime/euroc.yaml").read_text().replace("huber_k: 1.345", "huber_k: -1"))
+    out = tmp_path / "run"
+    assert main(["run", "--seq", str(euroc_micro), "--config", str(bad), "--out", str(out)]) == 3
+    assert "huber_k" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_not_a_sequence_is_an_input_error(tmp_path, repo_root, capsys):
+    assert main(["run", "--seq", str(tmp_path), "--config", str(repo_root / "configs/runtime/euroc.yaml"),
+                 "--out", str(tmp_path / "r")]) == 1
+    assert "not an ASL folder" in capsys.readouterr().err
