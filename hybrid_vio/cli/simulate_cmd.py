@@ -25,6 +25,8 @@ def register(sub) -> None:
     p.add_argument("--no-depth", action="store_true", help="do not write the per-frame depth maps")
     p.add_argument("--noise-free-imu", action="store_true", help="IMU without noise and bias (checks)")
     p.add_argument("--scale", type=float, default=1.0, help="image resolution scale (0.1..1; intrinsics follow)")
+    p.add_argument("--bag", choices=("aqualoc", "haud"),
+                   help="also write OUT.bag, a ROS 1 bag with that dataset's topic map (configs/datasets/)")
     p.set_defaults(handler=run)
 
 
@@ -41,5 +43,14 @@ def run(args) -> int:
     summary = simulate(scene, args.seed, args.out, duration_s=args.duration, short=args.short,
                        write_depth=not args.no_depth, imu_noise=not args.noise_free_imu,
                        overwrite=args.overwrite, render_scale=args.scale, progress=progress)
+    if args.bag:
+        # Through the data issue's converter: one bag writer in the project.
+        from hybrid_vio.io.asl import AslSequence
+        from hybrid_vio.io.convert import convert
+        from hybrid_vio.io.topic_map import load_topic_map
+
+        bag = f"{str(args.out).rstrip('/')}.bag"
+        convert(AslSequence(args.out), bag, "bag", overwrite=args.overwrite, topic_map=load_topic_map(args.bag))
+        summary["bag"] = bag
     print(json.dumps({"written": args.out, **summary}, indent=1))
     return 0
