@@ -19,6 +19,11 @@ def register(sub) -> None:
     r.add_argument("--out", required=True, help="output .onnx path")
     r.add_argument("--model-version", default="0.1.0")
     r.set_defaults(handler=run_reliability)
+    d = kinds.add_parser("detector", help="export the species detector from a training checkpoint")
+    d.add_argument("--checkpoint", required=True, help="best.pt / last.pt of hvio train detector (weights_only load)")
+    d.add_argument("--out", required=True, help="output .onnx path")
+    d.add_argument("--model-version", help="default: model_version of the training config")
+    d.set_defaults(handler=run_detector)
 
 
 def run_reliability(args) -> int:
@@ -42,4 +47,18 @@ def run_reliability(args) -> int:
     info = native.model_info(args.out)  # the C++ runtime must accept what we wrote
     print(json.dumps({"written": args.out, "contract": info["contract"],
                       "checked_by": f"C++ runtime with onnxruntime {info['onnxruntime_version']}"}, indent=2))
+    return 0
+
+
+def run_detector(args) -> int:
+    from export.detector import export_detector, load_checkpoint
+    from hybrid_vio.runtime import native
+
+    model, cfg = load_checkpoint(args.checkpoint)
+    m = cfg["model"]
+    export_detector(model, args.out, cfg["class_names"], m["input_width"], m["input_height"],
+                    args.model_version or cfg.get("model_version", "0.0.0"))
+    detector = native.Detector(args.out)  # the C++ runtime must accept what we wrote
+    print(json.dumps({"written": args.out, "contract": json.loads(detector.contract_json),
+                      "checked_by": "C++ hvio::perception::Detector"}, indent=2))
     return 0

@@ -23,5 +23,6 @@ hvio::RuntimeOptions optionsFrom(const std::string& config_path);
 
 // One per domain, each in bind_<domain>.cpp; module.cpp calls them all.
 void bindInference(py::module_& m);
+void bindPerception(py::module_& m);
 
 }  // namespace hvio::python

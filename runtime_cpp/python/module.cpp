@@ -76,4 +76,5 @@ PYBIND11_MODULE(_runtime, m) {
   }, py::arg("path"), "Read an ASL imu0/data.csv with the C++ reader: (t_ns, gyro_b_radps, accel_b_mps2).");
 
   hvio::python::bindInference(m);
+  hvio::python::bindPerception(m);
 }

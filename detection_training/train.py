@@ -1,0 +1,248 @@
+"""Training loop of the species detector: deterministic, resumable, logged, with curves.
+
+Each epoch seeds numpy and torch with ``seed + epoch``, so a run resumed from the checkpoint
+of epoch k draws the same batches and augmentations as an uninterrupted one. Checkpoints are
+plain state_dicts (torch.save; read back with weights_only=True).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from detection_training.augment import UnderwaterAugment
+from detection_training.config import DetectorTrainConfig
+from detection_training.data import LetterboxCache, jitter_sample, mosaic_sample, read_coco
+from detection_training.decode import DecodeParams, decode, grid_points
+from detection_training.loss import DetectionLoss
+from detection_training.model import build_detector, count_parameters, points
+from hybrid_vio.errors import InputError, ModelError
+
+CHECKPOINT = "last.pt"
+BEST = "best.pt"
+
+
+def _resolve(root: str, config_dir: Path) -> Path:
+    p = Path(os.path.expanduser(root))
+    return p if p.is_absolute() else (config_dir / p).resolve()
+
+
+class EMA:
+    """Exponential moving average of the weights (evaluated and exported instead of the raw net)."""
+
+    def __init__(self, model: torch.nn.Module, decay: float) -> None:
+        self.model = copy.deepcopy(model).eval()
+        for p in self.model.parameters():
+            p.requires_grad_(False)
+        self.decay = decay
+        self.updates = 0
+
+    @torch.no_grad()
+    def update(self, model: torch.nn.Module) -> None:
+        self.updates += 1
+        d = self.decay * (1 - math.exp(-self.updates / 2000))  # ramp: early weights are forgotten fast
+        msd = model.state_dict()
+        for k, v in self.model.state_dict().items():
+            if v.dtype.is_floating_point:
+                v.mul_(d).add_(msd[k].detach(), alpha=1 - d)
+            else:
+                v.copy_(msd[k])
+
+
+def to_input(batch_u8: np.ndarray) -> torch.Tensor:
+    """uint8 [B, H, W, 3] RGB -> float [B, 3, H, W] in [0, 1]."""
+    return torch.from_numpy(np.array(batch_u8, copy=True)).permute(0, 3, 1, 2).float().div_(255.0)
+
+
+def normalise(x: torch.Tensor, mean, std) -> torch.Tensor:
+    return (x - torch.tensor(mean).view(1, 3, 1, 1)) / torch.tensor(std).view(1, 3, 1, 1)
+
+
+MEAN = (0.0, 0.0, 0.0)  # the contract's normalisation; inputs are scaled to [0, 1] first
+STD = (1.0, 1.0, 1.0)
+
+
+@torch.no_grad()
+def evaluate(model: torch.nn.Module, cache: LetterboxCache, split, gt, batch: int = 32) -> dict:
+    """COCO mAP of the torch model on a cached split (same decoding as the runtime)."""
+    from hybrid_vio.eval.detection_metrics import DetectionRecord, coco_map
+
+    model.eval()
+    h, w = cache.images.shape[1:3]
+    pts = grid_points(h, w)
+    dets = []
+    for i0 in range(0, len(cache), batch):
+        raw = model(normalise(to_input(cache.images[i0:i0 + batch]), MEAN, STD)).numpy()
+        for j, r in enumerate(raw):
+            im = split.images[i0 + j]
+            boxes, scores, classes = decode(r, pts, float(cache.scales[i0 + j]), im["width"], im["height"], DecodeParams())
+            dets += [DetectionRecord(im["id"], split.category_ids[c], float(s), tuple(b)) for b, s, c in zip(boxes, scores, classes)]
+    return coco_map(gt, dets, [im["id"] for im in split.images])
+
+
+def _save(obj, path: Path) -> None:
+    tmp = path.with_suffix(".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def plot_curves(log: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    ep = [r["epoch"] for r in log]
+    for k in ("loss", "cls", "box", "ctr"):
+        ax[0].plot(ep, [r[k] for r in log], label=k)
+    ax[0].set_xlabel("epoch"), ax[0].set_ylabel("training loss (epoch mean)"), ax[0].legend(), ax[0].grid(alpha=0.3)
+    ev = [r for r in log if "val" in r]
+    if ev:
+        ax[1].plot([r["epoch"] for r in ev], [r["val"]["map50"] for r in ev], "o-", label="mAP@0.5")
+        ax[1].plot([r["epoch"] for r in ev], [r["val"]["map50_95"] for r in ev], "o-", label="mAP@0.5:0.95")
+        for name in ev[-1]["val"]["per_class"]:
+            ax[1].plot([r["epoch"] for r in ev], [r["val"]["per_class"][name]["map50"] or 0 for r in ev], "--", label=f"{name} @0.5")
+    ax[1].set_xlabel("epoch"), ax[1].set_ylabel("val mAP (EMA weights)"), ax[1].set_ylim(0, 1), ax[1].legend(fontsize=8), ax[1].grid(alpha=0.3)
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progress=None, log_fn=print) -> dict:
+    """Trains (or resumes) into cfg.out_dir; returns the summary of the last evaluation."""
+    from hybrid_vio.eval.detection_metrics import load_coco_ground_truth
+
+    torch.set_num_threads(cfg.threads)
+    out = Path(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    root = _resolve(cfg.data.root, config_dir)
+    if not root.is_dir():
+        raise InputError(f"data.root: folder {root} not found")
+    mc, names = cfg.model, list(cfg.class_names)
+    t_start = time.time()
+    train_split = read_coco(root / cfg.data.train_annotations, names, cfg.data.max_train_images)
+    val_split = read_coco(root / cfg.data.val_annotations, names, cfg.data.max_val_images)
+    train_cache = LetterboxCache(train_split, root / cfg.data.train_images, mc.input_width, mc.input_height, cfg.data.cache_dir, progress)
+    val_cache = LetterboxCache(val_split, root / cfg.data.val_images, mc.input_width, mc.input_height, cfg.data.cache_dir, progress)
+    val_gt = load_coco_ground_truth(root / cfg.data.val_annotations)
+    log_fn(f"data: {len(train_cache)} train / {len(val_cache)} val images cached in {time.time() - t_start:.1f} s")
+
+    torch.manual_seed(cfg.seed)
+    model = build_detector(mc, len(names))
+    ema = EMA(model, cfg.optim.ema_decay)
+    decay, no_decay = [], []
+    for n_, p in model.named_parameters():
+        (no_decay if p.ndim <= 1 else decay).append(p)
+    opt = torch.optim.AdamW([{"params": decay, "weight_decay": cfg.optim.weight_decay},
+                             {"params": no_decay, "weight_decay": 0.0}], lr=cfg.optim.lr)
+    pts, strides = points(mc.input_height, mc.input_width)
+    criterion = DetectionLoss(pts, strides, mc.level_ranges, len(names), mc.center_radius)
+    augment = UnderwaterAugment(cfg.augment)
+    iters_per_epoch = max(1, len(train_cache) // cfg.optim.batch_size)
+    total_iters = iters_per_epoch * cfg.optim.epochs
+
+    start_epoch, log, best = 0, [], -1.0
+    elapsed_before = 0.0
+    ckpt_path = out / CHECKPOINT
+    if resume and ckpt_path.exists():
+        try:
+            state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+            model.load_state_dict(state["model"])
+            ema.model.load_state_dict(state["ema"])
+            ema.updates = int(state["ema_updates"])
+            opt.load_state_dict(state["optimizer"])
+        except Exception as exc:  # torch raises RuntimeError, KeyError, UnpicklingError ...
+            raise ModelError(f"{ckpt_path}: checkpoint does not match this config ({exc})") from None
+        start_epoch, best = int(state["epoch"]), float(state["best_map50"])
+        elapsed_before = float(state["train_seconds"])
+        log = json.loads((out / "train_log.json").read_text()) if (out / "train_log.json").exists() else []
+        log = [r for r in log if r["epoch"] <= start_epoch]
+        log_fn(f"resumed from {ckpt_path} at epoch {start_epoch}")
+    log_fn(f"model: {count_parameters(model) / 1e6:.2f} M parameters, input {mc.input_width}x{mc.input_height}, "
+           f"{iters_per_epoch} iterations/epoch, {cfg.optim.epochs} epochs")
+    summary = log[-1] if log else {}
+    t0 = time.time()
+    for epoch in range(start_epoch, cfg.optim.epochs):
+        rng = np.random.default_rng(cfg.seed * 1000 + epoch)
+        torch.manual_seed(cfg.seed * 1000 + epoch)
+        model.train()
+        order = rng.permutation(len(train_cache))
+        sums = {"loss": 0.0, "cls": 0.0, "box": 0.0, "ctr": 0.0}
+        it_range = range(iters_per_epoch)
+        bar = progress(it_range, desc=f"epoch {epoch + 1}/{cfg.optim.epochs}", leave=False) if progress else it_range
+        te = time.time()
+        for it in bar:
+            idx = order[it * cfg.optim.batch_size:(it + 1) * cfg.optim.batch_size]
+            imgs, bxs, lbs = [], [], []
+            for i in idx:
+                if rng.random() < cfg.augment.mosaic:
+                    others = rng.integers(0, len(train_cache), 3)
+                    img, b, l = mosaic_sample(train_cache, [int(i), *map(int, others)], rng, cfg.augment)
+                else:
+                    img, b, l = jitter_sample(train_cache.images[i], train_cache.boxes[i], train_cache.labels[i], rng, cfg.augment)
+                imgs.append(img), bxs.append(torch.from_numpy(b)), lbs.append(torch.from_numpy(l))
+            x = normalise(augment(to_input(np.stack(imgs))), MEAN, STD)
+            step = epoch * iters_per_epoch + it
+            lr = _lr(step, total_iters, cfg.optim)
+            for g in opt.param_groups:
+                g["lr"] = lr
+            losses = criterion(model(x), bxs, lbs)
+            opt.zero_grad(set_to_none=True)
+            losses["loss"].backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.optim.grad_clip)
+            opt.step()
+            ema.update(model)
+            for k in sums:
+                sums[k] += float(losses[k].detach()) if torch.is_tensor(losses[k]) else float(losses[k])
+            if progress:
+                bar.set_postfix(loss=f"{float(losses['loss']):.3f}", lr=f"{lr:.2e}")
+        record = {"epoch": epoch + 1, **{k: v / iters_per_epoch for k, v in sums.items()},
+                  "lr": lr, "epoch_seconds": round(time.time() - te, 1)}
+        last = epoch + 1 == cfg.optim.epochs
+        over_time = cfg.max_minutes > 0 and (elapsed_before + time.time() - t0) / 60 > cfg.max_minutes
+        if (epoch + 1) % cfg.eval_every == 0 or last or over_time:
+            record["val"] = evaluate(ema.model, val_cache, val_split, val_gt)
+        log.append(record)
+        train_seconds = elapsed_before + time.time() - t0
+        state = {"model": model.state_dict(), "ema": ema.model.state_dict(), "ema_updates": ema.updates,
+                 "optimizer": opt.state_dict(), "epoch": epoch + 1, "best_map50": best, "train_seconds": train_seconds,
+                 "config": json.dumps(asdict(cfg))}
+        if "val" in record and record["val"]["map50"] > best:
+            best = record["val"]["map50"]
+            state["best_map50"] = best
+            _save({"model": ema.model.state_dict(), "epoch": epoch + 1, "val": json.dumps(record["val"]),
+                   "config": json.dumps(asdict(cfg))}, out / BEST)
+        _save(state, ckpt_path)
+        tmp = out / "train_log.json.tmp"
+        tmp.write_text(json.dumps(log, indent=1))
+        os.replace(tmp, out / "train_log.json")
+        plot_curves(log, out / "curves.png")
+        msg = f"epoch {epoch + 1}: loss {record['loss']:.3f} (cls {record['cls']:.3f} box {record['box']:.3f} ctr {record['ctr']:.3f}) {record['epoch_seconds']} s"
+        if "val" in record:
+            v = record["val"]
+            msg += f" | val mAP50 {v['map50']:.3f} mAP50-95 {v['map50_95']:.3f} " + " ".join(
+                f"{n} {pc['map50'] or 0:.3f}" for n, pc in v["per_class"].items())
+        log_fn(msg + f" | {train_seconds / 60:.1f} min total")
+        summary = record
+        if over_time and not last:
+            log_fn(f"stopping: max_minutes {cfg.max_minutes} reached; rerun the same command to resume")
+            break
+    return summary
+
+
+def _lr(step: int, total: int, o) -> float:
+    if step < o.warmup_iters:
+        return o.lr * (0.01 + 0.99 * step / o.warmup_iters)
+    t = (step - o.warmup_iters) / max(1, total - o.warmup_iters)
+    return o.lr * (o.min_lr_ratio + (1 - o.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * min(t, 1.0))))

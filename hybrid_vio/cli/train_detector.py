@@ -1,0 +1,36 @@
+"""``hvio train detector``: trains the species detector (detection_training/)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+
+def register_train(kinds) -> None:
+    p = kinds.add_parser("detector", help="train the species detector on UODD (COCO) images")
+    p.add_argument("--config", required=True, help="training config (configs/train/detector.yaml)")
+    p.add_argument("--data-root", help="override data.root (folder with train/, val/, annotations/)")
+    p.add_argument("--out-dir", help="override out_dir (checkpoints, log, curves)")
+    p.add_argument("--fresh", action="store_true", help="ignore an existing checkpoint in out_dir and start over")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (log lines only)")
+    p.set_defaults(handler=run_train_detector)
+
+
+def run_train_detector(args) -> int:
+    from tqdm import tqdm
+
+    from detection_training.config import DetectorTrainConfig
+    from detection_training.train import train
+    from hybrid_vio.config import load_config
+
+    cfg = load_config(args.config, DetectorTrainConfig)
+    if args.data_root:
+        cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, root=str(Path(args.data_root).resolve())))
+    if args.out_dir:
+        cfg = dataclasses.replace(cfg, out_dir=args.out_dir)
+    progress = None if args.no_progress else tqdm
+    summary = train(cfg, Path(args.config).resolve().parent, resume=not args.fresh, progress=progress,
+                    log_fn=(tqdm.write if progress else lambda m: print(m, flush=True)))
+    print(json.dumps({"out_dir": cfg.out_dir, "last_epoch": summary.get("epoch"), "val": summary.get("val")}, indent=1))
+    return 0
