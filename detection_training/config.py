@@ -91,7 +91,7 @@ class DetectorTrainConfig:
     seed: int = 0
     threads: int = 2
     eval_every: int = 2  # epochs between val mAP evaluations (the last epoch is always evaluated)
-    max_minutes: float = 0.0  # 0 = no limit; otherwise stop (after a checkpoint) when the wall clock passes it
+    max_minutes: float = 0.0  # 0 = no limit (deterministic); else a wall-clock budget: the LR cosine ends with it and training stops there
     model_version: str = "0.1.0"
 
     def validate(self) -> None:

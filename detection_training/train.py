@@ -194,7 +194,12 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
                 imgs.append(img), bxs.append(torch.from_numpy(b)), lbs.append(torch.from_numpy(l))
             x = normalise(augment(to_input(np.stack(imgs))), MEAN, STD)
             step = epoch * iters_per_epoch + it
-            lr = _lr(step, total_iters, cfg.optim)
+            # with a wall-clock budget the cosine follows whichever runs out first, iterations or
+            # minutes, so a run cut by the budget still ends annealed (deterministic only without one)
+            frac = step / total_iters
+            if cfg.max_minutes > 0:
+                frac = max(frac, (elapsed_before + time.time() - t0) / (60 * cfg.max_minutes))
+            lr = _lr(step, frac, cfg.optim)
             for g in opt.param_groups:
                 g["lr"] = lr
             losses = criterion(model(x), bxs, lbs)
@@ -205,9 +210,11 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
             ema.update(model)
             for k in sums:
                 sums[k] += float(losses[k].detach()) if torch.is_tensor(losses[k]) else float(losses[k])
+            if cfg.max_minutes > 0 and (elapsed_before + time.time() - t0) > 60 * cfg.max_minutes:
+                break  # budget spent: finish this epoch's bookkeeping and stop
             if progress:
                 bar.set_postfix(loss=f"{float(losses['loss']):.3f}", lr=f"{lr:.2e}")
-        record = {"epoch": epoch + 1, **{k: v / iters_per_epoch for k, v in sums.items()},
+        record = {"epoch": epoch + 1, **{k: v / (it + 1) for k, v in sums.items()}, "iterations": it + 1,
                   "lr": lr, "epoch_seconds": round(time.time() - te, 1)}
         last = epoch + 1 == cfg.optim.epochs
         over_time = cfg.max_minutes > 0 and (elapsed_before + time.time() - t0) / 60 > cfg.max_minutes
@@ -241,8 +248,9 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
     return summary
 
 
-def _lr(step: int, total: int, o) -> float:
+def _lr(step: int, frac: float, o) -> float:
+    """Linear warm-up over warmup_iters, then cosine over the run's progress fraction."""
     if step < o.warmup_iters:
         return o.lr * (0.01 + 0.99 * step / o.warmup_iters)
-    t = (step - o.warmup_iters) / max(1, total - o.warmup_iters)
+    t = frac
     return o.lr * (o.min_lr_ratio + (1 - o.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * min(t, 1.0))))

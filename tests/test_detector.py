@@ -16,6 +16,7 @@ from detection_training.config import DataConfig, DetectorTrainConfig, ModelConf
 from detection_training.decode import DecodeParams, decode, grid_points
 from detection_training.loss import assign
 from detection_training.model import Detector, points
+from detection_training.procedural import render_seafloor
 from export.contract import CONTRACT_KEY
 from export.detector import export_detector, load_checkpoint
 from hybrid_vio.errors import ConfigError, ModelError
@@ -27,21 +28,6 @@ SHIPPED = REPO / "models" / "detector" / "uodd_detector.onnx"
 # with the same ORT library, so outputs agree to float32 rounding; boxes to 1e-3 px, scores 1e-5.
 BOX_TOL_PX = 1e-3
 SCORE_TOL = 1e-5
-
-
-def procedural_image(seed: int = 0, w: int = 400, h: int = 300) -> np.ndarray:
-    """A green sea floor with dark discs (urchin-like) and light ellipses (BGR uint8)."""
-    import cv2
-
-    rng = np.random.default_rng(seed)
-    img = np.zeros((h, w, 3), np.uint8)
-    img[:] = (90, 140, 60)
-    img = (img + rng.normal(0, 12, img.shape)).clip(0, 255).astype(np.uint8)
-    for _ in range(6):
-        cv2.circle(img, (int(rng.integers(30, w - 30)), int(rng.integers(30, h - 30))), int(rng.integers(10, 25)), (20, 30, 25), -1)
-    for _ in range(3):
-        cv2.ellipse(img, (int(rng.integers(40, w - 40)), int(rng.integers(40, h - 40))), (28, 10), float(rng.uniform(0, 180)), 0, 360, (120, 170, 190), -1)
-    return img
 
 
 @pytest.fixture(scope="module")
@@ -144,7 +130,7 @@ def _ort_reference(path: Path, tensor: np.ndarray) -> np.ndarray:
 def test_parity_torch_onnxruntime_cpp(seeded_onnx, native):
     path, model = seeded_onnx
     det = native.Detector(str(path), score_threshold=0.05)
-    x, scale = det.preprocess(procedural_image(1))
+    x, scale = det.preprocess(render_seafloor(1))
     with torch.no_grad():
         y_torch = model(torch.from_numpy(x)).numpy()
     y_ort = _ort_reference(path, x)
@@ -176,7 +162,7 @@ def test_cpp_detections_equal_numpy_reference(native, shared_data):
     w, h = det.input_size
     pts = grid_points(h, w)
     val = sorted((shared_data / "uodd" / "val").glob("*.jpg"))[:3]
-    images = [cv2.imread(str(p)) for p in val] + [procedural_image(2)]
+    images = [cv2.imread(str(p)) for p in val] + [render_seafloor(2)]
     for img in images:
         x, scale = det.preprocess(img)
         ref = decode(_ort_reference(path, x)[0], pts, scale, img.shape[1], img.shape[0], DecodeParams(score_threshold=0.05))

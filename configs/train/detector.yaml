@@ -6,8 +6,8 @@ out_dir: runs/train/detector
 model:
   input_width: 256
   input_height: 192
-  widths: [16, 32, 64, 128, 192]
-  depths: [1, 2, 2, 1]
+  widths: [16, 32, 64, 96, 128]
+  depths: [1, 1, 2, 1]
   fpn_channels: 64
   level_ranges: [0.0, 32.0, 64.0, 100000.0]
   center_radius: 1.5
@@ -24,7 +24,7 @@ augment:
   noise_std: 0.03
   mosaic: 0.0
 optim:
-  epochs: 14
+  epochs: 16
   batch_size: 16
   lr: 0.002
   weight_decay: 0.05
@@ -36,5 +36,5 @@ class_names: [sea_cucumber, sea_urchin, scallop]
 seed: 0
 threads: 2
 eval_every: 2
-max_minutes: 70.0
+max_minutes: 57.0
 model_version: "1.0.0"

@@ -47,9 +47,37 @@ def _stage_reliability_model(out: Path) -> dict:
             "weight_range": [float(weights.min()), float(weights.max())], "cpp_inference_ms": round(dt_ms, 3)}
 
 
+def _stage_detector(out: Path) -> dict:
+    """The shipped species detector through the C++ runtime on frames rendered here."""
+    import cv2
+
+    from detection_training.procedural import render_seafloor
+    from hybrid_vio.eval.detector_eval import DEFAULT_MODEL
+    from hybrid_vio.runtime import native
+
+    detector = native.Detector(str(DEFAULT_MODEL), score_threshold=0.3)
+    frames = out / "detector"
+    frames.mkdir(parents=True, exist_ok=True)
+    counts = {name: 0 for name in detector.class_names}
+    per_frame = []
+    for i in range(4):
+        image = render_seafloor(seed=i)
+        dets = detector.detect(image, t_ns=i * 100_000_000)
+        for d in dets:
+            counts[d.class_name] += 1
+            x0, y0, x1, y1 = (int(round(v)) for v in d.box_px)
+            cv2.rectangle(image, (x0, y0), (x1, y1), (0, 0, 255), 1)
+            cv2.putText(image, f"{d.class_name} {d.score:.2f}", (x0, max(8, y0 - 2)), cv2.FONT_HERSHEY_SIMPLEX, 0.3, (0, 0, 255), 1)
+        cv2.imwrite(str(frames / f"frame_{i}.png"), image)
+        per_frame.append(len(dets))
+    return {"model": str(DEFAULT_MODEL), "frames": len(per_frame), "source": "procedural sea-floor renders",
+            "detections_per_frame": per_frame, "detections_per_species": counts, "annotated": str(frames)}
+
+
 STAGES = (
     ("runtime", _stage_runtime_versions),
     ("reliability_model", _stage_reliability_model),
+    ("detector", _stage_detector),
 )
 
 
