@@ -111,7 +111,9 @@ def plot_curves(log: list[dict], path: Path) -> None:
         ax[1].plot([r["epoch"] for r in ev], [r["val"]["map50_95"] for r in ev], "o-", label="mAP@0.5:0.95")
         for name in ev[-1]["val"]["per_class"]:
             ax[1].plot([r["epoch"] for r in ev], [r["val"]["per_class"][name]["map50"] or 0 for r in ev], "--", label=f"{name} @0.5")
-    ax[1].set_xlabel("epoch"), ax[1].set_ylabel("val mAP (EMA weights)"), ax[1].set_ylim(0, 1), ax[1].legend(fontsize=8), ax[1].grid(alpha=0.3)
+    ax[1].set_xlabel("epoch"), ax[1].set_ylabel("val mAP (EMA weights)"), ax[1].set_ylim(0, 1), ax[1].grid(alpha=0.3)
+    if ev:
+        ax[1].legend(fontsize=8)
     fig.tight_layout()
     tmp = path.with_suffix(".tmp.png")
     fig.savefig(tmp, dpi=110)
@@ -119,8 +121,12 @@ def plot_curves(log: list[dict], path: Path) -> None:
     os.replace(tmp, path)
 
 
-def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progress=None, log_fn=print) -> dict:
-    """Trains (or resumes) into cfg.out_dir; returns the summary of the last evaluation."""
+def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progress=None, log_fn=print,
+          stop_after_epoch: int = 0) -> dict:
+    """Trains (or resumes) into cfg.out_dir; returns the summary of the last epoch.
+
+    ``stop_after_epoch`` > 0 ends this call after that epoch (as an interruption would); the
+    same call without it resumes from the checkpoint and continues the same schedule."""
     from hybrid_vio.eval.detection_metrics import load_coco_ground_truth
 
     torch.set_num_threads(cfg.threads)
@@ -242,6 +248,9 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
                 f"{n} {pc['map50'] or 0:.3f}" for n, pc in v["per_class"].items())
         log_fn(msg + f" | {train_seconds / 60:.1f} min total")
         summary = record
+        if stop_after_epoch and epoch + 1 >= stop_after_epoch and not last:
+            log_fn(f"stopping after epoch {epoch + 1} as asked; rerun to resume")
+            break
         if over_time and not last:
             log_fn(f"stopping: max_minutes {cfg.max_minutes} reached; rerun the same command to resume")
             break

@@ -67,8 +67,9 @@ def test_training_smoke_resume_and_determinism(shared_data, tmp_path):
     log = json.loads((out / "train_log.json").read_text())
     assert [r["epoch"] for r in log] == [1, 2] and all(np.isfinite(r["loss"]) for r in log)
     assert set(a["val"]["per_class"]) == set(CLASSES)
-    # same seed, trained 1 epoch, then resumed for the second: identical losses to the 2-epoch run
-    train(tiny_config(uodd, tmp_path / "b", 1), Path("."), log_fn=lambda m: None)
+    # same config interrupted after epoch 1, then resumed: identical losses to the uninterrupted run
+    train(tiny_config(uodd, tmp_path / "b", 2), Path("."), log_fn=lambda m: None, stop_after_epoch=1)
+    assert len(json.loads((tmp_path / "b" / "out" / "train_log.json").read_text())) == 1
     messages = []
     train(tiny_config(uodd, tmp_path / "b", 2), Path("."), log_fn=messages.append)
     assert any("resumed" in m for m in messages)

@@ -37,3 +37,19 @@ def run_eval_detector(args) -> int:
     print(f"mAP@0.5 {report['map50']:.3f}  mAP@0.5:0.95 {report['map50_95']:.3f}  " +
           "  ".join(f"{n} {v['map50'] if v['map50'] is not None else float('nan'):.3f}" for n, v in report["per_class"].items()))
     return 0
+
+
+if __name__ == "__main__":  # `python -m hybrid_vio.cli.eval_detector ...`: the same command outside `hvio eval`
+    import argparse
+    import sys
+
+    from hybrid_vio.errors import HvioError
+
+    parser = argparse.ArgumentParser(prog="hvio eval")
+    register_eval(parser.add_subparsers(dest="command", required=True))
+    ns = parser.parse_args(["detector", *sys.argv[1:]])
+    try:
+        sys.exit(ns.handler(ns))
+    except HvioError as exc:
+        print(f"hvio eval detector: error: {exc}", file=sys.stderr)
+        sys.exit(exc.exit_code)
