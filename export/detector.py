@@ -77,6 +77,7 @@ def export_detector(model: Detector, out_path: str | Path, class_names: list[str
             torch.onnx.export(model, (torch.zeros(1, 3, input_h, input_w),), tmp, input_names=[INPUT_NAME],
                               output_names=[OUTPUT_NAME], opset_version=OPSET, dynamo=False)
         attach_contract(tmp, contract)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a shipped model is readable by all
         os.replace(tmp, out_path)
     finally:
         if os.path.exists(tmp):
