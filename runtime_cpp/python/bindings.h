@@ -25,5 +25,6 @@ hvio::RuntimeOptions optionsFrom(const std::string& config_path);
 void bindInference(py::module_& m);
 void bindPipeline(py::module_& m);
 void bindFrontend(py::module_& m);
+void bindPerception(py::module_& m);
 
 }  // namespace hvio::python

@@ -78,4 +78,5 @@ PYBIND11_MODULE(_runtime, m) {
   hvio::python::bindInference(m);
   hvio::python::bindPipeline(m);
   hvio::python::bindFrontend(m);
+  hvio::python::bindPerception(m);
 }
