@@ -7,28 +7,13 @@ import csv
 import io
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from hybrid_vio.io.atomic import write_text_atomic  # noqa: F401 (re-exported)
 from hybrid_vio.eval.evaluate import RpeDelta, TrajectoryEvaluation, header_dict, header_lines
 from hybrid_vio.eval.suite import SuiteResult
-
-
-def write_text_atomic(path: str | os.PathLike, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _json_clean(x):

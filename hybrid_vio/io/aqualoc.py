@@ -29,6 +29,7 @@ from hybrid_vio.data.rig import PressureModel, Rig
 from hybrid_vio.data.sequence import ReadReport, Sequence
 from hybrid_vio.errors import InputError
 from hybrid_vio.io import ros_msgs as rm
+from hybrid_vio.io.asl import _floats
 from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
 from hybrid_vio.io.ros_sequence import RosSequence
 from hybrid_vio.io.topic_map import load_topic_map
@@ -174,19 +175,6 @@ def _int_stamp(cell: str, path: Path, line_no: int) -> int:
         raise InputError(f"{path}:{line_no}: column 't_ns' has value '{cell}', not an integer (ns)") from None
 
 
-def _numbers(cells: list[str], path: Path, line_no: int, names: tuple[str, ...]) -> list[float]:
-    out = []
-    for cell, name in zip(cells, names):
-        try:
-            v = float(cell)
-        except ValueError:
-            raise InputError(f"{path}:{line_no}: column '{name}' has value '{cell}', not a number") from None
-        if not np.isfinite(v):
-            raise InputError(f"{path}:{line_no}: column '{name}' is not finite ('{cell}')")
-        out.append(v)
-    return out
-
-
 class AqualocRaw(Sequence):
     """An AQUALOC raw archive folder (either site's layout), streamed from its csv files."""
 
@@ -262,7 +250,7 @@ class AqualocRaw(Sequence):
         names = ("gx", "gy", "gz", "ax", "ay", "az")
         for line_no, cells in _csv_rows(self.imu_csv, 7):
             t = _int_stamp(cells[0], self.imu_csv, line_no)
-            v = _numbers(cells[1:7], self.imu_csv, line_no, names)
+            v = _floats(cells[1:7], self.imu_csv, line_no, names)
             yield ImuSample(t, np.array(v[:3]), np.array(v[3:]))
 
     def _read_pressure(self) -> Iterator[PressureSample]:
@@ -270,7 +258,7 @@ class AqualocRaw(Sequence):
             return
         for line_no, cells in _csv_rows(self.depth_csv, 2):
             t = _int_stamp(cells[0], self.depth_csv, line_no)
-            yield PressureSample(t, depth_m=_numbers(cells[1:2], self.depth_csv, line_no, ("depth_m",))[0])
+            yield PressureSample(t, depth_m=_floats(cells[1:2], self.depth_csv, line_no, ("depth_m",))[0])
 
     @property
     def groundtruth(self) -> Trajectory | None:
