@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include <nlohmann/json.hpp>
+#include <array>
 #include <string>
 
 #include "hvio/runtime_options.h"

@@ -53,10 +53,14 @@ PYBIND11_MODULE(_runtime, m) {
     return toPython(nlohmann::json::parse(hvio::RuntimeOptions::fromFile(path).toJson()));
   }, py::arg("path"), "Validate a runtime YAML with the C++ loader; returns the resolved values.");
   m.def("preintegrate_asl_imu",
-        [](const std::string& imu_csv, std::int64_t t0_ns, std::int64_t t1_ns, const std::string& config) {
-          return toPython(hvio::commands::preintegrateAslImu(imu_csv, t0_ns, t1_ns, optionsFrom(config)));
+        [](const std::string& imu_csv, std::int64_t t0_ns, std::int64_t t1_ns, const std::string& config,
+           const std::array<double, 3>& ba, const std::array<double, 3>& bg) {
+          return toPython(hvio::commands::preintegrateAslImu(imu_csv, t0_ns, t1_ns, optionsFrom(config),
+                                                             Eigen::Vector3d(ba[0], ba[1], ba[2]),
+                                                             Eigen::Vector3d(bg[0], bg[1], bg[2])));
         },
-        py::arg("imu_csv"), py::arg("t0_ns"), py::arg("t1_ns"), py::arg("config") = "");
+        py::arg("imu_csv"), py::arg("t0_ns"), py::arg("t1_ns"), py::arg("config") = "",
+        py::arg("bias_accel") = std::array<double, 3>{0, 0, 0}, py::arg("bias_gyro") = std::array<double, 3>{0, 0, 0});
   m.def("read_asl_imu", [](const std::string& path) {
     const auto samples = hvio::io::readAslImuCsv(path);
     const auto n = static_cast<py::ssize_t>(samples.size());

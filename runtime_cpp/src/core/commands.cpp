@@ -12,10 +12,11 @@ nlohmann::json vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 }  // namespace
 
 nlohmann::json preintegrateAslImu(const std::string& imu_csv, TimeNs t0_ns, TimeNs t1_ns,
-                                  const RuntimeOptions& options) {
+                                  const RuntimeOptions& options, const Eigen::Vector3d& bias_accel,
+                                  const Eigen::Vector3d& bias_gyro) {
   const auto samples = io::readAslImuCsv(imu_csv);
   const auto r = backend::preintegrate(samples, t0_ns, t1_ns, options.imu,
-                                       gtsam::imuBias::ConstantBias());
+                                       gtsam::imuBias::ConstantBias(bias_accel, bias_gyro));
   nlohmann::json j;
   j["imu_csv"] = imu_csv;
   j["t0_ns"] = t0_ns;
