@@ -66,6 +66,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
   quality:
     min_image_std: 2.0
     max_saturated_fraction: 0.95
+    min_signal_to_noise: 1.5    # image std / noise sigma; below: noise only (blackout)
     min_features_warning: 30
 estimator:                    # method.md section 1 (runtime_cpp/include/hvio/backend/estimator_options.h)
   keyframe_interval_s: 0.25   # a keyframe at least this often (also through visual gaps)

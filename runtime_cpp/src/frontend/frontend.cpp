@@ -250,7 +250,7 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   out.stats.stereo_ms = lap();
 
   // 7. Evidence and the hand-made weight (M3).
-  out.stats.noise_sigma = estimateNoiseSigma(grey);
+  out.stats.noise_sigma = q.noise_sigma;
   out.features.obs.resize(n);
   std::vector<std::int64_t> ids(n);
   for (size_t i = 0; i < n; ++i) {

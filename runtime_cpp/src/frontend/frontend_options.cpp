@@ -84,6 +84,7 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
     YamlReader s = f.child("quality");
     o.quality.min_image_std = s.get<double>("min_image_std");
     o.quality.max_saturated_fraction = s.get<double>("max_saturated_fraction");
+    o.quality.min_signal_to_noise = s.get<double>("min_signal_to_noise");
     o.quality.min_features_warning = s.get<int>("min_features_warning");
     s.finish();
   }
@@ -160,6 +161,8 @@ void FrontendOptions::validate(const std::string& file) const {
   require(quality.min_image_std >= 0, file, "quality.min_image_std", ">= 0", quality.min_image_std);
   require(quality.max_saturated_fraction > 0 && quality.max_saturated_fraction <= 1, file,
           "quality.max_saturated_fraction", "in (0, 1]", quality.max_saturated_fraction);
+  require(quality.min_signal_to_noise >= 0, file, "quality.min_signal_to_noise", ">= 0",
+          quality.min_signal_to_noise);
   require(quality.min_features_warning >= 0, file, "quality.min_features_warning", ">= 0",
           quality.min_features_warning);
 }
@@ -193,6 +196,7 @@ std::string FrontendOptions::toJson() const {
                    {"max_interval_s", keyframe.max_interval_s}};
   j["quality"] = {{"min_image_std", quality.min_image_std},
                   {"max_saturated_fraction", quality.max_saturated_fraction},
+                  {"min_signal_to_noise", quality.min_signal_to_noise},
                   {"min_features_warning", quality.min_features_warning}};
   return j.dump(2);
 }

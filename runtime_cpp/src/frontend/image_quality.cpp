@@ -26,6 +26,7 @@ ImageQuality assessImage(const cv::Mat& grey, const QualityOptions& q, int satur
   out.mean = n > 0 ? sum / n : 0.0;
   out.std = n > 0 ? std::sqrt(std::max(0.0, sum2 / n - out.mean * out.mean)) : 0.0;
   out.saturated_fraction = n > 0 ? saturated / n : 0.0;
+  out.noise_sigma = estimateNoiseSigma(grey);
   char buf[200];
   if (out.std < q.min_image_std) {
     std::snprintf(buf, sizeof buf, "uniform image (mean %.1f, std %.2f grey levels < %.2f)", out.mean, out.std,
@@ -35,6 +36,13 @@ ImageQuality assessImage(const cv::Mat& grey, const QualityOptions& q, int satur
   } else if (out.saturated_fraction > q.max_saturated_fraction) {
     std::snprintf(buf, sizeof buf, "saturated image (%.1f %% of pixels >= %d, limit %.1f %%)",
                   100.0 * out.saturated_fraction, saturation_level, 100.0 * q.max_saturated_fraction);
+    out.degenerate = true;
+    out.reason = buf;
+  } else if (out.std < q.min_signal_to_noise * out.noise_sigma) {
+    // A near-black frame under gain (a blackout) still has a noise std of several grey levels:
+    // FAST would find corners in the noise. Its spread is no larger than the noise itself.
+    std::snprintf(buf, sizeof buf, "no signal above noise (std %.2f vs noise sigma %.2f grey levels, ratio < %.2f)",
+                  out.std, out.noise_sigma, q.min_signal_to_noise);
     out.degenerate = true;
     out.reason = buf;
   }

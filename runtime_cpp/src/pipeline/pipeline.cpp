@@ -156,7 +156,11 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
       if (bad_frames.size() < 20) bad_frames.push_back(e.what());
       continue;
     }
-    for (const auto& w : fr.warnings) ++warning_counts[w.substr(0, w.find(':'))];
+    // Count warnings by kind: "t_ns=... cam0: degenerate frame, ..." -> "cam0: degenerate frame".
+    for (const auto& w : fr.warnings) {
+      const std::string rest = w.rfind("t_ns=", 0) == 0 && w.find(' ') != std::string::npos ? w.substr(w.find(' ') + 1) : w;
+      ++warning_counts[rest.substr(0, rest.find(','))];
+    }
     // The back-end wants undistorted normalised coordinates; the front-end owns the models.
     const frontend::CameraModel left_model(left_calib);
     std::optional<frontend::CameraModel> right_model;

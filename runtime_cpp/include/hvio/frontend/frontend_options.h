@@ -78,6 +78,7 @@ struct KeyframeOptions {
 struct QualityOptions {
   double min_image_std = 2.0;             ///< grey levels; below: degenerate frame
   double max_saturated_fraction = 0.95;   ///< above: degenerate frame
+  double min_signal_to_noise = 1.5;       ///< image std / noise sigma; below: noise only (a blackout)
   int min_features_warning = 30;          ///< fewer features: a warning
 };
 
