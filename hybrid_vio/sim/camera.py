@@ -43,6 +43,27 @@ def pixel_rays(cam: CameraModel) -> np.ndarray:
     return np.stack([x, y, np.ones_like(x)], axis=-1)
 
 
+def _distort(cam: CameraModel, x, y, xp):
+    """Normalised undistorted (x, y) -> distorted, for numpy arrays (xp=np) or torch tensors
+    (xp=torch): one formula for both, the models of the C++ runtime's CameraModel."""
+    d = cam.distortion
+    if cam.distortion_model == "radtan":
+        k1, k2, p1, p2 = d
+        r2 = x * x + y * y
+        radial = 1 + k1 * r2 + k2 * r2 * r2
+        return (x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
+                y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y)
+    if cam.distortion_model == "equidistant":
+        k1, k2, k3, k4 = d
+        r = xp.sqrt(x * x + y * y)
+        th = xp.arctan(r)
+        th2 = th * th
+        thd = th * (1 + th2 * (k1 + th2 * (k2 + th2 * (k3 + th2 * k4))))
+        s = xp.where(r > 1e-12, thd / r.clip(min=1e-12), xp.ones_like(r))
+        return x * s, y * s
+    return x, y
+
+
 def project(cam: CameraModel, p_c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pixels [N, 2] of optical-frame points [N, 3] and a mask of points in front (z > 1 cm)."""
     p = np.asarray(p_c, dtype=np.float64).reshape(-1, 3)
@@ -50,22 +71,7 @@ def project(cam: CameraModel, p_c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     front = z > 0.01
     zs = np.where(front, z, 1.0)
     x, y = p[:, 0] / zs, p[:, 1] / zs
-    d = cam.distortion
-    if cam.distortion_model == "radtan":
-        k1, k2, p1, p2 = d
-        r2 = x * x + y * y
-        radial = 1 + k1 * r2 + k2 * r2 * r2
-        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    elif cam.distortion_model == "equidistant":
-        k1, k2, k3, k4 = d
-        r = np.sqrt(x * x + y * y)
-        th = np.arctan(r)
-        thd = th * (1 + k1 * th ** 2 + k2 * th ** 4 + k3 * th ** 6 + k4 * th ** 8)
-        s = np.where(r > 1e-12, thd / np.maximum(r, 1e-12), 1.0)
-        xd, yd = x * s, y * s
-    else:
-        xd, yd = x, y
+    xd, yd = _distort(cam, x, y, np)
     return np.stack([cam.fx * xd + cam.cx, cam.fy * yd + cam.cy], axis=1), front
 
 
@@ -73,21 +79,5 @@ def project_torch(cam: CameraModel, p_c: torch.Tensor) -> torch.Tensor:
     """Float32 torch version of :func:`project` for dense per-pixel work (no front mask)."""
     z = p_c[:, 2].clamp(min=0.01)
     x, y = p_c[:, 0] / z, p_c[:, 1] / z
-    d = cam.distortion
-    if cam.distortion_model == "radtan":
-        k1, k2, p1, p2 = d
-        r2 = x * x + y * y
-        radial = 1 + k1 * r2 + k2 * r2 * r2
-        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    elif cam.distortion_model == "equidistant":
-        k1, k2, k3, k4 = d
-        r = torch.sqrt(x * x + y * y)
-        th = torch.atan(r)
-        th2 = th * th
-        thd = th * (1 + th2 * (k1 + th2 * (k2 + th2 * (k3 + th2 * k4))))
-        s = torch.where(r > 1e-9, thd / r.clamp(min=1e-9), torch.ones_like(r))
-        xd, yd = x * s, y * s
-    else:
-        xd, yd = x, y
+    xd, yd = _distort(cam, x, y, torch)
     return torch.stack([cam.fx * xd + cam.cx, cam.fy * yd + cam.cy], dim=1)

@@ -123,6 +123,9 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
   if (stereo) rig.cameras.push_back(geometryOf(*right_calib));
   backend::VioEstimator est(options.estimator, options.imu, rig);
   RunWriter writer(req.out_dir);
+  const frontend::CameraModel left_model(left_calib);
+  std::optional<frontend::CameraModel> right_model;
+  if (stereo) right_model.emplace(*right_calib);
 
   size_t i_imu = 0, i_p = 0;
   int n_frames = 0, n_keyframes = 0, n_unpaired = 0, n_bad_frames = 0;
@@ -162,9 +165,6 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
       ++warning_counts[rest.substr(0, rest.find(','))];
     }
     // The back-end wants undistorted normalised coordinates; the front-end owns the models.
-    const frontend::CameraModel left_model(left_calib);
-    std::optional<frontend::CameraModel> right_model;
-    if (stereo) right_model.emplace(*right_calib);
     auto& obs = fr.features.obs;
     obs.erase(std::remove_if(obs.begin(), obs.end(), [&](FeatureObs& o) {
                 cv::Point2d xy;
