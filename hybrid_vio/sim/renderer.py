@@ -22,6 +22,7 @@ from hybrid_vio.sim.camera import pixel_rays, project
 from hybrid_vio.sim.config import LightsConfig, SceneConfig, WaterConfig
 from hybrid_vio.sim.noise import hash_noise3
 from hybrid_vio.sim.seabed import Seabed
+from hybrid_vio.sim.sensor import vignette
 from hybrid_vio.sim.water import Lamp, attenuate, backscatter_table, lookup_backscatter, spot
 
 NEWTON_STEPS = 4
@@ -36,6 +37,7 @@ class CameraState:
     ray_len: torch.Tensor  # [HW]
     lamps: list[Lamp]
     bs_table: torch.Tensor
+    vignette: torch.Tensor  # [H, W] lens fall-off (fixed per camera)
 
 
 @dataclass
@@ -67,7 +69,8 @@ class Renderer:
             lamps = [Lamp(T[:3, 3].copy(), T[:3, 2].copy()) for T in lamps_T]
             table = backscatter_table(rays, lamps, scene.water, scene.lights)
             rt = torch.as_tensor(rays.reshape(-1, 3), dtype=torch.float32)
-            self.cams.append(CameraState(cam, rt, rt.norm(dim=1), lamps, table))
+            self.cams.append(CameraState(cam, rt, rt.norm(dim=1), lamps,
+                                         table, vignette(cam, rt, scene.render.vignetting)))
         self.beta = torch.tensor(scene.water.beta_per_m, dtype=torch.float32)
         self.ambient = torch.tensor(scene.water.ambient_rgb, dtype=torch.float32)
         self.lamp_rgb = torch.tensor(scene.lights.colour_rgb, dtype=torch.float32)

@@ -42,17 +42,26 @@ def motion_blur(img: torch.Tensor, depth: torch.Tensor, cam: CameraModel, rays_c
     path between is sampled at ``taps`` points (linear in time: exposure << motion time scale).
     """
     H, W = cam.height, cam.width
-    d = depth.reshape(-1)
-    dd = torch.where(torch.isfinite(d), d, torch.full_like(d, 20.0))  # open water: far
-    Xc = rays_c * dd[:, None]
     # the motion over a shutter time is linear to first order: project at the end only and
     # mirror for the start (start and end poses are symmetric about the mid-exposure pose)
     del T_w_c_start
     T_c_mid = np.linalg.inv(T_w_c_end) @ T_w_c_mid  # mid camera -> camera at the exposure end
     R = torch.as_tensor(T_c_mid[:3, :3], dtype=torch.float32)
-    f1 = project_torch(cam, Xc @ R.T + torch.as_tensor(T_c_mid[:3, 3], dtype=torch.float32)) - project_torch(cam, Xc)
+    tr = torch.as_tensor(T_c_mid[:3, 3], dtype=torch.float32)
+
+    def flow(sel) -> torch.Tensor:
+        d = depth.reshape(-1)[sel]
+        Xc = rays_c[sel] * torch.where(torch.isfinite(d), d, torch.full_like(d, 20.0))[:, None]  # open water: far
+        return project_torch(cam, Xc @ R.T + tr) - project_torch(cam, Xc)
+
+    # the image motion is smooth except at depth edges: a sparse check (every 4th pixel, with a
+    # margin) skips the dense work on the many frames that move less than a third of a pixel
+    sparse = (torch.arange(0, H, 4)[:, None] * W + torch.arange(0, W, 4)[None, :]).reshape(-1)
+    if float(flow(sparse).abs().max()) < 0.25:
+        return img
+    f1 = flow(slice(None))
     f0 = -f1
-    if float(torch.maximum(f0.abs().max(), f1.abs().max())) < 0.35:
+    if float(f1.abs().max()) < 0.35:
         return img  # sub-pixel motion: no visible blur
     acc = torch.zeros_like(img)
     base = _base_grid(W, H)  # normalised pixel centres
@@ -71,9 +80,9 @@ def expose(radiance: torch.Tensor, vig: torch.Tensor, cfg: RenderConfig, gen: to
     if not colour:  # mono sensor: luminance-weighted
         x = (0.30 * x[0] + 0.59 * x[1] + 0.11 * x[2])[None]
     x = x.clamp(min=0)
-    noise = torch.randn(x.shape, generator=gen)
-    noise2 = torch.randn(x.shape, generator=gen)
-    x = x + torch.sqrt(cfg.shot_noise * x) * noise + cfg.read_noise * noise2
+    # shot (Poisson, variance ~ signal) and read noise are independent Gaussians: one draw of
+    # their summed variance
+    x = x + torch.sqrt(cfg.shot_noise * x + cfg.read_noise ** 2) * torch.randn(x.shape, generator=gen)
     x = x.clamp(0, 1) ** (1.0 / cfg.gamma)
     q = torch.floor(x * 255.0 + 0.5).to(torch.uint8).numpy()
     if not colour:

@@ -29,7 +29,7 @@ from hybrid_vio.sim.kinematics import build_rig, rig_kinematics, sensor_poses
 from hybrid_vio.sim.pressure import synthesize_pressure
 from hybrid_vio.sim.renderer import Renderer
 from hybrid_vio.sim.seabed import Seabed, make_seabed
-from hybrid_vio.sim.sensor import expose, motion_blur, vignette
+from hybrid_vio.sim.sensor import expose, motion_blur
 from hybrid_vio.sim.snow import MarineSnow
 from hybrid_vio.sim.trajectory import SmoothTrajectory, make_survey
 from hybrid_vio.trajectory import Trajectory
@@ -139,8 +139,7 @@ def render_frame(world: World, t_s: float, frame_index: int) -> tuple[list[np.nd
             T_ends = sensor_poses(world.traj.matrices(ts), world.kin.T_b(world.kin.camera_links[k]))
             img = motion_blur(img, out.depth_m, cs.cam, cs.rays_c, T_w_c, T_ends[0], T_ends[1], taps)
         gen = torch.Generator().manual_seed(int(world.seed) * 1_000_003 + frame_index * 17 + k)
-        vig = vignette(cs.cam, cs.rays_c, scene.render.vignetting)
-        images.append(expose(img, vig, scene.render, gen, scene.rig.colour))
+        images.append(expose(img, cs.vignette, scene.render, gen, scene.rig.colour))
     return images, outs
 
 
