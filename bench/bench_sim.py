@@ -1,10 +1,12 @@
 """Rendered frames per second of the simulator (target: >= 10 stereo 640x480 frames/s).
 
-    .venv/bin/python bench/bench_sim.py [--scene tank_survey] [--frames 20] [--threads 1]
+    .venv/bin/python bench/bench_sim.py [--scene tank_survey] [--frames 20] [--threads 1] [--workers 2]
 
 Times render_frame (ray casting, shading, water, lamps' backscatter, marine snow, motion blur,
-sensor noise, 8-bit) for consecutive frames of a scene, without PNG writing; prints the machine
-load beside the figure since this machine is shared.
+sensor noise, 8-bit) for consecutive frames of a scene, without PNG writing, in this process;
+with --workers N also the frames/s of N worker processes (what `hvio simulate` uses), timed
+from the first delivered frame (start-up excluded, reported apart). Prints the machine load
+beside the figures since this machine is shared.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=0, help="also time N rendering processes (0: skip)")
     args = ap.parse_args()
 
     import numpy as np
@@ -54,6 +57,21 @@ def main() -> int:
     print(f"rendered {kind} frames/s: {n / wall:.2f}  (wall {wall / n * 1e3:.0f} ms/frame, "
           f"CPU {cpu / n * 1e3:.0f} ms/frame -> {n / max(cpu, 1e-9):.2f} frames per CPU-second)")
     print(f"load average (1 min) at start/end: {load0:.2f} / {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    if args.workers > 1:
+        from hybrid_vio.sim.parallel import render_frames
+
+        n_w = max(args.frames, 4 * args.workers)
+        t_s = camera_offsets_ns(world)[: n_w + 1] * 1e-9
+        load0 = os.getloadavg()[0]
+        t0 = time.perf_counter()
+        it = render_frames(world, t_s, args.workers)
+        next(it)
+        t_first = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        n_got = sum(1 for _ in it)
+        wall_w = time.perf_counter() - t1
+        print(f"{args.workers} worker processes: {n_got / wall_w:.2f} {kind} frames/s over {n_got} frames "
+              f"(start-up to the first frame {t_first:.1f} s, not counted); load {load0:.2f} / {os.getloadavg()[0]:.2f}")
     return 0
 
 

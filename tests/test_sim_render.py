@@ -118,11 +118,11 @@ def test_stereo_disparity_matches_groundtruth_depth(tmp_path):
     assert residual[0.0] < min(residual[-0.5], residual[0.5]) - 0.05, residual
 
 
-def test_same_seed_same_bytes(tmp_path):
+def test_same_seed_same_bytes_in_one_process_or_two(tmp_path):
     s = load_scene("pool_repetitive")
     a, b = tmp_path / "a", tmp_path / "b"
-    simulate(s, seed=7, out_dir=a, duration_s=0.25, render_scale=0.2)
-    simulate(s, seed=7, out_dir=b, duration_s=0.25, render_scale=0.2)
+    simulate(s, seed=7, out_dir=a, duration_s=0.25, render_scale=0.2, workers=1)
+    simulate(s, seed=7, out_dir=b, duration_s=0.25, render_scale=0.2, workers=2)  # frames from worker processes
     files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
     assert len(files) > 10
     assert files == sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file())

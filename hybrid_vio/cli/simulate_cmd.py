@@ -25,6 +25,8 @@ def register(sub) -> None:
     p.add_argument("--no-depth", action="store_true", help="do not write the per-frame depth maps")
     p.add_argument("--noise-free-imu", action="store_true", help="IMU without noise and bias (checks)")
     p.add_argument("--scale", type=float, default=1.0, help="image resolution scale (0.1..1; intrinsics follow)")
+    p.add_argument("--workers", type=int, default=0,
+                   help="render in N processes (same bytes for any N); 0 = one per core for runs of 120+ frames")
     p.add_argument("--bag", choices=("aqualoc", "haud"),
                    help="also write OUT.bag, a ROS 1 bag with that dataset's topic map (configs/datasets/)")
     p.set_defaults(handler=run)
@@ -42,7 +44,8 @@ def run(args) -> int:
 
     summary = simulate(scene, args.seed, args.out, duration_s=args.duration, short=args.short,
                        write_depth=not args.no_depth, imu_noise=not args.noise_free_imu,
-                       overwrite=args.overwrite, render_scale=args.scale, progress=progress)
+                       overwrite=args.overwrite, render_scale=args.scale, progress=progress,
+                       workers=args.workers)
     if args.bag:
         # Through the data issue's converter: one bag writer in the project.
         from hybrid_vio.io.asl import AslSequence

@@ -26,6 +26,7 @@ from hybrid_vio.sim.annotations import CocoWriter
 from hybrid_vio.sim.config import SceneConfig
 from hybrid_vio.sim.imu import ImuSeries, sample_offsets_ns, synthesize_imu
 from hybrid_vio.sim.kinematics import build_rig, rig_kinematics, sensor_poses
+from hybrid_vio.sim.parallel import render_frames
 from hybrid_vio.sim.pressure import synthesize_pressure
 from hybrid_vio.sim.renderer import Renderer
 from hybrid_vio.sim.seabed import Seabed, make_seabed
@@ -145,13 +146,20 @@ def render_frame(world: World, t_s: float, frame_index: int) -> tuple[list[np.nd
 
 def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: float | None = None,
              short: bool = False, write_depth: bool = True, imu_noise: bool = True, overwrite: bool = False,
-             render_scale: float = 1.0, frames: bool = True, progress=None) -> dict:
+             render_scale: float = 1.0, frames: bool = True, progress=None, workers: int = 0) -> dict:
     """Writes the sequence; returns a summary (counts, timings). ``frames=False`` writes the
-    inertial part only (IMU, pressure, ground truth, animals): for IMU checks in seconds."""
+    inertial part only (IMU, pressure, ground truth, animals): for IMU checks in seconds.
+    ``workers`` > 1 renders frames in that many processes (same bytes as one); 0 chooses."""
     t_start = time.perf_counter()
     duration = resolve_duration(scene, duration_s, short)
     scene = scaled_scene(scene, render_scale)
-    world = build_world(scene, seed, duration, render=frames)
+    if not 0 <= workers <= 64:
+        raise InputError(f"--workers {workers} must be within 0..64 (0: automatic)")
+    if workers == 0:  # automatic: a process per core once the frames outweigh the workers' start-up
+        n_est = duration * scene.rig.camera_rate_hz if frames else 0
+        workers = min(os.cpu_count() or 1, 8) if n_est >= 120 else 1
+    # with workers the renderer (textures, backscatter tables) is built in them, not here
+    world = build_world(scene, seed, duration, render=frames and workers == 1)
     rig = world.rig
     t0 = int(scene.t0_ns)
     rng_imu = np.random.default_rng([seed, 1])
@@ -170,22 +178,23 @@ def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: flo
                                          np.random.default_rng([seed, 2])):
                 w.write_pressure(s)
         cocos = [CocoWriter(cam) for cam in rig.cameras]
-        for i, off in enumerate(cam_ns):
-            t_ns = t0 + int(off)
-            t1 = time.perf_counter()
-            images, outs = render_frame(world, off * 1e-9, i)
-            t_render += time.perf_counter() - t1
+        t1 = time.perf_counter()
+        for fr in render_frames(world, cam_ns * 1e-9, workers):
+            i = fr.index
+            t_ns = t0 + int(cam_ns[i])
+            images = fr.images
             if rig.is_stereo:
                 w.write_frame(StereoFrame(t_ns, images[0], images[1]))
             else:
                 w.write_frame(MonoFrame(t_ns, 0, images[0]))
-            for k, (cam, o) in enumerate(zip(rig.cameras, outs)):
+            for k, cam in enumerate(rig.cameras):
                 if write_depth:
-                    w.write_depth(k, t_ns, o.depth_m.numpy())
-                cocos[k].add_frame(t_ns - cam.time_offset_ns, o.instance.numpy(), world.animals)
+                    w.write_depth(k, t_ns, fr.depth_m[k])
+                cocos[k].add_frame(t_ns - cam.time_offset_ns, fr.instance[k], world.animals)
             n_frames += 1
             if progress is not None:
                 progress(i + 1, len(cam_ns))
+        t_render = time.perf_counter() - t1  # rendering and writing the frames
         for k, coco in enumerate(cocos):
             coco.write(w.mav0 / f"cam{k}" / "annotations.json")
         write_animals_json(w.tmp / "animals.json", world.animals, scene.name, seed)
