@@ -5,17 +5,6 @@
 #include "hvio/inference/onnx_model.h"
 
 namespace hvio::python {
-namespace {
-
-hvio::inference::Tensor tensorFrom(const FloatArray& a) {
-  hvio::inference::Tensor t;
-  for (py::ssize_t i = 0; i < a.ndim(); ++i) t.shape.push_back(a.shape(i));
-  t.data.assign(a.data(), a.data() + a.size());
-  return t;
-}
-
-}  // namespace
-
 void bindInference(py::module_& m) {
   m.def("model_info", [](const std::string& model, const std::string& config) {
     return toPython(hvio::commands::modelInfo(model, optionsFrom(config)));

@@ -21,19 +21,6 @@ cv::Mat matFrom(const U8Array& a) {
                  const_cast<std::uint8_t*>(a.data()));
 }
 
-py::array_t<float> arrayFrom(const hvio::inference::Tensor& t) {
-  py::array_t<float> a(t.shape);
-  std::copy(t.data.begin(), t.data.end(), a.mutable_data());
-  return a;
-}
-
-hvio::inference::Tensor tensorFrom(const FloatArray& a) {
-  hvio::inference::Tensor t;
-  for (py::ssize_t i = 0; i < a.ndim(); ++i) t.shape.push_back(a.shape(i));
-  t.data.assign(a.data(), a.data() + a.size());
-  return t;
-}
-
 }  // namespace
 
 void bindPerception(py::module_& m) {

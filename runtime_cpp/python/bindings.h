@@ -9,6 +9,7 @@
 #include <array>
 #include <string>
 
+#include "hvio/inference/onnx_model.h"
 #include "hvio/runtime_options.h"
 
 namespace py = pybind11;
@@ -21,6 +22,19 @@ using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>
 py::object toPython(const nlohmann::json& j);
 /// A config path -> options; empty path -> built-in defaults.
 hvio::RuntimeOptions optionsFrom(const std::string& config_path);
+
+/// A float array (copied, any shape) -> a runtime tensor, and back.
+inline hvio::inference::Tensor tensorFrom(const FloatArray& a) {
+  hvio::inference::Tensor t;
+  for (py::ssize_t i = 0; i < a.ndim(); ++i) t.shape.push_back(a.shape(i));
+  t.data.assign(a.data(), a.data() + a.size());
+  return t;
+}
+inline py::array_t<float> arrayFrom(const hvio::inference::Tensor& t) {
+  py::array_t<float> a(t.shape);
+  std::copy(t.data.begin(), t.data.end(), a.mutable_data());
+  return a;
+}
 
 // One per domain, each in bind_<domain>.cpp; module.cpp calls them all.
 void bindInference(py::module_& m);
