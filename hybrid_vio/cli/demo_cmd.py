@@ -82,30 +82,50 @@ def _stage_estimate(out: Path) -> dict:
 
 
 def _stage_detector(out: Path) -> dict:
-    """The shipped species detector through the C++ runtime on frames rendered here."""
+    """The shipped species detector through the C++ runtime on the simulated survey's left
+    frames: detections per species against the animals the simulator says are in view, COCO
+    mAP against its boxes (a real-to-sim transfer figure: the model never saw a render), and
+    a few frames drawn with both (green: truth, red: detections)."""
     import cv2
 
-    from detection_training.procedural import render_seafloor
-    from hybrid_vio.eval.detector_eval import DEFAULT_MODEL
+    from hybrid_vio.eval.detection_metrics import load_coco_ground_truth
+    from hybrid_vio.eval.detector_eval import DEFAULT_MODEL, evaluate_detector
     from hybrid_vio.runtime import native
 
+    cam_dir = out / "sequence" / "mav0" / "cam0"
+    annotations = cam_dir / "annotations.json"
+    report = evaluate_detector(DEFAULT_MODEL, cam_dir / "data", annotations)
+    gt = load_coco_ground_truth(annotations)
+    names = {c["id"]: c["name"] for c in gt.loadCats(gt.getCatIds())}
     detector = native.Detector(str(DEFAULT_MODEL), score_threshold=0.3)
+    counts = {name: 0 for name in detector.class_names}
+    truth = {name: 0 for name in names.values()}
     frames = out / "detector"
     frames.mkdir(parents=True, exist_ok=True)
-    counts = {name: 0 for name in detector.class_names}
-    per_frame = []
-    for i in range(4):
-        image = render_seafloor(seed=i)
-        dets = detector.detect(image, t_ns=i * 100_000_000)
-        for d in dets:
+    images = sorted(gt.loadImgs(gt.getImgIds()), key=lambda im: im["file_name"])
+    drawn = {images[k]["id"] for k in range(0, len(images), max(1, len(images) // 4))}
+    for im in images:
+        image = cv2.imread(str(cam_dir / "data" / im["file_name"]), cv2.IMREAD_COLOR)
+        for a in gt.loadAnns(gt.getAnnIds(imgIds=[im["id"]])):
+            truth[names[a["category_id"]]] += 1
+            if im["id"] in drawn:
+                x, y, w, h = (int(round(v)) for v in a["bbox"])
+                cv2.rectangle(image, (x, y), (x + w, y + h), (0, 200, 0), 1)
+        for d in detector.detect(image, t_ns=int(im["timestamp_ns"])):
             counts[d.class_name] += 1
-            x0, y0, x1, y1 = (int(round(v)) for v in d.box_px)
-            cv2.rectangle(image, (x0, y0), (x1, y1), (0, 0, 255), 1)
-            cv2.putText(image, f"{d.class_name} {d.score:.2f}", (x0, max(8, y0 - 2)), cv2.FONT_HERSHEY_SIMPLEX, 0.3, (0, 0, 255), 1)
-        cv2.imwrite(str(frames / f"frame_{i}.png"), image)
-        per_frame.append(len(dets))
-    return {"model": str(DEFAULT_MODEL), "frames": len(per_frame), "source": "procedural sea-floor renders",
-            "detections_per_frame": per_frame, "detections_per_species": counts, "annotated": str(frames)}
+            if im["id"] in drawn:
+                x0, y0, x1, y1 = (int(round(v)) for v in d.box_px)
+                cv2.rectangle(image, (x0, y0), (x1, y1), (0, 0, 255), 1)
+                cv2.putText(image, f"{d.class_name} {d.score:.2f}", (x0, max(8, y0 - 2)), cv2.FONT_HERSHEY_SIMPLEX,
+                            0.3, (0, 0, 255), 1)
+        if im["id"] in drawn:
+            cv2.imwrite(str(frames / im["file_name"]), image)
+    return {"model": str(DEFAULT_MODEL), "frames": len(images), "source": str(cam_dir),
+            "detections_per_species": counts, "score_threshold": 0.3, "visible_animals_per_species": truth,
+            "sim_map50": round(report["map50"], 3),
+            "sim_map50_per_class": {k: (None if v["map50"] is None else round(v["map50"], 3))
+                                    for k, v in report["per_class"].items()},
+            "annotated": str(frames)}
 
 
 STAGES = (
