@@ -86,6 +86,8 @@ py::dict resultToPython(const hvio::frontend::FrontendResult& r) {
   stats["tracked"] = s.tracked;
   stats["lost_klt"] = s.lost_klt;
   stats["rejected_fb"] = s.rejected_fb;
+  stats["rejected_flow"] = s.rejected_flow;
+  stats["rejected_anchor"] = s.rejected_anchor;
   stats["rejected_ransac"] = s.rejected_ransac;
   stats["detected"] = s.detected;
   stats["stereo_matched"] = s.stereo_matched;

@@ -6,6 +6,8 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "hvio/frontend/image_filter.h"
+
 namespace hvio::frontend {
 namespace {
 
@@ -74,8 +76,13 @@ std::vector<Candidate> detectInCell(const cv::Mat& grey, const cv::Rect& cell, i
 }  // namespace
 
 std::vector<cv::Point2f> detectFeatures(const cv::Mat& grey, const std::vector<cv::Point2f>& existing,
-                                        const DetectorOptions& o) {
+                                        const DetectorOptions& o, const CornerGate* gate) {
   std::vector<cv::Point2f> added;
+  const bool gated = gate != nullptr && o.min_corner_snr > 0 && !gate->smooth.empty();
+  // 7x7 tensor: cheap enough for every candidate that reaches the spacing test.
+  auto strong = [&](const cv::Point2f& p) {
+    return !gated || cornerSnr(gate->smooth, p, 3, gate->noise_grad_var) >= o.min_corner_snr;
+  };
   const int budget = o.max_features - static_cast<int>(existing.size());
   if (budget <= 0) return added;
   const int n_cells = o.grid_cols * o.grid_rows;
@@ -117,7 +124,7 @@ std::vector<cv::Point2f> detectFeatures(const cv::Mat& grey, const std::vector<c
           leftovers.push_back(c);
           continue;
         }
-        if (!spacing.free(c.p)) continue;
+        if (!spacing.free(c.p) || !strong(c.p)) continue;
         spacing.add(c.p);
         added.push_back(c.p);
         ++taken;
@@ -128,7 +135,7 @@ std::vector<cv::Point2f> detectFeatures(const cv::Mat& grey, const std::vector<c
                    [](const Candidate& a, const Candidate& b) { return a.response > b.response; });
   for (const auto& c : leftovers) {
     if (static_cast<int>(added.size()) >= budget) break;
-    if (!spacing.free(c.p)) continue;
+    if (!spacing.free(c.p) || !strong(c.p)) continue;
     spacing.add(c.p);
     added.push_back(c.p);
   }

@@ -7,10 +7,13 @@
 #include <ctime>
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include "hvio/core/errors.h"
 #include "hvio/frontend/evidence.h"
 #include "hvio/frontend/feature_detector.h"
+#include "hvio/frontend/flow_consistency.h"
+#include "hvio/frontend/image_filter.h"
 #include "hvio/frontend/image_quality.h"
 #include "hvio/frontend/outlier_rejection.h"
 #include "hvio/frontend/reliability_weight.h"
@@ -27,6 +30,17 @@ cv::Mat normaliseBrightness(const cv::Mat& grey, double mean, double std) {
   grey.convertTo(out, CV_8U, gain, 128.0 - gain * mean);
   return out;
 }
+
+}  // namespace
+
+cv::Mat Frontend::trackImage(const cv::Mat& smooth, const ImageQuality& q) const {
+  const auto& k = options_.klt;
+  if (k.highpass_px > 0) return trackingImage(smooth, k.highpass_px);
+  // The pre-filter keeps the mean; the std it lowers by the noise's share only (a few %).
+  return k.normalise_brightness ? normaliseBrightness(smooth, q.mean, q.std) : smooth;
+}
+
+namespace {
 
 // CPU time of this thread: on a loaded machine it measures the work, not the wait.
 double threadCpuMs() {
@@ -62,6 +76,7 @@ Frontend& Frontend::operator=(Frontend&&) noexcept = default;
 void Frontend::reset() {
   tracks_.clear();
   prev_pyr_.clear();
+  anchors_.clear();
   has_prev_ = false;
   keyframes_.reset();
 }
@@ -82,6 +97,43 @@ cv::Mat Frontend::toGrey(const cv::Mat& image, const CameraModel& cam, const cha
   cv::Mat grey;
   cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
   return grey;
+}
+
+std::vector<unsigned char> Frontend::refineFromAnchors(const Pyramid& pyr, const std::vector<size_t>& idx,
+                                                       std::vector<cv::Point2f>* pts) {
+  std::vector<unsigned char> ok(idx.size(), 1);
+  const auto& o = options_.klt;
+  std::map<std::int64_t, std::vector<size_t>> groups;  // anchor frame -> positions in idx
+  for (size_t k = 0; k < idx.size(); ++k) {
+    const Track& t = tracks_[idx[k]];
+    // Anchored in the previous frame: the frame-to-frame result already is the anchored one.
+    if (t.anchor_frame + 2 < frame_no_ && anchors_.count(t.anchor_frame)) groups[t.anchor_frame].push_back(k);
+  }
+  const cv::Size win(o.window_px, o.window_px);
+  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, o.max_iterations, o.epsilon);
+  std::vector<cv::Point2f> from, to;
+  std::vector<unsigned char> st;
+  std::vector<float> err;
+  for (const auto& [frame, ks] : groups) {
+    from.clear();
+    to.clear();
+    for (size_t k : ks) {
+      from.push_back(tracks_[idx[k]].anchor_uv);
+      to.push_back((*pts)[idx[k]]);
+    }
+    // Full resolution only: the frame-to-frame result is already within a pixel or so.
+    cv::calcOpticalFlowPyrLK(anchors_.at(frame), pyr, from, to, st, err, win, 0, crit, cv::OPTFLOW_USE_INITIAL_FLOW);
+    for (size_t m = 0; m < ks.size(); ++m) {
+      cv::Point2f& p = (*pts)[idx[ks[m]]];
+      const float shift = std::hypot(to[m].x - p.x, to[m].y - p.y);
+      if (!st[m] || !(shift <= o.max_anchor_shift_px)) {
+        ok[ks[m]] = 0;
+      } else {
+        p = to[m];
+      }
+    }
+  }
+  return ok;
 }
 
 FrontendResult Frontend::processStereo(TimeNs t_ns, const cv::Mat& left, const cv::Mat& right,
@@ -132,6 +184,7 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     reset();
     return finish();
   }
+  const std::int64_t frame = frame_no_++;
   bool use_right = right_in != nullptr && opt.stereo.enabled;
   ImageQuality qr;
   if (use_right) {
@@ -144,10 +197,11 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   }
 
   // 2. Contrast normalisation for detection (CLAHE), brightness normalisation for tracking.
+  //    Both on the pre-filtered image (noise and 1-px specks out) when prefilter_sigma_px > 0.
+  const cv::Mat smooth = gaussianPrefilter(grey, opt.klt.prefilter_sigma_px);
   cv::Mat proc;
-  if (clahe_) clahe_->apply(grey, proc); else proc = grey;
-  const cv::Mat track_img = opt.klt.normalise_brightness ? normaliseBrightness(grey, q.mean, q.std) : grey;
-  Pyramid pyr = buildPyramid(track_img, opt.klt);
+  if (clahe_) clahe_->apply(smooth, proc); else proc = smooth;
+  Pyramid pyr = buildPyramid(trackImage(smooth, q), opt.klt);
   out.stats.preprocess_ms = lap();
 
   // 3. Frame-to-frame KLT with the forward-backward check.
@@ -168,15 +222,41 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     const KltResult klt = trackForwardBackward(prev_pyr_, pyr, from, R ? &guess : nullptr, opt.klt,
                                                opt.klt.max_fb_error_px);
     const float border = 1.0f;
-    std::vector<size_t> idx;
+    std::vector<size_t> idx_fb;
     for (size_t i = 0; i < from.size(); ++i) {
       if (!std::isfinite(klt.fb_error_px[i]) || !left_.inImage(klt.pts[i], border)) {
         ++out.stats.lost_klt;
       } else if (!klt.ok[i]) {
         ++out.stats.rejected_fb;
       } else {
-        idx.push_back(i);
+        idx_fb.push_back(i);
       }
+    }
+    // 3b. Drift-free refinement from each track's anchor frame.
+    std::vector<cv::Point2f> cur = klt.pts;
+    if (opt.klt.anchor_frames > 0) {
+      const std::vector<unsigned char> ok = refineFromAnchors(pyr, idx_fb, &cur);
+      std::vector<size_t> keep;
+      for (size_t k = 0; k < idx_fb.size(); ++k) {
+        if (ok[k] && left_.inImage(cur[idx_fb[k]], border)) keep.push_back(idx_fb[k]); else ++out.stats.rejected_anchor;
+      }
+      idx_fb = std::move(keep);
+    }
+    // 3c. Local flow consistency among the tracks that passed the checks so far.
+    std::vector<size_t> idx;
+    if (opt.klt.max_flow_deviation_px > 0) {
+      std::vector<cv::Point2f> a(idx_fb.size()), b(idx_fb.size());
+      for (size_t k = 0; k < idx_fb.size(); ++k) {
+        a[k] = from[idx_fb[k]];
+        b[k] = cur[idx_fb[k]];
+      }
+      const std::vector<unsigned char> ok =
+          flowConsistent(a, b, opt.klt.flow_neighbours, opt.klt.max_flow_deviation_px);
+      for (size_t k = 0; k < idx_fb.size(); ++k) {
+        if (ok[k]) idx.push_back(idx_fb[k]); else ++out.stats.rejected_flow;
+      }
+    } else {
+      idx = std::move(idx_fb);
     }
     out.stats.klt_ms = lap();
     // 4. Geometric outlier rejection on undistorted coordinates.
@@ -184,7 +264,7 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     std::vector<size_t> idx_ok;
     for (size_t i : idx) {
       cv::Point2d a, b;
-      if (left_.undistortToNormalised(from[i], &a) && left_.undistortToNormalised(klt.pts[i], &b)) {
+      if (left_.undistortToNormalised(from[i], &a) && left_.undistortToNormalised(cur[i], &b)) {
         x_prev.push_back(a);
         x_cur.push_back(b);
         idx_ok.push_back(i);
@@ -200,7 +280,7 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
         continue;
       }
       Track t = tracks_[idx_ok[k]];
-      t.uv = klt.pts[idx_ok[k]];
+      t.uv = cur[idx_ok[k]];
       t.length += 1;
       if (rej.ran) {
         t.epi_sq_sum += static_cast<double>(rej.residual_px[k]) * rej.residual_px[k];
@@ -216,9 +296,14 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   // 5. New features where the grid has room.
   std::vector<cv::Point2f> existing(kept.size());
   for (size_t i = 0; i < kept.size(); ++i) existing[i] = kept[i].uv;
-  const std::vector<cv::Point2f> fresh = detectFeatures(proc, existing, opt.detector);
+  CornerGate gate;
+  if (opt.detector.min_corner_snr > 0) {
+    gate.smooth = smooth;
+    gate.noise_grad_var = q.noise_sigma * q.noise_sigma * noiseGradientVariance(opt.klt.prefilter_sigma_px);
+  }
+  const std::vector<cv::Point2f> fresh = detectFeatures(proc, existing, opt.detector, &gate);
   for (const auto& p : fresh) {
-    kept.push_back(Track{next_id_++, p, 1, 0.0, 0, std::numeric_limits<float>::quiet_NaN()});
+    kept.push_back(Track{next_id_++, p, 1, 0.0, 0, std::numeric_limits<float>::quiet_NaN(), frame, p});
     fb_kept.push_back(0.f);
   }
   out.stats.detected = static_cast<int>(fresh.size());
@@ -230,8 +315,7 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   for (size_t i = 0; i < n; ++i) uv0[i] = kept[i].uv;
   StereoMatches st;
   if (use_right && n > 0) {
-    const cv::Mat track_r = opt.klt.normalise_brightness ? normaliseBrightness(grey_r, qr.mean, qr.std) : grey_r;
-    const Pyramid pyr_r = buildPyramid(track_r, opt.klt);
+    const Pyramid pyr_r = buildPyramid(trackImage(gaussianPrefilter(grey_r, opt.klt.prefilter_sigma_px), qr), opt.klt);
     // Stereo prior: a track's last depth; for new features the median depth of the others.
     std::vector<float> prior(n), known;
     for (size_t i = 0; i < n; ++i) {
@@ -291,6 +375,20 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + left_.calibration().name + ": only " +
                            std::to_string(n) + " features (< " + std::to_string(opt.quality.min_features_warning) +
                            "): weak texture or low contrast");
+  }
+  // Anchors: re-anchor old ones here, keep this frame's pyramid while a track refers to it.
+  if (opt.klt.anchor_frames > 0) {
+    for (Track& t : kept) {
+      if (frame - t.anchor_frame >= opt.klt.anchor_frames) {
+        t.anchor_frame = frame;
+        t.anchor_uv = t.uv;
+      }
+    }
+    anchors_[frame] = pyr;  // shares the pixels with prev_pyr_
+    for (auto it = anchors_.begin(); it != anchors_.end();) {
+      const bool used = std::any_of(kept.begin(), kept.end(), [&](const Track& t) { return t.anchor_frame == it->first; });
+      it = used ? std::next(it) : anchors_.erase(it);
+    }
   }
   tracks_ = std::move(kept);
   prev_pyr_ = std::move(pyr);

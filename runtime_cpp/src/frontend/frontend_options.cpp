@@ -23,6 +23,7 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
     d.clahe = s.get<bool>("clahe");
     d.clahe_clip_limit = s.get<double>("clahe_clip_limit");
     d.clahe_tiles = s.get<int>("clahe_tiles");
+    d.min_corner_snr = s.get<double>("min_corner_snr");
     s.finish();
   }
   {
@@ -33,6 +34,12 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
     o.klt.epsilon = s.get<double>("epsilon");
     o.klt.max_fb_error_px = s.get<double>("max_fb_error_px");
     o.klt.normalise_brightness = s.get<bool>("normalise_brightness");
+    o.klt.prefilter_sigma_px = s.get<double>("prefilter_sigma_px");
+    o.klt.highpass_px = s.get<int>("highpass_px");
+    o.klt.max_flow_deviation_px = s.get<double>("max_flow_deviation_px");
+    o.klt.flow_neighbours = s.get<int>("flow_neighbours");
+    o.klt.anchor_frames = s.get<int>("anchor_frames");
+    o.klt.max_anchor_shift_px = s.get<double>("max_anchor_shift_px");
     s.finish();
   }
   {
@@ -124,12 +131,22 @@ void FrontendOptions::validate(const std::string& file) const {
   require(detector.border_px >= 0, file, "detector.border_px", ">= 0", detector.border_px);
   require(detector.clahe_clip_limit > 0, file, "detector.clahe_clip_limit", "> 0", detector.clahe_clip_limit);
   require(detector.clahe_tiles >= 1, file, "detector.clahe_tiles", ">= 1", detector.clahe_tiles);
+  require(detector.min_corner_snr >= 0, file, "detector.min_corner_snr", ">= 0", detector.min_corner_snr);
   require(klt.window_px >= 5 && klt.window_px % 2 == 1, file, "klt.window_px", "odd and >= 5", klt.window_px);
   require(klt.pyramid_levels >= 0 && klt.pyramid_levels <= 8, file, "klt.pyramid_levels", "in [0, 8]",
           klt.pyramid_levels);
   require(klt.max_iterations >= 1, file, "klt.max_iterations", ">= 1", klt.max_iterations);
   require(klt.epsilon > 0, file, "klt.epsilon", "> 0", klt.epsilon);
   require(klt.max_fb_error_px > 0, file, "klt.max_fb_error_px", "> 0", klt.max_fb_error_px);
+  require(klt.prefilter_sigma_px >= 0 && klt.prefilter_sigma_px <= 5, file, "klt.prefilter_sigma_px", "in [0, 5]",
+          klt.prefilter_sigma_px);
+  require(klt.highpass_px >= 0 && klt.highpass_px <= 100, file, "klt.highpass_px", "in [0, 100]", klt.highpass_px);
+  require(klt.max_flow_deviation_px >= 0, file, "klt.max_flow_deviation_px", ">= 0", klt.max_flow_deviation_px);
+  require(klt.flow_neighbours >= 2 && klt.flow_neighbours <= 32, file, "klt.flow_neighbours", "in [2, 32]",
+          klt.flow_neighbours);
+  require(klt.anchor_frames >= 0 && klt.anchor_frames <= 100, file, "klt.anchor_frames", "in [0, 100]",
+          klt.anchor_frames);
+  require(klt.max_anchor_shift_px > 0, file, "klt.max_anchor_shift_px", "> 0", klt.max_anchor_shift_px);
   require(stereo.max_epipolar_px > 0, file, "stereo.max_epipolar_px", "> 0", stereo.max_epipolar_px);
   require(stereo.max_fb_error_px > 0, file, "stereo.max_fb_error_px", "> 0", stereo.max_fb_error_px);
   require(stereo.min_depth_m > 0, file, "stereo.min_depth_m", "> 0", stereo.min_depth_m);
@@ -174,10 +191,14 @@ std::string FrontendOptions::toJson() const {
                    {"grid_rows", d.grid_rows}, {"fast_threshold", d.fast_threshold},
                    {"fast_threshold_min", d.fast_threshold_min}, {"shi_tomasi_quality", d.shi_tomasi_quality},
                    {"min_distance_px", d.min_distance_px}, {"border_px", d.border_px}, {"clahe", d.clahe},
-                   {"clahe_clip_limit", d.clahe_clip_limit}, {"clahe_tiles", d.clahe_tiles}};
+                   {"clahe_clip_limit", d.clahe_clip_limit}, {"clahe_tiles", d.clahe_tiles},
+                   {"min_corner_snr", d.min_corner_snr}};
   j["klt"] = {{"window_px", klt.window_px}, {"pyramid_levels", klt.pyramid_levels},
               {"max_iterations", klt.max_iterations}, {"epsilon", klt.epsilon},
-              {"max_fb_error_px", klt.max_fb_error_px}, {"normalise_brightness", klt.normalise_brightness}};
+              {"max_fb_error_px", klt.max_fb_error_px}, {"normalise_brightness", klt.normalise_brightness},
+              {"prefilter_sigma_px", klt.prefilter_sigma_px}, {"highpass_px", klt.highpass_px},
+              {"max_flow_deviation_px", klt.max_flow_deviation_px}, {"flow_neighbours", klt.flow_neighbours},
+              {"anchor_frames", klt.anchor_frames}, {"max_anchor_shift_px", klt.max_anchor_shift_px}};
   j["stereo"] = {{"enabled", stereo.enabled}, {"max_epipolar_px", stereo.max_epipolar_px},
                  {"max_fb_error_px", stereo.max_fb_error_px}, {"min_depth_m", stereo.min_depth_m},
                  {"max_depth_m", stereo.max_depth_m}, {"init_depth_m", stereo.init_depth_m},

@@ -3,6 +3,7 @@
 // stereo matching -> evidence -> hand-made weight (M3) -> keyframe decision.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -15,6 +16,7 @@
 #include "hvio/core/features.h"
 #include "hvio/frontend/camera_model.h"
 #include "hvio/frontend/frontend_options.h"
+#include "hvio/frontend/image_quality.h"
 #include "hvio/frontend/keyframe_policy.h"
 #include "hvio/frontend/klt_tracker.h"
 
@@ -25,6 +27,8 @@ struct FrontendStats {
   int tracked = 0;             ///< tracks continued from the previous frame
   int lost_klt = 0;            ///< KLT failed or left the image
   int rejected_fb = 0;         ///< e_fb above the threshold
+  int rejected_flow = 0;       ///< flow unlike the neighbours' (klt.max_flow_deviation_px)
+  int rejected_anchor = 0;     ///< anchored and frame-to-frame positions disagree (drift)
   int rejected_ransac = 0;     ///< geometric outliers
   int detected = 0;            ///< new features this frame
   int stereo_matched = 0;
@@ -76,9 +80,16 @@ class Frontend {
     double epi_sq_sum;  ///< sum of squared RANSAC residuals, px^2
     int epi_n;
     float depth_m;      ///< last stereo depth, NaN if none: the next frame's stereo prior
+    std::int64_t anchor_frame = 0;  ///< frame number of the anchor (klt.anchor_frames)
+    cv::Point2f anchor_uv;          ///< position in the anchor frame
   };
+  /// Refines frame-to-frame positions from each track's anchor frame; 0 where it disagrees.
+  std::vector<unsigned char> refineFromAnchors(const Pyramid& pyr, const std::vector<size_t>& idx,
+                                               std::vector<cv::Point2f>* pts);
   FrontendResult process(TimeNs t_ns, const cv::Mat& left, const cv::Mat* right, const Eigen::Matrix3d* R);
   cv::Mat toGrey(const cv::Mat& image, const CameraModel& cam, const char* which) const;
+  /// The 8-bit image KLT tracks, from the pre-filtered one (klt options).
+  cv::Mat trackImage(const cv::Mat& smooth, const ImageQuality& q) const;
 
   FrontendOptions options_;
   CameraModel left_;
@@ -92,6 +103,8 @@ class Frontend {
   TimeNs last_t_ns_ = 0;
   bool has_time_ = false;
   std::int64_t next_id_ = 0;
+  std::int64_t frame_no_ = 0;                  ///< frames processed since the last reset
+  std::map<std::int64_t, Pyramid> anchors_;    ///< anchor frames with live tracks
 };
 
 }  // namespace hvio::frontend

@@ -20,6 +20,10 @@ struct DetectorOptions {
   bool clahe = true;                ///< contrast normalisation (CLAHE) before detection only
   double clahe_clip_limit = 2.0;
   int clahe_tiles = 8;              ///< tiles per image side
+  /// Corner strength gate: a candidate's smaller gradient-tensor eigenvalue (7x7, on the
+  /// pre-filtered image) over what noise alone gives (image_filter.h cornerSnr); 0 = off.
+  /// Keeps FAST / Shi-Tomasi off corners made of sensor noise in weak texture.
+  double min_corner_snr = 0.0;
 };
 
 struct KltOptions {
@@ -32,6 +36,24 @@ struct KltOptions {
   /// exposure between frames and between the two cameras. CLAHE is not used for tracking: its
   /// tile-wise mapping changes as content moves across tiles, which biases KLT.
   bool normalise_brightness = true;
+  /// Gaussian pre-filter (sigma, px) of the image that KLT tracks and corners are detected on:
+  /// sensor noise and 1-px specks (marine snow, hot pixels) out, floor texture kept; 0 = off.
+  double prefilter_sigma_px = 0.0;
+  /// Local mean (box of side 2h+1) removed before tracking: light fixed to the camera (lamp
+  /// backscatter, vignetting) does not pull KLT towards zero motion; 0 = off.
+  int highpass_px = 0;
+  /// Local flow consistency (flow_consistency.h): a track whose flow differs by more than this
+  /// from the median flow of its flow_neighbours nearest tracks is dropped; 0 = off.
+  double max_flow_deviation_px = 0.0;
+  int flow_neighbours = 8;
+  /// Drift-free tracking: each frame-to-frame result is refined by KLT from the track's anchor
+  /// (the frame and position where it was born or last re-anchored) at full resolution, so
+  /// errors do not add up frame after frame; the anchor moves to the current frame after this
+  /// many frames (appearance changes with viewpoint). 0 = off (pure frame-to-frame).
+  int anchor_frames = 0;
+  /// A track whose anchored and frame-to-frame positions differ by more than this has drifted
+  /// or lost its texture: dropped.
+  double max_anchor_shift_px = 1.0;
 };
 
 struct StereoOptions {
