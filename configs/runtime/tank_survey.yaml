@@ -25,7 +25,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     clahe: true               # contrast normalisation (CLAHE) before detection only
     clahe_clip_limit: 2.0
     clahe_tiles: 8
-    min_corner_snr: 0.0       # corner strength / noise's (image_filter.h); 0 = off
+    min_corner_snr: 3       # corner strength / noise's (image_filter.h); 0 = off
   klt:
     window_px: 15
     pyramid_levels: 3
@@ -33,9 +33,9 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     epsilon: 0.02
     max_fb_error_px: 0.5      # forward-backward ("perceptual asymmetry") threshold
     normalise_brightness: true  # track on gain/offset-normalised images (evens exposure)
-    prefilter_sigma_px: 0.0   # Gaussian before tracking and detection (noise, 1-px snow); 0 = off
+    prefilter_sigma_px: 1.0   # Gaussian before tracking and detection (noise, 1-px snow); 0 = off
     highpass_px: 0            # local mean removed (light fixed to the camera); 0 = off
-    max_flow_deviation_px: 0.0  # vs the median flow of the nearest tracks (snow, locked tracks); 0 = off
+    max_flow_deviation_px: 1.0  # vs the median flow of the nearest tracks (snow, locked tracks); 0 = off
     flow_neighbours: 8
     anchor_frames: 0          # refine each track from its anchor frame (no drift), re-anchor after N; 0 = off
     max_anchor_shift_px: 1.0  # anchored vs frame-to-frame position: larger -> dropped
