@@ -197,6 +197,9 @@ class Truth:
 class Report:
     frames: int = 0
     features_per_frame: list = field(default_factory=list)
+    tracked_per_frame: list = field(default_factory=list)  # continued from the previous frame
+    stage_ms: dict = field(default_factory=dict)        # thread CPU per front-end stage
+    load: list = field(default_factory=list)            # 1-min load average, sampled
     step_err: list = field(default_factory=list)      # frame-to-frame error, px
     step_weight: list = field(default_factory=list)
     step_fb: list = field(default_factory=list)
@@ -216,6 +219,8 @@ class Report:
         drift = np.array(list(self.track_drift.values()))
         life = np.array(list(self.track_life.values()))
         fpf = np.array(self.features_per_frame)
+        tpf = np.array(self.tracked_per_frame)
+        multi = life[life >= 2] if len(life) else life
         s = dict(frames=self.frames, keyframes=self.keyframes, warnings=self.warnings,
                  features_per_frame_mean=float(fpf.mean()) if len(fpf) else 0.0,
                  features_per_frame_min=int(fpf[1:].min()) if len(fpf) > 1 else 0,
@@ -225,7 +230,12 @@ class Report:
                  tracks_evaluated=int(len(drift)),
                  track_precision_1px=float((drift < 1.0).mean()) if len(drift) else float("nan"),
                  track_lifetime_mean_frames=float(life.mean()) if len(life) else 0.0,
-                 track_lifetime_median_frames=float(np.median(life)) if len(life) else 0.0)
+                 track_lifetime_median_frames=float(np.median(life)) if len(life) else 0.0,
+                 tracked_per_frame_mean=float(tpf[1:].mean()) if len(tpf) > 1 else 0.0,
+                 tracked_per_frame_min=int(tpf[1:].min()) if len(tpf) > 1 else 0,
+                 continued_track_lifetime_mean_frames=float(multi.mean()) if len(multi) else 0.0,
+                 continued_track_lifetime_median_frames=float(np.median(multi)) if len(multi) else 0.0,
+                 load_average_1min=float(np.mean(self.load)) if self.load else float("nan"))
         if len(err) > 2:
             s["spearman_weight_vs_error"] = float(spearmanr(self.step_weight, err).statistic)
             s["spearman_fb_vs_error"] = float(spearmanr(self.step_fb, err).statistic)
@@ -243,6 +253,7 @@ class Report:
             if len(a):
                 s[f"{name}_median"] = float(np.median(a))
                 s[f"{name}_p99"] = float(np.percentile(a, 99))
+        s["stage_cpu_ms_median"] = {k: float(np.median(v[1:])) for k, v in self.stage_ms.items() if len(v) > 1}
         return s
 
 
@@ -277,8 +288,13 @@ def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = Tr
         rep.keyframes += bool(r["is_keyframe"])
         rep.elapsed_ms.append(r["stats"]["elapsed_ms"])
         rep.cpu_ms.append(r["stats"]["cpu_ms"])
+        for k in ("preprocess_ms", "klt_ms", "ransac_ms", "detect_ms", "stereo_ms", "evidence_ms"):
+            rep.stage_ms.setdefault(k, []).append(r["stats"][k])
+        if i % 20 == 0:
+            rep.load.append(os.getloadavg()[0])
         ids, uv = r["track_ids"], r["uv0"].astype(np.float64)
         rep.features_per_frame.append(len(ids))
+        rep.tracked_per_frame.append(int(sum(int(tid) in prev for tid in ids)))
         for j, tid in enumerate(ids):
             tid = int(tid)
             rep.track_life[tid] = rep.track_life.get(tid, 0) + 1
@@ -377,12 +393,15 @@ def print_summary(s: dict) -> None:
     print(f"sequence {s['sequence']}  ({s['resolution']}, {'stereo' if s['stereo'] else 'mono'}, "
           f"{s['frames']} frames, {s['keyframes']} keyframes, {s['warnings']} warnings)")
     print(f"  features per frame          mean {s['features_per_frame_mean']:.1f}  min {s['features_per_frame_min']}")
+    print(f"  tracked per frame           mean {s['tracked_per_frame_mean']:.1f}  min {s['tracked_per_frame_min']}"
+          f"  (continued from the previous frame; the rest are new)")
     print(f"  track precision (<1 px)     {s['track_precision_1px']:.3f}  over {s['tracks_evaluated']} tracks "
           f"(max error vs truth propagated from birth)")
     print(f"  step precision (<1 px)      {s['step_precision_1px']:.3f}  median step error "
           f"{s['step_error_median_px']:.3f} px  ({s['observations_with_truth']} observations)")
     print(f"  track lifetime              mean {s['track_lifetime_mean_frames']:.1f}  median "
-          f"{s['track_lifetime_median_frames']:.1f} frames")
+          f"{s['track_lifetime_median_frames']:.1f} frames;  tracks seen >= 2 frames: mean "
+          f"{s['continued_track_lifetime_mean_frames']:.1f}  median {s['continued_track_lifetime_median_frames']:.1f}")
     if "spearman_weight_vs_error" in s:
         print(f"  Spearman rho(weight, error) {s['spearman_weight_vs_error']:+.3f}   "
               f"(rho(e_fb, error) {s['spearman_fb_vs_error']:+.3f});  vs error from birth "
@@ -394,6 +413,8 @@ def print_summary(s: dict) -> None:
     if "elapsed_ms_median" in s:
         print(f"  time per frame, 1 thread    wall median {s['elapsed_ms_median']:.2f} ms  p99 {s['elapsed_ms_p99']:.2f} ms"
               f";  thread CPU median {s['cpu_ms_median']:.2f} ms  p99 {s['cpu_ms_p99']:.2f} ms  (target < 8 ms)")
+        print(f"  machine load (1-min avg)    {s['load_average_1min']:.2f} on {os.cpu_count()} CPUs;  stage CPU medians: " +
+              "  ".join(f"{k[:-3]} {v:.2f}" for k, v in s["stage_cpu_ms_median"].items()))
 
 
 def main(argv: list[str] | None = None) -> int:
