@@ -13,7 +13,7 @@ smoother:
   lag_s: 2.0                  # fixed-lag window (method.md M5)
 frontend:                     # runtime_cpp/include/hvio/frontend/frontend_options.h documents each key
   detector:
-    type: fast                # fast | shi_tomasi, run per grid cell
+    type: shi_tomasi          # fast | shi_tomasi, run per grid cell
     max_features: 150
     grid_cols: 8
     grid_rows: 6
@@ -22,20 +22,20 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     shi_tomasi_quality: 0.01
     min_distance_px: 12.0
     border_px: 10
-    clahe: true               # contrast normalisation (CLAHE) before detection only
+    clahe: false              # contrast normalisation (CLAHE) before detection only
     clahe_clip_limit: 2.0
     clahe_tiles: 8
-    min_corner_snr: 0.0       # corner strength / noise's (image_filter.h); 0 = off
+    min_corner_snr: 3         # corner strength / noise's (image_filter.h); 0 = off
   klt:
-    window_px: 15
+    window_px: 21
     pyramid_levels: 3
     max_iterations: 20
     epsilon: 0.02
-    max_fb_error_px: 0.5      # forward-backward ("perceptual asymmetry") threshold
+    max_fb_error_px: 1.0      # forward-backward ("perceptual asymmetry") threshold
     normalise_brightness: true  # track on gain/offset-normalised images (evens exposure)
-    prefilter_sigma_px: 0.0   # Gaussian before tracking and detection (noise, 1-px snow); 0 = off
+    prefilter_sigma_px: 1.5   # Gaussian before tracking and detection (noise, 1-px snow); 0 = off
     highpass_px: 0            # local mean removed (light fixed to the camera); 0 = off
-    max_flow_deviation_px: 0.0  # vs the median flow of the nearest tracks (snow, locked tracks); 0 = off
+    max_flow_deviation_px: 1.5  # vs the median flow of the nearest tracks (snow, locked tracks); 0 = off
     flow_neighbours: 8
     anchor_frames: 0          # refine each track from its anchor frame (no drift), re-anchor after N; 0 = off
     max_anchor_shift_px: 1.0  # anchored vs frame-to-frame position: larger -> dropped
@@ -59,7 +59,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     export_patch_px: 16
   weight:                     # hand-made reliability weight, method.md (M3); values picked on
                               # bench/plane_sequence.py scenes (bench_frontend.py --dump), not on the simulator
-    snr_half: 2.5
+    snr_half: 1.0             # 2.5 elsewhere: here bright snow specks, not floor texture, have the high gradient SNR
     sigma_fb_px: 0.1
     sigma_stereo_px: 0.5
     sigma_epipolar_px: 1.0

@@ -25,7 +25,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     clahe: true               # contrast normalisation (CLAHE) before detection only
     clahe_clip_limit: 2.0
     clahe_tiles: 8
-    min_corner_snr: 3       # corner strength / noise's (image_filter.h); 0 = off
+    min_corner_snr: 3         # corner strength / noise's (image_filter.h); 0 = off
   klt:
     window_px: 15
     pyramid_levels: 3
