@@ -195,3 +195,25 @@ TEST(FrontendAnchor, AnchoredTracksFollowSubpixelMotionWithoutDrift) {
   }
   EXPECT_GT(checked, 50);
 }
+
+TEST(FrontendFilter, HighpassRemovesLightFixedToTheCamera) {
+  // Texture of small contrast under a strong smooth light fall-off (a lamp cone): after the
+  // high-pass the fall-off is gone and the texture fills the grey range (mean 128, std 48).
+  const int w = 320, h = 240;
+  const cv::Mat tex = texture(w, h, 13);
+  cv::Mat lit(h, w, CV_8U);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double r2 = std::pow((x - w / 2.0) / w, 2) + std::pow((y - h / 2.0) / h, 2);
+      lit.at<uchar>(y, x) = cv::saturate_cast<uchar>(60 + 120 * std::exp(-4 * r2) + 0.2 * (tex.at<uchar>(y, x) - 128));
+    }
+  const cv::Mat out = trackingImage(lit, 8);
+  cv::Scalar mean, std;
+  cv::meanStdDev(out, mean, std);
+  EXPECT_NEAR(mean[0], 128, 3);
+  EXPECT_NEAR(std[0], 48, 4);
+  // The centre and the corners (120 grey levels apart before) now have the same local mean.
+  const double centre = cv::mean(out(cv::Rect(w / 2 - 20, h / 2 - 20, 40, 40)))[0];
+  const double corner = cv::mean(out(cv::Rect(20, 20, 40, 40)))[0];
+  EXPECT_NEAR(centre, corner, 10);
+}
