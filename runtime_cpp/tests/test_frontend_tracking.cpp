@@ -124,19 +124,22 @@ TEST(FrontendStereo, PlaneOfKnownDepthGivesItsDisparityAndDepth) {
   StereoCalibration sc{l.calibration(), r.calibration()};
   FrontendOptions o;
   const auto pts = detectFeatures(left, {}, o.detector);
-  const StereoMatches m = matchStereo(buildPyramid(left, o.klt), buildPyramid(right, o.klt), pts, l, r,
-                                      sc.T_c0_c1().inverse(), o.stereo, o.klt);
-  int ok = 0;
-  for (size_t i = 0; i < pts.size(); ++i) {
-    if (!m.ok[i]) continue;
-    ++ok;
-    if (m.uv1[i].x < o.klt.window_px) continue;  // the window leaves the right image
-    EXPECT_NEAR(m.uv1[i].x, pts[i].x - disparity, 0.2);
-    EXPECT_NEAR(m.uv1[i].y, pts[i].y, 0.2);
-    EXPECT_NEAR(m.depth_m[i], Z, 0.05);
-    EXPECT_LT(m.epipolar_px[i], 0.2f);
+  for (double fb : {1.0, 0.0}) {  // with the right -> left check, and forward only (derivative-free right pyramid)
+    o.stereo.max_fb_error_px = fb;
+    const StereoMatches m = matchStereo(buildPyramid(left, o.klt), buildPyramid(right, o.klt, fb > 0), pts, l, r,
+                                        sc.T_c0_c1().inverse(), o.stereo, o.klt);
+    int ok = 0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      if (!m.ok[i]) continue;
+      ++ok;
+      if (m.uv1[i].x < o.klt.window_px) continue;  // the window leaves the right image
+      EXPECT_NEAR(m.uv1[i].x, pts[i].x - disparity, 0.2);
+      EXPECT_NEAR(m.uv1[i].y, pts[i].y, 0.2);
+      EXPECT_NEAR(m.depth_m[i], Z, 0.05);
+      EXPECT_LT(m.epipolar_px[i], 0.2f);
+    }
+    EXPECT_GT(ok, static_cast<int>(0.8 * pts.size())) << "stereo fb " << fb;
   }
-  EXPECT_GT(ok, static_cast<int>(0.8 * pts.size()));
   // A match off the epipolar line is measured as such.
   float epi = 0, depth = 0;
   epipolarCheck(l, r, sc.T_c0_c1().inverse(), {100, 100}, {85, 103}, &epi, &depth);

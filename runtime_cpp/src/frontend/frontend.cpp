@@ -315,7 +315,9 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   for (size_t i = 0; i < n; ++i) uv0[i] = kept[i].uv;
   StereoMatches st;
   if (use_right && n > 0) {
-    const Pyramid pyr_r = buildPyramid(trackImage(gaussianPrefilter(grey_r, opt.klt.prefilter_sigma_px), qr), opt.klt);
+    // The right pyramid needs derivatives only for the backward (right -> left) check.
+    const Pyramid pyr_r = buildPyramid(trackImage(gaussianPrefilter(grey_r, opt.klt.prefilter_sigma_px), qr), opt.klt,
+                                       opt.stereo.max_fb_error_px > 0);
     // Stereo prior: a track's last depth; for new features the median depth of the others.
     std::vector<float> prior(n), known;
     for (size_t i = 0; i < n; ++i) {

@@ -148,7 +148,8 @@ void FrontendOptions::validate(const std::string& file) const {
           klt.anchor_frames);
   require(klt.max_anchor_shift_px > 0, file, "klt.max_anchor_shift_px", "> 0", klt.max_anchor_shift_px);
   require(stereo.max_epipolar_px > 0, file, "stereo.max_epipolar_px", "> 0", stereo.max_epipolar_px);
-  require(stereo.max_fb_error_px > 0, file, "stereo.max_fb_error_px", "> 0", stereo.max_fb_error_px);
+  require(stereo.max_fb_error_px >= 0, file, "stereo.max_fb_error_px", ">= 0 (0: no backward check)",
+          stereo.max_fb_error_px);
   require(stereo.min_depth_m > 0, file, "stereo.min_depth_m", "> 0", stereo.min_depth_m);
   require(stereo.max_depth_m > stereo.min_depth_m, file, "stereo.max_depth_m", "> min_depth_m", stereo.max_depth_m);
   require(stereo.init_depth_m > 0, file, "stereo.init_depth_m", "> 0", stereo.init_depth_m);

@@ -7,9 +7,9 @@
 
 namespace hvio::frontend {
 
-Pyramid buildPyramid(const cv::Mat& grey, const KltOptions& o) {
+Pyramid buildPyramid(const cv::Mat& grey, const KltOptions& o, bool with_derivatives) {
   Pyramid pyr;
-  cv::buildOpticalFlowPyramid(grey, pyr, cv::Size(o.window_px, o.window_px), o.pyramid_levels, true);
+  cv::buildOpticalFlowPyramid(grey, pyr, cv::Size(o.window_px, o.window_px), o.pyramid_levels, with_derivatives);
   return pyr;
 }
 
@@ -43,6 +43,33 @@ KltResult trackForwardBackward(const Pyramid& a, const Pyramid& b, const std::ve
     const float e = std::hypot(back[i].x - from[i].x, back[i].y - from[i].y);
     r.fb_error_px[i] = e;
     r.ok[i] = e <= max_fb_error_px ? 1 : 0;
+  }
+  return r;
+}
+
+KltResult trackForward(const Pyramid& a, const Pyramid& b, const std::vector<cv::Point2f>& from,
+                       const std::vector<cv::Point2f>* initial, const KltOptions& o) {
+  KltResult r;
+  const size_t n = from.size();
+  r.fb_error_px.assign(n, std::numeric_limits<float>::infinity());
+  r.ok.assign(n, 0);
+  if (n == 0) return r;
+  const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, o.max_iterations, o.epsilon);
+  std::vector<unsigned char> st;
+  std::vector<float> err;
+  int flags = 0;
+  if (initial != nullptr && initial->size() == n) {
+    r.pts = *initial;
+    flags = cv::OPTFLOW_USE_INITIAL_FLOW;
+  }
+  cv::calcOpticalFlowPyrLK(a, b, from, r.pts, st, err, cv::Size(o.window_px, o.window_px), o.pyramid_levels, crit,
+                           flags);
+  const cv::Size size_b = b[0].size();
+  for (size_t i = 0; i < n; ++i) {
+    const cv::Point2f& p = r.pts[i];
+    if (!st[i] || !(p.x >= 0.f && p.y >= 0.f && p.x <= size_b.width - 1.f && p.y <= size_b.height - 1.f)) continue;
+    r.fb_error_px[i] = 0.f;
+    r.ok[i] = 1;
   }
   return r;
 }

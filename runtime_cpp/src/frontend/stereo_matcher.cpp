@@ -56,7 +56,9 @@ StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, con
   }
   KltOptions stereo_klt = klt;
   stereo_klt.pyramid_levels = std::min(klt.pyramid_levels, s.pyramid_levels);
-  KltResult r = trackForwardBackward(left_pyr, right_pyr, uv0, &guess, stereo_klt, s.max_fb_error_px);
+  // max_fb_error_px 0: forward only; the epipolar and depth checks below still apply.
+  KltResult r = s.max_fb_error_px > 0 ? trackForwardBackward(left_pyr, right_pyr, uv0, &guess, stereo_klt, s.max_fb_error_px)
+                                      : trackForward(left_pyr, right_pyr, uv0, &guess, stereo_klt);
   m.uv1 = r.pts;
   for (size_t i = 0; i < n; ++i) {
     // Within 2 px of the edge the KLT window is mostly border padding: not a measurement.

@@ -59,7 +59,7 @@ struct KltOptions {
 struct StereoOptions {
   bool enabled = true;
   double max_epipolar_px = 1.5;     ///< distance to the epipolar line of the calibration
-  double max_fb_error_px = 1.0;     ///< right -> left check
+  double max_fb_error_px = 1.0;     ///< right -> left check; 0 = none (forward only, cheaper right pyramid)
   double min_depth_m = 0.1;         ///< disparity-range check, via the triangulated depth
   double max_depth_m = 60.0;
   double init_depth_m = 3.0;        ///< depth at which the right-image initial guess is placed

@@ -13,7 +13,9 @@ namespace hvio::frontend {
 
 /// An image pyramid as cv::calcOpticalFlowPyrLK takes it (built once, used for several calls).
 using Pyramid = std::vector<cv::Mat>;
-Pyramid buildPyramid(const cv::Mat& grey, const KltOptions& o);
+/// Without derivatives (cheaper, ~1/5 of the cost) when the pyramid is only ever the target
+/// image b of a forward-only track (the right image of stereo without its backward check).
+Pyramid buildPyramid(const cv::Mat& grey, const KltOptions& o, bool with_derivatives = true);
 
 struct KltResult {
   std::vector<cv::Point2f> pts;      ///< position in image b
@@ -27,5 +29,9 @@ struct KltResult {
 KltResult trackForwardBackward(const Pyramid& a, const Pyramid& b, const std::vector<cv::Point2f>& from,
                                const std::vector<cv::Point2f>* initial, const KltOptions& o,
                                double max_fb_error_px);
+
+/// Forward only (no backward pass): ok = tracked and inside b; fb_error_px is 0 where ok.
+KltResult trackForward(const Pyramid& a, const Pyramid& b, const std::vector<cv::Point2f>& from,
+                       const std::vector<cv::Point2f>* initial, const KltOptions& o);
 
 }  // namespace hvio::frontend
