@@ -37,6 +37,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     prefilter_sigma_px: 0.0   # Gaussian before tracking and detection (noise, 1-px snow); 0 = off
     highpass_px: 0            # local mean removed (light fixed to the camera); 0 = off
     max_flow_deviation_px: 0.0  # vs the median flow of the nearest tracks (snow, locked tracks); 0 = off
+    flow_deviation_fraction: 0.0  # plus this fraction of the neighbours' flow (fast turns, blur)
     flow_neighbours: 8
     anchor_frames: 0          # refine each track from its anchor frame (no drift), re-anchor after N; 0 = off
     max_anchor_shift_px: 1.0  # anchored vs frame-to-frame position: larger -> dropped

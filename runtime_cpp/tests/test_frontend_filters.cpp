@@ -123,6 +123,8 @@ TEST(FrontendFlow, RejectsPointsThatDoNotMoveWithTheirNeighbours) {
     const bool planted = i == 47 || std::find(stuck.begin(), stuck.end(), i) != stuck.end();
     EXPECT_EQ(ok[i], planted ? 0 : 1) << "point " << i << " deviation " << dev[i];
   }
+  // A threshold growing with the neighbours' flow (~3.5 px here) lets the 2.8-px deviation pass.
+  EXPECT_EQ(flowConsistent(from, to, 8, 1.0, nullptr, 1.0)[47], 1);
   // Too few points to compare: everything passes.
   EXPECT_EQ(flowConsistent({from[0], from[1]}, {to[0], to[1]}, 8, 1.0)[0], 1);
 }

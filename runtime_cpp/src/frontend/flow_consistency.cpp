@@ -7,7 +7,8 @@
 namespace hvio::frontend {
 
 std::vector<unsigned char> flowConsistent(const std::vector<cv::Point2f>& from, const std::vector<cv::Point2f>& to,
-                                          int k, double max_deviation_px, std::vector<float>* deviation_px) {
+                                          int k, double max_deviation_px, std::vector<float>* deviation_px,
+                                          double fraction) {
   const size_t n = from.size();
   std::vector<unsigned char> ok(n, 1);
   if (deviation_px) deviation_px->assign(n, 0.f);
@@ -29,7 +30,7 @@ std::vector<unsigned char> flowConsistent(const std::vector<cv::Point2f>& from, 
     std::nth_element(fy.begin(), fy.begin() + k / 2, fy.end());
     const float dev = std::hypot(to[i].x - from[i].x - fx[k / 2], to[i].y - from[i].y - fy[k / 2]);
     if (deviation_px) (*deviation_px)[i] = dev;
-    ok[i] = dev <= max_deviation_px ? 1 : 0;
+    ok[i] = dev <= max_deviation_px + fraction * std::hypot(fx[k / 2], fy[k / 2]) ? 1 : 0;
   }
   return ok;
 }

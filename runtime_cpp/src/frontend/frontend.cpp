@@ -251,7 +251,8 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
         b[k] = cur[idx_fb[k]];
       }
       const std::vector<unsigned char> ok =
-          flowConsistent(a, b, opt.klt.flow_neighbours, opt.klt.max_flow_deviation_px);
+          flowConsistent(a, b, opt.klt.flow_neighbours, opt.klt.max_flow_deviation_px, nullptr,
+                         opt.klt.flow_deviation_fraction);
       for (size_t k = 0; k < idx_fb.size(); ++k) {
         if (ok[k]) idx.push_back(idx_fb[k]); else ++out.stats.rejected_flow;
       }

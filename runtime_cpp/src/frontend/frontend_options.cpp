@@ -37,6 +37,7 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
     o.klt.prefilter_sigma_px = s.get<double>("prefilter_sigma_px");
     o.klt.highpass_px = s.get<int>("highpass_px");
     o.klt.max_flow_deviation_px = s.get<double>("max_flow_deviation_px");
+    o.klt.flow_deviation_fraction = s.get<double>("flow_deviation_fraction");
     o.klt.flow_neighbours = s.get<int>("flow_neighbours");
     o.klt.anchor_frames = s.get<int>("anchor_frames");
     o.klt.max_anchor_shift_px = s.get<double>("max_anchor_shift_px");
@@ -142,6 +143,8 @@ void FrontendOptions::validate(const std::string& file) const {
           klt.prefilter_sigma_px);
   require(klt.highpass_px >= 0 && klt.highpass_px <= 100, file, "klt.highpass_px", "in [0, 100]", klt.highpass_px);
   require(klt.max_flow_deviation_px >= 0, file, "klt.max_flow_deviation_px", ">= 0", klt.max_flow_deviation_px);
+  require(klt.flow_deviation_fraction >= 0 && klt.flow_deviation_fraction <= 1, file, "klt.flow_deviation_fraction",
+          "in [0, 1]", klt.flow_deviation_fraction);
   require(klt.flow_neighbours >= 2 && klt.flow_neighbours <= 32, file, "klt.flow_neighbours", "in [2, 32]",
           klt.flow_neighbours);
   require(klt.anchor_frames >= 0 && klt.anchor_frames <= 100, file, "klt.anchor_frames", "in [0, 100]",
@@ -198,7 +201,8 @@ std::string FrontendOptions::toJson() const {
               {"max_iterations", klt.max_iterations}, {"epsilon", klt.epsilon},
               {"max_fb_error_px", klt.max_fb_error_px}, {"normalise_brightness", klt.normalise_brightness},
               {"prefilter_sigma_px", klt.prefilter_sigma_px}, {"highpass_px", klt.highpass_px},
-              {"max_flow_deviation_px", klt.max_flow_deviation_px}, {"flow_neighbours", klt.flow_neighbours},
+              {"max_flow_deviation_px", klt.max_flow_deviation_px},
+              {"flow_deviation_fraction", klt.flow_deviation_fraction}, {"flow_neighbours", klt.flow_neighbours},
               {"anchor_frames", klt.anchor_frames}, {"max_anchor_shift_px", klt.max_anchor_shift_px}};
   j["stereo"] = {{"enabled", stereo.enabled}, {"max_epipolar_px", stereo.max_epipolar_px},
                  {"max_fb_error_px", stereo.max_fb_error_px}, {"min_depth_m", stereo.min_depth_m},

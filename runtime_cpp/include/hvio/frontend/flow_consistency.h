@@ -12,10 +12,12 @@
 
 namespace hvio::frontend {
 
-/// 1 where |flow_i - median(flow of the k nearest other points)| <= max_deviation_px; with
+/// 1 where |flow_i - median(flow of the k nearest other points)| <= max_deviation_px +
+/// fraction * |that median| (KLT errors grow with the displacement and its blur); with
 /// fewer than k+1 points every point passes (nothing to compare with). `deviation_px` (if
 /// given) receives each point's deviation.
 std::vector<unsigned char> flowConsistent(const std::vector<cv::Point2f>& from, const std::vector<cv::Point2f>& to,
-                                          int k, double max_deviation_px, std::vector<float>* deviation_px = nullptr);
+                                          int k, double max_deviation_px, std::vector<float>* deviation_px = nullptr,
+                                          double fraction = 0.0);
 
 }  // namespace hvio::frontend

@@ -45,6 +45,7 @@ struct KltOptions {
   /// Local flow consistency (flow_consistency.h): a track whose flow differs by more than this
   /// from the median flow of its flow_neighbours nearest tracks is dropped; 0 = off.
   double max_flow_deviation_px = 0.0;
+  double flow_deviation_fraction = 0.0;  ///< plus this fraction of the neighbours' flow (fast turns)
   int flow_neighbours = 8;
   /// Drift-free tracking: each frame-to-frame result is refined by KLT from the track's anchor
   /// (the frame and position where it was born or last re-anchored) at full resolution, so
