@@ -176,3 +176,29 @@ def test_every_bench_scene_loads_and_builds_its_rig(name):
     # cameras tilted towards the floor: optical axis has a downward world component at level flight
     z_axis_b = rig.cameras[0].T_b_c[:3, 2]
     assert z_axis_b[2] < -0.3 and z_axis_b[0] > 0.1
+
+
+def test_marine_snow_splat_is_centred_on_the_particle_and_non_negative():
+    """A particle's bilinear splat has non-negative weights and its intensity centroid is the
+    particle's projection (pixel centres at integer coordinates, as in project())."""
+    import torch
+
+    from hybrid_vio.sim.camera import project
+    from hybrid_vio.sim.snow import MarineSnow
+
+    s = load_scene("tank_survey")
+    cam = s.rig.cameras[0]
+    snow = MarineSnow(0.0, 0)
+    p_c = np.array([[0.137, -0.071, 2.0]])  # sub-pixel position, far enough to be sharp
+    snow.p_cell, snow.size_m, snow.brightness = p_c, np.array([0.002]), np.array([1.0])
+    T_w_c = np.eye(4)  # world = camera: the particle's periodic copies are all out of view
+    depth = torch.full((cam.height, cam.width), float("inf"))
+    img = snow.render(cam, T_w_c, [], s.lights, s.water, 1.0, 0.0, depth)[1].numpy()  # green channel
+    assert img.min() >= 0.0
+    (u, v), = project(cam, p_c)[0]
+    near = np.zeros_like(img, dtype=bool)
+    near[int(v) - 3:int(v) + 4, int(u) - 3:int(u) + 4] = True
+    w = np.where(near, img, 0.0)
+    vv, uu = np.mgrid[0:cam.height, 0:cam.width]
+    assert abs((w * uu).sum() / w.sum() - u) < 1e-3
+    assert abs((w * vv).sum() / w.sum() - v) < 1e-3

@@ -34,7 +34,7 @@ optim:
   grad_clip: 10.0
 class_names: [sea_cucumber, sea_urchin, scallop]
 seed: 0
-threads: 2
+threads: 1
 eval_every: 3
 max_minutes: 0.0
 model_version: "1.2.0"

@@ -66,7 +66,8 @@ class MarineSnow:
             layer = (z < 0.5).astype(np.int64)
             energy = rad * np.maximum(px_area, 1.0)[:, None]
             # bilinear splat (sub-pixel positions, anti-aliased); near ones are blurred below
-            fu, fv = uv[ok][vis, 0] - 0.5 - ui, uv[ok][vis, 1] - 0.5 - vi
+            # pixel centres are at integer coordinates (as in project()): weights in [0, 1)
+            fu, fv = uv[ok][vis, 0] - ui, uv[ok][vis, 1] - vi
             for du, dv, wgt in ((0, 0, (1 - fu) * (1 - fv)), (1, 0, fu * (1 - fv)), (0, 1, (1 - fu) * fv),
                                 (1, 1, fu * fv)):
                 uu, vv = np.clip(ui + du, 0, W - 1), np.clip(vi + dv, 0, H - 1)
