@@ -10,6 +10,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 #include "hvio/backend/depth_factor.h"
@@ -197,21 +199,67 @@ struct VioEstimator::Impl {
     return (uv - measured).norm();
   }
 
+  // Multi-view triangulation of a left-camera track: the current view (last in `obs`, at the
+  // predicted pose) and earlier keyframes at their linearisation points. Requires 1.5 deg of
+  // parallax between the first and last rays, positive depth in the configured range and
+  // every view within max_reprojection_px; otherwise the track waits for more views.
+  std::optional<gtsam::Point3> triangulateViews(const std::vector<PendingObs>& obs, const gtsam::Pose3& T_w_b_pred,
+                                                const gtsam::Values& lin) const {
+    gtsam::CameraSet<gtsam::PinholeCamera<gtsam::Cal3_S2>> cams;
+    gtsam::Point2Vector meas;
+    for (const auto& q : obs) {
+      const gtsam::Pose3 T = q.kf == kf ? T_w_b_pred : lin.at<gtsam::Pose3>(X(q.kf));
+      cams.emplace_back(T.compose(rig.cameras[0].T_b_c), *K[0]);
+      meas.push_back(q.px);
+    }
+    const gtsam::Unit3 r0 = cams.front().backprojectPointAtInfinity(meas.front());
+    const gtsam::Unit3 r1 = cams.back().backprojectPointAtInfinity(meas.back());
+    if (std::acos(std::clamp(r0.dot(r1), -1.0, 1.0)) < 1.5 * M_PI / 180.0) return std::nullopt;
+    gtsam::Point3 p_w;
+    try {
+      p_w = gtsam::triangulatePoint3<gtsam::Cal3_S2>(cams, meas, 1e-9, true);
+    } catch (const std::exception&) {
+      return std::nullopt;  // cheirality or degenerate: wait for more views
+    }
+    for (size_t i = 0; i < cams.size(); ++i) {
+      const double d = cams[i].pose().transformTo(p_w).z();
+      if (!(d > opt.min_depth_m && d < opt.max_depth_m) ||
+          (cams[i].project(p_w) - meas[i]).norm() >= opt.max_reprojection_px) {
+        return std::nullopt;
+      }
+    }
+    return p_w;
+  }
+
+  int dbg[4] = {0, 0, 0, 0};
+  double dbg_w = 0;
+  std::vector<double> dbg_err;
+  double dbgPct(double q) { if (dbg_err.empty()) return -1; std::sort(dbg_err.begin(), dbg_err.end()); return dbg_err[std::min(dbg_err.size()-1, size_t(q*dbg_err.size()))]; }
   int addVisualFactors(const FrameFeatures& ff, const gtsam::Pose3& T_w_b_pred, gtsam::NonlinearFactorGraph& graph,
                        gtsam::Values& values, gtsam::FixedLagSmoother::KeyTimestampMap& stamps) {
     const double ts = nsToSeconds(ff.t_ns);
     const gtsam::Values& lin = smoother->getLinearizationPoint();
     int n = 0;
+    dbg[0] = dbg[1] = dbg[2] = dbg[3] = 0;
+    dbg_err.clear();
+    double wsum = 0;
+    for (const FeatureObs& o : ff.obs) wsum += o.weight;
+    dbg_w = ff.obs.empty() ? 0 : wsum / ff.obs.size();
     for (const FeatureObs& o : ff.obs) {
-      if (o.track_id < 0) continue;
+      if (o.track_id < 0) { ++dbg[0]; continue; }
       const gtsam::Point2 px0 = pixelOf(0, o.xn0);
       auto it = landmark_of_track.find(o.track_id);
       bool known = it != landmark_of_track.end() && (lin.exists(L(it->second)) || values.exists(L(it->second)));
       if (known) {
         const gtsam::Key key = L(it->second);
         const gtsam::Point3 p_w = values.exists(key) ? values.at<gtsam::Point3>(key) : lin.at<gtsam::Point3>(key);
-        // Gross outliers (a moving animal, a wrong match) do not enter; Huber handles the rest.
-        if (reprojectionErrorPx(0, T_w_b_pred, p_w, px0) > opt.max_reprojection_px * 4) continue;
+        // Outliers against the IMU prediction (a moving animal, a wrong match, KLT slipping on
+        // noise in weak texture) do not enter; Huber handles the rest. Over one keyframe interval
+        // the prediction is good to a few millimetres, so max_reprojection_px is a safe gate
+        // (measured: 4x looser gave tank_survey 0.40 % instead of 0.14 %).
+        const double e_px = reprojectionErrorPx(0, T_w_b_pred, p_w, px0);
+        dbg_err.push_back(e_px);
+        if (e_px > opt.max_reprojection_px) { ++dbg[1]; continue; }
         graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
         ++n;
         if (stereo() && o.has_right) {
@@ -227,46 +275,28 @@ struct VioEstimator::Impl {
         track_of_landmark.erase(it->second);
         landmark_of_track.erase(it);
       }
+      // A new landmark: from the stereo pair where the right view matched, else (mono, or a
+      // stereo track the right camera lost: dim water, low texture) from two or more keyframes
+      // of the left camera once the rays have parallax. Earlier left views still in the window
+      // join the landmark as factors.
+      auto& obs = pending[o.track_id];
+      obs.erase(std::remove_if(obs.begin(), obs.end(), [&](const PendingObs& q) {
+                  return q.kf == kf || !lin.exists(X(q.kf));
+                }), obs.end());
       std::optional<gtsam::Point3> p_w;
-      std::vector<PendingObs> earlier;
-      if (stereo()) {
-        if (!o.has_right) continue;
+      const bool stereo_view = stereo() && o.has_right;
+      if (stereo_view) {
         p_w = triangulateStereo(o, T_w_b_pred);
-      } else {
-        auto& obs = pending[o.track_id];
-        obs.push_back({kf, px0, o.weight});
-        // Keep only keyframes still in the window.
-        obs.erase(std::remove_if(obs.begin(), obs.end(), [&](const PendingObs& q) {
-                    return q.kf != kf && !lin.exists(X(q.kf));
-                  }), obs.end());
-        if (static_cast<int>(obs.size()) < std::max(2, opt.min_track_observations)) continue;
-        gtsam::CameraSet<gtsam::PinholeCamera<gtsam::Cal3_S2>> cams;
-        gtsam::Point2Vector meas;
-        for (const auto& q : obs) {
-          const gtsam::Pose3 T = q.kf == kf ? T_w_b_pred : lin.at<gtsam::Pose3>(X(q.kf));
-          cams.emplace_back(T.compose(rig.cameras[0].T_b_c), *K[0]);
-          meas.push_back(q.px);
-        }
-        // Enough parallax? Angle between the first and the last ray.
-        const gtsam::Unit3 r0 = cams.front().backprojectPointAtInfinity(meas.front());
-        const gtsam::Unit3 r1 = cams.back().backprojectPointAtInfinity(meas.back());
-        if (std::acos(std::clamp(r0.dot(r1), -1.0, 1.0)) < 1.5 * M_PI / 180.0) continue;
-        try {
-          p_w = gtsam::triangulatePoint3<gtsam::Cal3_S2>(cams, meas, 1e-9, true);
-        } catch (const std::exception&) {
-          continue;  // cheirality or degenerate: wait for more views
-        }
-        bool ok = true;
-        for (size_t i = 0; i < cams.size() && ok; ++i) {
-          const double d = cams[i].pose().transformTo(*p_w).z();
-          ok = d > opt.min_depth_m && d < opt.max_depth_m &&
-               (cams[i].project(*p_w) - meas[i]).norm() < opt.max_reprojection_px;
-        }
-        if (!ok) p_w.reset();
-        earlier = obs;
-        pending.erase(o.track_id);
+        if (!p_w) ++dbg[3];
       }
-      if (!p_w) continue;
+      if (!p_w) {
+        obs.push_back({kf, px0, o.weight});
+        if (!stereo_view) ++dbg[2];
+        if (static_cast<int>(obs.size()) < std::max(2, opt.min_track_observations)) continue;
+        p_w = triangulateViews(obs, T_w_b_pred, lin);
+        if (!p_w) continue;
+        obs.pop_back();  // the current view is added below with the others
+      }
       const std::uint64_t id = next_landmark++;
       const gtsam::Key key = L(id);
       landmark_of_track[o.track_id] = id;
@@ -276,18 +306,30 @@ struct VioEstimator::Impl {
       // A very weak prior (sigma 5 m, against pixel constraints worth millimetres) keeps a
       // landmark whose views Huber has all but switched off from making the system singular.
       graph.addPrior(key, *p_w, landmark_prior);
-      if (stereo()) {
-        graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
+      graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
+      ++n;
+      int n_views = 1;
+      if (stereo_view) {
         graph.emplace_shared<ProjectionFactor>(pixelOf(1, o.xn1), pixelNoise(o.weight), X(kf), key, K[1],
                                                rig.cameras[1].T_b_c);
-        n += 2;
-        landmark_observations[id] = 1;
+        ++n;
+      }
+      for (const auto& q : obs) {
+        if (reprojectionErrorPx(0, lin.at<gtsam::Pose3>(X(q.kf)), *p_w, q.px) > opt.max_reprojection_px) continue;
+        graph.emplace_shared<ProjectionFactor>(q.px, pixelNoise(q.w), X(q.kf), key, K[0], rig.cameras[0].T_b_c);
+        ++n;
+        ++n_views;
+      }
+      landmark_observations[id] = n_views;
+      pending.erase(o.track_id);
+    }
+    // Tracks the front-end lost before they could be triangulated: forget them once their
+    // last view has left the window (memory stays flat over long dives).
+    for (auto it = pending.begin(); it != pending.end();) {
+      if (it->second.empty() || (it->second.back().kf != kf && !lin.exists(X(it->second.back().kf)))) {
+        it = pending.erase(it);
       } else {
-        for (const auto& q : earlier) {
-          graph.emplace_shared<ProjectionFactor>(q.px, pixelNoise(q.w), X(q.kf), key, K[0], rig.cameras[0].T_b_c);
-          ++n;
-        }
-        landmark_observations[id] = static_cast<int>(earlier.size());
+        ++it;
       }
     }
     return n;
@@ -470,6 +512,13 @@ struct VioEstimator::Impl {
       if (lin.exists(X(it->first))) it->second = smoother->calculateEstimate<gtsam::Pose3>(X(it->first));
     }
     kf_poses[kf] = est.pose();
+    if (std::getenv("HVIO_DEBUG_BACKEND")) {
+      std::fprintf(stderr, "kf %d t %.3f obs %zu vis %d [neg %d gate %d noright %d notri %d w %.2f e50 %.2f e90 %.2f n %zu] p %.3f %.3f %.3f v %.3f %.3f %.3f ba %.4f %.4f %.4f bg %.4f %.4f %.4f\n", kf,
+                   nsToSeconds(ff.t_ns) - 1.4e9, ff.obs.size(), out.n_visual_factors, dbg[0], dbg[1], dbg[2], dbg[3], dbg_w, dbgPct(0.5), dbgPct(0.9), dbg_err.size(), est.pose().x(), est.pose().y(),
+                   est.pose().z(), est.velocity().x(), est.velocity().y(), est.velocity().z(), bias.accelerometer().x(),
+                   bias.accelerometer().y(), bias.accelerometer().z(), bias.gyroscope().x(), bias.gyroscope().y(),
+                   bias.gyroscope().z());
+    }
     pruneImu(ff.t_ns);
     out.T_w_b = est.pose();
     out.v_w = est.velocity();
