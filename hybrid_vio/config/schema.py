@@ -40,6 +40,7 @@ class EstimatorConfig:
     """runtime_cpp/include/hvio/backend/estimator_options.h says what each field does."""
 
     keyframe_interval_s: float
+    min_keyframe_interval_s: float
     relinearize_skip: int
     pixel_sigma_px: float
     use_huber: bool
@@ -64,6 +65,9 @@ class EstimatorConfig:
         for name in ("keyframe_interval_s", "pixel_sigma_px", "huber_k", "min_weight", "depth_sigma_m", "max_speed_mps"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 <= self.min_keyframe_interval_s <= self.keyframe_interval_s:
+            raise ValueError(f"min_keyframe_interval_s must be within 0..keyframe_interval_s "
+                             f"({self.keyframe_interval_s}), got {self.min_keyframe_interval_s}")
 
 
 @dataclass(frozen=True)

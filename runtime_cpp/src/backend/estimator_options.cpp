@@ -5,6 +5,7 @@ namespace hvio::backend {
 EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   EstimatorOptions o;
   o.keyframe_interval_s = r.get<double>("keyframe_interval_s");
+  o.min_keyframe_interval_s = r.get<double>("min_keyframe_interval_s");
   o.relinearize_skip = r.get<int>("relinearize_skip");
   o.pixel_sigma_px = r.get<double>("pixel_sigma_px");
   o.use_huber = r.get<bool>("use_huber");
@@ -35,6 +36,11 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   positive("min_weight", o.min_weight);
   positive("depth_sigma_m", o.depth_sigma_m);
   positive("max_speed_mps", o.max_speed_mps);
+  if (!(o.min_keyframe_interval_s >= 0.0 && o.min_keyframe_interval_s <= o.keyframe_interval_s)) {
+    throw ConfigError(f + ": key 'estimator.min_keyframe_interval_s' must be within 0.." +
+                      std::to_string(o.keyframe_interval_s) + " (keyframe_interval_s), got " +
+                      std::to_string(o.min_keyframe_interval_s));
+  }
   if (o.weight_mode != "uniform" && o.weight_mode != "handmade" && o.weight_mode != "learned") {
     throw ConfigError(f + ": key 'estimator.weight_mode' is '" + o.weight_mode +
                       "', expected uniform, handmade or learned");

@@ -69,7 +69,10 @@ struct VioEstimator::Impl {
   struct PendingObs { int kf; gtsam::Point2 px; float w; };
   std::map<std::int64_t, std::vector<PendingObs>> pending;
 
-  gtsam::SharedNoiseModel landmark_prior = gtsam::noiseModel::Isotropic::Sigma(3, 5.0);
+  // A weak prior at the first triangulation (1 m, against pixel constraints worth millimetres
+  // across the ray): with 5 m the along-ray direction of low-parallax mono landmarks left iSAM2
+  // IndeterminantLinearSystem failures (harbor_turbid: 2 re-inits in 20 s; 1 m: none).
+  gtsam::SharedNoiseModel landmark_prior = gtsam::noiseModel::Isotropic::Sigma(3, 1.0);
   std::map<int, TimeNs> kf_stamps;
   std::map<int, gtsam::Pose3> kf_poses;  // latest known estimate of every keyframe
 
@@ -203,6 +206,7 @@ struct VioEstimator::Impl {
   // predicted pose) and earlier keyframes at their linearisation points. Requires 1.5 deg of
   // parallax between the first and last rays, positive depth in the configured range and
   // every view within max_reprojection_px; otherwise the track waits for more views.
+  mutable int tri_fail[4] = {0, 0, 0, 0};
   std::optional<gtsam::Point3> triangulateViews(const std::vector<PendingObs>& obs, const gtsam::Pose3& T_w_b_pred,
                                                 const gtsam::Values& lin) const {
     gtsam::CameraSet<gtsam::PinholeCamera<gtsam::Cal3_S2>> cams;
@@ -214,17 +218,19 @@ struct VioEstimator::Impl {
     }
     const gtsam::Unit3 r0 = cams.front().backprojectPointAtInfinity(meas.front());
     const gtsam::Unit3 r1 = cams.back().backprojectPointAtInfinity(meas.back());
-    if (std::acos(std::clamp(r0.dot(r1), -1.0, 1.0)) < 1.5 * M_PI / 180.0) return std::nullopt;
+    if (std::acos(std::clamp(r0.dot(r1), -1.0, 1.0)) < 1.5 * M_PI / 180.0) { ++tri_fail[0]; return std::nullopt; }
     gtsam::Point3 p_w;
     try {
       p_w = gtsam::triangulatePoint3<gtsam::Cal3_S2>(cams, meas, 1e-9, true);
     } catch (const std::exception&) {
+      ++tri_fail[1];
       return std::nullopt;  // cheirality or degenerate: wait for more views
     }
     for (size_t i = 0; i < cams.size(); ++i) {
       const double d = cams[i].pose().transformTo(p_w).z();
       if (!(d > opt.min_depth_m && d < opt.max_depth_m) ||
           (cams[i].project(p_w) - meas[i]).norm() >= opt.max_reprojection_px) {
+        ++tri_fail[(d > opt.min_depth_m && d < opt.max_depth_m) ? 3 : 2];
         return std::nullopt;
       }
     }
@@ -241,6 +247,7 @@ struct VioEstimator::Impl {
     const gtsam::Values& lin = smoother->getLinearizationPoint();
     int n = 0;
     dbg[0] = dbg[1] = dbg[2] = dbg[3] = 0;
+    tri_fail[0] = tri_fail[1] = tri_fail[2] = tri_fail[3] = 0;
     dbg_err.clear();
     double wsum = 0;
     for (const FeatureObs& o : ff.obs) wsum += o.weight;
@@ -303,8 +310,8 @@ struct VioEstimator::Impl {
       track_of_landmark[id] = o.track_id;
       values.insert(key, *p_w);
       stamps[key] = ts;
-      // A very weak prior (sigma 5 m, against pixel constraints worth millimetres) keeps a
-      // landmark whose views Huber has all but switched off from making the system singular.
+      // The weak prior keeps a landmark whose views Huber has all but switched off (or whose
+      // rays are nearly parallel) from making the system singular.
       graph.addPrior(key, *p_w, landmark_prior);
       graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
       ++n;
@@ -445,7 +452,8 @@ struct VioEstimator::Impl {
       in_visual_gap = false;
     }
     const bool time_due = nsToSeconds(ff.t_ns - kf_t_ns) >= opt.keyframe_interval_s - 1e-6;
-    const bool make_kf = time_due || (ff.is_keyframe && enough && nsToSeconds(ff.t_ns - kf_t_ns) > 0.02);
+    const bool make_kf =
+        time_due || (ff.is_keyframe && enough && nsToSeconds(ff.t_ns - kf_t_ns) >= opt.min_keyframe_interval_s - 1e-6);
     if (!make_kf) {
       out.T_w_b = predicted.pose();
       out.v_w = predicted.velocity();
@@ -513,8 +521,8 @@ struct VioEstimator::Impl {
     }
     kf_poses[kf] = est.pose();
     if (std::getenv("HVIO_DEBUG_BACKEND")) {
-      std::fprintf(stderr, "kf %d t %.3f obs %zu vis %d [neg %d gate %d noright %d notri %d w %.2f e50 %.2f e90 %.2f n %zu] p %.3f %.3f %.3f v %.3f %.3f %.3f ba %.4f %.4f %.4f bg %.4f %.4f %.4f\n", kf,
-                   nsToSeconds(ff.t_ns) - 1.4e9, ff.obs.size(), out.n_visual_factors, dbg[0], dbg[1], dbg[2], dbg[3], dbg_w, dbgPct(0.5), dbgPct(0.9), dbg_err.size(), est.pose().x(), est.pose().y(),
+      std::fprintf(stderr, "kf %d t %.3f obs %zu vis %d [neg %d gate %d noright %d notri %d w %.2f e50 %.2f e90 %.2f n %zu tf %d %d %d %d pend %zu] p %.3f %.3f %.3f v %.3f %.3f %.3f ba %.4f %.4f %.4f bg %.4f %.4f %.4f\n", kf,
+                   nsToSeconds(ff.t_ns) - 1.4e9, ff.obs.size(), out.n_visual_factors, dbg[0], dbg[1], dbg[2], dbg[3], dbg_w, dbgPct(0.5), dbgPct(0.9), dbg_err.size(), tri_fail[0], tri_fail[1], tri_fail[2], tri_fail[3], pending.size(), est.pose().x(), est.pose().y(),
                    est.pose().z(), est.velocity().x(), est.velocity().y(), est.velocity().z(), bias.accelerometer().x(),
                    bias.accelerometer().y(), bias.accelerometer().z(), bias.gyroscope().x(), bias.gyroscope().y(),
                    bias.gyroscope().z());

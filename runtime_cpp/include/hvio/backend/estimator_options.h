@@ -12,6 +12,10 @@ struct EstimatorOptions {
   // Fixed-lag smoothing (M5).
   double lag_s = 3.0;                   ///< window length (from smoother.lag_s of the config)
   double keyframe_interval_s = 0.25;    ///< a keyframe at least this often (also in blackouts)
+  /// Front-end keyframes closer than this are folded into pre-integration: stereo landmarks
+  /// are triangulated per frame, so fewer keyframes cost little accuracy and halve the
+  /// back-end time; mono needs every front-end keyframe (0.02) since its tracks are short.
+  double min_keyframe_interval_s = 0.02;
   int relinearize_skip = 1;             ///< iSAM2: relinearise every n updates
 
   // Visual factors (M2, M3): Robust(Huber(k), Isotropic(sigma_px / sqrt(w))).
