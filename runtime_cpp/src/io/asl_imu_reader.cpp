@@ -19,7 +19,9 @@ std::string trim(const std::string& s) {
 
 }  // namespace
 
-std::vector<ImuSample> readAslImuCsv(const std::string& path) {
+std::vector<ImuSample> readAslImuCsv(const std::string& path) { return readAslImuCsv(path, nullptr); }
+
+std::vector<ImuSample> readAslImuCsv(const std::string& path, std::vector<std::string>* skipped) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": IMU file not found or not readable");
   std::vector<ImuSample> samples;
@@ -33,6 +35,7 @@ std::vector<ImuSample> readAslImuCsv(const std::string& path) {
     std::string cell;
     double values[7];
     long long stamp = 0;
+    std::string bad_value;
     for (int col = 0; col < 7; ++col) {
       if (!std::getline(ss, cell, ',')) {
         throw InputError(path + ":" + std::to_string(line_no) + ": expected 7 columns, found " +
@@ -51,7 +54,9 @@ std::vector<ImuSample> readAslImuCsv(const std::string& path) {
         throw InputError(path + ":" + std::to_string(line_no) + ": column '" + kColumns[col] +
                          "' has value '" + cell + "', not a number");
       }
-      if (col > 0 && !std::isfinite(values[col])) {
+      if (col > 0 && !std::isfinite(values[col]) && bad_value.empty()) {
+        bad_value = path + ":" + std::to_string(line_no) + ": column '" + kColumns[col] + "' is not finite ('" + cell + "')";
+        if (skipped) continue;
         throw InputError(path + ":" + std::to_string(line_no) + ": column '" + kColumns[col] +
                          "' is not finite ('" + cell + "')");
       }
@@ -60,7 +65,17 @@ std::vector<ImuSample> readAslImuCsv(const std::string& path) {
       throw InputError(path + ":" + std::to_string(line_no) + ": column 'timestamp' has value " +
                        std::to_string(stamp) + ", which looks like seconds, not nanoseconds");
     }
+    if (!bad_value.empty()) {  // only reached with `skipped`
+      skipped->push_back(bad_value + "; row skipped");
+      continue;
+    }
     if (!samples.empty() && stamp <= samples.back().t_ns) {
+      if (skipped) {
+        skipped->push_back(path + ":" + std::to_string(line_no) + ": column 'timestamp' value " + std::to_string(stamp) +
+                           " ns is not after the previous row's " + std::to_string(samples.back().t_ns) +
+                           " ns; row skipped");
+        continue;
+      }
       throw InputError(path + ":" + std::to_string(line_no) + ": column 'timestamp' value " +
                        std::to_string(stamp) + " ns is not after the previous row's " +
                        std::to_string(samples.back().t_ns) + " ns");

@@ -101,7 +101,9 @@ double percentile(std::vector<double> v, double q) {
 nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& options) {
   const std::string mav0 = mav0Of(req.sequence_dir);
   // Everything is read and checked before the run starts: a bad file fails fast, by name.
-  const auto imu = io::readAslImuCsv(mav0 + "/imu0/data.csv");
+  // Non-finite IMU rows and stamps that jump back are reported in run.json, not fatal.
+  std::vector<std::string> imu_skipped;
+  const auto imu = io::readAslImuCsv(mav0 + "/imu0/data.csv", &imu_skipped);
   const bool stereo = fs::is_directory(mav0 + "/cam1");
   const auto left_calib = io::readEurocCameraYaml(mav0 + "/cam0/sensor.yaml", "cam0");
   std::optional<frontend::CameraCalibration> right_calib;
@@ -207,6 +209,10 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
                     {"pressure_samples", pressure.size()}, {"missing_images", left_list.missing_images + right_list.missing_images},
                     {"unpaired_stereo", n_unpaired}, {"bad_frames", n_bad_frames}, {"reinitialisations", est.reinitCount()}};
   nlohmann::json events = nlohmann::json::array();
+  for (const auto& what : imu_skipped) {
+    const bool jump = what.find("timestamp") != std::string::npos;
+    events.push_back({{"t_ns", nullptr}, {"kind", jump ? "time_jump" : "nan_measurement"}, {"detail", what}});
+  }
   int n_div = 0, n_gaps = 0;
   for (const auto& e : est.events()) {
     events.push_back({{"t_ns", e.t_ns}, {"kind", e.kind}, {"detail", e.detail}});
