@@ -10,8 +10,16 @@ association), writing the suite table and plots under --work/report:
 
   .venv/bin/python bench/bench_estimator.py --scenes tank_survey --seeds 1 2 3 --duration 60
 
-Printed per run: ATE RMSE (m, % of path), real-time factor, median and p99 frame latency,
-peak RSS of the run (the pipeline runs in a child process so each run is measured alone).
+The whole suite (5 scenes x 3 seeds x 3 variants) is one command; --resume keeps runs that
+already finished (a long suite survives an interruption), --sim-cache reuses sequences
+simulated elsewhere (named <scene>_s<seed>_<duration>s):
+
+  nice -n 10 .venv/bin/python bench/bench_estimator.py --duration 20 --resume
+
+Printed per run: ATE RMSE (% of path), re-initialisations, real-time factor, median and p99
+frame latency, front-end / back-end median, peak RSS of the run (the pipeline runs in a child
+process so each run is measured alone). At the end: the suite table and a summary per scene
+and variant over the seeds (mean and worst ATE %) against the issue 7 targets.
 """
 
 from __future__ import annotations
@@ -19,7 +27,8 @@ from __future__ import annotations
 import argparse
 import json
 import re
-import resource
+import shutil
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -32,6 +41,11 @@ VARIANTS = {
     "uniform": {"weight_mode": "uniform"},
     "no_huber": {"use_huber": "false"},
 }
+
+
+# Issue 7, acceptance 2: ATE RMSE as % of path length (SE3 alignment).
+TARGET_PERCENT = {"tank_survey": 0.3, "pool_repetitive": 0.5, "harbor_turbid": 1.0, "agile_blur": 2.0,
+                  "blackout": 2.0}
 
 
 def variant_config(scene: str, variant: str, out_dir: Path) -> Path:
@@ -55,6 +69,22 @@ def simulate(scene: str, seed: int, duration: float, scale: float, out: Path) ->
     subprocess.run(cmd, check=True, cwd=REPO)
 
 
+def ate_percent(run_dir: Path, seq_root: Path, name: str) -> float:
+    """ATE RMSE in % of path for one run, by the evaluation suite's readers and rules."""
+    from hybrid_vio.errors import InputError
+    from hybrid_vio.eval.evaluate import EvalOptions, evaluate_trajectory
+    from hybrid_vio.eval.suite import find_groundtruth
+    from hybrid_vio.io.trajectory_formats import read_trajectory
+
+    try:
+        gt = read_trajectory(find_groundtruth(seq_root, name))
+        est = read_trajectory(run_dir / "trajectory.tum", "tum")
+        return evaluate_trajectory(gt, est, EvalOptions(align="se3", rpe_deltas=()),
+                                   skip_empty_rpe=True).ate_percent_of_path
+    except (InputError, OSError, ValueError):
+        return float("nan")
+
+
 def run_pipeline(seq: Path, config: Path, out: Path) -> dict:
     """One run in a child process: its peak RSS is its own."""
     code = ("import json, resource, sys; from hybrid_vio.runtime import native; "
@@ -70,16 +100,50 @@ def run_pipeline(seq: Path, config: Path, out: Path) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def finished(out: Path) -> dict | None:
+    """The figures of a run that already finished (for --resume), else None."""
+    try:
+        info = json.loads((out / "run.json").read_text())
+        figures = json.loads((out / "bench.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return figures if info.get("status") == "ok" else None
+
+
+def summary_lines(rows: list[dict]) -> list[str]:
+    lines = ["| scene | variant | seeds | ATE % mean | ATE % worst | target % | met | re-inits | rt x (median) "
+             "| frame ms median | p99 | back-end ms median | peak RSS MB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    keys = sorted({(r["scene"], r["variant"]) for r in rows}, key=lambda k: (k[0], list(VARIANTS).index(k[1])))
+    for scene, variant in keys:
+        cell = [r for r in rows if r["scene"] == scene and r["variant"] == variant]
+        ate = [r.get("ate_percent", float("nan")) for r in cell]
+        ok = [x for x in ate if x == x]
+        worst = max(ok) if len(ok) == len(ate) and ok else float("nan")
+        target = TARGET_PERCENT.get(scene, float("nan"))
+        t = [r.get("timing", {}) for r in cell]
+        med = lambda k: statistics.median([x.get(k, 0.0) for x in t]) if t else 0.0  # noqa: E731
+        lines.append(
+            f"| {scene} | {variant} | {len(cell)} | {statistics.mean(ok) if ok else float('nan'):.3f} | {worst:.3f} | "
+            f"{target} | {'yes' if worst <= target else 'NO'} | "
+            f"{sum(r.get('counts', {}).get('reinitialisations', 0) for r in cell)} | {med('realtime_factor'):.2f} | "
+            f"{med('total_ms_median'):.1f} | {med('total_ms_p99'):.1f} | {med('backend_ms_median'):.2f} | "
+            f"{max(r.get('peak_rss_mb', 0) for r in cell):.0f} |")
+    return lines
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", nargs="+", default=["tank_survey", "pool_repetitive", "harbor_turbid", "agile_blur",
-                                                     "blackout"])
+    ap.add_argument("--scenes", nargs="+", default=list(TARGET_PERCENT))
     ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     ap.add_argument("--duration", type=float, default=60.0, help="seconds per sequence (the scenes' full runs are "
                                                                  "a few minutes: pass e.g. 300 to use them whole)")
     ap.add_argument("--scale", type=float, default=1.0, help="image scale of the simulation")
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_estimator")
+    ap.add_argument("--resume", action="store_true", help="keep runs of --work that already finished")
+    ap.add_argument("--sim-cache", type=Path, default=None,
+                    help="folder of simulated sequences <scene>_s<seed>_<duration>s, filled and reused")
     a = ap.parse_args()
 
     from hybrid_vio.eval.evaluate import EvalOptions, RpeDelta
@@ -88,20 +152,37 @@ def main() -> int:
 
     seq_root, run_root, cfg_dir = a.work / "sequences", a.work / "runs", a.work / "configs"
     cfg_dir.mkdir(parents=True, exist_ok=True)
+    seq_root.mkdir(parents=True, exist_ok=True)
     rows = []
     for scene in a.scenes:
         for seed in a.seeds:
             name = f"{scene}_s{seed}"
             seq = seq_root / name
-            simulate(scene, seed, a.duration, a.scale, seq)
+            if a.sim_cache is not None:
+                cached = a.sim_cache / f"{name}_{a.duration:g}s"
+                simulate(scene, seed, a.duration, a.scale, cached)
+                if not seq.exists():
+                    seq.symlink_to(cached.resolve(), target_is_directory=True)
+            else:
+                simulate(scene, seed, a.duration, a.scale, seq)
             for variant in a.variants:
                 out = run_root / variant / name / "run_0"
-                r = run_pipeline(seq, variant_config(scene, variant, cfg_dir), out)
+                r = finished(out) if a.resume else None
+                if r is None:
+                    if out.exists():
+                        shutil.rmtree(out)
+                    r = run_pipeline(seq, variant_config(scene, variant, cfg_dir), out)
+                    r["ate_percent"] = ate_percent(out, seq_root, name) if "failed" not in r else float("nan")
+                    if "failed" not in r:
+                        (out / "bench.json").write_text(json.dumps(r))
                 r.update(scene=scene, seed=seed, variant=variant)
                 rows.append(r)
                 t = r.get("timing", {})
-                print(f"[bench] {name:22s} {variant:9s} rt x{t.get('realtime_factor', 0):5.2f}  "
-                      f"frame ms median {t.get('total_ms_median', 0):6.1f} p99 {t.get('total_ms_p99', 0):6.1f}  "
+                print(f"[bench] {name:22s} {variant:9s} ATE {r.get('ate_percent', float('nan')):7.3f} % "
+                      f"(target {TARGET_PERCENT.get(scene, float('nan'))})  re-inits "
+                      f"{r.get('counts', {}).get('reinitialisations', '-')}  rt x{t.get('realtime_factor', 0):5.2f}  "
+                      f"frame ms median {t.get('total_ms_median', 0):6.1f} p99 {t.get('total_ms_p99', 0):6.1f} "
+                      f"(front {t.get('frontend_ms_median', 0):5.1f} back {t.get('backend_ms_median', 0):5.2f})  "
                       f"peak RSS {r.get('peak_rss_mb', 0):6.0f} MB  divergences "
                       f"{r.get('failures', {}).get('divergences', '-')}  {r.get('failed', '')}", flush=True)
     options = EvalOptions(align="se3", rpe_deltas=(RpeDelta(1, "m"),))
@@ -109,9 +190,11 @@ def main() -> int:
     table = suite_rows(res)
     report = a.work / "report"
     report.mkdir(exist_ok=True)
-    write_text_atomic(report / "suite.md", suite_markdown(res, table))
-    (report / "runs.json").write_text(json.dumps(rows, indent=2))
+    summary = "\n".join(summary_lines(rows)) + "\n"
+    write_text_atomic(report / "suite.md", suite_markdown(res, table) + "\n## Against issue 7's targets\n\n" + summary)
+    write_text_atomic(report / "runs.json", json.dumps(rows, indent=2))
     print(suite_markdown(res, table))
+    print(summary)
     print(f"[bench] report: {report}/suite.md, per-run figures in {report}/runs.json")
     return 0
 
