@@ -42,6 +42,7 @@ class EstimatorConfig:
     keyframe_interval_s: float
     min_keyframe_interval_s: float
     relinearize_skip: int
+    solver_iterations: int
     pixel_sigma_px: float
     use_huber: bool
     huber_k: float
@@ -65,6 +66,8 @@ class EstimatorConfig:
         for name in ("keyframe_interval_s", "pixel_sigma_px", "huber_k", "min_weight", "depth_sigma_m", "max_speed_mps"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.solver_iterations < 1:
+            raise ValueError(f"solver_iterations must be >= 1, got {self.solver_iterations}")
         if not 0.0 <= self.min_keyframe_interval_s <= self.keyframe_interval_s:
             raise ValueError(f"min_keyframe_interval_s must be within 0..keyframe_interval_s "
                              f"({self.keyframe_interval_s}), got {self.min_keyframe_interval_s}")

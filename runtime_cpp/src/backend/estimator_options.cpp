@@ -7,6 +7,7 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   o.keyframe_interval_s = r.get<double>("keyframe_interval_s");
   o.min_keyframe_interval_s = r.get<double>("min_keyframe_interval_s");
   o.relinearize_skip = r.get<int>("relinearize_skip");
+  o.solver_iterations = r.get<int>("solver_iterations");
   o.pixel_sigma_px = r.get<double>("pixel_sigma_px");
   o.use_huber = r.get<bool>("use_huber");
   o.huber_k = r.get<double>("huber_k");
@@ -36,6 +37,9 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   positive("min_weight", o.min_weight);
   positive("depth_sigma_m", o.depth_sigma_m);
   positive("max_speed_mps", o.max_speed_mps);
+  if (o.solver_iterations < 1) {
+    throw ConfigError(f + ": key 'estimator.solver_iterations' must be >= 1, got " + std::to_string(o.solver_iterations));
+  }
   if (!(o.min_keyframe_interval_s >= 0.0 && o.min_keyframe_interval_s <= o.keyframe_interval_s)) {
     throw ConfigError(f + ": key 'estimator.min_keyframe_interval_s' must be within 0.." +
                       std::to_string(o.keyframe_interval_s) + " (keyframe_interval_s), got " +

@@ -490,6 +490,7 @@ struct VioEstimator::Impl {
     bool ok = true;
     try {
       smoother->update(graph, values, stamps);
+      for (int i = 1; i < opt.solver_iterations; ++i) smoother->update();
       est = gtsam::NavState(smoother->calculateEstimate<gtsam::Pose3>(X(kf)),
                             smoother->calculateEstimate<gtsam::Vector3>(V(kf)));
       bias = smoother->calculateEstimate<gtsam::imuBias::ConstantBias>(B(kf));

@@ -17,6 +17,10 @@ struct EstimatorOptions {
   /// back-end time; mono needs every front-end keyframe (0.02) since its tracks are short.
   double min_keyframe_interval_s = 0.02;
   int relinearize_skip = 1;             ///< iSAM2: relinearise every n updates
+  /// iSAM2 steps per keyframe (1: the plain incremental step). A second step lets newly
+  /// triangulated landmarks settle before the next keyframe builds on them (stereo in weak
+  /// texture); mono keeps 1, a second step over-fits its short tracks.
+  int solver_iterations = 1;
 
   // Visual factors (M2, M3): Robust(Huber(k), Isotropic(sigma_px / sqrt(w))).
   double pixel_sigma_px = 1.0;
