@@ -70,7 +70,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     min_features_warning: 30
 estimator:                    # method.md section 1 (runtime_cpp/include/hvio/backend/estimator_options.h)
   keyframe_interval_s: 0.15   # a keyframe at least this often (also through visual gaps)
-  min_keyframe_interval_s: 0.05  # front-end keyframes closer than this are folded into pre-integration (mono: 0.02, its tracks are short)
+  min_keyframe_interval_s: 0.1  # front-end keyframes closer than this are folded into pre-integration (mono: 0.02, its tracks are short)
   relinearize_skip: 1
   solver_iterations: 2        # iSAM2 steps per keyframe (stereo 2: blackout 2.0 -> 1.4 %; mono 1: more over-fits its short tracks)
   pixel_sigma_px: 1.0         # visual noise: Robust(Huber(huber_k), Isotropic(sigma / sqrt(w)))
