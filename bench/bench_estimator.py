@@ -87,10 +87,15 @@ def ate_percent(run_dir: Path, seq_root: Path, name: str) -> float:
 
 def run_pipeline(seq: Path, config: Path, out: Path) -> dict:
     """One run in a child process: its peak RSS is its own."""
+    # CPU seconds of the run itself (imports excluded): on a shared machine the wall-clock
+    # factor also counts other processes' time slices, the CPU factor does not.
     code = ("import json, resource, sys; from hybrid_vio.runtime import native; "
+            "u = resource.getrusage(resource.RUSAGE_SELF); c0 = u.ru_utime + u.ru_stime; "
             "s = native.run_sequence(sys.argv[1], sys.argv[2], sys.argv[3]); "
+            "u = resource.getrusage(resource.RUSAGE_SELF); cpu = u.ru_utime + u.ru_stime - c0; "
             "print(json.dumps({'timing': s['timing'], 'counts': s['counts'], 'failures': s['failures'],"
-            " 'peak_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))")
+            " 'cpu_s': cpu, 'realtime_factor_cpu': s['timing']['sequence_s'] / max(cpu, 1e-9),"
+            " 'peak_rss_mb': u.ru_maxrss / 1024}))")
     proc = subprocess.run([sys.executable, "-c", code, str(seq), str(config), str(out)], capture_output=True,
                           text=True, cwd=REPO)
     if proc.returncode != 0:
@@ -98,6 +103,21 @@ def run_pipeline(seq: Path, config: Path, out: Path) -> dict:
         (out / "run.json").write_text(json.dumps({"status": "failed", "error": proc.stderr[-2000:]}))
         return {"failed": proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else "failed"}
     return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def stage_means_ms(out: Path) -> dict:
+    """Mean front-end and back-end milliseconds per frame from timing.csv (the medians hide the
+    back-end, which works on keyframes only)."""
+    fe, be = [], []
+    try:
+        for line in (out / "timing.csv").read_text().splitlines()[1:]:
+            cells = line.split(",")
+            fe.append(float(cells[1]))
+            be.append(float(cells[2]))
+    except (OSError, ValueError, IndexError):
+        return {}
+    n = max(len(fe), 1)
+    return {"frontend_ms_mean": sum(fe) / n, "backend_ms_mean": sum(be) / n}
 
 
 def finished(out: Path) -> dict | None:
@@ -111,9 +131,9 @@ def finished(out: Path) -> dict | None:
 
 
 def summary_lines(rows: list[dict]) -> list[str]:
-    lines = ["| scene | variant | seeds | ATE % mean | ATE % worst | target % | met | re-inits | rt x (median) "
-             "| frame ms median | p99 | back-end ms median | peak RSS MB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| scene | variant | seeds | ATE % mean | ATE % worst | target % | met | re-inits | rt x wall (median) | rt x CPU "
+             "| frame ms median | p99 | front-end ms mean | back-end ms mean | peak RSS MB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     keys = sorted({(r["scene"], r["variant"]) for r in rows}, key=lambda k: (k[0], list(VARIANTS).index(k[1])))
     for scene, variant in keys:
         cell = [r for r in rows if r["scene"] == scene and r["variant"] == variant]
@@ -127,7 +147,10 @@ def summary_lines(rows: list[dict]) -> list[str]:
             f"| {scene} | {variant} | {len(cell)} | {statistics.mean(ok) if ok else float('nan'):.3f} | {worst:.3f} | "
             f"{target} | {'yes' if worst <= target else 'NO'} | "
             f"{sum(r.get('counts', {}).get('reinitialisations', 0) for r in cell)} | {med('realtime_factor'):.2f} | "
-            f"{med('total_ms_median'):.1f} | {med('total_ms_p99'):.1f} | {med('backend_ms_median'):.2f} | "
+            f"{statistics.median([r.get('realtime_factor_cpu', 0.0) for r in cell]):.2f} | "
+            f"{med('total_ms_median'):.1f} | {med('total_ms_p99'):.1f} | "
+            f"{statistics.mean([r.get('frontend_ms_mean', 0.0) for r in cell]):.1f} | "
+            f"{statistics.mean([r.get('backend_ms_mean', 0.0) for r in cell]):.2f} | "
             f"{max(r.get('peak_rss_mb', 0) for r in cell):.0f} |")
     return lines
 
@@ -173,6 +196,7 @@ def main() -> int:
                         shutil.rmtree(out)
                     r = run_pipeline(seq, variant_config(scene, variant, cfg_dir), out)
                     r["ate_percent"] = ate_percent(out, seq_root, name) if "failed" not in r else float("nan")
+                    r.update(stage_means_ms(out))
                     if "failed" not in r:
                         (out / "bench.json").write_text(json.dumps(r))
                 r.update(scene=scene, seed=seed, variant=variant)
@@ -182,7 +206,7 @@ def main() -> int:
                       f"(target {TARGET_PERCENT.get(scene, float('nan'))})  re-inits "
                       f"{r.get('counts', {}).get('reinitialisations', '-')}  rt x{t.get('realtime_factor', 0):5.2f}  "
                       f"frame ms median {t.get('total_ms_median', 0):6.1f} p99 {t.get('total_ms_p99', 0):6.1f} "
-                      f"(front {t.get('frontend_ms_median', 0):5.1f} back {t.get('backend_ms_median', 0):5.2f})  "
+                      f"(mean front {r.get('frontend_ms_mean', 0):5.1f} back {r.get('backend_ms_mean', 0):5.2f})  "
                       f"peak RSS {r.get('peak_rss_mb', 0):6.0f} MB  divergences "
                       f"{r.get('failures', {}).get('divergences', '-')}  {r.get('failed', '')}", flush=True)
     options = EvalOptions(align="se3", rpe_deltas=(RpeDelta(1, "m"),))
