@@ -10,8 +10,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <sstream>
 
 #include "hvio/backend/depth_factor.h"
@@ -206,7 +204,6 @@ struct VioEstimator::Impl {
   // predicted pose) and earlier keyframes at their linearisation points. Requires 1.5 deg of
   // parallax between the first and last rays, positive depth in the configured range and
   // every view within max_reprojection_px; otherwise the track waits for more views.
-  mutable int tri_fail[4] = {0, 0, 0, 0};
   std::optional<gtsam::Point3> triangulateViews(const std::vector<PendingObs>& obs, const gtsam::Pose3& T_w_b_pred,
                                                 const gtsam::Values& lin) const {
     gtsam::CameraSet<gtsam::PinholeCamera<gtsam::Cal3_S2>> cams;
@@ -218,42 +215,30 @@ struct VioEstimator::Impl {
     }
     const gtsam::Unit3 r0 = cams.front().backprojectPointAtInfinity(meas.front());
     const gtsam::Unit3 r1 = cams.back().backprojectPointAtInfinity(meas.back());
-    if (std::acos(std::clamp(r0.dot(r1), -1.0, 1.0)) < 1.5 * M_PI / 180.0) { ++tri_fail[0]; return std::nullopt; }
+    if (std::acos(std::clamp(r0.dot(r1), -1.0, 1.0)) < 1.5 * M_PI / 180.0) return std::nullopt;
     gtsam::Point3 p_w;
     try {
       p_w = gtsam::triangulatePoint3<gtsam::Cal3_S2>(cams, meas, 1e-9, true);
     } catch (const std::exception&) {
-      ++tri_fail[1];
       return std::nullopt;  // cheirality or degenerate: wait for more views
     }
     for (size_t i = 0; i < cams.size(); ++i) {
       const double d = cams[i].pose().transformTo(p_w).z();
       if (!(d > opt.min_depth_m && d < opt.max_depth_m) ||
           (cams[i].project(p_w) - meas[i]).norm() >= opt.max_reprojection_px) {
-        ++tri_fail[(d > opt.min_depth_m && d < opt.max_depth_m) ? 3 : 2];
         return std::nullopt;
       }
     }
     return p_w;
   }
 
-  int dbg[4] = {0, 0, 0, 0};
-  double dbg_w = 0;
-  std::vector<double> dbg_err;
-  double dbgPct(double q) { if (dbg_err.empty()) return -1; std::sort(dbg_err.begin(), dbg_err.end()); return dbg_err[std::min(dbg_err.size()-1, size_t(q*dbg_err.size()))]; }
   int addVisualFactors(const FrameFeatures& ff, const gtsam::Pose3& T_w_b_pred, gtsam::NonlinearFactorGraph& graph,
                        gtsam::Values& values, gtsam::FixedLagSmoother::KeyTimestampMap& stamps) {
     const double ts = nsToSeconds(ff.t_ns);
     const gtsam::Values& lin = smoother->getLinearizationPoint();
     int n = 0;
-    dbg[0] = dbg[1] = dbg[2] = dbg[3] = 0;
-    tri_fail[0] = tri_fail[1] = tri_fail[2] = tri_fail[3] = 0;
-    dbg_err.clear();
-    double wsum = 0;
-    for (const FeatureObs& o : ff.obs) wsum += o.weight;
-    dbg_w = ff.obs.empty() ? 0 : wsum / ff.obs.size();
     for (const FeatureObs& o : ff.obs) {
-      if (o.track_id < 0) { ++dbg[0]; continue; }
+      if (o.track_id < 0) continue;
       const gtsam::Point2 px0 = pixelOf(0, o.xn0);
       auto it = landmark_of_track.find(o.track_id);
       bool known = it != landmark_of_track.end() && (lin.exists(L(it->second)) || values.exists(L(it->second)));
@@ -264,9 +249,7 @@ struct VioEstimator::Impl {
         // noise in weak texture) do not enter; Huber handles the rest. Over one keyframe interval
         // the prediction is good to a few millimetres, so max_reprojection_px is a safe gate
         // (measured: 4x looser gave tank_survey 0.40 % instead of 0.14 %).
-        const double e_px = reprojectionErrorPx(0, T_w_b_pred, p_w, px0);
-        dbg_err.push_back(e_px);
-        if (e_px > opt.max_reprojection_px) { ++dbg[1]; continue; }
+        if (reprojectionErrorPx(0, T_w_b_pred, p_w, px0) > opt.max_reprojection_px) continue;
         graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
         ++n;
         if (stereo() && o.has_right) {
@@ -294,11 +277,9 @@ struct VioEstimator::Impl {
       const bool stereo_view = stereo() && o.has_right;
       if (stereo_view) {
         p_w = triangulateStereo(o, T_w_b_pred);
-        if (!p_w) ++dbg[3];
       }
       if (!p_w) {
         obs.push_back({kf, px0, o.weight});
-        if (!stereo_view) ++dbg[2];
         if (static_cast<int>(obs.size()) < std::max(2, opt.min_track_observations)) continue;
         p_w = triangulateViews(obs, T_w_b_pred, lin);
         if (!p_w) continue;
@@ -521,13 +502,6 @@ struct VioEstimator::Impl {
       if (lin.exists(X(it->first))) it->second = smoother->calculateEstimate<gtsam::Pose3>(X(it->first));
     }
     kf_poses[kf] = est.pose();
-    if (std::getenv("HVIO_DEBUG_BACKEND")) {
-      std::fprintf(stderr, "kf %d t %.3f obs %zu vis %d [neg %d gate %d noright %d notri %d w %.2f e50 %.2f e90 %.2f n %zu tf %d %d %d %d pend %zu] p %.3f %.3f %.3f v %.3f %.3f %.3f ba %.4f %.4f %.4f bg %.4f %.4f %.4f\n", kf,
-                   nsToSeconds(ff.t_ns) - 1.4e9, ff.obs.size(), out.n_visual_factors, dbg[0], dbg[1], dbg[2], dbg[3], dbg_w, dbgPct(0.5), dbgPct(0.9), dbg_err.size(), tri_fail[0], tri_fail[1], tri_fail[2], tri_fail[3], pending.size(), est.pose().x(), est.pose().y(),
-                   est.pose().z(), est.velocity().x(), est.velocity().y(), est.velocity().z(), bias.accelerometer().x(),
-                   bias.accelerometer().y(), bias.accelerometer().z(), bias.gyroscope().x(), bias.gyroscope().y(),
-                   bias.gyroscope().z());
-    }
     pruneImu(ff.t_ns);
     out.T_w_b = est.pose();
     out.v_w = est.velocity();
