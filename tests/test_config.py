@@ -43,6 +43,8 @@ def test_shipped_runtime_configs_load_in_python_and_cpp(repo_root):
         ("gyro_noise_density: 1.6968e-4", "gyro_noise_density: -1.0", "gyro_noise_density must be > 0"),
         ("intra_op_threads: 1", "intra_op_threads: 1.5", "inference.intra_op_threads"),
         ("name: default", "name: [unclosed", "not valid YAML"),
+        ("  min_keyframe_interval_s: 0.14", "  min_keyframe_interval_s: 0.5", "min_keyframe_interval_s must be within"),
+        ("  solver_iterations: 2", "  solver_iterations: 0", "solver_iterations must be >= 1"),
     ],
 )
 def test_bad_files_are_rejected_by_both_loaders(tmp_path, old, new, fragment):

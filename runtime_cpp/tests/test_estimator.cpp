@@ -18,6 +18,8 @@ struct RunResult {
   int n_frames = 0, n_keyframes = 0;
   std::vector<hvio::backend::EstimatorEvent> events;
   int reinits = 0;
+  double last_kf_t_s = -1, min_kf_gap_s = 1e9;
+  int left_only_factors = 0;  ///< visual factors added while the right camera matched nothing
 };
 
 hvio::backend::EstimatorOptions testOptions() {
@@ -29,8 +31,10 @@ hvio::backend::EstimatorOptions testOptions() {
 
 // Feeds the scenario to the estimator. `drop_imu_from/to`: an IMU gap; `dark_from/to`: frames
 // with no features (a blackout).
+// `left_only_from/to`: the right camera matches nothing (every observation left-only).
 RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, double drop_imu_from = -1,
-              double drop_imu_to = -1, double dark_from = -1, double dark_to = -1) {
+              double drop_imu_to = -1, double dark_from = -1, double dark_to = -1, double left_only_from = -1,
+              double left_only_to = -1) {
   hvio::backend::ImuNoiseOptions noise;
   hvio::backend::VioEstimator est(opt, noise, sc.rig());
   const auto rig = sc.rig();
@@ -73,13 +77,21 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
         }
         if (!visible) continue;
         o.track_id = static_cast<std::int64_t>(j);
-        o.has_right = true;
+        o.has_right = !(tf >= left_only_from && tf < left_only_to);
         ff.obs.push_back(o);
         if (ff.obs.size() >= 150) break;
       }
     }
+    // The front-end votes for a keyframe on every frame only where a test checks the
+    // estimator's own spacing (elsewhere keyframes come from keyframe_interval_s: faster).
+    ff.is_keyframe = opt.min_keyframe_interval_s > 0.1;
     const auto state = est.addFrame(ff);
     if (!state.initialised) continue;
+    if (state.is_keyframe) {
+      if (r.last_kf_t_s >= 0) r.min_kf_gap_s = std::min(r.min_kf_gap_s, tf - r.last_kf_t_s);
+      r.last_kf_t_s = tf;
+    }
+    if (tf >= left_only_from && tf < left_only_to) r.left_only_factors += state.n_visual_factors;
     if (first_t < 0) first_t = t_frame;
     ++r.n_frames;
     r.n_keyframes += state.is_keyframe;
@@ -122,6 +134,26 @@ TEST(VioEstimator, BlackoutIsBridgedByImuAndReported) {
   EXPECT_TRUE(hasEvent(r, "visual_gap"));
   EXPECT_TRUE(hasEvent(r, "visual_recovered"));
   EXPECT_LT(r.max_pos_err_m, 0.15);
+}
+
+TEST(VioEstimator, LeftOnlyTracksStillConstrainTheStereoRig) {
+  // The right camera matches nothing (dim water, weak texture): the tracks become multi-view
+  // landmarks of the left camera instead of being dropped (before, no new landmark entered the graph).
+  Scenario sc;
+  const RunResult r = run(sc, testOptions(), -1, -1, -1, -1, 3.0, 1e9);
+  EXPECT_GT(r.left_only_factors, 1000);
+  EXPECT_EQ(r.reinits, 0);
+  EXPECT_LT(r.max_pos_err_m, 0.08) << "final " << r.final_pos_err_m;
+}
+
+TEST(VioEstimator, KeyframesKeepTheMinimumSpacing) {
+  Scenario sc;
+  auto opt = testOptions();
+  opt.min_keyframe_interval_s = 0.14;
+  const RunResult r = run(sc, opt);
+  EXPECT_GE(r.min_kf_gap_s, 0.14 - 1e-6);
+  EXPECT_LT(r.n_keyframes, r.n_frames / 2);
+  EXPECT_LT(r.max_pos_err_m, 0.05) << "final " << r.final_pos_err_m;
 }
 
 TEST(VioEstimator, ImuGapIsReportedAndTheRunGoesOn) {
