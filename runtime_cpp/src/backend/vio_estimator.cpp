@@ -320,6 +320,19 @@ struct VioEstimator::Impl {
         ++it;
       }
     }
+    // Likewise the bookkeeping of landmarks the smoother has marginalised.
+    if (kf % 16 == 0) {
+      for (auto it = track_of_landmark.begin(); it != track_of_landmark.end();) {
+        if (lin.exists(L(it->first)) || values.exists(L(it->first))) {
+          ++it;
+          continue;
+        }
+        auto t = landmark_of_track.find(it->second);
+        if (t != landmark_of_track.end() && t->second == it->first) landmark_of_track.erase(t);
+        landmark_observations.erase(it->first);
+        it = track_of_landmark.erase(it);
+      }
+    }
     return n;
   }
 
