@@ -67,7 +67,10 @@ struct VioEstimator::Impl {
   struct PendingObs { int kf; gtsam::Point2 px; float w; };
   std::map<std::int64_t, std::vector<PendingObs>> pending;
 
-  gtsam::SharedNoiseModel landmark_prior = gtsam::noiseModel::Isotropic::Sigma(3, 5.0);
+  // A weak prior at the first triangulation (1 m, against pixel constraints worth millimetres
+  // across the ray): with 5 m the along-ray direction of low-parallax mono landmarks left iSAM2
+  // IndeterminantLinearSystem failures (harbor_turbid: 2 re-inits in 20 s; 1 m: none).
+  gtsam::SharedNoiseModel landmark_prior = gtsam::noiseModel::Isotropic::Sigma(3, 1.0);
   std::map<int, TimeNs> kf_stamps;
   std::map<int, gtsam::Pose3> kf_poses;  // latest known estimate of every keyframe
 
@@ -197,6 +200,38 @@ struct VioEstimator::Impl {
     return (uv - measured).norm();
   }
 
+  // Multi-view triangulation of a left-camera track: the current view (last in `obs`, at the
+  // predicted pose) and earlier keyframes at their linearisation points. Requires 1.5 deg of
+  // parallax between the first and last rays, positive depth in the configured range and
+  // every view within max_reprojection_px; otherwise the track waits for more views.
+  std::optional<gtsam::Point3> triangulateViews(const std::vector<PendingObs>& obs, const gtsam::Pose3& T_w_b_pred,
+                                                const gtsam::Values& lin) const {
+    gtsam::CameraSet<gtsam::PinholeCamera<gtsam::Cal3_S2>> cams;
+    gtsam::Point2Vector meas;
+    for (const auto& q : obs) {
+      const gtsam::Pose3 T = q.kf == kf ? T_w_b_pred : lin.at<gtsam::Pose3>(X(q.kf));
+      cams.emplace_back(T.compose(rig.cameras[0].T_b_c), *K[0]);
+      meas.push_back(q.px);
+    }
+    const gtsam::Unit3 r0 = cams.front().backprojectPointAtInfinity(meas.front());
+    const gtsam::Unit3 r1 = cams.back().backprojectPointAtInfinity(meas.back());
+    if (std::acos(std::clamp(r0.dot(r1), -1.0, 1.0)) < 1.5 * M_PI / 180.0) return std::nullopt;
+    gtsam::Point3 p_w;
+    try {
+      p_w = gtsam::triangulatePoint3<gtsam::Cal3_S2>(cams, meas, 1e-9, true);
+    } catch (const std::exception&) {
+      return std::nullopt;  // cheirality or degenerate: wait for more views
+    }
+    for (size_t i = 0; i < cams.size(); ++i) {
+      const double d = cams[i].pose().transformTo(p_w).z();
+      if (!(d > opt.min_depth_m && d < opt.max_depth_m) ||
+          (cams[i].project(p_w) - meas[i]).norm() >= opt.max_reprojection_px) {
+        return std::nullopt;
+      }
+    }
+    return p_w;
+  }
+
   int addVisualFactors(const FrameFeatures& ff, const gtsam::Pose3& T_w_b_pred, gtsam::NonlinearFactorGraph& graph,
                        gtsam::Values& values, gtsam::FixedLagSmoother::KeyTimestampMap& stamps) {
     const double ts = nsToSeconds(ff.t_ns);
@@ -210,8 +245,11 @@ struct VioEstimator::Impl {
       if (known) {
         const gtsam::Key key = L(it->second);
         const gtsam::Point3 p_w = values.exists(key) ? values.at<gtsam::Point3>(key) : lin.at<gtsam::Point3>(key);
-        // Gross outliers (a moving animal, a wrong match) do not enter; Huber handles the rest.
-        if (reprojectionErrorPx(0, T_w_b_pred, p_w, px0) > opt.max_reprojection_px * 4) continue;
+        // Outliers against the IMU prediction (a moving animal, a wrong match, KLT slipping on
+        // noise in weak texture) do not enter; Huber handles the rest. Over one keyframe interval
+        // the prediction is good to a few millimetres, so max_reprojection_px is a safe gate
+        // (measured: 4x looser gave tank_survey 0.40 % instead of 0.14 %).
+        if (reprojectionErrorPx(0, T_w_b_pred, p_w, px0) > opt.max_reprojection_px) continue;
         graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
         ++n;
         if (stereo() && o.has_right) {
@@ -227,67 +265,72 @@ struct VioEstimator::Impl {
         track_of_landmark.erase(it->second);
         landmark_of_track.erase(it);
       }
+      // A new landmark: from the stereo pair where the right view matched, else (mono, or a
+      // stereo track the right camera lost: dim water, low texture) from two or more keyframes
+      // of the left camera once the rays have parallax. Earlier left views still in the window
+      // join the landmark as factors.
+      auto& obs = pending[o.track_id];
+      obs.erase(std::remove_if(obs.begin(), obs.end(), [&](const PendingObs& q) {
+                  return q.kf == kf || !lin.exists(X(q.kf));
+                }), obs.end());
       std::optional<gtsam::Point3> p_w;
-      std::vector<PendingObs> earlier;
-      if (stereo()) {
-        if (!o.has_right) continue;
+      const bool stereo_view = stereo() && o.has_right;
+      if (stereo_view) {
         p_w = triangulateStereo(o, T_w_b_pred);
-      } else {
-        auto& obs = pending[o.track_id];
-        obs.push_back({kf, px0, o.weight});
-        // Keep only keyframes still in the window.
-        obs.erase(std::remove_if(obs.begin(), obs.end(), [&](const PendingObs& q) {
-                    return q.kf != kf && !lin.exists(X(q.kf));
-                  }), obs.end());
-        if (static_cast<int>(obs.size()) < std::max(2, opt.min_track_observations)) continue;
-        gtsam::CameraSet<gtsam::PinholeCamera<gtsam::Cal3_S2>> cams;
-        gtsam::Point2Vector meas;
-        for (const auto& q : obs) {
-          const gtsam::Pose3 T = q.kf == kf ? T_w_b_pred : lin.at<gtsam::Pose3>(X(q.kf));
-          cams.emplace_back(T.compose(rig.cameras[0].T_b_c), *K[0]);
-          meas.push_back(q.px);
-        }
-        // Enough parallax? Angle between the first and the last ray.
-        const gtsam::Unit3 r0 = cams.front().backprojectPointAtInfinity(meas.front());
-        const gtsam::Unit3 r1 = cams.back().backprojectPointAtInfinity(meas.back());
-        if (std::acos(std::clamp(r0.dot(r1), -1.0, 1.0)) < 1.5 * M_PI / 180.0) continue;
-        try {
-          p_w = gtsam::triangulatePoint3<gtsam::Cal3_S2>(cams, meas, 1e-9, true);
-        } catch (const std::exception&) {
-          continue;  // cheirality or degenerate: wait for more views
-        }
-        bool ok = true;
-        for (size_t i = 0; i < cams.size() && ok; ++i) {
-          const double d = cams[i].pose().transformTo(*p_w).z();
-          ok = d > opt.min_depth_m && d < opt.max_depth_m &&
-               (cams[i].project(*p_w) - meas[i]).norm() < opt.max_reprojection_px;
-        }
-        if (!ok) p_w.reset();
-        earlier = obs;
-        pending.erase(o.track_id);
       }
-      if (!p_w) continue;
+      if (!p_w) {
+        obs.push_back({kf, px0, o.weight});
+        if (static_cast<int>(obs.size()) < std::max(2, opt.min_track_observations)) continue;
+        p_w = triangulateViews(obs, T_w_b_pred, lin);
+        if (!p_w) continue;
+        obs.pop_back();  // the current view is added below with the others
+      }
       const std::uint64_t id = next_landmark++;
       const gtsam::Key key = L(id);
       landmark_of_track[o.track_id] = id;
       track_of_landmark[id] = o.track_id;
       values.insert(key, *p_w);
       stamps[key] = ts;
-      // A very weak prior (sigma 5 m, against pixel constraints worth millimetres) keeps a
-      // landmark whose views Huber has all but switched off from making the system singular.
+      // The weak prior keeps a landmark whose views Huber has all but switched off (or whose
+      // rays are nearly parallel) from making the system singular.
       graph.addPrior(key, *p_w, landmark_prior);
-      if (stereo()) {
-        graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
+      graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
+      ++n;
+      int n_views = 1;
+      if (stereo_view) {
         graph.emplace_shared<ProjectionFactor>(pixelOf(1, o.xn1), pixelNoise(o.weight), X(kf), key, K[1],
                                                rig.cameras[1].T_b_c);
-        n += 2;
-        landmark_observations[id] = 1;
+        ++n;
+      }
+      for (const auto& q : obs) {
+        if (reprojectionErrorPx(0, lin.at<gtsam::Pose3>(X(q.kf)), *p_w, q.px) > opt.max_reprojection_px) continue;
+        graph.emplace_shared<ProjectionFactor>(q.px, pixelNoise(q.w), X(q.kf), key, K[0], rig.cameras[0].T_b_c);
+        ++n;
+        ++n_views;
+      }
+      landmark_observations[id] = n_views;
+      pending.erase(o.track_id);
+    }
+    // Tracks the front-end lost before they could be triangulated: forget them once their
+    // last view has left the window (memory stays flat over long dives).
+    for (auto it = pending.begin(); it != pending.end();) {
+      if (it->second.empty() || (it->second.back().kf != kf && !lin.exists(X(it->second.back().kf)))) {
+        it = pending.erase(it);
       } else {
-        for (const auto& q : earlier) {
-          graph.emplace_shared<ProjectionFactor>(q.px, pixelNoise(q.w), X(q.kf), key, K[0], rig.cameras[0].T_b_c);
-          ++n;
+        ++it;
+      }
+    }
+    // Likewise the bookkeeping of landmarks the smoother has marginalised.
+    if (kf % 16 == 0) {
+      for (auto it = track_of_landmark.begin(); it != track_of_landmark.end();) {
+        if (lin.exists(L(it->first)) || values.exists(L(it->first))) {
+          ++it;
+          continue;
         }
-        landmark_observations[id] = static_cast<int>(earlier.size());
+        auto t = landmark_of_track.find(it->second);
+        if (t != landmark_of_track.end() && t->second == it->first) landmark_of_track.erase(t);
+        landmark_observations.erase(it->first);
+        it = track_of_landmark.erase(it);
       }
     }
     return n;
@@ -403,7 +446,8 @@ struct VioEstimator::Impl {
       in_visual_gap = false;
     }
     const bool time_due = nsToSeconds(ff.t_ns - kf_t_ns) >= opt.keyframe_interval_s - 1e-6;
-    const bool make_kf = time_due || (ff.is_keyframe && enough && nsToSeconds(ff.t_ns - kf_t_ns) > 0.02);
+    const bool make_kf =
+        time_due || (ff.is_keyframe && enough && nsToSeconds(ff.t_ns - kf_t_ns) >= opt.min_keyframe_interval_s - 1e-6);
     if (!make_kf) {
       out.T_w_b = predicted.pose();
       out.v_w = predicted.velocity();
@@ -440,6 +484,7 @@ struct VioEstimator::Impl {
     bool ok = true;
     try {
       smoother->update(graph, values, stamps);
+      for (int i = 1; i < opt.solver_iterations; ++i) smoother->update();
       est = gtsam::NavState(smoother->calculateEstimate<gtsam::Pose3>(X(kf)),
                             smoother->calculateEstimate<gtsam::Vector3>(V(kf)));
       bias = smoother->calculateEstimate<gtsam::imuBias::ConstantBias>(B(kf));
