@@ -26,6 +26,9 @@ using ProjectionFactor = gtsam::GenericProjectionFactor<gtsam::Pose3, gtsam::Poi
 
 namespace {
 
+// Seconds after a start or re-initialisation during which min_keyframe_interval_s is not applied.
+constexpr double kSettleAfterStartS = 1.0;
+
 bool finite(const gtsam::Vector& v) { return v.allFinite(); }
 
 std::string fmt(double v) {
@@ -52,6 +55,7 @@ struct VioEstimator::Impl {
   bool initialised = false;
   int kf = -1;                           // index of the latest keyframe
   TimeNs kf_t_ns = 0;
+  TimeNs anchor_t_ns = 0;                // latest start or re-initialisation
   gtsam::NavState kf_state;              // latest estimate of keyframe kf
   gtsam::imuBias::ConstantBias kf_bias;
   double z_ref_w = 0.0;                  // surface height for the depth factor
@@ -171,6 +175,7 @@ struct VioEstimator::Impl {
     bias_sigmas << gtsam::Vector3::Constant(opt.init_accel_bias_sigma), gtsam::Vector3::Constant(opt.init_gyro_bias_sigma);
     graph.addPrior(B(kf), bias, gtsam::noiseModel::Diagonal::Sigmas(bias_sigmas));
     kf_t_ns = t;
+    anchor_t_ns = t;
     kf_stamps[kf] = t;
   }
 
@@ -446,8 +451,13 @@ struct VioEstimator::Impl {
       in_visual_gap = false;
     }
     const bool time_due = nsToSeconds(ff.t_ns - kf_t_ns) >= opt.keyframe_interval_s - 1e-6;
+    // Right after a (re-)start the velocity is only a prior: every front-end keyframe goes into
+    // the graph for a second so it is observed at once (frames skipped meanwhile are
+    // IMU-predicted from that prior: 4 cm off in 0.15 s on the demo's survey start).
+    const bool settling = nsToSeconds(ff.t_ns - anchor_t_ns) < kSettleAfterStartS;
+    const double min_interval_s = settling ? 0.0 : opt.min_keyframe_interval_s;
     const bool make_kf =
-        time_due || (ff.is_keyframe && enough && nsToSeconds(ff.t_ns - kf_t_ns) >= opt.min_keyframe_interval_s - 1e-6);
+        time_due || (ff.is_keyframe && enough && nsToSeconds(ff.t_ns - kf_t_ns) >= min_interval_s - 1e-6);
     if (!make_kf) {
       out.T_w_b = predicted.pose();
       out.v_w = predicted.velocity();
