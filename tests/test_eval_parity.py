@@ -19,7 +19,7 @@ from hybrid_vio.eval.evaluate import EvalOptions, RpeDelta, evaluate_trajectory
 from hybrid_vio.eval.perturb import Perturbation, lissajous, perturb
 from hybrid_vio.io.trajectory_formats import write_tum
 
-evo_metrics = pytest.importorskip("evo.core.metrics")
+import evo.core.metrics as evo_metrics  # noqa: E402  (a pinned dependency: requirements/lock.txt)
 from evo.core import sync  # noqa: E402
 from evo.core.trajectory import PoseTrajectory3D  # noqa: E402
 from evo.main_ape import ape as evo_ape  # noqa: E402
@@ -109,8 +109,7 @@ def test_pairs_cover_the_required_perturbations():
 
 def _evo_cli(tool: str, args: list[str], home: Path) -> dict:
     exe = Path(sys.executable).with_name(tool)
-    if not exe.exists():
-        pytest.skip(f"{exe} not installed")
+    assert exe.exists(), f"{exe} missing: evo is a pinned dependency (requirements/lock.txt)"
     out = home / f"{tool}_{abs(hash(tuple(args)))}.zip"
     env = {**os.environ, "HOME": str(home), "MPLBACKEND": "Agg"}
     subprocess.run([str(exe), *args, "--save_results", str(out), "--no_warnings"], check=True, env=env,

@@ -85,33 +85,41 @@ def _stage_detector(out: Path) -> dict:
     """The shipped species detector through the C++ runtime on the simulated survey's left
     frames: detections per species against the animals the simulator says are in view, COCO
     mAP against its boxes (a real-to-sim transfer figure: the model never saw a render), and
-    a few frames drawn with both (green: truth, red: detections)."""
+    a few frames drawn with both (green: truth, red: detections). One detection pass serves
+    all three: the metric keeps low scores (COCO practice), counts and drawings use 0.3."""
     import cv2
 
-    from hybrid_vio.eval.detection_metrics import load_coco_ground_truth
-    from hybrid_vio.eval.detector_eval import DEFAULT_MODEL, evaluate_detector
+    from hybrid_vio.eval.detection_metrics import DetectionRecord, coco_map, load_coco_ground_truth
+    from hybrid_vio.eval.detector_eval import DEFAULT_MODEL, EVAL_MAX_DETECTIONS, EVAL_SCORE_THRESHOLD
     from hybrid_vio.runtime import native
 
+    shown_score = 0.3
     cam_dir = out / "sequence" / "mav0" / "cam0"
     annotations = cam_dir / "annotations.json"
-    report = evaluate_detector(DEFAULT_MODEL, cam_dir / "data", annotations)
     gt = load_coco_ground_truth(annotations)
     names = {c["id"]: c["name"] for c in gt.loadCats(gt.getCatIds())}
-    detector = native.Detector(str(DEFAULT_MODEL), score_threshold=0.3)
+    cat_of = {n: c for c, n in names.items()}
+    detector = native.Detector(str(DEFAULT_MODEL), score_threshold=EVAL_SCORE_THRESHOLD,
+                               max_detections=EVAL_MAX_DETECTIONS)
     counts = {name: 0 for name in detector.class_names}
     truth = {name: 0 for name in names.values()}
+    records: list[DetectionRecord] = []
     frames = out / "detector"
     frames.mkdir(parents=True, exist_ok=True)
     images = sorted(gt.loadImgs(gt.getImgIds()), key=lambda im: im["file_name"])
     drawn = {images[k]["id"] for k in range(0, len(images), max(1, len(images) // 4))}
     for im in images:
         image = cv2.imread(str(cam_dir / "data" / im["file_name"]), cv2.IMREAD_COLOR)
+        dets = detector.detect(image, t_ns=int(im["timestamp_ns"]))  # before anything is drawn on it
         for a in gt.loadAnns(gt.getAnnIds(imgIds=[im["id"]])):
             truth[names[a["category_id"]]] += 1
             if im["id"] in drawn:
                 x, y, w, h = (int(round(v)) for v in a["bbox"])
                 cv2.rectangle(image, (x, y), (x + w, y + h), (0, 200, 0), 1)
-        for d in detector.detect(image, t_ns=int(im["timestamp_ns"])):
+        for d in dets:
+            records.append(DetectionRecord(im["id"], cat_of[d.class_name], d.score, d.box_px))
+            if d.score < shown_score:
+                continue
             counts[d.class_name] += 1
             if im["id"] in drawn:
                 x0, y0, x1, y1 = (int(round(v)) for v in d.box_px)
@@ -120,8 +128,9 @@ def _stage_detector(out: Path) -> dict:
                             0.3, (0, 0, 255), 1)
         if im["id"] in drawn:
             cv2.imwrite(str(frames / im["file_name"]), image)
+    report = coco_map(gt, records, [im["id"] for im in images])
     return {"model": str(DEFAULT_MODEL), "frames": len(images), "source": str(cam_dir),
-            "detections_per_species": counts, "score_threshold": 0.3, "visible_animals_per_species": truth,
+            "detections_per_species": counts, "score_threshold": shown_score, "visible_animals_per_species": truth,
             "sim_map50": round(report["map50"], 3),
             "sim_map50_per_class": {k: (None if v["map50"] is None else round(v["map50"], 3))
                                     for k, v in report["per_class"].items()},

@@ -167,8 +167,6 @@ def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: flo
     imu_ns = t0 + sample_offsets_ns(world.traj.duration_s, scene.rig.imu.rate_hz)[:-1]
     cam_ns = camera_offsets_ns(world) if frames else np.zeros(0, dtype=np.int64)
     out_dir = Path(out_dir)
-    n_frames = 0
-    t_render = 0.0
     with AslWriter(out_dir, rig, overwrite=overwrite) as w:
         for k in range(len(imu.t_s)):
             w.write_imu(ImuSample(int(imu_ns[k]), imu.gyro_b_radps[k], imu.accel_b_mps2[k]))
@@ -191,7 +189,6 @@ def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: flo
                 if write_depth:
                     w.write_depth(k, t_ns, fr.depth_m[k])
                 cocos[k].add_frame(t_ns - cam.time_offset_ns, fr.instance[k], world.animals)
-            n_frames += 1
             if progress is not None:
                 progress(i + 1, len(cam_ns))
         t_render = time.perf_counter() - t1  # rendering and writing the frames
@@ -199,7 +196,7 @@ def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: flo
             coco.write(w.mav0 / f"cam{k}" / "annotations.json")
         write_animals_json(w.tmp / "animals.json", world.animals, scene.name, seed)
         summary = {"scene": scene.name, "seed": seed, "duration_s": world.traj.duration_s,
-                   "frames": n_frames, "cameras": len(rig.cameras), "imu_samples": len(imu.t_s),
+                   "frames": len(cam_ns), "cameras": len(rig.cameras), "imu_samples": len(imu.t_s),
                    "animals": len(world.animals), "imu_noise": imu_noise, "depth_maps": write_depth,
                    "path_length_m": float(np.linalg.norm(np.diff(world.traj.position(imu.t_s), axis=0), axis=1).sum()),
                    "blackout_window_s": list(blackout_window(world))}

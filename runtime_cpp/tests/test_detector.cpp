@@ -18,12 +18,13 @@ namespace {
 
 const std::string kModel = std::string(HVIO_SOURCE_DIR) + "/../models/detector/uodd_detector.onnx";
 
+// The model is shipped in the repository: its absence is a failure, not a reason to skip.
 bool shippedModelPresent() { return std::ifstream(kModel).good(); }
 
 }  // namespace
 
 TEST(Detector, LoadsShippedModelWithItsContract) {
-  if (!shippedModelPresent()) GTEST_SKIP() << "shipped model " << kModel << " absent";
+  ASSERT_TRUE(shippedModelPresent()) << "shipped model " << kModel << " absent";
   Detector d(kModel);
   const auto& c = d.contract();
   EXPECT_EQ(c.class_names, (std::vector<std::string>{"sea_cucumber", "sea_urchin", "scallop"}));
@@ -33,7 +34,7 @@ TEST(Detector, LoadsShippedModelWithItsContract) {
 }
 
 TEST(Detector, DecodeMapsBoxesBackAndSuppressesPerClass) {
-  if (!shippedModelPresent()) GTEST_SKIP() << "shipped model " << kModel << " absent";
+  ASSERT_TRUE(shippedModelPresent()) << "shipped model " << kModel << " absent";
   DetectorOptions o;
   o.score_threshold = 0.3f;
   Detector d(kModel, o);
@@ -68,7 +69,7 @@ TEST(Detector, DecodeMapsBoxesBackAndSuppressesPerClass) {
 }
 
 TEST(Detector, LetterboxKeepsAspectAndPadsGrey) {
-  if (!shippedModelPresent()) GTEST_SKIP() << "shipped model " << kModel << " absent";
+  ASSERT_TRUE(shippedModelPresent()) << "shipped model " << kModel << " absent";
   Detector d(kModel);
   const auto& c = d.contract();
   cv::Mat img(c.input_height, c.input_width * 2, CV_8UC3, cv::Scalar(0, 0, 255));  // pure red (BGR)
