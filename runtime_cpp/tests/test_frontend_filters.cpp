@@ -10,10 +10,13 @@
 
 #include "hvio/frontend/feature_detector.h"
 #include "hvio/frontend/flow_consistency.h"
+#include "frontend_test_images.h"
 #include "hvio/frontend/frontend.h"
 #include "hvio/frontend/image_filter.h"
 
 using namespace hvio::frontend;
+using hvio::frontend::testing::pinhole;
+using hvio::frontend::testing::shifted;
 
 namespace {
 
@@ -36,24 +39,6 @@ cv::Mat texture(int w, int h, unsigned seed) {
   cv::Mat out;
   t.convertTo(out, CV_8U);
   return out;
-}
-
-cv::Mat shifted(const cv::Mat& img, double dx, double dy) {
-  cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, dx, 0, 1, dy);
-  cv::Mat out;
-  cv::warpAffine(img, out, M, img.size(), cv::INTER_CUBIC, cv::BORDER_REFLECT);
-  return out;
-}
-
-CameraCalibration pinhole(int w, int h) {
-  CameraCalibration c;
-  c.name = "cam0";
-  c.width = w;
-  c.height = h;
-  c.fx = c.fy = 300.0;
-  c.cx = (w - 1) / 2.0;
-  c.cy = (h - 1) / 2.0;
-  return c;
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include "hvio/core/errors.h"
 #include "hvio/frontend/feature_detector.h"
+#include "frontend_test_images.h"
 #include "hvio/frontend/frontend.h"
 #include "hvio/frontend/keyframe_policy.h"
 #include "hvio/frontend/klt_tracker.h"
@@ -18,6 +19,8 @@
 #include "hvio/frontend/stereo_matcher.h"
 
 using namespace hvio::frontend;
+using hvio::frontend::testing::pinhole;
+using hvio::frontend::testing::shifted;
 
 namespace {
 
@@ -35,26 +38,6 @@ cv::Mat texture(int w, int h, unsigned seed, double blur = 2.0) {
   cv::Mat out;
   t.convertTo(out, CV_8U);
   return out;
-}
-
-// The same texture moved by (dx, dy) px: out(x) = in(x - d), bicubic.
-cv::Mat shifted(const cv::Mat& img, double dx, double dy) {
-  cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, dx, 0, 1, dy);
-  cv::Mat out;
-  cv::warpAffine(img, out, M, img.size(), cv::INTER_CUBIC, cv::BORDER_REFLECT);
-  return out;
-}
-
-CameraCalibration pinhole(int w, int h, double tx = 0.0) {
-  CameraCalibration c;
-  c.name = tx == 0.0 ? "cam0" : "cam1";
-  c.width = w;
-  c.height = h;
-  c.fx = c.fy = 300.0;
-  c.cx = (w - 1) / 2.0;
-  c.cy = (h - 1) / 2.0;
-  c.T_b_c(0, 3) = tx;
-  return c;
 }
 
 }  // namespace
