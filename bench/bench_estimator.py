@@ -16,8 +16,9 @@ simulated elsewhere (named <scene>_s<seed>_<duration>s):
 
   nice -n 10 .venv/bin/python bench/bench_estimator.py --duration 20 --resume
 
-Printed per run: ATE RMSE (% of path), re-initialisations, real-time factor, median and p99
-frame latency, front-end / back-end median, peak RSS of the run (the pipeline runs in a child
+Printed per run: ATE RMSE (% of path), re-initialisations, real-time factor (wall, and CPU of
+the pipeline thread: front-end + estimator; PNG decoding runs in a reader thread and is
+reported apart), median and p99 frame CPU time, front-end / back-end mean, peak RSS of the run (the pipeline runs in a child
 process so each run is measured alone). At the end: the suite table and a summary per scene
 and variant over the seeds (mean and worst ATE %) against the issue 7 targets.
 """
@@ -87,14 +88,15 @@ def ate_percent(run_dir: Path, seq_root: Path, name: str) -> float:
 
 def run_pipeline(seq: Path, config: Path, out: Path) -> dict:
     """One run in a child process: its peak RSS is its own."""
-    # CPU seconds of the run itself (imports excluded): on a shared machine the wall-clock
-    # factor also counts other processes' time slices, the CPU factor does not.
+    # The C++ pipeline reports its own thread's CPU time (front-end + estimator, the figure
+    # issue 7 states single-threaded) and the image-decoding thread's apart; the process's
+    # CPU seconds (imports excluded) count both.
     code = ("import json, resource, sys; from hybrid_vio.runtime import native; "
             "u = resource.getrusage(resource.RUSAGE_SELF); c0 = u.ru_utime + u.ru_stime; "
             "s = native.run_sequence(sys.argv[1], sys.argv[2], sys.argv[3]); "
             "u = resource.getrusage(resource.RUSAGE_SELF); cpu = u.ru_utime + u.ru_stime - c0; "
             "print(json.dumps({'timing': s['timing'], 'counts': s['counts'], 'failures': s['failures'],"
-            " 'cpu_s': cpu, 'realtime_factor_cpu': s['timing']['sequence_s'] / max(cpu, 1e-9),"
+            " 'process_cpu_s': cpu, 'realtime_factor_cpu': s['timing']['realtime_factor_cpu'],"
             " 'peak_rss_mb': u.ru_maxrss / 1024}))")
     proc = subprocess.run([sys.executable, "-c", code, str(seq), str(config), str(out)], capture_output=True,
                           text=True, cwd=REPO)
@@ -110,10 +112,15 @@ def stage_means_ms(out: Path) -> dict:
     back-end, which works on keyframes only)."""
     fe, be = [], []
     try:
-        for line in (out / "timing.csv").read_text().splitlines()[1:]:
+        lines = (out / "timing.csv").read_text().splitlines()
+        header = lines[0].split(",")
+        # CPU time of the pipeline thread where timing.csv has it (load-independent), else wall.
+        i_fe, i_be = ((header.index("frontend_cpu_ms"), header.index("backend_cpu_ms")) if "frontend_cpu_ms" in header
+                      else (header.index("frontend_ms"), header.index("backend_ms")))
+        for line in lines[1:]:
             cells = line.split(",")
-            fe.append(float(cells[1]))
-            be.append(float(cells[2]))
+            fe.append(float(cells[i_fe]))
+            be.append(float(cells[i_be]))
     except (OSError, ValueError, IndexError):
         return {}
     n = max(len(fe), 1)
@@ -131,9 +138,10 @@ def finished(out: Path) -> dict | None:
 
 
 def summary_lines(rows: list[dict]) -> list[str]:
-    lines = ["| scene | variant | seeds | ATE % mean | ATE % worst | target % | met | re-inits | rt x wall (median) | rt x CPU "
-             "| frame ms median | p99 | front-end ms mean | back-end ms mean | peak RSS MB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| scene | variant | seeds | ATE % mean | ATE % worst | target % | met | re-inits | rt x wall (median) "
+             "| rt x CPU (pipeline thread) | frame CPU ms median | p99 | front-end CPU ms mean | back-end CPU ms mean "
+             "| decode CPU s | peak RSS MB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     keys = sorted({(r["scene"], r["variant"]) for r in rows}, key=lambda k: (k[0], list(VARIANTS).index(k[1])))
     for scene, variant in keys:
         cell = [r for r in rows if r["scene"] == scene and r["variant"] == variant]
@@ -148,9 +156,9 @@ def summary_lines(rows: list[dict]) -> list[str]:
             f"{target} | {'yes' if worst <= target else 'NO'} | "
             f"{sum(r.get('counts', {}).get('reinitialisations', 0) for r in cell)} | {med('realtime_factor'):.2f} | "
             f"{statistics.median([r.get('realtime_factor_cpu', 0.0) for r in cell]):.2f} | "
-            f"{med('total_ms_median'):.1f} | {med('total_ms_p99'):.1f} | "
+            f"{med('total_cpu_ms_median'):.1f} | {med('total_cpu_ms_p99'):.1f} | "
             f"{statistics.mean([r.get('frontend_ms_mean', 0.0) for r in cell]):.1f} | "
-            f"{statistics.mean([r.get('backend_ms_mean', 0.0) for r in cell]):.2f} | "
+            f"{statistics.mean([r.get('backend_ms_mean', 0.0) for r in cell]):.2f} | {med('decode_cpu_s'):.1f} | "
             f"{max(r.get('peak_rss_mb', 0) for r in cell):.0f} |")
     return lines
 
@@ -204,8 +212,9 @@ def main() -> int:
                 t = r.get("timing", {})
                 print(f"[bench] {name:22s} {variant:9s} ATE {r.get('ate_percent', float('nan')):7.3f} % "
                       f"(target {TARGET_PERCENT.get(scene, float('nan'))})  re-inits "
-                      f"{r.get('counts', {}).get('reinitialisations', '-')}  rt x{t.get('realtime_factor', 0):5.2f}  "
-                      f"frame ms median {t.get('total_ms_median', 0):6.1f} p99 {t.get('total_ms_p99', 0):6.1f} "
+                      f"{r.get('counts', {}).get('reinitialisations', '-')}  rt x{t.get('realtime_factor', 0):5.2f} "
+                      f"(CPU x{t.get('realtime_factor_cpu', 0):5.2f})  frame CPU ms median "
+                      f"{t.get('total_cpu_ms_median', 0):6.1f} p99 {t.get('total_cpu_ms_p99', 0):6.1f} "
                       f"(mean front {r.get('frontend_ms_mean', 0):5.1f} back {r.get('backend_ms_mean', 0):5.2f})  "
                       f"peak RSS {r.get('peak_rss_mb', 0):6.0f} MB  divergences "
                       f"{r.get('failures', {}).get('divergences', '-')}  {r.get('failed', '')}", flush=True)

@@ -55,11 +55,12 @@ target_include_directories(onnxruntime_headers SYSTEM INTERFACE ${ONNXRUNTIME_IN
 # One folder per domain (core, io, frontend, backend, inference, ...): a new .cpp joins the
 # library by being there.
 file(GLOB_RECURSE HVIO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+find_package(Threads REQUIRED)  # io/image_prefetcher: decoding beside the pipeline thread
 add_library(hvio_runtime ${HVIO_SOURCES})
 target_include_directories(hvio_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hvio_runtime
   PUBLIC ${HVIO_GTSAM_LIBS} Eigen3::Eigen ${OpenCV_LIBS} yaml-cpp nlohmann_json::nlohmann_json
-         Boost::serialization Boost::system Boost::filesystem Boost::thread Boost::timer Boost::chrono
+         Boost::serialization Boost::system Boost::filesystem Boost::thread Boost::timer Boost::chrono Threads::Threads
   PRIVATE onnxruntime_headers ${CMAKE_DL_LIBS})
 target_compile_definitions(hvio_runtime PRIVATE HVIO_DEFAULT_ORT_LIBRARY="${HVIO_DEFAULT_ORT_LIBRARY}")
 target_compile_options(hvio_runtime PRIVATE -Wall -Wextra -Wno-unused-parameter)

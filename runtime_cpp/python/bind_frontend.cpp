@@ -91,6 +91,7 @@ py::dict resultToPython(const hvio::frontend::FrontendResult& r) {
   stats["rejected_ransac"] = s.rejected_ransac;
   stats["detected"] = s.detected;
   stats["stereo_matched"] = s.stereo_matched;
+  stats["stereo_skipped"] = s.stereo_skipped;
   stats["ransac_model"] = s.ransac_model;
   stats["noise_sigma"] = s.noise_sigma;
   stats["parallax_px"] = s.parallax_px;

@@ -40,6 +40,11 @@ cv::Mat texture(int w, int h, unsigned seed, double blur = 2.0) {
   return out;
 }
 
+// Frame k of a camera moving right by 3 px/frame over `big`, with its right view 12 px on.
+std::pair<cv::Mat, cv::Mat> movingStereoPair(const cv::Mat& big, int k, int w, int h) {
+  return {big(cv::Rect(10 + 3 * k, 0, w, h)).clone(), big(cv::Rect(10 + 3 * k + 12, 0, w, h)).clone()};
+}
+
 }  // namespace
 
 TEST(FrontendKlt, ForwardBackwardOnKnownShift) {
@@ -230,8 +235,7 @@ TEST(FrontendPipeline, TracksLiveAcrossFramesWithEvidence) {
   const cv::Mat big = texture(w + 100, h, 2);
   std::vector<FrontendResult> out;
   for (int k = 0; k < 5; ++k) {
-    const cv::Mat left = big(cv::Rect(10 + 3 * k, 0, w, h)).clone();  // camera moves right by 3 px/frame
-    const cv::Mat right = big(cv::Rect(10 + 3 * k + 12, 0, w, h)).clone();
+    const auto [left, right] = movingStereoPair(big, k, w, h);
     out.push_back(fe.processStereo(1000000000 + k * 50000000, left, right));
   }
   const auto& last = out.back().features;
@@ -252,4 +256,35 @@ TEST(FrontendPipeline, TracksLiveAcrossFramesWithEvidence) {
   EXPECT_GT(long_tracks, static_cast<int>(last.obs.size() / 2));
   EXPECT_GT(stereo, static_cast<int>(last.obs.size() * 3 / 4));
   EXPECT_TRUE(out[0].features.is_keyframe);
+}
+
+TEST(FrontendPipeline, StereoOnlyWhereTheConsumerWantsIt) {
+  // The pipeline asks for stereo on the estimator's keyframes only: skipped frames carry no
+  // right observations, and the next matched frame still finds the true disparity from the
+  // depth its tracks kept.
+  const int w = 320, h = 240;
+  Frontend fe(FrontendOptions{}, pinhole(w, h), pinhole(w, h, 0.1));
+  const cv::Mat big = texture(w + 100, h, 2);
+  std::vector<bool> asked_with;
+  for (int k = 0; k < 6; ++k) {
+    const auto [left, right] = movingStereoPair(big, k, w, h);
+    const bool want = k == 0 || k == 5;
+    const FrontendResult r = fe.processStereo(1000000000 + k * 50000000, left, right, nullptr, [&](bool kf) {
+      asked_with.push_back(kf);
+      return want;
+    });
+    ASSERT_EQ(asked_with.size(), static_cast<size_t>(k + 1));
+    EXPECT_EQ(asked_with.back(), r.features.is_keyframe);
+    EXPECT_EQ(r.stats.stereo_skipped, !want);
+    int stereo = 0;
+    for (const auto& o : r.features.obs) {
+      stereo += o.has_right;
+      if (o.has_right && o.uv1.x >= FrontendOptions{}.klt.window_px) EXPECT_NEAR(o.uv1.x, o.uv0.x - 12.f, 0.3f);
+    }
+    if (want) {
+      EXPECT_GT(stereo, static_cast<int>(r.features.obs.size() * 3 / 4)) << "frame " << k;
+    } else {
+      EXPECT_EQ(stereo, 0) << "frame " << k;
+    }
+  }
 }

@@ -384,6 +384,18 @@ struct VioEstimator::Impl {
     kf_poses[kf] = state.pose();
   }
 
+  bool wantsKeyframe(TimeNs t_ns, bool frontend_keyframe) const {
+    if (!initialised) return true;
+    const double since_kf_s = nsToSeconds(t_ns - kf_t_ns);
+    if (since_kf_s >= opt.keyframe_interval_s - 1e-6) return true;
+    // Right after a (re-)start the velocity is only a prior: every front-end keyframe goes into
+    // the graph for a second so it is observed at once (frames skipped meanwhile are
+    // IMU-predicted from that prior: 4 cm off in 0.15 s on the demo's survey start).
+    const bool settling = nsToSeconds(t_ns - anchor_t_ns) < kSettleAfterStartS;
+    const double min_interval_s = settling ? 0.0 : opt.min_keyframe_interval_s;
+    return frontend_keyframe && since_kf_s >= min_interval_s - 1e-6;
+  }
+
   EstimatorState process(const FrameFeatures& ff) {
     EstimatorState out;
     out.t_ns = ff.t_ns;
@@ -450,15 +462,7 @@ struct VioEstimator::Impl {
       event(ff.t_ns, "visual_recovered", std::to_string(ff.obs.size()) + " features");
       in_visual_gap = false;
     }
-    const bool time_due = nsToSeconds(ff.t_ns - kf_t_ns) >= opt.keyframe_interval_s - 1e-6;
-    // Right after a (re-)start the velocity is only a prior: every front-end keyframe goes into
-    // the graph for a second so it is observed at once (frames skipped meanwhile are
-    // IMU-predicted from that prior: 4 cm off in 0.15 s on the demo's survey start).
-    const bool settling = nsToSeconds(ff.t_ns - anchor_t_ns) < kSettleAfterStartS;
-    const double min_interval_s = settling ? 0.0 : opt.min_keyframe_interval_s;
-    const bool make_kf =
-        time_due || (ff.is_keyframe && enough && nsToSeconds(ff.t_ns - kf_t_ns) >= min_interval_s - 1e-6);
-    if (!make_kf) {
+    if (!wantsKeyframe(ff.t_ns, ff.is_keyframe && enough)) {
       out.T_w_b = predicted.pose();
       out.v_w = predicted.velocity();
       out.bias = kf_bias;
@@ -570,6 +574,10 @@ EstimatorState VioEstimator::addFrame(const FrameFeatures& ff) {
     return s;
   }
   return impl_->process(ff);
+}
+
+bool VioEstimator::wantsKeyframe(TimeNs t_ns, bool frontend_keyframe) const {
+  return impl_->wantsKeyframe(t_ns, frontend_keyframe);
 }
 
 std::vector<std::pair<TimeNs, gtsam::Pose3>> VioEstimator::keyframePoses() const {

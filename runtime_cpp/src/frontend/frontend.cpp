@@ -4,12 +4,12 @@
 #include <chrono>
 #include <limits>
 #include <cmath>
-#include <ctime>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
 #include "hvio/core/errors.h"
+#include "hvio/core/thread_clock.h"
 #include "hvio/frontend/evidence.h"
 #include "hvio/frontend/feature_detector.h"
 #include "hvio/frontend/flow_consistency.h"
@@ -39,17 +39,6 @@ cv::Mat Frontend::trackImage(const cv::Mat& smooth, const ImageQuality& q) const
   // The pre-filter keeps the mean; the std it lowers by the noise's share only (a few %).
   return k.normalise_brightness ? normaliseBrightness(smooth, q.mean, q.std) : smooth;
 }
-
-namespace {
-
-// CPU time of this thread: on a loaded machine it measures the work, not the wait.
-double threadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-}  // namespace
 
 Frontend::Frontend(FrontendOptions options, CameraCalibration left, std::optional<CameraCalibration> right)
     : options_(std::move(options)), left_(std::move(left)), keyframes_(options_.keyframe) {
@@ -137,17 +126,17 @@ std::vector<unsigned char> Frontend::refineFromAnchors(const Pyramid& pyr, const
 }
 
 FrontendResult Frontend::processStereo(TimeNs t_ns, const cv::Mat& left, const cv::Mat& right,
-                                       const Eigen::Matrix3d* R_c_prev) {
+                                       const Eigen::Matrix3d* R_c_prev, const StereoWanted& stereo_wanted) {
   if (!right_) throw InputError("processStereo called on a mono front-end (no right calibration given)");
-  return process(t_ns, left, &right, R_c_prev);
+  return process(t_ns, left, &right, R_c_prev, stereo_wanted ? &stereo_wanted : nullptr);
 }
 
 FrontendResult Frontend::processMono(TimeNs t_ns, const cv::Mat& image, const Eigen::Matrix3d* R_c_prev) {
-  return process(t_ns, image, nullptr, R_c_prev);
+  return process(t_ns, image, nullptr, R_c_prev, nullptr);
 }
 
 FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::Mat* right_in,
-                                 const Eigen::Matrix3d* R) {
+                                 const Eigen::Matrix3d* R, const StereoWanted* stereo_wanted) {
   const auto t_start = std::chrono::steady_clock::now();
   const double cpu_start = threadCpuMs();
   FrontendResult out;
@@ -185,16 +174,6 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     return finish();
   }
   const std::int64_t frame = frame_no_++;
-  bool use_right = right_in != nullptr && opt.stereo.enabled;
-  ImageQuality qr;
-  if (use_right) {
-    qr = assessImage(grey_r, opt.quality, opt.evidence.saturation_level);
-    if (qr.degenerate) {
-      out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + right_->calibration().name +
-                             ": degenerate frame, " + qr.reason + "; no stereo matches this frame");
-      use_right = false;
-    }
-  }
 
   // 2. Contrast normalisation for detection (CLAHE), brightness normalisation for tracking.
   //    Both on the pre-filtered image (noise and 1-px specks out) when prefilter_sigma_px > 0.
@@ -273,7 +252,8 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
         ++out.stats.lost_klt;
       }
     }
-    const OutlierRejection rej = rejectOutliers(x_prev, x_cur, left_.calibration().fx, opt.ransac, R);
+    const OutlierRejection rej =
+        rejectOutliers(x_prev, x_cur, left_.calibration().fx, opt.ransac, opt.ransac.use_rotation_prior ? R : nullptr);
     out.stats.ransac_model = rej.model;
     for (size_t k = 0; k < idx_ok.size(); ++k) {
       if (!rej.inlier[k]) {
@@ -310,12 +290,35 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   out.stats.detected = static_cast<int>(fresh.size());
   out.stats.detect_ms = lap();
 
-  // 6. Stereo.
+  // 6. Keyframe (before stereo: whoever consumes only keyframes may skip their matching).
   const size_t n = kept.size();
   std::vector<cv::Point2f> uv0(n);
-  for (size_t i = 0; i < n; ++i) uv0[i] = kept[i].uv;
+  std::vector<std::int64_t> ids(n);
+  for (size_t i = 0; i < n; ++i) {
+    uv0[i] = kept[i].uv;
+    ids[i] = kept[i].id;
+  }
+  const KeyframeDecision kf = keyframes_.decide(t_ns, ids, uv0);
+  out.features.is_keyframe = kf.is_keyframe;
+  out.stats.parallax_px = kf.parallax_px;
+  out.stats.tracked_fraction = kf.tracked_fraction;
+  out.stats.keyframe_reason = kf.reason;
+
+  // 7. Stereo.
+  bool use_right = right_in != nullptr && opt.stereo.enabled && n > 0 &&
+                   (!stereo_wanted || (*stereo_wanted)(kf.is_keyframe));
+  out.stats.stereo_skipped = right_in != nullptr && opt.stereo.enabled && n > 0 && !use_right;
+  ImageQuality qr;
+  if (use_right) {
+    qr = assessImage(grey_r, opt.quality, opt.evidence.saturation_level);
+    if (qr.degenerate) {
+      out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + right_->calibration().name +
+                             ": degenerate frame, " + qr.reason + "; no stereo matches this frame");
+      use_right = false;
+    }
+  }
   StereoMatches st;
-  if (use_right && n > 0) {
+  if (use_right) {
     // The right pyramid needs derivatives only for the backward (right -> left) check.
     const Pyramid pyr_r = buildPyramid(trackImage(gaussianPrefilter(grey_r, opt.klt.prefilter_sigma_px), qr), opt.klt,
                                        opt.stereo.max_fb_error_px > 0);
@@ -336,15 +339,13 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
 
   out.stats.stereo_ms = lap();
 
-  // 7. Evidence and the hand-made weight (M3).
+  // 8. Evidence and the hand-made weight (M3).
   out.stats.noise_sigma = q.noise_sigma;
   out.features.obs.resize(n);
-  std::vector<std::int64_t> ids(n);
   for (size_t i = 0; i < n; ++i) {
     FeatureObs& o = out.features.obs[i];
     const Track& t = kept[i];
     o.track_id = t.id;
-    ids[i] = t.id;
     o.uv0 = t.uv;
     patchEvidence(grey, t.uv, out.stats.noise_sigma, opt.evidence, &o.evidence);
     o.evidence.fb_error_px = fb_kept[i];
@@ -358,21 +359,14 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
       o.evidence.stereo_residual_px = st.epipolar_px[i];
       ++out.stats.stereo_matched;
       kept[i].depth_m = st.depth_m[i];
-    } else {
+    } else if (use_right) {
       kept[i].depth_m = std::numeric_limits<float>::quiet_NaN();
-    }
+    }  // stereo skipped: the track keeps its last depth as the next prior
     o.weight = handMadeWeight(o.evidence, o.has_right, opt.weight);
     o.patch = exportPatch(grey, t.uv, opt.evidence);
   }
 
   out.stats.evidence_ms = lap();
-
-  // 8. Keyframe.
-  const KeyframeDecision kf = keyframes_.decide(t_ns, ids, uv0);
-  out.features.is_keyframe = kf.is_keyframe;
-  out.stats.parallax_px = kf.parallax_px;
-  out.stats.tracked_fraction = kf.tracked_fraction;
-  out.stats.keyframe_reason = kf.reason;
 
   if (static_cast<int>(n) < opt.quality.min_features_warning) {
     out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + left_.calibration().name + ": only " +

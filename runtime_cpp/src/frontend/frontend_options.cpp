@@ -41,6 +41,7 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
     o.klt.flow_neighbours = s.get<int>("flow_neighbours");
     o.klt.anchor_frames = s.get<int>("anchor_frames");
     o.klt.max_anchor_shift_px = s.get<double>("max_anchor_shift_px");
+    o.klt.imu_rotation_prior = s.get<bool>("imu_rotation_prior");
     s.finish();
   }
   {
@@ -61,6 +62,7 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
     o.ransac.confidence = s.get<double>("confidence");
     o.ransac.max_iterations = s.get<int>("max_iterations");
     o.ransac.min_points = s.get<int>("min_points");
+    o.ransac.use_rotation_prior = s.get<bool>("use_rotation_prior");
     s.finish();
   }
   {
@@ -203,14 +205,15 @@ std::string FrontendOptions::toJson() const {
               {"prefilter_sigma_px", klt.prefilter_sigma_px}, {"highpass_px", klt.highpass_px},
               {"max_flow_deviation_px", klt.max_flow_deviation_px},
               {"flow_deviation_fraction", klt.flow_deviation_fraction}, {"flow_neighbours", klt.flow_neighbours},
-              {"anchor_frames", klt.anchor_frames}, {"max_anchor_shift_px", klt.max_anchor_shift_px}};
+              {"anchor_frames", klt.anchor_frames}, {"max_anchor_shift_px", klt.max_anchor_shift_px},
+              {"imu_rotation_prior", klt.imu_rotation_prior}};
   j["stereo"] = {{"enabled", stereo.enabled}, {"max_epipolar_px", stereo.max_epipolar_px},
                  {"max_fb_error_px", stereo.max_fb_error_px}, {"min_depth_m", stereo.min_depth_m},
                  {"max_depth_m", stereo.max_depth_m}, {"init_depth_m", stereo.init_depth_m},
                  {"pyramid_levels", stereo.pyramid_levels}};
   j["ransac"] = {{"enabled", ransac.enabled}, {"threshold_px", ransac.threshold_px},
                  {"confidence", ransac.confidence}, {"max_iterations", ransac.max_iterations},
-                 {"min_points", ransac.min_points}};
+                 {"min_points", ransac.min_points}, {"use_rotation_prior", ransac.use_rotation_prior}};
   j["evidence"] = {{"patch_radius_px", evidence.patch_radius_px}, {"saturation_level", evidence.saturation_level},
                    {"export_patch_px", evidence.export_patch_px}};
   j["weight"] = {{"snr_half", weight.snr_half}, {"sigma_fb_px", weight.sigma_fb_px},

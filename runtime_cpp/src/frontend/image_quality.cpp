@@ -10,12 +10,22 @@ namespace hvio::frontend {
 
 ImageQuality assessImage(const cv::Mat& grey, const QualityOptions& q, int saturation_level) {
   ImageQuality out;
-  // One pass: a 256-bin histogram gives mean, spread and saturation.
-  int hist[256] = {0};
+  // One pass: a 256-bin histogram gives mean, spread and saturation. Four interleaved
+  // histograms, summed after, keep equal neighbouring pixels from serialising the increments.
+  int hist4[4][256] = {{0}};
   for (int y = 0; y < grey.rows; ++y) {
     const uchar* row = grey.ptr<uchar>(y);
-    for (int x = 0; x < grey.cols; ++x) ++hist[row[x]];
+    int x = 0;
+    for (; x + 3 < grey.cols; x += 4) {
+      ++hist4[0][row[x]];
+      ++hist4[1][row[x + 1]];
+      ++hist4[2][row[x + 2]];
+      ++hist4[3][row[x + 3]];
+    }
+    for (; x < grey.cols; ++x) ++hist4[0][row[x]];
   }
+  int hist[256];
+  for (int v = 0; v < 256; ++v) hist[v] = hist4[0][v] + hist4[1][v] + hist4[2][v] + hist4[3][v];
   double n = 0, sum = 0, sum2 = 0, saturated = 0;
   for (int v = 0; v < 256; ++v) {
     n += hist[v];
@@ -60,11 +70,14 @@ double estimateNoiseSigma(const cv::Mat& grey) {
     const uchar* a = grey.ptr<uchar>(y - 1);
     const uchar* b = grey.ptr<uchar>(y);
     const uchar* c = grey.ptr<uchar>(y + 1);
+    // Integer sum per row (|v| <= 16 * 255, a row < 2^31): exact, and the compiler vectorises it.
+    int row_sum = 0;
     for (int x = 1; x < W - 1; ++x) {
       const int v = a[x - 1] - 2 * a[x] + a[x + 1] - 2 * (b[x - 1] - 2 * b[x] + b[x + 1]) + c[x - 1] - 2 * c[x] +
                     c[x + 1];
-      sum += std::abs(v);
+      row_sum += v < 0 ? -v : v;
     }
+    sum += row_sum;
     count += W - 2;
   }
   const double sigma = std::sqrt(M_PI / 2.0) * sum / (6.0 * static_cast<double>(count));

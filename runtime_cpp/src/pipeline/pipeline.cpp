@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -13,10 +14,13 @@
 #include "hvio/backend/vio_estimator.h"
 #include "hvio/commands.h"
 #include "hvio/core/errors.h"
+#include "hvio/core/thread_clock.h"
 #include "hvio/frontend/frontend.h"
 #include "hvio/io/asl_image_reader.h"
 #include "hvio/io/asl_imu_reader.h"
 #include "hvio/io/euroc_calibration.h"
+#include "hvio/io/image_prefetcher.h"
+#include "hvio/pipeline/gyro_rotation.h"
 #include "hvio/pipeline/run_writer.h"
 
 namespace hvio::pipeline {
@@ -89,6 +93,17 @@ backend::CameraGeometry geometryOf(const frontend::CameraCalibration& c) {
   return g;
 }
 
+// The pipeline thread's own work: not the decoding thread's, not other processes'.
+double threadCpuS() { return threadCpuMs() * 1e-3; }
+
+// Resident memory of the process now, MB (/proc/self/statm; 0 where there is none).
+double residentMb() {
+  std::ifstream statm("/proc/self/statm");
+  long pages_total = 0, pages_resident = 0;
+  if (!(statm >> pages_total >> pages_resident)) return 0.0;
+  return static_cast<double>(pages_resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
+}
+
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -132,29 +147,58 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
   size_t i_imu = 0, i_p = 0;
   int n_frames = 0, n_keyframes = 0, n_unpaired = 0, n_bad_frames = 0;
   std::map<std::string, int> warning_counts;
-  std::vector<double> total_ms, fe_ms, be_ms;
+  std::vector<double> total_ms, fe_ms, be_ms, total_cpu_ms, rss_mb_per_minute;
   std::vector<std::string> bad_frames;
   const TimeNs t_first = left_list.frames.empty() ? 0 : left_list.frames.front().t_ns + offset0;
-  const auto wall0 = Clock::now();
+  // The frames to run, in order; a left image without its right one is counted and skipped.
+  std::vector<io::ImageJob> jobs;
   for (const auto& entry : left_list.frames) {
     const TimeNs t = entry.t_ns + offset0;
     if (req.max_duration_s > 0 && nsToSeconds(t - t_first) > req.max_duration_s) break;
-    for (; i_imu < imu.size() && imu[i_imu].t_ns <= t; ++i_imu) est.addImu(imu[i_imu]);
+    io::ImageJob job{t, entry, std::nullopt};
+    if (stereo) {
+      auto it = right_by_t.find(entry.t_ns);
+      if (it == right_by_t.end()) {
+        ++n_unpaired;
+        continue;
+      }
+      job.right = io::AslImageEntry{entry.t_ns, it->second};
+    }
+    jobs.push_back(std::move(job));
+  }
+  io::ImagePrefetcher images(std::move(jobs), 4);
+  GyroRotation gyro;
+  const Eigen::Matrix3d R_b_c0 = left_calib.T_b_c.topLeftCorner<3, 3>();
+  double decode_cpu_ms = 0;
+  const auto wall0 = Clock::now();
+  const double cpu0 = threadCpuS();
+  io::DecodedFrame img;
+  while (images.next(&img)) {
+    const TimeNs t = img.t_ns;
+    decode_cpu_ms += img.decode_cpu_ms;
+    for (; i_imu < imu.size() && imu[i_imu].t_ns <= t; ++i_imu) {
+      est.addImu(imu[i_imu]);
+      gyro.addImu(imu[i_imu]);
+    }
+    const std::optional<Eigen::Matrix3d> R_b0_b1 = gyro.take(t);
+    Eigen::Matrix3d R_c1_c0;
+    const Eigen::Matrix3d* rotation_prior = nullptr;
+    if (options.frontend.klt.imu_rotation_prior && R_b0_b1) {
+      R_c1_c0 = cameraRotation(*R_b0_b1, R_b_c0);
+      rotation_prior = &R_c1_c0;
+    }
     for (; i_p < pressure.size() && pressure[i_p].t_ns <= t; ++i_p) est.addPressure(pressure[i_p]);
     const auto t0 = Clock::now();
+    const double cpu_fe0 = threadCpuS();
     frontend::FrontendResult fr;
     try {
-      const cv::Mat left = io::loadAslImage(entry);
-      if (stereo) {
-        auto it = right_by_t.find(entry.t_ns);
-        if (it == right_by_t.end()) {
-          ++n_unpaired;
-          continue;
-        }
-        fr = fe.processStereo(t, left, io::loadAslImage({entry.t_ns, it->second}));
-      } else {
-        fr = fe.processMono(t, left);
-      }
+      if (!img.error.empty()) throw InputError(img.error);
+      // Only keyframes reach the graph: stereo matching for the others would be thrown away.
+      const frontend::Frontend::StereoWanted for_keyframes = [&](bool fe_keyframe) {
+        return est.wantsKeyframe(t, fe_keyframe);
+      };
+      fr = stereo ? fe.processStereo(t, img.left, img.right, rotation_prior, for_keyframes)
+                  : fe.processMono(t, img.left, rotation_prior);
     } catch (const InputError& e) {
       // A broken image mid-run is a gap, not the end of the dive.
       ++n_bad_frames;
@@ -183,17 +227,26 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
               }), obs.end());
     const double fe_time = msSince(t0);
     const auto t1 = Clock::now();
+    const double cpu_be0 = threadCpuS();
     const backend::EstimatorState state = est.addFrame(fr.features);
+    const double be_cpu_ms = (threadCpuS() - cpu_be0) * 1e3, fe_cpu_ms = (cpu_be0 - cpu_fe0) * 1e3;
+    if (state.initialised) gyro.setGyroBias(state.bias.gyroscope());
     const double be_time = msSince(t1);
     writer.addState(state);
-    writer.addTiming({t, fe_time, be_time, fe_time + be_time});
+    writer.addTiming({t, fe_time, be_time, fe_time + be_time, fe_cpu_ms, be_cpu_ms});
+    total_cpu_ms.push_back(fe_cpu_ms + be_cpu_ms);
     fe_ms.push_back(fe_time);
     be_ms.push_back(be_time);
     total_ms.push_back(fe_time + be_time);
     ++n_frames;
     n_keyframes += state.is_keyframe;
+    // Memory over the run, once a minute of sequence time: a long dive must stay flat.
+    if (nsToSeconds(t - t_first) >= 60.0 * static_cast<double>(rss_mb_per_minute.size())) {
+      rss_mb_per_minute.push_back(residentMb());
+    }
   }
   const double wall_s = msSince(wall0) / 1e3;
+  const double pipeline_cpu_s = threadCpuS() - cpu0;
   const double seq_s = left_list.frames.empty() ? 0.0 : nsToSeconds(
       std::min<TimeNs>(left_list.frames.back().t_ns + offset0,
                        req.max_duration_s > 0 ? t_first + secondsToNs(req.max_duration_s) : INT64_MAX) - t_first);
@@ -222,7 +275,16 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
   info["events"] = events;
   info["failures"] = {{"divergences", n_div}, {"gaps", n_gaps}, {"bad_frames", bad_frames}};
   info["warnings"] = warning_counts;
+  // realtime_factor: sequence time / wall time (images decoded beside the pipeline);
+  // realtime_factor_cpu: sequence time / the pipeline thread's CPU time (front-end + estimator,
+  // single-threaded, unaffected by other processes); decode_cpu_s: the decoding thread's.
   info["timing"] = {{"wall_s", wall_s}, {"sequence_s", seq_s}, {"realtime_factor", wall_s > 0 ? seq_s / wall_s : 0.0},
+                    {"pipeline_cpu_s", pipeline_cpu_s},
+                    {"realtime_factor_cpu", pipeline_cpu_s > 0 ? seq_s / pipeline_cpu_s : 0.0},
+                    {"decode_cpu_s", decode_cpu_ms / 1e3},
+                    {"total_cpu_ms_median", percentile(total_cpu_ms, 0.5)},
+                    {"total_cpu_ms_p99", percentile(total_cpu_ms, 0.99)},
+                    {"rss_mb_per_minute", rss_mb_per_minute}, {"rss_mb_end", residentMb()},
                     {"frontend_ms_median", percentile(fe_ms, 0.5)}, {"backend_ms_median", percentile(be_ms, 0.5)},
                     {"total_ms_median", percentile(total_ms, 0.5)}, {"total_ms_p99", percentile(total_ms, 0.99)}};
   writer.close(est.keyframePoses(), est.landmarks(), info);

@@ -40,7 +40,7 @@ RunWriter::RunWriter(const std::string& out_dir) : dir_(out_dir) {
   timing_.open(dir_ + "/timing.csv.partial");
   if (!trajectory_ || !timing_) throw InputError(dir_ + ": cannot write into the run folder");
   trajectory_ << "# timestamp[s] tx ty tz qx qy qz qw  (T_w_b, body = IMU frame, every frame)\n";
-  timing_ << "t_ns,frontend_ms,backend_ms,total_ms\n";
+  timing_ << "t_ns,frontend_ms,backend_ms,total_ms,frontend_cpu_ms,backend_cpu_ms\n";
 }
 
 RunWriter::~RunWriter() = default;
@@ -51,7 +51,8 @@ void RunWriter::addState(const backend::EstimatorState& s) {
 }
 
 void RunWriter::addTiming(const FrameTiming& t) {
-  timing_ << t.t_ns << "," << t.frontend_ms << "," << t.backend_ms << "," << t.total_ms << "\n";
+  timing_ << t.t_ns << "," << t.frontend_ms << "," << t.backend_ms << "," << t.total_ms << "," << t.frontend_cpu_ms
+          << "," << t.backend_cpu_ms << "\n";
 }
 
 void RunWriter::close(const std::vector<std::pair<TimeNs, gtsam::Pose3>>& keyframes,

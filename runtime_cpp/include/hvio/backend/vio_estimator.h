@@ -78,6 +78,11 @@ class VioEstimator {
   void addPressure(const PressureSample& sample);
   /// Processes one frame's features; returns the state at the frame's time.
   EstimatorState addFrame(const FrameFeatures& features);
+  /// Whether a frame at t_ns would be taken as a keyframe, asked before its features exist
+  /// (the pipeline matches stereo for keyframes only): before initialisation, when
+  /// keyframe_interval_s is due, or for a front-end keyframe min_keyframe_interval_s after the
+  /// last one. addFrame decides with the same rule (and may still refuse for too few features).
+  bool wantsKeyframe(TimeNs t_ns, bool frontend_keyframe) const;
 
   const std::vector<EstimatorEvent>& events() const { return events_; }
   /// Keyframe poses, the latest estimate of each (smoothed while in the window).

@@ -3,6 +3,8 @@
 // stereo matching -> evidence -> hand-made weight (M3) -> keyframe decision.
 #pragma once
 
+#include <functional>
+
 #include <map>
 #include <memory>
 #include <optional>
@@ -41,6 +43,7 @@ struct FrontendStats {
   double cpu_ms = 0.0;         ///< CPU time of the calling thread (all of it when cv::setNumThreads(1))
   // Thread CPU time per stage, ms: quality + CLAHE + pyramid, KLT, RANSAC, detection, stereo
   // (right CLAHE + pyramid + matching), evidence + weight + patches.
+  bool stereo_skipped = false;  ///< stereo matching skipped on request (processStereo's stereo_wanted)
   double preprocess_ms = 0.0, klt_ms = 0.0, ransac_ms = 0.0, detect_ms = 0.0, stereo_ms = 0.0, evidence_ms = 0.0;
 };
 
@@ -61,8 +64,12 @@ class Frontend {
   /// 8-bit grey or BGR images of the calibrated size (else InputError), t_ns increasing (else
   /// InputError). `R_c_prev` (optional): rotation taking prev-camera vectors into the current
   /// camera (IMU prediction); it seeds KLT and lets RANSAC solve for translation only.
+  /// `stereo_wanted` (optional), asked with this frame's keyframe decision: false skips the
+  /// left -> right matching (features leave without a right observation). An estimator that
+  /// uses keyframes only saves most of the stereo cost this way.
+  using StereoWanted = std::function<bool(bool frontend_keyframe)>;
   FrontendResult processStereo(TimeNs t_ns, const cv::Mat& left, const cv::Mat& right,
-                               const Eigen::Matrix3d* R_c_prev = nullptr);
+                               const Eigen::Matrix3d* R_c_prev = nullptr, const StereoWanted& stereo_wanted = {});
   FrontendResult processMono(TimeNs t_ns, const cv::Mat& image, const Eigen::Matrix3d* R_c_prev = nullptr);
 
   /// Forgets all tracks (the next frame starts fresh with new track ids).
@@ -86,7 +93,8 @@ class Frontend {
   /// Refines frame-to-frame positions from each track's anchor frame; 0 where it disagrees.
   std::vector<unsigned char> refineFromAnchors(const Pyramid& pyr, const std::vector<size_t>& idx,
                                                std::vector<cv::Point2f>* pts);
-  FrontendResult process(TimeNs t_ns, const cv::Mat& left, const cv::Mat* right, const Eigen::Matrix3d* R);
+  FrontendResult process(TimeNs t_ns, const cv::Mat& left, const cv::Mat* right, const Eigen::Matrix3d* R,
+                         const StereoWanted* stereo_wanted);
   cv::Mat toGrey(const cv::Mat& image, const CameraModel& cam, const char* which) const;
   /// The 8-bit image KLT tracks, from the pre-filtered one (klt options).
   cv::Mat trackImage(const cv::Mat& smooth, const ImageQuality& q) const;

@@ -55,6 +55,10 @@ struct KltOptions {
   /// A track whose anchored and frame-to-frame positions differ by more than this has drifted
   /// or lost its texture: dropped.
   double max_anchor_shift_px = 1.0;
+  /// The pipeline integrates the gyro since the previous frame and passes that rotation: KLT
+  /// starts where a point at infinity would go (fast turns) and RANSAC solves for the
+  /// translation only (2-point instead of the 5-point essential matrix).
+  bool imu_rotation_prior = false;
 };
 
 struct StereoOptions {
@@ -73,6 +77,10 @@ struct RansacOptions {
   double confidence = 0.99;
   int max_iterations = 200;
   int min_points = 10;              ///< fewer tracks: no rejection this frame
+  /// With the IMU rotation (klt.imu_rotation_prior): fit the translation only (2 points, cheap)
+  /// instead of the 5-point essential matrix. Stricter: noisy tracks the essential matrix
+  /// absorbs are rejected, which thins out dark, low-texture scenes.
+  bool use_rotation_prior = false;
 };
 
 struct EvidenceOptions {

@@ -17,7 +17,8 @@ namespace hvio::pipeline {
 
 struct FrameTiming {
   TimeNs t_ns = 0;
-  double frontend_ms = 0, backend_ms = 0, total_ms = 0;
+  double frontend_ms = 0, backend_ms = 0, total_ms = 0;  ///< wall time (latency on this machine, load included)
+  double frontend_cpu_ms = 0, backend_cpu_ms = 0;         ///< the pipeline thread's CPU time (the work itself)
 };
 
 class RunWriter {
