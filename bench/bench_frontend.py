@@ -257,7 +257,8 @@ class Report:
         return s
 
 
-def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = True, dump: str | None = None) -> dict:
+def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = True, dump: str | None = None,
+             stereo_keyframes_only: bool = False) -> dict:
     truth = Truth(seq)
     mav0 = seq / "mav0"
     left = rt.read_euroc_camera(str(mav0 / "cam0" / "sensor.yaml"), "cam0")
@@ -280,7 +281,8 @@ def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = Tr
         if stereo:
             if t not in paths1:
                 continue
-            r = fe.process_stereo(t, img0, cv2.imread(paths1[t], cv2.IMREAD_GRAYSCALE))
+            r = fe.process_stereo(t, img0, cv2.imread(paths1[t], cv2.IMREAD_GRAYSCALE),
+                                  stereo_on_keyframes_only=stereo_keyframes_only)
         else:
             r = fe.process_mono(t, img0)
         rep.frames += 1
@@ -429,6 +431,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise", type=float, default=1.0, help="synthetic: sensor noise, grey levels")
     ap.add_argument("--particles", type=int, default=0, help="synthetic: marine-snow blobs per frame")
     ap.add_argument("--distortion", default="radtan", choices=["none", "radtan", "equidistant"])
+    ap.add_argument("--stereo-keyframes-only", action="store_true",
+                    help="match stereo on the front-end's keyframes only, as the pipeline does for the estimator's")
     ap.add_argument("--json", help="also write the figures to this JSON file")
     ap.add_argument("--epipolar", action="store_true",
                     help="real stereo without ground truth: only the epipolar error of the matches")
@@ -449,7 +453,8 @@ def main(argv: list[str] | None = None) -> int:
               f"stereo matches/frame {e['stereo_matches_per_frame_mean']:.1f}; epipolar error median "
               f"{e['epipolar_median_px']:.3f} px, p95 {e['epipolar_p95_px']:.3f} px, max {e['epipolar_max_px']:.3f} px")
         return 0
-    s = evaluate(Path(seq), a.config, a.max_frames, stereo=not a.mono, dump=a.dump)
+    s = evaluate(Path(seq), a.config, a.max_frames, stereo=not a.mono, dump=a.dump,
+                 stereo_keyframes_only=a.stereo_keyframes_only)
     print_summary(s)
     if a.json:
         tmp = a.json + ".tmp"

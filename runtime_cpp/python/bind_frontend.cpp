@@ -238,17 +238,21 @@ void bindFrontend(py::module_& m) {
       .def_property_readonly("is_stereo", &Frontend::isStereo)
       .def("reset", &Frontend::reset)
       .def("process_stereo", [](Frontend& f, std::int64_t t_ns, const ImageArray& left, const ImageArray& right,
-                                std::optional<DoubleArray> R_c_prev) {
+                                std::optional<DoubleArray> R_c_prev, bool stereo_on_keyframes_only) {
         const cv::Mat l = matFrom(left, "left"), r = matFrom(right, "right");
         Eigen::Matrix3d R;
         if (R_c_prev) R = matrix3From(*R_c_prev, "R_c_prev");
         hvio::frontend::FrontendResult res;
         {
           py::gil_scoped_release release;
-          res = f.processStereo(t_ns, l, r, R_c_prev ? &R : nullptr);
+          // As the pipeline runs it (there the estimator's keyframes decide; here the front-end's).
+          const Frontend::StereoWanted keyframes_only = [](bool keyframe) { return keyframe; };
+          res = f.processStereo(t_ns, l, r, R_c_prev ? &R : nullptr,
+                                stereo_on_keyframes_only ? keyframes_only : Frontend::StereoWanted{});
         }
         return resultToPython(res);
-      }, py::arg("t_ns"), py::arg("left"), py::arg("right"), py::arg("R_c_prev") = py::none())
+      }, py::arg("t_ns"), py::arg("left"), py::arg("right"), py::arg("R_c_prev") = py::none(),
+      py::arg("stereo_on_keyframes_only") = false)
       .def("process_mono", [](Frontend& f, std::int64_t t_ns, const ImageArray& image,
                               std::optional<DoubleArray> R_c_prev) {
         const cv::Mat img = matFrom(image, "mono");
