@@ -112,7 +112,7 @@ def main() -> int:
             im = images[0] if images[0].ndim == 3 else cv2.cvtColor(images[0], cv2.COLOR_GRAY2BGR)
             rgb = cv2.cvtColor(im, cv2.COLOR_BGR2RGB)
             ims.append(rgb)
-            dist = outs[0].depth_m.numpy() * world.renderer.cams[0].ray_len.reshape(outs[0].depth_m.shape).numpy()
+            dist = outs[0].depth_m * world.renderer.cams[0].ray_len.reshape(outs[0].depth_m.shape)
             conts.append(contrast_vs_distance(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), dist))
         m, s = channel_stats(ims)
         grey = np.mean([cv2.cvtColor(im, cv2.COLOR_RGB2GRAY).std() for im in ims])

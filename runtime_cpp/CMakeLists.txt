@@ -78,6 +78,19 @@ if(HVIO_BUILD_PYTHON)
   set_target_properties(_runtime PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${HVIO_PYTHON_PACKAGE_DIR})
 endif()
 
+# The simulator's kernels (hybrid_vio.sim._native): a host tool built beside the runtime, never
+# linked into it; off by default when cross-compiling (a Jetson needs only the runtime).
+if(CMAKE_CROSSCOMPILING)
+  set(HVIO_BUILD_SIM_DEFAULT OFF)
+else()
+  set(HVIO_BUILD_SIM_DEFAULT ON)
+endif()
+option(HVIO_BUILD_SIM "Build the simulator's kernel module hybrid_vio.sim._native (sim_cpp/)" ${HVIO_BUILD_SIM_DEFAULT})
+if(HVIO_BUILD_SIM)
+  set(HVIO_SIM_PACKAGE_DIR "${HVIO_PYTHON_PACKAGE_DIR}/sim")
+  add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../sim_cpp ${CMAKE_BINARY_DIR}/sim)
+endif()
+
 if(HVIO_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

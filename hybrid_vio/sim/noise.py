@@ -34,8 +34,3 @@ def fbm(h: int, w: int, cell_px: float, octaves: int, gen: torch.Generator, pers
         amp *= persistence
         cell /= 2.0
     return out / max(total, 1e-9)
-
-
-def hash_noise3(p: torch.Tensor, freqs: torch.Tensor, phases: torch.Tensor) -> torch.Tensor:
-    """Band-limited 3-D noise as a sum of random plane waves: p [..., 3], freqs [K, 3]."""
-    return torch.sin(p @ freqs.T + phases).mean(-1) * math.sqrt(2.0)

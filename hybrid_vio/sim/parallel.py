@@ -44,8 +44,7 @@ def render_one(world, index: int, t_s: float) -> RenderedFrame:
     from hybrid_vio.sim.simulate import render_frame
 
     images, outs = render_frame(world, t_s, index)
-    return RenderedFrame(index, images, [o.depth_m.numpy() for o in outs],
-                         [o.instance.numpy().astype(np.int32) for o in outs])
+    return RenderedFrame(index, images, [o.depth_m for o in outs], [o.instance for o in outs])
 
 
 def _render_in_worker(index: int, t_s: float) -> RenderedFrame:

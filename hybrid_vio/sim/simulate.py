@@ -132,8 +132,8 @@ def render_frame(world: World, t_s: float, frame_index: int) -> tuple[list[np.nd
     for k, (cs, out, T_w_c) in enumerate(zip(r.cams, outs, T_w_cs)):
         img = out.radiance
         if scene.water.snow_per_m3 > 0:
-            img = img + world.snow.render(cs.cam, T_w_c, cs.lamps, scene.lights, scene.water, r.ambient_on,
-                                          r.lamps_on, out.depth_m)
+            img = world.snow.render(cs.cam, T_w_c, cs.lamps, scene.lights, scene.water, r.ambient_on,
+                                    r.lamps_on, out.depth_m, out=img.copy())
         if taps > 1:
             half = scene.render.exposure_s / 2
             ts = np.clip(np.array([t_s - half, t_s + half]), 0.0, world.traj.duration_s)

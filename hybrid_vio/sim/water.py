@@ -12,7 +12,10 @@ Per channel c, for a surface at distance d from the camera:
 - ``S_c(pixel, d)``: single-scattering backscatter of the lamps' beams into this pixel,
   integrated along the line of sight up to d (Henyey-Greenstein phase function). Lamps are
   rigid with the camera, so S is tabulated once per camera on a coarse pixel grid x log-distance
-  and looked up trilinearly at render time.
+  (here) and looked up trilinearly at render time.
+
+The per-pixel formation (and the lookup) is the C++ ray caster's (sim_cpp/src/raycast.cpp,
+``Raycaster::shade``); this module holds the lamp geometry and builds the backscatter table.
 """
 
 from __future__ import annotations
@@ -22,7 +25,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from hybrid_vio.sim.config import LightsConfig, WaterConfig
 
@@ -77,23 +79,3 @@ def backscatter_table(rays_c: np.ndarray, lamps: list[Lamp], water: WaterConfig,
     a = ((nodes - s0) / (s1 - s0))[None, None, :, None]
     table = cum[:, :, idx - 1] * (1 - a) + cum[:, :, idx] * a  # [h, w, N_D, 3]
     return table.permute(3, 2, 0, 1)[None].float().contiguous()
-
-
-def lookup_backscatter(table: torch.Tensor, dist_m: torch.Tensor, height: int, width: int) -> torch.Tensor:
-    """[3, H, W] backscatter for a per-pixel distance map [H, W] (inf = open water)."""
-    d = dist_m.clamp(D_MIN_M, D_MAX_M)
-    wz = (torch.log(d / D_MIN_M) / math.log(D_MAX_M / D_MIN_M)) * 2 - 1
-    ys = (torch.arange(height, dtype=torch.float32) + 0.5) / height * 2 - 1
-    xs = (torch.arange(width, dtype=torch.float32) + 0.5) / width * 2 - 1
-    gy, gx = torch.meshgrid(ys, xs, indexing="ij")
-    grid = torch.stack([gx, gy, wz], dim=-1)[None, None]  # [1, 1, H, W, 3] (x=w, y=h, z=depth)
-    out = F.grid_sample(table, grid, mode="bilinear", padding_mode="border", align_corners=False)
-    return out[0, :, 0]
-
-
-def attenuate(J: torch.Tensor, dist_m: torch.Tensor, water: WaterConfig) -> torch.Tensor:
-    """M7: J exp(-beta d) + B (1 - exp(-beta d)); J [3, ...], dist [...] (inf: veil only)."""
-    beta = torch.tensor(water.beta_per_m, dtype=J.dtype).view(3, *([1] * dist_m.dim()))
-    B = torch.tensor(water.veil_rgb, dtype=J.dtype).view_as(beta)
-    T = torch.exp(-beta * dist_m[None])
-    return torch.nan_to_num(J, nan=0.0) * T + B * (1 - T)

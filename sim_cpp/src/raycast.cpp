@@ -1,0 +1,325 @@
+// See raycast.h. Three passes per camera: geometry of the static scene (floor, walls,
+// surface), the animals over their pixel rectangles (nearest first), then shading + water.
+#include "hvio_sim/raycast.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace hvio::sim {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+// cos of Snell's window half angle, asin(1 / 1.33) = 48.8 deg
+const float kSnellCos = static_cast<float>(std::cos(std::asin(1.0 / 1.33)));
+constexpr float kSqrt2 = 1.41421356237f;
+
+enum Kind : std::uint8_t { kFloor = 0, kWall = 1, kSurface = 2 };
+
+inline void rotate(const float R[9], const float v[3], float out[3]) {
+  out[0] = R[0] * v[0] + R[1] * v[1] + R[2] * v[2];
+  out[1] = R[3] * v[0] + R[4] * v[1] + R[5] * v[2];
+  out[2] = R[6] * v[0] + R[7] * v[1] + R[8] * v[2];
+}
+
+inline void rotateT(const float R[9], const float v[3], float out[3]) {
+  out[0] = R[0] * v[0] + R[3] * v[1] + R[6] * v[2];
+  out[1] = R[1] * v[0] + R[4] * v[1] + R[7] * v[2];
+  out[2] = R[2] * v[0] + R[5] * v[1] + R[8] * v[2];
+}
+
+inline float dot3(const float a[3], const float b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+}  // namespace
+
+float Raycaster::textureNoise(int cls, const float p[3], float scale) const {
+  const float x = p[0] * scale, y = p[1] * scale, z = p[2] * scale;
+  float s = 0.f;
+  for (int k = 0; k < kTexWaves; ++k) {
+    const float* f = tex_.freq[cls][k];
+    s += std::sin(x * f[0] + y * f[1] + z * f[2] + tex_.phase[cls][k]);
+  }
+  return s / kTexWaves * kSqrt2;
+}
+
+void Raycaster::castGeometry(const CameraRays& cam, const FrameState& f, float* t_out) {
+  const int n_px = cam.width * cam.height;
+  const FloorScene& fl = floor_;
+  const float ox = f.o_w[0], oy = f.o_w[1], oz = f.o_w[2];
+  const bool walls = fl.walls_height_m > 0;
+  for (int i = 0; i < n_px; ++i) {
+    float d[3];
+    rotate(f.R_w_c, cam.rays_c + 3 * i, d);
+    float t = kInf;
+    float n[3] = {0.f, 0.f, 1.f};
+    std::uint8_t kind = kFloor;
+    // floor: Newton steps on z(t) - h(x(t)); a ray that does not point down never meets it
+    if (d[2] < -1e-4f) {
+      t = std::clamp((0.f - oz) / d[2], 0.02f, kTMaxM);
+      float h[3] = {0.f, 0.f, 0.f};
+      for (int s = 0; s < fl.newton_steps; ++s) {
+        sampleReflect<3>(fl.height, fl.size_x_m, fl.size_y_m, ox + t * d[0], oy + t * d[1], h);
+        const float fz = oz + t * d[2] - h[0];
+        float fp = d[2] - h[1] * d[0] - h[2] * d[1];
+        fp = fp < -1e-4f ? fp : -1e-4f;
+        const float step = std::clamp(fz / fp, -0.3f * t, 0.3f * t);  // damped: no jump to a far root
+        t = std::clamp(t - step, 0.02f, kTMaxM);
+      }
+      const float inv = 1.f / std::sqrt(h[1] * h[1] + h[2] * h[2] + 1.f);
+      n[0] = -h[1] * inv;
+      n[1] = -h[2] * inv;
+      n[2] = inv;
+      if (!(t < kTMaxM - 1e-3f)) t = kInf;
+    }
+    if (walls) {
+      // a wall can come first only if the floor hit is outside the tank (the tank is convex)
+      const float tf = std::isfinite(t) ? t : kTMaxM;
+      const float xf = ox + tf * d[0], yf = oy + tf * d[1];
+      if (!(xf > 0.f && xf < fl.size_x_m && yf > 0.f && yf < fl.size_y_m)) {
+        float best = kInf, nw[3] = {0, 0, 0}, uv[2] = {0, 0};
+        for (int w = 0; w < 4; ++w) {
+          const int axis = w / 2, other = 1 - axis;
+          const float plane = (w % 2 == 0) ? 0.f : (axis == 0 ? fl.size_x_m : fl.size_y_m);
+          const float ext = other == 1 ? fl.size_y_m : fl.size_x_m;
+          const float dd = std::fabs(d[axis]) > 1e-6f ? d[axis] : 1e-6f;
+          const float tw = (plane - f.o_w[axis]) / dd;
+          const float p_other = f.o_w[other] + tw * d[other], pz = oz + tw * d[2];
+          if (tw > 0.02f && pz < fl.walls_height_m && p_other >= -0.01f && p_other <= ext + 0.01f && tw < best) {
+            best = tw;
+            nw[0] = nw[1] = nw[2] = 0.f;
+            nw[axis] = (w % 2 == 0) ? 1.f : -1.f;
+            uv[0] = p_other;
+            uv[1] = pz;
+          }
+        }
+        if (best < t) {
+          t = best;
+          n[0] = nw[0], n[1] = nw[1], n[2] = nw[2];
+          wall_uv_[2 * i] = uv[0];
+          wall_uv_[2 * i + 1] = uv[1];
+          kind = kWall;
+        }
+      }
+    }
+    if (d[2] > 1e-4f) {  // the water surface from below
+      const float ts = (fl.surface_z_m - oz) / d[2];
+      if (ts < t) {
+        t = ts;
+        kind = kSurface;
+      }
+    }
+    t_out[i] = t;
+    normal_[3 * i] = n[0];
+    normal_[3 * i + 1] = n[1];
+    normal_[3 * i + 2] = n[2];
+    kind_[i] = kind;
+  }
+}
+
+void Raycaster::animalAlbedo(const AnimalInView& a, const float q[3], float out[3]) const {
+  const float p[3] = {q[0] * a.semi_axes_m[0], q[1] * a.semi_axes_m[1], q[2] * a.semi_axes_m[2]};  // metres
+  const float* ta = a.tone_a;
+  const float* tb = a.tone_b;
+  switch (a.cls) {
+    case 0: {  // sea cucumber: papillae (bright tips, dark bases), paler underside at the edges
+      const float nse = textureNoise(0, p);
+      const float warts = nse > 0.25f ? 1.f : 0.f, pits = nse < -0.6f ? 1.f : 0.f;
+      const float m = std::clamp(0.5f + 0.8f * textureNoise(0, p, 0.3f), 0.f, 1.f);
+      const float belly = q[2] < -0.2f ? 1.f : 0.f;
+      for (int k = 0; k < 3; ++k) {
+        float o = ta[k] * (1.f - m) + tb[k] * m;
+        o = o * (1.f - 0.6f * pits) + 0.5f * warts * ta[k];
+        out[k] = o * (1.f - 0.3f * belly) + 0.3f * belly * ta[k] * 1.4f;
+      }
+      return;
+    }
+    case 1: {  // sea urchin
+      const float nse = textureNoise(1, p);
+      const float bright = 1.f + 0.6f * std::max(nse, 0.f), tip = nse > 0.8f ? 1.f : 0.f;
+      for (int k = 0; k < 3; ++k) out[k] = ta[k] * bright + tb[k] * tip;
+      return;
+    }
+    case 2: {  // scallop: ribs radiate from the hinge at -x, growth rings
+      const float nse = textureNoise(2, p);
+      const float phi = std::atan2(q[1], q[0] + 1.1f);
+      const float rr = std::sqrt((q[0] + 1.1f) * (q[0] + 1.1f) + q[1] * q[1]);
+      const float ribs = 0.5f + 0.5f * std::sin(phi * 34.f);
+      const float rings = 0.5f + 0.5f * std::sin(rr * 30.f + 2.f * nse);
+      const float m = 0.55f * ribs + 0.25f * rings;
+      for (int k = 0; k < 3; ++k) out[k] = ta[k] * (1.f - m) + tb[k] * m;
+      return;
+    }
+    default: {  // starfish: papulae dots on an orange body
+      const float m = textureNoise(3, p) > 0.5f ? 1.f : 0.f;
+      for (int k = 0; k < 3; ++k) out[k] = ta[k] * (1.f - 0.5f * m) + tb[k] * 0.5f * m;
+    }
+  }
+}
+
+void Raycaster::castAnimal(const CameraRays& cam, const FrameState& f, const AnimalInView& a, float* t_best,
+                           std::int32_t* ids) {
+  const float* s = a.semi_axes_m;
+  const float oc[3] = {f.o_w[0] - a.c_w[0], f.o_w[1] - a.c_w[1], f.o_w[2] - a.c_w[2]};
+  float ol[3];
+  rotateT(a.R_w_a, oc, ol);
+  for (int k = 0; k < 3; ++k) ol[k] /= s[k];
+  const float C = dot3(ol, ol) - 1.f;
+  for (int r = a.r0; r < a.r1; ++r) {
+    for (int c = a.c0; c < a.c1; ++c) {
+      const int i = r * cam.width + c;
+      float d[3], dl[3];
+      rotate(f.R_w_c, cam.rays_c + 3 * i, d);
+      rotateT(a.R_w_a, d, dl);
+      for (int k = 0; k < 3; ++k) dl[k] /= s[k];
+      const float A = dot3(dl, dl), dlol = dot3(dl, ol), B = 2.f * dlol;
+      const float disc = B * B - 4.f * A * C;
+      bool hit = disc > 0.f;
+      float t = (-B - std::sqrt(std::max(disc, 0.f))) / (2.f * A);
+      float q[3] = {ol[0] + t * dl[0], ol[1] + t * dl[1], ol[2] + t * dl[2]};  // on the unit sphere
+      if (a.cls == 1 && !hit) {
+        // spiny fringe: rays passing within 1.55 radii hit a spine where a spiky mask allows
+        const float tc = -dlol / A;
+        const float qc[3] = {ol[0] + tc * dl[0], ol[1] + tc * dl[1], ol[2] + tc * dl[2]};
+        const float rmin = std::sqrt(dot3(qc, qc));
+        if (rmin < 1.55f) {
+          const float inv = 1.f / std::max(rmin, 1e-6f);
+          const float dirn[3] = {qc[0] * inv, qc[1] * inv, qc[2] * inv};
+          if (textureNoise(1, dirn, 0.07f) > 0.1f + 1.5f * (rmin - 1.f)) {
+            t = tc;
+            q[0] = dirn[0], q[1] = dirn[1], q[2] = dirn[2];
+            hit = true;
+          }
+        }
+      }
+      if (a.cls == 3 && hit) {  // five arms cut out of a flat ellipsoid
+        const float phi = std::atan2(q[1], q[0]);
+        const float rr = std::sqrt(q[0] * q[0] + q[1] * q[1]);
+        const float arm = 0.28f + 0.72f * std::pow(std::fabs(std::cos(2.5f * phi)), 2.5f);
+        hit = rr < arm && q[2] > -0.2f;
+      }
+      if (!(hit && t > 0.02f && t < t_best[i])) continue;
+      const float qs[3] = {q[0] / s[0], q[1] / s[1], q[2] / s[2]};
+      float nrm[3];
+      rotate(a.R_w_a, qs, nrm);
+      const float inv = 1.f / std::sqrt(dot3(nrm, nrm));
+      for (int k = 0; k < 3; ++k) normal_[3 * i + k] = nrm[k] * inv;
+      animalAlbedo(a, q, &albedo_[3 * i]);
+      t_best[i] = t;
+      ids[i] = a.id;
+    }
+  }
+}
+
+void Raycaster::shade(const CameraRays& cam, const LightsParams& lights, const BackscatterTable& bs,
+                      const FrameState& f, const float* tbuf, const std::int32_t* ids, float* radiance) {
+  const int W = cam.width, H = cam.height, n_px = W * H;
+  const FloorScene& fl = floor_;
+  const WaterParams& wp = water_;
+  const bool lamps = f.lamps_on > 0.f && lights.intensity > 0.f;
+  const float half_angle = lights.cone_half_angle_rad;
+  const float log_span = std::log(bs.d_max_m / bs.d_min_m);
+  const float wall_span_x = fl.wall.cols * fl.wall_texel_m, wall_span_y = fl.wall.rows * fl.wall_texel_m;
+  for (int i = 0; i < n_px; ++i) {
+    const float t = tbuf[i];
+    const bool hit = std::isfinite(t);
+    const float* ray = cam.rays_c + 3 * i;
+    const float rl = cam.ray_len[i];
+    const float dist = t * rl;  // inf = open water
+    float J[3] = {0.f, 0.f, 0.f};
+    const std::uint8_t kind = kind_[i];
+    float d[3];
+    rotate(f.R_w_c, ray, d);
+    if (hit && kind == kSurface) {
+      // the water surface seen from below: Snell's window bright, total reflection outside
+      const float cos_up = std::clamp(d[2] / rl, 0.f, 1.f);
+      const float sky = cos_up > kSnellCos ? 2.f : 0.25f;
+      for (int k = 0; k < 3; ++k) J[k] = sky * wp.ambient_rgb[k] * f.ambient_on;
+    } else if (hit) {
+      const float* n = &normal_[3 * i];
+      float alb[3];
+      if (ids[i] >= 0) {
+        alb[0] = albedo_[3 * i], alb[1] = albedo_[3 * i + 1], alb[2] = albedo_[3 * i + 2];
+      } else if (kind == kWall) {
+        const float u = wall_uv_[2 * i] - std::floor(wall_uv_[2 * i] / wall_span_x) * wall_span_x;
+        const float v = wall_uv_[2 * i + 1] - std::floor(wall_uv_[2 * i + 1] / wall_span_y) * wall_span_y;
+        bilinear<3>(fl.wall, borderCoord(u / wall_span_x * fl.wall.cols - 0.5f, fl.wall.cols),
+                    borderCoord(v / wall_span_y * fl.wall.rows - 0.5f, fl.wall.rows), alb);
+      } else {
+        // floor albedo: mip levels 0 and 2 blended by the pixel's footprint on the surface
+        const float x = f.o_w[0] + t * d[0], y = f.o_w[1] + t * d[1];
+        const float cos_inc = std::max(std::fabs(dot3(d, n) / rl), 0.2f);
+        const float foot = dist / cam.fx / cos_inc;  // metres per pixel
+        const float lod = std::log2(std::max(foot / fl.texel_m, 1.f));
+        const float w = std::clamp(lod / 2.f, 0.f, 1.f);
+        float a0[3] = {0, 0, 0}, a2[3] = {0, 0, 0};
+        if (w < 1.f) sampleReflect<3>(fl.albedo0, fl.size_x_m, fl.size_y_m, x, y, a0);
+        if (w > 0.f) sampleReflect<3>(fl.albedo2, fl.size_x_m, fl.size_y_m, x, y, a2);
+        for (int k = 0; k < 3; ++k) alb[k] = a0[k] * (1.f - w) + a2[k] * w;
+      }
+      // irradiance: ambient hemisphere (brighter on up-facing surfaces) + the lamps
+      float E[3];
+      const float hemi = std::max(0.5f + 0.5f * n[2], 0.05f);
+      for (int k = 0; k < 3; ++k) E[k] = f.ambient_on * wp.ambient_rgb[k] * hemi;
+      if (lamps) {
+        const float Xc[3] = {t * ray[0], t * ray[1], t * ray[2]};  // camera frame
+        float nc[3];
+        rotateT(f.R_w_c, n, nc);
+        for (const LampParams& lp : lights.lamps) {
+          float L[3] = {Xc[0] - lp.p_c[0], Xc[1] - lp.p_c[1], Xc[2] - lp.p_c[2]};
+          const float r_l = std::max(std::sqrt(dot3(L, L)), 0.03f);
+          for (float& v : L) v /= r_l;
+          const float lam = std::max(-dot3(L, nc), 0.f);
+          if (lam <= 0.f) continue;  // facing away: no light from this lamp
+          const float ang = std::acos(std::clamp(dot3(L, lp.axis_c), -1.f, 1.f)) / half_angle;
+          const float e = f.lamps_on * lights.intensity * std::exp(-ang * ang) * lam / (r_l * r_l);
+          for (int k = 0; k < 3; ++k) E[k] += e * lights.colour_rgb[k] * std::exp(-wp.beta_per_m[k] * r_l);
+        }
+      }
+      for (int k = 0; k < 3; ++k) J[k] = alb[k] * E[k];
+    }
+    // M7: I = J exp(-beta d) + B (1 - exp(-beta d)); the veil is ambient light scattered, so it
+    // dims with the ambient light
+    float S[3] = {0.f, 0.f, 0.f};
+    if (lamps) {
+      const int r = i / W, c = i - r * W;
+      const float dc = std::clamp(dist, bs.d_min_m, bs.d_max_m);
+      const float iz = std::clamp(std::log(dc / bs.d_min_m) / log_span * bs.n_d - 0.5f, 0.f, bs.n_d - 1.f);
+      const float ix = borderCoord((c + 0.5f) * bs.cols / W - 0.5f, bs.cols);
+      const float iy = borderCoord((r + 0.5f) * bs.rows / H - 0.5f, bs.rows);
+      const int x0 = static_cast<int>(ix), y0 = static_cast<int>(iy), z0 = static_cast<int>(iz);
+      const float wx = ix - x0, wy = iy - y0, wz = iz - z0;
+      const int x1 = std::min(x0 + 1, bs.cols - 1), y1 = std::min(y0 + 1, bs.rows - 1);
+      const int z1 = std::min(z0 + 1, bs.n_d - 1);
+      const int xs[2] = {x0, x1}, ys[2] = {y0, y1};
+      const float wxs[2] = {1.f - wx, wx}, wys[2] = {1.f - wy, wy};
+      for (int a = 0; a < 2; ++a) {
+        for (int b = 0; b < 2; ++b) {
+          const float* cell = bs.data + (static_cast<long>(ys[a]) * bs.cols + xs[b]) * bs.n_d * 3;
+          const float w2 = wys[a] * wxs[b];
+          for (int k = 0; k < 3; ++k) S[k] += w2 * ((1.f - wz) * cell[z0 * 3 + k] + wz * cell[z1 * 3 + k]);
+        }
+      }
+    }
+    for (int k = 0; k < 3; ++k) {
+      const float T = std::exp(-wp.beta_per_m[k] * dist);
+      float I = J[k] * T + wp.veil_rgb[k] * (1.f - T);
+      if (f.ambient_on != 1.f) I -= (1.f - f.ambient_on) * wp.veil_rgb[k] * (1.f - T);
+      radiance[k * n_px + i] = I + f.lamps_on * S[k];
+    }
+  }
+}
+
+void Raycaster::render(const CameraRays& cam, const LightsParams& lights, const BackscatterTable& bs,
+                       const FrameState& frame, const std::vector<AnimalInView>& animals, RenderTargets out) {
+  const std::size_t n_px = static_cast<std::size_t>(cam.width) * cam.height;
+  normal_.resize(3 * n_px);
+  albedo_.resize(3 * n_px);
+  kind_.resize(n_px);
+  wall_uv_.resize(2 * n_px);
+  std::fill(out.instance, out.instance + n_px, -1);
+  castGeometry(cam, frame, out.depth_m);
+  for (const AnimalInView& a : animals) castAnimal(cam, frame, a, out.depth_m, out.instance);
+  shade(cam, lights, bs, frame, out.depth_m, out.instance, out.radiance);
+}
+
+}  // namespace hvio::sim
