@@ -181,8 +181,6 @@ def test_every_bench_scene_loads_and_builds_its_rig(name):
 def test_marine_snow_splat_is_centred_on_the_particle_and_non_negative():
     """A particle's bilinear splat has non-negative weights and its intensity centroid is the
     particle's projection (pixel centres at integer coordinates, as in project())."""
-    import torch
-
     from hybrid_vio.sim.camera import project
     from hybrid_vio.sim.snow import MarineSnow
 
@@ -192,8 +190,8 @@ def test_marine_snow_splat_is_centred_on_the_particle_and_non_negative():
     p_c = np.array([[0.137, -0.071, 2.0]])  # sub-pixel position, far enough to be sharp
     snow.p_cell, snow.size_m, snow.brightness = p_c, np.array([0.002]), np.array([1.0])
     T_w_c = np.eye(4)  # world = camera: the particle's periodic copies are all out of view
-    depth = torch.full((cam.height, cam.width), float("inf"))
-    img = snow.render(cam, T_w_c, [], s.lights, s.water, 1.0, 0.0, depth)[1].numpy()  # green channel
+    depth = np.full((cam.height, cam.width), np.inf, dtype=np.float32)
+    img = snow.render(cam, T_w_c, [], s.lights, s.water, 1.0, 0.0, depth)[1]  # green channel
     assert img.min() >= 0.0
     (u, v), = project(cam, p_c)[0]
     near = np.zeros_like(img, dtype=bool)

@@ -2,6 +2,8 @@
 // surface), the animals over their pixel rectangles (nearest first), then shading + water.
 #include "hvio_sim/raycast.h"
 
+#include "hvio_sim/fastmath.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -216,95 +218,137 @@ void Raycaster::shade(const CameraRays& cam, const LightsParams& lights, const B
   const FloorScene& fl = floor_;
   const WaterParams& wp = water_;
   const bool lamps = f.lamps_on > 0.f && lights.intensity > 0.f;
-  const float half_angle = lights.cone_half_angle_rad;
-  const float log_span = std::log(bs.d_max_m / bs.d_min_m);
+  const float inv_half_angle = 1.f / lights.cone_half_angle_rad;
+  const float inv_log_span = 1.f / std::log(bs.d_max_m / bs.d_min_m);
   const float wall_span_x = fl.wall.cols * fl.wall_texel_m, wall_span_y = fl.wall.rows * fl.wall_texel_m;
-  for (int i = 0; i < n_px; ++i) {
-    const float t = tbuf[i];
-    const bool hit = std::isfinite(t);
-    const float* ray = cam.rays_c + 3 * i;
-    const float rl = cam.ray_len[i];
-    const float dist = t * rl;  // inf = open water
-    float J[3] = {0.f, 0.f, 0.f};
-    const std::uint8_t kind = kind_[i];
-    float d[3];
-    rotate(f.R_w_c, ray, d);
-    if (hit && kind == kSurface) {
-      // the water surface seen from below: Snell's window bright, total reflection outside
-      const float cos_up = std::clamp(d[2] / rl, 0.f, 1.f);
-      const float sky = cos_up > kSnellCos ? 2.f : 0.25f;
-      for (int k = 0; k < 3; ++k) J[k] = sky * wp.ambient_rgb[k] * f.ambient_on;
-    } else if (hit) {
-      const float* n = &normal_[3 * i];
-      float alb[3];
-      if (ids[i] >= 0) {
-        alb[0] = albedo_[3 * i], alb[1] = albedo_[3 * i + 1], alb[2] = albedo_[3 * i + 2];
-      } else if (kind == kWall) {
-        const float u = wall_uv_[2 * i] - std::floor(wall_uv_[2 * i] / wall_span_x) * wall_span_x;
-        const float v = wall_uv_[2 * i + 1] - std::floor(wall_uv_[2 * i + 1] / wall_span_y) * wall_span_y;
-        bilinear<3>(fl.wall, borderCoord(u / wall_span_x * fl.wall.cols - 0.5f, fl.wall.cols),
-                    borderCoord(v / wall_span_y * fl.wall.rows - 0.5f, fl.wall.rows), alb);
-      } else {
-        // floor albedo: mip levels 0 and 2 blended by the pixel's footprint on the surface
-        const float x = f.o_w[0] + t * d[0], y = f.o_w[1] + t * d[1];
-        const float cos_inc = std::max(std::fabs(dot3(d, n) / rl), 0.2f);
-        const float foot = dist / cam.fx / cos_inc;  // metres per pixel
-        const float lod = std::log2(std::max(foot / fl.texel_m, 1.f));
-        const float w = std::clamp(lod / 2.f, 0.f, 1.f);
-        float a0[3] = {0, 0, 0}, a2[3] = {0, 0, 0};
-        if (w < 1.f) sampleReflect<3>(fl.albedo0, fl.size_x_m, fl.size_y_m, x, y, a0);
-        if (w > 0.f) sampleReflect<3>(fl.albedo2, fl.size_x_m, fl.size_y_m, x, y, a2);
-        for (int k = 0; k < 3; ++k) alb[k] = a0[k] * (1.f - w) + a2[k] * w;
-      }
-      // irradiance: ambient hemisphere (brighter on up-facing surfaces) + the lamps
-      float E[3];
-      const float hemi = std::max(0.5f + 0.5f * n[2], 0.05f);
-      for (int k = 0; k < 3; ++k) E[k] = f.ambient_on * wp.ambient_rgb[k] * hemi;
-      if (lamps) {
-        const float Xc[3] = {t * ray[0], t * ray[1], t * ray[2]};  // camera frame
+  // one image row at a time, structure of arrays: a scalar pass gathers what each pixel sees
+  // (albedo, normal, backscatter), a branch-free pass does the lamps and the water (vectorised)
+  const int W4 = (W + 3) / 4 * 4;  // rows padded to whole vectors (padding lanes stay zero)
+  row_.assign(static_cast<size_t>(kRowFields) * W4, 0.f);
+  float* const R0 = row_.data();
+  float *tt = R0, *dist = R0 + W4, *rx = R0 + 2 * W4, *ry = R0 + 3 * W4, *rz = R0 + 4 * W4;
+  float *ncx = R0 + 5 * W4, *ncy = R0 + 6 * W4, *ncz = R0 + 7 * W4, *lit = R0 + 8 * W4, *hemi = R0 + 9 * W4;
+  float* alb[3] = {R0 + 10 * W4, R0 + 11 * W4, R0 + 12 * W4};
+  float* J0[3] = {R0 + 13 * W4, R0 + 14 * W4, R0 + 15 * W4};
+  float* S[3] = {R0 + 16 * W4, R0 + 17 * W4, R0 + 18 * W4};
+  const int bs_row = bs.cols * bs.n_d * 3;
+  bs_row_.resize(bs_row);
+  for (int r = 0; r < H; ++r) {
+    if (lamps) {  // the backscatter table interpolated to this image row: bilinear -> linear per pixel
+      const float iy = borderCoord((r + 0.5f) * bs.rows / H - 0.5f, bs.rows);
+      const int by0 = static_cast<int>(iy), by1 = std::min(by0 + 1, bs.rows - 1);
+      const float bwy = iy - by0;
+      const float* t0 = bs.data + static_cast<long>(by0) * bs_row;
+      const float* t1 = bs.data + static_cast<long>(by1) * bs_row;
+      for (int q = 0; q < bs_row; ++q) bs_row_[q] = (1.f - bwy) * t0[q] + bwy * t1[q];
+    }
+    for (int c = 0; c < W; ++c) {
+      const int i = r * W + c;
+      const float t = tbuf[i];
+      const bool hit = std::isfinite(t);
+      const float* ray = cam.rays_c + 3 * i;
+      const float rl = cam.ray_len[i];
+      const float dst = t * rl;  // inf = open water
+      const std::uint8_t kind = kind_[i];
+      float d[3];
+      rotate(f.R_w_c, ray, d);
+      tt[c] = hit ? t : 0.f;
+      dist[c] = dst;
+      rx[c] = ray[0], ry[c] = ray[1], rz[c] = ray[2];
+      lit[c] = 0.f;
+      hemi[c] = 0.f;
+      ncx[c] = 0.f, ncy[c] = 0.f, ncz[c] = 1.f;
+      for (int k = 0; k < 3; ++k) alb[k][c] = 0.f, J0[k][c] = 0.f;
+      if (hit && kind == kSurface) {
+        // the water surface seen from below: Snell's window bright, total reflection outside
+        const float cos_up = std::clamp(d[2] / rl, 0.f, 1.f);
+        const float sky = cos_up > kSnellCos ? 2.f : 0.25f;
+        for (int k = 0; k < 3; ++k) J0[k][c] = sky * wp.ambient_rgb[k] * f.ambient_on;
+      } else if (hit) {
+        const float* n = &normal_[3 * i];
+        float a[3];
+        if (ids[i] >= 0) {
+          a[0] = albedo_[3 * i], a[1] = albedo_[3 * i + 1], a[2] = albedo_[3 * i + 2];
+        } else if (kind == kWall) {
+          const float u = wall_uv_[2 * i] - std::floor(wall_uv_[2 * i] / wall_span_x) * wall_span_x;
+          const float v = wall_uv_[2 * i + 1] - std::floor(wall_uv_[2 * i + 1] / wall_span_y) * wall_span_y;
+          bilinear<3>(fl.wall, borderCoord(u / wall_span_x * fl.wall.cols - 0.5f, fl.wall.cols),
+                      borderCoord(v / wall_span_y * fl.wall.rows - 0.5f, fl.wall.rows), a);
+        } else {
+          // floor albedo: mip levels 0 and 2 blended by the pixel's footprint on the surface
+          const float x = f.o_w[0] + t * d[0], y = f.o_w[1] + t * d[1];
+          const float cos_inc = std::max(std::fabs(dot3(d, n) / rl), 0.2f);
+          const float texels = dst / cam.fx / cos_inc / fl.texel_m;  // texels per pixel
+          const float w = texels <= 1.f ? 0.f : std::clamp(fm::log2(texels) / 2.f, 0.f, 1.f);
+          float a0[3] = {0, 0, 0}, a2[3] = {0, 0, 0};
+          if (w < 1.f) sampleReflect<3>(fl.albedo0, fl.size_x_m, fl.size_y_m, x, y, a0);
+          if (w > 0.f) sampleReflect<3>(fl.albedo2, fl.size_x_m, fl.size_y_m, x, y, a2);
+          for (int k = 0; k < 3; ++k) a[k] = a0[k] * (1.f - w) + a2[k] * w;
+        }
+        for (int k = 0; k < 3; ++k) alb[k][c] = a[k];
+        lit[c] = 1.f;
+        hemi[c] = std::max(0.5f + 0.5f * n[2], 0.05f);  // ambient hemisphere: brighter facing up
         float nc[3];
         rotateT(f.R_w_c, n, nc);
+        ncx[c] = nc[0], ncy[c] = nc[1], ncz[c] = nc[2];
+      }
+      // the lamps' backscatter along this line of sight, trilinear in (row, col, log distance)
+      if (lamps) {
+        const float dc = std::clamp(dst, bs.d_min_m, bs.d_max_m);
+        const float iz = std::clamp(fm::log(dc / bs.d_min_m) * inv_log_span * bs.n_d - 0.5f, 0.f, bs.n_d - 1.f);
+        const float ix = borderCoord((c + 0.5f) * bs.cols / W - 0.5f, bs.cols);
+        const int x0 = static_cast<int>(ix), z0 = static_cast<int>(iz);
+        const float wx = ix - x0, wz = iz - z0;
+        const int x1 = std::min(x0 + 1, bs.cols - 1), z1 = std::min(z0 + 1, bs.n_d - 1);
+        const float* c0 = bs_row_.data() + x0 * bs.n_d * 3;
+        const float* c1 = bs_row_.data() + x1 * bs.n_d * 3;
+        for (int k = 0; k < 3; ++k)
+          S[k][c] = (1.f - wx) * ((1.f - wz) * c0[z0 * 3 + k] + wz * c0[z1 * 3 + k]) +
+                    wx * ((1.f - wz) * c1[z0 * 3 + k] + wz * c1[z1 * 3 + k]);
+      }
+    }
+    // irradiance E = ambient hemisphere + lamps (spot, Lambert, inverse square, attenuation on
+    // the lamp-to-surface leg), then M7; branch-free, four pixels at a time
+    using fm::V4;
+    const V4 amb0 = fm::splat(f.ambient_on * wp.ambient_rgb[0]), amb1 = fm::splat(f.ambient_on * wp.ambient_rgb[1]),
+             amb2 = fm::splat(f.ambient_on * wp.ambient_rgb[2]);
+    const V4 beta[3] = {fm::splat(wp.beta_per_m[0]), fm::splat(wp.beta_per_m[1]), fm::splat(wp.beta_per_m[2])};
+    for (int c = 0; c < W4; c += 4) {
+      const V4 h = fm::load4(hemi + c);
+      V4 e0 = amb0 * h, e1 = amb1 * h, e2 = amb2 * h;
+      if (lamps) {
+        const V4 t4 = fm::load4(tt + c);
+        const V4 Xx = t4 * fm::load4(rx + c), Xy = t4 * fm::load4(ry + c), Xz = t4 * fm::load4(rz + c);
+        const V4 nx = fm::load4(ncx + c), ny = fm::load4(ncy + c), nz = fm::load4(ncz + c);
         for (const LampParams& lp : lights.lamps) {
-          float L[3] = {Xc[0] - lp.p_c[0], Xc[1] - lp.p_c[1], Xc[2] - lp.p_c[2]};
-          const float r_l = std::max(std::sqrt(dot3(L, L)), 0.03f);
-          for (float& v : L) v /= r_l;
-          const float lam = std::max(-dot3(L, nc), 0.f);
-          if (lam <= 0.f) continue;  // facing away: no light from this lamp
-          const float ang = std::acos(std::clamp(dot3(L, lp.axis_c), -1.f, 1.f)) / half_angle;
-          const float e = f.lamps_on * lights.intensity * std::exp(-ang * ang) * lam / (r_l * r_l);
-          for (int k = 0; k < 3; ++k) E[k] += e * lights.colour_rgb[k] * std::exp(-wp.beta_per_m[k] * r_l);
+          V4 Lx = Xx - lp.p_c[0], Ly = Xy - lp.p_c[1], Lz = Xz - lp.p_c[2];
+          const V4 r_l = fm::vmax(fm::vsqrt(Lx * Lx + Ly * Ly + Lz * Lz), fm::splat(0.03f));
+          const V4 inv = 1.f / r_l;
+          Lx *= inv, Ly *= inv, Lz *= inv;
+          const V4 lam = fm::vmax(-(Lx * nx + Ly * ny + Lz * nz), fm::splat(0.f));
+          const V4 ang = fm::acos(fm::vclamp(Lx * lp.axis_c[0] + Ly * lp.axis_c[1] + Lz * lp.axis_c[2], -1.f, 1.f)) *
+                         inv_half_angle;
+          const V4 e = (f.lamps_on * lights.intensity) * fm::exp(-ang * ang) * lam * inv * inv;
+          e0 += e * lights.colour_rgb[0] * fm::exp(-beta[0] * r_l);
+          e1 += e * lights.colour_rgb[1] * fm::exp(-beta[1] * r_l);
+          e2 += e * lights.colour_rgb[2] * fm::exp(-beta[2] * r_l);
         }
       }
-      for (int k = 0; k < 3; ++k) J[k] = alb[k] * E[k];
-    }
-    // M7: I = J exp(-beta d) + B (1 - exp(-beta d)); the veil is ambient light scattered, so it
-    // dims with the ambient light
-    float S[3] = {0.f, 0.f, 0.f};
-    if (lamps) {
-      const int r = i / W, c = i - r * W;
-      const float dc = std::clamp(dist, bs.d_min_m, bs.d_max_m);
-      const float iz = std::clamp(std::log(dc / bs.d_min_m) / log_span * bs.n_d - 0.5f, 0.f, bs.n_d - 1.f);
-      const float ix = borderCoord((c + 0.5f) * bs.cols / W - 0.5f, bs.cols);
-      const float iy = borderCoord((r + 0.5f) * bs.rows / H - 0.5f, bs.rows);
-      const int x0 = static_cast<int>(ix), y0 = static_cast<int>(iy), z0 = static_cast<int>(iz);
-      const float wx = ix - x0, wy = iy - y0, wz = iz - z0;
-      const int x1 = std::min(x0 + 1, bs.cols - 1), y1 = std::min(y0 + 1, bs.rows - 1);
-      const int z1 = std::min(z0 + 1, bs.n_d - 1);
-      const int xs[2] = {x0, x1}, ys[2] = {y0, y1};
-      const float wxs[2] = {1.f - wx, wx}, wys[2] = {1.f - wy, wy};
-      for (int a = 0; a < 2; ++a) {
-        for (int b = 0; b < 2; ++b) {
-          const float* cell = bs.data + (static_cast<long>(ys[a]) * bs.cols + xs[b]) * bs.n_d * 3;
-          const float w2 = wys[a] * wxs[b];
-          for (int k = 0; k < 3; ++k) S[k] += w2 * ((1.f - wz) * cell[z0 * 3 + k] + wz * cell[z1 * 3 + k]);
+      // M7: I = J exp(-beta d) + B (1 - exp(-beta d)); the veil is ambient light scattered, so
+      // it dims with the ambient light; plus the lamps' backscatter
+      const V4 l4 = fm::load4(lit + c), d4 = fm::load4(dist + c);
+      const V4 E[3] = {e0, e1, e2};
+      for (int k = 0; k < 3; ++k) {
+        const V4 J = l4 * fm::load4(alb[k] + c) * E[k] + fm::load4(J0[k] + c);
+        const V4 T = fm::exp(-beta[k] * d4);
+        const V4 I = J * T + (wp.veil_rgb[k] * f.ambient_on) * (1.f - T) + f.lamps_on * fm::load4(S[k] + c);
+        float* out = radiance + static_cast<long>(k) * n_px + static_cast<long>(r) * W + c;
+        if (c + 4 <= W) {
+          fm::store4(out, I);
+        } else {
+          for (int q = 0; c + q < W; ++q) out[q] = I[q];
         }
       }
-    }
-    for (int k = 0; k < 3; ++k) {
-      const float T = std::exp(-wp.beta_per_m[k] * dist);
-      float I = J[k] * T + wp.veil_rgb[k] * (1.f - T);
-      if (f.ambient_on != 1.f) I -= (1.f - f.ambient_on) * wp.veil_rgb[k] * (1.f - T);
-      radiance[k * n_px + i] = I + f.lamps_on * S[k];
     }
   }
 }

@@ -122,6 +122,9 @@ class Raycaster {
   // per-pixel scratch of the last camera: normal (world), kind, wall (u, v), animal albedo
   std::vector<float> normal_, wall_uv_, albedo_;
   std::vector<std::uint8_t> kind_;
+  static constexpr int kRowFields = 19;  // shading's per-row structure of arrays
+  std::vector<float> row_;
+  std::vector<float> bs_row_;  // backscatter table at the current image row
 };
 
 }  // namespace hvio::sim
