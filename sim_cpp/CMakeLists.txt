@@ -7,6 +7,7 @@ find_package(pybind11 CONFIG REQUIRED)
 file(GLOB HVIO_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 pybind11_add_module(_native ${HVIO_SIM_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/python/module.cpp)
 target_include_directories(_native PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-# -fno-math-errno: sqrt/exp inline without errno bookkeeping (no change to any value)
-target_compile_options(_native PRIVATE -Wall -Wextra -Wno-unused-parameter -fno-math-errno)
+# -fno-math-errno: sqrt/exp inline without errno bookkeeping (no change to any value);
+# -Wno-psabi: the 8-lane helpers are always inlined into the AVX2 function, no ABI crosses
+target_compile_options(_native PRIVATE -Wall -Wextra -Wno-unused-parameter -Wno-psabi -fno-math-errno)
 set_target_properties(_native PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${HVIO_SIM_PACKAGE_DIR})

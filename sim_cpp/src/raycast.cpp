@@ -212,6 +212,90 @@ void Raycaster::castAnimal(const CameraRays& cam, const FrameState& f, const Ani
   }
 }
 
+namespace {
+
+// One row of shading after the gathers, branch-free over kLanes<V> pixels at a time:
+// irradiance E = ambient hemisphere + lamps (spot, Lambert, inverse square, attenuation on the
+// lamp-to-surface leg), then M7 with the lamps' backscatter.
+struct LightRow {
+  const float *hemi, *tt, *rx, *ry, *rz, *ncx, *ncy, *ncz, *lit, *dist;
+  const float* alb[3];
+  const float* J0[3];
+  const float* S[3];
+  float* out;  // radiance at this row's first pixel, planes n_px apart
+  long n_px;
+  int W, W4;
+  bool lamps;
+  float inv_half_angle;
+  const LightsParams* lights;
+  const WaterParams* water;
+  const FrameState* frame;
+};
+
+template <class V>
+HVIO_SIM_INLINE void lightRowT(const LightRow& a) {
+  constexpr int N = fm::kLanes<V>;
+  const LightsParams& lights = *a.lights;
+  const WaterParams& wp = *a.water;
+  const FrameState& f = *a.frame;
+  V amb[3], beta[3];
+  for (int k = 0; k < 3; ++k) {
+    amb[k] = fm::splat<V>(f.ambient_on * wp.ambient_rgb[k]);
+    beta[k] = fm::splat<V>(wp.beta_per_m[k]);
+  }
+  const float k_lamp = f.lamps_on * lights.intensity;
+  for (int c = 0; c < a.W4; c += N) {
+    const V h = fm::load<V>(a.hemi + c);
+    V E[3] = {amb[0] * h, amb[1] * h, amb[2] * h};
+    if (a.lamps) {
+      const V t = fm::load<V>(a.tt + c);
+      const V Xx = t * fm::load<V>(a.rx + c), Xy = t * fm::load<V>(a.ry + c), Xz = t * fm::load<V>(a.rz + c);
+      const V nx = fm::load<V>(a.ncx + c), ny = fm::load<V>(a.ncy + c), nz = fm::load<V>(a.ncz + c);
+      for (const LampParams& lp : lights.lamps) {
+        V Lx = Xx - lp.p_c[0], Ly = Xy - lp.p_c[1], Lz = Xz - lp.p_c[2];
+        const V r_l = fm::vmax(fm::vsqrt(Lx * Lx + Ly * Ly + Lz * Lz), fm::splat<V>(0.03f));
+        const V inv = 1.f / r_l;
+        Lx *= inv, Ly *= inv, Lz *= inv;
+        const V lam = fm::vmax(-(Lx * nx + Ly * ny + Lz * nz), fm::splat<V>(0.f));
+        const V ang =
+            fm::acos(fm::vclamp(Lx * lp.axis_c[0] + Ly * lp.axis_c[1] + Lz * lp.axis_c[2], -1.f, 1.f)) * a.inv_half_angle;
+        const V e = k_lamp * fm::exp(-ang * ang) * lam * inv * inv;
+        for (int k = 0; k < 3; ++k) E[k] += e * lights.colour_rgb[k] * fm::exp(-beta[k] * r_l);
+      }
+    }
+    // M7: I = J exp(-beta d) + B (1 - exp(-beta d)); the veil is ambient light scattered, so it
+    // dims with the ambient light
+    const V l = fm::load<V>(a.lit + c), d = fm::load<V>(a.dist + c);
+    for (int k = 0; k < 3; ++k) {
+      const V J = l * fm::load<V>(a.alb[k] + c) * E[k] + fm::load<V>(a.J0[k] + c);
+      const V T = fm::exp(-beta[k] * d);
+      const V I = J * T + (wp.veil_rgb[k] * f.ambient_on) * (1.f - T) + f.lamps_on * fm::load<V>(a.S[k] + c);
+      float* o = a.out + k * a.n_px + c;
+      if (c + N <= a.W) {
+        fm::store(o, I);
+      } else {
+        for (int q = 0; c + q < a.W; ++q) o[q] = I[q];
+      }
+    }
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// 8 lanes where the CPU has AVX2 (checked at run time; the build itself stays generic). No FMA:
+// ISO C++ mode does not contract, so both paths give the same bits.
+__attribute__((target("avx2"))) void lightRowAvx2(const LightRow& a) { lightRowT<fm::V8>(a); }
+#endif
+
+void lightRow(const LightRow& a) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2) return lightRowAvx2(a);
+#endif
+  lightRowT<fm::V4>(a);
+}
+
+}  // namespace
+
 void Raycaster::shade(const CameraRays& cam, const LightsParams& lights, const BackscatterTable& bs,
                       const FrameState& f, const float* tbuf, const std::int32_t* ids, float* radiance) {
   const int W = cam.width, H = cam.height, n_px = W * H;
@@ -223,7 +307,7 @@ void Raycaster::shade(const CameraRays& cam, const LightsParams& lights, const B
   const float wall_span_x = fl.wall.cols * fl.wall_texel_m, wall_span_y = fl.wall.rows * fl.wall_texel_m;
   // one image row at a time, structure of arrays: a scalar pass gathers what each pixel sees
   // (albedo, normal, backscatter), a branch-free pass does the lamps and the water (vectorised)
-  const int W4 = (W + 3) / 4 * 4;  // rows padded to whole vectors (padding lanes stay zero)
+  const int W4 = (W + 7) / 8 * 8;  // rows padded to whole vectors (padding lanes stay zero)
   row_.assign(static_cast<size_t>(kRowFields) * W4, 0.f);
   float* const R0 = row_.data();
   float *tt = R0, *dist = R0 + W4, *rx = R0 + 2 * W4, *ry = R0 + 3 * W4, *rz = R0 + 4 * W4;
@@ -307,49 +391,10 @@ void Raycaster::shade(const CameraRays& cam, const LightsParams& lights, const B
                     wx * ((1.f - wz) * c1[z0 * 3 + k] + wz * c1[z1 * 3 + k]);
       }
     }
-    // irradiance E = ambient hemisphere + lamps (spot, Lambert, inverse square, attenuation on
-    // the lamp-to-surface leg), then M7; branch-free, four pixels at a time
-    using fm::V4;
-    const V4 amb0 = fm::splat(f.ambient_on * wp.ambient_rgb[0]), amb1 = fm::splat(f.ambient_on * wp.ambient_rgb[1]),
-             amb2 = fm::splat(f.ambient_on * wp.ambient_rgb[2]);
-    const V4 beta[3] = {fm::splat(wp.beta_per_m[0]), fm::splat(wp.beta_per_m[1]), fm::splat(wp.beta_per_m[2])};
-    for (int c = 0; c < W4; c += 4) {
-      const V4 h = fm::load4(hemi + c);
-      V4 e0 = amb0 * h, e1 = amb1 * h, e2 = amb2 * h;
-      if (lamps) {
-        const V4 t4 = fm::load4(tt + c);
-        const V4 Xx = t4 * fm::load4(rx + c), Xy = t4 * fm::load4(ry + c), Xz = t4 * fm::load4(rz + c);
-        const V4 nx = fm::load4(ncx + c), ny = fm::load4(ncy + c), nz = fm::load4(ncz + c);
-        for (const LampParams& lp : lights.lamps) {
-          V4 Lx = Xx - lp.p_c[0], Ly = Xy - lp.p_c[1], Lz = Xz - lp.p_c[2];
-          const V4 r_l = fm::vmax(fm::vsqrt(Lx * Lx + Ly * Ly + Lz * Lz), fm::splat(0.03f));
-          const V4 inv = 1.f / r_l;
-          Lx *= inv, Ly *= inv, Lz *= inv;
-          const V4 lam = fm::vmax(-(Lx * nx + Ly * ny + Lz * nz), fm::splat(0.f));
-          const V4 ang = fm::acos(fm::vclamp(Lx * lp.axis_c[0] + Ly * lp.axis_c[1] + Lz * lp.axis_c[2], -1.f, 1.f)) *
-                         inv_half_angle;
-          const V4 e = (f.lamps_on * lights.intensity) * fm::exp(-ang * ang) * lam * inv * inv;
-          e0 += e * lights.colour_rgb[0] * fm::exp(-beta[0] * r_l);
-          e1 += e * lights.colour_rgb[1] * fm::exp(-beta[1] * r_l);
-          e2 += e * lights.colour_rgb[2] * fm::exp(-beta[2] * r_l);
-        }
-      }
-      // M7: I = J exp(-beta d) + B (1 - exp(-beta d)); the veil is ambient light scattered, so
-      // it dims with the ambient light; plus the lamps' backscatter
-      const V4 l4 = fm::load4(lit + c), d4 = fm::load4(dist + c);
-      const V4 E[3] = {e0, e1, e2};
-      for (int k = 0; k < 3; ++k) {
-        const V4 J = l4 * fm::load4(alb[k] + c) * E[k] + fm::load4(J0[k] + c);
-        const V4 T = fm::exp(-beta[k] * d4);
-        const V4 I = J * T + (wp.veil_rgb[k] * f.ambient_on) * (1.f - T) + f.lamps_on * fm::load4(S[k] + c);
-        float* out = radiance + static_cast<long>(k) * n_px + static_cast<long>(r) * W + c;
-        if (c + 4 <= W) {
-          fm::store4(out, I);
-        } else {
-          for (int q = 0; c + q < W; ++q) out[q] = I[q];
-        }
-      }
-    }
+    const LightRow lr{hemi, tt, rx, ry, rz, ncx, ncy, ncz, lit, dist, {alb[0], alb[1], alb[2]},
+                      {J0[0], J0[1], J0[2]}, {S[0], S[1], S[2]}, radiance + static_cast<long>(r) * W, n_px, W, W4,
+                      lamps, inv_half_angle, &lights, &wp, &f};
+    lightRow(lr);
   }
 }
 

@@ -1,5 +1,5 @@
 // Float exp / log / acos with Cephes' polynomials (within ~2 ulp of libm), as scalars and as
-// 4-lane vectors (GCC/Clang vector extensions: SSE2 on x86-64, NEON on aarch64). The shading
+// 4- or 8-lane vectors (GCC/Clang vector extensions: SSE2 or AVX2 on x86-64, NEON on aarch64). The shading
 // loop needs ~15 of them per pixel; a libm call per value (scalar, not inlinable) was most of
 // its time. The vector forms are explicit because the auto-vectoriser gives up on the clamps
 // (it specialises the constant ends into branches).
@@ -11,59 +11,91 @@
 
 namespace hvio::sim::fm {
 
+#define HVIO_SIM_INLINE inline __attribute__((always_inline))
+
 typedef float V4 __attribute__((vector_size(16)));
 typedef std::int32_t I4 __attribute__((vector_size(16)));
+typedef float V8 __attribute__((vector_size(32)));  // AVX2 lanes, used only where the CPU has them
+typedef std::int32_t I8 __attribute__((vector_size(32)));
 
-inline V4 splat(float x) { return V4{x, x, x, x}; }
-inline V4 load4(const float* p) {
-  V4 v;
+template <class V> struct IntOf;
+template <> struct IntOf<V4> { typedef I4 type; };
+template <> struct IntOf<V8> { typedef I8 type; };
+template <class V> constexpr int kLanes = sizeof(V) / sizeof(float);
+
+template <class V = V4>
+HVIO_SIM_INLINE V splat(float x) {
+  return V{} + x;
+}
+template <class V = V4>
+HVIO_SIM_INLINE V load(const float* p) {
+  V v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-inline void store4(float* p, V4 v) { std::memcpy(p, &v, sizeof v); }
-inline V4 vmax(V4 a, V4 b) { return a > b ? a : b; }
-inline V4 vmin(V4 a, V4 b) { return a < b ? a : b; }
-inline V4 vclamp(V4 x, float lo, float hi) { return vmin(vmax(x, splat(lo)), splat(hi)); }
-inline V4 vsqrt(V4 x) {
-  V4 r;
-  for (int k = 0; k < 4; ++k) r[k] = std::sqrt(x[k]);  // one sqrtps
+template <class V>
+HVIO_SIM_INLINE void store(float* p, V v) {
+  std::memcpy(p, &v, sizeof v);
+}
+HVIO_SIM_INLINE V4 load4(const float* p) { return load<V4>(p); }
+HVIO_SIM_INLINE void store4(float* p, V4 v) { store(p, v); }
+template <class V>
+HVIO_SIM_INLINE V vmax(V a, V b) {
+  return a > b ? a : b;
+}
+template <class V>
+HVIO_SIM_INLINE V vmin(V a, V b) {
+  return a < b ? a : b;
+}
+template <class V>
+HVIO_SIM_INLINE V vclamp(V x, float lo, float hi) {
+  return vmin(vmax(x, splat<V>(lo)), splat<V>(hi));
+}
+template <class V>
+HVIO_SIM_INLINE V vsqrt(V x) {
+  V r;
+  for (int k = 0; k < kLanes<V>; ++k) r[k] = std::sqrt(x[k]);  // one sqrtps
   return r;
 }
 
 /// e^x per lane; below -87.3 gives ~1e-38 (exp(-inf) too), above 88.7 saturates.
-inline V4 exp(V4 x) {
+template <class V>
+HVIO_SIM_INLINE V exp(V x) {
+  typedef typename IntOf<V>::type I;
   x = vclamp(x, -87.3f, 88.7f);
-  const V4 z = x * 1.44269504089f + 0.5f;
-  I4 n = __builtin_convertvector(z, I4);  // trunc
-  const V4 fn0 = __builtin_convertvector(n, V4);
+  const V z = x * 1.44269504089f + 0.5f;
+  I n = __builtin_convertvector(z, I);  // trunc
+  const V fn0 = __builtin_convertvector(n, V);
   n += (fn0 > z);  // floor: -1 where truncation went up
-  const V4 fn = __builtin_convertvector(n, V4);
-  const V4 r = x - fn * 0.693359375f - fn * -2.12194440e-4f;
-  V4 p = splat(1.9875691500E-4f);
+  const V fn = __builtin_convertvector(n, V);
+  const V r = x - fn * 0.693359375f - fn * -2.12194440e-4f;
+  V p = splat<V>(1.9875691500E-4f);
   p = p * r + 1.3981999507E-3f;
   p = p * r + 8.3334519073E-3f;
   p = p * r + 4.1665795894E-2f;
   p = p * r + 1.6666665459E-1f;
   p = p * r + 5.0000001201E-1f;
   p = p * r * r + r + 1.0f;
-  return p * reinterpret_cast<V4>((n + 127) << 23);
+  return p * reinterpret_cast<V>((n + 127) << 23);
 }
 
 /// acos x per lane, x in [-1, 1].
-inline V4 acos(V4 x) {
-  const V4 a = vmax(x, -x);
-  const I4 big = a > 0.5f;
-  const V4 zb = 0.5f * (1.0f - a);
-  const V4 z = big ? zb : a * a;
-  const V4 s = big ? vsqrt(zb) : a;
-  V4 p = splat(4.2163199048E-2f);
+template <class V>
+HVIO_SIM_INLINE V acos(V x) {
+  typedef typename IntOf<V>::type I;
+  const V a = vmax(x, -x);
+  const I big = a > 0.5f;
+  const V zb = 0.5f * (1.0f - a);
+  const V z = big ? zb : a * a;
+  const V s = big ? vsqrt(zb) : a;
+  V p = splat<V>(4.2163199048E-2f);
   p = p * z + 2.4181311049E-2f;
   p = p * z + 4.5470025998E-2f;
   p = p * z + 7.4953002686E-2f;
   p = p * z + 1.6666752422E-1f;
   p = p * z * s + s;  // asin(s)
-  const V4 small_r = 1.57079632679f - (x < 0.f ? -p : p);
-  const V4 big_r = x > 0.f ? 2.f * p : 3.14159265359f - 2.f * p;
+  const V small_r = 1.57079632679f - (x < 0.f ? -p : p);
+  const V big_r = x > 0.f ? 2.f * p : 3.14159265359f - 2.f * p;
   return big ? big_r : small_r;
 }
 
