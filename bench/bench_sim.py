@@ -5,8 +5,8 @@
 Times render_frame (ray casting, shading, water, lamps' backscatter, marine snow, motion blur,
 sensor noise, 8-bit) for consecutive frames of a scene, without PNG writing, in this process;
 with --workers N also the frames/s of N worker processes (what `hvio simulate` uses), timed
-from the first delivered frame (start-up excluded, reported apart). Prints the machine load
-beside the figures since this machine is shared.
+after two warm-up frames per worker (start-up and warm-up excluded, reported apart). Prints
+the machine load beside the figures since this machine is shared.
 """
 
 from __future__ import annotations
@@ -49,6 +49,9 @@ def main() -> int:
         render_frame(world, off * 1e-9, i + 1)
     wall = time.perf_counter() - t0
     cpu = time.process_time() - cpu0
+    stages: dict[str, float] = {}
+    for i, off in enumerate(offs[1: args.frames + 1]):  # again, with per-stage CPU clocks
+        render_frame(world, off * 1e-9, i + 1, cpu_s=stages)
     cams = world.rig.cameras
     n = len(offs[1: args.frames + 1])
     kind = "stereo" if len(cams) > 1 else "mono"
@@ -57,21 +60,29 @@ def main() -> int:
     print(f"rendered {kind} frames/s: {n / wall:.2f}  (wall {wall / n * 1e3:.0f} ms/frame, "
           f"CPU {cpu / n * 1e3:.0f} ms/frame -> {n / max(cpu, 1e-9):.2f} frames per CPU-second)")
     print(f"load average (1 min) at start/end: {load0:.2f} / {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    n_s = len(offs[1: args.frames + 1])
+    print("CPU ms per frame by stage (all cameras): " +
+          ", ".join(f"{k} {v / n_s * 1e3:.1f}" for k, v in stages.items()))
     if args.workers > 1:
         from hybrid_vio.sim.parallel import render_frames
 
-        n_w = max(args.frames, 4 * args.workers)
-        t_s = camera_offsets_ns(world)[: n_w + 1] * 1e-9
+        # the workers build their worlds concurrently and the first frames of a fresh process
+        # touch its textures for the first time: two frames per worker are a warm-up, then the
+        # next --frames frames are timed
+        warm = 2 * args.workers
+        t_s = camera_offsets_ns(world)[: warm + args.frames] * 1e-9
         load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
         it = render_frames(world, t_s, args.workers)
-        next(it)
+        for _ in range(warm):
+            next(it)
         t_first = time.perf_counter() - t0
         t1 = time.perf_counter()
         n_got = sum(1 for _ in it)
         wall_w = time.perf_counter() - t1
         print(f"{args.workers} worker processes: {n_got / wall_w:.2f} {kind} frames/s over {n_got} frames "
-              f"(start-up to the first frame {t_first:.1f} s, not counted); load {load0:.2f} / {os.getloadavg()[0]:.2f}")
+              f"(start-up and {warm} warm-up frames {t_first:.1f} s, not counted); "
+              f"load {load0:.2f} / {os.getloadavg()[0]:.2f}")
     return 0
 
 

@@ -118,15 +118,20 @@ def in_blackout(world: World, t_s: float) -> bool:
     return a <= t_s < b
 
 
-def render_frame(world: World, t_s: float, frame_index: int) -> tuple[list[np.ndarray], list]:
-    """Images (uint8) and the RenderOut of every camera at time t_s (mid-exposure)."""
+def render_frame(world: World, t_s: float, frame_index: int,
+                 cpu_s: dict[str, float] | None = None) -> tuple[list[np.ndarray], list]:
+    """Images (uint8) and the RenderOut of every camera at time t_s (mid-exposure).
+    ``cpu_s``: if given, the process CPU seconds of each stage are added to it (bench)."""
     scene = world.scene
     r = world.renderer
+    clock = _StageClock(cpu_s)
     dark = in_blackout(world, t_s)
     r.ambient_on, r.lamps_on = (0.015, 0.0) if dark else (1.0, 1.0)
     T_w_b = world.traj.matrices(np.array([t_s]))
     T_w_cs = [sensor_poses(T_w_b, world.kin.T_b(l))[0] for l in world.kin.camera_links]
+    clock.lap("poses")
     outs = r.render(T_w_cs)
+    clock.lap("ray cast + shading + water")
     taps = scene.render.blur_taps
     images = []
     for k, (cs, out, T_w_c) in enumerate(zip(r.cams, outs, T_w_cs)):
@@ -134,14 +139,31 @@ def render_frame(world: World, t_s: float, frame_index: int) -> tuple[list[np.nd
         if scene.water.snow_per_m3 > 0:
             img = world.snow.render(cs.cam, T_w_c, cs.lamps, scene.lights, scene.water, r.ambient_on,
                                     r.lamps_on, out.depth_m, out=img.copy())
+            clock.lap("marine snow")
         if taps > 1:
             half = scene.render.exposure_s / 2
             ts = np.clip(np.array([t_s - half, t_s + half]), 0.0, world.traj.duration_s)
             T_ends = sensor_poses(world.traj.matrices(ts), world.kin.T_b(world.kin.camera_links[k]))
             img = motion_blur(img, out.depth_m, cs.cam, cs.rays_c, T_w_c, T_ends[0], T_ends[1], taps)
+            clock.lap("motion blur")
         gen = torch.Generator().manual_seed(int(world.seed) * 1_000_003 + frame_index * 17 + k)
         images.append(expose(img, cs.vignette, scene.render, gen, scene.rig.colour))
+        clock.lap("noise draws + exposure + 8 bit")
     return images, outs
+
+
+class _StageClock:
+    """Adds the process CPU time since the last lap to ``acc[name]`` (no-op without acc)."""
+
+    def __init__(self, acc: dict[str, float] | None) -> None:
+        self.acc = acc
+        self.t = time.process_time() if acc is not None else 0.0
+
+    def lap(self, name: str) -> None:
+        if self.acc is not None:
+            now = time.process_time()
+            self.acc[name] = self.acc.get(name, 0.0) + now - self.t
+            self.t = now
 
 
 def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: float | None = None,
