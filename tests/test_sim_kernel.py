@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hybrid_vio.sim import _native
+from hybrid_vio.sim.kernels import native as _native
 
 W, H, F = 64, 48, 200.0
 CX, CY = (W - 1) / 2, (H - 1) / 2

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from hybrid_vio.data.rig import CameraModel
-from hybrid_vio.sim import _native
+from hybrid_vio.sim.kernels import native as _native
 from hybrid_vio.sim.animals import CLASS_ID, CLASSES, Animal
 from hybrid_vio.sim.camera import pixel_rays, project
 from hybrid_vio.sim.config import LightsConfig, SceneConfig, WaterConfig

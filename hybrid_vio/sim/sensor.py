@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from hybrid_vio.data.rig import CameraModel
-from hybrid_vio.sim import _native
+from hybrid_vio.sim.kernels import native as _native
 from hybrid_vio.sim.config import RenderConfig
 
 

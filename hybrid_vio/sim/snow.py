@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from hybrid_vio.sim import _native
+from hybrid_vio.sim.kernels import native as _native
 
 CELL_M = 4.0
 
