@@ -45,76 +45,96 @@ float Raycaster::textureNoise(int cls, const float p[3], float scale) const {
 }
 
 void Raycaster::castGeometry(const CameraRays& cam, const FrameState& f, float* t_out) {
-  const int n_px = cam.width * cam.height;
+  const int W = cam.width;
   const FloorScene& fl = floor_;
   const float ox = f.o_w[0], oy = f.o_w[1], oz = f.o_w[2];
   const bool walls = fl.walls_height_m > 0;
-  for (int i = 0; i < n_px; ++i) {
-    float d[3];
-    rotate(f.R_w_c, cam.rays_c + 3 * i, d);
-    float t = kInf;
-    float n[3] = {0.f, 0.f, 1.f};
-    std::uint8_t kind = kFloor;
-    // floor: Newton steps on z(t) - h(x(t)); a ray that does not point down never meets it
-    if (d[2] < -1e-4f) {
-      t = std::clamp((0.f - oz) / d[2], 0.02f, kTMaxM);
-      float h[3] = {0.f, 0.f, 0.f};
-      for (int s = 0; s < fl.newton_steps; ++s) {
-        sampleReflect<3>(fl.height, fl.size_x_m, fl.size_y_m, ox + t * d[0], oy + t * d[1], h);
-        const float fz = oz + t * d[2] - h[0];
-        float fp = d[2] - h[1] * d[0] - h[2] * d[1];
+  // a row at a time, the Newton steps of all its pixels before the next step: the pixels are
+  // independent, so the height-field lookups of many pixels are in flight at once (pixel by
+  // pixel, every step waited for the previous one's memory reads)
+  geo_row_.resize(6 * static_cast<size_t>(W));
+  float *dx = geo_row_.data(), *dy = dx + W, *dz = dy + W, *tr = dz + W, *hx = tr + W, *hy = hx + W;
+  for (int r = 0; r < cam.height; ++r) {
+    const int i0 = r * W;
+    for (int c = 0; c < W; ++c) {
+      float d[3];
+      rotate(f.R_w_c, cam.rays_c + 3 * (i0 + c), d);
+      dx[c] = d[0], dy[c] = d[1], dz[c] = d[2];
+      // floor: Newton steps on z(t) - h(x(t)) from the plane z = 0; a ray that does not point
+      // down never meets it
+      tr[c] = d[2] < -1e-4f ? std::clamp((0.f - oz) / d[2], 0.02f, kTMaxM) : kInf;
+      hx[c] = hy[c] = 0.f;
+    }
+    for (int s = 0; s < fl.newton_steps; ++s) {
+      for (int c = 0; c < W; ++c) {
+        const float t = tr[c];
+        if (!(dz[c] < -1e-4f)) continue;
+        float h[3];
+        sampleReflect<3>(fl.height, fl.size_x_m, fl.size_y_m, ox + t * dx[c], oy + t * dy[c], h);
+        const float fz = oz + t * dz[c] - h[0];
+        float fp = dz[c] - h[1] * dx[c] - h[2] * dy[c];
         fp = fp < -1e-4f ? fp : -1e-4f;
         const float step = std::clamp(fz / fp, -0.3f * t, 0.3f * t);  // damped: no jump to a far root
-        t = std::clamp(t - step, 0.02f, kTMaxM);
+        tr[c] = std::clamp(t - step, 0.02f, kTMaxM);
+        hx[c] = h[1], hy[c] = h[2];
       }
-      const float inv = 1.f / std::sqrt(h[1] * h[1] + h[2] * h[2] + 1.f);
-      n[0] = -h[1] * inv;
-      n[1] = -h[2] * inv;
-      n[2] = inv;
-      if (!(t < kTMaxM - 1e-3f)) t = kInf;
     }
-    if (walls) {
-      // a wall can come first only if the floor hit is outside the tank (the tank is convex)
-      const float tf = std::isfinite(t) ? t : kTMaxM;
-      const float xf = ox + tf * d[0], yf = oy + tf * d[1];
-      if (!(xf > 0.f && xf < fl.size_x_m && yf > 0.f && yf < fl.size_y_m)) {
-        float best = kInf, nw[3] = {0, 0, 0}, uv[2] = {0, 0};
-        for (int w = 0; w < 4; ++w) {
-          const int axis = w / 2, other = 1 - axis;
-          const float plane = (w % 2 == 0) ? 0.f : (axis == 0 ? fl.size_x_m : fl.size_y_m);
-          const float ext = other == 1 ? fl.size_y_m : fl.size_x_m;
-          const float dd = std::fabs(d[axis]) > 1e-6f ? d[axis] : 1e-6f;
-          const float tw = (plane - f.o_w[axis]) / dd;
-          const float p_other = f.o_w[other] + tw * d[other], pz = oz + tw * d[2];
-          if (tw > 0.02f && pz < fl.walls_height_m && p_other >= -0.01f && p_other <= ext + 0.01f && tw < best) {
-            best = tw;
-            nw[0] = nw[1] = nw[2] = 0.f;
-            nw[axis] = (w % 2 == 0) ? 1.f : -1.f;
-            uv[0] = p_other;
-            uv[1] = pz;
+    for (int c = 0; c < W; ++c) {
+      const int i = i0 + c;
+      const float d[3] = {dx[c], dy[c], dz[c]};
+      float t = tr[c];
+      float n[3] = {0.f, 0.f, 1.f};
+      std::uint8_t kind = kFloor;
+      if (d[2] < -1e-4f) {
+        const float inv = 1.f / std::sqrt(hx[c] * hx[c] + hy[c] * hy[c] + 1.f);  // normal at the last sample
+        n[0] = -hx[c] * inv;
+        n[1] = -hy[c] * inv;
+        n[2] = inv;
+        if (!(t < kTMaxM - 1e-3f)) t = kInf;
+      }
+      if (walls) {
+        // a wall can come first only if the floor hit is outside the tank (the tank is convex)
+        const float tf = std::isfinite(t) ? t : kTMaxM;
+        const float xf = ox + tf * d[0], yf = oy + tf * d[1];
+        if (!(xf > 0.f && xf < fl.size_x_m && yf > 0.f && yf < fl.size_y_m)) {
+          float best = kInf, nw[3] = {0, 0, 0}, uv[2] = {0, 0};
+          for (int w = 0; w < 4; ++w) {
+            const int axis = w / 2, other = 1 - axis;
+            const float plane = (w % 2 == 0) ? 0.f : (axis == 0 ? fl.size_x_m : fl.size_y_m);
+            const float ext = other == 1 ? fl.size_y_m : fl.size_x_m;
+            const float dd = std::fabs(d[axis]) > 1e-6f ? d[axis] : 1e-6f;
+            const float tw = (plane - f.o_w[axis]) / dd;
+            const float p_other = f.o_w[other] + tw * d[other], pz = oz + tw * d[2];
+            if (tw > 0.02f && pz < fl.walls_height_m && p_other >= -0.01f && p_other <= ext + 0.01f && tw < best) {
+              best = tw;
+              nw[0] = nw[1] = nw[2] = 0.f;
+              nw[axis] = (w % 2 == 0) ? 1.f : -1.f;
+              uv[0] = p_other;
+              uv[1] = pz;
+            }
+          }
+          if (best < t) {
+            t = best;
+            n[0] = nw[0], n[1] = nw[1], n[2] = nw[2];
+            wall_uv_[2 * i] = uv[0];
+            wall_uv_[2 * i + 1] = uv[1];
+            kind = kWall;
           }
         }
-        if (best < t) {
-          t = best;
-          n[0] = nw[0], n[1] = nw[1], n[2] = nw[2];
-          wall_uv_[2 * i] = uv[0];
-          wall_uv_[2 * i + 1] = uv[1];
-          kind = kWall;
+      }
+      if (d[2] > 1e-4f) {  // the water surface from below
+        const float ts = (fl.surface_z_m - oz) / d[2];
+        if (ts < t) {
+          t = ts;
+          kind = kSurface;
         }
       }
+      t_out[i] = t;
+      normal_[3 * i] = n[0];
+      normal_[3 * i + 1] = n[1];
+      normal_[3 * i + 2] = n[2];
+      kind_[i] = kind;
     }
-    if (d[2] > 1e-4f) {  // the water surface from below
-      const float ts = (fl.surface_z_m - oz) / d[2];
-      if (ts < t) {
-        t = ts;
-        kind = kSurface;
-      }
-    }
-    t_out[i] = t;
-    normal_[3 * i] = n[0];
-    normal_[3 * i + 1] = n[1];
-    normal_[3 * i + 2] = n[2];
-    kind_[i] = kind;
   }
 }
 

@@ -124,7 +124,8 @@ class Raycaster {
   std::vector<std::uint8_t> kind_;
   static constexpr int kRowFields = 19;  // shading's per-row structure of arrays
   std::vector<float> row_;
-  std::vector<float> bs_row_;  // backscatter table at the current image row
+  std::vector<float> bs_row_;
+  std::vector<float> geo_row_;  // ray directions, t and slopes of the row in the Newton steps  // backscatter table at the current image row
 };
 
 }  // namespace hvio::sim
