@@ -5,7 +5,7 @@
 Times render_frame (ray casting, shading, water, lamps' backscatter, marine snow, motion blur,
 sensor noise, 8-bit) for consecutive frames of a scene, without PNG writing, in this process;
 with --workers N also the frames/s of N worker processes (what `hvio simulate` uses), timed
-after two warm-up frames per worker (start-up and warm-up excluded, reported apart). Prints
+once every worker has delivered two frames (start-up and warm-up excluded, reported apart). Prints
 the machine load beside the figures since this machine is shared.
 """
 
@@ -66,20 +66,30 @@ def main() -> int:
     if args.workers > 1:
         from hybrid_vio.sim.parallel import render_frames
 
-        # the workers build their worlds concurrently and the first frames of a fresh process
-        # touch its textures for the first time: two frames per worker are a warm-up, then the
-        # next --frames frames are timed
-        warm = 2 * args.workers
-        t_s = camera_offsets_ns(world)[: warm + args.frames] * 1e-9
+        # the workers build their worlds concurrently (one may finish seconds after the other on a
+        # loaded machine) and a fresh process's first frames touch its textures for the first
+        # time: timing starts once every worker has delivered two frames
+        t_s = camera_offsets_ns(world)[: 8 * args.workers + args.frames] * 1e-9
         load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
         it = render_frames(world, t_s, args.workers)
-        for _ in range(warm):
-            next(it)
+        seen: dict[int, int] = {}
+        warm = 0
+        while len(seen) < args.workers or min(seen.values()) < 2:
+            fr = next(it, None)
+            if fr is None:
+                break
+            seen[fr.worker_pid] = seen.get(fr.worker_pid, 0) + 1
+            warm += 1
         t_first = time.perf_counter() - t0
         t1 = time.perf_counter()
-        n_got = sum(1 for _ in it)
+        n_got = 0
+        for _ in range(args.frames):
+            if next(it, None) is None:
+                break
+            n_got += 1
         wall_w = time.perf_counter() - t1
+        it.close()  # shuts the pool down (the frames in flight finish first)
         print(f"{args.workers} worker processes: {n_got / wall_w:.2f} {kind} frames/s over {n_got} frames "
               f"(start-up and {warm} warm-up frames {t_first:.1f} s, not counted); "
               f"load {load0:.2f} / {os.getloadavg()[0]:.2f}")

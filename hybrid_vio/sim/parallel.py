@@ -10,6 +10,7 @@ up (and slow down badly when the cores are shared), while frames are independent
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -27,6 +28,7 @@ class RenderedFrame:
     images: list[np.ndarray]  # uint8 per camera (BGR or grey)
     depth_m: list[np.ndarray]  # float32 [H, W] per camera, inf = nothing hit
     instance: list[np.ndarray]  # int32 [H, W] per camera, animal id or -1
+    worker_pid: int = 0  # the process that rendered it (benchmarks tell warm workers by it)
 
 
 _WORLD = None  # the worker's own World
@@ -44,7 +46,7 @@ def render_one(world, index: int, t_s: float) -> RenderedFrame:
     from hybrid_vio.sim.simulate import render_frame
 
     images, outs = render_frame(world, t_s, index)
-    return RenderedFrame(index, images, [o.depth_m for o in outs], [o.instance for o in outs])
+    return RenderedFrame(index, images, [o.depth_m for o in outs], [o.instance for o in outs], os.getpid())
 
 
 def _render_in_worker(index: int, t_s: float) -> RenderedFrame:
