@@ -120,19 +120,27 @@ bool motionBlur(const CameraIntrinsics& cam, const ExposureMotion& m, int taps, 
     }
   }
   if (!(dense_max >= 0.35f)) return false;  // sub-pixel motion: no visible blur
-  std::vector<float> acc(3 * n_px, 0.f);
+  // per pixel, the taps in time order (the sum of the torch version, tap by tap, in one pass)
+  std::vector<float> tap_s(taps);
   for (int tap = 0; tap < taps; ++tap) {
-    // the pixel u at time tau sees what the mid-exposure image shows at u - flow(u, tau),
-    // flow linear in time from -flow_end (start) to +flow_end (end)
+    // the pixel u at time tau sees what the mid-exposure image shows at u - flow(u, tau), flow
+    // linear in time from -flow_end (start) to +flow_end (end)
     const float a = taps > 1 ? static_cast<float>(tap) / (taps - 1) : 0.f;
-    const float s = 2.f * a - 1.f;
-    if (s == 0.f) {  // mid-exposure: the image itself
-      for (long i = 0; i < 3 * n_px; ++i) acc[i] += img[i];
-      continue;
-    }
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
-        const long i = static_cast<long>(y) * W + x;
+    tap_s[tap] = 2.f * a - 1.f;
+  }
+  const float* c0 = img;
+  const float* c1 = img + n_px;
+  const float* c2 = img + 2 * n_px;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const long i = static_cast<long>(y) * W + x;
+      float sum[3] = {0.f, 0.f, 0.f};
+      for (int tap = 0; tap < taps; ++tap) {
+        const float s = tap_s[tap];
+        if (s == 0.f) {  // mid-exposure: the image itself
+          sum[0] += c0[i], sum[1] += c1[i], sum[2] += c2[i];
+          continue;
+        }
         const float ix = std::clamp(x - s * flow_u[i], 0.f, W - 1.f);  // border padding
         const float iy = std::clamp(y - s * flow_v[i], 0.f, H - 1.f);
         const int x0 = static_cast<int>(ix), y0 = static_cast<int>(iy);
@@ -141,13 +149,14 @@ bool motionBlur(const CameraIntrinsics& cam, const ExposureMotion& m, int taps, 
         const float w00 = (1 - wx) * (1 - wy), w01 = wx * (1 - wy), w10 = (1 - wx) * wy, w11 = wx * wy;
         const long i00 = static_cast<long>(y0) * W + x0, i01 = static_cast<long>(y0) * W + x1;
         const long i10 = static_cast<long>(y1) * W + x0, i11 = static_cast<long>(y1) * W + x1;
-        for (int k = 0; k < 3; ++k) {
-          const float* c = img + k * n_px;
-          acc[k * n_px + i] += w00 * c[i00] + w01 * c[i01] + w10 * c[i10] + w11 * c[i11];
-        }
+        sum[0] += w00 * c0[i00] + w01 * c0[i01] + w10 * c0[i10] + w11 * c0[i11];
+        sum[1] += w00 * c1[i00] + w01 * c1[i01] + w10 * c1[i10] + w11 * c1[i11];
+        sum[2] += w00 * c2[i00] + w01 * c2[i01] + w10 * c2[i10] + w11 * c2[i11];
       }
-  }
-  for (long i = 0; i < 3 * n_px; ++i) out[i] = acc[i] / static_cast<float>(taps);
+      out[i] = sum[0] / static_cast<float>(taps);
+      out[n_px + i] = sum[1] / static_cast<float>(taps);
+      out[2 * n_px + i] = sum[2] / static_cast<float>(taps);
+    }
   return true;
 }
 
