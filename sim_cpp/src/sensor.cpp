@@ -82,6 +82,94 @@ struct GammaTable {
   }
 };
 
+struct BlurArgs {
+  const float* img;  // [3, H, W]
+  const float *flow_u, *flow_v;
+  const float* tap_s;  // per tap, the fraction of the end-of-exposure flow (-1 .. 1)
+  int taps, W, H;
+  float* out;
+};
+
+// One pixel: the taps in time order (the sum of the torch version, tap by tap).
+inline void blurPixel(const BlurArgs& a, int x, int y) {
+  const long n_px = static_cast<long>(a.W) * a.H, i = static_cast<long>(y) * a.W + x;
+  const float* c[3] = {a.img, a.img + n_px, a.img + 2 * n_px};
+  float sum[3] = {0.f, 0.f, 0.f};
+  for (int tap = 0; tap < a.taps; ++tap) {
+    const float s = a.tap_s[tap];
+    if (s == 0.f) {  // mid-exposure: the image itself
+      for (int k = 0; k < 3; ++k) sum[k] += c[k][i];
+      continue;
+    }
+    const float ix = std::clamp(x - s * a.flow_u[i], 0.f, a.W - 1.f);  // border padding
+    const float iy = std::clamp(y - s * a.flow_v[i], 0.f, a.H - 1.f);
+    const int x0 = static_cast<int>(ix), y0 = static_cast<int>(iy);
+    const int x1 = std::min(x0 + 1, a.W - 1), y1 = std::min(y0 + 1, a.H - 1);
+    const float wx = ix - x0, wy = iy - y0;
+    const float w00 = (1.f - wx) * (1.f - wy), w01 = wx * (1.f - wy), w10 = (1.f - wx) * wy, w11 = wx * wy;
+    const long i00 = static_cast<long>(y0) * a.W + x0, i01 = static_cast<long>(y0) * a.W + x1;
+    const long i10 = static_cast<long>(y1) * a.W + x0, i11 = static_cast<long>(y1) * a.W + x1;
+    for (int k = 0; k < 3; ++k) sum[k] += w00 * c[k][i00] + w01 * c[k][i01] + w10 * c[k][i10] + w11 * c[k][i11];
+  }
+  for (int k = 0; k < 3; ++k) a.out[k * n_px + i] = sum[k] / static_cast<float>(a.taps);
+}
+
+// kLanes<V> pixels of a row at once: the same operations lane by lane (same bits as blurPixel),
+// the texel reads gathered lane by lane.
+template <class V>
+HVIO_SIM_INLINE void blurTapsT(const BlurArgs& a) {
+  typedef typename fm::IntOf<V>::type I;
+  constexpr int N = fm::kLanes<V>;
+  const long n_px = static_cast<long>(a.W) * a.H;
+  const float* c[3] = {a.img, a.img + n_px, a.img + 2 * n_px};
+  V lane;
+  for (int q = 0; q < N; ++q) lane[q] = static_cast<float>(q);
+  const I one = I{} + 1, w_max = I{} + (a.W - 1), h_max = I{} + (a.H - 1);
+  for (int y = 0; y < a.H; ++y) {
+    int x = 0;
+    for (; x + N <= a.W; x += N) {
+      const long i = static_cast<long>(y) * a.W + x;
+      const V fu = fm::load<V>(a.flow_u + i), fv = fm::load<V>(a.flow_v + i);
+      const V px = lane + static_cast<float>(x), py = fm::splat<V>(static_cast<float>(y));
+      V sum[3] = {V{}, V{}, V{}};
+      for (int tap = 0; tap < a.taps; ++tap) {
+        const float s = a.tap_s[tap];
+        if (s == 0.f) {
+          for (int k = 0; k < 3; ++k) sum[k] += fm::load<V>(c[k] + i);
+          continue;
+        }
+        const V ix = fm::vclamp(px - s * fu, 0.f, a.W - 1.f), iy = fm::vclamp(py - s * fv, 0.f, a.H - 1.f);
+        const I x0 = __builtin_convertvector(ix, I), y0 = __builtin_convertvector(iy, I);
+        const I x1 = (x0 + one < w_max) ? x0 + one : w_max, y1 = (y0 + one < h_max) ? y0 + one : h_max;
+        const V wx = ix - __builtin_convertvector(x0, V), wy = iy - __builtin_convertvector(y0, V);
+        const V w00 = (1.f - wx) * (1.f - wy), w01 = wx * (1.f - wy), w10 = (1.f - wx) * wy, w11 = wx * wy;
+        const I i00 = y0 * a.W + x0, i01 = y0 * a.W + x1, i10 = y1 * a.W + x0, i11 = y1 * a.W + x1;
+        for (int k = 0; k < 3; ++k) {
+          V v00, v01, v10, v11;
+          for (int q = 0; q < N; ++q) {
+            v00[q] = c[k][i00[q]], v01[q] = c[k][i01[q]], v10[q] = c[k][i10[q]], v11[q] = c[k][i11[q]];
+          }
+          sum[k] += w00 * v00 + w01 * v01 + w10 * v10 + w11 * v11;
+        }
+      }
+      for (int k = 0; k < 3; ++k) fm::store(a.out + k * n_px + i, sum[k] / static_cast<float>(a.taps));
+    }
+    for (; x < a.W; ++x) blurPixel(a, x, y);
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target("avx2"))) void blurTapsAvx2(const BlurArgs& a) { blurTapsT<fm::V8>(a); }
+#endif
+
+void blurTaps(const BlurArgs& a) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2) return blurTapsAvx2(a);
+#endif
+  blurTapsT<fm::V4>(a);
+}
+
 }  // namespace
 
 bool motionBlur(const CameraIntrinsics& cam, const ExposureMotion& m, int taps, const float* img, float* out) {
@@ -128,35 +216,8 @@ bool motionBlur(const CameraIntrinsics& cam, const ExposureMotion& m, int taps, 
     const float a = taps > 1 ? static_cast<float>(tap) / (taps - 1) : 0.f;
     tap_s[tap] = 2.f * a - 1.f;
   }
-  const float* c0 = img;
-  const float* c1 = img + n_px;
-  const float* c2 = img + 2 * n_px;
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      const long i = static_cast<long>(y) * W + x;
-      float sum[3] = {0.f, 0.f, 0.f};
-      for (int tap = 0; tap < taps; ++tap) {
-        const float s = tap_s[tap];
-        if (s == 0.f) {  // mid-exposure: the image itself
-          sum[0] += c0[i], sum[1] += c1[i], sum[2] += c2[i];
-          continue;
-        }
-        const float ix = std::clamp(x - s * flow_u[i], 0.f, W - 1.f);  // border padding
-        const float iy = std::clamp(y - s * flow_v[i], 0.f, H - 1.f);
-        const int x0 = static_cast<int>(ix), y0 = static_cast<int>(iy);
-        const int x1 = std::min(x0 + 1, W - 1), y1 = std::min(y0 + 1, H - 1);
-        const float wx = ix - x0, wy = iy - y0;
-        const float w00 = (1 - wx) * (1 - wy), w01 = wx * (1 - wy), w10 = (1 - wx) * wy, w11 = wx * wy;
-        const long i00 = static_cast<long>(y0) * W + x0, i01 = static_cast<long>(y0) * W + x1;
-        const long i10 = static_cast<long>(y1) * W + x0, i11 = static_cast<long>(y1) * W + x1;
-        sum[0] += w00 * c0[i00] + w01 * c0[i01] + w10 * c0[i10] + w11 * c0[i11];
-        sum[1] += w00 * c1[i00] + w01 * c1[i01] + w10 * c1[i10] + w11 * c1[i11];
-        sum[2] += w00 * c2[i00] + w01 * c2[i01] + w10 * c2[i10] + w11 * c2[i11];
-      }
-      out[i] = sum[0] / static_cast<float>(taps);
-      out[n_px + i] = sum[1] / static_cast<float>(taps);
-      out[2 * n_px + i] = sum[2] / static_cast<float>(taps);
-    }
+  const BlurArgs args{img, flow_u.data(), flow_v.data(), tap_s.data(), taps, W, H, out};
+  blurTaps(args);
   return true;
 }
 
