@@ -97,6 +97,8 @@ struct RenderTargets {
   std::int32_t* instance = nullptr;
 };
 
+// Holds per-pixel scratch of the last camera: one render() at a time per object (each worker
+// process has its own).
 class Raycaster {
  public:
   Raycaster(FloorScene floor, WaterParams water, AnimalTextures textures)
