@@ -88,6 +88,7 @@ py::dict resultToPython(const hvio::frontend::FrontendResult& r) {
   stats["rejected_fb"] = s.rejected_fb;
   stats["rejected_flow"] = s.rejected_flow;
   stats["rejected_anchor"] = s.rejected_anchor;
+  stats["rejected_snr"] = s.rejected_snr;
   stats["rejected_ransac"] = s.rejected_ransac;
   stats["detected"] = s.detected;
   stats["stereo_matched"] = s.stereo_matched;

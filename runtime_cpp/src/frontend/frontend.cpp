@@ -202,11 +202,14 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
                                                opt.klt.max_fb_error_px);
     const float border = 1.0f;
     std::vector<size_t> idx_fb;
+    const double snr_gate = opt.klt.min_track_snr * prev_noise_grad_var_;
     for (size_t i = 0; i < from.size(); ++i) {
       if (!std::isfinite(klt.fb_error_px[i]) || !left_.inImage(klt.pts[i], border)) {
         ++out.stats.lost_klt;
       } else if (!klt.ok[i]) {
         ++out.stats.rejected_fb;
+      } else if (snr_gate > 0 && !(klt.min_eig[i] >= snr_gate)) {
+        ++out.stats.rejected_snr;
       } else {
         idx_fb.push_back(i);
       }
@@ -389,6 +392,11 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   }
   tracks_ = std::move(kept);
   prev_pyr_ = std::move(pyr);
+  // Noise in the tracking image: the sensor's, times the brightness gain of trackImage, through
+  // the pre-filter and the gradient (image_filter.h noiseGradientVariance).
+  const double track_gain = opt.klt.normalise_brightness ? 48.0 / std::max(q.std, 1.0) : 1.0;
+  prev_noise_grad_var_ = q.noise_sigma * q.noise_sigma * track_gain * track_gain *
+                         noiseGradientVariance(opt.klt.prefilter_sigma_px);
   has_prev_ = true;
   return finish();
 }

@@ -42,6 +42,7 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
     o.klt.anchor_frames = s.get<int>("anchor_frames");
     o.klt.max_anchor_shift_px = s.get<double>("max_anchor_shift_px");
     o.klt.imu_rotation_prior = s.get<bool>("imu_rotation_prior");
+    o.klt.min_track_snr = s.get<double>("min_track_snr");
     s.finish();
   }
   {
@@ -152,6 +153,9 @@ void FrontendOptions::validate(const std::string& file) const {
   require(klt.anchor_frames >= 0 && klt.anchor_frames <= 100, file, "klt.anchor_frames", "in [0, 100]",
           klt.anchor_frames);
   require(klt.max_anchor_shift_px > 0, file, "klt.max_anchor_shift_px", "> 0", klt.max_anchor_shift_px);
+  require(klt.min_track_snr >= 0, file, "klt.min_track_snr", ">= 0", klt.min_track_snr);
+  require(klt.min_track_snr == 0 || klt.highpass_px == 0, file, "klt.min_track_snr",
+          "0 when klt.highpass_px > 0 (the local-mean image's gain is not tracked)", klt.min_track_snr);
   require(stereo.max_epipolar_px > 0, file, "stereo.max_epipolar_px", "> 0", stereo.max_epipolar_px);
   require(stereo.max_fb_error_px >= 0, file, "stereo.max_fb_error_px", ">= 0 (0: no backward check)",
           stereo.max_fb_error_px);
@@ -206,7 +210,7 @@ std::string FrontendOptions::toJson() const {
               {"max_flow_deviation_px", klt.max_flow_deviation_px},
               {"flow_deviation_fraction", klt.flow_deviation_fraction}, {"flow_neighbours", klt.flow_neighbours},
               {"anchor_frames", klt.anchor_frames}, {"max_anchor_shift_px", klt.max_anchor_shift_px},
-              {"imu_rotation_prior", klt.imu_rotation_prior}};
+              {"imu_rotation_prior", klt.imu_rotation_prior}, {"min_track_snr", klt.min_track_snr}};
   j["stereo"] = {{"enabled", stereo.enabled}, {"max_epipolar_px", stereo.max_epipolar_px},
                  {"max_fb_error_px", stereo.max_fb_error_px}, {"min_depth_m", stereo.min_depth_m},
                  {"max_depth_m", stereo.max_depth_m}, {"init_depth_m", stereo.init_depth_m},

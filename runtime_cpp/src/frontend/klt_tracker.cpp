@@ -30,7 +30,16 @@ KltResult trackForwardBackward(const Pyramid& a, const Pyramid& b, const std::ve
     r.pts = *initial;
     flags = cv::OPTFLOW_USE_INITIAL_FLOW;
   }
-  cv::calcOpticalFlowPyrLK(a, b, from, r.pts, st_f, err, win, o.pyramid_levels, crit, flags);
+  // OpenCV then returns, per point, its level-0 minimum eigenvalue instead of the patch error
+  // (no extra work: it is computed to solve the step anyway).
+  cv::calcOpticalFlowPyrLK(a, b, from, r.pts, st_f, err, win, o.pyramid_levels, crit,
+                           flags | cv::OPTFLOW_LK_GET_MIN_EIGENVALS);
+  // OpenCV's value: Scharr derivatives (32 x the gradient) with a 2^-20 scale, divided by the
+  // window area: 1024 x the mean of the squared gradient.
+  r.min_eig.assign(n, std::numeric_limits<float>::quiet_NaN());
+  for (size_t i = 0; i < n; ++i) {
+    if (st_f[i]) r.min_eig[i] = 1024.f * err[i];
+  }
   // Backward without a prior (the search starts where the forward pass ended): seeding it with
   // the start point would pull the answer towards it and hide the asymmetry we measure.
   std::vector<cv::Point2f> back;

@@ -31,6 +31,7 @@ struct FrontendStats {
   int rejected_fb = 0;         ///< e_fb above the threshold
   int rejected_flow = 0;       ///< flow unlike the neighbours' (klt.max_flow_deviation_px)
   int rejected_anchor = 0;     ///< anchored and frame-to-frame positions disagree (drift)
+  int rejected_snr = 0;        ///< KLT window too weak for its noise (klt.min_track_snr)
   int rejected_ransac = 0;     ///< geometric outliers
   int detected = 0;            ///< new features this frame
   int stereo_matched = 0;
@@ -108,6 +109,8 @@ class Frontend {
   std::vector<Track> tracks_;
   Pyramid prev_pyr_;
   bool has_prev_ = false;
+  /// Gradient variance that noise alone gives in prev_pyr_'s base image (klt.min_track_snr).
+  double prev_noise_grad_var_ = 0.0;
   TimeNs last_t_ns_ = 0;
   bool has_time_ = false;
   std::int64_t next_id_ = 0;

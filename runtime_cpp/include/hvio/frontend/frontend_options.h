@@ -59,6 +59,12 @@ struct KltOptions {
   /// starts where a point at infinity would go (fast turns) and RANSAC solves for the
   /// translation only (2-point instead of the 5-point essential matrix).
   bool imu_rotation_prior = false;
+  /// Conditioning gate of a frame-to-frame step: the smaller eigenvalue of the gradient tensor
+  /// over the KLT window (the one cv::calcOpticalFlowPyrLK solves with, on the previous frame's
+  /// patch) over the gradient variance noise alone gives there. KLT's position error grows as
+  /// sigma_noise / sqrt(N lambda_min): a window that is noise in one direction slips along it;
+  /// 0 = off. On the prefiltered, brightness-normalised tracking image (needs highpass_px 0).
+  double min_track_snr = 0.0;
 };
 
 struct StereoOptions {

@@ -21,6 +21,9 @@ struct KltResult {
   std::vector<cv::Point2f> pts;      ///< position in image b
   std::vector<float> fb_error_px;    ///< forward-backward error (inf where the track failed)
   std::vector<unsigned char> ok;     ///< tracked, inside image b, and e_fb <= max_fb_error_px
+  /// Smaller eigenvalue of the mean gradient tensor (grey levels^2 / px^2 of image a) over the
+  /// window at `from`, as OpenCV solves with it (trackForwardBackward only; NaN where failed).
+  std::vector<float> min_eig;
 };
 
 /// Tracks `from` (in image a) into image b. `initial` (optional, same size) is the predicted
