@@ -41,7 +41,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     anchor_frames: 0          # refine each track from its anchor frame (no drift), re-anchor after N; 0 = off
     max_anchor_shift_px: 1.0  # anchored vs frame-to-frame position: larger -> dropped
     imu_rotation_prior: false  # true: the gyro rotation since the previous frame seeds KLT (and RANSAC, below)
-    min_track_snr: 0           # KLT window lambda_min / noise gradient variance; smaller -> dropped; 0 = off
+    min_track_snr: 2.0         # KLT window lambda_min / noise gradient variance; smaller -> dropped (bench_frontend: step 0.84 -> 0.87); 0 = off
   stereo:
     enabled: true
     max_epipolar_px: 1.5
