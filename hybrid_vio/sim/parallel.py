@@ -2,9 +2,9 @@
 
 Each worker builds the same World from (scene, seed, duration) — every random draw of the
 simulator is seeded by (seed, purpose, frame index), so a frame's bytes do not depend on which
-process renders it — and renders whole frames with one torch thread. Processes, not torch
-threads: the renderer is a long chain of elementwise passes that intra-op threads barely speed
-up (and slow down badly when the cores are shared), while frames are independent.
+process renders it — and renders whole frames on one thread (the C++ kernels of sim_cpp/ and
+one torch thread for the seeded noise draws). Processes, not threads: frames are independent,
+and one frame per core needs no locking or shared state.
 """
 
 from __future__ import annotations

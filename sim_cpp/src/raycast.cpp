@@ -308,8 +308,7 @@ __attribute__((target("avx2"))) void lightRowAvx2(const LightRow& a) { lightRowT
 
 void lightRow(const LightRow& a) {
 #if defined(__x86_64__) && defined(__GNUC__)
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2) return lightRowAvx2(a);
+  if (fm::cpuHasAvx2()) return lightRowAvx2(a);
 #endif
   lightRowT<fm::V4>(a);
 }

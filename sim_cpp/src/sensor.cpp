@@ -164,8 +164,7 @@ __attribute__((target("avx2"))) void blurTapsAvx2(const BlurArgs& a) { blurTapsT
 
 void blurTaps(const BlurArgs& a) {
 #if defined(__x86_64__) && defined(__GNUC__)
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2) return blurTapsAvx2(a);
+  if (fm::cpuHasAvx2()) return blurTapsAvx2(a);
 #endif
   blurTapsT<fm::V4>(a);
 }

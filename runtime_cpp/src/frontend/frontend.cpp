@@ -26,7 +26,7 @@ namespace {
 // constancy holds across exposure changes without CLAHE's tile-wise (content-dependent) mapping.
 cv::Mat normaliseBrightness(const cv::Mat& grey, double mean, double std) {
   cv::Mat out;
-  const double gain = 48.0 / std::max(std, 1.0);
+  const double gain = brightnessGain(std);
   grey.convertTo(out, CV_8U, gain, 128.0 - gain * mean);
   return out;
 }
@@ -308,9 +308,9 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   out.stats.keyframe_reason = kf.reason;
 
   // 7. Stereo.
-  bool use_right = right_in != nullptr && opt.stereo.enabled && n > 0 &&
-                   (!stereo_wanted || (*stereo_wanted)(kf.is_keyframe));
-  out.stats.stereo_skipped = right_in != nullptr && opt.stereo.enabled && n > 0 && !use_right;
+  const bool stereo_possible = right_in != nullptr && opt.stereo.enabled && n > 0;
+  bool use_right = stereo_possible && (!stereo_wanted || (*stereo_wanted)(kf.is_keyframe));
+  out.stats.stereo_skipped = stereo_possible && !use_right;
   ImageQuality qr;
   if (use_right) {
     qr = assessImage(grey_r, opt.quality, opt.evidence.saturation_level);
@@ -394,7 +394,7 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   prev_pyr_ = std::move(pyr);
   // Noise in the tracking image: the sensor's, times the brightness gain of trackImage, through
   // the pre-filter and the gradient (image_filter.h noiseGradientVariance).
-  const double track_gain = opt.klt.normalise_brightness ? 48.0 / std::max(q.std, 1.0) : 1.0;
+  const double track_gain = opt.klt.normalise_brightness ? brightnessGain(q.std) : 1.0;
   prev_noise_grad_var_ = q.noise_sigma * q.noise_sigma * track_gain * track_gain *
                          noiseGradientVariance(opt.klt.prefilter_sigma_px);
   has_prev_ = true;

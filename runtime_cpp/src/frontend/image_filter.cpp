@@ -25,7 +25,7 @@ cv::Mat trackingImage(const cv::Mat& smooth, int highpass_px) {
   cv::Scalar mean, std;
   if (highpass_px <= 0) {
     cv::meanStdDev(smooth, mean, std);
-    const double gain = 48.0 / std::max(std[0], 1.0);
+    const double gain = brightnessGain(std[0]);
     smooth.convertTo(out, CV_8U, gain, 128.0 - gain * mean[0]);
     return out;
   }

@@ -42,7 +42,6 @@ void ImagePrefetcher::run() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       ready_.push_back(std::move(f));
-      ++produced_;
     }
     cv_.notify_all();
   }

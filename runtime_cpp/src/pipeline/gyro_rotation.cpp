@@ -1,25 +1,16 @@
 #include "hvio/pipeline/gyro_rotation.h"
 
-#include <cmath>
+#include <algorithm>
 
-#include <Eigen/Geometry>
+#include <gtsam/geometry/Rot3.h>
 
 namespace hvio::pipeline {
-namespace {
-
-Eigen::Matrix3d expSO3(const Eigen::Vector3d& w) {
-  const double a = w.norm();
-  if (a < 1e-12) return Eigen::Matrix3d::Identity();
-  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
-}
-
-}  // namespace
 
 void GyroRotation::integrateTo(TimeNs t_ns) {
   if (!last_ || t_ns <= t_integrated_ns_) return;
   const double dt = nsToSeconds(t_ns - t_integrated_ns_);
   if (nsToSeconds(t_ns - last_->t_ns) > max_gap_s_) gap_ = true;
-  R_b0_b_ = R_b0_b_ * expSO3((last_->gyro_b_radps - b_g_) * dt);
+  R_b0_b_ = R_b0_b_ * gtsam::Rot3::Expmap((last_->gyro_b_radps - b_g_) * dt).matrix();
   t_integrated_ns_ = t_ns;
 }
 

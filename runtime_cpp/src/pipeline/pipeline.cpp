@@ -93,9 +93,6 @@ backend::CameraGeometry geometryOf(const frontend::CameraCalibration& c) {
   return g;
 }
 
-// The pipeline thread's own work: not the decoding thread's, not other processes'.
-double threadCpuS() { return threadCpuMs() * 1e-3; }
-
 // Resident memory of the process now, MB (/proc/self/statm; 0 where there is none).
 double residentMb() {
   std::ifstream statm("/proc/self/statm");
@@ -168,28 +165,30 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
   }
   io::ImagePrefetcher images(std::move(jobs), 4);
   GyroRotation gyro;
+  const bool use_gyro_prior = options.frontend.klt.imu_rotation_prior;
   const Eigen::Matrix3d R_b_c0 = left_calib.T_b_c.topLeftCorner<3, 3>();
   double decode_cpu_ms = 0;
   const auto wall0 = Clock::now();
-  const double cpu0 = threadCpuS();
+  // The pipeline thread's own CPU: not the decoding thread's, not other processes'.
+  const double cpu0_ms = threadCpuMs();
   io::DecodedFrame img;
   while (images.next(&img)) {
     const TimeNs t = img.t_ns;
     decode_cpu_ms += img.decode_cpu_ms;
     for (; i_imu < imu.size() && imu[i_imu].t_ns <= t; ++i_imu) {
       est.addImu(imu[i_imu]);
-      gyro.addImu(imu[i_imu]);
+      if (use_gyro_prior) gyro.addImu(imu[i_imu]);
     }
-    const std::optional<Eigen::Matrix3d> R_b0_b1 = gyro.take(t);
+    const std::optional<Eigen::Matrix3d> R_b0_b1 = use_gyro_prior ? gyro.take(t) : std::nullopt;
     Eigen::Matrix3d R_c1_c0;
     const Eigen::Matrix3d* rotation_prior = nullptr;
-    if (options.frontend.klt.imu_rotation_prior && R_b0_b1) {
+    if (R_b0_b1) {
       R_c1_c0 = cameraRotation(*R_b0_b1, R_b_c0);
       rotation_prior = &R_c1_c0;
     }
     for (; i_p < pressure.size() && pressure[i_p].t_ns <= t; ++i_p) est.addPressure(pressure[i_p]);
     const auto t0 = Clock::now();
-    const double cpu_fe0 = threadCpuS();
+    const double cpu_fe0_ms = threadCpuMs();
     frontend::FrontendResult fr;
     try {
       if (!img.error.empty()) throw InputError(img.error);
@@ -227,10 +226,10 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
               }), obs.end());
     const double fe_time = msSince(t0);
     const auto t1 = Clock::now();
-    const double cpu_be0 = threadCpuS();
+    const double cpu_be0_ms = threadCpuMs();
     const backend::EstimatorState state = est.addFrame(fr.features);
-    const double be_cpu_ms = (threadCpuS() - cpu_be0) * 1e3, fe_cpu_ms = (cpu_be0 - cpu_fe0) * 1e3;
-    if (state.initialised) gyro.setGyroBias(state.bias.gyroscope());
+    const double be_cpu_ms = threadCpuMs() - cpu_be0_ms, fe_cpu_ms = cpu_be0_ms - cpu_fe0_ms;
+    if (use_gyro_prior && state.initialised) gyro.setGyroBias(state.bias.gyroscope());
     const double be_time = msSince(t1);
     writer.addState(state);
     writer.addTiming({t, fe_time, be_time, fe_time + be_time, fe_cpu_ms, be_cpu_ms});
@@ -246,7 +245,7 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
     }
   }
   const double wall_s = msSince(wall0) / 1e3;
-  const double pipeline_cpu_s = threadCpuS() - cpu0;
+  const double pipeline_cpu_s = (threadCpuMs() - cpu0_ms) * 1e-3;
   const double seq_s = left_list.frames.empty() ? 0.0 : nsToSeconds(
       std::min<TimeNs>(left_list.frames.back().t_ns + offset0,
                        req.max_duration_s > 0 ? t_first + secondsToNs(req.max_duration_s) : INT64_MAX) - t_first);

@@ -132,4 +132,15 @@ inline float log(float x) {
 
 inline float log2(float x) { return fm::log(x) * 1.44269504088896341f; }
 
+/// Whether this CPU runs the kernels' AVX2 paths (x86-64 GCC/Clang builds; checked once, at
+/// run time, so one binary serves every x86-64 CPU).
+inline bool cpuHasAvx2() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  return avx2;
+#else
+  return false;
+#endif
+}
+
 }  // namespace hvio::sim::fm

@@ -13,6 +13,10 @@ namespace hvio::frontend {
 /// noiseGradientVariance assumes); sigma <= 0 returns the input.
 cv::Mat gaussianPrefilter(const cv::Mat& grey, double sigma_px);
 
+/// Gain that maps an image of grey-level std `std` to std 48 (the tracking images' contrast;
+/// std below 1 is taken as 1 so a flat frame is not blown up into noise).
+inline double brightnessGain(double std) { return 48.0 / (std > 1.0 ? std : 1.0); }
+
 /// The 8-bit image KLT tracks: `smooth` with its local mean (box of side 2*highpass_px+1)
 /// removed when highpass_px > 0, then a global gain and offset to mean 128, std 48.
 cv::Mat trackingImage(const cv::Mat& smooth, int highpass_px);

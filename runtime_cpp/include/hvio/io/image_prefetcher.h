@@ -48,7 +48,7 @@ class ImagePrefetcher {
   std::vector<ImageJob> jobs_;
   size_t capacity_;
   std::deque<DecodedFrame> ready_;
-  size_t produced_ = 0, consumed_ = 0;
+  size_t consumed_ = 0;
   bool stop_ = false;
   std::mutex mutex_;
   std::condition_variable cv_;
