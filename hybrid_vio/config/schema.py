@@ -57,13 +57,17 @@ class EstimatorConfig:
     init_accel_bias_sigma: float
     init_gyro_bias_sigma: float
     init_imu_window_s: float
+    estimate_extrinsic: bool
+    extrinsic_rotation_sigma_rad: float
+    extrinsic_translation_sigma_m: float
     use_depth: bool
     depth_sigma_m: float
     max_speed_mps: float
     max_imu_gap_s: float
 
     def validate(self) -> None:
-        for name in ("keyframe_interval_s", "pixel_sigma_px", "huber_k", "min_weight", "depth_sigma_m", "max_speed_mps"):
+        for name in ("keyframe_interval_s", "pixel_sigma_px", "huber_k", "min_weight", "depth_sigma_m", "max_speed_mps",
+                     "extrinsic_rotation_sigma_rad", "extrinsic_translation_sigma_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.solver_iterations < 1:

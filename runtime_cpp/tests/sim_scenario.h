@@ -19,12 +19,16 @@ struct Scenario {
   double imu_rate_hz = 200.0;
   double cam_rate_hz = 20.0;
   double pixel_noise_px = 0.3;
+  double wobble_rad = 0.0;  ///< extra roll/pitch/yaw oscillation (excites the camera-IMU extrinsic)
 
   // Lawn-mower-like leg with a gentle turn and heave; yaw follows the direction of travel.
   gtsam::Pose3 pose(double t) const {
     const double x = speed_mps * t, y = 0.8 * std::sin(0.25 * t), z = 0.15 * std::sin(0.4 * t);
     const double yaw = std::atan2(0.8 * 0.25 * std::cos(0.25 * t), speed_mps);
-    return gtsam::Pose3(gtsam::Rot3::Ypr(yaw, 0.03 * std::sin(0.5 * t), 0.02 * std::cos(0.3 * t)), gtsam::Point3(x, y, z));
+    const double w = wobble_rad;
+    return gtsam::Pose3(gtsam::Rot3::Ypr(yaw + w * std::sin(1.1 * t), 0.03 * std::sin(0.5 * t) + w * std::sin(0.9 * t),
+                                         0.02 * std::cos(0.3 * t) + w * std::cos(1.3 * t)),
+                        gtsam::Point3(x, y, z));
   }
   gtsam::Vector3 velocity(double t) const {
     const double h = 1e-5;

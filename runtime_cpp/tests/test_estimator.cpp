@@ -1,13 +1,18 @@
 // The VIO estimator on a synthetic stereo scenario with exact truth, its failure handling,
 // and numerical Jacobians of every factor it uses.
 #include <gtest/gtest.h>
+#include <gtsam/base/TestableAssertions.h>
 #include <gtsam/geometry/Cal3_S2.h>
 #include <gtsam/inference/Symbol.h>
 #include <gtsam/nonlinear/factorTesting.h>
 #include <gtsam/slam/ProjectionFactor.h>
 
 #include "hvio/backend/depth_factor.h"
+#include "hvio/backend/extrinsic_projection_factor.h"
 #include "sim_scenario.h"
+
+#include <iostream>
+#include <optional>
 
 using hvio::testing::Scenario;
 
@@ -22,6 +27,7 @@ struct RunResult {
   double min_kf_gap_s = 1e9;          ///< over all keyframes
   double min_kf_gap_settled_s = 1e9;  ///< over keyframes 1 s or more after the start
   int left_only_factors = 0;  ///< visual factors added while the right camera matched nothing
+  std::optional<gtsam::Pose3> T_b_c0_estimate;  ///< estimate_extrinsic: the final mount
 };
 
 hvio::backend::EstimatorOptions testOptions() {
@@ -36,9 +42,10 @@ hvio::backend::EstimatorOptions testOptions() {
 // `left_only_from/to`: the right camera matches nothing (every observation left-only).
 RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, double drop_imu_from = -1,
               double drop_imu_to = -1, double dark_from = -1, double dark_to = -1, double left_only_from = -1,
-              double left_only_to = -1) {
+              double left_only_to = -1, const hvio::backend::RigGeometry* calibrated_rig = nullptr) {
   hvio::backend::ImuNoiseOptions noise;
-  hvio::backend::VioEstimator est(opt, noise, sc.rig());
+  // The measurements come from the true rig; the estimator may be given another calibration.
+  hvio::backend::VioEstimator est(opt, noise, calibrated_rig ? *calibrated_rig : sc.rig());
   const auto rig = sc.rig();
   const auto lms = sc.landmarks();
   std::mt19937 rng(5);
@@ -112,6 +119,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
   }
   r.events = est.events();
   r.reinits = est.reinitCount();
+  r.T_b_c0_estimate = est.extrinsicEstimate();
   return r;
 }
 
@@ -190,6 +198,43 @@ TEST(VioEstimator, BadImuSamplesAreDroppedAndReported) {
   EXPECT_EQ(est.events()[1].kind, "nan_measurement");
 }
 
+// A mount knocked by 1.5 deg and 3.7 cm (the rig as a whole, as after a re-fit): with
+// estimate_extrinsic the estimator finds the mount's rotation again (measured 1.5 -> 0.1 deg)
+// and tracks better than with the knocked calibration held fixed.
+TEST(VioEstimator, EstimatedExtrinsicMovesTowardsTheTrueMount) {
+  Scenario sc;
+  sc.wobble_rad = 0.15;  // rotation about every axis: the extrinsic is observable
+  const auto truth = sc.rig();
+  const gtsam::Pose3 knock(gtsam::Rot3::AxisAngle(gtsam::Unit3(1, -2, 0.5).point3(), 1.5 * M_PI / 180),
+                           gtsam::Point3(0.03, -0.02, 0.01));
+  auto calibrated = truth;
+  for (auto& c : calibrated.cameras) c.T_b_c = truth.cameras[0].T_b_c.compose(knock).compose(truth.cameras[0].T_b_c.between(c.T_b_c));
+  auto err = [&](const gtsam::Pose3& T) {
+    const gtsam::Pose3 d = truth.cameras[0].T_b_c.between(T);
+    return std::make_pair(gtsam::Rot3::Logmap(d.rotation()).norm() * 180 / M_PI, d.translation().norm());
+  };
+  const auto [rot0_deg, trans0_m] = err(calibrated.cameras[0].T_b_c);
+  auto opt = testOptions();
+  opt.estimate_extrinsic = true;
+  opt.extrinsic_rotation_sigma_rad = 0.05;
+  opt.extrinsic_translation_sigma_m = 0.05;
+  const RunResult r = run(sc, opt, -1, -1, -1, -1, -1, -1, &calibrated);
+  ASSERT_TRUE(r.T_b_c0_estimate.has_value());
+  const auto [rot_deg, trans_m] = err(*r.T_b_c0_estimate);
+  EXPECT_EQ(r.reinits, 0);
+  EXPECT_LT(rot_deg, 0.3 * rot0_deg) << "from " << rot0_deg << " deg";
+  // The lever arm is barely observable in 12 s (a few mm/s of rotation-induced camera motion):
+  // it must not wander off, no more is claimed.
+  EXPECT_LT(trans_m, trans0_m + 0.01) << "from " << trans0_m << " m";
+  // The same knock with the extrinsic held fixed costs accuracy.
+  const RunResult fixed = run(sc, testOptions(), -1, -1, -1, -1, -1, -1, &calibrated);
+  EXPECT_FALSE(fixed.T_b_c0_estimate.has_value());
+  EXPECT_LT(r.max_pos_err_m, fixed.max_pos_err_m);
+  std::cout << "extrinsic error: rotation " << rot0_deg << " -> " << rot_deg << " deg, translation " << trans0_m
+            << " -> " << trans_m << " m; max position error " << fixed.max_pos_err_m << " m (fixed) vs "
+            << r.max_pos_err_m << " m (estimated)\n";
+}
+
 TEST(FactorJacobians, DepthFactorMatchesNumerical) {
   using gtsam::symbol_shorthand::X;
   hvio::backend::DepthFactor f(X(0), 3.2, 0.5, gtsam::Point3(0.1, -0.2, 0.3), gtsam::noiseModel::Isotropic::Sigma(1, 0.02));
@@ -230,4 +275,19 @@ TEST(FactorJacobians, ImuAndProjectionFactorsMatchNumerical) {
       gtsam::Point2(300, 250), gtsam::noiseModel::Isotropic::Sigma(2, 1.0), X(0), L(0), K, rig.cameras[0].T_b_c);
   v.insert(L(0), gtsam::Point3(2.0, 0.1, -2.0));
   EXPECT_TRUE(gtsam::internal::testFactorJacobians("ProjectionFactor", proj, v, 1e-6, 1e-5));
+
+  // With the extrinsic as a variable, for both cameras (the second through the fixed baseline);
+  // at the calibrated mount it equals GTSAM's factor.
+  using gtsam::symbol_shorthand::E;
+  v.insert(E(0), rig.cameras[0].T_b_c.compose(gtsam::Pose3(gtsam::Rot3::RzRyRx(0.02, -0.01, 0.03), gtsam::Point3(0.01, 0.02, -0.01))));
+  for (int cam = 0; cam < 2; ++cam) {
+    hvio::backend::ExtrinsicProjectionFactor f(gtsam::Point2(300, 250), gtsam::noiseModel::Isotropic::Sigma(2, 1.0), X(0),
+                                               E(0), L(0), K, rig.cameras[0].T_b_c.between(rig.cameras[cam].T_b_c));
+    EXPECT_TRUE(gtsam::internal::testFactorJacobians("ExtrinsicProjectionFactor", f, v, 1e-6, 1e-5)) << "camera " << cam;
+  }
+  gtsam::Values at_calibration = v;
+  at_calibration.update(E(0), rig.cameras[0].T_b_c);
+  hvio::backend::ExtrinsicProjectionFactor f0(gtsam::Point2(300, 250), gtsam::noiseModel::Isotropic::Sigma(2, 1.0), X(0),
+                                              E(0), L(0), K);
+  EXPECT_TRUE(gtsam::assert_equal(proj.unwhitenedError(at_calibration), f0.unwhitenedError(at_calibration), 1e-9));
 }

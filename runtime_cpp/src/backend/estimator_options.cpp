@@ -22,6 +22,9 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   o.init_accel_bias_sigma = r.get<double>("init_accel_bias_sigma");
   o.init_gyro_bias_sigma = r.get<double>("init_gyro_bias_sigma");
   o.init_imu_window_s = r.get<double>("init_imu_window_s");
+  o.estimate_extrinsic = r.get<bool>("estimate_extrinsic");
+  o.extrinsic_rotation_sigma_rad = r.get<double>("extrinsic_rotation_sigma_rad");
+  o.extrinsic_translation_sigma_m = r.get<double>("extrinsic_translation_sigma_m");
   o.use_depth = r.get<bool>("use_depth");
   o.depth_sigma_m = r.get<double>("depth_sigma_m");
   o.max_speed_mps = r.get<double>("max_speed_mps");
@@ -36,6 +39,8 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   positive("huber_k", o.huber_k);
   positive("min_weight", o.min_weight);
   positive("depth_sigma_m", o.depth_sigma_m);
+  positive("extrinsic_rotation_sigma_rad", o.extrinsic_rotation_sigma_rad);
+  positive("extrinsic_translation_sigma_m", o.extrinsic_translation_sigma_m);
   positive("max_speed_mps", o.max_speed_mps);
   if (o.solver_iterations < 1) {
     throw ConfigError(f + ": key 'estimator.solver_iterations' must be >= 1, got " + std::to_string(o.solver_iterations));

@@ -13,12 +13,14 @@
 #include <sstream>
 
 #include "hvio/backend/depth_factor.h"
+#include "hvio/backend/extrinsic_projection_factor.h"
 #include "hvio/backend/gtsam_compat.h"
 #include "hvio/core/errors.h"
 
 namespace hvio::backend {
 
 using gtsam::symbol_shorthand::B;
+using gtsam::symbol_shorthand::E;
 using gtsam::symbol_shorthand::L;
 using gtsam::symbol_shorthand::V;
 using gtsam::symbol_shorthand::X;
@@ -45,6 +47,11 @@ struct VioEstimator::Impl {
   ImuNoiseOptions imu_noise;
   RigGeometry rig;
   std::vector<gtsam::Cal3_S2::shared_ptr> K;
+  // Body-to-camera extrinsics: camera i is T_b_c0 * T_c0_ci. T_b_c0 is the variable E(0) when
+  // estimate_extrinsic is on (its latest estimate here), else the calibration; the rig's
+  // internal T_c0_ci (the stereo baseline) stays as calibrated.
+  gtsam::Pose3 T_b_c0;
+  std::vector<gtsam::Pose3> T_c0_ci;
   std::vector<EstimatorEvent>* events = nullptr;
   int* reinit_count = nullptr;
 
@@ -84,6 +91,8 @@ struct VioEstimator::Impl {
                         std::to_string(rig.cameras.size()));
     }
     for (const auto& c : rig.cameras) K.emplace_back(new gtsam::Cal3_S2(c.fx, c.fy, 0.0, c.cx, c.cy));
+    T_b_c0 = rig.cameras[0].T_b_c;
+    for (const auto& c : rig.cameras) T_c0_ci.push_back(T_b_c0.between(c.T_b_c));
     resetSmoother();
   }
 
@@ -104,6 +113,20 @@ struct VioEstimator::Impl {
   }
 
   bool stereo() const { return rig.cameras.size() == 2; }
+
+  gtsam::Pose3 T_b_c(int cam) const { return T_b_c0.compose(T_c0_ci[cam]); }
+
+  // One reprojection factor of camera `cam`: with the extrinsic fixed (GTSAM's projection
+  // factor with body_P_sensor) or as the variable E(0).
+  void addProjection(int cam, const gtsam::Point2& px, float weight, gtsam::Key pose_key, gtsam::Key point_key,
+                     gtsam::NonlinearFactorGraph& graph) const {
+    if (opt.estimate_extrinsic) {
+      graph.emplace_shared<ExtrinsicProjectionFactor>(px, pixelNoise(weight), pose_key, E(0), point_key, K[cam],
+                                                      T_c0_ci[cam]);
+    } else {
+      graph.emplace_shared<ProjectionFactor>(px, pixelNoise(weight), pose_key, point_key, K[cam], T_b_c(cam));
+    }
+  }
 
   gtsam::SharedNoiseModel pixelNoise(float weight) const {
     const double w = opt.weight_mode == "uniform" ? 1.0 : std::max<double>(opt.min_weight, std::min<double>(1.0, weight));
@@ -174,6 +197,16 @@ struct VioEstimator::Impl {
     gtsam::Vector6 bias_sigmas;
     bias_sigmas << gtsam::Vector3::Constant(opt.init_accel_bias_sigma), gtsam::Vector3::Constant(opt.init_gyro_bias_sigma);
     graph.addPrior(B(kf), bias, gtsam::noiseModel::Diagonal::Sigmas(bias_sigmas));
+    if (opt.estimate_extrinsic) {
+      // Around the latest estimate (the calibration at the start); a re-initialisation starts
+      // a new smoother, so what was learnt before survives only as this mean.
+      values.insert(E(0), T_b_c0);
+      stamps[E(0)] = ts;
+      gtsam::Vector6 sigmas;
+      sigmas << gtsam::Vector3::Constant(opt.extrinsic_rotation_sigma_rad),
+          gtsam::Vector3::Constant(opt.extrinsic_translation_sigma_m);
+      graph.addPrior(E(0), T_b_c0, gtsam::noiseModel::Diagonal::Sigmas(sigmas));
+    }
     kf_t_ns = t;
     anchor_t_ns = t;
     kf_stamps[kf] = t;
@@ -182,7 +215,7 @@ struct VioEstimator::Impl {
   // Stereo triangulation from normalised coordinates of both cameras (midpoint of the two
   // rays in camera 0), checked against the configured depth range.
   std::optional<gtsam::Point3> triangulateStereo(const FeatureObs& o, const gtsam::Pose3& T_w_b) const {
-    const gtsam::Pose3 T_c0_c1 = rig.cameras[0].T_b_c.between(rig.cameras[1].T_b_c);
+    const gtsam::Pose3& T_c0_c1 = T_c0_ci[1];
     const gtsam::Vector3 d0(o.xn0.x, o.xn0.y, 1.0);
     const gtsam::Vector3 d1 = T_c0_c1.rotation().matrix() * gtsam::Vector3(o.xn1.x, o.xn1.y, 1.0);
     const gtsam::Vector3 b = T_c0_c1.translation();
@@ -193,12 +226,12 @@ struct VioEstimator::Impl {
     const double depth0 = su(0);
     if (!(depth0 > opt.min_depth_m && depth0 < opt.max_depth_m) || su(1) <= 0) return std::nullopt;
     const gtsam::Point3 p_c0 = 0.5 * (su(0) * d0 + (b + su(1) * d1));
-    return T_w_b.compose(rig.cameras[0].T_b_c).transformFrom(p_c0);
+    return T_w_b.compose(T_b_c0).transformFrom(p_c0);
   }
 
   double reprojectionErrorPx(int cam, const gtsam::Pose3& T_w_b, const gtsam::Point3& p_w,
                              const gtsam::Point2& measured) const {
-    const gtsam::Point3 p_c = T_w_b.compose(rig.cameras[cam].T_b_c).transformTo(p_w);
+    const gtsam::Point3 p_c = T_w_b.compose(T_b_c(cam)).transformTo(p_w);
     if (p_c.z() <= 1e-3) return 1e9;
     const auto& c = rig.cameras[cam];
     const gtsam::Point2 uv(c.fx * p_c.x() / p_c.z() + c.cx, c.fy * p_c.y() / p_c.z() + c.cy);
@@ -215,7 +248,7 @@ struct VioEstimator::Impl {
     gtsam::Point2Vector meas;
     for (const auto& q : obs) {
       const gtsam::Pose3 T = q.kf == kf ? T_w_b_pred : lin.at<gtsam::Pose3>(X(q.kf));
-      cams.emplace_back(T.compose(rig.cameras[0].T_b_c), *K[0]);
+      cams.emplace_back(T.compose(T_b_c0), *K[0]);
       meas.push_back(q.px);
     }
     const gtsam::Unit3 r0 = cams.front().backprojectPointAtInfinity(meas.front());
@@ -255,11 +288,10 @@ struct VioEstimator::Impl {
         // the prediction is good to a few millimetres, so max_reprojection_px is a safe gate
         // (measured: 4x looser gave tank_survey 0.40 % instead of 0.14 %).
         if (reprojectionErrorPx(0, T_w_b_pred, p_w, px0) > opt.max_reprojection_px) continue;
-        graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
+        addProjection(0, px0, o.weight, X(kf), key, graph);
         ++n;
         if (stereo() && o.has_right) {
-          graph.emplace_shared<ProjectionFactor>(pixelOf(1, o.xn1), pixelNoise(o.weight), X(kf), key, K[1],
-                                                 rig.cameras[1].T_b_c);
+          addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), key, graph);
           ++n;
         }
         stamps[key] = ts;
@@ -299,17 +331,16 @@ struct VioEstimator::Impl {
       // The weak prior keeps a landmark whose views Huber has all but switched off (or whose
       // rays are nearly parallel) from making the system singular.
       graph.addPrior(key, *p_w, landmark_prior);
-      graph.emplace_shared<ProjectionFactor>(px0, pixelNoise(o.weight), X(kf), key, K[0], rig.cameras[0].T_b_c);
+      addProjection(0, px0, o.weight, X(kf), key, graph);
       ++n;
       int n_views = 1;
       if (stereo_view) {
-        graph.emplace_shared<ProjectionFactor>(pixelOf(1, o.xn1), pixelNoise(o.weight), X(kf), key, K[1],
-                                               rig.cameras[1].T_b_c);
+        addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), key, graph);
         ++n;
       }
       for (const auto& q : obs) {
         if (reprojectionErrorPx(0, lin.at<gtsam::Pose3>(X(q.kf)), *p_w, q.px) > opt.max_reprojection_px) continue;
-        graph.emplace_shared<ProjectionFactor>(q.px, pixelNoise(q.w), X(q.kf), key, K[0], rig.cameras[0].T_b_c);
+        addProjection(0, q.px, q.w, X(q.kf), key, graph);
         ++n;
         ++n_views;
       }
@@ -354,6 +385,20 @@ struct VioEstimator::Impl {
     if (b.accelerometer().norm() > 2.0 || b.gyroscope().norm() > 0.5) {
       *why = "IMU bias out of range (|b_a| " + fmt(b.accelerometer().norm()) + " m/s^2, |b_g| " +
              fmt(b.gyroscope().norm()) + " rad/s)";
+      return false;
+    }
+    return true;
+  }
+
+  // The estimated mount may move by a few sigma of its prior, not by a different mount: more
+  // than 10 deg or 0.2 m from the calibration is a divergence (re-initialised around the last
+  // good estimate).
+  bool extrinsicSane(const gtsam::Pose3& T, std::string* why) const {
+    const gtsam::Pose3 d = rig.cameras[0].T_b_c.between(T);
+    const double rot_rad = gtsam::Rot3::Logmap(d.rotation()).norm(), trans_m = d.translation().norm();
+    if (!T.matrix().allFinite() || rot_rad > 10.0 * M_PI / 180.0 || trans_m > 0.2) {
+      *why = "camera-IMU extrinsic moved " + fmt(rot_rad * 180.0 / M_PI) + " deg, " + fmt(trans_m) +
+             " m from the calibration";
       return false;
     }
     return true;
@@ -480,6 +525,7 @@ struct VioEstimator::Impl {
     values.insert(V(kf), gtsam::Vector3(predicted.velocity()));
     values.insert(B(kf), kf_bias);
     stamps[X(kf)] = stamps[V(kf)] = stamps[B(kf)] = ts;
+    if (opt.estimate_extrinsic) stamps[E(0)] = ts;  // never marginalised: it is seen by every keyframe
     graph.emplace_shared<gtsam::CombinedImuFactor>(X(prev), V(prev), X(kf), V(kf), B(prev), B(kf), pim->pim);
     if (auto d = depthAt(ff.t_ns); d && opt.use_depth) {
       if (!have_z_ref) {
@@ -503,6 +549,11 @@ struct VioEstimator::Impl {
                             smoother->calculateEstimate<gtsam::Vector3>(V(kf)));
       bias = smoother->calculateEstimate<gtsam::imuBias::ConstantBias>(B(kf));
       ok = stateSane(est, bias, &why);
+      if (ok && opt.estimate_extrinsic) {
+        const gtsam::Pose3 T = smoother->calculateEstimate<gtsam::Pose3>(E(0));
+        ok = extrinsicSane(T, &why);
+        if (ok) T_b_c0 = T;
+      }
     } catch (const std::exception& e) {
       ok = false;
       why = std::string("solver: ") + e.what();
@@ -574,6 +625,11 @@ EstimatorState VioEstimator::addFrame(const FrameFeatures& ff) {
     return s;
   }
   return impl_->process(ff);
+}
+
+std::optional<gtsam::Pose3> VioEstimator::extrinsicEstimate() const {
+  if (!impl_->opt.estimate_extrinsic) return std::nullopt;
+  return impl_->T_b_c0;
 }
 
 bool VioEstimator::wantsKeyframe(TimeNs t_ns, bool frontend_keyframe) const {

@@ -58,7 +58,9 @@ std::string RuntimeOptions::toJson() const {
                     {"max_depth_m", e.max_depth_m}, {"max_reprojection_px", e.max_reprojection_px},
                     {"min_features", e.min_features}, {"init_velocity_sigma_mps", e.init_velocity_sigma_mps},
                     {"init_accel_bias_sigma", e.init_accel_bias_sigma}, {"init_gyro_bias_sigma", e.init_gyro_bias_sigma},
-                    {"init_imu_window_s", e.init_imu_window_s}, {"use_depth", e.use_depth},
+                    {"init_imu_window_s", e.init_imu_window_s}, {"estimate_extrinsic", e.estimate_extrinsic},
+                    {"extrinsic_rotation_sigma_rad", e.extrinsic_rotation_sigma_rad},
+                    {"extrinsic_translation_sigma_m", e.extrinsic_translation_sigma_m}, {"use_depth", e.use_depth},
                     {"depth_sigma_m", e.depth_sigma_m}, {"max_speed_mps", e.max_speed_mps},
                     {"max_imu_gap_s", e.max_imu_gap_s}};
   j["inference"] = {{"onnx_library", inference.library_path},

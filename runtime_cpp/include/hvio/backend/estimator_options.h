@@ -39,6 +39,12 @@ struct EstimatorOptions {
   double init_gyro_bias_sigma = 0.01;   ///< rad/s
   double init_imu_window_s = 0.5;       ///< accelerometer average for the gravity direction
 
+  // Camera-IMU extrinsic T_b_c0 as a variable (method.md section 1): its prior is the
+  // calibration with these sigmas (body-frame tangent: rotation rad, translation m).
+  bool estimate_extrinsic = false;
+  double extrinsic_rotation_sigma_rad = 0.01;
+  double extrinsic_translation_sigma_m = 0.01;
+
   // Pressure / depth factor.
   bool use_depth = true;                ///< if the sequence has pressure
   double depth_sigma_m = 0.02;

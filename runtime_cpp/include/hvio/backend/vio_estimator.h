@@ -9,7 +9,9 @@
 //
 // Factors: CombinedImuFactor between keyframes (r_B of M2); one reprojection factor per
 // camera observation with noise Robust(Huber(k), Isotropic(2, sigma_px / sqrt(w))) (M2, M3);
-// DepthFactor from the pressure sensor; priors at (re-)initialisation. Fixed-lag smoothing
+// DepthFactor from the pressure sensor; priors at (re-)initialisation. With
+// estimate_extrinsic, T_b_c0 is the variable E(0) (prior from calibration, kept in the window)
+// and the reprojection factors are ExtrinsicProjectionFactor. Fixed-lag smoothing
 // with IncrementalFixedLagSmoother marginalises old keyframes into a linear prior (M5);
 // non-keyframes are only predicted through IMU pre-integration.
 //
@@ -90,6 +92,8 @@ class VioEstimator {
   /// Landmarks currently in the window.
   std::vector<LandmarkEstimate> landmarks() const;
   int reinitCount() const { return reinit_count_; }
+  /// The latest estimate of T_b_c0 (body to the first camera) where estimate_extrinsic is on.
+  std::optional<gtsam::Pose3> extrinsicEstimate() const;
 
  private:
   struct Impl;
