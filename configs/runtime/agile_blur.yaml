@@ -80,9 +80,10 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     min_signal_to_noise: 1.5    # image std / noise sigma; below: noise only (blackout)
     min_features_warning: 30
 estimator:                    # method.md section 1 (runtime_cpp/include/hvio/backend/estimator_options.h)
-  keyframe_interval_s: 0.15   # a keyframe at least this often (also through visual gaps)
-  min_keyframe_interval_s: 0.1  # front-end keyframes closer than this are folded into pre-integration (mono: 0.02, its tracks are short)
+  keyframe_interval_s: 0.2    # a keyframe at least this often (also through visual gaps)
+  min_keyframe_interval_s: 0.13  # closer front-end keyframes are folded into pre-integration. With relinearize_threshold 0.03: seeds 1-3 at 4.5/3.7/4.0x CPU, ATE 0.39/0.45/0.13 % (0.1 and 0.01: 3.3/3.1/2.5x, 0.44/0.25/0.06 %)
   relinearize_skip: 1
+  relinearize_threshold: 0.03  # iSAM2: relinearise a variable once its update exceeds this (see min_keyframe_interval_s)
   solver_iterations: 2        # iSAM2 steps per keyframe (stereo 2: blackout 2.0 -> 1.4 %; mono 1: more over-fits its short tracks)
   pixel_sigma_px: 1.0         # visual noise: Robust(Huber(huber_k), Isotropic(sigma / sqrt(w)))
   use_huber: true

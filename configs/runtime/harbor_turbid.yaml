@@ -83,6 +83,7 @@ estimator:                    # method.md section 1 (runtime_cpp/include/hvio/ba
   keyframe_interval_s: 0.2   # a keyframe at least this often (also through visual gaps)
   min_keyframe_interval_s: 0.02  # front-end keyframes closer than this are folded into pre-integration (mono: 0.02, its tracks are short)
   relinearize_skip: 1
+  relinearize_threshold: 0.01  # iSAM2: relinearise a variable once its update exceeds this
   solver_iterations: 1        # iSAM2 steps per keyframe (stereo 2: blackout 2.0 -> 1.4 %; mono 1: more over-fits its short tracks)
   pixel_sigma_px: 1.0         # visual noise: Robust(Huber(huber_k), Isotropic(sigma / sqrt(w)))
   use_huber: true

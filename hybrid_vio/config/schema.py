@@ -42,6 +42,7 @@ class EstimatorConfig:
     keyframe_interval_s: float
     min_keyframe_interval_s: float
     relinearize_skip: int
+    relinearize_threshold: float
     solver_iterations: int
     pixel_sigma_px: float
     use_huber: bool
@@ -66,7 +67,7 @@ class EstimatorConfig:
     max_imu_gap_s: float
 
     def validate(self) -> None:
-        for name in ("keyframe_interval_s", "pixel_sigma_px", "huber_k", "min_weight", "depth_sigma_m", "max_speed_mps",
+        for name in ("keyframe_interval_s", "relinearize_threshold", "pixel_sigma_px", "huber_k", "min_weight", "depth_sigma_m", "max_speed_mps",
                      "extrinsic_rotation_sigma_rad", "extrinsic_translation_sigma_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")

@@ -7,6 +7,7 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   o.keyframe_interval_s = r.get<double>("keyframe_interval_s");
   o.min_keyframe_interval_s = r.get<double>("min_keyframe_interval_s");
   o.relinearize_skip = r.get<int>("relinearize_skip");
+  o.relinearize_threshold = r.get<double>("relinearize_threshold");
   o.solver_iterations = r.get<int>("solver_iterations");
   o.pixel_sigma_px = r.get<double>("pixel_sigma_px");
   o.use_huber = r.get<bool>("use_huber");
@@ -35,6 +36,7 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
     if (!(v > 0.0)) throw ConfigError(f + ": key 'estimator." + key + "' must be > 0, got " + std::to_string(v));
   };
   positive("keyframe_interval_s", o.keyframe_interval_s);
+  positive("relinearize_threshold", o.relinearize_threshold);
   positive("pixel_sigma_px", o.pixel_sigma_px);
   positive("huber_k", o.huber_k);
   positive("min_weight", o.min_weight);

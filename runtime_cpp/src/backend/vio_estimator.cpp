@@ -102,7 +102,7 @@ struct VioEstimator::Impl {
 
   void resetSmoother() {
     gtsam::ISAM2Params p;
-    p.relinearizeThreshold = 0.01;
+    p.relinearizeThreshold = opt.relinearize_threshold;
     p.relinearizeSkip = std::max(1, opt.relinearize_skip);
     p.findUnusedFactorSlots = true;
     smoother = std::make_unique<gtsam::IncrementalFixedLagSmoother>(opt.lag_s, p);

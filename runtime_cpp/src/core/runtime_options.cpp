@@ -51,7 +51,8 @@ std::string RuntimeOptions::toJson() const {
   j["frontend"] = nlohmann::json::parse(frontend.toJson());
   const auto& e = estimator;
   j["estimator"] = {{"keyframe_interval_s", e.keyframe_interval_s}, {"min_keyframe_interval_s", e.min_keyframe_interval_s},
-                    {"relinearize_skip", e.relinearize_skip}, {"solver_iterations", e.solver_iterations},
+                    {"relinearize_skip", e.relinearize_skip},
+                    {"relinearize_threshold", e.relinearize_threshold}, {"solver_iterations", e.solver_iterations},
                     {"pixel_sigma_px", e.pixel_sigma_px}, {"use_huber", e.use_huber}, {"huber_k", e.huber_k},
                     {"weight_mode", e.weight_mode}, {"min_weight", e.min_weight},
                     {"min_track_observations", e.min_track_observations}, {"min_depth_m", e.min_depth_m},

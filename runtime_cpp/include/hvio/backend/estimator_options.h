@@ -17,6 +17,9 @@ struct EstimatorOptions {
   /// back-end time; mono needs every front-end keyframe (0.02) since its tracks are short.
   double min_keyframe_interval_s = 0.02;
   int relinearize_skip = 1;             ///< iSAM2: relinearise every n updates
+  /// iSAM2: a variable is relinearised once its update exceeds this (rad / m / m/s, all
+  /// tangent components alike). Larger relinearises fewer variables per keyframe.
+  double relinearize_threshold = 0.01;
   /// iSAM2 steps per keyframe (1: the plain incremental step). A second step lets newly
   /// triangulated landmarks settle before the next keyframe builds on them (stereo in weak
   /// texture); mono keeps 1, a second step over-fits its short tracks.
