@@ -40,7 +40,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     flow_neighbours: 8
     anchor_frames: 0          # refine each track from its anchor frame (no drift), re-anchor after N; 0 = off
     max_anchor_shift_px: 1.0  # anchored vs frame-to-frame position: larger -> dropped
-    imu_rotation_prior: true   # fast yaw: the gyro rotation since the previous frame seeds KLT and RANSAC
+    imu_rotation_prior: true   # fast yaw: the gyro rotation since the previous frame seeds KLT
     min_track_snr: 0           # KLT window lambda_min / noise gradient variance; smaller -> dropped; 0 = off
   stereo:
     enabled: true

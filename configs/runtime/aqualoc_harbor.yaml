@@ -41,7 +41,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     flow_neighbours: 8
     anchor_frames: 0          # refine each track from its anchor frame (no drift), re-anchor after N; 0 = off
     max_anchor_shift_px: 1.0  # anchored vs frame-to-frame position: larger -> dropped
-    imu_rotation_prior: false  # true: the gyro rotation since the previous frame seeds KLT (and RANSAC, below)
+    imu_rotation_prior: false  # true: the gyro rotation since the previous frame seeds KLT
     min_track_snr: 0           # KLT window lambda_min / noise gradient variance; smaller -> dropped; 0 = off
   stereo:
     enabled: true
@@ -57,7 +57,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     confidence: 0.99
     max_iterations: 200
     min_points: 10
-    use_rotation_prior: false  # true: translation-only RANSAC with the IMU rotation (cheaper, stricter)
+    use_rotation_prior: false  # true: translation-only RANSAC with the gyro rotation (cheaper, stricter)
   evidence:
     patch_radius_px: 5
     saturation_level: 250

@@ -40,7 +40,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     flow_neighbours: 8
     anchor_frames: 0          # refine each track from its anchor frame (no drift), re-anchor after N; 0 = off
     max_anchor_shift_px: 1.0  # anchored vs frame-to-frame position: larger -> dropped
-    imu_rotation_prior: false  # true: the gyro rotation since the previous frame seeds KLT (and RANSAC, below)
+    imu_rotation_prior: false  # true: the gyro rotation since the previous frame seeds KLT
     min_track_snr: 0           # KLT window lambda_min / noise gradient variance; smaller -> dropped; 0 = off
   stereo:
     enabled: true
@@ -56,7 +56,7 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     confidence: 0.99
     max_iterations: 200
     min_points: 10
-    use_rotation_prior: false  # true: translation-only RANSAC with the IMU rotation (cheaper, stricter)
+    use_rotation_prior: true   # 2-point RANSAC with the gyro rotation: in the dark mud after the blackout the 5-point one ran to its cap (48 ms a frame); seeds 1-3 2.4/3.4/4.4x -> 4.7/4.3/4.4x CPU, ATE 0.97/0.11/0.14 -> 0.65/0.10/0.19 %
   evidence:
     patch_radius_px: 5
     saturation_level: 250

@@ -288,3 +288,26 @@ TEST(FrontendPipeline, StereoOnlyWhereTheConsumerWantsIt) {
     }
   }
 }
+
+TEST(FrontendPipeline, GyroRotationGoesWhereTheOptionsSay) {
+  // Image content moving left by 6 px/frame (enough for an essential matrix), and the rotation that explains it (a pan to the
+  // right: about -y of the x-right, y-down, z-forward camera). With ransac.use_rotation_prior
+  // alone, RANSAC fits the translation given that rotation (2 points); without it the 5-point
+  // essential matrix, whether or not a rotation is passed. The tracks survive either way.
+  const int w = 320, h = 240;
+  const cv::Mat big = texture(w + 100, h, 2);
+  const double fx = pinhole(w, h).fx;
+  const Eigen::Matrix3d R_pan = Eigen::AngleAxisd(-std::atan(6.0 / fx), Eigen::Vector3d::UnitY()).toRotationMatrix();
+  for (const bool ransac_prior : {false, true}) {
+    FrontendOptions o;
+    o.klt.imu_rotation_prior = false;
+    o.ransac.use_rotation_prior = ransac_prior;
+    Frontend fe(o, pinhole(w, h));
+    FrontendResult r;
+    for (int k = 0; k < 4; ++k) {
+      r = fe.processMono(1000000000 + k * 50000000, movingStereoPair(big, 2 * k, w, h).first, &R_pan);
+    }
+    EXPECT_EQ(r.stats.ransac_model, ransac_prior ? "translation_given_rotation" : "essential");
+    EXPECT_GT(r.stats.tracked, 60);
+  }
+}

@@ -190,7 +190,7 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     std::vector<cv::Point2f> from(tracks_.size());
     for (size_t i = 0; i < tracks_.size(); ++i) from[i] = tracks_[i].uv;
     std::vector<cv::Point2f> guess;
-    if (R != nullptr) {  // IMU rotation prior: where the point goes if it were at infinity
+    if (R != nullptr && opt.klt.imu_rotation_prior) {  // where the point goes if it were at infinity
       guess = from;
       for (size_t i = 0; i < from.size(); ++i) {
         Eigen::Vector3d b;
@@ -198,7 +198,7 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
         if (left_.unproject(from[i], &b) && left_.project(*R * b, &uv)) guess[i] = cv::Point2f(uv);
       }
     }
-    const KltResult klt = trackForwardBackward(prev_pyr_, pyr, from, R ? &guess : nullptr, opt.klt,
+    const KltResult klt = trackForwardBackward(prev_pyr_, pyr, from, guess.empty() ? nullptr : &guess, opt.klt,
                                                opt.klt.max_fb_error_px);
     const float border = 1.0f;
     std::vector<size_t> idx_fb;

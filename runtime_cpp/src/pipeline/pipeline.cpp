@@ -165,7 +165,7 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
   }
   io::ImagePrefetcher images(std::move(jobs), 4);
   GyroRotation gyro;
-  const bool use_gyro_prior = options.frontend.klt.imu_rotation_prior;
+  const bool use_gyro_prior = options.frontend.klt.imu_rotation_prior || options.frontend.ransac.use_rotation_prior;
   const Eigen::Matrix3d R_b_c0 = left_calib.T_b_c.topLeftCorner<3, 3>();
   double decode_cpu_ms = 0;
   const auto wall0 = Clock::now();

@@ -55,9 +55,9 @@ struct KltOptions {
   /// A track whose anchored and frame-to-frame positions differ by more than this has drifted
   /// or lost its texture: dropped.
   double max_anchor_shift_px = 1.0;
-  /// The pipeline integrates the gyro since the previous frame and passes that rotation: KLT
-  /// starts where a point at infinity would go (fast turns) and RANSAC solves for the
-  /// translation only (2-point instead of the 5-point essential matrix).
+  /// KLT starts where a point at infinity would go under the gyro rotation since the previous
+  /// frame (fast turns). The pipeline integrates the gyro where this or
+  /// ransac.use_rotation_prior asks for it.
   bool imu_rotation_prior = false;
   /// Conditioning gate of a frame-to-frame step: the smaller eigenvalue of the gradient tensor
   /// over the KLT window (the one cv::calcOpticalFlowPyrLK solves with, on the previous frame's
@@ -83,7 +83,7 @@ struct RansacOptions {
   double confidence = 0.99;
   int max_iterations = 200;
   int min_points = 10;              ///< fewer tracks: no rejection this frame
-  /// With the IMU rotation (klt.imu_rotation_prior): fit the translation only (2 points, cheap)
+  /// With the gyro rotation since the previous frame: fit the translation only (2 points, cheap)
   /// instead of the 5-point essential matrix. Stricter: noisy tracks the essential matrix
   /// absorbs are rejected, which thins out dark, low-texture scenes.
   bool use_rotation_prior = false;
