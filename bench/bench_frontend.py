@@ -213,6 +213,7 @@ class Report:
     cpu_ms: list = field(default_factory=list)
     warnings: int = 0
     keyframes: int = 0
+    noise_sigma: list = field(default_factory=list)   # the front-end's estimate of the image noise, grey levels
 
     def summary(self) -> dict:
         err = np.array(self.step_err)
@@ -235,7 +236,8 @@ class Report:
                  tracked_per_frame_min=int(tpf[1:].min()) if len(tpf) > 1 else 0,
                  continued_track_lifetime_mean_frames=float(multi.mean()) if len(multi) else 0.0,
                  continued_track_lifetime_median_frames=float(np.median(multi)) if len(multi) else 0.0,
-                 load_average_1min=float(np.mean(self.load)) if self.load else float("nan"))
+                 load_average_1min=float(np.mean(self.load)) if self.load else float("nan"),
+                 image_noise_sigma_median=float(np.median(self.noise_sigma)) if self.noise_sigma else float("nan"))
         if len(err) > 2:
             s["spearman_weight_vs_error"] = float(spearmanr(self.step_weight, err).statistic)
             s["spearman_fb_vs_error"] = float(spearmanr(self.step_fb, err).statistic)
@@ -290,6 +292,7 @@ def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = Tr
         rep.keyframes += bool(r["is_keyframe"])
         rep.elapsed_ms.append(r["stats"]["elapsed_ms"])
         rep.cpu_ms.append(r["stats"]["cpu_ms"])
+        rep.noise_sigma.append(r["stats"]["noise_sigma"])
         for k in ("preprocess_ms", "klt_ms", "ransac_ms", "detect_ms", "stereo_ms", "evidence_ms"):
             rep.stage_ms.setdefault(k, []).append(r["stats"][k])
         if i % 20 == 0:
@@ -404,6 +407,8 @@ def print_summary(s: dict) -> None:
     print(f"  track lifetime              mean {s['track_lifetime_mean_frames']:.1f}  median "
           f"{s['track_lifetime_median_frames']:.1f} frames;  tracks seen >= 2 frames: mean "
           f"{s['continued_track_lifetime_mean_frames']:.1f}  median {s['continued_track_lifetime_median_frames']:.1f}")
+    print(f"  image noise (left camera)   median {s['image_noise_sigma_median']:.2f} grey levels "
+          f"(the front-end's estimate, Immerkaer's Laplacian: what limits KLT in weak texture)")
     if "spearman_weight_vs_error" in s:
         print(f"  Spearman rho(weight, error) {s['spearman_weight_vs_error']:+.3f}   "
               f"(rho(e_fb, error) {s['spearman_fb_vs_error']:+.3f});  vs error from birth "
