@@ -50,6 +50,8 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     max_depth_m: 60.0
     init_depth_m: 3.0
     pyramid_levels: 3         # left -> right KLT levels (2 is faster where disparities are small)
+    tracked_forward_only: false  # true: tracks that kept a stereo depth skip the backward check, and must stay within max_depth_change of it
+    max_depth_change: 0.2
   ransac:
     enabled: true
     threshold_px: 1.0

@@ -311,3 +311,38 @@ TEST(FrontendPipeline, GyroRotationGoesWhereTheOptionsSay) {
     EXPECT_GT(r.stats.tracked, 60);
   }
 }
+
+TEST(FrontendStereo, TrackedForwardOnlyHoldsTracksToTheirDepth) {
+  // Frames 0-2 with a disparity of 12 px, then frame 3 with 18 px (the right image moved: a
+  // 33 % depth change no real scene makes between keyframes). With tracked_forward_only the
+  // tracks that kept a depth are matched forward only and refused beyond max_depth_change;
+  // without it, the backward check alone accepts the consistent but wrong match.
+  const int w = 320, h = 240;
+  const cv::Mat big = texture(w + 100, h, 2);
+  for (const bool forward_only : {false, true}) {
+    FrontendOptions o;
+    o.stereo.tracked_forward_only = forward_only;
+    o.stereo.max_depth_change = 0.2;
+    Frontend fe(o, pinhole(w, h), pinhole(w, h, 0.1));
+    FrontendResult r;
+    for (int k = 0; k < 4; ++k) {
+      const cv::Mat left = big(cv::Rect(10 + 3 * k, 0, w, h)).clone();
+      const int disparity = k < 3 ? 12 : 18;
+      const cv::Mat right = big(cv::Rect(10 + 3 * k + disparity, 0, w, h)).clone();
+      r = fe.processStereo(1000000000 + k * 50000000, left, right);
+      if (k < 3) EXPECT_GT(r.stats.stereo_matched, static_cast<int>(r.features.obs.size() * 3 / 4)) << "frame " << k;
+    }
+    int tracked_with_right = 0, tracked = 0;
+    for (const auto& o2 : r.features.obs) {
+      if (o2.evidence.track_length < 4.f || o2.uv0.x < o.klt.window_px + 18) continue;  // right window inside
+      ++tracked;
+      tracked_with_right += o2.has_right;
+    }
+    ASSERT_GT(tracked, 30);
+    if (forward_only) {
+      EXPECT_LT(tracked_with_right, tracked / 10) << "forward only";
+    } else {
+      EXPECT_GT(tracked_with_right, tracked * 3 / 4) << "with the backward check";
+    }
+  }
+}

@@ -327,9 +327,11 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
                                        opt.stereo.max_fb_error_px > 0);
     // Stereo prior: a track's last depth; for new features the median depth of the others.
     std::vector<float> prior(n), known;
+    std::vector<unsigned char> own(n, 0);
     for (size_t i = 0; i < n; ++i) {
       prior[i] = kept[i].depth_m;
-      if (std::isfinite(prior[i])) known.push_back(prior[i]);
+      own[i] = std::isfinite(prior[i]);
+      if (own[i]) known.push_back(prior[i]);
     }
     if (!known.empty()) {
       std::nth_element(known.begin(), known.begin() + known.size() / 2, known.end());
@@ -337,7 +339,7 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
         if (!std::isfinite(z)) z = known[known.size() / 2];
       }
     }
-    st = matchStereo(pyr, pyr_r, uv0, left_, *right_, T_c1_c0_, opt.stereo, opt.klt, &prior);
+    st = matchStereo(pyr, pyr_r, uv0, left_, *right_, T_c1_c0_, opt.stereo, opt.klt, &prior, &own);
   }
 
   out.stats.stereo_ms = lap();

@@ -54,6 +54,8 @@ FrontendOptions FrontendOptions::fromYaml(YamlReader f) {
     o.stereo.max_depth_m = s.get<double>("max_depth_m");
     o.stereo.init_depth_m = s.get<double>("init_depth_m");
     o.stereo.pyramid_levels = s.get<int>("pyramid_levels");
+    o.stereo.tracked_forward_only = s.get<bool>("tracked_forward_only");
+    o.stereo.max_depth_change = s.get<double>("max_depth_change");
     s.finish();
   }
   {
@@ -162,6 +164,7 @@ void FrontendOptions::validate(const std::string& file) const {
   require(stereo.min_depth_m > 0, file, "stereo.min_depth_m", "> 0", stereo.min_depth_m);
   require(stereo.max_depth_m > stereo.min_depth_m, file, "stereo.max_depth_m", "> min_depth_m", stereo.max_depth_m);
   require(stereo.init_depth_m > 0, file, "stereo.init_depth_m", "> 0", stereo.init_depth_m);
+  require(stereo.max_depth_change > 0, file, "stereo.max_depth_change", "> 0", stereo.max_depth_change);
   require(stereo.pyramid_levels >= 0 && stereo.pyramid_levels <= klt.pyramid_levels, file, "stereo.pyramid_levels",
           "in [0, klt.pyramid_levels]", stereo.pyramid_levels);
   require(ransac.threshold_px > 0, file, "ransac.threshold_px", "> 0", ransac.threshold_px);
@@ -214,7 +217,8 @@ std::string FrontendOptions::toJson() const {
   j["stereo"] = {{"enabled", stereo.enabled}, {"max_epipolar_px", stereo.max_epipolar_px},
                  {"max_fb_error_px", stereo.max_fb_error_px}, {"min_depth_m", stereo.min_depth_m},
                  {"max_depth_m", stereo.max_depth_m}, {"init_depth_m", stereo.init_depth_m},
-                 {"pyramid_levels", stereo.pyramid_levels}};
+                 {"pyramid_levels", stereo.pyramid_levels}, {"tracked_forward_only", stereo.tracked_forward_only},
+                 {"max_depth_change", stereo.max_depth_change}};
   j["ransac"] = {{"enabled", ransac.enabled}, {"threshold_px", ransac.threshold_px},
                  {"confidence", ransac.confidence}, {"max_iterations", ransac.max_iterations},
                  {"min_points", ransac.min_points}, {"use_rotation_prior", ransac.use_rotation_prior}};

@@ -33,7 +33,8 @@ void epipolarCheck(const CameraModel& left, const CameraModel& right, const Eige
 
 StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, const std::vector<cv::Point2f>& uv0,
                           const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
-                          const StereoOptions& s, const KltOptions& klt, const std::vector<float>* prior_depth_m) {
+                          const StereoOptions& s, const KltOptions& klt, const std::vector<float>* prior_depth_m,
+                          const std::vector<unsigned char>* prior_is_own) {
   StereoMatches m;
   const size_t n = uv0.size();
   m.ok.assign(n, 0);
@@ -56,17 +57,44 @@ StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, con
   }
   KltOptions stereo_klt = klt;
   stereo_klt.pyramid_levels = std::min(klt.pyramid_levels, s.pyramid_levels);
-  // max_fb_error_px 0: forward only; the epipolar and depth checks below still apply.
-  KltResult r = s.max_fb_error_px > 0 ? trackForwardBackward(left_pyr, right_pyr, uv0, &guess, stereo_klt, s.max_fb_error_px)
-                                      : trackForward(left_pyr, right_pyr, uv0, &guess, stereo_klt);
-  m.uv1 = r.pts;
+  // Points whose prior is their own last depth may skip the backward pass (half the KLT
+  // work); the others, and every point with max_fb_error_px > 0 and tracked_forward_only off,
+  // get it. max_fb_error_px 0: forward only for all; the epipolar and depth checks still apply.
+  std::vector<unsigned char> forward_only(n, s.max_fb_error_px <= 0);
+  if (s.tracked_forward_only && prior_is_own && prior_is_own->size() == n) {
+    for (size_t i = 0; i < n; ++i) forward_only[i] = forward_only[i] || (*prior_is_own)[i];
+  }
+  std::vector<size_t> idx_f, idx_fb;
+  for (size_t i = 0; i < n; ++i) (forward_only[i] ? idx_f : idx_fb).push_back(i);
+  m.uv1.assign(n, cv::Point2f());
+  std::vector<unsigned char> klt_ok(n, 0);
+  auto run = [&](const std::vector<size_t>& idx, bool fb) {
+    if (idx.empty()) return;
+    std::vector<cv::Point2f> from(idx.size()), init(idx.size());
+    for (size_t k = 0; k < idx.size(); ++k) {
+      from[k] = uv0[idx[k]];
+      init[k] = guess[idx[k]];
+    }
+    const KltResult r = fb ? trackForwardBackward(left_pyr, right_pyr, from, &init, stereo_klt, s.max_fb_error_px)
+                           : trackForward(left_pyr, right_pyr, from, &init, stereo_klt);
+    for (size_t k = 0; k < idx.size(); ++k) {
+      m.uv1[idx[k]] = r.pts[k];
+      klt_ok[idx[k]] = r.ok[k];
+    }
+  };
+  run(idx_f, false);
+  run(idx_fb, true);
   for (size_t i = 0; i < n; ++i) {
     // Within 2 px of the edge the KLT window is mostly border padding: not a measurement.
-    if (!r.ok[i] || !right.inImage(m.uv1[i], 2.f)) continue;
+    if (!klt_ok[i] || !right.inImage(m.uv1[i], 2.f)) continue;
     epipolarCheck(left, right, T_c1_c0, uv0[i], m.uv1[i], &m.epipolar_px[i], &m.depth_m[i]);
     const float e = m.epipolar_px[i], z = m.depth_m[i];
     m.ok[i] = std::isfinite(e) && e <= s.max_epipolar_px && std::isfinite(z) && z >= s.min_depth_m &&
               z <= s.max_depth_m;
+    if (m.ok[i] && forward_only[i] && s.max_fb_error_px > 0) {
+      const float z_prior = (*prior_depth_m)[i];
+      m.ok[i] = std::abs(z - z_prior) <= s.max_depth_change * z_prior;
+    }
   }
   return m;
 }

@@ -75,6 +75,10 @@ struct StereoOptions {
   double max_depth_m = 60.0;
   double init_depth_m = 3.0;        ///< depth at which the right-image initial guess is placed
   int pyramid_levels = 3;           ///< KLT levels for left -> right (2 is faster for small disparities)
+  /// A track that kept its stereo depth is matched forward only, starting from that depth, and
+  /// must land within max_depth_change (fraction) of it: the backward check for new points only.
+  bool tracked_forward_only = false;
+  double max_depth_change = 0.2;
 };
 
 struct RansacOptions {

@@ -29,9 +29,13 @@ void epipolarCheck(const CameraModel& left, const CameraModel& right, const Eige
 
 /// `prior_depth_m` (optional, one per point; NaN = unknown -> init_depth_m): where the search
 /// in the right image starts (a track's last stereo depth saves KLT iterations).
+/// `prior_is_own` (optional, one per point): the prior is the point's own last stereo depth
+/// (not a guess). With s.tracked_forward_only those points are matched forward only and
+/// must land within s.max_depth_change of that depth instead of passing the backward check.
 StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, const std::vector<cv::Point2f>& uv0,
                           const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
                           const StereoOptions& s, const KltOptions& klt,
-                          const std::vector<float>* prior_depth_m = nullptr);
+                          const std::vector<float>* prior_depth_m = nullptr,
+                          const std::vector<unsigned char>* prior_is_own = nullptr);
 
 }  // namespace hvio::frontend
