@@ -61,7 +61,7 @@ StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, con
   // work); the others, and every point with max_fb_error_px > 0 and tracked_forward_only off,
   // get it. max_fb_error_px 0: forward only for all; the epipolar and depth checks still apply.
   std::vector<unsigned char> forward_only(n, s.max_fb_error_px <= 0);
-  if (s.tracked_forward_only && prior_is_own && prior_is_own->size() == n) {
+  if (s.tracked_forward_only && prior_depth_m && prior_depth_m->size() == n && prior_is_own && prior_is_own->size() == n) {
     for (size_t i = 0; i < n; ++i) forward_only[i] = forward_only[i] || (*prior_is_own)[i];
   }
   std::vector<size_t> idx_f, idx_fb;
