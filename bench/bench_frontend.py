@@ -201,6 +201,7 @@ class Report:
     stage_ms: dict = field(default_factory=dict)        # thread CPU per front-end stage
     load: list = field(default_factory=list)            # 1-min load average, sampled
     step_err: list = field(default_factory=list)      # frame-to-frame error, px
+    step_err_xy: list = field(default_factory=list)   # the same as a vector (u, v), px
     step_weight: list = field(default_factory=list)
     step_fb: list = field(default_factory=list)
     step_evidence: list = field(default_factory=list)  # evidence rows of the step observations
@@ -228,6 +229,10 @@ class Report:
                  observations_with_truth=int(len(err)),
                  step_precision_1px=float((err < 1.0).mean()) if len(err) else float("nan"),
                  step_error_median_px=float(np.median(err)) if len(err) else float("nan"),
+                 # Bias vs noise: the mean error vector, and per axis 1.4826 * MAD (sigma if Gaussian).
+                 step_error_mean_px=np.mean(self.step_err_xy, axis=0).tolist() if self.step_err_xy else [],
+                 step_error_robust_sigma_px=(1.4826 * np.median(np.abs(np.array(self.step_err_xy) - np.median(
+                     self.step_err_xy, axis=0)), axis=0)).tolist() if self.step_err_xy else [],
                  tracks_evaluated=int(len(drift)),
                  track_precision_1px=float((drift < 1.0).mean()) if len(drift) else float("nan"),
                  track_lifetime_mean_frames=float(life.mean()) if len(life) else 0.0,
@@ -313,9 +318,11 @@ def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = Tr
             if p_w is not None:
                 uv_true = truth.reproject(p_w, t)
                 if uv_true is not None:
-                    e = np.linalg.norm(uv[cont] - uv_true, axis=1)
+                    e_xy = uv[cont] - uv_true
+                    e = np.linalg.norm(e_xy, axis=1)
                     ok = np.isfinite(e)
                     rep.step_err += e[ok].tolist()
+                    rep.step_err_xy += e_xy[ok].tolist()
                     rep.step_weight += r["weight"][cont][ok].tolist()
                     rep.step_fb += r["evidence"][cont, 2][ok].tolist()
                     rep.step_evidence += r["evidence"][cont][ok].tolist()
@@ -404,6 +411,10 @@ def print_summary(s: dict) -> None:
           f"(max error vs truth propagated from birth)")
     print(f"  step precision (<1 px)      {s['step_precision_1px']:.3f}  median step error "
           f"{s['step_error_median_px']:.3f} px  ({s['observations_with_truth']} observations)")
+    if s["step_error_mean_px"]:
+        m, r = s["step_error_mean_px"], s["step_error_robust_sigma_px"]
+        print(f"  step error (u, v)           mean ({m[0]:+.3f}, {m[1]:+.3f}) px, robust sigma ({r[0]:.3f}, {r[1]:.3f}) px"
+              f"  (bias vs noise)")
     print(f"  track lifetime              mean {s['track_lifetime_mean_frames']:.1f}  median "
           f"{s['track_lifetime_median_frames']:.1f} frames;  tracks seen >= 2 frames: mean "
           f"{s['continued_track_lifetime_mean_frames']:.1f}  median {s['continued_track_lifetime_median_frames']:.1f}")
