@@ -10,8 +10,10 @@
 
 namespace {
 
+// Named after the running test: ctest -j runs tests as parallel processes sharing TempDir().
 std::string writeTemp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
+  const std::string path =
+      ::testing::TempDir() + ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" + name;
   std::ofstream(path) << text;
   return path;
 }
