@@ -200,8 +200,7 @@ class Report:
     tracked_per_frame: list = field(default_factory=list)  # continued from the previous frame
     stage_ms: dict = field(default_factory=dict)        # thread CPU per front-end stage
     load: list = field(default_factory=list)            # 1-min load average, sampled
-    step_err: list = field(default_factory=list)      # frame-to-frame error, px
-    step_err_xy: list = field(default_factory=list)   # the same as a vector (u, v), px
+    step_err_xy: list = field(default_factory=list)   # frame-to-frame error (u, v), px
     step_weight: list = field(default_factory=list)
     step_fb: list = field(default_factory=list)
     step_evidence: list = field(default_factory=list)  # evidence rows of the step observations
@@ -216,8 +215,11 @@ class Report:
     keyframes: int = 0
     noise_sigma: list = field(default_factory=list)   # the front-end's estimate of the image noise, grey levels
 
+    def step_error_px(self) -> np.ndarray:
+        return np.linalg.norm(np.array(self.step_err_xy).reshape(-1, 2), axis=1)
+
     def summary(self) -> dict:
-        err = np.array(self.step_err)
+        err = self.step_error_px()
         drift = np.array(list(self.track_drift.values()))
         life = np.array(list(self.track_life.values()))
         fpf = np.array(self.features_per_frame)
@@ -319,9 +321,7 @@ def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = Tr
                 uv_true = truth.reproject(p_w, t)
                 if uv_true is not None:
                     e_xy = uv[cont] - uv_true
-                    e = np.linalg.norm(e_xy, axis=1)
-                    ok = np.isfinite(e)
-                    rep.step_err += e[ok].tolist()
+                    ok = np.isfinite(e_xy).all(axis=1)
                     rep.step_err_xy += e_xy[ok].tolist()
                     rep.step_weight += r["weight"][cont][ok].tolist()
                     rep.step_fb += r["evidence"][cont, 2][ok].tolist()
@@ -357,7 +357,7 @@ def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = Tr
     if dump:  # per-observation evidence, weight and true error (e.g. to fit the weight)
         tmp = dump + ".tmp.npz"
         np.savez(tmp, evidence=np.array(rep.step_evidence, np.float32).reshape(-1, 8),
-                 weight=np.array(rep.step_weight, np.float32), error_px=np.array(rep.step_err, np.float32))
+                 weight=np.array(rep.step_weight, np.float32), error_px=rep.step_error_px().astype(np.float32))
         os.replace(tmp, dump)
     s = rep.summary()
     s["sequence"] = str(seq)

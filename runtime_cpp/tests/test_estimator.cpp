@@ -119,7 +119,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
   }
   r.events = est.events();
   r.reinits = est.reinitCount();
-  r.T_b_c0_estimate = est.extrinsicEstimate();
+  if (const auto e = est.extrinsicEstimate()) r.T_b_c0_estimate = e->estimated;
   return r;
 }
 

@@ -393,11 +393,18 @@ struct VioEstimator::Impl {
   // The estimated mount may move by a few sigma of its prior, not by a different mount: more
   // than 10 deg or 0.2 m from the calibration is a divergence (re-initialised around the last
   // good estimate).
+  ExtrinsicEstimate extrinsicAgainstCalibration(const gtsam::Pose3& T) const {
+    ExtrinsicEstimate e{rig.cameras[0].T_b_c, T};
+    const gtsam::Pose3 d = e.calibrated.between(T);
+    e.rotation_change_deg = gtsam::Rot3::Logmap(d.rotation()).norm() * 180.0 / M_PI;
+    e.translation_change_m = d.translation().norm();
+    return e;
+  }
+
   bool extrinsicSane(const gtsam::Pose3& T, std::string* why) const {
-    const gtsam::Pose3 d = rig.cameras[0].T_b_c.between(T);
-    const double rot_rad = gtsam::Rot3::Logmap(d.rotation()).norm(), trans_m = d.translation().norm();
-    if (!T.matrix().allFinite() || rot_rad > 10.0 * M_PI / 180.0 || trans_m > 0.2) {
-      *why = "camera-IMU extrinsic moved " + fmt(rot_rad * 180.0 / M_PI) + " deg, " + fmt(trans_m) +
+    const ExtrinsicEstimate e = extrinsicAgainstCalibration(T);
+    if (!T.matrix().allFinite() || e.rotation_change_deg > 10.0 || e.translation_change_m > 0.2) {
+      *why = "camera-IMU extrinsic moved " + fmt(e.rotation_change_deg) + " deg, " + fmt(e.translation_change_m) +
              " m from the calibration";
       return false;
     }
@@ -627,9 +634,9 @@ EstimatorState VioEstimator::addFrame(const FrameFeatures& ff) {
   return impl_->process(ff);
 }
 
-std::optional<gtsam::Pose3> VioEstimator::extrinsicEstimate() const {
+std::optional<ExtrinsicEstimate> VioEstimator::extrinsicEstimate() const {
   if (!impl_->opt.estimate_extrinsic) return std::nullopt;
-  return impl_->T_b_c0;
+  return impl_->extrinsicAgainstCalibration(impl_->T_b_c0);
 }
 
 bool VioEstimator::wantsKeyframe(TimeNs t_ns, bool frontend_keyframe) const {

@@ -325,21 +325,18 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     // The right pyramid needs derivatives only for the backward (right -> left) check.
     const Pyramid pyr_r = buildPyramid(trackImage(gaussianPrefilter(grey_r, opt.klt.prefilter_sigma_px), qr), opt.klt,
                                        opt.stereo.max_fb_error_px > 0);
-    // Stereo prior: a track's last depth; for new features the median depth of the others.
+    // Stereo prior: a track's last depth; new features start from the median depth of the others.
     std::vector<float> prior(n), known;
-    std::vector<unsigned char> own(n, 0);
     for (size_t i = 0; i < n; ++i) {
       prior[i] = kept[i].depth_m;
-      own[i] = std::isfinite(prior[i]);
-      if (own[i]) known.push_back(prior[i]);
+      if (std::isfinite(prior[i])) known.push_back(prior[i]);
     }
+    float median_depth_m = std::numeric_limits<float>::quiet_NaN();
     if (!known.empty()) {
       std::nth_element(known.begin(), known.begin() + known.size() / 2, known.end());
-      for (auto& z : prior) {
-        if (!std::isfinite(z)) z = known[known.size() / 2];
-      }
+      median_depth_m = known[known.size() / 2];
     }
-    st = matchStereo(pyr, pyr_r, uv0, left_, *right_, T_c1_c0_, opt.stereo, opt.klt, &prior, &own);
+    st = matchStereo(pyr, pyr_r, uv0, left_, *right_, T_c1_c0_, opt.stereo, opt.klt, &prior, median_depth_m);
   }
 
   out.stats.stereo_ms = lap();

@@ -34,7 +34,7 @@ void epipolarCheck(const CameraModel& left, const CameraModel& right, const Eige
 StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, const std::vector<cv::Point2f>& uv0,
                           const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
                           const StereoOptions& s, const KltOptions& klt, const std::vector<float>* prior_depth_m,
-                          const std::vector<unsigned char>* prior_is_own) {
+                          float fallback_depth_m) {
   StereoMatches m;
   const size_t n = uv0.size();
   m.ok.assign(n, 0);
@@ -43,13 +43,16 @@ StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, con
   if (n == 0) {
     return m;
   }
-  // Prior: the left ray at the prior depth (or init_depth_m), seen by the right camera.
+  // Prior: the left ray at the prior depth (or the fallback), seen by the right camera.
+  auto has_prior = [&](size_t i) {
+    return prior_depth_m && i < prior_depth_m->size() && std::isfinite((*prior_depth_m)[i]);
+  };
+  const double z_fallback = std::isfinite(fallback_depth_m) ? fallback_depth_m : s.init_depth_m;
   std::vector<cv::Point2f> guess(n);
   for (size_t i = 0; i < n; ++i) {
     guess[i] = uv0[i];
     cv::Point2d xy, uv;
-    double z = s.init_depth_m;
-    if (prior_depth_m && i < prior_depth_m->size() && std::isfinite((*prior_depth_m)[i])) z = (*prior_depth_m)[i];
+    const double z = has_prior(i) ? (*prior_depth_m)[i] : z_fallback;
     if (left.undistortToNormalised(uv0[i], &xy) &&
         right.project(T_c1_c0 * (Eigen::Vector3d(xy.x, xy.y, 1.0) * z), &uv)) {
       guess[i] = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
@@ -57,15 +60,13 @@ StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, con
   }
   KltOptions stereo_klt = klt;
   stereo_klt.pyramid_levels = std::min(klt.pyramid_levels, s.pyramid_levels);
-  // Points whose prior is their own last depth may skip the backward pass (half the KLT
-  // work); the others, and every point with max_fb_error_px > 0 and tracked_forward_only off,
-  // get it. max_fb_error_px 0: forward only for all; the epipolar and depth checks still apply.
-  std::vector<unsigned char> forward_only(n, s.max_fb_error_px <= 0);
-  if (s.tracked_forward_only && prior_depth_m && prior_depth_m->size() == n && prior_is_own && prior_is_own->size() == n) {
-    for (size_t i = 0; i < n; ++i) forward_only[i] = forward_only[i] || (*prior_is_own)[i];
-  }
+  // The backward pass (half the KLT work) for every point, except with max_fb_error_px 0 (none:
+  // the epipolar and depth checks still apply) and, with tracked_forward_only, for the points
+  // with a prior depth: those are held to that depth instead.
+  const bool hold_to_prior = s.tracked_forward_only && s.max_fb_error_px > 0;
+  auto held = [&](size_t i) { return hold_to_prior && has_prior(i); };
   std::vector<size_t> idx_f, idx_fb;
-  for (size_t i = 0; i < n; ++i) (forward_only[i] ? idx_f : idx_fb).push_back(i);
+  for (size_t i = 0; i < n; ++i) (s.max_fb_error_px <= 0 || held(i) ? idx_f : idx_fb).push_back(i);
   m.uv1.assign(n, cv::Point2f());
   std::vector<unsigned char> klt_ok(n, 0);
   auto run = [&](const std::vector<size_t>& idx, bool fb) {
@@ -91,7 +92,7 @@ StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, con
     const float e = m.epipolar_px[i], z = m.depth_m[i];
     m.ok[i] = std::isfinite(e) && e <= s.max_epipolar_px && std::isfinite(z) && z >= s.min_depth_m &&
               z <= s.max_depth_m;
-    if (m.ok[i] && forward_only[i] && s.max_fb_error_px > 0) {
+    if (m.ok[i] && held(i)) {
       const float z_prior = (*prior_depth_m)[i];
       m.ok[i] = std::abs(z - z_prior) <= s.max_depth_change * z_prior;
     }

@@ -273,17 +273,16 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
   }
   info["events"] = events;
   info["failures"] = {{"divergences", n_div}, {"gaps", n_gaps}, {"bad_frames", bad_frames}};
-  if (const auto T_est = est.extrinsicEstimate()) {
+  if (const auto e = est.extrinsicEstimate()) {
     // estimate_extrinsic: the mount the estimator ended with, and how far it is from the calibration.
-    const gtsam::Pose3 d = rig.cameras[0].T_b_c.between(*T_est);
     auto rows = [](const gtsam::Pose3& T) {
       nlohmann::json m = nlohmann::json::array();
       for (int i = 0; i < 4; ++i) m.push_back({T.matrix()(i, 0), T.matrix()(i, 1), T.matrix()(i, 2), T.matrix()(i, 3)});
       return m;
     };
-    info["extrinsic_T_b_c0"] = {{"calibrated", rows(rig.cameras[0].T_b_c)}, {"estimated", rows(*T_est)},
-                                {"rotation_change_deg", gtsam::Rot3::Logmap(d.rotation()).norm() * 180.0 / M_PI},
-                                {"translation_change_m", d.translation().norm()}};
+    info["extrinsic_T_b_c0"] = {{"calibrated", rows(e->calibrated)}, {"estimated", rows(e->estimated)},
+                                {"rotation_change_deg", e->rotation_change_deg},
+                                {"translation_change_m", e->translation_change_m}};
   }
   info["warnings"] = warning_counts;
   // realtime_factor: sequence time / wall time (images decoded beside the pipeline);

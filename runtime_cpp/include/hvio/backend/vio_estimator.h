@@ -65,6 +65,12 @@ struct EstimatorEvent {
   std::string detail;
 };
 
+/// estimate_extrinsic: the mount T_b_c0 against its calibration.
+struct ExtrinsicEstimate {
+  gtsam::Pose3 calibrated, estimated;
+  double rotation_change_deg = 0, translation_change_m = 0;
+};
+
 struct LandmarkEstimate {
   std::int64_t track_id;
   gtsam::Point3 p_w;
@@ -93,7 +99,7 @@ class VioEstimator {
   std::vector<LandmarkEstimate> landmarks() const;
   int reinitCount() const { return reinit_count_; }
   /// The latest estimate of T_b_c0 (body to the first camera) where estimate_extrinsic is on.
-  std::optional<gtsam::Pose3> extrinsicEstimate() const;
+  std::optional<ExtrinsicEstimate> extrinsicEstimate() const;
 
  private:
   struct Impl;

@@ -3,6 +3,7 @@
 // (the disparity-range check of a rectified rig, written for an unrectified one).
 #pragma once
 
+#include <limits>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -27,15 +28,15 @@ struct StereoMatches {
 void epipolarCheck(const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
                    const cv::Point2f& uv0, const cv::Point2f& uv1, float* epipolar_px, float* depth_m);
 
-/// `prior_depth_m` (optional, one per point; NaN = unknown -> init_depth_m): where the search
-/// in the right image starts (a track's last stereo depth saves KLT iterations).
-/// `prior_is_own` (optional, one per point): the prior is the point's own last stereo depth
-/// (not a guess). With s.tracked_forward_only those points are matched forward only and
-/// must land within s.max_depth_change of that depth instead of passing the backward check.
+/// `prior_depth_m` (optional, one per point): a track's last stereo depth, where the search in
+/// the right image starts (it saves KLT iterations); NaN = unknown, searched from
+/// `fallback_depth_m` (NaN: s.init_depth_m). With s.tracked_forward_only the points with a
+/// prior are matched forward only and must land within s.max_depth_change of it instead of
+/// passing the backward check.
 StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, const std::vector<cv::Point2f>& uv0,
                           const CameraModel& left, const CameraModel& right, const Eigen::Isometry3d& T_c1_c0,
                           const StereoOptions& s, const KltOptions& klt,
                           const std::vector<float>* prior_depth_m = nullptr,
-                          const std::vector<unsigned char>* prior_is_own = nullptr);
+                          float fallback_depth_m = std::numeric_limits<float>::quiet_NaN());
 
 }  // namespace hvio::frontend
