@@ -86,6 +86,7 @@ estimator:                    # method.md section 1 (runtime_cpp/include/hvio/ba
   relinearize_skip: 1
   relinearize_threshold: 0.01  # iSAM2: relinearise a variable once its update exceeds this
   solver_iterations: 2        # iSAM2 steps per keyframe (stereo 2: blackout 2.0 -> 1.4 %; mono 1: more over-fits its short tracks)
+  factorization: cholesky           # cholesky | qr (qr: ~4x the back-end time, for weak landmark priors)
   pixel_sigma_px: 1.0         # visual noise: Robust(Huber(huber_k), Isotropic(sigma / sqrt(w)))
   use_huber: true
   huber_k: 1.345
@@ -96,6 +97,7 @@ estimator:                    # method.md section 1 (runtime_cpp/include/hvio/ba
   max_depth_m: 25.0
   max_reprojection_px: 8.0
   min_features: 12            # fewer tracked features: a visual gap, IMU only
+  landmark_prior_sigma_m: 1.0    # prior on a new landmark where it was triangulated
   init_velocity_sigma_mps: 0.3
   init_accel_bias_sigma: 0.05
   init_gyro_bias_sigma: 0.01

@@ -34,14 +34,14 @@ frontend:                     # runtime_cpp/include/hvio/frontend/frontend_optio
     max_fb_error_px: 1.0      # forward-backward ("perceptual asymmetry") threshold
     normalise_brightness: true  # track on gain/offset-normalised images (evens exposure)
     prefilter_sigma_px: 1.5   # Gaussian before tracking and detection (noise, 1-px snow); 0 = off
-    highpass_px: 0            # local mean removed (light fixed to the camera); 0 = off
+    highpass_px: 15           # local mean removed (the lamps move with the camera): median motion-direction error 1.48 -> 0.93 deg on seed 1 (bench_motion_direction.py); 0 = off
     max_flow_deviation_px: 1.5  # vs the median flow of the nearest tracks (snow, locked tracks); 0 = off
     flow_deviation_fraction: 0.0  # plus this fraction of the neighbours' flow (fast turns, blur)
     flow_neighbours: 8
     anchor_frames: 0          # refine each track from its anchor frame (no drift), re-anchor after N; 0 = off
     max_anchor_shift_px: 1.0  # anchored vs frame-to-frame position: larger -> dropped
     imu_rotation_prior: false  # true: the gyro rotation since the previous frame seeds KLT
-    min_track_snr: 2.0         # KLT window lambda_min / noise gradient variance; smaller -> dropped (bench_frontend: step 0.84 -> 0.87); 0 = off
+    min_track_snr: 0           # KLT window lambda_min / noise gradient variance; smaller -> dropped; must be 0 with highpass_px (the local-mean image's gain is not tracked)
   stereo:
     enabled: true
     max_epipolar_px: 1.5
@@ -87,6 +87,7 @@ estimator:                    # method.md section 1 (runtime_cpp/include/hvio/ba
   relinearize_skip: 1
   relinearize_threshold: 0.01  # iSAM2: relinearise a variable once its update exceeds this
   solver_iterations: 1        # iSAM2 steps per keyframe (stereo 2: blackout 2.0 -> 1.4 %; mono 1: more over-fits its short tracks)
+  factorization: qr                 # mono: cholesky | qr; with 10-m landmark priors Cholesky finds indeterminate systems (qr: ~4x the back-end time)
   pixel_sigma_px: 1.0         # visual noise: Robust(Huber(huber_k), Isotropic(sigma / sqrt(w)))
   use_huber: true
   huber_k: 1.345
@@ -97,6 +98,7 @@ estimator:                    # method.md section 1 (runtime_cpp/include/hvio/ba
   max_depth_m: 25.0
   max_reprojection_px: 8.0
   min_features: 12            # fewer tracked features: a visual gap, IMU only
+  landmark_prior_sigma_m: 10.0   # mono: a 1-m prior holds the scale of the moment each landmark was triangulated
   init_velocity_sigma_mps: 0.3
   init_accel_bias_sigma: 0.05
   init_gyro_bias_sigma: 0.01
@@ -105,7 +107,7 @@ estimator:                    # method.md section 1 (runtime_cpp/include/hvio/ba
   extrinsic_rotation_sigma_rad: 0.01
   extrinsic_translation_sigma_m: 0.01
   use_depth: true             # pressure/depth factor where the sequence has pressure
-  depth_sigma_m: 0.02
+  depth_sigma_m: 0.006         # the sensor's 60 Pa (configs/bench/harbor_turbid.yaml)
   max_speed_mps: 4.0          # faster: divergence, re-initialise
   max_imu_gap_s: 0.5
 inference:

@@ -44,6 +44,7 @@ class EstimatorConfig:
     relinearize_skip: int
     relinearize_threshold: float
     solver_iterations: int
+    factorization: Literal["cholesky", "qr"]
     pixel_sigma_px: float
     use_huber: bool
     huber_k: float
@@ -54,6 +55,7 @@ class EstimatorConfig:
     max_depth_m: float
     max_reprojection_px: float
     min_features: int
+    landmark_prior_sigma_m: float
     init_velocity_sigma_mps: float
     init_accel_bias_sigma: float
     init_gyro_bias_sigma: float
@@ -67,7 +69,7 @@ class EstimatorConfig:
     max_imu_gap_s: float
 
     def validate(self) -> None:
-        for name in ("keyframe_interval_s", "relinearize_threshold", "pixel_sigma_px", "huber_k", "min_weight", "depth_sigma_m", "max_speed_mps",
+        for name in ("keyframe_interval_s", "relinearize_threshold", "pixel_sigma_px", "huber_k", "min_weight", "depth_sigma_m", "landmark_prior_sigma_m", "max_speed_mps",
                      "extrinsic_rotation_sigma_rad", "extrinsic_translation_sigma_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")

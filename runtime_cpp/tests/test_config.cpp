@@ -77,6 +77,10 @@ TEST(RuntimeConfig, OutOfRangeValueNamesKey) {
   expectConfigError(replace(kValid, "gyro_noise_density: 1.6968e-4", "gyro_noise_density: -1"), "gyro_noise_density");
 }
 
+TEST(RuntimeConfig, UnknownSolverNamesKeyAndValue) {
+  expectConfigError(replace(kValid, "factorization: cholesky", "factorization: lu"), "estimator.factorization' is 'lu'");
+}
+
 TEST(RuntimeConfig, MissingFileAndBadYaml) {
   expectConfigError("name: [unclosed", "not valid YAML");
   EXPECT_THROW(hvio::RuntimeOptions::fromFile("/nonexistent/x.yaml"), hvio::ConfigError);

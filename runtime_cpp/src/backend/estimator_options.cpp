@@ -9,6 +9,7 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   o.relinearize_skip = r.get<int>("relinearize_skip");
   o.relinearize_threshold = r.get<double>("relinearize_threshold");
   o.solver_iterations = r.get<int>("solver_iterations");
+  o.factorization = r.get<std::string>("factorization");
   o.pixel_sigma_px = r.get<double>("pixel_sigma_px");
   o.use_huber = r.get<bool>("use_huber");
   o.huber_k = r.get<double>("huber_k");
@@ -19,6 +20,7 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   o.max_depth_m = r.get<double>("max_depth_m");
   o.max_reprojection_px = r.get<double>("max_reprojection_px");
   o.min_features = r.get<int>("min_features");
+  o.landmark_prior_sigma_m = r.get<double>("landmark_prior_sigma_m");
   o.init_velocity_sigma_mps = r.get<double>("init_velocity_sigma_mps");
   o.init_accel_bias_sigma = r.get<double>("init_accel_bias_sigma");
   o.init_gyro_bias_sigma = r.get<double>("init_gyro_bias_sigma");
@@ -41,6 +43,7 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   positive("huber_k", o.huber_k);
   positive("min_weight", o.min_weight);
   positive("depth_sigma_m", o.depth_sigma_m);
+  positive("landmark_prior_sigma_m", o.landmark_prior_sigma_m);
   positive("extrinsic_rotation_sigma_rad", o.extrinsic_rotation_sigma_rad);
   positive("extrinsic_translation_sigma_m", o.extrinsic_translation_sigma_m);
   positive("max_speed_mps", o.max_speed_mps);
@@ -51,6 +54,9 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
     throw ConfigError(f + ": key 'estimator.min_keyframe_interval_s' must be within 0.." +
                       std::to_string(o.keyframe_interval_s) + " (keyframe_interval_s), got " +
                       std::to_string(o.min_keyframe_interval_s));
+  }
+  if (o.factorization != "cholesky" && o.factorization != "qr") {
+    throw ConfigError(f + ": key 'estimator.factorization' is '" + o.factorization + "', expected cholesky or qr");
   }
   if (o.weight_mode != "uniform" && o.weight_mode != "handmade" && o.weight_mode != "learned") {
     throw ConfigError(f + ": key 'estimator.weight_mode' is '" + o.weight_mode +

@@ -78,10 +78,10 @@ struct VioEstimator::Impl {
   struct PendingObs { int kf; gtsam::Point2 px; float w; };
   std::map<std::int64_t, std::vector<PendingObs>> pending;
 
-  // A weak prior at the first triangulation (1 m, against pixel constraints worth millimetres
-  // across the ray): with 5 m the along-ray direction of low-parallax mono landmarks left iSAM2
-  // IndeterminantLinearSystem failures (harbor_turbid: 2 re-inits in 20 s; 1 m: none).
-  gtsam::SharedNoiseModel landmark_prior = gtsam::noiseModel::Isotropic::Sigma(3, 1.0);
+  // A weak prior at the first triangulation (estimator.landmark_prior_sigma_m). With Cholesky,
+  // 5 m left the along-ray direction of low-parallax mono landmarks IndeterminantLinearSystem
+  // failures (harbor_turbid: 2 re-inits in 20 s; 1 m: none); QR takes 10 m without one.
+  gtsam::SharedNoiseModel landmark_prior;
   std::map<int, TimeNs> kf_stamps;
   std::map<int, gtsam::Pose3> kf_poses;  // latest known estimate of every keyframe
 
@@ -93,6 +93,7 @@ struct VioEstimator::Impl {
     for (const auto& c : rig.cameras) K.emplace_back(new gtsam::Cal3_S2(c.fx, c.fy, 0.0, c.cx, c.cy));
     T_b_c0 = rig.cameras[0].T_b_c;
     for (const auto& c : rig.cameras) T_c0_ci.push_back(T_b_c0.between(c.T_b_c));
+    landmark_prior = gtsam::noiseModel::Isotropic::Sigma(3, opt.landmark_prior_sigma_m);
     resetSmoother();
   }
 
@@ -105,6 +106,7 @@ struct VioEstimator::Impl {
     p.relinearizeThreshold = opt.relinearize_threshold;
     p.relinearizeSkip = std::max(1, opt.relinearize_skip);
     p.findUnusedFactorSlots = true;
+    p.factorization = opt.factorization == "qr" ? gtsam::ISAM2Params::QR : gtsam::ISAM2Params::CHOLESKY;
     smoother = std::make_unique<gtsam::IncrementalFixedLagSmoother>(opt.lag_s, p);
     landmark_of_track.clear();
     track_of_landmark.clear();
@@ -328,8 +330,11 @@ struct VioEstimator::Impl {
       track_of_landmark[id] = o.track_id;
       values.insert(key, *p_w);
       stamps[key] = ts;
-      // The weak prior keeps a landmark whose views Huber has all but switched off (or whose
-      // rays are nearly parallel) from making the system singular.
+      // A weak prior keeps a landmark its views barely constrain (nearly parallel rays, views
+      // Huber has all but switched off) from making the system singular. It sits at the
+      // triangulated world position, which in mono carries the scale of that moment: mono
+      // configs keep it weak (landmark_prior_sigma_m) and factorise by QR, which stays solvable
+      // where Cholesky would call such a landmark indeterminate.
       graph.addPrior(key, *p_w, landmark_prior);
       addProjection(0, px0, o.weight, X(kf), key, graph);
       ++n;

@@ -24,6 +24,9 @@ struct EstimatorOptions {
   /// triangulated landmarks settle before the next keyframe builds on them (stereo in weak
   /// texture); mono keeps 1, a second step over-fits its short tracks.
   int solver_iterations = 1;
+  /// iSAM2's linear solver: "cholesky" (fast) or "qr" (about 4x the back-end time on
+  /// harbor_turbid, but solvable where weak landmark priors leave Cholesky an indeterminate system).
+  std::string factorization = "cholesky";
 
   // Visual factors (M2, M3): Robust(Huber(k), Isotropic(sigma_px / sqrt(w))).
   double pixel_sigma_px = 1.0;
@@ -35,6 +38,10 @@ struct EstimatorOptions {
   double min_depth_m = 0.2, max_depth_m = 25.0;  ///< accepted stereo triangulation depths
   double max_reprojection_px = 8.0;     ///< observations further than this from the estimate are dropped
   int min_features = 12;                ///< below this a frame is a visual gap (IMU-only)
+  /// Prior on each new landmark's world position where it was triangulated. Stereo: 1 m. Mono:
+  /// 10 m with factorization "qr", as the prior holds the scale the trajectory had at that
+  /// moment (test MonoWithPressureKeepsTheScale: 1 m kept 0.65x the true scale, 10 m 1.01x).
+  double landmark_prior_sigma_m = 1.0;
 
   // Priors and initialisation.
   double init_velocity_sigma_mps = 0.3; ///< unknown start speed (AUVs move at 0.2-0.6 m/s)
