@@ -1,5 +1,5 @@
-// The VIO estimator on a synthetic stereo scenario with exact truth, its failure handling,
-// and numerical Jacobians of every factor it uses.
+// The VIO estimator on a synthetic stereo (and mono + pressure) scenario with exact truth, its
+// failure handling, and numerical Jacobians of every factor it uses.
 #include <gtest/gtest.h>
 #include <gtsam/base/TestableAssertions.h>
 #include <gtsam/geometry/Cal3_S2.h>
@@ -282,7 +282,10 @@ double monoDistanceRatio(const Scenario& sc, const hvio::backend::EstimatorOptio
     }
     const auto state = est.addFrame(ff);
     if (!state.initialised) continue;
-    if (!first_est) first_est = state.T_w_b.translation(), first_true = sc.pose(tf).translation();
+    if (!first_est) {
+      first_est = state.T_w_b.translation();
+      first_true = sc.pose(tf).translation();
+    }
     ratio = (state.T_w_b.translation() - *first_est).norm() / (sc.pose(tf).translation() - *first_true).norm();
   }
   *reinits = est.reinitCount();
