@@ -8,7 +8,7 @@ scale s with its 1-sigma from the fit's residuals. An estimator can only do wors
 vertical shape is noisy, and the scale reaches the horizontal through the elevation of the
 direction of travel (bench_motion_direction.py).
 
-Reads the ASL extension pressure0/data.csv (t_ns, pressure_pa, depth_m) and the ground truth.
+Reads the sequence with the project's ASL reader (pressure0/data.csv and the ground truth).
 
   .venv/bin/python bench/bench_scale_observability.py SEQ [SEQ ...] [--windows 3 5 10 20]
 """
@@ -21,16 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from bench_frontend import read_groundtruth  # noqa: E402
-
-
-def read_depth(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    rows = [line.split(",") for line in path.read_text().splitlines() if line.strip() and not line.startswith("#")]
-    if not rows:
-        raise SystemExit(f"{path}: no pressure rows")
-    return np.array([int(r[0]) for r in rows], np.int64), np.array([float(r[2]) for r in rows])
+from hybrid_vio.io.asl import AslSequence  # noqa: E402
 
 
 def scale_fit(t_ns: np.ndarray, depth_m: np.ndarray, gt_t_ns: np.ndarray, gt_z_m: np.ndarray,
@@ -51,12 +44,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--windows", type=float, nargs="+", default=[3.0, 5.0, 10.0, 20.0], help="seconds from the start")
     a = ap.parse_args(argv)
     for seq in a.sequences:
-        mav0 = seq / "mav0"
-        t, depth = read_depth(mav0 / "pressure0" / "data.csv")
-        gt_t, gt_p, _ = read_groundtruth(mav0 / "state_groundtruth_estimate0" / "data.csv")
+        reader = AslSequence(seq)
+        gt = reader.groundtruth
+        samples = [p for p in reader.iter_pressure() if p.depth_m is not None]
+        if gt is None or not samples:
+            raise SystemExit(f"{seq}: needs mav0/state_groundtruth_estimate0 and depths in mav0/pressure0")
+        t = np.array([p.t_ns for p in samples], np.int64)
+        depth = np.array([p.depth_m for p in samples])
         cells = []
         for w in a.windows:
-            s, sig, heave = scale_fit(t, depth, gt_t, gt_p[:, 2], w)
+            s, sig, heave = scale_fit(t, depth, gt.t_ns, gt.p_w[:, 2], w)
             cells.append(f"{w:g} s: {s:.3f} +- {sig:.3f} (heave rms {100 * heave:.1f} cm)")
         print(f"{seq.name}: scale from pressure with the true shape  " + " | ".join(cells))
     return 0

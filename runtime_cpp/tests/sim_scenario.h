@@ -20,6 +20,8 @@ struct Scenario {
   double cam_rate_hz = 20.0;
   double pixel_noise_px = 0.3;
   double wobble_rad = 0.0;  ///< extra roll/pitch/yaw oscillation (excites the camera-IMU extrinsic)
+  bool mono = false;               ///< the left camera only
+  double pressure_noise_m = -1.0;  ///< depth sensor at 15 Hz with this noise; < 0: none
 
   // Lawn-mower-like leg with a gentle turn and heave; yaw follows the direction of travel.
   gtsam::Pose3 pose(double t) const {
@@ -54,6 +56,7 @@ struct Scenario {
     backend::CameraGeometry c1 = c0;
     c1.T_b_c = gtsam::Pose3(R_b_c * tilt, gtsam::Point3(0.2, -0.06, 0.0));
     r.cameras = {c0, c1};
+    if (mono) r.cameras.resize(1);
     return r;
   }
 

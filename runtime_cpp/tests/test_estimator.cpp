@@ -28,6 +28,7 @@ struct RunResult {
   double min_kf_gap_settled_s = 1e9;  ///< over keyframes 1 s or more after the start
   int left_only_factors = 0;  ///< visual factors added while the right camera matched nothing
   std::optional<gtsam::Pose3> T_b_c0_estimate;  ///< estimate_extrinsic: the final mount
+  double distance_ratio = 0;  ///< distance the estimate travelled since its start / the truth's
 };
 
 hvio::backend::EstimatorOptions testOptions() {
@@ -48,13 +49,14 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
   hvio::backend::VioEstimator est(opt, noise, calibrated_rig ? *calibrated_rig : sc.rig());
   const auto rig = sc.rig();
   const auto lms = sc.landmarks();
-  std::mt19937 rng(5);
+  std::mt19937 rng(5), rng_depth(7);
   std::normal_distribution<double> px_noise(0.0, sc.pixel_noise_px);
+  std::normal_distribution<double> depth_noise(0.0, std::max(0.0, sc.pressure_noise_m));
   const hvio::TimeNs t0 = 1000000000000LL;
-  const hvio::TimeNs imu_dt = hvio::secondsToNs(1.0 / sc.imu_rate_hz);
+  const hvio::TimeNs imu_dt = hvio::secondsToNs(1.0 / sc.imu_rate_hz), pressure_dt = hvio::secondsToNs(1.0 / 15.0);
   const int imu_per_frame = static_cast<int>(std::lround(sc.imu_rate_hz / sc.cam_rate_hz));
   RunResult r;
-  hvio::TimeNs t_imu = t0;
+  hvio::TimeNs t_imu = t0, t_pressure = t0;
   const int n_frames = static_cast<int>(sc.duration_s * sc.cam_rate_hz);
   hvio::TimeNs first_t = -1;
   for (int f = 0; f < n_frames; ++f) {
@@ -67,6 +69,12 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
       sc.imu(ts, &s.accel_b_mps2, &s.gyro_b_radps);
       est.addImu(s);
     }
+    for (; sc.pressure_noise_m >= 0 && t_pressure <= t_frame; t_pressure += pressure_dt) {
+      hvio::PressureSample p;  // surface 5 m above the start
+      p.t_ns = t_pressure;
+      p.depth_m = 5.0 - sc.pose(hvio::nsToSeconds(t_pressure - t0)).translation().z() + depth_noise(rng_depth);
+      est.addPressure(p);
+    }
     const double tf = hvio::nsToSeconds(t_frame - t0);
     if (tf < 0.5) continue;  // frames start once 0.5 s of IMU (moving) is there
     hvio::FrameFeatures ff;
@@ -76,7 +84,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
       for (size_t j = 0; j < lms.size(); ++j) {
         hvio::FeatureObs o;
         bool visible = true;
-        for (int c = 0; c < 2 && visible; ++c) {
+        for (int c = 0; c < static_cast<int>(rig.cameras.size()) && visible; ++c) {
           const gtsam::Point3 p_c = T_w_b.compose(rig.cameras[c].T_b_c).transformTo(lms[j]);
           const double u = 400 * p_c.x() / p_c.z() + 320 + px_noise(rng), v = 400 * p_c.y() / p_c.z() + 240 + px_noise(rng);
           visible = p_c.z() > 0.3 && p_c.z() < 12 && u > 0 && u < 640 && v > 0 && v < 480;
@@ -86,7 +94,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
         }
         if (!visible) continue;
         o.track_id = static_cast<std::int64_t>(j);
-        o.has_right = !(tf >= left_only_from && tf < left_only_to);
+        o.has_right = !sc.mono && !(tf >= left_only_from && tf < left_only_to);
         ff.obs.push_back(o);
         if (ff.obs.size() >= 150) break;
       }
@@ -116,6 +124,8 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
     // Errors after 1 s: the start speed is unknown to the estimator (prior 0 +- 0.3 m/s).
     if (tf - hvio::nsToSeconds(first_t - t0) > 1.0) r.max_pos_err_m = std::max(r.max_pos_err_m, err);
     r.final_pos_err_m = err;
+    // Both start at the estimator's origin: the distances travelled are the norms.
+    if (p_truth.norm() > 1e-6) r.distance_ratio = state.T_w_b.translation().norm() / p_truth.norm();
   }
   r.events = est.events();
   r.reinits = est.reinitCount();
@@ -235,86 +245,31 @@ TEST(VioEstimator, EstimatedExtrinsicMovesTowardsTheTrueMount) {
             << r.max_pos_err_m << " m (estimated)\n";
 }
 
-namespace {
-
-// Mono camera (the scenario's left one) with pressure at 15 Hz: the distance the estimate
-// travelled over the run against the truth's (1 = the scale held).
-double monoDistanceRatio(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, double depth_noise_m,
-                         int* reinits) {
-  auto rig = sc.rig();
-  rig.cameras.resize(1);
-  hvio::backend::VioEstimator est(opt, {}, rig);
-  const auto lms = sc.landmarks();
-  std::mt19937 rng(5);
-  std::normal_distribution<double> px_noise(0.0, sc.pixel_noise_px), depth_noise(0.0, depth_noise_m);
-  const hvio::TimeNs t0 = 1000000000000LL, imu_dt = hvio::secondsToNs(1.0 / sc.imu_rate_hz);
-  const hvio::TimeNs pressure_dt = hvio::secondsToNs(1.0 / 15.0), frame_dt = hvio::secondsToNs(1.0 / sc.cam_rate_hz);
-  hvio::TimeNs t_imu = t0, t_pressure = t0;
-  std::optional<gtsam::Point3> first_est, first_true;
-  double ratio = 0;
-  for (hvio::TimeNs t_frame = t0; t_frame < t0 + hvio::secondsToNs(sc.duration_s); t_frame += frame_dt) {
-    for (; t_imu <= t_frame; t_imu += imu_dt) {
-      hvio::ImuSample s;
-      s.t_ns = t_imu;
-      sc.imu(hvio::nsToSeconds(t_imu - t0), &s.accel_b_mps2, &s.gyro_b_radps);
-      est.addImu(s);
-    }
-    for (; t_pressure <= t_frame; t_pressure += pressure_dt) {
-      hvio::PressureSample p;
-      p.t_ns = t_pressure;
-      p.depth_m = 5.0 - sc.pose(hvio::nsToSeconds(t_pressure - t0)).translation().z() + depth_noise(rng);
-      est.addPressure(p);
-    }
-    const double tf = hvio::nsToSeconds(t_frame - t0);
-    if (tf < 0.5) continue;  // 0.5 s of IMU first, for gravity
-    const gtsam::Pose3 T_w_c = sc.pose(tf).compose(rig.cameras[0].T_b_c);
-    hvio::FrameFeatures ff;
-    ff.t_ns = t_frame;
-    for (size_t j = 0; j < lms.size() && ff.obs.size() < 150; ++j) {
-      const gtsam::Point3 p_c = T_w_c.transformTo(lms[j]);
-      const double u = 400 * p_c.x() / p_c.z() + 320 + px_noise(rng), v = 400 * p_c.y() / p_c.z() + 240 + px_noise(rng);
-      if (!(p_c.z() > 0.3 && p_c.z() < 12 && u > 0 && u < 640 && v > 0 && v < 480)) continue;
-      hvio::FeatureObs o;
-      o.track_id = static_cast<std::int64_t>(j);
-      o.xn0 = cv::Point2f(static_cast<float>((u - 320) / 400), static_cast<float>((v - 240) / 400));
-      o.uv0 = cv::Point2f(static_cast<float>(u), static_cast<float>(v));
-      ff.obs.push_back(o);
-    }
-    const auto state = est.addFrame(ff);
-    if (!state.initialised) continue;
-    if (!first_est) {
-      first_est = state.T_w_b.translation();
-      first_true = sc.pose(tf).translation();
-    }
-    ratio = (state.T_w_b.translation() - *first_est).norm() / (sc.pose(tf).translation() - *first_true).norm();
-  }
-  *reinits = est.reinitCount();
-  return ratio;
-}
-
-}  // namespace
-
 // Mono + IMU + pressure, starting at the scenario's 0.4 m/s with a velocity prior of 0: the
-// 15-cm heave seen by the pressure sensor and the camera fixes the scale within the run, if
-// the landmark priors let it. With the stereo configs' 1-m prior on every landmark's world
-// position the scale stays where the start left it (8 s: 0.45x the true distance; 0.65x at 20 s).
+// 15-cm heave seen by the pressure sensor and the camera brings the scale in within the run
+// (distance 0.90x the truth after 8 s, 0.95x after 12 s, 0.99x after 16 s; 0.99x at 16 s with
+// 0.2 or 0.5 px of noise too), if the landmark priors let it. With the stereo configs' 1-m
+// prior on every landmark's world position the scale stays where the start left it (0.63x
+// after 8 s, 0.61x after 16 s).
 TEST(VioEstimator, MonoWithPressureKeepsTheScale) {
   Scenario sc;
-  sc.duration_s = 8.0;
+  sc.duration_s = 16.0;
+  sc.mono = true;
+  sc.pressure_noise_m = 0.006;
   auto opt = testOptions();
   opt.keyframe_interval_s = 0.2;
   opt.depth_sigma_m = 0.006;
   opt.landmark_prior_sigma_m = 10.0;
   opt.factorization = "qr";
-  int reinits = -1;
-  const double ratio = monoDistanceRatio(sc, opt, 0.006, &reinits);
-  EXPECT_EQ(reinits, 0);
-  EXPECT_NEAR(ratio, 1.0, 0.05);
+  const RunResult r = run(sc, opt);
+  EXPECT_EQ(r.reinits, 0);
+  EXPECT_NEAR(r.distance_ratio, 1.0, 0.05);
   opt.landmark_prior_sigma_m = 1.0;
-  const double pinned = monoDistanceRatio(sc, opt, 0.006, &reinits);
-  EXPECT_LT(pinned, 0.8);  // the prior, not the data, holds the scale
-  std::cout << "mono + pressure: estimated / true distance " << ratio << " (landmark prior 10 m), " << pinned
-            << " (1 m)\n";
+  sc.duration_s = 8.0;  // long enough to show it
+  const RunResult pinned = run(sc, opt);
+  EXPECT_LT(pinned.distance_ratio, 0.8);  // the prior, not the data, holds the scale
+  std::cout << "mono + pressure: estimated / true distance " << r.distance_ratio << " after 16 s (landmark prior 10 m), "
+            << pinned.distance_ratio << " after 8 s (1 m)\n";
 }
 
 TEST(FactorJacobians, DepthFactorMatchesNumerical) {

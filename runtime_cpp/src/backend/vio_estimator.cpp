@@ -78,9 +78,11 @@ struct VioEstimator::Impl {
   struct PendingObs { int kf; gtsam::Point2 px; float w; };
   std::map<std::int64_t, std::vector<PendingObs>> pending;
 
-  // A weak prior at the first triangulation (estimator.landmark_prior_sigma_m). With Cholesky,
-  // 5 m left the along-ray direction of low-parallax mono landmarks IndeterminantLinearSystem
-  // failures (harbor_turbid: 2 re-inits in 20 s; 1 m: none); QR takes 10 m without one.
+  // A weak prior at the first triangulation (estimator.landmark_prior_sigma_m). It sits at the
+  // triangulated world position, which in mono carries the scale of that moment, so mono keeps it
+  // weak. With Cholesky, 5 m left the along-ray direction of low-parallax mono landmarks
+  // IndeterminantLinearSystem failures (harbor_turbid: 2 re-inits in 20 s; 1 m: none); QR takes
+  // 10 m without one.
   gtsam::SharedNoiseModel landmark_prior;
   std::map<int, TimeNs> kf_stamps;
   std::map<int, gtsam::Pose3> kf_poses;  // latest known estimate of every keyframe
@@ -331,10 +333,7 @@ struct VioEstimator::Impl {
       values.insert(key, *p_w);
       stamps[key] = ts;
       // A weak prior keeps a landmark its views barely constrain (nearly parallel rays, views
-      // Huber has all but switched off) from making the system singular. It sits at the
-      // triangulated world position, which in mono carries the scale of that moment: mono
-      // configs keep it weak (landmark_prior_sigma_m) and factorise by QR, which stays solvable
-      // where Cholesky would call such a landmark indeterminate.
+      // Huber has all but switched off) from making the system singular (see landmark_prior).
       graph.addPrior(key, *p_w, landmark_prior);
       addProjection(0, px0, o.weight, X(kf), key, graph);
       ++n;

@@ -40,8 +40,8 @@ struct EstimatorOptions {
   int min_features = 12;                ///< below this a frame is a visual gap (IMU-only)
   /// Prior on each new landmark's world position where it was triangulated. Stereo: 1 m. Mono:
   /// 10 m with factorization "qr", as the prior holds the scale the trajectory had at that
-  /// moment (test MonoWithPressureKeepsTheScale, 8 s: distance 0.45x the truth with 1 m, 0.98x
-  /// with 10 m).
+  /// moment (test MonoWithPressureKeepsTheScale: distance 0.63x the truth after 8 s with 1 m,
+  /// 0.99x after 16 s with 10 m).
   double landmark_prior_sigma_m = 1.0;
 
   // Priors and initialisation.
