@@ -8,6 +8,11 @@ association), writing the suite table and plots under --work/report:
   uniform    the same with estimator.weight_mode: uniform (every w = 1)
   no_huber   the same with estimator.use_huber: false
 
+and, asked for with --variants (mono scenes; stereo configs ignore the key):
+
+  mono_prior_start  estimator.mono_init_window_s: 0 (start from the priors, v = 0)
+  mono_aligned_4s   estimator.mono_init_window_s: 4 (visual-inertial alignment over 4 s)
+
   .venv/bin/python bench/bench_estimator.py --scenes tank_survey --seeds 1 2 3 --duration 60
 
 The whole suite (5 scenes x 3 seeds x 3 variants) is one command; --resume keeps runs that
@@ -41,7 +46,12 @@ VARIANTS = {
     "handmade": {},
     "uniform": {"weight_mode": "uniform"},
     "no_huber": {"use_huber": "false"},
+    # Mono only (stereo configs ignore the key): the start from the priors (v = 0) or after the
+    # visual-inertial alignment over the first 4 s (runtime_cpp/.../mono_alignment.h).
+    "mono_prior_start": {"mono_init_window_s": "0.0"},
+    "mono_aligned_4s": {"mono_init_window_s": "4.0"},
 }
+DEFAULT_VARIANTS = ["handmade", "uniform", "no_huber"]
 
 
 # Issue 7, acceptance 2: ATE RMSE as % of path length (SE3 alignment).
@@ -170,7 +180,7 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=60.0, help="seconds per sequence (the scenes' full runs are "
                                                                  "a few minutes: pass e.g. 300 to use them whole)")
     ap.add_argument("--scale", type=float, default=1.0, help="image scale of the simulation")
-    ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    ap.add_argument("--variants", nargs="+", default=DEFAULT_VARIANTS, choices=list(VARIANTS))
     ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_estimator")
     ap.add_argument("--resume", action="store_true", help="keep runs of --work that already finished")
     ap.add_argument("--sim-cache", type=Path, default=None,

@@ -43,3 +43,38 @@ def test_not_a_sequence_is_an_input_error(tmp_path, repo_root, capsys):
     assert main(["run", "--seq", str(tmp_path), "--config", str(repo_root / "configs/runtime/euroc.yaml"),
                  "--out", str(tmp_path / "r")]) == 1
     assert "not an ASL folder" in capsys.readouterr().err
+
+
+def _mono_copy(euroc_micro, tmp_path):
+    """The real sequence without its right camera: hvio run treats it as mono."""
+    src, dst = euroc_micro / "mav0", tmp_path / "mono" / "mav0"
+    dst.mkdir(parents=True)
+    (dst / "body.yaml").write_bytes((src / "body.yaml").read_bytes())
+    (dst / "cam0").symlink_to(src / "cam0")
+    (dst / "imu0").symlink_to(src / "imu0")
+    return dst.parent
+
+
+def test_mono_start_up_window_loses_no_frame(euroc_micro, repo_root, tmp_path, capsys):
+    """The frames the mono alignment window holds back are written once it has decided: the
+    trajectory has the same frames as a run that starts at once, and run.json says how it went."""
+    seq = _mono_copy(euroc_micro, tmp_path)
+    text = (repo_root / "configs/runtime/euroc.yaml").read_text()
+    assert "mono_init_window_s: 0.0" in text
+    rows = {}
+    for window in ("0.0", "1.0"):
+        cfg = tmp_path / f"mono_{window}.yaml"
+        cfg.write_text(text.replace("mono_init_window_s: 0.0", f"mono_init_window_s: {window}"))
+        out = tmp_path / f"run_{window}"
+        assert main(["run", "--seq", str(seq), "--config", str(cfg), "--out", str(out)]) == 0
+        capsys.readouterr()
+        run = json.loads((out / "run.json").read_text())
+        assert run["mode"] == "mono"
+        rows[window] = [r.split()[0] for r in (out / "trajectory.tum").read_text().splitlines() if not r.startswith("#")]
+        kinds = [e["kind"] for e in run["events"]]
+        if window == "0.0":
+            assert not any(k.startswith("mono_alignment") for k in kinds)
+        else:
+            # 2.2 s of a nearly still platform: too little parallax, so the prior start, said so.
+            assert kinds.count("mono_alignment_failed") == 1, run["events"]
+    assert len(rows["0.0"]) > 30 and rows["1.0"] == rows["0.0"]

@@ -103,6 +103,7 @@ estimator:                    # method.md section 1 (runtime_cpp/include/hvio/ba
   init_accel_bias_sigma: 0.05
   init_gyro_bias_sigma: 0.01
   init_imu_window_s: 0.5
+  mono_init_window_s: 0.0  # mono: seconds buffered for the visual-inertial alignment at the start; 0 = start from the priors
   estimate_extrinsic: false     # true: camera-IMU T_b_c0 is a variable, prior = calibration with the sigmas below
   extrinsic_rotation_sigma_rad: 0.01
   extrinsic_translation_sigma_m: 0.01

@@ -60,6 +60,7 @@ class EstimatorConfig:
     init_accel_bias_sigma: float
     init_gyro_bias_sigma: float
     init_imu_window_s: float
+    mono_init_window_s: float
     estimate_extrinsic: bool
     extrinsic_rotation_sigma_rad: float
     extrinsic_translation_sigma_m: float
@@ -73,6 +74,8 @@ class EstimatorConfig:
                      "extrinsic_rotation_sigma_rad", "extrinsic_translation_sigma_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 <= self.mono_init_window_s <= 30.0:
+            raise ValueError(f"mono_init_window_s must be within 0..30 s, got {self.mono_init_window_s}")
         if self.solver_iterations < 1:
             raise ValueError(f"solver_iterations must be >= 1, got {self.solver_iterations}")
         if not 0.0 <= self.min_keyframe_interval_s <= self.keyframe_interval_s:

@@ -22,6 +22,7 @@ struct Scenario {
   double wobble_rad = 0.0;  ///< extra roll/pitch/yaw oscillation (excites the camera-IMU extrinsic)
   bool mono = false;               ///< the left camera only
   double pressure_noise_m = -1.0;  ///< depth sensor at 15 Hz with this noise; < 0: none
+  gtsam::Vector3 gyro_bias_radps = gtsam::Vector3::Zero();  ///< added to every gyro reading
 
   // Lawn-mower-like leg with a gentle turn and heave; yaw follows the direction of travel.
   gtsam::Pose3 pose(double t) const {

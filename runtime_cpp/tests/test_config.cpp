@@ -81,6 +81,11 @@ TEST(RuntimeConfig, UnknownSolverNamesKeyAndValue) {
   expectConfigError(replace(kValid, "factorization: cholesky", "factorization: lu"), "estimator.factorization' is 'lu'");
 }
 
+TEST(RuntimeConfig, MonoInitWindowOutOfRangeNamesKeyAndValue) {
+  expectConfigError(replace(kValid, "mono_init_window_s: 0.0", "mono_init_window_s: -1.0"),
+                    "estimator.mono_init_window_s' must be within 0..30 s, got -1");
+}
+
 TEST(RuntimeConfig, MissingFileAndBadYaml) {
   expectConfigError("name: [unclosed", "not valid YAML");
   EXPECT_THROW(hvio::RuntimeOptions::fromFile("/nonexistent/x.yaml"), hvio::ConfigError);

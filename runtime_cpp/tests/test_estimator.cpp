@@ -29,6 +29,9 @@ struct RunResult {
   int left_only_factors = 0;  ///< visual factors added while the right camera matched nothing
   std::optional<gtsam::Pose3> T_b_c0_estimate;  ///< estimate_extrinsic: the final mount
   double distance_ratio = 0;  ///< distance the estimate travelled since its start / the truth's
+  double first_speed_error_mps = 0;  ///< estimated - true speed at the first initialised state
+  double first_tilt_error_deg = 0;    ///< angle between estimated and true gravity (body frame) there
+  double first_gyro_bias_error_radps = 0;  ///< |estimated - true gyro bias| there
 };
 
 hvio::backend::EstimatorOptions testOptions() {
@@ -67,6 +70,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
       hvio::ImuSample s;
       s.t_ns = t_imu;
       sc.imu(ts, &s.accel_b_mps2, &s.gyro_b_radps);
+      s.gyro_b_radps += sc.gyro_bias_radps;
       est.addImu(s);
     }
     for (; sc.pressure_noise_m >= 0 && t_pressure <= t_frame; t_pressure += pressure_dt) {
@@ -102,30 +106,47 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
     // The front-end votes for a keyframe on every frame only where a test checks the
     // estimator's own spacing (elsewhere keyframes come from keyframe_interval_s: faster).
     ff.is_keyframe = opt.min_keyframe_interval_s > 0.1;
-    const auto state = est.addFrame(ff);
-    if (!state.initialised) continue;
-    if (r.first_init_t_s < 0) r.first_init_t_s = tf;
-    if (state.is_keyframe) {
-      if (r.last_kf_t_s >= 0) {
-        r.min_kf_gap_s = std::min(r.min_kf_gap_s, tf - r.last_kf_t_s);
-        if (tf - r.first_init_t_s >= 1.0 + 1e-6) r.min_kf_gap_settled_s = std::min(r.min_kf_gap_settled_s, tf - r.last_kf_t_s);
+    // The frames the mono start-up window held back are decided with this one: their states
+    // come first, each at its own time.
+    const auto current = est.addFrame(ff);
+    std::vector<hvio::backend::EstimatorState> states = est.takeDelayedStates();
+    states.push_back(current);
+    for (const auto& state : states) {
+      if (!state.initialised) continue;
+      const double tf_state = hvio::nsToSeconds(state.t_ns - t0);
+      const gtsam::Pose3 T_w_b_true = sc.pose(tf_state);
+      if (r.first_init_t_s < 0) {
+        r.first_init_t_s = tf_state;
+        r.first_speed_error_mps = (state.v_w.norm() - sc.velocity(tf_state).norm());
+        const gtsam::Unit3 up_est(state.T_w_b.rotation().unrotate(gtsam::Point3(0, 0, 1)));
+        const gtsam::Unit3 up_true(T_w_b_true.rotation().unrotate(gtsam::Point3(0, 0, 1)));
+        r.first_tilt_error_deg = std::acos(std::clamp(up_est.dot(up_true), -1.0, 1.0)) * 180.0 / M_PI;
+        r.first_gyro_bias_error_radps = (state.bias.gyroscope() - sc.gyro_bias_radps).norm();
       }
-      r.last_kf_t_s = tf;
+      if (state.is_keyframe) {
+        if (r.last_kf_t_s >= 0) {
+          r.min_kf_gap_s = std::min(r.min_kf_gap_s, tf_state - r.last_kf_t_s);
+          if (tf_state - r.first_init_t_s >= 1.0 + 1e-6) {
+            r.min_kf_gap_settled_s = std::min(r.min_kf_gap_settled_s, tf_state - r.last_kf_t_s);
+          }
+        }
+        r.last_kf_t_s = tf_state;
+      }
+      if (tf_state >= left_only_from && tf_state < left_only_to) r.left_only_factors += state.n_visual_factors;
+      if (first_t < 0) first_t = state.t_ns;
+      ++r.n_frames;
+      r.n_keyframes += state.is_keyframe;
+      // The estimator's world starts at the first body position with the first heading as yaw 0.
+      const gtsam::Pose3 T0 = sc.pose(hvio::nsToSeconds(first_t - t0));
+      const gtsam::Pose3 T_est_truth(gtsam::Rot3::Rz(-T0.rotation().yaw()), gtsam::Point3(0, 0, 0));
+      const gtsam::Point3 p_truth = T_est_truth.transformFrom(T_w_b_true.translation() - T0.translation());
+      const double err = (state.T_w_b.translation() - p_truth).norm();
+      // Errors after 1 s: the start speed is unknown to the estimator (prior 0 +- 0.3 m/s).
+      if (tf_state - hvio::nsToSeconds(first_t - t0) > 1.0) r.max_pos_err_m = std::max(r.max_pos_err_m, err);
+      r.final_pos_err_m = err;
+      // Both start at the estimator's origin: the distances travelled are the norms.
+      if (p_truth.norm() > 1e-6) r.distance_ratio = state.T_w_b.translation().norm() / p_truth.norm();
     }
-    if (tf >= left_only_from && tf < left_only_to) r.left_only_factors += state.n_visual_factors;
-    if (first_t < 0) first_t = t_frame;
-    ++r.n_frames;
-    r.n_keyframes += state.is_keyframe;
-    // The estimator's world starts at the first body position with the first heading as yaw 0.
-    const gtsam::Pose3 T0 = sc.pose(hvio::nsToSeconds(first_t - t0));
-    const gtsam::Pose3 T_est_truth(gtsam::Rot3::Rz(-T0.rotation().yaw()), gtsam::Point3(0, 0, 0));
-    const gtsam::Point3 p_truth = T_est_truth.transformFrom(T_w_b.translation() - T0.translation());
-    const double err = (state.T_w_b.translation() - p_truth).norm();
-    // Errors after 1 s: the start speed is unknown to the estimator (prior 0 +- 0.3 m/s).
-    if (tf - hvio::nsToSeconds(first_t - t0) > 1.0) r.max_pos_err_m = std::max(r.max_pos_err_m, err);
-    r.final_pos_err_m = err;
-    // Both start at the estimator's origin: the distances travelled are the norms.
-    if (p_truth.norm() > 1e-6) r.distance_ratio = state.T_w_b.translation().norm() / p_truth.norm();
   }
   r.events = est.events();
   r.reinits = est.reinitCount();
@@ -270,6 +291,43 @@ TEST(VioEstimator, MonoWithPressureKeepsTheScale) {
   EXPECT_LT(pinned.distance_ratio, 0.8);  // the prior, not the data, holds the scale
   std::cout << "mono + pressure: estimated / true distance " << r.distance_ratio << " after 16 s (landmark prior 10 m), "
             << pinned.distance_ratio << " after 8 s (1 m)\n";
+}
+
+// The mono start-up alignment on a vehicle already cruising at 0.8 m/s (the prior start assumes
+// 0 +- 0.3) with a gyro bias of 5.4 mrad/s: the window's batch fit finds the speed, the gyro bias
+// and gravity, and the frames it held back are all output.
+TEST(VioEstimator, MonoAlignmentFindsTheCruisingSpeed) {
+  Scenario sc;
+  sc.speed_mps = 0.8;
+  sc.duration_s = 8.0;
+  sc.mono = true;
+  sc.pressure_noise_m = 0.006;
+  sc.gyro_bias_radps = gtsam::Vector3(0.004, -0.003, 0.002);
+  auto opt = testOptions();
+  opt.keyframe_interval_s = 0.2;
+  opt.depth_sigma_m = 0.006;
+  opt.landmark_prior_sigma_m = 10.0;
+  opt.factorization = "qr";
+  opt.mono_init_window_s = 3.0;
+  const RunResult aligned = run(sc, opt);
+  for (const auto& e : aligned.events) std::cout << e.kind << ": " << e.detail << "\n";  // the fit's summary
+  EXPECT_TRUE(hasEvent(aligned, "mono_alignment"));
+  EXPECT_FALSE(hasEvent(aligned, "mono_alignment_failed"));
+  EXPECT_EQ(aligned.reinits, 0);
+  EXPECT_LT(aligned.first_init_t_s, 0.6);  // the window's frames were not lost
+  EXPECT_LT(std::abs(aligned.first_speed_error_mps), 0.1 * sc.speed_mps);  // 3 s give it to ~5 %
+  EXPECT_LT(aligned.first_gyro_bias_error_radps, 0.001);  // of 5.4 mrad/s
+  EXPECT_LT(aligned.first_tilt_error_deg, 0.3);
+  EXPECT_NEAR(aligned.distance_ratio, 1.0, 0.1);
+  opt.mono_init_window_s = 0.0;
+  const RunResult prior = run(sc, opt);
+  EXPECT_LT(prior.first_speed_error_mps, -0.7);  // the prior start: v = 0 while cruising
+  EXPECT_GT(aligned.distance_ratio, prior.distance_ratio + 0.1);
+  std::cout << "mono start at 0.8 m/s, aligned (from the prior): speed error " << aligned.first_speed_error_mps << " ("
+            << prior.first_speed_error_mps << ") m/s, gyro bias error " << aligned.first_gyro_bias_error_radps << " ("
+            << prior.first_gyro_bias_error_radps << ") rad/s, tilt error " << aligned.first_tilt_error_deg << " ("
+            << prior.first_tilt_error_deg << ") deg; distance ratio after 8 s " << aligned.distance_ratio << " ("
+            << prior.distance_ratio << ")\n";
 }
 
 TEST(FactorJacobians, DepthFactorMatchesNumerical) {

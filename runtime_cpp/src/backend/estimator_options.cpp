@@ -25,6 +25,7 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
   o.init_accel_bias_sigma = r.get<double>("init_accel_bias_sigma");
   o.init_gyro_bias_sigma = r.get<double>("init_gyro_bias_sigma");
   o.init_imu_window_s = r.get<double>("init_imu_window_s");
+  o.mono_init_window_s = r.get<double>("mono_init_window_s");
   o.estimate_extrinsic = r.get<bool>("estimate_extrinsic");
   o.extrinsic_rotation_sigma_rad = r.get<double>("extrinsic_rotation_sigma_rad");
   o.extrinsic_translation_sigma_m = r.get<double>("extrinsic_translation_sigma_m");
@@ -54,6 +55,10 @@ EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
     throw ConfigError(f + ": key 'estimator.min_keyframe_interval_s' must be within 0.." +
                       std::to_string(o.keyframe_interval_s) + " (keyframe_interval_s), got " +
                       std::to_string(o.min_keyframe_interval_s));
+  }
+  if (!(o.mono_init_window_s >= 0.0 && o.mono_init_window_s <= 30.0)) {
+    throw ConfigError(f + ": key 'estimator.mono_init_window_s' must be within 0..30 s, got " +
+                      std::to_string(o.mono_init_window_s));
   }
   if (o.factorization != "cholesky" && o.factorization != "qr") {
     throw ConfigError(f + ": key 'estimator.factorization' is '" + o.factorization + "', expected cholesky or qr");

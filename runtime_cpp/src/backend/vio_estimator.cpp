@@ -1,8 +1,6 @@
 #include "hvio/backend/vio_estimator.h"
 
 #include <gtsam/geometry/Cal3_S2.h>
-#include <gtsam/geometry/PinholeCamera.h>
-#include <gtsam/geometry/triangulation.h>
 #include <gtsam/inference/Symbol.h>
 #include <gtsam/nonlinear/NonlinearFactorGraph.h>
 #include <gtsam/slam/PriorFactor.h>
@@ -15,6 +13,8 @@
 #include "hvio/backend/depth_factor.h"
 #include "hvio/backend/extrinsic_projection_factor.h"
 #include "hvio/backend/gtsam_compat.h"
+#include "hvio/backend/mono_alignment.h"
+#include "hvio/backend/triangulation.h"
 #include "hvio/core/errors.h"
 
 namespace hvio::backend {
@@ -86,6 +86,14 @@ struct VioEstimator::Impl {
   gtsam::SharedNoiseModel landmark_prior;
   std::map<int, TimeNs> kf_stamps;
   std::map<int, gtsam::Pose3> kf_poses;  // latest known estimate of every keyframe
+
+  // Mono start-up alignment (mono_init_window_s): the frames of the window, the start it found
+  // (used by the first frame of the replay), and the states of the replayed frames before the
+  // one addFrame returns (takeDelayedStates).
+  std::vector<FrameFeatures> init_window;
+  std::optional<MonoAlignmentResult> aligned_start;
+  bool replaying = false;
+  std::vector<EstimatorState> delayed;
 
   Impl(const EstimatorOptions& o, const ImuNoiseOptions& n, const RigGeometry& r) : opt(o), imu_noise(n), rig(r) {
     if (rig.cameras.empty() || rig.cameras.size() > 2) {
@@ -248,30 +256,14 @@ struct VioEstimator::Impl {
   // every view within max_reprojection_px; otherwise the track waits for more views.
   std::optional<gtsam::Point3> triangulateViews(const std::vector<PendingObs>& obs, const gtsam::Pose3& T_w_b_pred,
                                                 const gtsam::Values& lin) const {
-    gtsam::CameraSet<gtsam::PinholeCamera<gtsam::Cal3_S2>> cams;
+    MonoCameraSet cams;
     gtsam::Point2Vector meas;
     for (const auto& q : obs) {
       const gtsam::Pose3 T = q.kf == kf ? T_w_b_pred : lin.at<gtsam::Pose3>(X(q.kf));
       cams.emplace_back(T.compose(T_b_c0), *K[0]);
       meas.push_back(q.px);
     }
-    const gtsam::Unit3 r0 = cams.front().backprojectPointAtInfinity(meas.front());
-    const gtsam::Unit3 r1 = cams.back().backprojectPointAtInfinity(meas.back());
-    if (std::acos(std::clamp(r0.dot(r1), -1.0, 1.0)) < 1.5 * M_PI / 180.0) return std::nullopt;
-    gtsam::Point3 p_w;
-    try {
-      p_w = gtsam::triangulatePoint3<gtsam::Cal3_S2>(cams, meas, 1e-9, true);
-    } catch (const std::exception&) {
-      return std::nullopt;  // cheirality or degenerate: wait for more views
-    }
-    for (size_t i = 0; i < cams.size(); ++i) {
-      const double d = cams[i].pose().transformTo(p_w).z();
-      if (!(d > opt.min_depth_m && d < opt.max_depth_m) ||
-          (cams[i].project(p_w) - meas[i]).norm() >= opt.max_reprojection_px) {
-        return std::nullopt;
-      }
-    }
-    return p_w;
+    return triangulateTrack(cams, meas, opt.min_depth_m, opt.max_depth_m, opt.max_reprojection_px);
   }
 
   int addVisualFactors(const FrameFeatures& ff, const gtsam::Pose3& T_w_b_pred, gtsam::NonlinearFactorGraph& graph,
@@ -421,7 +413,8 @@ struct VioEstimator::Impl {
                                [](TimeNs t, const ImuSample& s) { return t < s.t_ns; });
     if (it != imu.begin()) --it;
     imu.erase(imu.begin(), it);
-    while (pressure.size() > 64) pressure.pop_front();
+    // Depth is looked up within 0.2 s of a keyframe; a second of it is plenty.
+    while (!pressure.empty() && pressure.front().t_ns < keep_from - secondsToNs(1.0)) pressure.pop_front();
   }
 
   // Re-initialises from `state` (the last good one, or a prediction) at time t.
@@ -452,6 +445,45 @@ struct VioEstimator::Impl {
     return frontend_keyframe && since_kf_s >= min_interval_s - 1e-6;
   }
 
+  // Mono start: keeps frames until the window is full, then aligns and runs them all through
+  // process() from the window's first frame (its start, if the alignment failed, is the prior one).
+  EstimatorState bufferForAlignment(const FrameFeatures& ff) {
+    EstimatorState waiting;
+    waiting.t_ns = ff.t_ns;
+    if (!init_window.empty() && ff.t_ns <= init_window.back().t_ns) {
+      event(ff.t_ns, "time_jump", "frame stamp " + std::to_string(ff.t_ns) + " ns is not after the previous frame at " +
+                                      std::to_string(init_window.back().t_ns) + " ns; frame skipped");
+      return waiting;
+    }
+    init_window.push_back(ff);
+    if (nsToSeconds(ff.t_ns - init_window.front().t_ns) < opt.mono_init_window_s - 1e-6) return waiting;
+    MonoAlignmentInputs in;
+    in.frames = &init_window;
+    in.imu = &imu;
+    in.depth_at = [this](TimeNs t) { return depthAt(t); };
+    in.pixel_noise = [this](float w) { return pixelNoise(w); };
+    in.R_w_b0 = gravityAlignedAttitude(init_window.front().t_ns);
+    const MonoAlignmentResult a = alignMonoStart(in, opt, imu_noise, rig);
+    event(init_window.front().t_ns, a.ok ? "mono_alignment" : "mono_alignment_failed",
+          a.ok ? a.detail : a.detail + "; starting from the priors (v = 0)");
+    if (a.ok) aligned_start = a;
+    std::vector<FrameFeatures> frames;
+    frames.swap(init_window);
+    replaying = true;
+    EstimatorState last;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      EstimatorState s = process(frames[i]);
+      if (i + 1 < frames.size()) {
+        delayed.push_back(s);
+      } else {
+        last = s;
+      }
+    }
+    replaying = false;
+    aligned_start.reset();
+    return last;
+  }
+
   EstimatorState process(const FrameFeatures& ff) {
     EstimatorState out;
     out.t_ns = ff.t_ns;
@@ -460,13 +492,24 @@ struct VioEstimator::Impl {
       if (imu.empty() || imu.front().t_ns > ff.t_ns - secondsToNs(opt.init_imu_window_s) / 2) {
         return out;  // not enough IMU history yet to find gravity
       }
+      if (!stereo() && opt.mono_init_window_s > 0 && !replaying) return bufferForAlignment(ff);
       gtsam::NonlinearFactorGraph graph;
       gtsam::Values values;
       gtsam::FixedLagSmoother::KeyTimestampMap stamps;
-      const gtsam::NavState s0(gravityAlignedAttitude(ff.t_ns), gtsam::Point3(0, 0, 0), gtsam::Vector3::Zero());
+      gtsam::NavState s0(gravityAlignedAttitude(ff.t_ns), gtsam::Point3(0, 0, 0), gtsam::Vector3::Zero());
+      gtsam::imuBias::ConstantBias b0;
+      if (aligned_start && aligned_start->t0_ns == ff.t_ns) {
+        // The alignment's attitude, velocity and biases with the configured priors around them, not
+        // the fit's own confidence: the replayed frames bring that evidence a second time, and a
+        // 4-s window's speed is good to about 8 % rms on harbor_turbid (with the fit's marginal as
+        // the prior, seed 2's 20-s run went from 1.6 % to 17 %).
+        s0 = gtsam::NavState(aligned_start->state0.pose().rotation(), gtsam::Point3(0, 0, 0), aligned_start->state0.velocity());
+        b0 = aligned_start->bias;
+      }
+      aligned_start.reset();
       // Tilt from the accelerometer is off by the vehicle's acceleration over the window
       // (about 1 deg per 0.17 m/s^2): 3 deg of slack, refined by the smoother.
-      anchor(ff.t_ns, s0, gtsam::imuBias::ConstantBias(), 1e-4, 1e-4, 0.05, graph, values, stamps);
+      anchor(ff.t_ns, s0, b0, 1e-4, 1e-4, 0.05, graph, values, stamps);
       if (auto d = depthAt(ff.t_ns); d && opt.use_depth) {
         z_ref_w = s0.pose().transformFrom(rig.pressure_lever_arm_b).z() + *d;
         have_z_ref = true;
@@ -482,10 +525,12 @@ struct VioEstimator::Impl {
       }
       initialised = true;
       kf_state = s0;
-      kf_bias = gtsam::imuBias::ConstantBias();
+      kf_bias = b0;
       kf_poses[kf] = s0.pose();
       pruneImu(ff.t_ns);
       out.T_w_b = s0.pose();
+      out.v_w = s0.velocity();
+      out.bias = b0;
       out.initialised = out.is_keyframe = true;
       return out;
     }
@@ -641,6 +686,12 @@ EstimatorState VioEstimator::addFrame(const FrameFeatures& ff) {
 std::optional<ExtrinsicEstimate> VioEstimator::extrinsicEstimate() const {
   if (!impl_->opt.estimate_extrinsic) return std::nullopt;
   return impl_->extrinsicAgainstCalibration(impl_->T_b_c0);
+}
+
+std::vector<EstimatorState> VioEstimator::takeDelayedStates() {
+  std::vector<EstimatorState> out;
+  out.swap(impl_->delayed);
+  return out;
 }
 
 bool VioEstimator::wantsKeyframe(TimeNs t_ns, bool frontend_keyframe) const {

@@ -231,6 +231,7 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
     const double be_cpu_ms = threadCpuMs() - cpu_be0_ms, fe_cpu_ms = cpu_be0_ms - cpu_fe0_ms;
     if (use_gyro_prior && state.initialised) gyro.setGyroBias(state.bias.gyroscope());
     const double be_time = msSince(t1);
+    for (const auto& earlier : est.takeDelayedStates()) writer.addState(earlier);  // the mono start-up window
     writer.addState(state);
     writer.addTiming({t, fe_time, be_time, fe_time + be_time, fe_cpu_ms, be_cpu_ms});
     total_cpu_ms.push_back(fe_cpu_ms + be_cpu_ms);

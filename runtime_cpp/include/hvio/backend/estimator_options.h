@@ -49,6 +49,10 @@ struct EstimatorOptions {
   double init_accel_bias_sigma = 0.05;  ///< m/s^2
   double init_gyro_bias_sigma = 0.01;   ///< rad/s
   double init_imu_window_s = 0.5;       ///< accelerometer average for the gravity direction
+  /// Mono only: seconds of frames buffered at the start for the visual-inertial alignment
+  /// (mono_alignment.h), whose velocity, attitude and biases then start the smoother and the
+  /// buffered frames are run through it. 0: start at once from the priors above (v = 0).
+  double mono_init_window_s = 0.0;
 
   // Camera-IMU extrinsic T_b_c0 as a variable (method.md section 1): its prior is the
   // calibration with these sigmas (body-frame tangent: rotation rad, translation m).

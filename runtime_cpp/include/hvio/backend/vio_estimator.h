@@ -86,6 +86,10 @@ class VioEstimator {
   void addPressure(const PressureSample& sample);
   /// Processes one frame's features; returns the state at the frame's time.
   EstimatorState addFrame(const FrameFeatures& features);
+  /// States of earlier frames decided only now, in time order, all before the state addFrame
+  /// just returned: the frames of the mono start-up window (mono_init_window_s), which addFrame
+  /// returned uninitialised while it waited. Empty otherwise; each state is handed out once.
+  std::vector<EstimatorState> takeDelayedStates();
   /// Whether a frame at t_ns would be taken as a keyframe, asked before its features exist
   /// (the pipeline matches stereo for keyframes only): before initialisation, when
   /// keyframe_interval_s is due, or for a front-end keyframe min_keyframe_interval_s after the
