@@ -56,13 +56,14 @@ def _mono_copy(euroc_micro, tmp_path):
 
 
 def test_mono_start_up_window_loses_no_frame(euroc_micro, repo_root, tmp_path, capsys):
-    """The frames the mono alignment window holds back are written once it has decided: the
-    trajectory has the same frames as a run that starts at once, and run.json says how it went."""
+    """The frames the mono alignment window holds back are written once it has decided, or at the
+    end of a sequence shorter than the window: the trajectory has the same frames as a run that
+    starts at once, and run.json says how it went."""
     seq = _mono_copy(euroc_micro, tmp_path)
     text = (repo_root / "configs/runtime/euroc.yaml").read_text()
     assert "mono_init_window_s: 0.0" in text
     rows = {}
-    for window in ("0.0", "1.0"):
+    for window in ("0.0", "1.0", "5.0"):
         cfg = tmp_path / f"mono_{window}.yaml"
         cfg.write_text(text.replace("mono_init_window_s: 0.0", f"mono_init_window_s: {window}"))
         out = tmp_path / f"run_{window}"
@@ -77,4 +78,4 @@ def test_mono_start_up_window_loses_no_frame(euroc_micro, repo_root, tmp_path, c
         else:
             # 2.2 s of a nearly still platform: too little parallax, so the prior start, said so.
             assert kinds.count("mono_alignment_failed") == 1, run["events"]
-    assert len(rows["0.0"]) > 30 and rows["1.0"] == rows["0.0"]
+    assert len(rows["0.0"]) > 30 and rows["1.0"] == rows["0.0"] and rows["5.0"] == rows["0.0"]

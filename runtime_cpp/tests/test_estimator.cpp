@@ -32,6 +32,7 @@ struct RunResult {
   double first_speed_error_mps = 0;  ///< estimated - true speed at the first initialised state
   double first_tilt_error_deg = 0;    ///< angle between estimated and true gravity (body frame) there
   double first_gyro_bias_error_radps = 0;  ///< |estimated - true gyro bias| there
+  int unwritten_at_end = 0;  ///< states finish() still had (a start-up window longer than the run)
 };
 
 hvio::backend::EstimatorOptions testOptions() {
@@ -148,6 +149,8 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
       if (p_truth.norm() > 1e-6) r.distance_ratio = state.T_w_b.translation().norm() / p_truth.norm();
     }
   }
+  est.finish();
+  r.unwritten_at_end = static_cast<int>(est.takeDelayedStates().size());
   r.events = est.events();
   r.reinits = est.reinitCount();
   if (const auto e = est.extrinsicEstimate()) r.T_b_c0_estimate = e->estimated;
@@ -315,6 +318,7 @@ TEST(VioEstimator, MonoAlignmentFindsTheCruisingSpeed) {
   EXPECT_FALSE(hasEvent(aligned, "mono_alignment_failed"));
   EXPECT_EQ(aligned.reinits, 0);
   EXPECT_LT(aligned.first_init_t_s, 0.6);  // the window's frames were not lost
+  EXPECT_EQ(aligned.unwritten_at_end, 0);
   EXPECT_LT(std::abs(aligned.first_speed_error_mps), 0.1 * sc.speed_mps);  // 3 s give it to ~5 %
   EXPECT_LT(aligned.first_gyro_bias_error_radps, 0.001);  // of 5.4 mrad/s
   EXPECT_LT(aligned.first_tilt_error_deg, 0.3);

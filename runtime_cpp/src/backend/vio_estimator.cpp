@@ -457,6 +457,12 @@ struct VioEstimator::Impl {
     }
     init_window.push_back(ff);
     if (nsToSeconds(ff.t_ns - init_window.front().t_ns) < opt.mono_init_window_s - 1e-6) return waiting;
+    return alignAndReplay();
+  }
+
+  // Aligns on the buffered window and runs its frames through process(); returns the last one's
+  // state, the others go to `delayed`. Also at the end of a sequence shorter than the window.
+  EstimatorState alignAndReplay() {
     MonoAlignmentInputs in;
     in.frames = &init_window;
     in.imu = &imu;
@@ -686,6 +692,11 @@ EstimatorState VioEstimator::addFrame(const FrameFeatures& ff) {
 std::optional<ExtrinsicEstimate> VioEstimator::extrinsicEstimate() const {
   if (!impl_->opt.estimate_extrinsic) return std::nullopt;
   return impl_->extrinsicAgainstCalibration(impl_->T_b_c0);
+}
+
+void VioEstimator::finish() {
+  if (impl_->init_window.empty()) return;
+  impl_->delayed.push_back(impl_->alignAndReplay());
 }
 
 std::vector<EstimatorState> VioEstimator::takeDelayedStates() {

@@ -245,6 +245,8 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
       rss_mb_per_minute.push_back(residentMb());
     }
   }
+  est.finish();  // a mono start-up window the sequence did not fill
+  for (const auto& earlier : est.takeDelayedStates()) writer.addState(earlier);
   const double wall_s = msSince(wall0) / 1e3;
   const double pipeline_cpu_s = (threadCpuMs() - cpu0_ms) * 1e-3;
   const double seq_s = left_list.frames.empty() ? 0.0 : nsToSeconds(

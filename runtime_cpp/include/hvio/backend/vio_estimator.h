@@ -90,6 +90,9 @@ class VioEstimator {
   /// just returned: the frames of the mono start-up window (mono_init_window_s), which addFrame
   /// returned uninitialised while it waited. Empty otherwise; each state is handed out once.
   std::vector<EstimatorState> takeDelayedStates();
+  /// The end of the sequence: frames still held back (a mono start-up window longer than what
+  /// was left) are decided now; takeDelayedStates then hands them out.
+  void finish();
   /// Whether a frame at t_ns would be taken as a keyframe, asked before its features exist
   /// (the pipeline matches stereo for keyframes only): before initialisation, when
   /// keyframe_interval_s is due, or for a front-end keyframe min_keyframe_interval_s after the
