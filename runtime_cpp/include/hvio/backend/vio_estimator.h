@@ -15,6 +15,12 @@
 // with IncrementalFixedLagSmoother marginalises old keyframes into a linear prior (M5);
 // non-keyframes are only predicted through IMU pre-integration.
 //
+// Initialisation: attitude from the accelerometer mean over init_imu_window_s (yaw 0), v = 0
+// and zero biases with the init_* prior sigmas. Mono with mono_init_window_s > 0: the frames of
+// the first seconds are held back, fitted as one batch (mono_alignment.h: gravity, velocity,
+// biases, scale), the smoother starts from that fit at the window's first frame, and the
+// held-back frames are replayed through it (their states: takeDelayedStates, finish).
+//
 // Failure handling: IMU-only keyframes through visual gaps; divergence (NaN, absurd speed,
 // a solver exception) and IMU gaps re-initialise the smoother from the last good state, so the
 // trajectory stays continuous; every such event is recorded, nothing throws out of addFrame.
@@ -61,7 +67,8 @@ struct EstimatorState {
 
 struct EstimatorEvent {
   TimeNs t_ns = 0;
-  std::string kind;    ///< imu_gap, visual_gap, divergence, reinit, time_jump, nan_measurement
+  std::string kind;    ///< imu_gap, visual_gap, divergence, reinit, time_jump, nan_measurement,
+                       ///< mono_alignment, mono_alignment_failed
   std::string detail;
 };
 
