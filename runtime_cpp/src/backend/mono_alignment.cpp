@@ -1,12 +1,10 @@
 #include "hvio/backend/mono_alignment.h"
 
 #include <gtsam/geometry/Cal3_S2.h>
-#include <gtsam/inference/Symbol.h>
 #include <gtsam/nonlinear/LevenbergMarquardtOptimizer.h>
 #include <gtsam/nonlinear/Marginals.h>
 #include <gtsam/nonlinear/NonlinearFactorGraph.h>
 #include <gtsam/slam/PriorFactor.h>
-#include <gtsam/slam/ProjectionFactor.h>
 
 #include <algorithm>
 #include <cmath>
@@ -14,16 +12,11 @@
 #include <sstream>
 
 #include "hvio/backend/depth_factor.h"
+#include "hvio/backend/start_priors.h"
 #include "hvio/backend/triangulation.h"
 #include "hvio/core/errors.h"
 
 namespace hvio::backend {
-
-using gtsam::symbol_shorthand::B;
-using gtsam::symbol_shorthand::L;
-using gtsam::symbol_shorthand::V;
-using gtsam::symbol_shorthand::X;
-using ProjectionFactor = gtsam::GenericProjectionFactor<gtsam::Pose3, gtsam::Point3, gtsam::Cal3_S2>;
 
 namespace {
 
@@ -71,11 +64,12 @@ MonoAlignmentResult alignMonoStart(const MonoAlignmentInputs& in, const Estimato
   const gtsam::Pose3 T_b_c = cam.T_b_c;
   const gtsam::Cal3_S2::shared_ptr K(new gtsam::Cal3_S2(cam.fx, cam.fy, 0.0, cam.cx, cam.cy));
 
-  // 1. Keyframes of the window: frames with features, kKeyframeSpacingS apart.
-  std::vector<const FrameFeatures*> kfs;
+  // 1. Keyframes of the window: its first frame (where the fit's start state holds, and the
+  // smoother starts), then frames with features kKeyframeSpacingS apart.
+  std::vector<const FrameFeatures*> kfs{&frames.front()};
   for (const auto& f : frames) {
     if (static_cast<int>(f.obs.size()) < opt.min_features) continue;
-    if (kfs.empty() || nsToSeconds(f.t_ns - kfs.back()->t_ns) >= kKeyframeSpacingS - 1e-6) kfs.push_back(&f);
+    if (nsToSeconds(f.t_ns - kfs.back()->t_ns) >= kKeyframeSpacingS - 1e-6) kfs.push_back(&f);
   }
   if (static_cast<int>(kfs.size()) < kMinKeyframes) {
     return failed("only " + std::to_string(kfs.size()) + " frames with " + std::to_string(opt.min_features) +
@@ -170,16 +164,42 @@ MonoAlignmentResult alignMonoStart(const MonoAlignmentInputs& in, const Estimato
     }
   }
 
-  // 5.-7. Landmarks (tracks with min_track_observations views and parallax) triangulated at the
-  // start's poses, the whole graph, and Levenberg-Marquardt. Twice: the first start's rotations
-  // carry the gyro bias, so some tracks fail the gates and only triangulate at the first fit's
-  // poses (synthetic test, 5.4 mrad/s: 47 landmarks at the start, 167 at the fit).
-  const gtsam::Matrix3 R0 = R_w_b[0].matrix();
-  gtsam::NonlinearFactorGraph graph;
-  gtsam::Values result;
-  std::vector<ProjectionFactor::shared_ptr> projections;
-  int n_landmarks = 0, n_depth = 0;
-  size_t iterations = 0;
+  // 5. What does not depend on the landmarks: gauge (position, yaw), tilt as the accelerometer
+  // gave it, a loose velocity, the estimator's bias priors; IMU between keyframes; depth at each.
+  // With depth, the surface height z_ref (from the first reading, noise and all) sets the vertical
+  // gauge and the first pose's height is left to all the readings: pinned, that one reading's
+  // noise offsets every vertical displacement of the window (synthetic test: start speed 4.5 %
+  // low pinned, 2 % high free).
+  gtsam::NonlinearFactorGraph inertial;
+  inertial.addPrior(X(0), states[0].pose(),
+                    worldFramePosePrior(R_w_b[0], gtsam::Vector3(0.05 * 0.05, 0.05 * 0.05, 1e-8),
+                                        gtsam::Vector3(1e-8, 1e-8, z_ref ? 1.0 : 1e-8)));
+  inertial.addPrior(V(0), gtsam::Vector3(states[0].velocity()),
+                    gtsam::noiseModel::Isotropic::Sigma(3, kVelocityPriorSigmaMps));
+  inertial.addPrior(B(0), gtsam::imuBias::ConstantBias(), startBiasPrior(opt));
+  for (int k = 1; k < n; ++k) {
+    inertial.emplace_shared<gtsam::CombinedImuFactor>(X(k - 1), V(k - 1), X(k), V(k), B(k - 1), B(k), pims[k - 1].pim);
+  }
+  int n_depth = 0;
+  for (int k = 0; k < n; ++k) {
+    if (!depth[k]) continue;
+    inertial.emplace_shared<DepthFactor>(X(k), *depth[k], *z_ref, rig.pressure_lever_arm_b,
+                                         gtsam::noiseModel::Isotropic::Sigma(1, opt.depth_sigma_m));
+    ++n_depth;
+  }
+
+  // 6. Landmarks (tracks with min_track_observations views and parallax) triangulated at the
+  // start's poses, and Levenberg-Marquardt. Twice: the first start's rotations carry the gyro
+  // bias, so some tracks fail the gates and only triangulate at the first fit's poses (synthetic
+  // test, 5.4 mrad/s: 47 landmarks at the start, 179 at the fit).
+  struct Fit {
+    gtsam::NonlinearFactorGraph graph;
+    gtsam::Values result;
+    std::vector<ProjectionFactor::shared_ptr> projections;
+    int n_landmarks = 0;
+    size_t iterations = 0;
+  };
+  std::optional<Fit> fit;
   gtsam::Values start;
   for (int k = 0; k < n; ++k) {
     start.insert(X(k), states[k].pose());
@@ -187,106 +207,75 @@ MonoAlignmentResult alignMonoStart(const MonoAlignmentInputs& in, const Estimato
     start.insert(B(k), gtsam::imuBias::ConstantBias());
   }
   for (int pass = 0; pass < 2; ++pass) {
-    graph = gtsam::NonlinearFactorGraph();
-    projections.clear();
-    n_landmarks = n_depth = 0;
-    gtsam::Values values;
-    for (int k = 0; k < n; ++k) {
-      values.insert(X(k), start.at<gtsam::Pose3>(X(k)));
-      values.insert(V(k), start.at<gtsam::Vector3>(V(k)));
-      values.insert(B(k), start.at<gtsam::imuBias::ConstantBias>(B(k)));
-    }
+    Fit f;
+    gtsam::Values values = start;
     for (const auto& [id, obs] : tracks) {
       if (static_cast<int>(obs.size()) < std::max(3, opt.min_track_observations)) continue;
       MonoCameraSet cams;
       gtsam::Point2Vector px;
       for (const auto& [k, o] : obs) {
-        cams.emplace_back(values.at<gtsam::Pose3>(X(k)).compose(T_b_c), *K);
+        cams.emplace_back(start.at<gtsam::Pose3>(X(k)).compose(T_b_c), *K);
         px.emplace_back(cam.fx * o->xn0.x + cam.cx, cam.fy * o->xn0.y + cam.cy);
       }
       const auto p_w = triangulateTrack(cams, px, opt.min_depth_m, opt.max_depth_m, opt.max_reprojection_px);
       if (!p_w) continue;
-      values.insert(L(n_landmarks), *p_w);
+      values.insert(L(f.n_landmarks), *p_w);
       for (size_t i = 0; i < obs.size(); ++i) {
-        projections.emplace_back(new ProjectionFactor(px[i], in.pixel_noise(obs[i].second->weight), X(obs[i].first),
-                                                      L(n_landmarks), K, T_b_c));
-        graph.push_back(projections.back());
+        f.projections.emplace_back(new ProjectionFactor(px[i], in.pixel_noise(obs[i].second->weight), X(obs[i].first),
+                                                        L(f.n_landmarks), K, T_b_c));
+        f.graph.push_back(f.projections.back());
       }
-      ++n_landmarks;
+      ++f.n_landmarks;
     }
-    if (n_landmarks < kMinTracks) {
-      if (pass > 0) break;  // keep the first fit
-      return failed("only " + std::to_string(n_landmarks) + " landmarks triangulate in the window");
+    if (f.n_landmarks < kMinTracks) {
+      if (fit) break;  // keep the first fit
+      return failed("only " + std::to_string(f.n_landmarks) + " landmarks triangulate in the window");
     }
-    // Gauge (position, yaw), tilt as the accelerometer gave it, a loose velocity, the estimator's
-    // bias priors; IMU between keyframes; depth at each keyframe.
-    const gtsam::Vector3 rot_var_w(0.05 * 0.05, 0.05 * 0.05, 1e-8);
-    gtsam::Matrix6 cov = gtsam::Matrix6::Zero();
-    cov.topLeftCorner<3, 3>() = R0.transpose() * rot_var_w.asDiagonal() * R0;
-    // With depth, the surface height z_ref (from the first reading, noise and all) sets the
-    // vertical gauge and the first pose's height is left to all the readings: pinned, that one
-    // reading's noise offsets every vertical displacement of the window (synthetic test: start
-    // speed 4.5 % low pinned, 2 % high free).
-    const double z_var = z_ref ? 1.0 : 1e-8;
-    cov.bottomRightCorner<3, 3>() = R0.transpose() * gtsam::Vector3(1e-8, 1e-8, z_var).asDiagonal() * R0;
-    graph.addPrior(X(0), states[0].pose(), gtsam::noiseModel::Gaussian::Covariance(cov));
-    graph.addPrior(V(0), gtsam::Vector3(states[0].velocity()), gtsam::noiseModel::Isotropic::Sigma(3, kVelocityPriorSigmaMps));
-    gtsam::Vector6 bias_sigmas;
-    bias_sigmas << gtsam::Vector3::Constant(opt.init_accel_bias_sigma), gtsam::Vector3::Constant(opt.init_gyro_bias_sigma);
-    graph.addPrior(B(0), gtsam::imuBias::ConstantBias(), gtsam::noiseModel::Diagonal::Sigmas(bias_sigmas));
-    for (int k = 1; k < n; ++k) {
-      graph.emplace_shared<gtsam::CombinedImuFactor>(X(k - 1), V(k - 1), X(k), V(k), B(k - 1), B(k), pims[k - 1].pim);
-    }
-    for (int k = 0; k < n; ++k) {
-      if (!depth[k]) continue;
-      graph.emplace_shared<DepthFactor>(X(k), *depth[k], *z_ref, rig.pressure_lever_arm_b,
-                                        gtsam::noiseModel::Isotropic::Sigma(1, opt.depth_sigma_m));
-      ++n_depth;
-    }
+    f.graph.push_back(inertial);  // after the projections: the order the README figures were measured with
     try {
       gtsam::LevenbergMarquardtParams lm;
       lm.setMaxIterations(kMaxIterations);
       lm.setRelativeErrorTol(1e-6);
-      gtsam::LevenbergMarquardtOptimizer solver(graph, values, lm);
-      result = solver.optimize();
-      iterations += solver.iterations();
+      gtsam::LevenbergMarquardtOptimizer solver(f.graph, values, lm);
+      f.result = solver.optimize();
+      f.iterations = solver.iterations() + (fit ? fit->iterations : 0);
     } catch (const std::exception& e) {
       std::string why = e.what();
       std::replace(why.begin(), why.end(), '\n', ' ');
       return failed("solver: " + why.substr(0, 160));
     }
-    start = result;
+    // The next pass starts from this fit's keyframe states (its landmarks are triangulated anew).
+    for (int k = 0; k < n; ++k) {
+      start.update(X(k), f.result.at<gtsam::Pose3>(X(k)));
+      start.update(V(k), f.result.at<gtsam::Vector3>(V(k)));
+      start.update(B(k), f.result.at<gtsam::imuBias::ConstantBias>(B(k)));
+    }
+    fit = std::move(f);
   }
+
+  // 7. The start state and a summary for run.json (the speed's 1-sigma from the fit's marginal).
   gtsam::Matrix3 velocity_cov;
   try {
-    velocity_cov = gtsam::Marginals(graph, result).marginalCovariance(V(0));
+    velocity_cov = gtsam::Marginals(fit->graph, fit->result).marginalCovariance(V(0));
   } catch (const std::exception& e) {
     return failed(std::string("no marginal of the start velocity: ") + e.what());
   }
   std::vector<double> residuals;
-  for (const auto& p : projections) residuals.push_back(p->unwhitenedError(result).norm());
+  for (const auto& p : fit->projections) residuals.push_back(p->unwhitenedError(fit->result).norm());
   std::nth_element(residuals.begin(), residuals.begin() + residuals.size() / 2, residuals.end());
+  const double median_reprojection_px = residuals[residuals.size() / 2];
 
   MonoAlignmentResult r;
-  r.t0_ns = kfs[0]->t_ns;
-  r.state0 = gtsam::NavState(result.at<gtsam::Pose3>(X(0)), result.at<gtsam::Vector3>(V(0)));
-  r.bias = result.at<gtsam::imuBias::ConstantBias>(B(0));
-  r.velocity_cov = velocity_cov;
-  r.iterations = static_cast<int>(iterations);
-  r.n_keyframes = n;
-  r.n_landmarks = n_landmarks;
-  r.median_reprojection_px = residuals[residuals.size() / 2];
-  const double speed = r.state0.velocity().norm();
-  r.detail = "speed " + fmt(speed) + " +- " + fmt(std::sqrt(velocity_cov.trace())) + " m/s, |b_a| " + fmt(r.bias.accelerometer().norm()) + " m/s^2, |b_g| " +
-             fmt(r.bias.gyroscope().norm()) + " rad/s from " + std::to_string(n) + " keyframes over " +
-             fmt(nsToSeconds(kfs.back()->t_ns - kfs[0]->t_ns)) + " s, " + std::to_string(n_landmarks) + " landmarks (" +
-             std::to_string(projections.size()) + " views), " + std::to_string(n_depth) + " depths, median reprojection " +
-             fmt(r.median_reprojection_px) + " px, " + std::to_string(r.iterations) + " iterations";
-  if (!r.state0.velocity().allFinite() || !r.bias.vector().allFinite() || speed > opt.max_speed_mps) {
-    return failed("implausible fit: " + r.detail);
-  }
-  if (r.bias.accelerometer().norm() > 2.0 || r.bias.gyroscope().norm() > 0.5) return failed("implausible bias: " + r.detail);
-  if (r.median_reprojection_px > 2.0 * opt.pixel_sigma_px) return failed("poor fit: " + r.detail);
+  r.state0 = gtsam::NavState(fit->result.at<gtsam::Pose3>(X(0)), fit->result.at<gtsam::Vector3>(V(0)));
+  r.bias = fit->result.at<gtsam::imuBias::ConstantBias>(B(0));
+  r.detail = "speed " + fmt(r.state0.velocity().norm()) + " +- " + fmt(std::sqrt(velocity_cov.trace())) +
+             " m/s, |b_a| " + fmt(r.bias.accelerometer().norm()) + " m/s^2, |b_g| " + fmt(r.bias.gyroscope().norm()) +
+             " rad/s from " + std::to_string(n) + " keyframes over " +
+             fmt(nsToSeconds(kfs.back()->t_ns - kfs[0]->t_ns)) + " s, " + std::to_string(fit->n_landmarks) +
+             " landmarks (" + std::to_string(fit->projections.size()) + " views), " + std::to_string(n_depth) +
+             " depths, median reprojection " + fmt(median_reprojection_px) + " px, " +
+             std::to_string(fit->iterations) + " iterations";
+  if (median_reprojection_px > 2.0 * opt.pixel_sigma_px) return failed("poor fit: " + r.detail);
   r.ok = true;
   return r;
 }

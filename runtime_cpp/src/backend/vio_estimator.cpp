@@ -1,10 +1,8 @@
 #include "hvio/backend/vio_estimator.h"
 
 #include <gtsam/geometry/Cal3_S2.h>
-#include <gtsam/inference/Symbol.h>
 #include <gtsam/nonlinear/NonlinearFactorGraph.h>
 #include <gtsam/slam/PriorFactor.h>
-#include <gtsam/slam/ProjectionFactor.h>
 
 #include <algorithm>
 #include <cmath>
@@ -14,17 +12,11 @@
 #include "hvio/backend/extrinsic_projection_factor.h"
 #include "hvio/backend/gtsam_compat.h"
 #include "hvio/backend/mono_alignment.h"
+#include "hvio/backend/start_priors.h"
 #include "hvio/backend/triangulation.h"
 #include "hvio/core/errors.h"
 
 namespace hvio::backend {
-
-using gtsam::symbol_shorthand::B;
-using gtsam::symbol_shorthand::E;
-using gtsam::symbol_shorthand::L;
-using gtsam::symbol_shorthand::V;
-using gtsam::symbol_shorthand::X;
-using ProjectionFactor = gtsam::GenericProjectionFactor<gtsam::Pose3, gtsam::Point3, gtsam::Cal3_S2>;
 
 namespace {
 
@@ -196,19 +188,13 @@ struct VioEstimator::Impl {
     values.insert(V(kf), gtsam::Vector3(state.velocity()));
     values.insert(B(kf), bias);
     stamps[X(kf)] = stamps[V(kf)] = stamps[B(kf)] = ts;
-    // Pose3's tangent is (rotation in the body frame, translation in the body frame): a world
-    // covariance C_w maps to R^T C_w R in the body.
-    const gtsam::Matrix3 R = state.pose().rotation().matrix();
-    const gtsam::Vector3 rot_var_w(tilt_sigma * tilt_sigma, tilt_sigma * tilt_sigma, rot_sigma * rot_sigma);
-    gtsam::Matrix6 cov = gtsam::Matrix6::Zero();
-    cov.topLeftCorner<3, 3>() = R.transpose() * rot_var_w.asDiagonal() * R;
-    cov.bottomRightCorner<3, 3>() = gtsam::Matrix3::Identity() * pos_sigma * pos_sigma;
-    graph.addPrior(X(kf), state.pose(), gtsam::noiseModel::Gaussian::Covariance(cov));
+    graph.addPrior(X(kf), state.pose(),
+                   worldFramePosePrior(state.pose().rotation(),
+                                       gtsam::Vector3(tilt_sigma * tilt_sigma, tilt_sigma * tilt_sigma, rot_sigma * rot_sigma),
+                                       gtsam::Vector3::Constant(pos_sigma * pos_sigma)));
     graph.addPrior(V(kf), gtsam::Vector3(state.velocity()),
                    gtsam::noiseModel::Isotropic::Sigma(3, opt.init_velocity_sigma_mps));
-    gtsam::Vector6 bias_sigmas;
-    bias_sigmas << gtsam::Vector3::Constant(opt.init_accel_bias_sigma), gtsam::Vector3::Constant(opt.init_gyro_bias_sigma);
-    graph.addPrior(B(kf), bias, gtsam::noiseModel::Diagonal::Sigmas(bias_sigmas));
+    graph.addPrior(B(kf), bias, startBiasPrior(opt));
     if (opt.estimate_extrinsic) {
       // Around the latest estimate (the calibration at the start); a re-initialisation starts
       // a new smoother, so what was learnt before survives only as this mean.
@@ -445,16 +431,18 @@ struct VioEstimator::Impl {
     return frontend_keyframe && since_kf_s >= min_interval_s - 1e-6;
   }
 
+  // The latest frame taken: the keyframe, or the last one the mono start-up window holds.
+  std::optional<TimeNs> lastTakenFrameNs() const {
+    if (initialised) return kf_t_ns;
+    if (!init_window.empty()) return init_window.back().t_ns;
+    return std::nullopt;
+  }
+
   // Mono start: keeps frames until the window is full, then aligns and runs them all through
   // process() from the window's first frame (its start, if the alignment failed, is the prior one).
   EstimatorState bufferForAlignment(const FrameFeatures& ff) {
     EstimatorState waiting;
     waiting.t_ns = ff.t_ns;
-    if (!init_window.empty() && ff.t_ns <= init_window.back().t_ns) {
-      event(ff.t_ns, "time_jump", "frame stamp " + std::to_string(ff.t_ns) + " ns is not after the previous frame at " +
-                                      std::to_string(init_window.back().t_ns) + " ns; frame skipped");
-      return waiting;
-    }
     init_window.push_back(ff);
     if (nsToSeconds(ff.t_ns - init_window.front().t_ns) < opt.mono_init_window_s - 1e-6) return waiting;
     return alignAndReplay();
@@ -469,7 +457,12 @@ struct VioEstimator::Impl {
     in.depth_at = [this](TimeNs t) { return depthAt(t); };
     in.pixel_noise = [this](float w) { return pixelNoise(w); };
     in.R_w_b0 = gravityAlignedAttitude(init_window.front().t_ns);
-    const MonoAlignmentResult a = alignMonoStart(in, opt, imu_noise, rig);
+    MonoAlignmentResult a = alignMonoStart(in, opt, imu_noise, rig);
+    std::string why;
+    if (a.ok && !stateSane(a.state0, a.bias, &why)) {
+      a.ok = false;
+      a.detail = why + " (" + a.detail + ")";
+    }
     event(init_window.front().t_ns, a.ok ? "mono_alignment" : "mono_alignment_failed",
           a.ok ? a.detail : a.detail + "; starting from the priors (v = 0)");
     if (a.ok) aligned_start = a;
@@ -486,7 +479,6 @@ struct VioEstimator::Impl {
       }
     }
     replaying = false;
-    aligned_start.reset();
     return last;
   }
 
@@ -504,7 +496,7 @@ struct VioEstimator::Impl {
       gtsam::FixedLagSmoother::KeyTimestampMap stamps;
       gtsam::NavState s0(gravityAlignedAttitude(ff.t_ns), gtsam::Point3(0, 0, 0), gtsam::Vector3::Zero());
       gtsam::imuBias::ConstantBias b0;
-      if (aligned_start && aligned_start->t0_ns == ff.t_ns) {
+      if (aligned_start) {  // the replay's first frame, where the fit's state holds
         // The alignment's attitude, velocity and biases with the configured priors around them, not
         // the fit's own confidence: the replayed frames bring that evidence a second time, and a
         // 4-s window's speed is good to about 8 % rms on harbor_turbid (with the fit's marginal as
@@ -679,9 +671,10 @@ void VioEstimator::addPressure(const PressureSample& s) {
 }
 
 EstimatorState VioEstimator::addFrame(const FrameFeatures& ff) {
-  if (impl_->initialised && ff.t_ns <= impl_->kf_t_ns) {
-    impl_->event(ff.t_ns, "time_jump", "frame stamp " + std::to_string(ff.t_ns) + " ns is not after the keyframe at " +
-                                           std::to_string(impl_->kf_t_ns) + " ns; frame skipped");
+  const std::optional<TimeNs> last_t = impl_->lastTakenFrameNs();
+  if (last_t && ff.t_ns <= *last_t) {
+    impl_->event(ff.t_ns, "time_jump", "frame stamp " + std::to_string(ff.t_ns) + " ns is not after the last frame taken at " +
+                                           std::to_string(*last_t) + " ns; frame skipped");
     EstimatorState s;
     s.t_ns = ff.t_ns;
     return s;

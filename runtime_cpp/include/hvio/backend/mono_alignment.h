@@ -27,13 +27,9 @@ namespace hvio::backend {
 
 struct MonoAlignmentResult {
   bool ok = false;
-  std::string detail;        ///< why it failed, or what it found (speed, keyframes, landmarks, residual)
-  TimeNs t0_ns = 0;          ///< the window's first frame, where state0 holds
-  gtsam::NavState state0;    ///< world: gravity-aligned, origin and yaw at the first body pose
+  std::string detail;        ///< why it failed, or what it found (speed, biases, keyframes, landmarks, residual)
+  gtsam::NavState state0;    ///< at the window's first frame; world: gravity-aligned, origin and yaw there
   gtsam::imuBias::ConstantBias bias;
-  gtsam::Matrix3 velocity_cov = gtsam::Matrix3::Identity();  ///< the fit's marginal, (m/s)^2, world (reported)
-  int n_keyframes = 0, n_landmarks = 0, iterations = 0;
-  double median_reprojection_px = 0;
 };
 
 /// What the alignment needs from the estimator: measurements and its noise models.
@@ -47,7 +43,7 @@ struct MonoAlignmentInputs {
 
 /// Fits the window; `ok` false (with the reason) where it cannot: too few keyframes or tracks,
 /// too little parallax (the vehicle at rest: the prior start is right there), or a fit whose
-/// speed or residuals are not plausible.
+/// residuals are poor. Whether its state is sane is the estimator's call (its divergence checks).
 MonoAlignmentResult alignMonoStart(const MonoAlignmentInputs& in, const EstimatorOptions& opt,
                                    const ImuNoiseOptions& imu_noise, const RigGeometry& rig);
 
