@@ -14,10 +14,13 @@ BUILD="$REPO_ROOT/build/runtime"
 mkdir -p "$REPO_ROOT/build"
 exec 9>"$REPO_ROOT/build/.runtime.lock"; flock 9  # one build of this tree at a time
 log "C++ runtime: configure + build in build/runtime"
+# ccache in the cache folder: a fresh clone (CI) or a second work tree recompiles only what changed.
+export CCACHE_DIR="$HVIO_CACHE/ccache" CCACHE_BASEDIR="$REPO_ROOT" CCACHE_NOHASHDIR=1
+LAUNCHER=(); command -v ccache >/dev/null && LAUNCHER=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 cmake -S runtime_cpp -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$GTSAM_PREFIX;$("$PY" -c 'import pybind11; print(pybind11.get_cmake_dir())')" \
   -DONNXRUNTIME_ROOT="$ORT_HEADERS" -DHVIO_DEFAULT_ORT_LIBRARY="$ORT_LIB" \
-  -DPython_EXECUTABLE="$PY" >"$BUILD.configure.log" 2>&1 \
+  -DPython_EXECUTABLE="$PY" "${LAUNCHER[@]}" >"$BUILD.configure.log" 2>&1 \
   || { cat "$BUILD.configure.log" >&2; exit 1; }
 cmake --build "$BUILD" -j "$(nproc)" >&2
 # hvio-run on the venv's PATH (skipped where .venv is a link shared by several work trees).
