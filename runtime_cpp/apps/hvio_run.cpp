@@ -1,5 +1,7 @@
 // hvio-run: the onboard runtime's command-line program (no Python needed on the vehicle).
 // Errors are typed in the library; this main() is the one place that maps them to exit codes.
+#include <atomic>
+#include <csignal>
 #include <cstring>
 #include <iostream>
 #include <map>
@@ -7,7 +9,7 @@
 
 #include "hvio/commands.h"
 #include "hvio/core/errors.h"
-#include "hvio/pipeline/pipeline.h"
+#include "hvio/pipeline/recording_run.h"
 
 namespace {
 
@@ -26,6 +28,10 @@ commands:
 
 exit codes: 0 ok, 1 bad input, 2 bad command line, 3 bad config, 4 bad model, 5 runtime failure
 )";
+
+// Ctrl-C: the run stops within a frame and its folder says interrupted.
+std::atomic<bool> g_stop{false};
+void onSigint(int) { g_stop = true; }
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -67,6 +73,38 @@ hvio::RuntimeOptions optionsFrom(const std::map<std::string, std::string>& flags
   return defaults;
 }
 
+// hvio-run run: the run folder is staged and moved into place; status failed exits 5,
+// degraded prints its reasons on stderr.
+int runCommand(const std::map<std::string, std::string>& flags) {
+  hvio::pipeline::RunRequest req;
+  req.sequence_dir = need(flags, "seq");
+  const std::string out = need(flags, "out");
+  req.config_path = need(flags, "config");
+  if (flags.count("max-duration-s")) req.max_duration_s = std::stod(flags.at("max-duration-s"));
+  const bool overwrite = flags.count("overwrite") && flags.at("overwrite") != "0";
+  const auto options = hvio::RuntimeOptions::fromFile(req.config_path);
+  hvio::pipeline::StagedFolder folder(out, overwrite);
+  req.out_dir = folder.path();
+  req.stop = &g_stop;
+  std::signal(SIGINT, onSigint);
+  nlohmann::json summary;
+  try {
+    summary = hvio::pipeline::runAslSequence(req, options);
+  } catch (...) {
+    if (folder.written()) folder.commit();  // the failed run's run.json says why
+    throw;
+  }
+  folder.commit();
+  std::cout << nlohmann::json{{"status", summary["status"]}, {"counts", summary["counts"]},
+                              {"timing", summary["timing"]}, {"failures", summary["failures"]}}.dump(2)
+            << "\n";
+  const std::string status = summary["status"];
+  if (status != "ok") {
+    std::cerr << "hvio-run: run " << status << ": " << summary["reasons"].dump() << "\n";
+  }
+  return status == "failed" ? 5 : 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -92,14 +130,7 @@ int main(int argc, char** argv) {
     } else if (command == "model-info") {
       std::cout << hvio::commands::modelInfo(need(flags, "model"), optionsFrom(flags)).dump(2) << "\n";
     } else if (command == "run") {
-      hvio::pipeline::RunRequest req;
-      req.sequence_dir = need(flags, "seq");
-      req.out_dir = need(flags, "out");
-      req.config_path = need(flags, "config");
-      if (flags.count("max-duration-s")) req.max_duration_s = std::stod(flags.at("max-duration-s"));
-      const auto summary = hvio::pipeline::runAslSequence(req, hvio::RuntimeOptions::fromFile(req.config_path));
-      std::cout << nlohmann::json{{"counts", summary["counts"]}, {"timing", summary["timing"]},
-                                  {"failures", summary["failures"]}}.dump(2) << "\n";
+      return runCommand(flags);
     } else {
       throw UsageError("unknown command '" + command + "'");
     }

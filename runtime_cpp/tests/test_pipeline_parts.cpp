@@ -1,5 +1,6 @@
 // Parts of the pipeline around the front-end and estimator: the gyro rotation between frames
-// and the image prefetcher (order, errors named, bounded queue).
+// the stamp filter, the stream runner's queue and decoding, the run's health judgement, the run
+// report (folder, segments, interrupted runs) and the staged run folder.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,8 +11,15 @@
 #include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
 
-#include "hvio/io/image_prefetcher.h"
+#include <thread>
+
+#include "hvio/core/errors.h"
+#include "hvio/io/stamp_filter.h"
 #include "hvio/pipeline/gyro_rotation.h"
+#include "hvio/pipeline/recording_run.h"
+#include "hvio/pipeline/run_health.h"
+#include "hvio/pipeline/run_report.h"
+#include "hvio/pipeline/stream_runner.h"
 
 namespace fs = std::filesystem;
 using namespace hvio;
@@ -82,42 +90,153 @@ TEST(GyroRotation, CameraRotationMovesBearingsLikeTheBody) {
   EXPECT_GT(b_c1.x(), 0.4);  // yaw left (+z up): the point moves to the right of the image
 }
 
-TEST(ImagePrefetcher, DeliversInOrderNamesBrokenFilesAndStopsEarly) {
-  const fs::path d = fs::temp_directory_path() / ("hvio_test_prefetch_" + std::to_string(::getpid()));
-  fs::remove_all(d);
+TEST(StampFilter, DropsStampsThatGoBackAndSingleCorruptedOnesKeepsRealJumps) {
+  const TimeNs s = kNsPerSecond, J = 5 * s;
+  std::vector<std::string> notes;
+  // 3 goes back, 5 is a corrupted stamp (7e18) the next row ignores, 8.. is a real 1-h jump.
+  const std::vector<TimeNs> t = {100 * s, 101 * s, 102 * s, 101 * s, 103 * s, 7000000000 * s,
+                                 104 * s, 105 * s, 3705 * s, 3706 * s};
+  EXPECT_EQ(io::stampOutliers(t, J, "imu.csv", &notes), (std::vector<size_t>{3, 5}));
+  ASSERT_EQ(notes.size(), 2u);
+  EXPECT_NE(notes[0].find("imu.csv: row 4"), std::string::npos) << notes[0];
+  EXPECT_NE(notes[1].find("corrupted"), std::string::npos) << notes[1];
+  // A corrupted first row: the rows after it agree with each other, not with it.
+  EXPECT_EQ(io::stampOutliers({9000 * s, 100 * s, 101 * s, 102 * s}, J, "x", nullptr), (std::vector<size_t>{0}));
+  EXPECT_TRUE(io::stampOutliers({100 * s, 101 * s, 102 * s}, J, "x", nullptr).empty());
+}
+
+TEST(BoundedQueue, KeepsOrderClosesAndCancelUnblocksAWaitingProducer) {
+  pipeline::BoundedQueue<int> q(2);
+  std::thread producer([&] {
+    for (int i = 0; i < 100; ++i) ASSERT_TRUE(q.push(i));
+    q.close();
+  });
+  int v = -1, n = 0;
+  while (q.pop(&v)) EXPECT_EQ(v, n++);
+  producer.join();
+  EXPECT_EQ(n, 100);
+  pipeline::BoundedQueue<int> full(1);
+  ASSERT_TRUE(full.push(1));
+  std::thread blocked([&] { EXPECT_FALSE(full.push(2)); });  // waits for room until cancelled
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  full.cancel();
+  blocked.join();
+  EXPECT_FALSE(full.pop(&v));
+}
+
+TEST(DecodeGrey, SamePixelsFromFileBytesAndArrayNamesBrokenOnes) {
+  const fs::path d = fs::temp_directory_path() / ("hvio_test_decode_" + std::to_string(::getpid()));
   fs::create_directories(d);
-  std::vector<io::ImageJob> jobs;
-  for (int i = 0; i < 12; ++i) {
-    const fs::path p = d / (std::to_string(i) + ".png");
-    if (i == 5) {
-      std::ofstream(p) << "not a png";
-    } else {
-      cv::imwrite(p.string(), cv::Mat(24, 32, CV_8UC1, cv::Scalar(10 * i)));
-    }
-    jobs.push_back({static_cast<TimeNs>(i) * 1000, {static_cast<TimeNs>(i), p.string()}, std::nullopt});
+  cv::Mat bgr(24, 32, CV_8UC3);
+  cv::randu(bgr, 0, 255);
+  const std::string png = (d / "a.png").string();
+  cv::imwrite(png, bgr);
+  pipeline::ImageData from_file{png, png, {}, {}};
+  std::ifstream in(png, std::ios::binary);
+  pipeline::ImageData from_bytes{"bytes", "", std::vector<std::uint8_t>(std::istreambuf_iterator<char>(in), {}), {}};
+  const cv::Mat a = pipeline::decodeGrey(from_file), b = pipeline::decodeGrey(from_bytes);
+  ASSERT_EQ(a.type(), CV_8UC1);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+  pipeline::ImageData broken{"cam0/7.png", "", {1, 2, 3}, {}};
+  try {
+    pipeline::decodeGrey(broken);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cam0/7.png"), std::string::npos) << e.what();
   }
+  fs::remove_all(d);
+}
+
+namespace {
+
+pipeline::PipelineSummary healthySummary() {
+  pipeline::PipelineSummary s;
+  s.counts.frames = s.counts.initialised_frames = 200;
+  s.t_first_ns = 100 * kNsPerSecond;
+  s.t_last_ns = 110 * kNsPerSecond;
+  s.segments.resize(1);
+  s.max_step_m = 0.02;
+  s.max_step_speed_mps = 0.4;
+  return s;
+}
+
+}  // namespace
+
+TEST(RunHealth, OkDegradedAndFailedWithTheirReasons) {
+  auto s = healthySummary();
+  EXPECT_EQ(pipeline::judgeRun(s, false, 0).status, pipeline::RunStatus::kOk);
+  s.counts.imu_rejected = 5;
+  auto h = pipeline::judgeRun(s, false, 0);
+  EXPECT_EQ(h.status, pipeline::RunStatus::kDegraded);
+  ASSERT_EQ(h.reasons.size(), 1u);
+  EXPECT_NE(h.reasons[0].find("5 IMU sample"), std::string::npos) << h.reasons[0];
+  s.segments.resize(2);  // a restart after a clock jump
+  EXPECT_EQ(pipeline::judgeRun(s, false, 0).reasons.size(), 2u);
+  s.max_step_m = 1e6;  // a kilometre-scale jump between two frames is never "degraded"
+  s.max_step_speed_mps = 2e7;
+  EXPECT_EQ(pipeline::judgeRun(s, false, 0).status, pipeline::RunStatus::kFailed);
+  auto none = healthySummary();
+  none.counts.frames = none.counts.initialised_frames = 0;
+  EXPECT_EQ(pipeline::judgeRun(none, false, 0).status, pipeline::RunStatus::kFailed);
+  EXPECT_EQ(pipeline::judgeRun(healthySummary(), true, 0).status, pipeline::RunStatus::kFailed);
+  EXPECT_EQ(pipeline::judgeRun(healthySummary(), false, 3).status, pipeline::RunStatus::kDegraded);
+}
+
+TEST(RunReport, WritesTheFolderMarksSegmentsAndKeepsAnInterruptedRunPartial) {
+  const fs::path d = fs::temp_directory_path() / ("hvio_test_report_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  auto state = [](TimeNs t, double x) {
+    backend::EstimatorState st;
+    st.t_ns = t;
+    st.initialised = true;
+    st.T_w_b = gtsam::Pose3(gtsam::Rot3(), gtsam::Point3(x, 0, 0));
+    return st;
+  };
+  auto s = healthySummary();
+  s.segments.resize(2);
+  s.segments[1].segment = {1, 105 * kNsPerSecond, "clock jump of 3600.000 s"};
+  s.segments[1].keyframes = {{105 * kNsPerSecond, gtsam::Pose3()}};
   {
-    io::ImagePrefetcher pf(jobs, 3);
-    io::DecodedFrame f;
-    int n = 0;
-    while (pf.next(&f)) {
-      EXPECT_EQ(f.t_ns, n * 1000);
-      if (n == 5) {
-        EXPECT_TRUE(f.left.empty());
-        EXPECT_NE(f.error.find("5.png"), std::string::npos) << f.error;
-      } else {
-        ASSERT_EQ(f.left.rows, 24);
-        EXPECT_EQ(f.left.at<uchar>(0, 0), 10 * n);
-        EXPECT_TRUE(f.error.empty());
-      }
-      ++n;
-    }
-    EXPECT_EQ(n, 12);
+    pipeline::RunReport report((d / "run").string());
+    report.onSegment({0, 100 * kNsPerSecond, "start"});
+    report.onState(state(100 * kNsPerSecond, 0.0));
+    report.onSegment(s.segments[1].segment);
+    report.onState(state(105 * kNsPerSecond, 0.0));
+    pipeline::RunContext c;
+    c.sequence = "seq";
+    const auto info = report.close(s, c);
+    EXPECT_EQ(info["status"], "degraded");
+    EXPECT_EQ(info["segments"].size(), 2u);
   }
+  std::ifstream traj(d / "run" / "trajectory.tum");
+  const std::string text((std::istreambuf_iterator<char>(traj)), {});
+  EXPECT_NE(text.find("# segment 1 from t_ns=105000000000: clock jump"), std::string::npos) << text;
+  EXPECT_TRUE(fs::exists(d / "run" / "keyframes.tum"));
   {
-    io::ImagePrefetcher pf(jobs, 2);  // destroyed with frames still queued: joins, no hang
-    io::DecodedFrame f;
-    ASSERT_TRUE(pf.next(&f));
+    pipeline::RunReport report((d / "stopped").string());
+    report.onState(state(100 * kNsPerSecond, 0.0));
+    pipeline::RunContext c;
+    c.interrupted = true;
+    EXPECT_EQ(report.close(healthySummary(), c)["status"], "failed");
   }
+  EXPECT_FALSE(fs::exists(d / "stopped" / "trajectory.tum"));  // nothing that looks complete
+  EXPECT_TRUE(fs::exists(d / "stopped" / "trajectory.tum.partial"));
+  fs::remove_all(d);
+}
+
+TEST(StagedFolder, RefusesANonEmptyFolderAndReplacesItWhole) {
+  const fs::path d = fs::temp_directory_path() / ("hvio_test_staged_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d / "out");
+  std::ofstream(d / "out" / "run.mcap") << "stale";
+  EXPECT_THROW(pipeline::StagedFolder((d / "out").string(), false), InputError);
+  {
+    pipeline::StagedFolder f((d / "out").string(), true);
+    std::ofstream(fs::path(f.path()) / "run.json") << "{}";
+    EXPECT_TRUE(fs::exists(d / "out" / "run.mcap"));  // untouched until the run is complete
+    f.commit();
+  }
+  EXPECT_TRUE(fs::exists(d / "out" / "run.json"));
+  EXPECT_FALSE(fs::exists(d / "out" / "run.mcap"));  // no stale file of the earlier run
   fs::remove_all(d);
 }

@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "hvio/core/errors.h"
+#include "hvio/io/stamp_filter.h"
 
 namespace hvio::io {
 namespace {
@@ -24,15 +25,20 @@ bool isFile(const std::string& path) {
 
 }  // namespace
 
-AslImageList readAslImageList(const std::string& cam_dir) {
-  const std::string csv = cam_dir + "/data.csv";
+namespace {
+
+struct ImageRow {
+  TimeNs t_ns = 0;
+  std::string file;
+  int line_no = 0;
+};
+
+std::vector<ImageRow> readRows(const std::string& csv) {
   std::ifstream in(csv);
   if (!in) throw InputError(csv + ": image list not found or not readable");
-  AslImageList list;
+  std::vector<ImageRow> rows;
   std::string line;
   int line_no = 0;
-  bool have_last = false;
-  TimeNs last = 0;
   while (std::getline(in, line)) {
     ++line_no;
     line = trim(line);
@@ -42,31 +48,54 @@ AslImageList readAslImageList(const std::string& cam_dir) {
       throw InputError(csv + ":" + std::to_string(line_no) + ": expected 'timestamp,filename', got '" + line + "'");
     }
     const std::string stamp = trim(line.substr(0, comma));
-    const std::string file = trim(line.substr(comma + 1));
-    TimeNs t = 0;
+    ImageRow row{0, trim(line.substr(comma + 1)), line_no};
     try {
       size_t used = 0;
-      t = std::stoll(stamp, &used);
+      row.t_ns = std::stoll(stamp, &used);
       if (used != stamp.size()) throw std::invalid_argument(stamp);
     } catch (const std::exception&) {
       throw InputError(csv + ":" + std::to_string(line_no) + ": column 'timestamp' has value '" + stamp +
                        "', not an integer of nanoseconds");
     }
-    if (file.empty()) throw InputError(csv + ":" + std::to_string(line_no) + ": column 'filename' is empty");
-    if (have_last && t <= last) {
-      throw InputError(csv + ":" + std::to_string(line_no) + ": column 'timestamp' value " + std::to_string(t) +
-                       " ns is not after the previous row's " + std::to_string(last) + " ns");
-    }
-    have_last = true;
-    last = t;
-    const std::string path = cam_dir + "/data/" + file;
+    if (row.file.empty()) throw InputError(csv + ":" + std::to_string(line_no) + ": column 'filename' is empty");
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+AslImageList existing(const std::string& cam_dir, const std::vector<ImageRow>& rows) {
+  AslImageList list;
+  for (const auto& row : rows) {
+    const std::string path = cam_dir + "/data/" + row.file;
     if (!isFile(path)) {
       ++list.missing_images;
       continue;
     }
-    list.frames.push_back({t, path});
+    list.frames.push_back({row.t_ns, path});
   }
   return list;
+}
+
+}  // namespace
+
+AslImageList readAslImageList(const std::string& cam_dir) {
+  const std::string csv = cam_dir + "/data.csv";
+  const std::vector<ImageRow> rows = readRows(csv);
+  for (size_t i = 1; i < rows.size(); ++i) {
+    if (rows[i].t_ns <= rows[i - 1].t_ns) {
+      throw InputError(csv + ":" + std::to_string(rows[i].line_no) + ": column 'timestamp' value " +
+                       std::to_string(rows[i].t_ns) + " ns is not after the previous row's " +
+                       std::to_string(rows[i - 1].t_ns) + " ns");
+    }
+  }
+  return existing(cam_dir, rows);
+}
+
+AslImageList readAslImageList(const std::string& cam_dir, TimeNs max_jump_ns, std::vector<std::string>* notes) {
+  const std::string csv = cam_dir + "/data.csv";
+  std::vector<ImageRow> rows = readRows(csv);
+  dropStampOutliers(&rows, [](const ImageRow& r) { return r.t_ns; }, max_jump_ns, csv, notes);
+  return existing(cam_dir, rows);
 }
 
 cv::Mat loadAslImage(const AslImageEntry& entry) {

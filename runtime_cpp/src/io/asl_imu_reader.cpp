@@ -69,13 +69,8 @@ std::vector<ImuSample> readAslImuCsv(const std::string& path, std::vector<std::s
       skipped->push_back(bad_value + "; row skipped");
       continue;
     }
-    if (!samples.empty() && stamp <= samples.back().t_ns) {
-      if (skipped) {
-        skipped->push_back(path + ":" + std::to_string(line_no) + ": column 'timestamp' value " + std::to_string(stamp) +
-                           " ns is not after the previous row's " + std::to_string(samples.back().t_ns) +
-                           " ns; row skipped");
-        continue;
-      }
+    // Tolerant reading leaves the stamps' order to dropStampOutliers (io/stamp_filter.h).
+    if (!skipped && !samples.empty() && stamp <= samples.back().t_ns) {
       throw InputError(path + ":" + std::to_string(line_no) + ": column 'timestamp' value " +
                        std::to_string(stamp) + " ns is not after the previous row's " +
                        std::to_string(samples.back().t_ns) + " ns");

@@ -1,86 +1,32 @@
 #include "hvio/pipeline/pipeline.h"
 
-#include <yaml-cpp/yaml.h>
-
 #include <algorithm>
 #include <chrono>
-#include <unistd.h>
-#include <filesystem>
-#include <fstream>
-#include <map>
-#include <opencv2/core/utility.hpp>
+#include <cmath>
 #include <sstream>
 
-#include "hvio/backend/vio_estimator.h"
-#include "hvio/commands.h"
 #include "hvio/core/errors.h"
 #include "hvio/core/thread_clock.h"
 #include "hvio/frontend/frontend.h"
-#include "hvio/io/asl_image_reader.h"
-#include "hvio/io/asl_imu_reader.h"
-#include "hvio/io/euroc_calibration.h"
-#include "hvio/io/image_prefetcher.h"
 #include "hvio/pipeline/gyro_rotation.h"
-#include "hvio/pipeline/run_writer.h"
 
 namespace hvio::pipeline {
-namespace fs = std::filesystem;
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-std::string mav0Of(const std::string& dir) {
-  if (fs::is_directory(fs::path(dir) / "mav0")) return (fs::path(dir) / "mav0").string();
-  if (fs::is_directory(fs::path(dir) / "imu0")) return dir;
-  throw InputError(dir + ": not an ASL folder (no mav0/imu0)");
-}
+// The first few of each kind of fault become events; the rest are counted only, so a recording
+// with a thousand bad rows gives a readable run.json.
+constexpr int kEventsPerKind = 20;
 
-// hybrid_vio's extension of sensor.yaml: t_imu = t_cam + time_offset_ns (absent: 0).
-TimeNs timeOffsetNs(const std::string& sensor_yaml) {
-  std::ifstream in(sensor_yaml);
-  std::stringstream text;
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("%YAML", 0) != 0) text << line << "\n";
-  const YAML::Node n = YAML::Load(text.str());
-  return n["time_offset_ns"] ? n["time_offset_ns"].as<long long>() : 0;
-}
-
-// Pressure extension of the ASL layout: pressure0/data.csv "#timestamp [ns],pressure [Pa],depth [m]".
-std::vector<PressureSample> readPressure(const std::string& mav0) {
-  std::vector<PressureSample> out;
-  const std::string path = mav0 + "/pressure0/data.csv";
-  std::ifstream in(path);
-  if (!in) return out;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty() || line[0] == '#') continue;
-    std::stringstream ss(line);
-    std::string t, pa, depth;
-    std::getline(ss, t, ',');
-    std::getline(ss, pa, ',');
-    std::getline(ss, depth, ',');
-    PressureSample s;
-    try {
-      s.t_ns = std::stoll(t);
-      if (!pa.empty()) s.pressure_pa = std::stod(pa);
-      if (!depth.empty() && depth != "\r") s.depth_m = std::stod(depth);
-    } catch (const std::exception&) {
-      throw InputError(path + ":" + std::to_string(line_no) + ": malformed row '" + line + "'");
-    }
-    if (!out.empty() && s.t_ns <= out.back().t_ns) {
-      throw InputError(path + ":" + std::to_string(line_no) + ": column 'timestamp' value " + t +
-                       " ns is not after the previous row");
-    }
-    out.push_back(s);
-  }
-  return out;
+std::string fmt(double v, int decimals = 3) {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(decimals);
+  os << v;
+  return os.str();
 }
 
 backend::CameraGeometry geometryOf(const frontend::CameraCalibration& c) {
@@ -93,215 +39,341 @@ backend::CameraGeometry geometryOf(const frontend::CameraCalibration& c) {
   return g;
 }
 
-// Resident memory of the process now, MB (/proc/self/statm; 0 where there is none).
-double residentMb() {
-  std::ifstream statm("/proc/self/statm");
-  long pages_total = 0, pages_resident = 0;
-  if (!(statm >> pages_total >> pages_resident)) return 0.0;
-  return static_cast<double>(pages_resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
-}
-
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
-  return v[i];
-}
+// A frame waiting for the IMU to pass its stamp.
+struct FrameJob {
+  TimeNs t_ns = 0;
+  cv::Mat left, right;  // right empty: mono, or a stereo pair whose right image is missing
+  std::string error;
+};
 
 }  // namespace
 
-nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& options) {
-  const std::string mav0 = mav0Of(req.sequence_dir);
-  // Everything is read and checked before the run starts: a bad file fails fast, by name.
-  // Non-finite IMU rows and stamps that jump back are reported in run.json, not fatal.
-  std::vector<std::string> imu_skipped;
-  const auto imu = io::readAslImuCsv(mav0 + "/imu0/data.csv", &imu_skipped);
-  const bool stereo = fs::is_directory(mav0 + "/cam1");
-  const auto left_calib = io::readEurocCameraYaml(mav0 + "/cam0/sensor.yaml", "cam0");
-  std::optional<frontend::CameraCalibration> right_calib;
-  if (stereo) right_calib = io::readEurocCameraYaml(mav0 + "/cam1/sensor.yaml", "cam1");
-  const TimeNs offset0 = timeOffsetNs(mav0 + "/cam0/sensor.yaml");
-  const auto left_list = io::readAslImageList(mav0 + "/cam0");
-  io::AslImageList right_list;
-  std::map<TimeNs, std::string> right_by_t;
-  if (stereo) {
-    right_list = io::readAslImageList(mav0 + "/cam1");
-    for (const auto& e : right_list.frames) right_by_t[e.t_ns] = e.path;
+const char* toString(PipelineEventKind kind) {
+  switch (kind) {
+    case PipelineEventKind::kImuRejected: return "imu_rejected";
+    case PipelineEventKind::kStampDropped: return "stamp_dropped";
+    case PipelineEventKind::kClockJump: return "clock_jump";
+    case PipelineEventKind::kSegmentStart: return "segment_start";
+    case PipelineEventKind::kUnpairedStereo: return "unpaired_stereo";
+    case PipelineEventKind::kBadFrame: return "bad_frame";
+    case PipelineEventKind::kImuEnded: return "imu_ended";
   }
-  const auto pressure = options.estimator.use_depth ? readPressure(mav0) : std::vector<PressureSample>{};
+  return "unknown";
+}
 
-  cv::setNumThreads(1);  // the speed targets are stated single-threaded
-  frontend::Frontend fe(options.frontend, left_calib, right_calib);
-  backend::RigGeometry rig;
-  rig.cameras.push_back(geometryOf(left_calib));
-  if (stereo) rig.cameras.push_back(geometryOf(*right_calib));
-  backend::VioEstimator est(options.estimator, options.imu, rig);
-  RunWriter writer(req.out_dir);
-  const frontend::CameraModel left_model(left_calib);
+struct Pipeline::Impl {
+  RuntimeOptions options;
+  RigCalibration rig;
+  PipelineSink* sink;
+  StreamLimits limits;
+  frontend::CameraModel left_model;
   std::optional<frontend::CameraModel> right_model;
-  if (stereo) right_model.emplace(*right_calib);
+  bool use_gyro_prior;
 
-  size_t i_imu = 0, i_p = 0;
-  int n_frames = 0, n_keyframes = 0, n_unpaired = 0, n_bad_frames = 0;
-  std::map<std::string, int> warning_counts;
-  std::vector<double> total_ms, fe_ms, be_ms, total_cpu_ms, rss_mb_per_minute;
-  std::vector<std::string> bad_frames;
-  const TimeNs t_first = left_list.frames.empty() ? 0 : left_list.frames.front().t_ns + offset0;
-  // The frames to run, in order; a left image without its right one is counted and skipped.
-  std::vector<io::ImageJob> jobs;
-  for (const auto& entry : left_list.frames) {
-    const TimeNs t = entry.t_ns + offset0;
-    if (req.max_duration_s > 0 && nsToSeconds(t - t_first) > req.max_duration_s) break;
-    io::ImageJob job{t, entry, std::nullopt};
-    if (stereo) {
-      auto it = right_by_t.find(entry.t_ns);
-      if (it == right_by_t.end()) {
-        ++n_unpaired;
-        continue;
-      }
-      job.right = io::AslImageEntry{entry.t_ns, it->second};
-    }
-    jobs.push_back(std::move(job));
-  }
-  io::ImagePrefetcher images(std::move(jobs), 4);
+  // The current segment's estimator and front-end (rebuilt by startSegment).
+  std::unique_ptr<frontend::Frontend> fe;
+  std::unique_ptr<backend::VioEstimator> est;
   GyroRotation gyro;
-  const bool use_gyro_prior = options.frontend.klt.imu_rotation_prior || options.frontend.ransac.use_rotation_prior;
-  const Eigen::Matrix3d R_b_c0 = left_calib.T_b_c.topLeftCorner<3, 3>();
-  double decode_cpu_ms = 0;
-  const auto wall0 = Clock::now();
-  // The pipeline thread's own CPU: not the decoding thread's, not other processes'.
-  const double cpu0_ms = threadCpuMs();
-  io::DecodedFrame img;
-  while (images.next(&img)) {
-    const TimeNs t = img.t_ns;
-    decode_cpu_ms += img.decode_cpu_ms;
-    for (; i_imu < imu.size() && imu[i_imu].t_ns <= t; ++i_imu) {
-      est.addImu(imu[i_imu]);
-      if (use_gyro_prior) gyro.addImu(imu[i_imu]);
+  int segment_index = -1;
+  Segment current_segment;
+  bool finished = false;
+
+  std::deque<ImuSample> imu_queue;
+  std::deque<PressureSample> pressure_queue;
+  std::deque<FrameJob> frame_queue;
+  std::optional<FrameJob> pending_left;  // stereo: waiting for the right image of its stamp
+  std::optional<TimeNs> last_imu_t, last_pressure_t, last_image_t[2], last_frame_t;
+  std::optional<backend::EstimatorState> last_state;
+  std::map<PipelineEventKind, int> n_events;
+  PipelineSummary out;
+
+  Impl(const RuntimeOptions& o, const RigCalibration& r, PipelineSink* s, const StreamLimits& l)
+      : options(o), rig(r), sink(s), limits(l), left_model(r.left) {
+    if (!sink) throw std::invalid_argument("Pipeline: sink is null");
+    if (rig.right) right_model.emplace(*rig.right);
+    use_gyro_prior = options.frontend.klt.imu_rotation_prior || options.frontend.ransac.use_rotation_prior;
+    out.stereo = rig.right.has_value();
+  }
+
+  void event(TimeNs t, PipelineEventKind kind, const std::string& detail, double size = 0) {
+    if (n_events[kind]++ < kEventsPerKind) out.events.push_back({t, kind, detail, size});
+  }
+
+  // --- inputs ----------------------------------------------------------------------------
+  bool imuSane(const ImuSample& s) {
+    const double w = s.gyro_b_radps.norm(), a = s.accel_b_mps2.norm();
+    if (std::isfinite(w) && std::isfinite(a) && w <= limits.gyro_range_rps && a <= limits.accel_range_mps2) return true;
+    ++out.counts.imu_rejected;
+    event(s.t_ns, PipelineEventKind::kImuRejected,
+          "IMU sample with |gyro| " + fmt(w) + " rad/s, |accel| " + fmt(a) + " m/s^2 (ranges " +
+              fmt(limits.gyro_range_rps, 1) + " rad/s, " + fmt(limits.accel_range_mps2, 1) + " m/s^2); rejected",
+          std::isfinite(w + a) ? std::max(w, a) : 0.0);
+    return false;
+  }
+
+  // A stamp that does not increase is dropped (true: keep the message).
+  bool stampIncreases(std::optional<TimeNs>& last, TimeNs t, const char* stream) {
+    if (last && t <= *last) {
+      ++out.counts.stamps_dropped;
+      event(t, PipelineEventKind::kStampDropped,
+            std::string(stream) + " stamp " + std::to_string(t) + " ns is not after the previous " +
+                std::to_string(*last) + " ns; dropped");
+      return false;
     }
-    const std::optional<Eigen::Matrix3d> R_b0_b1 = use_gyro_prior ? gyro.take(t) : std::nullopt;
-    Eigen::Matrix3d R_c1_c0;
-    const Eigen::Matrix3d* rotation_prior = nullptr;
-    if (R_b0_b1) {
-      R_c1_c0 = cameraRotation(*R_b0_b1, R_b_c0);
-      rotation_prior = &R_c1_c0;
+    last = t;
+    return true;
+  }
+
+  void feedImu(const ImuSample& s) {
+    if (!imuSane(s) || !stampIncreases(last_imu_t, s.t_ns, "IMU")) return;
+    imu_queue.push_back(s);
+    ++out.counts.imu_samples;
+    flushPendingLeft(s.t_ns);
+    runReadyFrames();
+  }
+
+  void feedPressure(const PressureSample& s) {
+    if (!std::isfinite(s.depth_m) && !std::isfinite(s.pressure_pa)) return;
+    if (!stampIncreases(last_pressure_t, s.t_ns, "pressure")) return;
+    if (options.estimator.use_depth) pressure_queue.push_back(s);
+    ++out.counts.pressure_samples;
+    flushPendingLeft(s.t_ns);
+  }
+
+  void feedImage(TimeNs t, int cam, const cv::Mat& image, const std::string& error) {
+    if (cam < 0 || cam > 1 || (cam == 1 && !rig.right)) {
+      throw InputError("image of camera " + std::to_string(cam) + " for a rig of " +
+                       std::to_string(rig.right ? 2 : 1) + " camera(s)");
     }
-    for (; i_p < pressure.size() && pressure[i_p].t_ns <= t; ++i_p) est.addPressure(pressure[i_p]);
-    const auto t0 = Clock::now();
-    const double cpu_fe0_ms = threadCpuMs();
-    frontend::FrontendResult fr;
-    try {
-      if (!img.error.empty()) throw InputError(img.error);
-      // Only keyframes reach the graph: stereo matching for the others would be thrown away.
-      const frontend::Frontend::StereoWanted for_keyframes = [&](bool fe_keyframe) {
-        return est.wantsKeyframe(t, fe_keyframe);
-      };
-      fr = stereo ? fe.processStereo(t, img.left, img.right, rotation_prior, for_keyframes)
-                  : fe.processMono(t, img.left, rotation_prior);
-    } catch (const InputError& e) {
-      // A broken image mid-run is a gap, not the end of the dive.
-      ++n_bad_frames;
-      if (bad_frames.size() < 20) bad_frames.push_back(e.what());
-      continue;
+    if (!stampIncreases(last_image_t[cam], t, cam == 0 ? "cam0" : "cam1")) return;
+    if (!rig.right) {
+      queueFrame({t, image, {}, error});
+      return;
     }
-    // Count warnings by kind: "t_ns=... cam0: degenerate frame, ..." -> "cam0: degenerate frame".
-    for (const auto& w : fr.warnings) {
-      const std::string rest = w.rfind("t_ns=", 0) == 0 && w.find(' ') != std::string::npos ? w.substr(w.find(' ') + 1) : w;
-      ++warning_counts[rest.substr(0, rest.find(','))];
+    if (cam == 0) {
+      flushPendingLeft(t);
+      pending_left = FrameJob{t, image, {}, error};
+      return;
     }
-    // The back-end wants undistorted normalised coordinates; the front-end owns the models.
-    auto& obs = fr.features.obs;
+    if (pending_left && pending_left->t_ns == t) {
+      pending_left->right = image;
+      if (pending_left->error.empty()) pending_left->error = error;
+      queueFrame(std::move(*pending_left));
+      pending_left.reset();
+    } else {
+      ++out.counts.unpaired_right;  // a right image without its left one cannot be used
+    }
+  }
+
+  // A left image still waiting when a later message arrives has lost its right partner.
+  void flushPendingLeft(TimeNs t_now) {
+    if (!pending_left || pending_left->t_ns >= t_now) return;
+    ++out.counts.unpaired_stereo;
+    event(pending_left->t_ns, PipelineEventKind::kUnpairedStereo,
+          "left image without its right one; run as a left-only frame");
+    queueFrame(std::move(*pending_left));
+    pending_left.reset();
+  }
+
+  void queueFrame(FrameJob job) {
+    if (out.counts.frames == 0 && frame_queue.empty() && !last_frame_t) out.t_first_ns = job.t_ns;
+    out.t_last_ns = std::max(out.t_last_ns, job.t_ns);
+    frame_queue.push_back(std::move(job));
+    runReadyFrames();
+  }
+
+  // Frames run once the IMU has passed their stamp, or once they waited max_frame_wait_s.
+  void runReadyFrames() {
+    while (!frame_queue.empty()) {
+      const FrameJob& f = frame_queue.front();
+      const bool imu_passed = last_imu_t && *last_imu_t > f.t_ns;
+      const bool waited = frame_queue.back().t_ns - f.t_ns > secondsToNs(limits.max_frame_wait_s);
+      if (!imu_passed && !waited && !finished) return;
+      FrameJob job = std::move(frame_queue.front());
+      frame_queue.pop_front();
+      runFrame(job);
+    }
+  }
+
+  // --- segments --------------------------------------------------------------------------
+  void closeSegment() {
+    if (!est) return;
+    est->finish();  // a mono start-up window the segment did not fill
+    for (const auto& earlier : est->takeDelayedStates()) emitState(earlier);
+    SegmentResult r;
+    r.segment = current_segment;
+    r.events = est->events();
+    r.keyframes = est->keyframePoses();
+    r.landmarks = est->landmarks();
+    r.extrinsic = est->extrinsicEstimate();
+    r.reinitialisations = est->reinitCount();
+    out.segments.push_back(std::move(r));
+    est.reset();
+  }
+
+  void startSegment(TimeNs t, const std::string& reason) {
+    closeSegment();
+    ++segment_index;
+    fe = std::make_unique<frontend::Frontend>(options.frontend, rig.left, rig.right);
+    backend::RigGeometry geometry;
+    geometry.cameras.push_back(geometryOf(rig.left));
+    if (rig.right) geometry.cameras.push_back(geometryOf(*rig.right));
+    est = std::make_unique<backend::VioEstimator>(options.estimator, options.imu, geometry);
+    gyro = GyroRotation();
+    last_state.reset();
+    // IMU and pressure from before a jump belong to the old clock.
+    const TimeNs keep_from = t - secondsToNs(limits.max_clock_jump_s);
+    while (!imu_queue.empty() && imu_queue.front().t_ns < keep_from) imu_queue.pop_front();
+    while (!pressure_queue.empty() && pressure_queue.front().t_ns < keep_from) pressure_queue.pop_front();
+    current_segment = {segment_index, t, reason};
+    if (segment_index > 0) event(t, PipelineEventKind::kSegmentStart, "estimator restarted: " + reason);
+    sink->onSegment(current_segment);
+  }
+
+  // --- one frame -------------------------------------------------------------------------
+  void runFrame(FrameJob& job) {
+    const TimeNs t = job.t_ns;
+    if (!est) {
+      startSegment(t, segment_index < 0 ? "start" : "restart");
+    } else if (last_frame_t && t - *last_frame_t > secondsToNs(limits.max_clock_jump_s)) {
+      const double jump_s = nsToSeconds(t - *last_frame_t);
+      event(t, PipelineEventKind::kClockJump, "camera clock jumped " + fmt(jump_s) + " s forward", jump_s);
+      startSegment(t, "clock jump of " + fmt(jump_s) + " s");
+    }
+    last_frame_t = t;
+    if (!last_imu_t || *last_imu_t + secondsToNs(options.estimator.max_imu_gap_s) < t) {
+      if (finished && last_imu_t) {  // the IMU stream ended before the images: nothing to run on
+        if (out.counts.frames_after_imu_end++ == 0) {
+          event(t, PipelineEventKind::kImuEnded, "frames after the last IMU sample (" +
+                                                     std::to_string(*last_imu_t) + " ns) are not run");
+        }
+        return;
+      }
+    }
+    const std::optional<Eigen::Matrix3d> R_c1_c0 = drainSensors(t);
+    runFrontendAndEstimator(job, R_c1_c0 ? &*R_c1_c0 : nullptr);
+  }
+
+  // IMU and pressure up to the frame into the estimator; returns the gyro's camera rotation.
+  std::optional<Eigen::Matrix3d> drainSensors(TimeNs t) {
+    for (; !imu_queue.empty() && imu_queue.front().t_ns <= t; imu_queue.pop_front()) {
+      est->addImu(imu_queue.front());
+      if (use_gyro_prior) gyro.addImu(imu_queue.front());
+    }
+    for (; !pressure_queue.empty() && pressure_queue.front().t_ns <= t; pressure_queue.pop_front()) {
+      est->addPressure(pressure_queue.front());
+    }
+    if (!use_gyro_prior) return std::nullopt;
+    const std::optional<Eigen::Matrix3d> R_b0_b1 = gyro.take(t);
+    if (!R_b0_b1) return std::nullopt;
+    return cameraRotation(*R_b0_b1, rig.left.T_b_c.topLeftCorner<3, 3>());
+  }
+
+  void badFrame(TimeNs t, const std::string& why) {
+    ++out.counts.bad_frames;
+    if (out.bad_frames.size() < kEventsPerKind) out.bad_frames.push_back(why);
+    event(t, PipelineEventKind::kBadFrame, why);
+  }
+
+  // The back-end wants undistorted normalised coordinates; the front-end owns the models.
+  void normalise(std::vector<FeatureObs>& obs) const {
     obs.erase(std::remove_if(obs.begin(), obs.end(), [&](FeatureObs& o) {
                 cv::Point2d xy;
                 if (!left_model.undistortToNormalised(o.uv0, &xy)) return true;
                 o.xn0 = cv::Point2f(static_cast<float>(xy.x), static_cast<float>(xy.y));
                 if (o.has_right) {
-                  if (right_model->undistortToNormalised(o.uv1, &xy)) {
+                  if (right_model && right_model->undistortToNormalised(o.uv1, &xy)) {
                     o.xn1 = cv::Point2f(static_cast<float>(xy.x), static_cast<float>(xy.y));
                   } else {
                     o.has_right = false;
                   }
                 }
                 return false;
-              }), obs.end());
-    const double fe_time = msSince(t0);
+              }),
+              obs.end());
+  }
+
+  void runFrontendAndEstimator(FrameJob& job, const Eigen::Matrix3d* rotation_prior) {
+    const TimeNs t = job.t_ns;
+    const auto t0 = Clock::now();
+    const double cpu_fe0_ms = threadCpuMs();
+    frontend::FrontendResult fr;
+    try {
+      if (!job.error.empty()) throw InputError(job.error);
+      // Only keyframes reach the graph: stereo matching for the others would be thrown away.
+      const frontend::Frontend::StereoWanted for_keyframes = [&](bool fe_keyframe) {
+        return est->wantsKeyframe(t, fe_keyframe);
+      };
+      fr = job.right.empty() ? fe->processMono(t, job.left, rotation_prior)
+                             : fe->processStereo(t, job.left, job.right, rotation_prior, for_keyframes);
+    } catch (const InputError& e) {
+      badFrame(t, e.what());  // a broken image mid-run is a gap, not the end of the dive
+      return;
+    }
+    countWarnings(fr);
+    normalise(fr.features.obs);
+    const double fe_ms = msSince(t0);
     const auto t1 = Clock::now();
     const double cpu_be0_ms = threadCpuMs();
-    const backend::EstimatorState state = est.addFrame(fr.features);
+    const backend::EstimatorState state = est->addFrame(fr.features);
     const double be_cpu_ms = threadCpuMs() - cpu_be0_ms, fe_cpu_ms = cpu_be0_ms - cpu_fe0_ms;
+    const double be_ms = msSince(t1);
     if (use_gyro_prior && state.initialised) gyro.setGyroBias(state.bias.gyroscope());
-    const double be_time = msSince(t1);
-    for (const auto& earlier : est.takeDelayedStates()) writer.addState(earlier);  // the mono start-up window
-    writer.addState(state);
-    writer.addTiming({t, fe_time, be_time, fe_time + be_time, fe_cpu_ms, be_cpu_ms});
-    total_cpu_ms.push_back(fe_cpu_ms + be_cpu_ms);
-    fe_ms.push_back(fe_time);
-    be_ms.push_back(be_time);
-    total_ms.push_back(fe_time + be_time);
-    ++n_frames;
-    n_keyframes += state.is_keyframe;
-    // Memory over the run, once a minute of sequence time: a long dive must stay flat.
-    if (nsToSeconds(t - t_first) >= 60.0 * static_cast<double>(rss_mb_per_minute.size())) {
-      rss_mb_per_minute.push_back(residentMb());
+    for (const auto& earlier : est->takeDelayedStates()) emitState(earlier);  // the mono start-up window
+    emitState(state);
+    sink->onTiming({t, fe_ms, be_ms, fe_ms + be_ms, fe_cpu_ms, be_cpu_ms});
+    out.frame_cpu_ms.push_back(fe_cpu_ms + be_cpu_ms);
+    out.frontend_ms.push_back(fe_ms);
+    out.backend_ms.push_back(be_ms);
+    out.total_ms.push_back(fe_ms + be_ms);
+    ++out.counts.frames;
+    if (state.is_keyframe) {
+      ++out.counts.keyframes;
+      out.counts.visual_keyframes += state.n_visual_factors > 0;
     }
   }
-  est.finish();  // a mono start-up window the sequence did not fill
-  for (const auto& earlier : est.takeDelayedStates()) writer.addState(earlier);
-  const double wall_s = msSince(wall0) / 1e3;
-  const double pipeline_cpu_s = (threadCpuMs() - cpu0_ms) * 1e-3;
-  const double seq_s = left_list.frames.empty() ? 0.0 : nsToSeconds(
-      std::min<TimeNs>(left_list.frames.back().t_ns + offset0,
-                       req.max_duration_s > 0 ? t_first + secondsToNs(req.max_duration_s) : INT64_MAX) - t_first);
 
-  nlohmann::json info;
-  info["status"] = "ok";
-  info["sequence"] = req.sequence_dir;
-  info["config_path"] = req.config_path;
-  info["config"] = nlohmann::json::parse(options.toJson());
-  info["versions"] = commands::versions();
-  info["mode"] = stereo ? "stereo" : "mono";
-  info["counts"] = {{"frames", n_frames}, {"keyframes", n_keyframes}, {"imu_samples", imu.size()},
-                    {"pressure_samples", pressure.size()}, {"missing_images", left_list.missing_images + right_list.missing_images},
-                    {"unpaired_stereo", n_unpaired}, {"bad_frames", n_bad_frames}, {"reinitialisations", est.reinitCount()}};
-  nlohmann::json events = nlohmann::json::array();
-  for (const auto& what : imu_skipped) {
-    const bool jump = what.find("timestamp") != std::string::npos;
-    events.push_back({{"t_ns", nullptr}, {"kind", jump ? "time_jump" : "nan_measurement"}, {"detail", what}});
+  void countWarnings(const frontend::FrontendResult& fr) {
+    for (const auto& w : fr.warnings) ++out.warnings[w.category()];
   }
-  int n_div = 0, n_gaps = 0;
-  for (const auto& e : est.events()) {
-    events.push_back({{"t_ns", e.t_ns}, {"kind", e.kind}, {"detail", e.detail}});
-    n_div += e.kind == "divergence";
-    n_gaps += e.kind == "imu_gap" || e.kind == "visual_gap";
+
+  void emitState(const backend::EstimatorState& s) {
+    if (s.initialised) {
+      ++out.counts.initialised_frames;
+      if (last_state && last_state->initialised) {
+        const double step = (s.T_w_b.translation() - last_state->T_w_b.translation()).norm();
+        const double dt_s = std::max(1e-6, nsToSeconds(s.t_ns - last_state->t_ns));
+        const double step_m = std::isfinite(step) ? step : 1e300;
+        out.max_step_m = std::max(out.max_step_m, step_m);
+        out.max_step_speed_mps = std::max(out.max_step_speed_mps, step_m / dt_s);
+        if (s.is_keyframe && s.n_visual_factors == 0) out.visual_gap_s += nsToSeconds(s.t_ns - last_state->t_ns);
+      }
+      last_state = s;
+    }
+    sink->onState(s);
   }
-  info["events"] = events;
-  info["failures"] = {{"divergences", n_div}, {"gaps", n_gaps}, {"bad_frames", bad_frames}};
-  if (const auto e = est.extrinsicEstimate()) {
-    // estimate_extrinsic: the mount the estimator ended with, and how far it is from the calibration.
-    auto rows = [](const gtsam::Pose3& T) {
-      nlohmann::json m = nlohmann::json::array();
-      for (int i = 0; i < 4; ++i) m.push_back({T.matrix()(i, 0), T.matrix()(i, 1), T.matrix()(i, 2), T.matrix()(i, 3)});
-      return m;
-    };
-    info["extrinsic_T_b_c0"] = {{"calibrated", rows(e->calibrated)}, {"estimated", rows(e->estimated)},
-                                {"rotation_change_deg", e->rotation_change_deg},
-                                {"translation_change_m", e->translation_change_m}};
+
+  void finish() {
+    if (finished) return;
+    finished = true;
+    if (pending_left) flushPendingLeft(pending_left->t_ns + 1);
+    runReadyFrames();
+    closeSegment();
   }
-  info["warnings"] = warning_counts;
-  // realtime_factor: sequence time / wall time (images decoded beside the pipeline);
-  // realtime_factor_cpu: sequence time / the pipeline thread's CPU time (front-end + estimator,
-  // single-threaded, unaffected by other processes); decode_cpu_s: the decoding thread's.
-  info["timing"] = {{"wall_s", wall_s}, {"sequence_s", seq_s}, {"realtime_factor", wall_s > 0 ? seq_s / wall_s : 0.0},
-                    {"pipeline_cpu_s", pipeline_cpu_s},
-                    {"realtime_factor_cpu", pipeline_cpu_s > 0 ? seq_s / pipeline_cpu_s : 0.0},
-                    {"decode_cpu_s", decode_cpu_ms / 1e3},
-                    {"total_cpu_ms_median", percentile(total_cpu_ms, 0.5)},
-                    {"total_cpu_ms_p99", percentile(total_cpu_ms, 0.99)},
-                    {"rss_mb_per_minute", rss_mb_per_minute}, {"rss_mb_end", residentMb()},
-                    {"frontend_ms_median", percentile(fe_ms, 0.5)}, {"backend_ms_median", percentile(be_ms, 0.5)},
-                    {"total_ms_median", percentile(total_ms, 0.5)}, {"total_ms_p99", percentile(total_ms, 0.99)}};
-  writer.close(est.keyframePoses(), est.landmarks(), info);
-  return info;
+};
+
+Pipeline::Pipeline(const RuntimeOptions& options, const RigCalibration& rig, PipelineSink* sink,
+                   const StreamLimits& limits)
+    : impl_(std::make_unique<Impl>(options, rig, sink, limits)) {}
+Pipeline::~Pipeline() = default;
+
+void Pipeline::feedImu(const ImuSample& s) { impl_->feedImu(s); }
+void Pipeline::feedPressure(const PressureSample& s) { impl_->feedPressure(s); }
+void Pipeline::feedImage(TimeNs t, int cam, const cv::Mat& image, const std::string& error) {
+  impl_->feedImage(t, cam, image, error);
 }
+void Pipeline::finish() { impl_->finish(); }
+const PipelineSummary& Pipeline::summary() const { return impl_->out; }
+bool Pipeline::isStereo() const { return impl_->rig.right.has_value(); }
 
 }  // namespace hvio::pipeline

@@ -27,6 +27,10 @@ struct AslImageList {
 /// timestamp that is not increasing.
 AslImageList readAslImageList(const std::string& cam_dir);
 
+/// As above for a run: rows whose stamps do not fit (io/stamp_filter.h) are dropped and
+/// described in `notes` instead of refusing the recording.
+AslImageList readAslImageList(const std::string& cam_dir, TimeNs max_jump_ns, std::vector<std::string>* notes);
+
 /// Loads one image as 8-bit grey; throws InputError if it cannot be decoded.
 cv::Mat loadAslImage(const AslImageEntry& entry);
 

@@ -13,10 +13,10 @@ namespace hvio::io {
 /// row, a timestamp that is not increasing, or stamps that look like seconds.
 std::vector<ImuSample> readAslImuCsv(const std::string& path);
 
-/// As above, but a row with a non-finite value or a timestamp not after the previous row's is
-/// skipped and described in `skipped` ("<file>:<line>: ...") instead of ending the run: a
-/// logger glitch mid-dive is reported, the rest of the dive still processed. Malformed rows
-/// still throw.
+/// As above, but a row with a non-finite value is skipped and described in `skipped`
+/// ("<file>:<line>: ...") instead of ending the run, and stamps are returned in file order
+/// whatever their order (io/stamp_filter.h judges them): a logger glitch mid-dive is reported,
+/// the rest of the dive still processed. Malformed rows still throw.
 std::vector<ImuSample> readAslImuCsv(const std::string& path, std::vector<std::string>* skipped);
 
 }  // namespace hvio::io

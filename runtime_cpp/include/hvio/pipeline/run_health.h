@@ -1,0 +1,33 @@
+// Whether a run's output can be trusted (issue #17): ok, degraded (usable, with reasons a user
+// must read) or failed (not usable; hvio run / hvio-run exit 5). Judged from what the run
+// measured about itself, never from the ground truth.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "hvio/pipeline/pipeline.h"
+
+namespace hvio::pipeline {
+
+enum class RunStatus { kOk, kDegraded, kFailed };
+const char* toString(RunStatus status);
+
+struct RunHealth {
+  RunStatus status = RunStatus::kOk;
+  std::vector<std::string> reasons;  ///< one line each, with the numbers behind it
+};
+
+/// Thresholds of the judgement, each with why it is where it is.
+struct HealthLimits {
+  int failed_divergences = 5;          ///< repeated divergences: the estimate keeps breaking
+  double failed_uncovered_fraction = 0.5;  ///< less than half the frames with a state
+  double degraded_visual_gap_fraction = 0.25;  ///< a quarter of the keyframe time IMU-only
+  double max_speed_mps = 4.0;          ///< a step between frames faster than this is a jump
+};
+
+/// `source_issues`: rows the reader skipped or dropped before the pipeline saw them.
+RunHealth judgeRun(const PipelineSummary& summary, bool interrupted, int source_issues,
+                   const HealthLimits& limits = {});
+
+}  // namespace hvio::pipeline

@@ -1,0 +1,126 @@
+#include "hvio/pipeline/run_health.h"
+
+#include <sstream>
+
+namespace hvio::pipeline {
+
+namespace {
+
+std::string fmt(double v, int decimals = 2) {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(decimals);
+  os << v;
+  return os.str();
+}
+
+struct EstimatorCounts {
+  int divergences = 0, imu_gaps = 0, reinitialisations = 0;
+};
+
+EstimatorCounts countEstimatorEvents(const PipelineSummary& s) {
+  EstimatorCounts c;
+  for (const auto& seg : s.segments) {
+    c.reinitialisations += seg.reinitialisations;
+    for (const auto& e : seg.events) {
+      c.divergences += e.kind == backend::EventKind::kDivergence;
+      c.imu_gaps += e.kind == backend::EventKind::kImuGap;
+    }
+  }
+  return c;
+}
+
+class Judge {
+ public:
+  void fail(const std::string& why) {
+    health_.status = RunStatus::kFailed;
+    health_.reasons.push_back(why);
+  }
+  void degrade(const std::string& why) {
+    if (health_.status == RunStatus::kOk) health_.status = RunStatus::kDegraded;
+    health_.reasons.push_back(why);
+  }
+  RunHealth result() const { return health_; }
+
+ private:
+  RunHealth health_;
+};
+
+// What makes the output unusable.
+void judgeFailures(const PipelineSummary& s, const EstimatorCounts& e, bool interrupted, const HealthLimits& l,
+                   Judge& judge) {
+  const auto& n = s.counts;
+  if (interrupted) judge.fail("interrupted before the end of the sequence");
+  if (n.frames == 0) {
+    judge.fail("no usable frames (" + std::to_string(n.bad_frames) + " bad, " + std::to_string(n.unpaired_right) +
+               " right images without a left one)");
+    return;
+  }
+  if (n.initialised_frames == 0) judge.fail("the estimator never initialised (" + std::to_string(n.frames) + " frames)");
+  if (e.divergences >= l.failed_divergences) {
+    judge.fail("repeated divergences: " + std::to_string(e.divergences) + " (failed from " +
+               std::to_string(l.failed_divergences) + ")");
+  }
+  const double covered = static_cast<double>(n.initialised_frames) / static_cast<double>(n.frames);
+  if (n.initialised_frames > 0 && covered < l.failed_uncovered_fraction) {
+    judge.fail("only " + fmt(100 * covered, 0) + " % of the frames have a state");
+  }
+  if (s.max_step_speed_mps > 10 * l.max_speed_mps) {
+    judge.fail("the trajectory jumps: " + fmt(s.max_step_m, 3) + " m between two frames (" +
+               fmt(s.max_step_speed_mps, 1) + " m/s)");
+  }
+}
+
+// What makes it usable with care.
+void judgeDegradations(const PipelineSummary& s, const EstimatorCounts& e, const HealthLimits& l, Judge& judge) {
+  const auto& n = s.counts;
+  if (e.divergences > 0 && e.divergences < l.failed_divergences) {
+    judge.degrade(std::to_string(e.divergences) + " divergence(s), re-initialised");
+  }
+  if (s.segments.size() > 1) {
+    judge.degrade(std::to_string(s.segments.size() - 1) + " restart(s) of the estimator (clock jumps): " +
+                  std::to_string(s.segments.size()) + " segments, each its own world frame");
+  }
+  if (e.imu_gaps > 0) judge.degrade(std::to_string(e.imu_gaps) + " IMU gap(s)");
+  if (n.imu_rejected > 0) judge.degrade(std::to_string(n.imu_rejected) + " IMU sample(s) outside the sensor range, rejected");
+  if (n.stamps_dropped > 0) judge.degrade(std::to_string(n.stamps_dropped) + " message(s) with a stamp that went back, dropped");
+  if (n.unpaired_stereo > 0) {
+    judge.degrade(std::to_string(n.unpaired_stereo) + " of " + std::to_string(n.frames + n.bad_frames) +
+                  " frames without a right image, run left-only");
+  }
+  if (n.unpaired_right > 0) judge.degrade(std::to_string(n.unpaired_right) + " right image(s) without a left one, unused");
+  if (n.frames_after_imu_end > 0) {
+    judge.degrade(std::to_string(n.frames_after_imu_end) + " frame(s) after the IMU stream ended, not run");
+  }
+  if (n.bad_frames > 0) judge.degrade(std::to_string(n.bad_frames) + " frame(s) could not be used (bad_frames)");
+  const double seq_s = nsToSeconds(s.t_last_ns - s.t_first_ns);
+  if (seq_s > 0 && s.visual_gap_s > l.degraded_visual_gap_fraction * seq_s) {
+    judge.degrade(fmt(s.visual_gap_s, 1) + " s of " + fmt(seq_s, 1) + " s without visual updates (IMU only)");
+  }
+  if (s.max_step_speed_mps > l.max_speed_mps && s.max_step_speed_mps <= 10 * l.max_speed_mps) {
+    judge.degrade("a step of " + fmt(s.max_step_m, 3) + " m between two frames (" + fmt(s.max_step_speed_mps, 1) +
+                  " m/s)");
+  }
+}
+
+}  // namespace
+
+const char* toString(RunStatus status) {
+  switch (status) {
+    case RunStatus::kOk: return "ok";
+    case RunStatus::kDegraded: return "degraded";
+    case RunStatus::kFailed: return "failed";
+  }
+  return "failed";
+}
+
+RunHealth judgeRun(const PipelineSummary& summary, bool interrupted, int source_issues, const HealthLimits& limits) {
+  const EstimatorCounts e = countEstimatorEvents(summary);
+  Judge judge;
+  judgeFailures(summary, e, interrupted, limits, judge);
+  judgeDegradations(summary, e, limits, judge);
+  if (source_issues > 0) judge.degrade(std::to_string(source_issues) + " row(s) skipped or dropped by the reader (events)");
+  return judge.result();
+}
+
+}  // namespace hvio::pipeline

@@ -1,0 +1,92 @@
+"""Runs every sensor fault of hybrid_vio.sim.faults through `hvio-run run` on a simulated tank
+survey and writes the outcome table (status, exit code, reasons, ATE per segment, largest step)
+to docs/robustness_faults.md.
+
+    .venv/bin/python tools/robustness/sensor_faults.py --duration 20 --seed 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
+
+from hybrid_vio.io.trajectory_formats import read_euroc_csv  # noqa: E402
+from hybrid_vio.runtime import hvio_run_path  # noqa: E402
+from hybrid_vio.sim.faults import GT_CSV, Fault, inject, segment_errors  # noqa: E402
+
+
+def cases(duration_s: float) -> list[Fault]:
+    at = duration_s / 2
+    return [Fault("clean"), Fault("clock_jump", at, 3600.0), Fault("clock_jump", at, 7.0e9),
+            Fault("stamp_outlier", at, 7.0e18), Fault("imu_spikes", at, 5), Fault("imu_nan", at, 5),
+            Fault("imu_gap", at, 1.0), Fault("cam0_missing"), Fault("cam1_short"), Fault("imu_short")]
+
+
+def run_case(seq: Path, fault: Fault, work: Path, config: Path) -> dict:
+    faulted = inject(seq, work / f"seq_{fault.kind}_{fault.size:g}", fault)
+    out = work / f"run_{fault.kind}_{fault.size:g}"
+    proc = subprocess.run([hvio_run_path(), "run", "--seq", str(faulted), "--config", str(config), "--out", str(out)],
+                          capture_output=True, text=True)
+    row = {"case": fault.label(), "exit": proc.returncode, "stderr": proc.stderr.strip().splitlines()[-1:] or [""]}
+    info_path = out / "run.json"
+    info = json.loads(info_path.read_text()) if info_path.exists() else {}
+    row["status"] = info.get("status", "-")
+    row["reasons"] = info.get("reasons", [])
+    row["segments"] = []
+    if (out / "trajectory.tum").exists() and info.get("counts", {}).get("frames", 0) > 0:
+        gt = read_euroc_csv(faulted / "mav0" / GT_CSV)
+        row["segments"] = [s.__dict__ for s in segment_errors(out, gt)]
+    return row
+
+
+def table(rows: list[dict], duration_s: float, seed: int) -> str:
+    clean = rows[0]["segments"][0]["ate_rmse_m"] if rows[0]["segments"] else float("nan")
+    lines = [f"## Sensor faults (tank_survey, {duration_s:g} s, seed {seed}, `hvio-run run`)", "",
+             "Produced by `.venv/bin/python tools/robustness/sensor_faults.py "
+             f"--duration {duration_s:g} --seed {seed}`. ATE: SE3-aligned per segment (a restart of the estimator "
+             f"starts a new world frame); the clean run's ATE is {clean:.3f} m.", "",
+             "| case | status | exit | segments: poses, ATE m (x clean) | largest step m | reasons |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        segs = "; ".join(f"{s['n_poses']}, {s['ate_rmse_m']:.3f} ({s['ate_rmse_m'] / clean:.1f}x)"
+                         for s in r["segments"]) or "-"
+        step = max((s["max_step_m"] for s in r["segments"]), default=float("nan"))
+        reasons = "; ".join(r["reasons"]) or "-"
+        lines.append(f"| {r['case']} | {r['status']} | {r['exit']} | {segs} | {step:.3f} | {reasons} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--scale", type=float, default=1.0, help="image scale of the simulation")
+    ap.add_argument("--out", default=str(REPO / "docs" / "robustness_faults.md"))
+    args = ap.parse_args()
+    from hybrid_vio.sim.config import load_scene
+    from hybrid_vio.sim.simulate import simulate
+
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        simulate(load_scene("tank_survey"), seed=args.seed, out_dir=work / "seq", duration_s=args.duration,
+                 render_scale=args.scale)
+        config = REPO / "configs" / "runtime" / "tank_survey.yaml"
+        rows = []
+        for fault in cases(args.duration):
+            rows.append(run_case(work / "seq", fault, work, config))
+            print(json.dumps({k: rows[-1][k] for k in ("case", "status", "exit")}), flush=True)
+    text = table(rows, args.duration, args.seed)
+    Path(args.out).write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
