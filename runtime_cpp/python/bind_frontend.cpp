@@ -116,7 +116,9 @@ py::dict resultToPython(const hvio::frontend::FrontendResult& r) {
   d["weight"] = weight;
   d["patches"] = patches;
   d["is_keyframe"] = r.features.is_keyframe;
-  d["warnings"] = r.warnings;
+  py::list warnings;
+  for (const auto& w : r.warnings) warnings.append(w.message());
+  d["warnings"] = warnings;
   d["stats"] = stats;
   return d;
 }

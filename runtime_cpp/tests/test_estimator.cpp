@@ -14,6 +14,7 @@
 #include <iostream>
 #include <optional>
 
+using hvio::backend::EventKind;
 using hvio::testing::Scenario;
 
 namespace {
@@ -157,7 +158,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
   return r;
 }
 
-bool hasEvent(const RunResult& r, const std::string& kind) {
+bool hasEvent(const RunResult& r, hvio::backend::EventKind kind) {
   for (const auto& e : r.events)
     if (e.kind == kind) return true;
   return false;
@@ -173,14 +174,14 @@ TEST(VioEstimator, StereoScenarioTracksTruth) {
   EXPECT_EQ(r.reinits, 0);
   // 4.8 m of travel with 0.3 px noise: errors of a few centimetres at most.
   EXPECT_LT(r.max_pos_err_m, 0.05) << "final " << r.final_pos_err_m;
-  for (const auto& e : r.events) ADD_FAILURE() << e.kind << ": " << e.detail;
+  for (const auto& e : r.events) ADD_FAILURE() << toString(e.kind) << ": " << e.detail;
 }
 
 TEST(VioEstimator, BlackoutIsBridgedByImuAndReported) {
   Scenario sc;
   const RunResult r = run(sc, testOptions(), -1, -1, 4.0, 6.0);
-  EXPECT_TRUE(hasEvent(r, "visual_gap"));
-  EXPECT_TRUE(hasEvent(r, "visual_recovered"));
+  EXPECT_TRUE(hasEvent(r, EventKind::kVisualGap));
+  EXPECT_TRUE(hasEvent(r, EventKind::kVisualRecovered));
   EXPECT_LT(r.max_pos_err_m, 0.15);
 }
 
@@ -209,8 +210,8 @@ TEST(VioEstimator, KeyframesKeepTheMinimumSpacing) {
 TEST(VioEstimator, ImuGapIsReportedAndTheRunGoesOn) {
   Scenario sc;
   const RunResult r = run(sc, testOptions(), 5.0, 8.0);  // a 3-s IMU gap
-  EXPECT_TRUE(hasEvent(r, "imu_gap"));
-  EXPECT_TRUE(hasEvent(r, "reinit"));
+  EXPECT_TRUE(hasEvent(r, EventKind::kImuGap));
+  EXPECT_TRUE(hasEvent(r, EventKind::kReinit));
   EXPECT_GT(r.n_frames, 200);  // it went on to the end
   // 3 s without IMU on a turning path cannot be bridged exactly; it must stay bounded.
   EXPECT_LT(r.final_pos_err_m, 1.5);
@@ -228,8 +229,8 @@ TEST(VioEstimator, BadImuSamplesAreDroppedAndReported) {
   s.accel_b_mps2.x() = std::nan("");
   est.addImu(s);
   ASSERT_EQ(est.events().size(), 2u);
-  EXPECT_EQ(est.events()[0].kind, "time_jump");
-  EXPECT_EQ(est.events()[1].kind, "nan_measurement");
+  EXPECT_EQ(est.events()[0].kind, EventKind::kTimeJump);
+  EXPECT_EQ(est.events()[1].kind, EventKind::kNanMeasurement);
 }
 
 // A mount knocked by 1.5 deg and 3.7 cm (the rig as a whole, as after a re-fit): with
@@ -313,9 +314,9 @@ TEST(VioEstimator, MonoAlignmentFindsTheCruisingSpeed) {
   opt.factorization = "qr";
   opt.mono_init_window_s = 3.0;
   const RunResult aligned = run(sc, opt);
-  for (const auto& e : aligned.events) std::cout << e.kind << ": " << e.detail << "\n";  // the fit's summary
-  EXPECT_TRUE(hasEvent(aligned, "mono_alignment"));
-  EXPECT_FALSE(hasEvent(aligned, "mono_alignment_failed"));
+  for (const auto& e : aligned.events) std::cout << toString(e.kind) << ": " << e.detail << "\n";  // the fit's summary
+  EXPECT_TRUE(hasEvent(aligned, EventKind::kMonoAlignment));
+  EXPECT_FALSE(hasEvent(aligned, EventKind::kMonoAlignmentFailed));
   EXPECT_EQ(aligned.reinits, 0);
   EXPECT_LT(aligned.first_init_t_s, 0.6);  // the window's frames were not lost
   EXPECT_EQ(aligned.unwritten_at_end, 0);

@@ -215,7 +215,8 @@ TEST(FrontendPipeline, DegenerateFramesGiveZeroFeaturesAndAWarning) {
     ASSERT_NO_THROW(r = fe.processStereo(t, bad, bad));
     EXPECT_TRUE(r.features.obs.empty());
     ASSERT_FALSE(r.warnings.empty());
-    EXPECT_NE(r.warnings[0].find("degenerate"), std::string::npos) << r.warnings[0];
+    EXPECT_EQ(r.warnings[0].kind, hvio::frontend::WarningKind::kDegenerateFrame) << r.warnings[0].message();
+    EXPECT_NE(r.warnings[0].message().find("degenerate frame"), std::string::npos) << r.warnings[0].message();
     ASSERT_NO_THROW(r = fe.processMono(t + 1, bad));
     EXPECT_TRUE(r.features.obs.empty());
     t += 1;

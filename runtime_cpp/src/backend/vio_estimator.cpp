@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "hvio/backend/depth_factor.h"
@@ -99,8 +100,9 @@ struct VioEstimator::Impl {
     resetSmoother();
   }
 
-  void event(TimeNs t, const std::string& kind, const std::string& detail) {
-    events->push_back({t, kind, detail});
+  void event(TimeNs t, EventKind kind, const std::string& detail,
+             double size = std::numeric_limits<double>::quiet_NaN()) {
+    events->push_back({t, kind, detail, size});
   }
 
   void resetSmoother() {
@@ -406,7 +408,7 @@ struct VioEstimator::Impl {
   // Re-initialises from `state` (the last good one, or a prediction) at time t.
   void reinitialise(TimeNs t, const gtsam::NavState& state, const gtsam::imuBias::ConstantBias& bias,
                     const std::string& why, double pos_sigma) {
-    event(t, "reinit", why);
+    event(t, EventKind::kReinit, why);
     ++*reinit_count;
     resetSmoother();
     gtsam::NonlinearFactorGraph graph;
@@ -463,7 +465,7 @@ struct VioEstimator::Impl {
       a.ok = false;
       a.detail = why + " (" + a.detail + ")";
     }
-    event(init_window.front().t_ns, a.ok ? "mono_alignment" : "mono_alignment_failed",
+    event(init_window.front().t_ns, a.ok ? EventKind::kMonoAlignment : EventKind::kMonoAlignmentFailed,
           a.ok ? a.detail : a.detail + "; starting from the priors (v = 0)");
     if (a.ok) aligned_start = a;
     std::vector<FrameFeatures> frames;
@@ -516,7 +518,7 @@ struct VioEstimator::Impl {
       try {
         smoother->update(graph, values, stamps);
       } catch (const std::exception& e) {
-        event(ff.t_ns, "divergence", std::string("initialisation failed: ") + e.what());
+        event(ff.t_ns, EventKind::kDivergence, std::string("initialisation failed: ") + e.what());
         resetSmoother();
         kf = -1;
         return out;
@@ -541,7 +543,7 @@ struct VioEstimator::Impl {
       // An IMU gap: nothing to integrate across. Continue from a constant-velocity guess with
       // a loose position prior and say so.
       const double dt = nsToSeconds(ff.t_ns - kf_t_ns);
-      event(ff.t_ns, "imu_gap", e.what());
+      event(ff.t_ns, EventKind::kImuGap, e.what());
       const gtsam::NavState guess(kf_state.pose().rotation(), kf_state.pose().translation() + kf_state.velocity() * dt,
                                   kf_state.velocity());
       reinitialise(ff.t_ns, guess, kf_bias, "IMU gap of " + fmt(dt) + " s", 0.1 + opt.init_velocity_sigma_mps * dt);
@@ -554,11 +556,11 @@ struct VioEstimator::Impl {
     const gtsam::NavState predicted = pim->pim.predict(kf_state, kf_bias);
 
     if (!enough && !in_visual_gap) {
-      event(ff.t_ns, "visual_gap", "only " + std::to_string(ff.obs.size()) + " features (min_features " +
+      event(ff.t_ns, EventKind::kVisualGap, "only " + std::to_string(ff.obs.size()) + " features (min_features " +
                                        std::to_string(opt.min_features) + "): IMU-only");
       in_visual_gap = true;
     } else if (enough && in_visual_gap) {
-      event(ff.t_ns, "visual_recovered", std::to_string(ff.obs.size()) + " features");
+      event(ff.t_ns, EventKind::kVisualRecovered, std::to_string(ff.obs.size()) + " features");
       in_visual_gap = false;
     }
     if (!wantsKeyframe(ff.t_ns, ff.is_keyframe && enough)) {
@@ -615,7 +617,7 @@ struct VioEstimator::Impl {
       why = why.substr(0, 160);
     }
     if (!ok) {
-      event(ff.t_ns, "divergence", why);
+      event(ff.t_ns, EventKind::kDivergence, why);
       kf_t_ns = ff.t_ns;
       // The IMU prediction from the last good keyframe is the best continuation we have.
       reinitialise(ff.t_ns, predicted, kf_bias, why, 0.05);
@@ -654,11 +656,11 @@ VioEstimator::~VioEstimator() = default;
 
 void VioEstimator::addImu(const ImuSample& s) {
   if (!s.gyro_b_radps.allFinite() || !s.accel_b_mps2.allFinite()) {
-    impl_->event(s.t_ns, "nan_measurement", "IMU sample at " + std::to_string(s.t_ns) + " ns is not finite; dropped");
+    impl_->event(s.t_ns, EventKind::kNanMeasurement, "IMU sample at " + std::to_string(s.t_ns) + " ns is not finite; dropped");
     return;
   }
   if (!impl_->imu.empty() && s.t_ns <= impl_->imu.back().t_ns) {
-    impl_->event(s.t_ns, "time_jump", "IMU stamp " + std::to_string(s.t_ns) + " ns is not after " +
+    impl_->event(s.t_ns, EventKind::kTimeJump, "IMU stamp " + std::to_string(s.t_ns) + " ns is not after " +
                                           std::to_string(impl_->imu.back().t_ns) + " ns; dropped");
     return;
   }
@@ -673,7 +675,7 @@ void VioEstimator::addPressure(const PressureSample& s) {
 EstimatorState VioEstimator::addFrame(const FrameFeatures& ff) {
   const std::optional<TimeNs> last_t = impl_->lastTakenFrameNs();
   if (last_t && ff.t_ns <= *last_t) {
-    impl_->event(ff.t_ns, "time_jump", "frame stamp " + std::to_string(ff.t_ns) + " ns is not after the last frame taken at " +
+    impl_->event(ff.t_ns, EventKind::kTimeJump, "frame stamp " + std::to_string(ff.t_ns) + " ns is not after the last frame taken at " +
                                            std::to_string(*last_t) + " ns; frame skipped");
     EstimatorState s;
     s.t_ns = ff.t_ns;

@@ -33,6 +33,20 @@ cv::Mat normaliseBrightness(const cv::Mat& grey, double mean, double std) {
 
 }  // namespace
 
+std::string toString(WarningKind kind) {
+  switch (kind) {
+    case WarningKind::kDegenerateFrame: return "degenerate frame";
+    case WarningKind::kFewFeatures: return "few features";
+  }
+  return "unknown";
+}
+
+std::string FrontendWarning::category() const { return cam + ": " + toString(kind); }
+
+std::string FrontendWarning::message() const {
+  return "t_ns=" + std::to_string(t_ns) + " " + category() + ", " + detail;
+}
+
 cv::Mat Frontend::trackImage(const cv::Mat& smooth, const ImageQuality& q) const {
   const auto& k = options_.klt;
   if (k.highpass_px > 0) return trackingImage(smooth, k.highpass_px);
@@ -168,8 +182,8 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   //    and the tracks end here (KLT across it would only invent motion).
   const ImageQuality q = assessImage(grey, opt.quality, opt.evidence.saturation_level);
   if (q.degenerate) {
-    out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + left_.calibration().name +
-                           ": degenerate frame, " + q.reason + "; no features, tracks reset");
+    out.warnings.push_back({t_ns, left_.calibration().name, WarningKind::kDegenerateFrame,
+                            q.reason + "; no features, tracks reset"});
     reset();
     return finish();
   }
@@ -315,8 +329,8 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   if (use_right) {
     qr = assessImage(grey_r, opt.quality, opt.evidence.saturation_level);
     if (qr.degenerate) {
-      out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + right_->calibration().name +
-                             ": degenerate frame, " + qr.reason + "; no stereo matches this frame");
+      out.warnings.push_back({t_ns, right_->calibration().name, WarningKind::kDegenerateFrame,
+                              qr.reason + "; no stereo matches this frame"});
       use_right = false;
     }
   }
@@ -371,9 +385,9 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   out.stats.evidence_ms = lap();
 
   if (static_cast<int>(n) < opt.quality.min_features_warning) {
-    out.warnings.push_back("t_ns=" + std::to_string(t_ns) + " " + left_.calibration().name + ": only " +
-                           std::to_string(n) + " features (< " + std::to_string(opt.quality.min_features_warning) +
-                           "): weak texture or low contrast");
+    out.warnings.push_back({t_ns, left_.calibration().name, WarningKind::kFewFeatures,
+                            "only " + std::to_string(n) + " (< " + std::to_string(opt.quality.min_features_warning) +
+                                "): weak texture or low contrast"});
   }
   // Anchors: re-anchor old ones here, keep this frame's pyramid while a track refers to it.
   if (opt.klt.anchor_frames > 0) {

@@ -204,11 +204,8 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
       if (bad_frames.size() < 20) bad_frames.push_back(e.what());
       continue;
     }
-    // Count warnings by kind: "t_ns=... cam0: degenerate frame, ..." -> "cam0: degenerate frame".
-    for (const auto& w : fr.warnings) {
-      const std::string rest = w.rfind("t_ns=", 0) == 0 && w.find(' ') != std::string::npos ? w.substr(w.find(' ') + 1) : w;
-      ++warning_counts[rest.substr(0, rest.find(','))];
-    }
+    // Count warnings by kind: "cam0: degenerate frame".
+    for (const auto& w : fr.warnings) ++warning_counts[w.category()];
     // The back-end wants undistorted normalised coordinates; the front-end owns the models.
     auto& obs = fr.features.obs;
     obs.erase(std::remove_if(obs.begin(), obs.end(), [&](FeatureObs& o) {
@@ -270,9 +267,9 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
   }
   int n_div = 0, n_gaps = 0;
   for (const auto& e : est.events()) {
-    events.push_back({{"t_ns", e.t_ns}, {"kind", e.kind}, {"detail", e.detail}});
-    n_div += e.kind == "divergence";
-    n_gaps += e.kind == "imu_gap" || e.kind == "visual_gap";
+    events.push_back({{"t_ns", e.t_ns}, {"kind", backend::toString(e.kind)}, {"detail", e.detail}});
+    n_div += e.kind == backend::EventKind::kDivergence;
+    n_gaps += e.kind == backend::EventKind::kImuGap || e.kind == backend::EventKind::kVisualGap;
   }
   info["events"] = events;
   info["failures"] = {{"divergences", n_div}, {"gaps", n_gaps}, {"bad_frames", bad_frames}};

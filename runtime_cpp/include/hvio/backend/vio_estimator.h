@@ -36,6 +36,7 @@
 #include <string>
 #include <vector>
 
+#include "hvio/backend/estimator_events.h"
 #include "hvio/backend/estimator_options.h"
 #include "hvio/backend/imu_preintegration.h"
 #include "hvio/core/features.h"
@@ -63,13 +64,6 @@ struct EstimatorState {
   bool is_keyframe = false;
   bool initialised = false;
   int n_visual_factors = 0;  ///< reprojection factors added with this frame
-};
-
-struct EstimatorEvent {
-  TimeNs t_ns = 0;
-  std::string kind;    ///< imu_gap, visual_gap, divergence, reinit, time_jump, nan_measurement,
-                       ///< mono_alignment, mono_alignment_failed
-  std::string detail;
 };
 
 /// estimate_extrinsic: the mount T_b_c0 against its calibration.

@@ -48,9 +48,28 @@ struct FrontendStats {
   double preprocess_ms = 0.0, klt_ms = 0.0, ransac_ms = 0.0, detect_ms = 0.0, stereo_ms = 0.0, evidence_ms = 0.0;
 };
 
+enum class WarningKind {
+  kDegenerateFrame,  ///< black, saturated or flat: no features (left camera) or no stereo (right)
+  kFewFeatures,      ///< fewer than quality.min_features_warning features
+};
+
+/// "degenerate frame", "few features".
+std::string toString(WarningKind kind);
+
+struct FrontendWarning {
+  TimeNs t_ns = 0;
+  std::string cam;  ///< the camera's calibration name
+  WarningKind kind = WarningKind::kDegenerateFrame;
+  std::string detail;  ///< why, and what the front-end did about it
+  /// What run.json counts: "<cam>: <kind>", e.g. "cam0: degenerate frame".
+  std::string category() const;
+  /// One line for logs: "t_ns=<t> <cam>: <kind>, <detail>".
+  std::string message() const;
+};
+
 struct FrontendResult {
   FrameFeatures features;
-  std::vector<std::string> warnings;  ///< degenerate frames, too few features, ...
+  std::vector<FrontendWarning> warnings;
   FrontendStats stats;
 };
 
