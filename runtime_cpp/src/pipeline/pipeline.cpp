@@ -56,7 +56,7 @@ const char* toString(PipelineEventKind kind) {
     case PipelineEventKind::kSegmentStart: return "segment_start";
     case PipelineEventKind::kUnpairedStereo: return "unpaired_stereo";
     case PipelineEventKind::kBadFrame: return "bad_frame";
-    case PipelineEventKind::kImuEnded: return "imu_ended";
+    case PipelineEventKind::kImuEnded: return "no_imu";
   }
   return "unknown";
 }
@@ -77,6 +77,7 @@ struct Pipeline::Impl {
   int segment_index = -1;
   Segment current_segment;
   bool finished = false;
+  bool in_imu_outage = false;
 
   std::deque<ImuSample> imu_queue;
   std::deque<PressureSample> pressure_queue;
@@ -182,7 +183,9 @@ struct Pipeline::Impl {
     runReadyFrames();
   }
 
-  // Frames run once the IMU has passed their stamp, or once they waited max_frame_wait_s.
+  // Frames run once the IMU has passed their stamp. One the IMU has not reached after
+  // max_frame_wait_s (an outage) or by the end of the streams is run only if the IMU stopped
+  // less than max_imu_gap_s before it; otherwise it is counted, not run blind.
   void runReadyFrames() {
     while (!frame_queue.empty()) {
       const FrameJob& f = frame_queue.front();
@@ -191,7 +194,19 @@ struct Pipeline::Impl {
       if (!imu_passed && !waited && !finished) return;
       FrameJob job = std::move(frame_queue.front());
       frame_queue.pop_front();
-      runFrame(job);
+      const bool imu_near = last_imu_t && job.t_ns - *last_imu_t <= secondsToNs(options.estimator.max_imu_gap_s);
+      if (imu_passed || imu_near) {
+        in_imu_outage = false;
+        runFrame(job);
+        continue;
+      }
+      ++out.counts.frames_without_imu;
+      if (!in_imu_outage) {  // one event per outage
+        event(job.t_ns, PipelineEventKind::kImuEnded,
+              "no IMU reaches this frame (last sample " + (last_imu_t ? std::to_string(*last_imu_t) + " ns" : "none") +
+                  "): frames without IMU are not run");
+      }
+      in_imu_outage = true;
     }
   }
 
@@ -241,15 +256,6 @@ struct Pipeline::Impl {
       startSegment(t, "clock jump of " + fmt(jump_s) + " s");
     }
     last_frame_t = t;
-    if (!last_imu_t || *last_imu_t + secondsToNs(options.estimator.max_imu_gap_s) < t) {
-      if (finished && last_imu_t) {  // the IMU stream ended before the images: nothing to run on
-        if (out.counts.frames_after_imu_end++ == 0) {
-          event(t, PipelineEventKind::kImuEnded, "frames after the last IMU sample (" +
-                                                     std::to_string(*last_imu_t) + " ns) are not run");
-        }
-        return;
-      }
-    }
     const std::optional<Eigen::Matrix3d> R_c1_c0 = drainSensors(t);
     runFrontendAndEstimator(job, R_c1_c0 ? &*R_c1_c0 : nullptr);
   }

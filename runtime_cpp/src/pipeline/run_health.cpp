@@ -89,8 +89,8 @@ void judgeDegradations(const PipelineSummary& s, const EstimatorCounts& e, const
                   " frames without a right image, run left-only");
   }
   if (n.unpaired_right > 0) judge.degrade(std::to_string(n.unpaired_right) + " right image(s) without a left one, unused");
-  if (n.frames_after_imu_end > 0) {
-    judge.degrade(std::to_string(n.frames_after_imu_end) + " frame(s) after the IMU stream ended, not run");
+  if (n.frames_without_imu > 0) {
+    judge.degrade(std::to_string(n.frames_without_imu) + " frame(s) without IMU (an outage or after the IMU ended), not run");
   }
   if (n.bad_frames > 0) judge.degrade(std::to_string(n.bad_frames) + " frame(s) could not be used (bad_frames)");
   const double seq_s = nsToSeconds(s.t_last_ns - s.t_first_ns);

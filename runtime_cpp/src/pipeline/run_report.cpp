@@ -167,7 +167,8 @@ nlohmann::json RunReport::runJson(const PipelineSummary& s, const RunContext& c,
                     {"unpaired_stereo", n.unpaired_stereo}, {"unpaired_right", n.unpaired_right},
                     {"bad_frames", n.bad_frames}, {"reinitialisations", reinits},
                     {"imu_rejected", n.imu_rejected}, {"stamps_dropped", n.stamps_dropped},
-                    {"frames_after_imu_end", n.frames_after_imu_end}, {"segments", s.segments.size()}};
+                    {"frames_without_imu", n.frames_without_imu},
+                    {"initialised_frames", n.initialised_frames}, {"segments", s.segments.size()}};
   info["segments"] = segments;
   int n_div = 0, n_gaps = 0;
   info["events"] = eventsJson(s, c, &n_div, &n_gaps);

@@ -36,7 +36,7 @@ struct StreamLimits {
   double max_clock_jump_s = 5.0;    ///< a forward step of a clock beyond this starts a new segment
   /// A frame waits at most this much sequence time for the IMU to pass its stamp (an IMU gap):
   /// long enough to see most gaps whole, short enough to bound the frames held.
-  double max_frame_wait_s = 2.0;
+  double max_frame_wait_s = 3.0;
 };
 
 /// The cameras the sequence was recorded with (the IMU noise comes from the config).
@@ -52,7 +52,7 @@ enum class PipelineEventKind {
   kSegmentStart,    ///< the estimator restarted from a fresh state
   kUnpairedStereo,  ///< a left image without its right one (first ones)
   kBadFrame,        ///< an image that could not be decoded or used (first ones)
-  kImuEnded,        ///< frames after the last IMU sample
+  kImuEnded,        ///< frames no IMU sample reaches (an outage, or after the IMU stream ended)
 };
 const char* toString(PipelineEventKind kind);
 
@@ -99,7 +99,7 @@ struct PipelineCounts {
   int frames = 0, keyframes = 0, visual_keyframes = 0;
   long imu_samples = 0, pressure_samples = 0;
   int imu_rejected = 0, stamps_dropped = 0, unpaired_stereo = 0, unpaired_right = 0, bad_frames = 0;
-  int frames_after_imu_end = 0, initialised_frames = 0;
+  int frames_without_imu = 0, initialised_frames = 0;
 };
 
 /// Everything the run folder's run.json reports, typed.
