@@ -35,3 +35,28 @@ class RuntimeFailure(HvioError):
     """The runtime failed: native library missing, solver failure."""
 
     exit_code = 5
+
+
+class UsageError(HvioError):
+    """A command-line flag whose value is out of range or contradicts another flag (argparse's
+    own exit code: the command line is wrong, not the data)."""
+
+    exit_code = 2
+
+
+class OutputError(HvioError):
+    """An output that cannot be written (read-only folder, a path under a regular file, disk
+    full) or that is refused (it exists, or it is the command's own input). Names the path and
+    the reason."""
+
+    exit_code = 1
+
+
+def describe_os_error(exc: OSError) -> str:
+    """'PATH: REASON' for an OS error: the path(s) the OS names and its reason, no traceback."""
+    reason = exc.strerror or str(exc)
+    if exc.filename is not None and exc.filename2 is not None:
+        return f"{exc.filename} -> {exc.filename2}: {reason}"
+    if exc.filename is not None:
+        return f"{exc.filename}: {reason}"
+    return reason

@@ -3,6 +3,11 @@
 A ``Trajectory`` is a time-sorted sequence of poses ``T_w_b`` (or ``T_w_c`` where a format
 stores camera poses; ``frame`` says which). Timestamps are int64 ns; quaternions are unit,
 stored ``x y z w`` (scipy and TUM order; the name says so). Pure value: no I/O here.
+
+Stamps are strictly increasing, except in a trajectory read from a peer's file that repeats a
+stamp (TUM RGB-D's fr2_desk ground truth does): ``repeated_stamps_ok`` keeps every pose as evo
+keeps it (evo's PoseTrajectory3D takes the file as it is; its association then picks among the
+repeats by its nearest-stamp rule), and ``notes`` says so. Time never goes back.
 """
 
 from __future__ import annotations
@@ -16,12 +21,14 @@ from hybrid_vio.errors import InputError
 
 @dataclass(frozen=True)
 class Trajectory:
-    t_ns: np.ndarray  # int64 [N], strictly increasing
+    t_ns: np.ndarray  # int64 [N], strictly increasing (non-decreasing if repeated_stamps_ok)
     p_w: np.ndarray  # float64 [N, 3], position of the tracked frame in the world, m
     q_w_xyzw: np.ndarray  # float64 [N, 4], orientation of the tracked frame in the world
     frame: str = "b"  # the tracked frame: "b" body/IMU, "c0" camera
     source: str = "<memory>"  # file or producer, named in error messages
     v_w: np.ndarray | None = field(default=None)  # float64 [N, 3] m/s, when known
+    repeated_stamps_ok: bool = False  # equal neighbouring stamps kept (a peer's file), see the module doc
+    notes: tuple[str, ...] = ()  # recoverable oddities of the source, shown as warnings by the evaluation
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t_ns)
@@ -40,9 +47,11 @@ class Trajectory:
         if n and np.abs(norms - 1.0).max() > 1e-3:
             bad = int(np.argmax(np.abs(norms - 1.0)))
             raise InputError(f"{self.source}: quaternion {bad} (t = {int(t[bad])} ns) has norm {norms[bad]:.6f}, not 1")
-        if n > 1 and not (np.diff(t) > 0).all():
-            bad = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1
-            raise InputError(f"{self.source}: timestamps not strictly increasing at pose {bad} "
+        bad_step = np.diff(t) < 0 if self.repeated_stamps_ok else np.diff(t) <= 0
+        if n > 1 and bad_step.any():
+            bad = int(np.flatnonzero(bad_step)[0]) + 1
+            rule = "non-decreasing" if self.repeated_stamps_ok else "strictly increasing"
+            raise InputError(f"{self.source}: timestamps not {rule} at pose {bad} "
                              f"({int(t[bad - 1])} ns then {int(t[bad])} ns)")
         object.__setattr__(self, "t_ns", t.astype(np.int64))
         object.__setattr__(self, "p_w", p)
@@ -69,4 +78,4 @@ class Trajectory:
 
     def subset(self, index: np.ndarray) -> "Trajectory":
         return Trajectory(self.t_ns[index], self.p_w[index], self.q_w_xyzw[index], self.frame, self.source,
-                          None if self.v_w is None else self.v_w[index])
+                          None if self.v_w is None else self.v_w[index], self.repeated_stamps_ok, self.notes)

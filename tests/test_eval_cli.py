@@ -178,7 +178,6 @@ def test_too_few_matches_for_the_alignment(tmp_path, pair_files, capsys):
     ("1403715274.0 0 inf 0 0 0 0 1", "line 3: pose is not finite"),
     ("1403715274.0 0 0 0 0 0 0.5 0.5", "line 3: quaternion [0.0, 0.0, 0.5, 0.5] has norm 0.707107, not 1"),
     ("1403715270.0 0 0 0 0 0 0 1", "line 3: timestamp goes back (1403715273.000000000 s on line 2"),
-    ("1403715273.0 0 0 0 0 0 0 1", "line 3: timestamp repeats"),
     ("1403715274.0 0 0 0 0 0 1", "line 3: expected 8 columns"),
     ("1403715274.0 0 0 zero 0 0 0 1", "line 3: pose values"),
 ])
@@ -197,7 +196,9 @@ def test_missing_file(tmp_path, pair_files, capsys):
 
 def test_bad_rpe_delta(tmp_path, pair_files, capsys):
     _, g = pair_files
-    assert "--rpe 'ten'" in _fails(capsys, "--gt", str(g), "--est", str(g), "--rpe", "ten")
+    assert main(["eval", "traj", "--gt", str(g), "--est", str(g), "--rpe", "ten"]) == 2  # a bad command line
+    err = capsys.readouterr().err
+    assert "argument --rpe: 'ten': expected a frame count like '1f'" in err and "Traceback" not in err
     assert "finds no pose pair" in _fails(capsys, "--gt", str(g), "--est", str(g), "--rpe", "1000m")
 
 

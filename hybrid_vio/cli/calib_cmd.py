@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from hybrid_vio.cli.args import float_in, path_arg, refuse_own_input
+
 ORDER = 25
 
 
@@ -15,14 +17,14 @@ def register(sub) -> None:
     i = kinds.add_parser("import", help="write a rig YAML (configs/-style, strict) from calibration files")
     src = i.add_mutually_exclusive_group(required=True)
     src.add_argument("--kalibr", nargs=2, metavar=("CAMCHAIN_IMUCAM", "IMU_YAML"), help="Kalibr camchain-imucam + imu YAML")
-    src.add_argument("--euroc", metavar="MAV0", help="EuRoC/ASL folder (reads camK/ and imu0/ sensor.yaml)")
-    src.add_argument("--from-sequence", metavar="SRC", help="any recording hvio reads (its rig)")
+    src.add_argument("--euroc", metavar="MAV0", type=path_arg, help="EuRoC/ASL folder (reads camK/ and imu0/ sensor.yaml)")
+    src.add_argument("--from-sequence", metavar="SRC", type=path_arg, help="any recording hvio reads (its rig)")
     i.add_argument("--name", help="rig name (default: from the source)")
-    i.add_argument("--camera-rate-hz", type=float, default=20.0, help="camera rate for Kalibr input")
-    i.add_argument("--out", required=True, help="output rig YAML")
+    i.add_argument("--camera-rate-hz", type=float_in(0.0, lo_open=True, unit=" Hz"), default=20.0, help="camera rate for Kalibr input")
+    i.add_argument("--out", required=True, type=path_arg, help="output rig YAML")
     i.set_defaults(handler=run_import)
     s = kinds.add_parser("show", help="load a rig YAML strictly and print it")
-    s.add_argument("rig")
+    s.add_argument("rig", type=path_arg)
     s.set_defaults(handler=run_show)
 
 
@@ -32,6 +34,8 @@ def run_import(args) -> int:
     from hybrid_vio.data.rig import Rig
     from hybrid_vio.io.rig_yaml import write_rig
 
+    refuse_own_input("--out", args.out, {"--kalibr": args.kalibr, "--euroc": args.euroc,
+                                         "--from-sequence": args.from_sequence})
     if args.kalibr:
         from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from hybrid_vio.cli.args import float_in, path_arg, refuse_own_input
+
 ORDER = 20
 
 
@@ -12,12 +14,12 @@ def add_source_args(p) -> None:
     from hybrid_vio.io import KINDS
 
     p.add_argument("--kind", choices=KINDS, help="source format (default: detected)")
-    p.add_argument("--topic-map", help="topic map YAML or a name in configs/datasets/ (haud, aqualoc)")
+    p.add_argument("--topic-map", type=path_arg, help="topic map YAML or a name in configs/datasets/ (haud, aqualoc)")
     p.add_argument("--calib", nargs=2, metavar=("CAMCHAIN", "IMU_YAML"),
                    help="Kalibr camchain-imucam and imu YAML for the source")
-    p.add_argument("--rig", help="rig YAML (hvio calib import) for the source")
-    p.add_argument("--groundtruth", help="AQUALOC COLMAP trajectory (default: found in *_groundtruth_files/)")
-    p.add_argument("--max-imu-gap-ms", type=float, help="longest IMU gap accepted (default 100 ms)")
+    p.add_argument("--rig", type=path_arg, help="rig YAML (hvio calib import) for the source")
+    p.add_argument("--groundtruth", type=path_arg, help="AQUALOC COLMAP trajectory (default: found in *_groundtruth_files/)")
+    p.add_argument("--max-imu-gap-ms", type=float_in(0.0, lo_open=True, unit=" ms"), help="longest IMU gap accepted (default 100 ms)")
 
 
 def open_from_args(args):
@@ -31,14 +33,15 @@ def open_from_args(args):
 
 def register(sub) -> None:
     p = sub.add_parser("convert", help="convert a recording (ASL/EuRoC, AQUALOC, HAUD, bag, MCAP) to asl, mcap or bag")
-    p.add_argument("src", help="ASL folder, AQUALOC raw folder, ROS 1 bag or MCAP file")
-    p.add_argument("dst", help="output folder (asl) or file (mcap, bag)")
+    p.add_argument("src", type=path_arg, help="ASL folder, AQUALOC raw folder, ROS 1 bag or MCAP file")
+    p.add_argument("dst", type=path_arg, help="output folder (asl) or file (mcap, bag); built under a temporary "
+                                              "name and renamed at the end")
     p.add_argument("--to", required=True, choices=("asl", "mcap", "bag"))
     add_source_args(p)
-    p.add_argument("--out-topic-map", help="topic map of the output bag/MCAP (default: hybrid_vio's /cam0/image ...)")
+    p.add_argument("--out-topic-map", type=path_arg, help="topic map of the output bag/MCAP (default: hybrid_vio's /cam0/image ...)")
     p.add_argument("--ros1", action="store_true", help="MCAP with ROS 1 messages instead of ROS 2")
     p.add_argument("--no-embed-rig", action="store_true", help="do not store the rig in the output bag/MCAP")
-    p.add_argument("--overwrite", action="store_true", help="replace DST if it exists")
+    p.add_argument("--overwrite", action="store_true", help="replace DST if it exists (never the source itself)")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(handler=run)
 
@@ -51,6 +54,9 @@ def run(args) -> int:
     from hybrid_vio.io.convert import convert
     from hybrid_vio.io.topic_map import load_topic_map
 
+    refuse_own_input("DST", args.dst, {"SRC": args.src, "--topic-map": args.topic_map, "--calib": args.calib,
+                                       "--rig": args.rig, "--groundtruth": args.groundtruth,
+                                       "--out-topic-map": args.out_topic_map})
     seq = open_from_args(args)
     out_map = load_topic_map(args.out_topic_map) if args.out_topic_map else None
     total = _estimate(seq)

@@ -10,13 +10,18 @@ import json
 import time
 from pathlib import Path
 
+from hybrid_vio.cli.args import path_arg
 
 ORDER = 10
+DEMO_MARKER = "demo.json"  # an earlier demo's folder: replaced without --overwrite
 
 
 def register(sub) -> None:
     p = sub.add_parser("demo", help="run the whole pipeline on a built-in short example")
-    p.add_argument("--out", default="runs/demo", help="run folder (default: runs/demo)")
+    p.add_argument("--out", default="runs/demo", type=path_arg,
+                   help="run folder (default: runs/demo); an earlier demo there is replaced, any other non-empty "
+                        "folder is refused without --overwrite")
+    p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out that is not a demo folder")
     p.set_defaults(handler=run)
 
 
@@ -105,7 +110,7 @@ def _stage_detector(out: Path) -> dict:
     truth = {name: 0 for name in names.values()}
     records: list[DetectionRecord] = []
     frames = out / "detector"
-    frames.mkdir(parents=True, exist_ok=True)
+    frames.mkdir(parents=True, exist_ok=True)  # cv2.imwrite below reports no reason: check each write
     images = sorted(gt.loadImgs(gt.getImgIds()), key=lambda im: im["file_name"])
     drawn = {images[k]["id"] for k in range(0, len(images), max(1, len(images) // 4))}
     for im in images:
@@ -126,8 +131,10 @@ def _stage_detector(out: Path) -> dict:
                 cv2.rectangle(image, (x0, y0), (x1, y1), (0, 0, 255), 1)
                 cv2.putText(image, f"{d.class_name} {d.score:.2f}", (x0, max(8, y0 - 2)), cv2.FONT_HERSHEY_SIMPLEX,
                             0.3, (0, 0, 255), 1)
-        if im["id"] in drawn:
-            cv2.imwrite(str(frames / im["file_name"]), image)
+        if im["id"] in drawn and not cv2.imwrite(str(frames / im["file_name"]), image):
+            from hybrid_vio.errors import OutputError
+
+            raise OutputError(f"{frames / im['file_name']}: cannot write (OpenCV could not encode or save it)")
     report = coco_map(gt, records, [im["id"] for im in images])
     return {"model": str(DEFAULT_MODEL), "frames": len(images), "source": str(cam_dir),
             "detections_per_species": counts, "score_threshold": shown_score, "visible_animals_per_species": truth,
@@ -147,16 +154,17 @@ STAGES = (
 
 
 def run(args) -> int:
+    from hybrid_vio.io.atomic import replaced_in_place, write_text_atomic
+
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     summary = {}
-    for name, stage in STAGES:
-        t0 = time.perf_counter()
-        summary[name] = stage(out)
-        print(f"[demo] {name}: done in {time.perf_counter() - t0:.2f} s")
-    tmp = out / "demo.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2))
-    tmp.replace(out / "demo.json")
+    # built at its final path (run.json and demo.json record it); the old folder comes back on failure
+    with replaced_in_place(out, overwrite=args.overwrite, owned_marker=DEMO_MARKER):
+        for name, stage in STAGES:
+            t0 = time.perf_counter()
+            summary[name] = stage(out)
+            print(f"[demo] {name}: done in {time.perf_counter() - t0:.2f} s")
+        write_text_atomic(out / DEMO_MARKER, json.dumps(summary, indent=2))
     print(json.dumps(summary, indent=2))
     print(f"[demo] summary written to {out / 'demo.json'}")
     return 0

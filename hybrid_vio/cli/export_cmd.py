@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from hybrid_vio.cli.args import int_in, path_arg, refuse_own_input
 
 ORDER = 80
 
@@ -14,14 +15,14 @@ def register(sub) -> None:
     kinds.required = True
     r = kinds.add_parser("reliability", help="export reliability_net (a checkpoint, or --init for a seeded untrained net)")
     src = r.add_mutually_exclusive_group(required=True)
-    src.add_argument("--checkpoint", help="state_dict saved by training (.pt, loaded with weights_only=True)")
-    src.add_argument("--init-seed", type=int, help="export an untrained net with this seed (pipeline checks)")
-    r.add_argument("--out", required=True, help="output .onnx path")
+    src.add_argument("--checkpoint", type=path_arg, help="state_dict saved by training (.pt, loaded with weights_only=True)")
+    src.add_argument("--init-seed", type=int_in(0, 2**63 - 1), help="export an untrained net with this seed (pipeline checks)")
+    r.add_argument("--out", required=True, type=path_arg, help="output .onnx path")
     r.add_argument("--model-version", default="0.1.0")
     r.set_defaults(handler=run_reliability)
     d = kinds.add_parser("detector", help="export the species detector from a training checkpoint")
-    d.add_argument("--checkpoint", required=True, help="best.pt / last.pt of hvio train detector (weights_only load)")
-    d.add_argument("--out", required=True, help="output .onnx path")
+    d.add_argument("--checkpoint", required=True, type=path_arg, help="best.pt / last.pt of hvio train detector (weights_only load)")
+    d.add_argument("--out", required=True, type=path_arg, help="output .onnx path")
     d.add_argument("--model-version", help="default: model_version of the training config")
     d.set_defaults(handler=run_detector)
 
@@ -34,6 +35,7 @@ def run_reliability(args) -> int:
     from hybrid_vio.runtime import native
     from reliability_net.model import ReliabilityNet
 
+    refuse_own_input("--out", args.out, {"--checkpoint": args.checkpoint})
     model = ReliabilityNet()
     if args.checkpoint:
         try:
@@ -44,6 +46,7 @@ def run_reliability(args) -> int:
     else:
         torch.manual_seed(args.init_seed)
     export_reliability_net(model, args.out, args.model_version)
+    _honour_umask(args.out)
     info = native.model_info(args.out)  # the C++ runtime must accept what we wrote
     print(json.dumps({"written": args.out, "contract": info["contract"],
                       "checked_by": f"C++ runtime with onnxruntime {info['onnxruntime_version']}"}, indent=2))
@@ -54,11 +57,23 @@ def run_detector(args) -> int:
     from export.detector import export_detector, load_checkpoint
     from hybrid_vio.runtime import native
 
+    refuse_own_input("--out", args.out, {"--checkpoint": args.checkpoint})
     model, cfg = load_checkpoint(args.checkpoint)
     m = cfg["model"]
     export_detector(model, args.out, cfg["class_names"], m["input_width"], m["input_height"],
                     args.model_version or cfg.get("model_version", "0.0.0"))
+    _honour_umask(args.out)
     detector = native.Detector(args.out)  # the C++ runtime must accept what we wrote
     print(json.dumps({"written": args.out, "contract": json.loads(detector.contract_json),
                       "checked_by": "C++ hvio::perception::Detector"}, indent=2))
     return 0
+
+
+def _honour_umask(path: str) -> None:
+    """The exporters write through mkstemp (0600, or a fixed 0644): give the model the mode the
+    user's umask asks for, as any other output."""
+    import os
+
+    from hybrid_vio.io.atomic import file_mode
+
+    os.chmod(path, file_mode())

@@ -4,7 +4,10 @@ Each subcommand lives in its own module ``hybrid_vio/cli/<name>_cmd.py`` that ex
 ``register(subparsers)`` (and optionally ``ORDER``, its place in --help); modules are found
 by name, so adding a command touches no other file. A handler returns an exit code or None. Library code raises typed
 errors (:mod:`hybrid_vio.errors`); this function is the one place that maps them to exit
-codes and prints them without a traceback (``HVIO_DEBUG=1`` shows it).
+codes and prints them without a traceback (``HVIO_DEBUG=1`` shows it). An OS error that no
+layer below turned into a typed one (a read-only folder, a path under a regular file, a full
+disk) is reported the same way, as exit 1 with its path and reason. A bad command line (unknown
+flag, a value out of range: :mod:`hybrid_vio.cli.args`) returns argparse's 2.
 """
 
 from __future__ import annotations
@@ -17,8 +20,7 @@ import sys
 import traceback
 
 from hybrid_vio import __version__
-from hybrid_vio.errors import HvioError
-
+from hybrid_vio.errors import HvioError, describe_os_error
 
 
 def _command_modules():
@@ -50,18 +52,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help/--version (0) or a bad command line (2): a code, for in-process callers
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         code = args.handler(args)
         return 0 if code is None else int(code)
     except HvioError as exc:
-        if os.environ.get("HVIO_DEBUG"):
-            traceback.print_exc()
-        print(f"hvio {args.command}: error: {exc}", file=sys.stderr)
-        return exc.exit_code
+        return _report(args, str(exc), exc.exit_code)
+    except OSError as exc:
+        return _report(args, describe_os_error(exc), 1)
     except KeyboardInterrupt:
         print(f"hvio {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _report(args, message: str, code: int) -> int:
+    if os.environ.get("HVIO_DEBUG"):
+        traceback.print_exc()
+    print(f"hvio {args.command}: error: {message}", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":

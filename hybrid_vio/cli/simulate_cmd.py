@@ -10,6 +10,8 @@ from __future__ import annotations
 import json
 import sys
 
+from hybrid_vio.cli.args import float_in, int_in, path_arg, refuse_own_input
+
 ORDER = 20
 
 
@@ -17,15 +19,15 @@ def register(sub) -> None:
     p = sub.add_parser("simulate", help="simulate a ground-truth underwater sequence (stereo/mono + IMU + "
                                         "pressure + animals) into an ASL folder")
     p.add_argument("--scene", required=True, help="bench scene name (configs/bench/<name>.yaml) or a scene .yaml")
-    p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same bytes)")
-    p.add_argument("--duration", type=float, default=None, help="seconds to simulate (default: the scene's)")
+    p.add_argument("--seed", type=int_in(0), default=0, help="random seed (same seed, same bytes)")
+    p.add_argument("--duration", type=float_in(0.0, lo_open=True, unit=" s"), default=None, help="seconds to simulate (default: the scene's)")
     p.add_argument("--short", action="store_true", help="the scene's short variant (seconds to generate)")
-    p.add_argument("--out", required=True, help="output folder (written atomically)")
+    p.add_argument("--out", required=True, type=path_arg, help="output folder (written atomically)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")
     p.add_argument("--no-depth", action="store_true", help="do not write the per-frame depth maps")
     p.add_argument("--noise-free-imu", action="store_true", help="IMU without noise and bias (checks)")
-    p.add_argument("--scale", type=float, default=1.0, help="image resolution scale (0.1..1; intrinsics follow)")
-    p.add_argument("--workers", type=int, default=0,
+    p.add_argument("--scale", type=float_in(0.1, 1.0), default=1.0, help="image resolution scale (0.1..1; intrinsics follow)")
+    p.add_argument("--workers", type=int_in(0, 64), default=0,
                    help="render in N processes (same bytes for any N); 0 = one per core for runs of 120+ frames")
     p.add_argument("--bag", choices=("aqualoc", "haud"),
                    help="also write OUT.bag, a ROS 1 bag with that dataset's topic map (configs/datasets/)")
@@ -36,6 +38,9 @@ def run(args) -> int:
     from hybrid_vio.sim.config import load_scene
     from hybrid_vio.sim.simulate import simulate
 
+    bag = f"{str(args.out).rstrip('/')}.bag" if args.bag else None
+    refuse_own_input("--out", args.out, {"--scene": args.scene})
+    refuse_own_input("OUT.bag", bag, {"--scene": args.scene})
     scene = load_scene(args.scene)
 
     def progress(i: int, n: int) -> None:
@@ -52,7 +57,6 @@ def run(args) -> int:
         from hybrid_vio.io.convert import convert
         from hybrid_vio.io.topic_map import load_topic_map
 
-        bag = f"{str(args.out).rstrip('/')}.bag"
         convert(AslSequence(args.out), bag, "bag", overwrite=args.overwrite, topic_map=load_topic_map(args.bag))
         summary["bag"] = bag
     print(json.dumps({"written": args.out, **summary}, indent=1))

@@ -6,12 +6,14 @@ import dataclasses
 import json
 from pathlib import Path
 
+from hybrid_vio.cli.args import path_arg
+
 
 def register_train(kinds) -> None:
     p = kinds.add_parser("detector", help="train the species detector on UODD (COCO) images")
-    p.add_argument("--config", required=True, help="training config (configs/train/detector.yaml)")
-    p.add_argument("--data-root", help="override data.root (folder with train/, val/, annotations/)")
-    p.add_argument("--out-dir", help="override out_dir (checkpoints, log, curves)")
+    p.add_argument("--config", required=True, type=path_arg, help="training config (configs/train/detector.yaml)")
+    p.add_argument("--data-root", type=path_arg, help="override data.root (folder with train/, val/, annotations/)")
+    p.add_argument("--out-dir", type=path_arg, help="override out_dir (checkpoints, log, curves)")
     p.add_argument("--fresh", action="store_true", help="ignore an existing checkpoint in out_dir and start over")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (log lines only)")
     p.set_defaults(handler=run_train_detector)

@@ -138,7 +138,7 @@ def evaluate_trajectory(gt: Trajectory, est: Trajectory, options: EvalOptions = 
             if not skip_empty_rpe:
                 raise
             skipped.append(f"{d.label()}: {exc}")
-    warnings = []
+    warnings = [*gt.notes, *est.notes]  # what the readers let through (repeated stamps), said once here
     if gt.frame != est.frame:
         warnings.append(f"the ground truth tracks frame '{gt.frame}' and the estimate frame '{est.frame}': "
                         "errors include the offset between the two frames")

@@ -17,7 +17,7 @@ from hybrid_vio.data.encoded import EncodedFrame
 from hybrid_vio.data.messages import ImuSample, PressureSample
 from hybrid_vio.data.rig import PressureModel
 from hybrid_vio.data.sequence import Sequence
-from hybrid_vio.errors import InputError
+from hybrid_vio.errors import InputError, OutputError
 from hybrid_vio.io.topic_map import TopicMap
 from hybrid_vio.trajectory import Trajectory
 
@@ -71,8 +71,14 @@ def body_trajectory(traj: Trajectory, seq: Sequence) -> Trajectory:
 
 def convert(seq: Sequence, dst: str | Path, to: str, overwrite: bool = False, topic_map: TopicMap | None = None,
             ros_version: int = 2, embed_rig: bool = True, progress=None) -> ConvertStats:
-    """Streams ``seq`` into ``dst``; ``progress`` is called with each message (a tqdm update)."""
+    """Streams ``seq`` into ``dst``; ``progress`` is called with each message (a tqdm update).
+    A ``dst`` that is the source (or a folder holding it) is refused before anything is opened:
+    replacing it would delete the source's files that the target format does not carry."""
+    from hybrid_vio.io.atomic import clobbers
+
     dst = Path(dst)
+    if clobbers(dst, seq.source):
+        raise OutputError(f"{dst}: is the source {seq.source} (or a folder holding it); convert into another path")
     stats = ConvertStats()
     t0 = time.perf_counter()
     writer = make_writer(to, dst, seq, overwrite, topic_map, ros_version, embed_rig)

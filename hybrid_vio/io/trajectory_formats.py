@@ -11,6 +11,11 @@ write TUM. Every reader checks what it reads and names the file and line of a ba
 | kitti   | 12 numbers per line, row-major 3x4 ``T_w_c``,       | times file, s     | c0 (camera)   |
 |         | one stamp per line in a separate times file         |                   |               |
 
+Files are read as peers read them: a UTF-8 byte-order mark is skipped (as evo does), comment
+lines (``#``, ``%``) and a header line are skipped, and a repeated stamp is kept with a note
+(:mod:`hybrid_vio.trajectory`); a stamp that goes back is refused (evo's maintainer calls such
+files broken: an RPE pair across the step would be meaningless).
+
 Seconds are parsed as decimal text, so ``1403715273.262140000`` is exactly 1403715273262140000
 ns (a float64 holds only ~256 ns at that magnitude).
 """
@@ -58,7 +63,7 @@ def _read_rows(path: Path, sep: str | None, comment: str = "#") -> list[tuple[in
     if not path.is_file():
         raise InputError(f"{path}: no such file")
     rows = []
-    with open(path, "r", encoding="utf-8", errors="replace") as f:
+    with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
         for lineno, line in enumerate(f, start=1):
             s = line.strip()
             if not s or s.startswith(comment) or s.startswith("%"):
@@ -118,12 +123,28 @@ def _validated(t_ns: np.ndarray, p: np.ndarray, q_xyzw: np.ndarray, lines: list[
         raise InputError(f"{path}: line {lines[k]}: quaternion {q_xyzw[k].tolist()} has norm {norms[k]:.6f}, "
                          f"not 1 (tolerance {QUAT_NORM_TOL}); {int(bad.sum())} such lines")
     dt = np.diff(t_ns)
-    if (dt <= 0).any():
-        k = int(np.flatnonzero(dt <= 0)[0]) + 1
-        what = "repeats" if dt[k - 1] == 0 else "goes back"
-        raise InputError(f"{path}: line {lines[k]}: timestamp {what} ({t_ns[k - 1] * 1e-9:.9f} s on line "
-                         f"{lines[k - 1]}, then {t_ns[k] * 1e-9:.9f} s); the file must be sorted by time")
-    return Trajectory(t_ns, p, q_xyzw, frame=frame, source=str(path), v_w=v)
+    if (dt < 0).any():
+        k = int(np.flatnonzero(dt < 0)[0]) + 1
+        raise InputError(f"{path}: line {lines[k]}: timestamp goes back ({_seconds(t_ns[k - 1])} s on line "
+                         f"{lines[k - 1]}, then {_seconds(t_ns[k])} s); the file must be sorted by time")
+    notes = (_repeats_note(t_ns, lines, path),) if (dt == 0).any() else ()
+    return Trajectory(t_ns, p, q_xyzw, frame=frame, source=str(path), v_w=v, repeated_stamps_ok=bool(notes),
+                      notes=notes)
+
+
+def _seconds(t_ns) -> str:
+    """Exact decimal seconds of an int ns stamp (a float64 product prints ~100 ns of noise)."""
+    sec, frac = divmod(abs(int(t_ns)), 1_000_000_000)
+    return f"{'-' if t_ns < 0 else ''}{sec}.{frac:09d}"
+
+
+def _repeats_note(t_ns: np.ndarray, lines: list[int], path: Path) -> str:
+    """Public ground truths repeat a stamp now and then (TUM fr2_desk): kept, as evo keeps it."""
+    rep = np.flatnonzero(np.diff(t_ns) == 0) + 1
+    k = int(rep[0])
+    return (f"{path}: line {lines[k]}: timestamp {_seconds(t_ns[k])} s repeats line {lines[k - 1]} "
+            f"({rep.size} repeated stamp{'s' if rep.size != 1 else ''} in the file); every pose is kept, as evo "
+            "keeps it, and a pose matched by time takes the nearest of them by evo's rule")
 
 
 def read_tum(path: str | os.PathLike, frame: str = "b") -> Trajectory:
@@ -248,12 +269,12 @@ def read_kitti(path: str | os.PathLike, times: str | os.PathLike) -> Trajectory:
         k = int(np.flatnonzero((orth > 1e-3) | (np.linalg.det(R) < 0))[0])
         raise InputError(f"{path}: line {lines[k]}: the 3x3 part is not a rotation (|R^T R - I| = {orth[k]:.2e})")
     q = Rotation.from_matrix(R).as_quat()
-    # a times file may repeat a stamp where poses do not; report the times file line then
+    # stamps come from the times file: a stamp that goes back is reported at its line there
     dt = np.diff(t_ns)
-    if (dt <= 0).any():
-        k = int(np.flatnonzero(dt <= 0)[0]) + 1
-        raise InputError(f"{times}: line {trows[k][0]}: stamps not strictly increasing "
-                         f"({t_ns[k - 1] * 1e-9:.9f} s then {t_ns[k] * 1e-9:.9f} s)")
+    if (dt < 0).any():
+        k = int(np.flatnonzero(dt < 0)[0]) + 1
+        raise InputError(f"{times}: line {trows[k][0]}: stamp goes back "
+                         f"({_seconds(t_ns[k - 1])} s then {_seconds(t_ns[k])} s)")
     return _validated(t_ns, M[:, :, 3], q, lines, path, "c0")
 
 
@@ -282,7 +303,7 @@ def detect_format(path: str | os.PathLike) -> str:
 def _first_data_line(path: Path) -> tuple[int, str]:
     if not path.is_file():
         raise InputError(f"{path}: no such file")
-    with open(path, "r", encoding="utf-8", errors="replace") as f:
+    with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
         for lineno, line in enumerate(f, start=1):
             s = line.strip()
             if s and not s.startswith(("#", "%")) and _is_number(re.split(r"[,\s]+", s)[0]):
@@ -312,8 +333,7 @@ def read_trajectory(path: str | os.PathLike, fmt: str = "auto", *, times: str | 
 def format_tum(traj: Trajectory) -> str:
     lines = ["# timestamp[s] tx ty tz qx qy qz qw"]
     for t, p, q in zip(traj.t_ns.tolist(), traj.p_w, traj.q_w_xyzw):
-        sec, frac = divmod(abs(t), 1_000_000_000)
-        lines.append(f"{'-' if t < 0 else ''}{sec}.{frac:09d} {p[0]:.9f} {p[1]:.9f} {p[2]:.9f} "
+        lines.append(f"{_seconds(t)} {p[0]:.9f} {p[1]:.9f} {p[2]:.9f} "
                      f"{q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}")
     return "\n".join(lines) + "\n"
 
