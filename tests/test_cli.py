@@ -12,9 +12,7 @@ from hybrid_vio.cli.main import main
 
 
 def test_help_lists_commands(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["--help"])
-    assert exc.value.code == 0
+    assert main(["--help"]) == 0  # argparse's exit becomes a return code
     out = capsys.readouterr().out
     for cmd in ("demo", "export", "check-config", "version"):
         assert cmd in out

@@ -134,6 +134,11 @@ def run_traj(args) -> int:
         from hybrid_vio.errors import UsageError
 
         raise UsageError(f"--json and --plot are the same file {args.json}")
+    from hybrid_vio.io.atomic import check_writable
+
+    for out in (args.json, args.plot):
+        if out:
+            check_writable(out)
     options = _options(args)
     gt = read_trajectory(args.gt, args.gt_format, times=args.gt_times, images=args.gt_images)
     est = read_trajectory(args.est, args.est_format, times=args.est_times, images=args.est_images)
@@ -154,11 +159,12 @@ def run_suite(args) -> int:
     from hybrid_vio.eval import report
     from hybrid_vio.eval.suite import evaluate_suite
 
-    from hybrid_vio.io.atomic import check_replaceable, staged_folder
+    from hybrid_vio.io.atomic import check_replaceable, check_writable, staged_folder
 
     out = Path(args.out) if args.out else Path(args.runs_dir) / "eval"
     refuse_own_input("--out", out, {"RUNS_DIR": args.runs_dir, "--gt-root": args.gt_root})
     check_replaceable(out, args.overwrite, SUITE_MARKER)  # before the work, not after it
+    check_writable(out, folder=True)
     options = _options(args)
     res = evaluate_suite(args.runs_dir, args.gt_root, options)
     rows = report.suite_rows(res)

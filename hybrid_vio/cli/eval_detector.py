@@ -25,10 +25,12 @@ def register_eval(kinds) -> None:
 
 def run_eval_detector(args) -> int:
     from hybrid_vio.eval.detector_eval import evaluate_detector
-    from hybrid_vio.io.atomic import write_text_atomic
+    from hybrid_vio.io.atomic import check_writable, write_text_atomic
 
     refuse_own_input("--json", args.json, {"--model": args.model, "--images": args.images,
                                            "--annotations": args.annotations})
+    if args.json:
+        check_writable(args.json)  # before the detector runs over every image
     report = evaluate_detector(args.model, args.images, args.annotations, args.max_images)
     text = json.dumps(report, indent=2)
     if args.json:

@@ -28,6 +28,7 @@ def register(sub) -> None:
 
 
 def run_reliability(args) -> int:
+    _check_out(args)
     import torch
 
     from export.reliability import export_reliability_net
@@ -35,7 +36,6 @@ def run_reliability(args) -> int:
     from hybrid_vio.runtime import native
     from reliability_net.model import ReliabilityNet
 
-    refuse_own_input("--out", args.out, {"--checkpoint": args.checkpoint})
     model = ReliabilityNet()
     if args.checkpoint:
         try:
@@ -54,10 +54,10 @@ def run_reliability(args) -> int:
 
 
 def run_detector(args) -> int:
+    _check_out(args)
     from export.detector import export_detector, load_checkpoint
     from hybrid_vio.runtime import native
 
-    refuse_own_input("--out", args.out, {"--checkpoint": args.checkpoint})
     model, cfg = load_checkpoint(args.checkpoint)
     m = cfg["model"]
     export_detector(model, args.out, cfg["class_names"], m["input_width"], m["input_height"],
@@ -67,6 +67,14 @@ def run_detector(args) -> int:
     print(json.dumps({"written": args.out, "contract": json.loads(detector.contract_json),
                       "checked_by": "C++ hvio::perception::Detector"}, indent=2))
     return 0
+
+
+def _check_out(args) -> None:
+    """The output's flags, before torch and the runtime load (seconds) and the export runs."""
+    from hybrid_vio.io.atomic import check_writable
+
+    refuse_own_input("--out", args.out, {"--checkpoint": args.checkpoint})
+    check_writable(args.out)
 
 
 def _honour_umask(path: str) -> None:

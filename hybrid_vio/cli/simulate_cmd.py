@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 from hybrid_vio.cli.args import float_in, int_in, path_arg, refuse_own_input
 
@@ -35,12 +36,16 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from hybrid_vio.sim.config import load_scene
-    from hybrid_vio.sim.simulate import simulate
+    from hybrid_vio.io.atomic import check_replaceable, check_writable, publish_mode
 
     bag = f"{str(args.out).rstrip('/')}.bag" if args.bag else None
     refuse_own_input("--out", args.out, {"--scene": args.scene})
     refuse_own_input("OUT.bag", bag, {"--scene": args.scene})
+    check_replaceable(Path(args.out), args.overwrite)  # before the simulator loads and renders
+    check_writable(args.out, folder=True)
+    from hybrid_vio.sim.config import load_scene
+    from hybrid_vio.sim.simulate import simulate
+
     scene = load_scene(args.scene)
 
     def progress(i: int, n: int) -> None:
@@ -51,6 +56,7 @@ def run(args) -> int:
                        write_depth=not args.no_depth, imu_noise=not args.noise_free_imu,
                        overwrite=args.overwrite, render_scale=args.scale, progress=progress,
                        workers=args.workers)
+    publish_mode(args.out)  # written through a mkdtemp folder (0700)
     if args.bag:
         # Through the data issue's converter: one bag writer in the project.
         from hybrid_vio.io.asl import AslSequence

@@ -62,6 +62,29 @@ def make_parent(path: Path) -> None:
         raise cannot_write(path, exc) from None
 
 
+def check_writable(path: str | os.PathLike, folder: bool = False) -> None:
+    """Fails now, not after the work, when ``path`` could not be written: its parent cannot be
+    made or written (read-only, a path under a regular file) or, for a file, it is a folder."""
+    path = Path(path)
+    if not folder and path.is_dir():
+        raise OutputError(f"{path}: is a folder, expected a file name")
+    make_parent(path)
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=path.parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise cannot_write(path, exc) from None
+
+
+def publish_mode(folder: str | os.PathLike) -> None:
+    """Gives a finished output folder that a writer made with mkdtemp (0700) the umask's mode;
+    what lies inside was made by open/mkdir, which honour the umask already."""
+    folder = Path(folder)
+    if folder.is_dir() and not folder.is_symlink():
+        os.chmod(folder, dir_mode())
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike, suffix: str = ".tmp"):
     """Yields a temporary path beside ``path`` for a writer that wants a file name (savefig,

@@ -108,6 +108,10 @@ def convert(seq: Sequence, dst: str | Path, to: str, overwrite: bool = False, to
     except BaseException:
         writer.abort()
         raise
+    if to == "asl":
+        from hybrid_vio.io.atomic import publish_mode
+
+        publish_mode(dst)  # the ASL writer's folder comes from mkdtemp
     stats.seconds = time.perf_counter() - t0
     stats.skipped = seq.report.total()
     return stats
