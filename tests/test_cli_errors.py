@@ -5,7 +5,7 @@ is its own input, replaces an output folder only whole, and honours the umask.
 
 Unwritable outputs, as root too: these tests may run as root, where a chmod-ed folder does not
 stop a write. Two outputs fail for every user: a path under a regular FILE (the OS answers "Not
-a directory") and, where the machine mounts it read-only, a file in /sys ("Permission denied").
+a directory", named with the file in the way) and, where the machine mounts it read-only, a file in /sys ("Permission denied").
 A chmod 0555 folder is added when the tests run as a normal user. The cases and their messages
 are the table of docs/robustness_cli.md (tools/robustness/cli_cases.py runs the same list).
 """
@@ -42,7 +42,7 @@ def unwritable_places(tmp_path: Path) -> list[tuple[Path, str]]:
     """(folder that cannot take a new file, the OS reason expected in the message)."""
     blocker = tmp_path / "file.txt"
     blocker.write_text("a regular file, not a folder\n")
-    places = [(blocker / "sub", "Not a directory")]
+    places = [(blocker / "sub", "is a file, not a folder")]
     if Path("/sys").is_dir() and _sys_is_read_only():
         places.append((Path("/sys"), ""))  # EACCES or EPERM or EROFS, as the mount says
     if os.geteuid() != 0:
@@ -347,7 +347,7 @@ def test_no_traceback_from_the_real_program(tmp_path, traj_pair):
     p = subprocess.run([sys.executable, "-m", "hybrid_vio.cli.main", "eval", "traj", "--gt", str(gt), "--est", str(est),
                         "--json", str(out / "sub" / "r.json")], capture_output=True, text=True, cwd=REPO)
     assert p.returncode == 1
-    assert "Traceback" not in p.stderr and "cannot write (Not a directory)" in p.stderr
+    assert "Traceback" not in p.stderr and "cannot write (Not a directory: " in p.stderr
     p = subprocess.run([sys.executable, "-m", "hybrid_vio.cli.main", "eval", "traj", "--gt", str(gt), "--est", str(est),
                         "--t-max-diff", "-1"], capture_output=True, text=True, cwd=REPO)
     assert p.returncode == 2 and "argument --t-max-diff: -1 is outside >= 0" in p.stderr

@@ -49,11 +49,14 @@ def int_in(lo: int | None = None, hi: int | None = None):
 
 
 def _range(lo, hi, lo_open: bool) -> str:
+    def fmt(x) -> str:
+        return str(x) if isinstance(x, int) else f"{x:g}"
+
     if hi is None:
-        return f"{'>' if lo_open else '>='} {lo:g}" if lo is not None else "the allowed range"
+        return f"{'>' if lo_open else '>='} {fmt(lo)}" if lo is not None else "the allowed range"
     if lo is None:
-        return f"<= {hi:g}"
-    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
+        return f"<= {fmt(hi)}"
+    return f"{'(' if lo_open else '['}{fmt(lo)}, {fmt(hi)}]"
 
 
 def finite_float(text: str) -> float:

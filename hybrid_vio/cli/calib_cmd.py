@@ -36,6 +36,9 @@ def run_import(args) -> int:
 
     refuse_own_input("--out", args.out, {"--kalibr": args.kalibr, "--euroc": args.euroc,
                                          "--from-sequence": args.from_sequence})
+    from hybrid_vio.io.atomic import check_writable
+
+    check_writable(args.out)
     if args.kalibr:
         from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
 

@@ -57,6 +57,9 @@ def run(args) -> int:
     refuse_own_input("DST", args.dst, {"SRC": args.src, "--topic-map": args.topic_map, "--calib": args.calib,
                                        "--rig": args.rig, "--groundtruth": args.groundtruth,
                                        "--out-topic-map": args.out_topic_map})
+    from hybrid_vio.io.atomic import check_writable
+
+    check_writable(args.dst, folder=True)  # names DST, not the writer's temporary file
     seq = open_from_args(args)
     out_map = load_topic_map(args.out_topic_map) if args.out_topic_map else None
     total = _estimate(seq)

@@ -16,7 +16,7 @@ def register(sub) -> None:
     r = kinds.add_parser("reliability", help="export reliability_net (a checkpoint, or --init for a seeded untrained net)")
     src = r.add_mutually_exclusive_group(required=True)
     src.add_argument("--checkpoint", type=path_arg, help="state_dict saved by training (.pt, loaded with weights_only=True)")
-    src.add_argument("--init-seed", type=int_in(0, 2**63 - 1), help="export an untrained net with this seed (pipeline checks)")
+    src.add_argument("--init-seed", type=int_in(0), help="export an untrained net with this seed (pipeline checks)")
     r.add_argument("--out", required=True, type=path_arg, help="output .onnx path")
     r.add_argument("--model-version", default="0.1.0")
     r.set_defaults(handler=run_reliability)

@@ -12,6 +12,7 @@ final path and the OS reason.
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import tempfile
@@ -59,6 +60,11 @@ def make_parent(path: Path) -> None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)  # mkdir honours the umask itself
     except OSError as exc:
+        # a regular file on the way gives ENOTDIR or, one level up, a misleading EEXIST: name it
+        blocker = next((p for p in path.parents if p.is_file()), None)
+        if blocker is not None:
+            raise OutputError(f"{path}: cannot write ({os.strerror(errno.ENOTDIR)}: {blocker} is a file, "
+                              "not a folder)") from None
         raise cannot_write(path, exc) from None
 
 
@@ -142,7 +148,8 @@ def check_replaceable(dst: Path, overwrite: bool, owned_marker: str | None = Non
         entries = list(dst.iterdir())
         if not entries or (owned_marker is not None and (dst / owned_marker).is_file()):
             return
-        raise OutputError(f"{dst}: output folder is not empty ({len(entries)} entries, e.g. {entries[0].name}); "
+        count = f"{len(entries)} entr{'y' if len(entries) == 1 else 'ies'}"
+        raise OutputError(f"{dst}: output folder is not empty ({count}, e.g. {entries[0].name}); "
                           "pass --overwrite to replace it")
     raise OutputError(f"{dst}: output exists and is not a folder; pass --overwrite to replace it")
 
