@@ -6,8 +6,6 @@ import json
 import subprocess
 import sys
 
-import pytest
-
 from hybrid_vio.cli.main import main
 
 

@@ -21,9 +21,9 @@ from pathlib import Path
 import pytest
 
 from hybrid_vio.cli.main import main
+from hybrid_vio.eval.perturb import lissajous
 from hybrid_vio.io.atomic import current_umask, replaced_in_place, staged_folder, write_text_atomic
 from hybrid_vio.io.trajectory_formats import write_tum
-from hybrid_vio.eval.perturb import lissajous
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -74,8 +74,8 @@ BAD_FLAGS = [
     (["eval", "traj", "--gt", "G", "--est", "E", "--t-max-diff", "-1"], "argument --t-max-diff: -1 is outside >= 0"),
     (["eval", "traj", "--gt", "G", "--est", "E", "--t-offset", "nan"], "argument --t-offset: 'nan' is not a finite"),
     (["eval", "traj", "--gt", "G", "--est", "E", "--align-first", "0"], "argument --align-first: 0 is outside >= 1"),
-    (["eval", "traj", "--gt", "G", "--est", "E", "--rpe", "0.5f"], "argument --rpe: RPE delta in frames must be an "
-                                                                     "integer >= 1, got 0.5"),
+    (["eval", "traj", "--gt", "G", "--est", "E", "--rpe", "0.5f"], ("argument --rpe: RPE delta in frames must be an "
+                                                                      "integer >= 1, got 0.5")),
     (["eval", "traj", "--gt", "", "--est", "E"], "argument --gt: empty path"),
     (["eval", "traj", "--gt", "G", "--est", "E", "--bogus"], "unrecognized arguments: --bogus"),
     (["eval", "suite", "R", "--gt-root", "G", "--t-max-diff", "x"], "argument --t-max-diff: 'x' is not a number"),
@@ -116,15 +116,21 @@ def test_eval_traj_json_and_plot_into_an_unwritable_place(tmp_path, traj_pair, c
             assert f"{out}: cannot write" in err and reason in err
 
 
-def test_eval_suite_into_an_unwritable_place(tmp_path, traj_pair, capsys):
+@pytest.fixture
+def suite_runs(tmp_path, traj_pair):
+    """RUNS_DIR with one method x sequence x run, and the --gt-root holding that sequence."""
     gt, _ = traj_pair
-    runs = tmp_path / "runs" / "m" / "seq" / "run_0"
-    runs.mkdir(parents=True)
-    (runs / "trajectory.tum").write_text(gt.read_text())
+    run = tmp_path / "runs" / "m" / "seq" / "run_0"
+    run.mkdir(parents=True)
+    (run / "trajectory.tum").write_text(gt.read_text())
     (tmp_path / "gts").mkdir()
     (tmp_path / "gts" / "seq.tum").write_text(gt.read_text())
+    return tmp_path / "runs", tmp_path / "gts"
+
+
+def test_eval_suite_into_an_unwritable_place(tmp_path, suite_runs, capsys):
     for place, reason in unwritable_places(tmp_path):
-        code, err = run_cli(capsys, "eval", "suite", str(tmp_path / "runs"), "--gt-root", str(tmp_path / "gts"),
+        code, err = run_cli(capsys, "eval", "suite", str(suite_runs[0]), "--gt-root", str(suite_runs[1]),
                             "--out", str(place / "suite"), "--no-plots")
         assert code == 1, err
         assert f"{place / 'suite'}" in err and "cannot write" in err and reason in err
@@ -254,15 +260,9 @@ def test_eval_traj_json_onto_its_own_input(traj_pair, capsys):
 
 # ---- output folders: refused when foreign, replaced whole ------------------------------------
 
-def test_eval_suite_replaces_its_own_output_and_refuses_a_foreign_one(tmp_path, traj_pair, capsys):
-    gt, _ = traj_pair
-    run = tmp_path / "runs" / "m" / "seq" / "run_0"
-    run.mkdir(parents=True)
-    (run / "trajectory.tum").write_text(gt.read_text())
-    (tmp_path / "gts").mkdir()
-    (tmp_path / "gts" / "seq.tum").write_text(gt.read_text())
+def test_eval_suite_replaces_its_own_output_and_refuses_a_foreign_one(tmp_path, suite_runs, capsys):
     out = tmp_path / "report"
-    argv = ["eval", "suite", str(tmp_path / "runs"), "--gt-root", str(tmp_path / "gts"), "--out", str(out), "--no-plots"]
+    argv = ["eval", "suite", str(suite_runs[0]), "--gt-root", str(suite_runs[1]), "--out", str(out), "--no-plots"]
     assert run_cli(capsys, *argv)[0] == 0
     (out / "stale.png").write_text("from an earlier suite")
     assert run_cli(capsys, *argv)[0] == 0  # an earlier suite output: replaced whole, the stale file gone
@@ -282,16 +282,14 @@ def test_a_failed_staged_folder_leaves_the_old_output_whole(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / "old.txt").write_text("old")
-    with pytest.raises(RuntimeError):
-        with staged_folder(out, overwrite=True) as tmp:
-            (tmp / "new.txt").write_text("half")
-            raise RuntimeError("the work failed")
+    with pytest.raises(RuntimeError), staged_folder(out, overwrite=True) as tmp:
+        (tmp / "new.txt").write_text("half")
+        raise RuntimeError("the work failed")
     assert sorted(p.name for p in out.iterdir()) == ["old.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no temporary left behind
-    with pytest.raises(KeyboardInterrupt):
-        with replaced_in_place(out, overwrite=True):
-            (out / "new.txt").write_text("half")
-            raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt), replaced_in_place(out, overwrite=True):
+        (out / "new.txt").write_text("half")
+        raise KeyboardInterrupt
     assert sorted(p.name for p in out.iterdir()) == ["old.txt"]
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
 
@@ -345,11 +343,11 @@ def test_no_traceback_from_the_real_program(tmp_path, traj_pair):
     out = tmp_path / "file.txt"
     out.write_text("x")
     p = subprocess.run([sys.executable, "-m", "hybrid_vio.cli.main", "eval", "traj", "--gt", str(gt), "--est", str(est),
-                        "--json", str(out / "sub" / "r.json")], capture_output=True, text=True, cwd=REPO)
+                        "--json", str(out / "sub" / "r.json")], capture_output=True, text=True, cwd=REPO, check=False)
     assert p.returncode == 1
     assert "Traceback" not in p.stderr and "cannot write (Not a directory: " in p.stderr
     p = subprocess.run([sys.executable, "-m", "hybrid_vio.cli.main", "eval", "traj", "--gt", str(gt), "--est", str(est),
-                        "--t-max-diff", "-1"], capture_output=True, text=True, cwd=REPO)
+                        "--t-max-diff", "-1"], capture_output=True, text=True, cwd=REPO, check=False)
     assert p.returncode == 2 and "argument --t-max-diff: -1 is outside >= 0" in p.stderr
 
 

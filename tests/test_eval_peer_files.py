@@ -11,10 +11,9 @@ import copy
 import json
 from pathlib import Path
 
+import evo.core.metrics as evo_metrics  # a pinned test dependency (requirements/lock.txt)
 import numpy as np
 import pytest
-
-import evo.core.metrics as evo_metrics  # a pinned test dependency (requirements/lock.txt)
 from evo.core import sync
 from evo.main_ape import ape as evo_ape
 from evo.main_rpe import rpe as evo_rpe
@@ -124,9 +123,9 @@ def test_which_repeat_is_matched_is_evos_choice(fr2_desk_like):
     pair = associate(gt, est)
     i_ref, i_est = sync.matching_time_indices(est.t_s, gt.t_s, 0.01)
     assert pair.i_est.tolist() == i_ref and pair.i_gt.tolist() == i_est
-    line_of = lambda k: k + sum(1 for r in REPEAT_ROWS if r < k)  # noqa: E731 (row -> index in the file)
+    line_of = lambda k: k + sum(1 for r in REPEAT_ROWS if r < k)
     picked = dict(zip(pair.i_est.tolist(), pair.i_gt.tolist()))
-    on, after, before = (int(np.argmin(np.abs(est.t_ns - int(round((T0_S + r * 0.01 + d) * 1e9)))))
+    on, after, before = (int(np.argmin(np.abs(est.t_ns - round((T0_S + r * 0.01 + d) * 1e9))))
                          for r, d in zip(REPEAT_ROWS, (0.0, 0.002, -0.002)))
     assert picked[on] == line_of(REPEAT_ROWS[0]) + 1 and picked[after] == line_of(REPEAT_ROWS[1]) + 1
     assert picked[before] == line_of(REPEAT_ROWS[2])

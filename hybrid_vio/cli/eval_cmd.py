@@ -158,7 +158,6 @@ def run_traj(args) -> int:
 def run_suite(args) -> int:
     from hybrid_vio.eval import report
     from hybrid_vio.eval.suite import evaluate_suite
-
     from hybrid_vio.io.atomic import check_replaceable, check_writable, staged_folder
 
     out = Path(args.out) if args.out else Path(args.runs_dir) / "eval"

@@ -21,9 +21,9 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 REPO = Path(__file__).resolve().parents[2]
 SHARED_DATA = Path(os.environ.get("HVIO_SHARED_DATA", REPO.parent / "shared" / "data"))
@@ -191,7 +191,7 @@ def run_case(case: Case) -> None:
         argv = [a.replace("{t}", str(t)) for a in case.argv]
         pre = (lambda: os.umask(case.umask)) if case.umask is not None else None
         p = subprocess.run([sys.executable, "-m", "hybrid_vio.cli.main", *argv], cwd=REPO, capture_output=True,
-                           text=True, preexec_fn=pre, timeout=300)
+                           text=True, preexec_fn=pre, timeout=300, check=False)
         lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
         shown = next((ln for ln in reversed(lines) if ": error: " in ln or ": warning: " in ln), lines[-1] if lines else "")
         problems = []
@@ -207,11 +207,11 @@ def run_case(case: Case) -> None:
 
 def table(cases: list[Case]) -> str:
     out = ["## CLI and files", "",
-           "Produced by `.venv/bin/python tools/robustness/cli_cases.py` (each case through the real program, "
+           ("Produced by `.venv/bin/python tools/robustness/cli_cases.py` (each case through the real program, "
            "`python -m hybrid_vio.cli.main`, in a fresh temporary folder `$TMP`; exit codes: 0 ok, 1 bad input or "
            "an output that cannot be written, 2 bad command line). Every case below also had no traceback on "
            "stderr and left its inputs as they were. Unwritable places fail for root too: a path under a regular "
-           "file, and /sys where it is mounted read-only.", "",
+           "file, and /sys where it is mounted read-only."), "",
            "| command | fault | exit | message (stderr) | as expected |", "|---|---|---|---|---|"]
     for c in cases:
         r = c.result
