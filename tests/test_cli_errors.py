@@ -235,6 +235,14 @@ def test_export_into_an_unwritable_place_and_onto_its_checkpoint(tmp_path, capsy
     assert code == 2 and "is the input --checkpoint" in err and ckpt.read_bytes() == b"weights"
 
 
+def test_train_detector_out_dir_is_checked_before_training(tmp_path, capsys):
+    for place, reason in unwritable_places(tmp_path):
+        code, err = run_cli(capsys, "train", "detector", "--config", str(REPO / "configs" / "train" / "detector.yaml"),
+                            "--out-dir", str(place / "train"), "--no-progress")
+        assert code == 1, err
+        assert f"{place / 'train'}: cannot write" in err and reason in err
+
+
 def test_demo_into_an_unwritable_place_or_a_foreign_folder(tmp_path, capsys):
     for place, reason in unwritable_places(tmp_path):
         code, err = run_cli(capsys, "demo", "--out", str(place / "demo"))
@@ -328,6 +336,16 @@ def test_convert_output_honours_the_umask(tmp_path, asl_source, umask, capsys):
         mode = stat.S_IMODE((tmp_path / name).stat().st_mode)
         assert mode == (0o775 if to == "asl" else 0o664), (to, oct(mode))
     assert stat.S_IMODE((tmp_path / "o_asl" / "mav0" / "imu0" / "data.csv").stat().st_mode) == 0o664
+
+
+def test_calib_import_honours_the_umask(tmp_path, umask, capsys):
+    from io_synth import mono_rig, write_kalibr
+
+    camchain, imu = write_kalibr(tmp_path / "kalibr", "site", mono_rig())
+    umask(0o002)
+    out = tmp_path / "rigs" / "rig.yaml"
+    assert main(["calib", "import", "--kalibr", str(camchain), str(imu), "--out", str(out)]) == 0
+    assert stat.S_IMODE(out.stat().st_mode) == 0o664 and stat.S_IMODE(out.parent.stat().st_mode) == 0o775
 
 
 def test_export_honours_the_umask(tmp_path, umask, capsys):

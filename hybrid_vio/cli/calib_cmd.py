@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from hybrid_vio.cli.args import float_in, path_arg, refuse_own_input
@@ -36,7 +37,7 @@ def run_import(args) -> int:
 
     refuse_own_input("--out", args.out, {"--kalibr": args.kalibr, "--euroc": args.euroc,
                                          "--from-sequence": args.from_sequence})
-    from hybrid_vio.io.atomic import check_writable
+    from hybrid_vio.io.atomic import check_writable, file_mode
 
     check_writable(args.out)
     if args.kalibr:
@@ -55,6 +56,7 @@ def run_import(args) -> int:
     if args.name:
         rig = dataclasses.replace(rig, name=args.name)
     write_rig(rig, args.out, comment=f"imported from {origin}")
+    os.chmod(args.out, file_mode())  # write_rig goes through mkstemp (0600): the umask's mode, as any output
     print(json.dumps({"written": args.out, "rig": rig.name, "cameras": [c.name for c in rig.cameras]}))
     return 0
 

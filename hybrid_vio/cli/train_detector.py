@@ -31,6 +31,9 @@ def run_train_detector(args) -> int:
         cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, root=str(Path(args.data_root).resolve())))
     if args.out_dir:
         cfg = dataclasses.replace(cfg, out_dir=args.out_dir)
+    from hybrid_vio.io.atomic import check_writable
+
+    check_writable(cfg.out_dir, folder=True)  # before the data loads and the first epoch, not after it
     progress = None if args.no_progress else tqdm
     summary = train(cfg, Path(args.config).resolve().parent, resume=not args.fresh, progress=progress,
                     log_fn=(tqdm.write if progress else lambda m: print(m, flush=True)))
