@@ -34,8 +34,9 @@ DESCRIPTION = """\
 hybrid_vio: visual-inertial localisation and census of marine ranches for small AUVs.
 
 Start with `hvio demo` (a short end-to-end run on built-in data), then see each command's
---help. Exit codes: 0 ok, 1 bad input, 2 bad command line, 3 bad config, 4 bad model,
-5 runtime failure.
+--help. Exit codes: 0 ok, 1 bad input or an output that cannot be written (its path and
+the reason), 2 bad command line (a flag, its value), 3 bad config, 4 bad model, 5 runtime
+failure.
 """
 
 
