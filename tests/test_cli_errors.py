@@ -286,6 +286,16 @@ def test_eval_suite_replaces_its_own_output_and_refuses_a_foreign_one(tmp_path, 
     assert not (foreign / "paper.md").exists() and (foreign / "suite.md").is_file()
 
 
+def test_the_current_folder_is_never_replaced(tmp_path, capsys, monkeypatch):
+    work = tmp_path / "work"
+    (work / "sub").mkdir(parents=True)
+    monkeypatch.chdir(work / "sub")
+    for out in (work / "sub", work):
+        code, err = run_cli(capsys, "demo", "--out", str(out), "--overwrite")
+        assert code == 1 and f"{out}: is the current folder or holds it" in err
+    assert (work / "sub").is_dir()
+
+
 def test_a_failed_staged_folder_leaves_the_old_output_whole(tmp_path):
     out = tmp_path / "out"
     out.mkdir()

@@ -18,8 +18,10 @@ def add_source_args(p) -> None:
     p.add_argument("--calib", nargs=2, metavar=("CAMCHAIN", "IMU_YAML"),
                    help="Kalibr camchain-imucam and imu YAML for the source")
     p.add_argument("--rig", type=path_arg, help="rig YAML (hvio calib import) for the source")
-    p.add_argument("--groundtruth", type=path_arg, help="AQUALOC COLMAP trajectory (default: found in *_groundtruth_files/)")
-    p.add_argument("--max-imu-gap-ms", type=float_in(0.0, lo_open=True, unit=" ms"), help="longest IMU gap accepted (default 100 ms)")
+    p.add_argument("--groundtruth", type=path_arg,
+                   help="AQUALOC COLMAP trajectory (default: found in *_groundtruth_files/)")
+    p.add_argument("--max-imu-gap-ms", type=float_in(0.0, lo_open=True, unit=" ms"),
+                   help="longest IMU gap accepted (default 100 ms)")
 
 
 def open_from_args(args):
@@ -38,7 +40,8 @@ def register(sub) -> None:
                                               "name and renamed at the end")
     p.add_argument("--to", required=True, choices=("asl", "mcap", "bag"))
     add_source_args(p)
-    p.add_argument("--out-topic-map", type=path_arg, help="topic map of the output bag/MCAP (default: hybrid_vio's /cam0/image ...)")
+    p.add_argument("--out-topic-map", type=path_arg,
+                   help="topic map of the output bag/MCAP (default: hybrid_vio's /cam0/image ...)")
     p.add_argument("--ros1", action="store_true", help="MCAP with ROS 1 messages instead of ROS 2")
     p.add_argument("--no-embed-rig", action="store_true", help="do not store the rig in the output bag/MCAP")
     p.add_argument("--overwrite", action="store_true", help="replace DST if it exists (never the source itself)")

@@ -142,6 +142,9 @@ def check_replaceable(dst: Path, overwrite: bool, owned_marker: str | None = Non
     earlier output of the same command) may always be replaced."""
     if not dst.exists() and not dst.is_symlink():
         return
+    if dst.is_dir() and clobbers(dst, Path.cwd()):
+        raise OutputError(f"{dst}: is the current folder or holds it; an output folder is replaced whole, so "
+                          "choose a folder of its own")
     if overwrite:
         return
     if dst.is_dir():
