@@ -6,12 +6,14 @@ import dataclasses
 import json
 from pathlib import Path
 
+from hybrid_vio.cli.args import path_arg
+
 
 def register_train(kinds) -> None:
     p = kinds.add_parser("detector", help="train the species detector on UODD (COCO) images")
-    p.add_argument("--config", required=True, help="training config (configs/train/detector.yaml)")
-    p.add_argument("--data-root", help="override data.root (folder with train/, val/, annotations/)")
-    p.add_argument("--out-dir", help="override out_dir (checkpoints, log, curves)")
+    p.add_argument("--config", required=True, type=path_arg, help="training config (configs/train/detector.yaml)")
+    p.add_argument("--data-root", type=path_arg, help="override data.root (folder with train/, val/, annotations/)")
+    p.add_argument("--out-dir", type=path_arg, help="override out_dir (checkpoints, log, curves)")
     p.add_argument("--fresh", action="store_true", help="ignore an existing checkpoint in out_dir and start over")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (log lines only)")
     p.set_defaults(handler=run_train_detector)
@@ -29,6 +31,9 @@ def run_train_detector(args) -> int:
         cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, root=str(Path(args.data_root).resolve())))
     if args.out_dir:
         cfg = dataclasses.replace(cfg, out_dir=args.out_dir)
+    from hybrid_vio.io.atomic import check_writable
+
+    check_writable(cfg.out_dir, folder=True)  # before the data loads and the first epoch, not after it
     progress = None if args.no_progress else tqdm
     summary = train(cfg, Path(args.config).resolve().parent, resume=not args.fresh, progress=progress,
                     log_fn=(tqdm.write if progress else lambda m: print(m, flush=True)))
