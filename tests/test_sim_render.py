@@ -148,7 +148,7 @@ def test_bad_parameters_are_typed_errors(tmp_path, capsys):
         simulate(load_scene("tank_survey"), seed=0, out_dir=tmp_path / "x", duration_s=-1.0)
     assert main(["simulate", "--scene", "atlantis", "--out", str(tmp_path / "y")]) == 1
     assert "unknown scene" in capsys.readouterr().err
-    assert main(["simulate", "--scene", "tank_survey", "--duration", "-2", "--out", str(tmp_path / "z")]) == 1
+    assert main(["simulate", "--scene", "tank_survey", "--duration", "-2", "--out", str(tmp_path / "z")]) == 2
     assert not (tmp_path / "z").exists()
     # a rig without cameras
     urdf = tmp_path / "nocam.urdf"

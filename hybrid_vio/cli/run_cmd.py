@@ -19,6 +19,7 @@ SENSOR_TAIL_NS = 100_000_000  # IMU and pressure pushed 0.1 s past the last fram
 
 
 def register(sub) -> None:
+    from hybrid_vio.cli.args import float_in
     from hybrid_vio.io import KINDS
 
     p = sub.add_parser("run", help="run the estimator on a recording and write a run folder",
@@ -31,7 +32,7 @@ def register(sub) -> None:
     p.add_argument("--config", required=True, help="runtime config, configs/runtime/<name>.yaml")
     p.add_argument("--out", required=True, help="run folder to write")
     p.add_argument("--overwrite", action="store_true", help="replace --out if it exists and is not empty")
-    p.add_argument("--max-duration-s", type=_non_negative, default=0.0,
+    p.add_argument("--max-duration-s", type=float_in(0.0, unit="s"), default=0.0,
                    help="stop after this much sequence time (0: all)")
     p.add_argument("--no-mcap", action="store_true", help="skip run.mcap (poses, landmarks, images for Foxglove)")
     p.add_argument("--kind", choices=KINDS, help="recording format (default: detected)")
@@ -40,19 +41,6 @@ def register(sub) -> None:
                    help="Kalibr camchain-imucam and imu YAML for the recording")
     p.add_argument("--rig", help="rig YAML (hvio calib import) for the recording")
     p.set_defaults(handler=run)
-
-
-def _non_negative(text: str) -> float:
-    import argparse
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number of seconds, got '{text}'") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got '{text}'")
-    return value
 
 
 def _calibrations(rig):
