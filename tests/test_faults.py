@@ -15,6 +15,7 @@ from hybrid_vio.io.trajectory_formats import read_euroc_csv, read_tum
 from hybrid_vio.runtime import hvio_run_path
 from hybrid_vio.sim.faults import GT_CSV, Fault, inject, segment_errors
 from hybrid_vio.trajectory import Trajectory
+from tests.conftest import REPO_ROOT
 
 DURATION_S = 12.0
 FAULT_AT_S = 6.0
@@ -22,13 +23,13 @@ MAX_STEP_M = 0.5  # between two frames 50 ms apart: 10 m/s, beyond any vehicle h
 
 
 @pytest.fixture(scope="module")
-def survey(tmp_path_factory, repo_root):
+def survey(tmp_path_factory):
     from hybrid_vio.sim.config import load_scene
     from hybrid_vio.sim.simulate import simulate
 
     root = tmp_path_factory.mktemp("faults")
     simulate(load_scene("tank_survey"), seed=3, out_dir=root / "seq", duration_s=DURATION_S, render_scale=0.5)
-    return root, repo_root / "configs" / "runtime" / "tank_survey.yaml"
+    return root, REPO_ROOT / "configs" / "runtime" / "tank_survey.yaml"
 
 
 def _run(survey, fault: Fault):

@@ -42,7 +42,7 @@ def test_bad_config_stops_before_running(euroc_micro, repo_root, tmp_path, capsy
 def test_not_a_sequence_is_an_input_error(tmp_path, repo_root, capsys):
     assert main(["run", "--seq", str(tmp_path), "--config", str(repo_root / "configs/runtime/euroc.yaml"),
                  "--out", str(tmp_path / "r")]) == 1
-    assert "not an ASL folder" in capsys.readouterr().err
+    assert "neither ASL/EuRoC" in capsys.readouterr().err
 
 
 def _mono_copy(euroc_micro, tmp_path):
