@@ -12,7 +12,8 @@
 namespace hvio::pipeline {
 
 namespace {
-constexpr size_t kDecodedCapacity = 8;  // decoded frames waiting: a few, each ~0.3-1 MB
+// Messages decoded ahead of the pipeline: ~6 frames of IMU + stereo pairs (images ~0.3-1 MB).
+constexpr size_t kDecodedAhead = 64;
 }
 
 TimeNs stampOf(const Message& m) {
@@ -43,9 +44,10 @@ cv::Mat decodeGrey(const ImageData& image) {
   return out;
 }
 
-StreamRunner::StreamRunner(Pipeline& pipeline, size_t capacity)
-    : pipeline_(pipeline), input_(capacity), decoded_(kDecodedCapacity) {
-  decoder_ = std::thread([this] { decodeLoop(); });
+StreamRunner::StreamRunner(Pipeline& pipeline, size_t capacity, int decode_workers)
+    : pipeline_(pipeline), input_(capacity) {
+  workers_running_ = std::max(1, decode_workers);
+  for (int i = 0; i < workers_running_; ++i) decoders_.emplace_back([this] { decodeLoop(); });
   runner_ = std::thread([this] { pipelineLoop(); });
 }
 
@@ -54,37 +56,58 @@ StreamRunner::~StreamRunner() {
   join();
 }
 
-bool StreamRunner::push(Message message) { return !cancelled_ && input_.push(std::move(message)); }
+bool StreamRunner::push(Message message) {
+  return !cancelled_ && input_.push({n_pushed_++, std::move(message)});
+}
 
 void StreamRunner::decodeLoop() {
   const double cpu0 = threadCpuMs();
   try {
-    Message m;
-    while (input_.pop(&m)) {
+    Numbered item;
+    while (input_.pop(&item)) {
       Decoded d;
-      if (const auto* img = std::get_if<ImageMessage>(&m)) {
+      if (const auto* img = std::get_if<ImageMessage>(&item.second)) {
         try {
           d.image = decodeGrey(img->image);
         } catch (const InputError& e) {  // a broken file is the pipeline's to report, by name
           d.error = e.what();
         }
       }
-      d.message = std::move(m);
-      if (!decoded_.push(std::move(d))) break;
-      decode_cpu_ms_ = threadCpuMs() - cpu0;
+      d.message = std::move(item.second);
+      std::unique_lock<std::mutex> lock(ready_mutex_);
+      // Wait while this one is far ahead of what the pipeline takes (bounded memory); the
+      // message the pipeline waits for is never held back, so this cannot deadlock.
+      ready_cv_.wait(lock, [&] { return cancelled_ || item.first < next_ + kDecodedAhead; });
+      if (cancelled_) break;
+      ready_.emplace(item.first, std::move(d));
+      ready_cv_.notify_all();
     }
-    decoded_.close();
   } catch (...) {
     fail(std::current_exception());
   }
-  decode_cpu_ms_ = threadCpuMs() - cpu0;
+  std::lock_guard<std::mutex> lock(ready_mutex_);
+  decode_cpu_ms_ = decode_cpu_ms_ + (threadCpuMs() - cpu0);
+  --workers_running_;
+  ready_cv_.notify_all();
+}
+
+bool StreamRunner::takeNext(Decoded* out) {
+  std::unique_lock<std::mutex> lock(ready_mutex_);
+  ready_cv_.wait(lock, [&] { return cancelled_ || ready_.count(next_) || workers_running_ == 0; });
+  auto it = ready_.find(next_);
+  if (cancelled_ || it == ready_.end()) return false;  // cancelled, or every message taken
+  *out = std::move(it->second);
+  ready_.erase(it);
+  ++next_;
+  ready_cv_.notify_all();
+  return true;
 }
 
 void StreamRunner::pipelineLoop() {
   const double cpu0 = threadCpuMs();
   try {
     Decoded d;
-    while (decoded_.pop(&d)) {
+    while (takeNext(&d)) {
       if (const auto* s = std::get_if<ImuSample>(&d.message)) {
         pipeline_.feedImu(*s);
       } else if (const auto* p = std::get_if<PressureSample>(&d.message)) {
@@ -109,15 +132,14 @@ void StreamRunner::fail(std::exception_ptr error) {
     std::lock_guard<std::mutex> lock(done_mutex_);
     if (!error_) error_ = error;
   }
-  cancelled_ = true;
-  input_.cancel();
-  decoded_.cancel();
+  cancel();
 }
 
 void StreamRunner::cancel() {
   cancelled_ = true;
   input_.cancel();
-  decoded_.cancel();
+  std::lock_guard<std::mutex> lock(ready_mutex_);
+  ready_cv_.notify_all();
 }
 
 bool StreamRunner::waitDone(int timeout_ms) {
@@ -127,7 +149,8 @@ bool StreamRunner::waitDone(int timeout_ms) {
 }
 
 void StreamRunner::join() {
-  if (decoder_.joinable()) decoder_.join();
+  for (auto& t : decoders_)
+    if (t.joinable()) t.join();
   if (runner_.joinable()) runner_.join();
 }
 

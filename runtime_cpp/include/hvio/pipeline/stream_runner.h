@@ -1,14 +1,17 @@
-// Runs a Pipeline behind a source in two threads, as a vehicle's drivers would: the source
-// pushes messages (the caller's thread: a file reader, or Python), a decode thread turns
-// encoded images into pixels, and the pipeline thread runs front-end and estimator on them.
-// Message order is kept end to end, so the result equals feeding the Pipeline directly.
-// Queues are bounded: memory stays flat however far the pipeline falls behind.
+// Runs a Pipeline behind a source, as a vehicle's drivers would: the source pushes messages
+// (the caller's thread: a file reader, or Python), decode workers turn encoded images into
+// pixels (PNG decoding of a 20 Hz stereo pair costs more CPU than the pipeline itself, so
+// there are two), and the pipeline thread runs front-end and estimator on them in push order,
+// so the result equals feeding the Pipeline directly. Memory is bounded: at most `capacity`
+// messages wait to be decoded and kDecodedAhead decoded ones wait for the pipeline.
 #pragma once
 
 #include <atomic>
 #include <condition_variable>
 #include <deque>
 #include <exception>
+#include <map>
+#include <vector>
 #include <mutex>
 #include <thread>
 
@@ -63,7 +66,7 @@ class BoundedQueue {
 
 class StreamRunner {
  public:
-  explicit StreamRunner(Pipeline& pipeline, size_t capacity = 256);
+  explicit StreamRunner(Pipeline& pipeline, size_t capacity = 256, int decode_workers = 2);
   ~StreamRunner();  ///< cancels and joins
   StreamRunner(const StreamRunner&) = delete;
   StreamRunner& operator=(const StreamRunner&) = delete;
@@ -82,28 +85,37 @@ class StreamRunner {
   double pipelineCpuMs() const { return pipeline_cpu_ms_; }
 
  private:
-  void decodeLoop();
-  void pipelineLoop();
-  void fail(std::exception_ptr error);
-  void join();
-
   // After decoding: the image as pixels, or why it could not be decoded.
   struct Decoded {
     Message message;
     cv::Mat image;
     std::string error;
   };
+  using Numbered = std::pair<size_t, Message>;
+
+  void decodeLoop();
+  void pipelineLoop();
+  bool takeNext(Decoded* out);  // the next message in push order, once decoded
+  void fail(std::exception_ptr error);
+  void join();
 
   Pipeline& pipeline_;
-  BoundedQueue<Message> input_;
-  BoundedQueue<Decoded> decoded_;
+  BoundedQueue<Numbered> input_;
+  size_t n_pushed_ = 0;  // only the source's thread pushes
+  // Decoded messages by number, until the pipeline thread takes them in order.
+  std::mutex ready_mutex_;
+  std::condition_variable ready_cv_;
+  std::map<size_t, Decoded> ready_;
+  size_t next_ = 0;
+  int workers_running_ = 0;
   std::atomic<bool> cancelled_{false};
   std::atomic<double> decode_cpu_ms_{0}, pipeline_cpu_ms_{0};
   std::mutex done_mutex_;
   std::condition_variable done_cv_;
   bool done_ = false;
   std::exception_ptr error_;
-  std::thread decoder_, runner_;
+  std::vector<std::thread> decoders_;
+  std::thread runner_;
 };
 
 }  // namespace hvio::pipeline
