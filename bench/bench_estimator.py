@@ -21,9 +21,10 @@ simulated elsewhere (named <scene>_s<seed>_<duration>s):
 
   nice -n 10 .venv/bin/python bench/bench_estimator.py --duration 20 --resume
 
-Printed per run: ATE RMSE (% of path), re-initialisations, real-time factor (wall, and CPU of
-the pipeline thread: front-end + estimator; PNG decoding runs in a reader thread and is
-reported apart), median and p99 frame CPU time, front-end / back-end mean, peak RSS of the run (the pipeline runs in a child
+Printed per run: ATE RMSE (% of path), re-initialisations, real-time factor end to end (`hvio
+run` as a user starts it, wall clock: start-up, decoding, run.mcap), of the pipeline (wall), and
+of the CPU of the pipeline thread (front-end + estimator; PNG decoding runs in decode workers and
+is reported apart), median and p99 frame CPU time, front-end / back-end mean, peak RSS of the run (the pipeline runs in a child
 process so each run is measured alone). At the end: the suite table and a summary per scene
 and variant over the seeds (mean and worst ATE %) against the issue 7 targets.
 """
@@ -97,24 +98,29 @@ def ate_percent(run_dir: Path, seq_root: Path, name: str) -> float:
 
 
 def run_pipeline(seq: Path, config: Path, out: Path) -> dict:
-    """One run in a child process: its peak RSS is its own."""
-    # The C++ pipeline reports its own thread's CPU time (front-end + estimator, the figure
-    # issue 7 states single-threaded) and the image-decoding thread's apart; the process's
-    # CPU seconds (imports excluded) count both.
-    code = ("import json, resource, sys; from hybrid_vio.runtime import native; "
-            "u = resource.getrusage(resource.RUSAGE_SELF); c0 = u.ru_utime + u.ru_stime; "
-            "s = native.run_sequence(sys.argv[1], sys.argv[2], sys.argv[3]); "
-            "u = resource.getrusage(resource.RUSAGE_SELF); cpu = u.ru_utime + u.ru_stime - c0; "
-            "print(json.dumps({'timing': s['timing'], 'counts': s['counts'], 'failures': s['failures'],"
-            " 'process_cpu_s': cpu, 'realtime_factor_cpu': s['timing']['realtime_factor_cpu'],"
-            " 'peak_rss_mb': u.ru_maxrss / 1024}))")
-    proc = subprocess.run([sys.executable, "-c", code, str(seq), str(config), str(out)], capture_output=True,
-                          text=True, cwd=REPO)
-    if proc.returncode != 0:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "run.json").write_text(json.dumps({"status": "failed", "error": proc.stderr[-2000:]}))
-        return {"failed": proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else "failed"}
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    """One `hvio run` as a user starts it (a child process: start-up, decoding, run.mcap
+    included), timed by wall clock; its peak RSS and CPU are its own (wait4)."""
+    import os
+    import time
+
+    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "run", "--seq", str(seq), "--config", str(config),
+           "--out", str(out), "--overwrite"]
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall_s = time.perf_counter() - t0
+    stdout, stderr = proc.stdout.read(), proc.stderr.read()
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    info_path = out / "run.json"
+    info = json.loads(info_path.read_text()) if info_path.exists() else {}
+    if proc.returncode not in (0, 5) or "timing" not in info:
+        return {"failed": stderr.strip().splitlines()[-1] if stderr.strip() else f"exit {proc.returncode}"}
+    seq_s = info["timing"]["sequence_s"]
+    return {"timing": info["timing"], "counts": info["counts"], "failures": info["failures"],
+            "status": info["status"], "process_cpu_s": usage.ru_utime + usage.ru_stime,
+            "realtime_factor_cpu": info["timing"]["realtime_factor_cpu"],
+            "end_to_end_wall_s": wall_s, "realtime_factor_end_to_end": seq_s / wall_s if wall_s > 0 else 0.0,
+            "peak_rss_mb": usage.ru_maxrss / 1024, "stdout_tail": stdout[-200:]}
 
 
 def stage_means_ms(out: Path) -> dict:
@@ -144,14 +150,15 @@ def finished(out: Path) -> dict | None:
         figures = json.loads((out / "bench.json").read_text())
     except (OSError, ValueError):
         return None
-    return figures if info.get("status") == "ok" else None
+    return figures if info.get("status") in ("ok", "degraded") else None
 
 
 def summary_lines(rows: list[dict]) -> list[str]:
-    lines = ["| scene | variant | seeds | ATE % mean | ATE % worst | target % | met | re-inits | rt x wall (median) "
+    lines = ["| scene | variant | seeds | ATE % mean | ATE % worst | target % | met | re-inits | rt x end-to-end "
+             "(hvio run, wall, slowest / median) | rt x pipeline wall (median) "
              "| rt x CPU (pipeline thread) | frame CPU ms median | p99 | front-end CPU ms mean | back-end CPU ms mean "
              "| decode CPU s | peak RSS MB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     keys = sorted({(r["scene"], r["variant"]) for r in rows}, key=lambda k: (k[0], list(VARIANTS).index(k[1])))
     for scene, variant in keys:
         cell = [r for r in rows if r["scene"] == scene and r["variant"] == variant]
@@ -161,10 +168,13 @@ def summary_lines(rows: list[dict]) -> list[str]:
         target = TARGET_PERCENT.get(scene, float("nan"))
         t = [r.get("timing", {}) for r in cell]
         med = lambda k: statistics.median([x.get(k, 0.0) for x in t]) if t else 0.0  # noqa: E731
+        e2e = [r.get("realtime_factor_end_to_end", 0.0) for r in cell]
+        e2e_min, e2e_med = min(e2e), statistics.median(e2e)
         lines.append(
             f"| {scene} | {variant} | {len(cell)} | {statistics.mean(ok) if ok else float('nan'):.3f} | {worst:.3f} | "
             f"{target} | {'yes' if worst <= target else 'NO'} | "
-            f"{sum(r.get('counts', {}).get('reinitialisations', 0) for r in cell)} | {med('realtime_factor'):.2f} | "
+            f"{sum(r.get('counts', {}).get('reinitialisations', 0) for r in cell)} | {e2e_min:.2f} / {e2e_med:.2f} | "
+            f"{med('realtime_factor'):.2f} | "
             f"{statistics.median([r.get('realtime_factor_cpu', 0.0) for r in cell]):.2f} | "
             f"{med('total_cpu_ms_median'):.1f} | {med('total_cpu_ms_p99'):.1f} | "
             f"{statistics.mean([r.get('frontend_ms_mean', 0.0) for r in cell]):.1f} | "
@@ -222,7 +232,8 @@ def main() -> int:
                 t = r.get("timing", {})
                 print(f"[bench] {name:22s} {variant:9s} ATE {r.get('ate_percent', float('nan')):7.3f} % "
                       f"(target {TARGET_PERCENT.get(scene, float('nan'))})  re-inits "
-                      f"{r.get('counts', {}).get('reinitialisations', '-')}  rt x{t.get('realtime_factor', 0):5.2f} "
+                      f"{r.get('counts', {}).get('reinitialisations', '-')}  end-to-end x{r.get('realtime_factor_end_to_end', 0):5.2f} "
+                      f"rt x{t.get('realtime_factor', 0):5.2f} "
                       f"(CPU x{t.get('realtime_factor_cpu', 0):5.2f})  frame CPU ms median "
                       f"{t.get('total_cpu_ms_median', 0):6.1f} p99 {t.get('total_cpu_ms_p99', 0):6.1f} "
                       f"(mean front {r.get('frontend_ms_mean', 0):5.1f} back {r.get('backend_ms_mean', 0):5.2f})  "

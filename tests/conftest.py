@@ -31,3 +31,15 @@ def shared_data() -> Path:
 @pytest.fixture
 def repo_root() -> Path:
     return REPO_ROOT
+
+
+@pytest.fixture(scope="session")
+def tank_survey_20s(tmp_path_factory) -> Path:
+    """A simulated 20-s stereo tank survey at half resolution (seed 3), shared by the tests that
+    run the pipeline on faulted copies and interrupt it."""
+    from hybrid_vio.sim.config import load_scene
+    from hybrid_vio.sim.simulate import simulate
+
+    root = tmp_path_factory.mktemp("tank20")
+    simulate(load_scene("tank_survey"), seed=3, out_dir=root / "seq", duration_s=20.0, render_scale=0.5)
+    return root / "seq"

@@ -23,19 +23,14 @@ MAX_STEP_M = 0.5  # between two frames 50 ms apart: 10 m/s, beyond any vehicle h
 
 
 @pytest.fixture(scope="module")
-def survey(tmp_path_factory):
-    from hybrid_vio.sim.config import load_scene
-    from hybrid_vio.sim.simulate import simulate
-
-    root = tmp_path_factory.mktemp("faults")
-    simulate(load_scene("tank_survey"), seed=3, out_dir=root / "seq", duration_s=DURATION_S, render_scale=0.5)
-    return root, REPO_ROOT / "configs" / "runtime" / "tank_survey.yaml"
+def survey(tank_survey_20s, tmp_path_factory):
+    return tank_survey_20s, tmp_path_factory.mktemp("faults"), REPO_ROOT / "configs" / "runtime" / "tank_survey.yaml"
 
 
 def _run(survey, fault: Fault):
-    root, config = survey
+    src, root, config = survey
     name = f"{fault.kind}_{fault.size:g}"
-    seq = inject(root / "seq", root / f"seq_{name}", fault)
+    seq = inject(src, root / f"seq_{name}", fault, duration_s=DURATION_S)
     out = root / f"run_{name}"
     proc = subprocess.run([hvio_run_path(), "run", "--seq", str(seq), "--config", str(config), "--out", str(out)],
                           capture_output=True, text=True, timeout=300)
@@ -113,15 +108,15 @@ def test_no_usable_frames_fails_with_exit_code_5(survey):
 
 
 def test_a_camera_that_stops_early_is_reported_and_the_run_covers_the_sequence(survey, clean):
-    proc, info, _, _ = _run(survey, Fault("cam1_short"))
+    proc, info, _, _ = _run(survey, Fault("cam1_short", FAULT_AT_S))
     assert proc.returncode == 0 and info["status"] == "degraded", (proc.stderr, info["reasons"])
     n_clean = clean[0]["counts"]["frames"]
     assert info["counts"]["frames"] >= n_clean - 2  # the left-only half is run too
-    assert info["counts"]["unpaired_stereo"] >= n_clean // 2 - 2
+    assert info["counts"]["unpaired_stereo"] >= n_clean // 2 - 3  # cam1 ends halfway
     assert any("without a right image" in r for r in info["reasons"])
 
 
 def test_imu_ending_before_the_images_is_reported(survey):
-    proc, info, _, _ = _run(survey, Fault("imu_short"))
+    proc, info, _, _ = _run(survey, Fault("imu_short", FAULT_AT_S))
     assert proc.returncode == 0 and info["status"] == "degraded", (proc.stderr, info["reasons"])
     assert info["counts"]["frames_without_imu"] > 0

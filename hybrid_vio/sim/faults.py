@@ -41,8 +41,8 @@ class Fault:
                 "imu_nan": f"{int(self.size)} IMU rows of NaN at {self.at_s:g} s",
                 "imu_gap": f"IMU gap of {self.size:g} s at {self.at_s:g} s",
                 "cam0_missing": "every cam0 image missing",
-                "cam1_short": "cam1 list half as long as cam0's",
-                "imu_short": "IMU ends at half the sequence"}[self.kind]
+                "cam1_short": f"cam1 list ends at {self.at_s:g} s",
+                "imu_short": f"IMU ends at {self.at_s:g} s"}[self.kind]
 
 
 def _rows(path: Path) -> tuple[list[str], list[list[str]]]:
@@ -95,12 +95,20 @@ def _fault_imu(mav0: Path, fault: Fault, t_at: int) -> None:
         t_end = t_at + int(fault.size * NS)
         rows = [r for r in rows if not t_at <= int(r[0]) < t_end]
     elif fault.kind == "imu_short":
-        rows = rows[: len(rows) // 2]
+        rows = [r for r in rows if int(r[0]) < t_at]
     _write(path, head, rows)
 
 
-def inject(src: str | Path, dst: str | Path, fault: Fault) -> Path:
-    """Writes the faulted copy of ASL folder ``src`` to ``dst`` (which must not exist)."""
+def _truncate(mav0: Path, t_end: int) -> None:
+    for csv in ["imu0/data.csv", "pressure0/data.csv", "cam0/data.csv", "cam1/data.csv", GT_CSV]:
+        if (mav0 / csv).exists():
+            head, rows = _rows(mav0 / csv)
+            _write(mav0 / csv, head, [r for r in rows if int(r[0]) <= t_end])
+
+
+def inject(src: str | Path, dst: str | Path, fault: Fault, duration_s: float | None = None) -> Path:
+    """Writes the faulted copy of ASL folder ``src`` to ``dst`` (which must not exist), of its
+    first ``duration_s`` seconds (default: all)."""
     src, dst = Path(src), Path(dst)
     src_mav0 = src / "mav0" if (src / "mav0").is_dir() else src
     if not (src_mav0 / "imu0" / "data.csv").is_file():
@@ -110,6 +118,8 @@ def inject(src: str | Path, dst: str | Path, fault: Fault) -> Path:
     mav0 = dst / "mav0"
     _copy_tree(src_mav0, mav0)
     _, imu = _rows(mav0 / "imu0" / "data.csv")
+    if duration_s is not None:
+        _truncate(mav0, int(imu[0][0]) + int(duration_s * NS))
     t_at = int(imu[0][0]) + int(fault.at_s * NS)
     if fault.kind == "clock_jump":
         for csv in ["imu0/data.csv", "pressure0/data.csv", "cam0/data.csv", "cam1/data.csv", GT_CSV]:
@@ -119,7 +129,7 @@ def inject(src: str | Path, dst: str | Path, fault: Fault) -> Path:
         _write(mav0 / "cam0" / "data.csv", head, [[r[0], "missing_" + r[1]] for r in rows])
     elif fault.kind == "cam1_short":
         head, rows = _rows(mav0 / "cam1" / "data.csv")
-        _write(mav0 / "cam1" / "data.csv", head, rows[: len(rows) // 2])
+        _write(mav0 / "cam1" / "data.csv", head, [r for r in rows if int(r[0]) < t_at])
     elif fault.kind != "clean":
         _fault_imu(mav0, fault, t_at)
     (dst / "fault.json").write_text(json.dumps({"kind": fault.kind, "at_s": fault.at_s, "size": fault.size,

@@ -102,6 +102,7 @@ int runCommand(const std::map<std::string, std::string>& flags) {
   if (status != "ok") {
     std::cerr << "hvio-run: run " << status << ": " << summary["reasons"].dump() << "\n";
   }
+  if (g_stop) return 130;  // interrupted (Ctrl-C), as a shell reports SIGINT
   return status == "failed" ? 5 : 0;
 }
 

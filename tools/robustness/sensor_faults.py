@@ -26,7 +26,7 @@ def cases(duration_s: float) -> list[Fault]:
     at = duration_s / 2
     return [Fault("clean"), Fault("clock_jump", at, 3600.0), Fault("clock_jump", at, 7.0e9),
             Fault("stamp_outlier", at, 7.0e18), Fault("imu_spikes", at, 5), Fault("imu_nan", at, 5),
-            Fault("imu_gap", at, 1.0), Fault("cam0_missing"), Fault("cam1_short"), Fault("imu_short")]
+            Fault("imu_gap", at, 1.0), Fault("cam0_missing"), Fault("cam1_short", at), Fault("imu_short", at)]
 
 
 def run_case(seq: Path, fault: Fault, work: Path, config: Path) -> dict:
