@@ -63,7 +63,11 @@ class EncodedImage:
             img = np.ascontiguousarray(buf[:, :row]).view(dtype).reshape(self.height, self.width, ch)
             img = img[:, :, 0] if ch == 1 else img
             return img[:, :, ::-1].copy() if self.encoding == "rgb8" else img
-        img = cv2.imdecode(np.frombuffer(self.data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+        try:
+            img = cv2.imdecode(np.frombuffer(self.data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+        except cv2.error as exc:  # OpenCV refuses a header with an absurd size this way
+            raise InputError(f"{self.source}: {self.format} image ({len(self.data)} bytes) does not decode "
+                             f"({exc.err})") from None
         if img is None or img.size == 0:
             raise InputError(f"{self.source}: {self.format} image ({len(self.data)} bytes) is not decodable")
         return img

@@ -24,6 +24,7 @@ from hybrid_vio.errors import InputError
 from hybrid_vio.trajectory import Trajectory
 
 MIN_PLAUSIBLE_NS = 100 * 1_000_000_000  # a stamp below 100 s in ns is almost surely seconds
+MAX_STAMP_NS = 2**63 - 1  # stamps are int64 ns downstream (numpy, the C++ runtime, MCAP log times)
 DEFAULT_MAX_IMU_GAP_NS = 100_000_000  # 0.1 s: 20 samples at 200 Hz; longer means lost data
 
 
@@ -56,6 +57,8 @@ def checked_stream(messages, where: str, max_gap_ns: int | None = None):
         t = m.t_ns
         if t < MIN_PLAUSIBLE_NS:
             raise InputError(f"{where}: stamp {t} ns looks like seconds (or is unset), not ns since the epoch")
+        if t > MAX_STAMP_NS:
+            raise InputError(f"{where}: stamp {t} ns is past the int64 range")
         if prev is not None:
             if t == prev:
                 raise InputError(f"{where}: stamp {t} ns is duplicated")
@@ -120,6 +123,10 @@ class Sequence(ABC):
         if img.shape[:2] != (cam.height, cam.width):
             raise InputError(f"{f.image.source}: image at {f.t_ns} ns is {img.shape[1]}x{img.shape[0]}, "
                              f"{cam.name}'s calibrated resolution is {cam.width}x{cam.height}")
+        if not (img.ndim == 2 or (img.ndim == 3 and img.shape[2] == 3)) or img.dtype not in (np.uint8, np.uint16):
+            channels = 1 if img.ndim == 2 else img.shape[2]
+            raise InputError(f"{f.image.source}: image at {f.t_ns} ns has {channels} channels of {img.dtype}; "
+                             f"expected grey or BGR, 8 or 16 bits")
         return img
 
     def iter_frames(self) -> Iterator[MonoFrame | StereoFrame]:

@@ -36,6 +36,7 @@ from hybrid_vio.data.messages import ImuSample, MonoFrame, PressureSample, Stere
 from hybrid_vio.data.sequence import ReadReport, Sequence
 from hybrid_vio.data.rig import CameraModel, ImuModel, PressureModel, Rig
 from hybrid_vio.errors import InputError
+from hybrid_vio.io.fields import INT64_MAX, matrix4, number, numbers, read_text
 from hybrid_vio.trajectory import Trajectory
 
 IMU_HEADER = ("#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
@@ -49,6 +50,8 @@ GT_HEADER = ("#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q
 DEPTH_SCALE_MM = 1000.0
 _MIN_PLAUSIBLE_NS = 100 * 1_000_000_000  # stamps below 100 s in ns are almost surely seconds
 
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: ~10x faster, same safe subset
+
 _DISTORTION_NAMES = {"radial-tangential": "radtan", "radtan": "radtan", "equidistant": "equidistant",
                      "fisheye": "equidistant", "none": "none"}
 
@@ -57,15 +60,12 @@ _DISTORTION_NAMES = {"radial-tangential": "radtan", "radtan": "radtan", "equidis
 
 def read_sensor_yaml(path: Path) -> dict:
     """Reads an EuRoC/OpenCV-style sensor.yaml (``%YAML:1.0`` header allowed)."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read sensor file ({exc.strerror})") from None
+    text = read_text(path, "sensor file")
     lines = [ln for ln in text.splitlines() if not ln.startswith("%YAML")]
     try:
-        data = yaml.safe_load("\n".join(lines))
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: not valid YAML ({exc})") from None
+        data = yaml.load("\n".join(lines), Loader=_YAML_LOADER)
+    except (yaml.YAMLError, RecursionError) as exc:  # RecursionError: nesting deeper than Python's stack
+        raise InputError(f"{path}: not valid YAML ({type(exc).__name__}: {exc})") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a mapping of sensor fields")
     return data
@@ -79,15 +79,23 @@ def _field(data: dict, key: str, path: Path):
 
 def _matrix4(data: dict, key: str, path: Path) -> np.ndarray:
     m = _field(data, key, path)
-    try:
-        values = np.asarray(m["data"] if isinstance(m, dict) else m, dtype=np.float64).reshape(4, 4)
-    except (KeyError, ValueError, TypeError):
-        raise InputError(f"{path}: field '{key}' is not a 4x4 matrix ({m!r})") from None
-    return values
+    if isinstance(m, dict) and "data" not in m:
+        raise InputError(f"{path}: field '{key}' is not a 4x4 matrix ({m!r})")
+    return matrix4(m["data"] if isinstance(m, dict) else m, str(path), key)
 
 
-def camera_from_sensor_yaml(path: Path, name: str, time_offset_ns: int = 0) -> CameraModel:
+def _num(data: dict, key: str, path: Path, default=None, integer: bool = False) -> float | int:
+    """A finite number field; ``default`` is used where the key is absent (None: required)."""
+    if key not in data and default is not None:
+        return default
+    return number(_field(data, key, path), str(path), key, integer)
+
+
+def camera_from_sensor_yaml(path: Path, name: str, time_offset_ns: int | None = None) -> CameraModel:
+    """``time_offset_ns``: None takes the file's own (a hybrid_vio extension; 0 where absent)."""
     d = read_sensor_yaml(path)
+    if time_offset_ns is None:
+        time_offset_ns = _num(d, "time_offset_ns", path, 0, integer=True)
     if d.get("sensor_type", "camera") != "camera":
         raise InputError(f"{path}: field 'sensor_type' is '{d.get('sensor_type')}', expected 'camera'")
     model = str(_field(d, "distortion_model", path))
@@ -95,13 +103,18 @@ def camera_from_sensor_yaml(path: Path, name: str, time_offset_ns: int = 0) -> C
         raise InputError(f"{path}: field 'distortion_model' is '{model}', expected one of {sorted(_DISTORTION_NAMES)}")
     if str(d.get("camera_model", "pinhole")) != "pinhole":
         raise InputError(f"{path}: field 'camera_model' is '{d.get('camera_model')}', only 'pinhole' is supported")
-    fu, fv, cu, cv = (float(v) for v in _field(d, "intrinsics", path))
-    width, height = (int(v) for v in _field(d, "resolution", path))
-    return CameraModel(name=name, width=width, height=height, fx=fu, fy=fv, cx=cu, cy=cv,
-                       distortion_model=_DISTORTION_NAMES[model],  # type: ignore[arg-type]
-                       distortion=tuple(float(v) for v in d.get("distortion_coefficients", [])),
-                       T_b_c=_matrix4(d, "T_BS", path), time_offset_ns=time_offset_ns,
-                       rate_hz=float(d.get("rate_hz", 20.0)))
+    fu, fv, cu, cv = numbers(_field(d, "intrinsics", path), str(path), "intrinsics", 4)
+    width, height = numbers(_field(d, "resolution", path), str(path), "resolution", 2, integer=True)
+    distortion = numbers(d.get("distortion_coefficients", []), str(path), "distortion_coefficients")
+    try:
+        return CameraModel(name=name, width=width, height=height, fx=fu, fy=fv, cx=cu, cy=cv,
+                           distortion_model=_DISTORTION_NAMES[model],  # type: ignore[arg-type]
+                           distortion=tuple(distortion), T_b_c=_matrix4(d, "T_BS", path),
+                           time_offset_ns=time_offset_ns, rate_hz=_num(d, "rate_hz", path, 20.0))
+    except InputError as exc:  # the model's own checks know the camera, not the file
+        if str(path) in str(exc):
+            raise
+        raise InputError(f"{path}: {exc}") from None
 
 
 def imu_from_sensor_yaml(path: Path) -> ImuModel:
@@ -109,11 +122,28 @@ def imu_from_sensor_yaml(path: Path) -> ImuModel:
     T = _matrix4(d, "T_BS", path)
     if not np.allclose(T, np.eye(4), atol=1e-9):
         raise InputError(f"{path}: field 'T_BS' of the IMU must be identity (body = IMU frame), got {T.tolist()}")
-    return ImuModel(gyro_noise_density=float(_field(d, "gyroscope_noise_density", path)),
-                    accel_noise_density=float(_field(d, "accelerometer_noise_density", path)),
-                    gyro_random_walk=float(_field(d, "gyroscope_random_walk", path)),
-                    accel_random_walk=float(_field(d, "accelerometer_random_walk", path)),
-                    rate_hz=float(d.get("rate_hz", 200.0)))
+    try:
+        return ImuModel(gyro_noise_density=_num(d, "gyroscope_noise_density", path),
+                        accel_noise_density=_num(d, "accelerometer_noise_density", path),
+                        gyro_random_walk=_num(d, "gyroscope_random_walk", path),
+                        accel_random_walk=_num(d, "accelerometer_random_walk", path),
+                        rate_hz=_num(d, "rate_hz", path, 200.0))
+    except InputError as exc:
+        if str(path) in str(exc):
+            raise
+        raise InputError(f"{path}: {exc}") from None
+
+
+def pressure_from_sensor_yaml(path: Path) -> PressureModel:
+    p = read_sensor_yaml(path)
+    try:
+        return PressureModel(rate_hz=_num(p, "rate_hz", path, 10.0), noise_pa=_num(p, "noise_pa", path, 0.0),
+                             water_density_kgpm3=_num(p, "water_density_kgpm3", path, 1025.0),
+                             surface_pressure_pa=_num(p, "surface_pressure_pa", path, 101325.0))
+    except InputError as exc:
+        if str(path) in str(exc):
+            raise
+        raise InputError(f"{path}: {exc}") from None
 
 
 def _yaml_matrix(T: np.ndarray) -> str:
@@ -148,8 +178,16 @@ def _read_rows(path: Path, n_cols: int, what: str) -> Iterator[tuple[int, list[s
         f = path.open("r", encoding="utf-8", newline="")
     except OSError as exc:
         raise InputError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    line_no = 0
     with f:
-        for line_no, row in enumerate(csv.reader(f), start=1):
+        rows = enumerate(csv.reader(f), start=1)
+        while True:
+            try:
+                line_no, row = next(rows)
+            except StopIteration:
+                return
+            except (UnicodeDecodeError, csv.Error) as exc:  # bytes that are not UTF-8, a NUL
+                raise InputError(f"{path}:{line_no + 1}: {what} is not a readable CSV line ({exc})") from None
             if not row or row[0].lstrip().startswith("#"):
                 continue
             if len(row) < n_cols:
@@ -164,6 +202,8 @@ def _stamp(cell: str, path: Path, line_no: int, previous: int | None, column: st
         raise InputError(f"{path}:{line_no}: column '{column}' has value '{cell}', not an integer (ns)") from None
     if t < _MIN_PLAUSIBLE_NS:
         raise InputError(f"{path}:{line_no}: column '{column}' has value {t}, which looks like seconds, not ns")
+    if t > INT64_MAX:
+        raise InputError(f"{path}:{line_no}: column '{column}' has value {t}, past the int64 range of ns stamps")
     if previous is not None and t <= previous:
         kind = "duplicated" if t == previous else "not increasing"
         raise InputError(f"{path}:{line_no}: column '{column}' value {t} ns is {kind} (previous {previous} ns)")
@@ -181,6 +221,14 @@ def _floats(cells: list[str], path: Path, line_no: int, names: tuple[str, ...]) 
             raise InputError(f"{path}:{line_no}: column '{name}' is not finite ('{cell}')")
         out.append(v)
     return out
+
+
+def _is_file(path: Path) -> bool:
+    """False for a name no file can have (a NUL byte, too long) as for a missing file."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
 
 
 # ----------------------------------------------------------------------------- reader
@@ -204,18 +252,13 @@ class AslSequence(Sequence):
             d = self.mav0 / f"cam{k}"
             if not d.is_dir():
                 break
-            y = read_sensor_yaml(d / "sensor.yaml")
-            offset = int(y.get("time_offset_ns", 0))
-            cams.append(camera_from_sensor_yaml(d / "sensor.yaml", f"cam{k}", offset))
+            cams.append(camera_from_sensor_yaml(d / "sensor.yaml", f"cam{k}"))
         if not cams:
             raise InputError(f"{self.mav0}: no camera folder cam0")
         imu = imu_from_sensor_yaml(self.mav0 / "imu0" / "sensor.yaml")
         pressure = None
         if (self.mav0 / "pressure0" / "sensor.yaml").exists():
-            p = read_sensor_yaml(self.mav0 / "pressure0" / "sensor.yaml")
-            pressure = PressureModel(rate_hz=float(p.get("rate_hz", 10.0)), noise_pa=float(p.get("noise_pa", 0.0)),
-                                     water_density_kgpm3=float(p.get("water_density_kgpm3", 1025.0)),
-                                     surface_pressure_pa=float(p.get("surface_pressure_pa", 101325.0)))
+            pressure = pressure_from_sensor_yaml(self.mav0 / "pressure0" / "sensor.yaml")
         name = self.root.name
         body = self.mav0 / "body.yaml"
         if body.exists():  # our writer records the rig's name there
@@ -253,7 +296,7 @@ class AslSequence(Sequence):
             t = _stamp(cells[0], path, line_no, prev)
             prev = t
             img = d / "data" / cells[1]
-            if not img.exists():
+            if not _is_file(img):
                 missing += 1
                 continue
             yield t + offset, img
@@ -279,8 +322,10 @@ class AslSequence(Sequence):
         for line_no, cells in _read_rows(path, 3, "pressure data"):
             t = _stamp(cells[0], path, line_no, prev)
             prev = t
-            pa = float(cells[1]) if cells[1] else None
-            depth = float(cells[2]) if cells[2] else None
+            pa, depth = (_floats([c], path, line_no, (n,))[0] if c else None
+                         for c, n in zip(cells[1:3], ("pressure", "depth")))
+            if pa is None and depth is None:
+                raise InputError(f"{path}:{line_no}: columns 'pressure' and 'depth' are both empty")
             yield PressureSample(t, pa, depth)
 
     @property
@@ -290,7 +335,7 @@ class AslSequence(Sequence):
             return None
         t, p, q, v = [], [], [], []
         prev = None
-        names = tuple(f"c{i}" for i in range(1, 11))
+        names = tuple(c.strip().split(" ")[0] for c in GT_HEADER.split(",")[1:11])
         for line_no, cells in _read_rows(path, 8, "ground truth"):
             ti = _stamp(cells[0], path, line_no, prev)
             prev = ti
@@ -309,9 +354,15 @@ class AslSequence(Sequence):
         path = self.mav0 / f"cam{cam_id}" / "depth" / f"{t_ns - cam.time_offset_ns}.png"
         if not path.exists():
             return None
-        raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if raw is None or raw.dtype != np.uint16:
-            raise InputError(f"{path}: depth map must be a 16-bit PNG (mm)")
+        try:
+            raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        except cv2.error as exc:  # OpenCV refuses a header with an absurd size this way
+            raise InputError(f"{path}: depth map does not decode ({exc.err})") from None
+        if raw is None or raw.dtype != np.uint16 or raw.ndim != 2:
+            raise InputError(f"{path}: depth map must be a 16-bit single-channel PNG (mm)")
+        if raw.shape != (cam.height, cam.width):
+            raise InputError(f"{path}: depth map is {raw.shape[1]}x{raw.shape[0]}, {cam.name}'s calibrated "
+                             f"resolution is {cam.width}x{cam.height}")
         out = raw.astype(np.float32) / DEPTH_SCALE_MM
         out[raw == 0] = np.nan
         return out

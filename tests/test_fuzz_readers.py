@@ -1,0 +1,354 @@
+"""Property-based bad-input tests for every reader (issue #16, scope 6).
+
+Each case mutates a small, valid recording built once in a tmp folder (a cut, a flipped or
+spliced byte, a NaN/inf/junk field, stamps swapped, repeated or dropped, an image of another
+size or no image, a missing file), then reads it to the end: every message, the ground
+truth, depth maps. The property: the read ends either cleanly, with every message finite,
+in time order and of the rig's image size, or in the package's typed error (HvioError)
+whose message names the file. Any other exception, a hang (watchdog) or a NaN that gets
+through fails the test and hypothesis shrinks it to the smallest mutation.
+
+Cases are reproducible (derandomize=True: a fixed seed per test, no example database).
+HVIO_FUZZ_SCALE=10 runs ten times the cases for a deeper local search.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import shutil
+import signal
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from io_synth import T0, mono_rig, stereo_rig, streams, write_all, write_aqualoc_raw, write_colmap, write_kalibr
+
+from hybrid_vio.data.messages import ImuSample, MonoFrame, PressureSample, StereoFrame
+from hybrid_vio.data.rig import PressureModel, Rig
+from hybrid_vio.data.sequence import MIN_PLAUSIBLE_NS
+from hybrid_vio.errors import HvioError
+from hybrid_vio.io import open_sequence
+from hybrid_vio.io.asl import AslSequence, AslWriter
+from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
+from hybrid_vio.io.rig_yaml import load_rig, write_rig
+
+SCALE = float(os.environ.get("HVIO_FUZZ_SCALE", "1"))
+HANG_S = 20.0  # one read of these tiny fixtures takes milliseconds; this long is a hang
+INT64_MAX = 2**63 - 1
+# the bags below lack optional topics on purpose; the readers warn about skipped oddities
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+
+def fuzz(n: int):
+    """Settings of every property here: n cases (times HVIO_FUZZ_SCALE), reproducible."""
+    return settings(max_examples=max(1, int(n * SCALE)), deadline=None, derandomize=True, database=None,
+                    suppress_health_check=list(HealthCheck), print_blob=False)
+
+
+# ----------------------------------------------------------------------------- mutations
+
+_FRAC = st.floats(0.0, 1.0)
+BYTE_MUTATION = st.one_of(
+    st.tuples(st.just("cut"), _FRAC),
+    st.tuples(st.just("flip"), _FRAC, st.integers(1, 255)),
+    st.tuples(st.just("splice"), _FRAC, st.binary(min_size=1, max_size=8)),
+    st.tuples(st.just("delete"), _FRAC, st.integers(1, 64)),
+)
+BAD_CELLS = ("nan", "NaN", "inf", "-inf", "+Infinity", "1e999", "-1e999", "", " ", "abc", "0x1f", "1_0", "--1",
+             "9" * 25, "-1", "0", "1.5", "1600000000", "1e18", "\x00", "\u00e9", "1600000000000000000.5")
+BAD_VALUES = ("nan", ".nan", ".inf", "-.inf", "-1", "0", "1e400", "[]", "{}", "[1, 2]", "[.nan, 1, 2, 3]", "null",
+              "abc", "true", "'12'", "[[1, 2], [3]]", "{a: 1}", "9" * 25, "&a [*a]", "!!binary AAAA", "[1, 2, 3, 4]",
+              "[0, 0]", "[64, 40]", "[-64, 40]", "pinhole", "omni", "radtan", "fisheye", "none", "- x", ": :")
+CSV_MUTATION = st.one_of(
+    st.tuples(st.just("cell"), _FRAC, st.integers(0, 17), st.one_of(st.sampled_from(BAD_CELLS), st.text(max_size=6))),
+    st.tuples(st.just("swap"), _FRAC), st.tuples(st.just("repeat"), _FRAC), st.tuples(st.just("drop"), _FRAC),
+    st.tuples(st.just("drop_cell"), _FRAC), st.tuples(st.just("add_cell"), _FRAC, st.sampled_from(BAD_CELLS)),
+    st.tuples(st.just("stamp"), _FRAC, st.integers(-2 * 10**9, 2 * 10**9)),
+    st.tuples(st.just("bytes"), BYTE_MUTATION),
+)
+YAML_MUTATION = st.one_of(
+    st.tuples(st.just("value"), _FRAC, st.one_of(st.sampled_from(BAD_VALUES), st.text(max_size=6))),
+    st.tuples(st.just("drop"), _FRAC), st.tuples(st.just("repeat"), _FRAC), st.tuples(st.just("indent"), _FRAC),
+    st.tuples(st.just("bytes"), BYTE_MUTATION),
+)
+IMAGE_MUTATION = st.one_of(
+    st.tuples(st.just("bytes"), BYTE_MUTATION),
+    st.tuples(st.just("size"), st.integers(1, 80), st.integers(1, 60)),  # a valid PNG of another size
+    st.tuples(st.just("header_size"), st.integers(0, 2**32 - 1), st.integers(0, 2**32 - 1)),  # IHDR lies
+    st.tuples(st.just("kind"), st.sampled_from(["uint16", "bgr", "jpeg", "empty", "text"])),
+)
+
+
+def _pos(data, frac: float, end_ok: bool = False) -> int:
+    n = len(data)
+    return min(int(frac * (n + end_ok)), n if end_ok else max(n - 1, 0))
+
+
+def mutate_bytes(data: bytes, m) -> bytes:
+    kind = m[0]
+    if kind == "cut":
+        return data[:_pos(data, m[1], end_ok=True)]
+    if not data:
+        return data
+    i = _pos(data, m[1])
+    if kind == "flip":
+        return data[:i] + bytes([data[i] ^ m[2]]) + data[i + 1:]
+    if kind == "splice":
+        return data[:i] + m[2] + data[i:]
+    return data[:i] + data[i + m[2]:]  # delete
+
+
+def mutate_csv(data: bytes, m) -> bytes:
+    if m[0] == "bytes":
+        return mutate_bytes(data, m[1])
+    lines = data.decode("utf-8", "surrogateescape").split("\n")
+    body = [k for k, ln in enumerate(lines) if ln and not ln.startswith("#")] or [0]
+    k = body[_pos(body, m[1])]
+    cells = lines[k].split(",")
+    kind = m[0]
+    if kind == "cell":
+        cells[m[2] % len(cells)] = m[3]
+    elif kind == "swap" and k + 1 < len(lines):
+        lines[k], lines[k + 1] = lines[k + 1], lines[k]
+    elif kind == "repeat":
+        lines.insert(k, lines[k])
+    elif kind == "drop":
+        del lines[k]
+    elif kind == "drop_cell":
+        cells = cells[:-1]
+    elif kind == "add_cell":
+        cells.append(m[2])
+    elif kind == "stamp" and cells[0].strip().isdigit():
+        cells[0] = str(int(cells[0]) + m[2])
+    if kind in ("cell", "drop_cell", "add_cell", "stamp"):
+        lines[k] = ",".join(cells)
+    return "\n".join(lines).encode("utf-8", "surrogateescape")
+
+
+def mutate_yaml(data: bytes, m) -> bytes:
+    if m[0] == "bytes":
+        return mutate_bytes(data, m[1])
+    lines = data.decode("utf-8", "surrogateescape").split("\n")
+    k = _pos(lines, m[1])
+    kind = m[0]
+    if kind == "value":
+        head, sep, _ = lines[k].partition(":")
+        lines[k] = f"{head}: {m[2]}" if sep else f"  {m[2]}"
+    elif kind == "drop":
+        del lines[k]
+    elif kind == "repeat":
+        lines.insert(k, lines[k])
+    else:  # indent
+        lines[k] = "   " + lines[k]
+    return "\n".join(lines).encode("utf-8", "surrogateescape")
+
+
+def _png(img: np.ndarray) -> bytes:
+    return cv2.imencode(".png", img)[1].tobytes()
+
+
+def mutate_image(data: bytes, m) -> bytes:
+    kind = m[0]
+    if kind == "bytes":
+        return mutate_bytes(data, m[1])
+    if kind == "size":
+        return _png(np.full((m[2], m[1]), 7, np.uint8))
+    if kind == "header_size":  # width/height of IHDR (bytes 16..24) rewritten, CRC left stale
+        return data[:16] + m[1].to_bytes(4, "big") + m[2].to_bytes(4, "big") + data[24:]
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_GRAYSCALE) if data else None
+    if img is None:  # an earlier edit broke it already
+        img = np.zeros((40, 64), np.uint8)
+    return {"uint16": lambda: _png(img.astype(np.uint16) * 200), "bgr": lambda: _png(cv2.merge([img] * 3)),
+            "jpeg": lambda: cv2.imencode(".jpg", img)[1].tobytes(), "empty": lambda: b"",
+            "text": lambda: b"not an image\n"}[m[1]]()
+
+
+MUTATORS = {"csv": mutate_csv, "yaml": mutate_yaml, "png": mutate_image, "txt": mutate_csv}
+STRATEGIES = {"csv": CSV_MUTATION, "yaml": YAML_MUTATION, "png": IMAGE_MUTATION, "txt": CSV_MUTATION}
+
+
+def file_cases(files: dict[str, str], max_edits: int = 2):
+    """Lists of (relative file, mutation): files maps each fixture file to its kind (csv, yaml,
+    png, txt); a mutation may also be ('missing',): the file is deleted."""
+    names = sorted(files)
+
+    @st.composite
+    def one(draw):
+        name = draw(st.sampled_from(names))
+        m = draw(st.one_of(STRATEGIES[files[name]], st.just(("missing",))))
+        return name, m
+
+    return st.lists(one(), min_size=1, max_size=max_edits)
+
+
+@contextmanager
+def mutated(root: Path, originals: dict[str, bytes], kinds: dict[str, str], edits):
+    """Applies the edits to the fixture (each file written once), restores it afterwards."""
+    new: dict[str, bytes | None] = {}
+    for name, m in edits:
+        if m == ("missing",):
+            new[name] = None
+        else:
+            base = new.get(name) if new.get(name) is not None else originals[name]
+            new[name] = MUTATORS[kinds[name]](base, m)
+    try:
+        for name, data in new.items():
+            if data is None:
+                (root / name).unlink()
+            else:
+                (root / name).write_bytes(data)
+        yield
+    finally:
+        for name in new:
+            (root / name).write_bytes(originals[name])
+
+
+class ReadHang(BaseException):
+    """Raised by the watchdog; a BaseException so no reader's `except Exception` hides it."""
+
+
+@contextmanager
+def watchdog(seconds: float = HANG_S):
+    def fire(signum, frame):
+        raise ReadHang(f"the read took over {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, fire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+# ----------------------------------------------------------------------------- the property
+
+def check_rig(rig: Rig) -> None:
+    """A rig from a clean read holds only finite numbers."""
+    for c in rig.cameras:
+        values = [c.fx, c.fy, c.cx, c.cy, c.rate_hz, *c.distortion, *np.ravel(c.T_b_c)]
+        assert all(math.isfinite(v) for v in values), f"{c.name}: non-finite calibration {values}"
+        assert c.width > 0 and c.height > 0 and isinstance(c.time_offset_ns, int)
+    i = rig.imu
+    assert all(math.isfinite(v) for v in (i.gyro_noise_density, i.accel_noise_density, i.gyro_random_walk,
+                                          i.accel_random_walk, i.rate_hz))
+    if rig.pressure is not None:
+        p = rig.pressure
+        assert all(math.isfinite(v) for v in (p.rate_hz, p.noise_pa, p.water_density_kgpm3, p.surface_pressure_pa))
+
+
+def _check_stamp(t, last: dict, key: str) -> None:
+    assert isinstance(t, (int, np.integer)) and MIN_PLAUSIBLE_NS <= t <= INT64_MAX, f"{key}: stamp {t!r}"
+    assert t > last.get(key, -1), f"{key}: stamp {t} after {last.get(key)}"
+    last[key] = t
+
+
+def read_fully(seq) -> int:
+    """Reads a Sequence to its end, checking what a clean read may hand on; returns the count."""
+    check_rig(seq.rig)
+    sizes = [(c.height, c.width) for c in seq.rig.cameras]
+    last: dict[str, int] = {}
+    n = 0
+    for m in seq.iter_messages():
+        _check_stamp(m.t_ns, last, type(m).__name__)
+        if isinstance(m, ImuSample):
+            assert m.gyro_b_radps.shape == (3,) and m.accel_b_mps2.shape == (3,)
+            assert np.isfinite(m.gyro_b_radps).all() and np.isfinite(m.accel_b_mps2).all(), m
+        elif isinstance(m, PressureSample):
+            assert m.pressure_pa is not None or m.depth_m is not None
+            assert all(v is None or math.isfinite(v) for v in (m.pressure_pa, m.depth_m)), m
+        elif isinstance(m, MonoFrame):
+            assert m.image.shape[:2] == sizes[m.cam_id]
+        else:
+            assert isinstance(m, StereoFrame) and m.left.shape[:2] == sizes[0] and m.right.shape[:2] == sizes[1]
+        if isinstance(m, (MonoFrame, StereoFrame)) and isinstance(seq, AslSequence):
+            depth = seq.depth(0, m.t_ns)
+            assert depth is None or depth.shape == sizes[0]
+        n += 1
+    gt = seq.groundtruth  # the Trajectory checks its own stamps, finiteness and unit quaternions
+    assert gt is None or gt.t_ns.dtype == np.int64
+    return n
+
+
+def typed_or_clean(read, names: tuple[str, ...]) -> str:
+    """Runs ``read`` under the watchdog: 'clean', or 'error' for an HvioError naming one of
+    ``names`` (files). Anything else propagates: that is the failure the tests look for."""
+    try:
+        with watchdog():
+            read()
+    except HvioError as exc:
+        msg = str(exc)
+        assert any(name in msg for name in names), f"error names no file of {names}: {msg}"
+        return "error"
+    return "clean"
+
+
+# ----------------------------------------------------------------------------- ASL / EuRoC
+
+class FileFixture:
+    """A recording's files (relative name -> kind, original bytes) under root."""
+
+    def __init__(self, root: Path, kinds: dict[str, str], originals: dict[str, bytes]) -> None:
+        self.root, self.kinds, self.originals = root, kinds, originals
+        self.cases = file_cases(kinds)
+
+    def __repr__(self) -> str:  # hypothesis prints it with a failing case
+        return f"FileFixture({self.root})"
+
+    def check(self, edits, read) -> str:
+        with mutated(self.root, self.originals, self.kinds, edits):
+            return typed_or_clean(read, (str(self.root),))
+
+
+def file_fixture(root: Path, pattern_kinds: dict[str, str]) -> FileFixture:
+    kinds = {}
+    for p in sorted(root.rglob("*")):
+        if p.is_file():
+            kinds[str(p.relative_to(root))] = pattern_kinds.get(p.suffix, "txt")
+    return FileFixture(root, kinds, {k: (root / k).read_bytes() for k in kinds})
+
+
+def first_files(root: Path, folder: str, keep: int) -> None:
+    """Deletes all but ``keep`` image files of a folder (fewer files: faster cases)."""
+    for p in sorted((root / folder).iterdir())[keep:]:
+        p.unlink()
+
+
+@pytest.fixture(scope="module")
+def fast_tmp(tmp_path_factory):
+    """A folder in RAM where there is one (the cases write thousands of small files), else tmp."""
+    shm = Path("/dev/shm")
+    if shm.is_dir() and os.access(shm, os.W_OK):
+        folder = Path(tempfile.mkdtemp(prefix="hvio_fuzz_", dir=shm))
+        yield folder
+        shutil.rmtree(folder, ignore_errors=True)
+    else:
+        yield tmp_path_factory.mktemp("fuzz")
+
+
+@pytest.fixture(scope="module")
+def asl(fast_tmp) -> FileFixture:
+    rig = dataclasses.replace(stereo_rig(), pressure=PressureModel())
+    imu, frames, pressure, gt = streams(rig, seconds=0.1, pressure_hz=50.0)
+    root = fast_tmp / "asl" / "seq"
+    with AslWriter(root, rig) as w:
+        write_all(w, imu, frames, pressure, gt.subset(np.arange(6)))
+        w.write_depth(0, frames[0].t_ns, np.full((40, 64), 2.5))
+    return file_fixture(root, {".csv": "csv", ".yaml": "yaml", ".png": "png"})
+
+
+def read_asl(root: Path):
+    return lambda: read_fully(AslSequence(root))
+
+
+@fuzz(3000)
+@given(edits=st.data())
+def test_asl_reader(asl, edits):
+    asl.check(edits.draw(asl.cases), read_asl(asl.root))
