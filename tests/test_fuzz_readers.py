@@ -352,3 +352,57 @@ def read_asl(root: Path):
 @given(edits=st.data())
 def test_asl_reader(asl, edits):
     asl.check(edits.draw(asl.cases), read_asl(asl.root))
+
+
+# ----------------------------------------------------------------------------- Kalibr, rig YAML
+
+@pytest.fixture(scope="module")
+def kalibr(fast_tmp) -> FileFixture:
+    write_kalibr(fast_tmp / "kalibr", "site", stereo_rig())
+    (fast_tmp / "kalibr" / "site_camera_calib.yaml").unlink()  # not read by anything
+    return file_fixture(fast_tmp / "kalibr", {".yaml": "yaml"})
+
+
+def read_kalibr(root: Path):
+    def read():
+        cams = read_camchain(root / "site_imu_camera_calib.yaml")
+        check_rig(Rig("kalibr", cams, read_imu_yaml(root / "site_imu_noises.yaml")))
+    return read
+
+
+@fuzz(3000)
+@given(edits=st.data())
+def test_kalibr_reader(kalibr, edits):
+    kalibr.check(edits.draw(kalibr.cases), read_kalibr(kalibr.root))
+
+
+@pytest.fixture(scope="module")
+def rig_yaml(fast_tmp) -> FileFixture:
+    write_rig(dataclasses.replace(stereo_rig(), pressure=PressureModel()), fast_tmp / "rig" / "rig.yaml")
+    return file_fixture(fast_tmp / "rig", {".yaml": "yaml"})
+
+
+@fuzz(3000)
+@given(edits=st.data())
+def test_rig_yaml_reader(rig_yaml, edits):
+    rig_yaml.check(edits.draw(rig_yaml.cases), lambda: check_rig(load_rig(rig_yaml.root / "rig.yaml")))
+
+
+# ----------------------------------------------------------------------------- AQUALOC raw archives
+
+@pytest.fixture(scope="module")
+def aqualoc_raw(fast_tmp) -> FileFixture:
+    rig = mono_rig()
+    imu, frames, pressure, _ = streams(rig, seconds=0.15, pressure_hz=40.0)
+    top = fast_tmp / "Harbor_sites_sequences"
+    write_kalibr(top / "harbor_calibration_files", "harbor", rig)
+    write_aqualoc_raw(top / "harbor_sequence_2_raw_data", "harbor", 2, rig, imu, frames, pressure)
+    write_colmap(top / "harbor_groundtruth_files" / "new_harbor_colmap_traj_sequence_02.txt", [0, 2])
+    return file_fixture(top, {".csv": "csv", ".yaml": "yaml", ".png": "png", ".txt": "txt"})
+
+
+@fuzz(3000)
+@given(edits=st.data())
+def test_aqualoc_raw_reader(aqualoc_raw, edits):
+    raw = aqualoc_raw.root / "harbor_sequence_2_raw_data"
+    aqualoc_raw.check(edits.draw(aqualoc_raw.cases), lambda: read_fully(open_sequence(raw)))

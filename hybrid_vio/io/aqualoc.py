@@ -29,7 +29,8 @@ from hybrid_vio.data.rig import PressureModel, Rig
 from hybrid_vio.data.sequence import ReadReport, Sequence
 from hybrid_vio.errors import InputError
 from hybrid_vio.io import ros_msgs as rm
-from hybrid_vio.io.asl import _floats
+from hybrid_vio.io.asl import _floats, _is_file
+from hybrid_vio.io.fields import INT64_MAX
 from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
 from hybrid_vio.io.ros_sequence import RosSequence
 from hybrid_vio.io.topic_map import load_topic_map
@@ -148,8 +149,17 @@ def _csv_rows(path: Path, n_cols: int) -> Iterator[tuple[int, list[str]]]:
         f = path.open("r", encoding="utf-8", newline="")
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    lines = enumerate(f, start=1)
+    line_no = 0
     with f:
-        for line_no, line in enumerate(f, start=1):
+        while True:
+            try:
+                line_no, line = next(lines)
+            except StopIteration:
+                return
+            except UnicodeDecodeError as exc:
+                raise InputError(f"{path}:{line_no + 1}: not UTF-8 text ({exc.reason} at byte {exc.start} "
+                                 f"of the block read)") from None
             cells = [c.strip() for c in line.strip().split(",")]
             if not cells or not cells[0] or cells[0].startswith("#"):
                 continue
@@ -170,9 +180,12 @@ def _is_number(cell: str) -> bool:
 
 def _int_stamp(cell: str, path: Path, line_no: int) -> int:
     try:
-        return int(cell)
+        t = int(cell)
     except ValueError:
         raise InputError(f"{path}:{line_no}: column 't_ns' has value '{cell}', not an integer (ns)") from None
+    if abs(t) > INT64_MAX:
+        raise InputError(f"{path}:{line_no}: column 't_ns' has value {t}, past the int64 range of ns stamps")
+    return t
 
 
 class AqualocRaw(Sequence):
@@ -237,7 +250,7 @@ class AqualocRaw(Sequence):
         missing = 0
         for _, t, name in self.image_rows():
             p = self.image_dir / Path(name).name
-            if not p.is_file():
+            if not _is_file(p):
                 missing += 1
                 continue
             yield EncodedFrame(t + offset, 0, EncodedImage(p.read_bytes(), "png", str(p)))

@@ -27,17 +27,20 @@ import yaml
 from hybrid_vio.conventions import s_to_ns
 from hybrid_vio.data.rig import CameraModel, ImuModel
 from hybrid_vio.errors import InputError
+from hybrid_vio.io.fields import matrix4, number, numbers, read_text
 
 _MODELS = {"radtan": "radtan", "equidistant": "equidistant", "none": "none"}
 
 
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml where built in
+
+
 def _load(path: Path) -> dict:
+    text = read_text(path, "calibration file")
     try:
-        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read calibration file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: not valid YAML ({exc})") from None
+        data = yaml.load(text, Loader=_YAML_LOADER)
+    except (yaml.YAMLError, RecursionError) as exc:  # RecursionError: nesting deeper than Python's stack
+        raise InputError(f"{path}: not valid YAML ({type(exc).__name__}: {exc})") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a mapping of Kalibr fields")
     return data
@@ -49,55 +52,62 @@ def _get(d: dict, key: str, path: Path, where: str):
     return d[key]
 
 
-def _mat4(value, path: Path, where: str) -> np.ndarray:
+def _inverse(T: np.ndarray, path: Path, where: str) -> np.ndarray:
     try:
-        T = np.asarray(value, dtype=np.float64).reshape(4, 4)
-    except (ValueError, TypeError):
-        raise InputError(f"{path}: field '{where}' is not a 4x4 matrix ({value!r})") from None
-    return T
+        return np.linalg.inv(T)
+    except np.linalg.LinAlgError:
+        raise InputError(f"{path}: field '{where}' is singular, not a rigid transform ({T.tolist()})") from None
 
 
 def read_camchain(path: str | Path, rate_hz: float = 20.0, require_imu: bool = True) -> tuple[CameraModel, ...]:
     """Cameras of a Kalibr camchain(-imucam); ``require_imu`` demands cam0's T_cam_imu."""
     path = Path(path)
     d = _load(path)
-    names = sorted((k for k in d if k.startswith("cam") and k[3:].isdigit()), key=lambda k: int(k[3:]))
+    names = sorted((k for k in d if isinstance(k, str) and k.startswith("cam") and k[3:].isdigit()),
+                   key=lambda k: int(k[3:]))
     if not names or names[0] != "cam0":
-        raise InputError(f"{path}: no 'cam0' entry (keys: {sorted(d)})")
+        raise InputError(f"{path}: no 'cam0' entry (keys: {sorted(map(str, d))})")
     cams: list[CameraModel] = []
     for n in names:
         c = d[n]
         if not isinstance(c, dict):
             raise InputError(f"{path}: field '{n}' is not a mapping")
-        model = str(c.get("camera_model", "pinhole"))
-        if model != "pinhole":
-            raise InputError(f"{path}: field '{n}.camera_model' is '{model}', only 'pinhole' is supported")
-        dist = str(_get(c, "distortion_model", path, n))
-        if dist not in _MODELS:
-            raise InputError(f"{path}: field '{n}.distortion_model' is '{dist}', expected one of {sorted(_MODELS)}")
-        intr = _get(c, "intrinsics", path, n)
-        res = _get(c, "resolution", path, n)
-        if not (isinstance(intr, list) and len(intr) == 4):
-            raise InputError(f"{path}: field '{n}.intrinsics' must be [fu, fv, pu, pv], got {intr!r}")
-        if not (isinstance(res, list) and len(res) == 2):
-            raise InputError(f"{path}: field '{n}.resolution' must be [width, height], got {res!r}")
-        if "T_cam_imu" in c:
-            T_c_b = _mat4(c["T_cam_imu"], path, f"{n}.T_cam_imu")
-        elif n != "cam0" and "T_cn_cnm1" in c:
-            T_cn_cnm1 = _mat4(c["T_cn_cnm1"], path, f"{n}.T_cn_cnm1")
-            T_c_b = T_cn_cnm1 @ np.linalg.inv(cams[-1].T_b_c)
-        elif not require_imu and n == "cam0":
-            T_c_b = np.eye(4)
-        else:
-            raise InputError(f"{path}: field '{n}.T_cam_imu' is missing (a camchain-imucam file is needed)")
-        shift = float(c.get("timeshift_cam_imu", 0.0))
-        if abs(shift) > 1.0:
-            raise InputError(f"{path}: field '{n}.timeshift_cam_imu' is {shift} s; expected seconds below 1")
-        cams.append(CameraModel(name=n, width=int(res[0]), height=int(res[1]), fx=float(intr[0]), fy=float(intr[1]),
-                                cx=float(intr[2]), cy=float(intr[3]), distortion_model=_MODELS[dist],  # type: ignore
-                                distortion=tuple(float(v) for v in c.get("distortion_coeffs", [])),
-                                T_b_c=np.linalg.inv(T_c_b), time_offset_ns=int(s_to_ns(shift)), rate_hz=rate_hz))
+        try:
+            cams.append(_camera(c, n, path, cams[-1] if cams else None, rate_hz, require_imu))
+        except InputError as exc:  # the model's own checks know the camera, not the file
+            if str(path) in str(exc):
+                raise
+            raise InputError(f"{path}: {exc}") from None
     return tuple(cams)
+
+
+def _camera(c: dict, n: str, path: Path, previous: CameraModel | None, rate_hz: float,
+            require_imu: bool) -> CameraModel:
+    """One camN entry of a camchain; ``previous`` is cam(N-1) (for T_cn_cnm1)."""
+    model = str(c.get("camera_model", "pinhole"))
+    if model != "pinhole":
+        raise InputError(f"{path}: field '{n}.camera_model' is '{model}', only 'pinhole' is supported")
+    dist = str(_get(c, "distortion_model", path, n))
+    if dist not in _MODELS:
+        raise InputError(f"{path}: field '{n}.distortion_model' is '{dist}', expected one of {sorted(_MODELS)}")
+    fu, fv, pu, pv = numbers(_get(c, "intrinsics", path, n), str(path), f"{n}.intrinsics", 4)
+    width, height = numbers(_get(c, "resolution", path, n), str(path), f"{n}.resolution", 2, integer=True)
+    if "T_cam_imu" in c:
+        T_c_b = matrix4(c["T_cam_imu"], str(path), f"{n}.T_cam_imu")
+    elif previous is not None and "T_cn_cnm1" in c:
+        T_c_b = matrix4(c["T_cn_cnm1"], str(path), f"{n}.T_cn_cnm1") @ np.linalg.inv(previous.T_b_c)
+    elif not require_imu and n == "cam0":
+        T_c_b = np.eye(4)
+    else:
+        raise InputError(f"{path}: field '{n}.T_cam_imu' is missing (a camchain-imucam file is needed)")
+    shift = number(c.get("timeshift_cam_imu", 0.0), str(path), f"{n}.timeshift_cam_imu")
+    if abs(shift) > 1.0:
+        raise InputError(f"{path}: field '{n}.timeshift_cam_imu' is {shift} s; expected seconds below 1")
+    distortion = numbers(c.get("distortion_coeffs", []), str(path), f"{n}.distortion_coeffs")
+    return CameraModel(name=n, width=width, height=height, fx=fu, fy=fv, cx=pu, cy=pv,
+                       distortion_model=_MODELS[dist], distortion=tuple(distortion),  # type: ignore[arg-type]
+                       T_b_c=_inverse(T_c_b, path, f"{n}.T_cam_imu"), time_offset_ns=int(s_to_ns(shift)),
+                       rate_hz=rate_hz)
 
 
 def read_imu_yaml(path: str | Path) -> ImuModel:
@@ -106,18 +116,15 @@ def read_imu_yaml(path: str | Path) -> ImuModel:
     where = "imu0" if isinstance(d.get("imu0"), dict) else ""
     d = d["imu0"] if where else d
 
-    def num(key: str) -> float:
-        v = d.get(key)
+    def num(key: str, default: float | None = None) -> float:
+        v = d.get(key, default)
         if v is None:
             raise InputError(f"{path}: field '{(where + '.') if where else ''}{key}' is missing")
-        try:
-            return float(v)
-        except (TypeError, ValueError):
-            raise InputError(f"{path}: field '{key}' has value {v!r}, not a number") from None
+        return number(v, str(path), f"{(where + '.') if where else ''}{key}", minimum=0.0)
 
     return ImuModel(gyro_noise_density=num("gyroscope_noise_density"), accel_noise_density=num("accelerometer_noise_density"),
                     gyro_random_walk=num("gyroscope_random_walk"), accel_random_walk=num("accelerometer_random_walk"),
-                    rate_hz=float(d.get("update_rate", 200.0)))
+                    rate_hz=num("update_rate", 200.0))
 
 
 def camchain_yaml(cameras, topics: list[str] | None = None) -> str:

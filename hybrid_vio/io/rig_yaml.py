@@ -30,7 +30,7 @@ from typing import Literal
 import numpy as np
 import yaml
 
-from hybrid_vio.config import from_mapping, load_yaml
+from hybrid_vio.config import from_mapping
 from hybrid_vio.data.rig import CameraModel, ImuModel, PressureModel, Rig
 from hybrid_vio.errors import ConfigError, InputError
 
@@ -101,6 +101,9 @@ def rig_to_yaml(rig: Rig, comment: str = "") -> str:
     return head + yaml.dump(rig_to_mapping(rig), Dumper=_Dumper, sort_keys=False, width=120)
 
 
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml where built in
+
+
 class _Dumper(yaml.SafeDumper):
     """Block mappings, lists of numbers on one line (readable, and simple for the C++ reader)."""
 
@@ -132,14 +135,20 @@ def rig_from_mapping(data, source: str) -> Rig:
 
 def rig_from_yaml_text(text: str, source: str) -> Rig:
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
+        data = yaml.load(text, Loader=_YAML_LOADER)
+    except (yaml.YAMLError, RecursionError) as exc:  # RecursionError: nesting deeper than Python's stack
         raise ConfigError(f"{source}: not valid YAML: {exc}") from None
     return rig_from_mapping(data, source)
 
 
 def load_rig(path: str | Path) -> Rig:
-    return rig_from_mapping(load_yaml(path), str(path))
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: rig file not readable ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: rig file is not UTF-8 text (byte {exc.start})") from None
+    return rig_from_yaml_text(text, str(path))
 
 
 def write_rig(rig: Rig, path: str | Path, comment: str = "") -> Path:
