@@ -406,3 +406,217 @@ def aqualoc_raw(fast_tmp) -> FileFixture:
 def test_aqualoc_raw_reader(aqualoc_raw, edits):
     raw = aqualoc_raw.root / "harbor_sequence_2_raw_data"
     aqualoc_raw.check(edits.draw(aqualoc_raw.cases), lambda: read_fully(open_sequence(raw)))
+
+
+# ----------------------------------------------------------------------------- ROS 1 bags, MCAP
+
+class Capture:
+    """A container that keeps what a RosWriter writes: (topic, msgtype, bytes, log time) records."""
+
+    path = Path("<capture>")
+
+    def __init__(self, ros_version: int, has_metadata: bool) -> None:
+        self.ros_version, self.has_metadata = ros_version, has_metadata
+        self.records: list[tuple[str, str, bytes, int]] = []
+        self.metadata: dict[str, dict[str, str]] = {}
+
+    def write_raw(self, topic: str, msgtype: str, data: bytes, t_ns: int) -> None:
+        self.records.append((topic, msgtype, data, t_ns))
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        self.metadata[name] = dict(data)
+
+    def close(self) -> None:
+        pass
+
+    def abort(self) -> None:
+        pass
+
+
+def write_container(path: Path, kind: str, records, metadata) -> None:
+    """kind: 'bag' (ROS 1 bag), 'mcap2' (ROS 2 CDR) or 'mcap1' (ROS 1 in MCAP), uncompressed."""
+    if kind == "bag":
+        from hybrid_vio.io.rosbag1_io import Bag1Writer
+
+        w = Bag1Writer(path, overwrite=True)
+    else:
+        from hybrid_vio.io.mcap_io import McapWriter
+
+        w = McapWriter(path, ros_version=int(kind[-1]), overwrite=True, compression="none")
+    for topic, msgtype, data, t in records:
+        w.write_raw(topic, msgtype, data, t)
+    for name, data in metadata.items():
+        w.add_metadata(name, data)
+    w.close()
+
+
+_FLOATS = (math.nan, math.inf, -math.inf, 0.0, -1.0, 1e30, 1e-30, 5e4, 2.0e7)
+_INTS = (0, 1, 7, 32, 40, 63, 64, 65, 100, 2**31 - 1, 2**32 - 1, -1)
+_STRS = ("", "mono16", "rgb8", "bgr8", "8UC3", "16UC1", "jpeg", "png", "yuv422", "xyz", "equidistant",
+         "rational_polynomial", "plumb_bob", "\u00e9")
+
+
+def _leaves(obj, path=()):
+    """(attribute path, value) of every scalar, string and array field of a ROS message."""
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if dataclasses.is_dataclass(v):
+            yield from _leaves(v, path + (f.name,))
+        else:
+            yield path + (f.name,), v
+
+
+def _replaced(value, choice: int):
+    if isinstance(value, np.ndarray):
+        if choice % 4 == 0 or value.size == 0:
+            return value[: value.size // 2]
+        out = value.copy()
+        out[choice % out.size] = math.nan if out.dtype.kind == "f" else 255 if out.dtype == np.uint8 else 0
+        return out if choice % 4 < 3 else value[:0]
+    if isinstance(value, bool):
+        return not value
+    if isinstance(value, float):
+        return _FLOATS[choice % len(_FLOATS)]
+    if isinstance(value, int):
+        pick = _INTS[choice % len(_INTS)]
+        return value + (1 if choice % 2 else -1) if choice % 3 == 0 else pick
+    return _STRS[choice % len(_STRS)]
+
+
+def mutate_message(raw: bytes, msgtype: str, ros_version: int, m) -> bytes:
+    """One field of the message set to a bad value (re-encoded), or the std_msgs/String (an
+    embedded layout) edited as YAML; where the value cannot be encoded, the bytes stay."""
+    from hybrid_vio.io import ros_msgs as rm
+
+    codec = rm.Codec(ros_version)
+    try:
+        msg = codec.decode(raw, msgtype, "fixture")
+    except HvioError:  # an earlier edit of this case broke the bytes already
+        return raw
+    if msgtype == rm.STRING:
+        msg.data = mutate_yaml(msg.data.encode(), m[2]).decode("utf-8", "replace")
+        return codec.encode(msg, msgtype)
+    leaves = list(_leaves(msg))
+    path, value = leaves[_pos(leaves, m[1])]
+    parent = msg
+    for name in path[:-1]:
+        parent = getattr(parent, name)
+    setattr(parent, path[-1], _replaced(value, m[3]))
+    try:
+        return codec.encode(msg, msgtype)
+    except Exception:  # a value its type cannot hold (a negative uint32): this case tests nothing
+        return raw
+
+
+RECORD_EDIT = st.one_of(
+    st.tuples(st.just("field"), _FRAC, _FRAC, YAML_MUTATION, st.integers(0, 1000)),
+    st.tuples(st.just("raw"), _FRAC, BYTE_MUTATION),
+    st.tuples(st.just("swap"), _FRAC), st.tuples(st.just("repeat"), _FRAC), st.tuples(st.just("drop"), _FRAC),
+    st.tuples(st.just("meta"), YAML_MUTATION),
+    st.tuples(st.just("file"), BYTE_MUTATION),
+)
+
+
+def edit_records(records: list, metadata: dict, ros_version: int, e) -> None:
+    kind = e[0]
+    if kind == "meta":
+        for data in metadata.values():
+            if "layout" in data:
+                data["layout"] = mutate_yaml(data["layout"].encode(), e[1]).decode("utf-8", "replace")
+        return
+    k = _pos(records, e[1])
+    topic, msgtype, raw, t = records[k]
+    if kind == "field":
+        records[k] = (topic, msgtype, mutate_message(raw, msgtype, ros_version, (None, e[2], e[3], e[4])), t)
+    elif kind == "raw":
+        records[k] = (topic, msgtype, mutate_bytes(raw, e[2]), t)
+    elif kind == "swap":  # the payloads of two messages of one topic: stamps go back
+        nxt = next((j for j in range(k + 1, len(records)) if records[j][0] == topic), None)
+        if nxt is not None:
+            records[k], records[nxt] = (topic, msgtype, records[nxt][2], t), (topic, msgtype, raw, records[nxt][3])
+    elif kind == "repeat":
+        records.insert(k + 1, records[k])
+    elif kind == "drop":
+        del records[k]
+
+
+class ContainerFixture:
+    """A recording held as records (written anew for each case) plus side files (calibration,
+    ground truth, a topic map) under root, mutated like FileFixture's."""
+
+    def __init__(self, root: Path, name: str, kind: str, capture: Capture, side_kinds: dict[str, str] | None = None):
+        self.root, self.path, self.kind, self.capture = root, root / name, kind, capture
+        side = file_fixture(root, {".yaml": "yaml", ".txt": "txt"}) if side_kinds is None else None
+        self.side_kinds = side.kinds if side else {}
+        self.side_originals = side.originals if side else {}
+        edits = [RECORD_EDIT.map(lambda e: ("rec", e))]
+        if self.side_kinds:
+            edits.append(file_cases(self.side_kinds, 1).map(lambda es: ("side", es[0])))
+        self.cases = st.lists(st.one_of(*edits), min_size=1, max_size=2)
+
+    def __repr__(self) -> str:
+        return f"ContainerFixture({self.path})"
+
+    def check(self, edits, read) -> str:
+        records, metadata = list(self.capture.records), {k: dict(v) for k, v in self.capture.metadata.items()}
+        for where, e in edits:
+            if where == "rec" and e[0] != "file":
+                edit_records(records, metadata, self.capture.ros_version, e)
+        write_container(self.path, self.kind, records, metadata)
+        for where, e in edits:
+            if where == "rec" and e[0] == "file":
+                self.path.write_bytes(mutate_bytes(self.path.read_bytes(), e[1]))
+        side = [e for where, e in edits if where == "side"]
+        with mutated(self.root, self.side_originals, self.side_kinds, side):
+            return typed_or_clean(read, (str(self.root),))
+
+
+def captured(rig: Rig, ros_version: int, has_metadata: bool, topic_map=None, write_rig: bool = True,
+             seconds: float = 0.1, gt: bool = True) -> Capture:
+    from hybrid_vio.io.ros_writer import RosWriter
+
+    imu, frames, pressure, traj = streams(rig, seconds=seconds, pressure_hz=50.0)
+    cap = Capture(ros_version, has_metadata)
+    with RosWriter(cap, rig, topic_map, write_rig) as w:
+        write_all(w, imu, frames, pressure, traj.subset(np.arange(6)) if gt else None)
+    return cap
+
+
+def container_fixture(folder: Path, name: str, kind: str, **kw) -> ContainerFixture:
+    folder.mkdir(parents=True)
+    cap = captured(dataclasses.replace(stereo_rig(), pressure=PressureModel()), 1 if kind != "mcap2" else 2,
+                   kind != "bag", **kw)
+    return ContainerFixture(folder, name, kind, cap, side_kinds={})
+
+
+@pytest.fixture(scope="module")
+def mcap2(fast_tmp) -> ContainerFixture:
+    return container_fixture(fast_tmp / "mcap2", "dive.mcap", "mcap2")
+
+
+@pytest.fixture(scope="module")
+def mcap1(fast_tmp) -> ContainerFixture:
+    return container_fixture(fast_tmp / "mcap1", "dive.mcap", "mcap1")
+
+
+@pytest.fixture(scope="module")
+def bag(fast_tmp) -> ContainerFixture:
+    return container_fixture(fast_tmp / "bag", "dive.bag", "bag")
+
+
+@fuzz(2000)
+@given(edits=st.data())
+def test_mcap_ros2_reader(mcap2, edits):
+    mcap2.check(edits.draw(mcap2.cases), lambda: read_fully(open_sequence(mcap2.path)))
+
+
+@fuzz(1000)
+@given(edits=st.data())
+def test_mcap_ros1_reader(mcap1, edits):
+    mcap1.check(edits.draw(mcap1.cases), lambda: read_fully(open_sequence(mcap1.path)))
+
+
+@fuzz(2000)
+@given(edits=st.data())
+def test_bag_reader(bag, edits):
+    bag.check(edits.draw(bag.cases), lambda: read_fully(open_sequence(bag.path)))

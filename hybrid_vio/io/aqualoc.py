@@ -138,7 +138,8 @@ class AqualocBag(RosSequence):
         topic = self.topic_map.cameras[0].image
         v = self.container.ros_version(topic)
         offset = self.rig.cameras[0].time_offset_ns
-        stamps = np.fromiter((rm.header_stamp_ns(raw, v) + offset for raw in self.container.iter_raw(topic)),
+        where = f"{self.path}: topic {topic}"
+        stamps = np.fromiter((rm.header_stamp_ns(raw, v, where) + offset for raw in self.container.iter_raw(topic)),
                              dtype=np.int64)
         return read_colmap_groundtruth(self.gt_path, stamps, f"{self.path}: topic {topic}", self.gt_index_base)
 

@@ -139,19 +139,28 @@ def stamp_ns(msg) -> int:
     return int(st.sec) * 1_000_000_000 + int(st.nanosec)
 
 
-def header_stamp_ns(raw: bytes | memoryview, ros_version: int) -> int:
+def header_stamp_ns(raw: bytes | memoryview, ros_version: int, where: str = "message") -> int:
     """The header stamp straight from the serialised bytes (counting images needs no decode)."""
-    if ros_version == 1:  # uint32 seq, uint32 sec, uint32 nsec
-        sec, nsec = struct.unpack_from("<II", raw, 4)
-    else:  # 4-byte CDR encapsulation, then int32 sec, uint32 nanosec (little endian: 0x0001)
-        fmt = "<iI" if bytes(raw[1:2]) == b"\x01" else ">iI"
-        sec, nsec = struct.unpack_from(fmt, raw, 4)
+    try:
+        if ros_version == 1:  # uint32 seq, uint32 sec, uint32 nsec
+            sec, nsec = struct.unpack_from("<II", raw, 4)
+        else:  # 4-byte CDR encapsulation, then int32 sec, uint32 nanosec (little endian: 0x0001)
+            fmt = "<iI" if bytes(raw[1:2]) == b"\x01" else ">iI"
+            sec, nsec = struct.unpack_from(fmt, raw, 4)
+    except struct.error:
+        raise InputError(f"{where}: message of {len(raw)} bytes is too short to hold a header stamp") from None
     return sec * 1_000_000_000 + nsec
 
 
-def imu_sample(msg, t_ns: int) -> ImuSample:
+def imu_sample(msg, t_ns: int, where: str = "sensor_msgs/Imu") -> ImuSample:
     g, a = msg.angular_velocity, msg.linear_acceleration
-    return ImuSample(t_ns, np.array([g.x, g.y, g.z], dtype=np.float64), np.array([a.x, a.y, a.z], dtype=np.float64))
+    gyro = np.array([g.x, g.y, g.z], dtype=np.float64)
+    accel = np.array([a.x, a.y, a.z], dtype=np.float64)
+    if not (np.isfinite(gyro).all() and np.isfinite(accel).all()):
+        field = "angular_velocity" if not np.isfinite(gyro).all() else "linear_acceleration"
+        raise InputError(f"{where}: field '{field}' at {t_ns} ns is not finite "
+                         f"({(gyro if field == 'angular_velocity' else accel).tolist()})")
+    return ImuSample(t_ns, gyro, accel)
 
 
 def encoded_image(msg, msgtype: str, where: str) -> EncodedImage:

@@ -29,6 +29,7 @@ from hybrid_vio.trajectory import Trajectory
 PRESSURE_RANGE_PA = (5.0e4, 3.0e7)  # 0.5 bar (altitude) .. 3000 m of water
 DEPTH_RANGE_M = (-50.0, 11000.0)
 META_NAME = "hybrid_vio"
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: the layout is ~10 kB of YAML
 
 _ROLE_TYPES = {"imu": (rm.IMU,), "pressure": (rm.FLUID_PRESSURE,), "depth": (rm.FLUID_PRESSURE,),
                "groundtruth": rm.POSE_TYPES}
@@ -43,12 +44,13 @@ def embedded_layout(container) -> tuple[dict | None, dict | None]:
     elif "/hvio/rig" in container.topics:
         raw = next(iter(container.iter_raw("/hvio/rig")), None)
         if raw is not None:
-            text = rm.Codec(container.ros_version("/hvio/rig")).decode(raw, rm.STRING, "/hvio/rig").data
+            text = rm.Codec(container.ros_version("/hvio/rig")).decode(raw, rm.STRING,
+                                                                       f"{container.path}: topic /hvio/rig").data
     if not text:
         return None, None
     try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
+        doc = yaml.load(text, Loader=_YAML_LOADER)
+    except (yaml.YAMLError, RecursionError) as exc:  # RecursionError: nesting deeper than Python's stack
         raise InputError(f"{container.path}: embedded hybrid_vio layout is not valid YAML ({exc})") from None
     if not isinstance(doc, dict):
         raise InputError(f"{container.path}: embedded hybrid_vio layout is not a mapping")
@@ -208,7 +210,7 @@ class RosSequence(Sequence):
 
     def _read_imu(self) -> Iterator[ImuSample]:
         for msg in self._decoded(self.topic_map.imu):
-            yield rm.imu_sample(msg, rm.stamp_ns(msg))
+            yield rm.imu_sample(msg, rm.stamp_ns(msg), self._where("imu"))
 
     def _read_images(self, cam_id: int) -> Iterator[EncodedFrame]:
         topic = self.topic_map.cameras[cam_id].image

@@ -11,9 +11,10 @@ from hybrid_vio.io.ros_msgs import normalize_type, typestore
 
 
 def _reader_errors():
-    from rosbags.rosbag1 import ReaderError
-
-    return (ReaderError, OSError, EOFError, ValueError, KeyError, IndexError)
+    """What rosbags raises on a damaged bag: ReaderError, and where its index or a chunk is
+    corrupt also AssertionError, struct.error, zlib/lz4/bz2 errors, KeyError, ... (all seen
+    fuzzing); the bag is the only input here, so any of them means a bad file."""
+    return (Exception,)
 
 
 class Bag1Source:
