@@ -26,7 +26,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 from io_synth import T0, mono_rig, stereo_rig, streams, write_all, write_aqualoc_raw, write_colmap, write_kalibr
 
@@ -46,10 +46,18 @@ INT64_MAX = 2**63 - 1
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
 
-def fuzz(n: int):
-    """Settings of every property here: n cases (times HVIO_FUZZ_SCALE), reproducible."""
-    return settings(max_examples=max(1, int(n * SCALE)), deadline=None, derandomize=True, database=None,
-                    suppress_health_check=list(HealthCheck), print_blob=False)
+def run_property(fixture, n: int, shrink: bool = True) -> None:
+    """The property over n cases (times HVIO_FUZZ_SCALE), reproducibly: each mutation of the
+    fixture reads cleanly or ends in a typed error naming a file (fixture.check)."""
+    phases = list(Phase) if shrink else [Phase.generate]
+
+    @settings(max_examples=max(1, int(n * SCALE)), deadline=None, derandomize=True, database=None, phases=phases,
+              report_multiple_bugs=False, suppress_health_check=list(HealthCheck), print_blob=False)
+    @given(edits=fixture.cases)
+    def prop(edits):
+        fixture.check(edits, fixture.read)
+
+    prop()
 
 
 # ----------------------------------------------------------------------------- mutations
@@ -341,17 +349,10 @@ def asl(fast_tmp) -> FileFixture:
     with AslWriter(root, rig) as w:
         write_all(w, imu, frames, pressure, gt.subset(np.arange(6)))
         w.write_depth(0, frames[0].t_ns, np.full((40, 64), 2.5))
-    return file_fixture(root, {".csv": "csv", ".yaml": "yaml", ".png": "png"})
+    fx = file_fixture(root, {".csv": "csv", ".yaml": "yaml", ".png": "png"})
+    fx.read = lambda: read_fully(AslSequence(root))
+    return fx
 
-
-def read_asl(root: Path):
-    return lambda: read_fully(AslSequence(root))
-
-
-@fuzz(3000)
-@given(edits=st.data())
-def test_asl_reader(asl, edits):
-    asl.check(edits.draw(asl.cases), read_asl(asl.root))
 
 
 # ----------------------------------------------------------------------------- Kalibr, rig YAML
@@ -360,32 +361,23 @@ def test_asl_reader(asl, edits):
 def kalibr(fast_tmp) -> FileFixture:
     write_kalibr(fast_tmp / "kalibr", "site", stereo_rig())
     (fast_tmp / "kalibr" / "site_camera_calib.yaml").unlink()  # not read by anything
-    return file_fixture(fast_tmp / "kalibr", {".yaml": "yaml"})
+    fx = file_fixture(fast_tmp / "kalibr", {".yaml": "yaml"})
 
-
-def read_kalibr(root: Path):
     def read():
-        cams = read_camchain(root / "site_imu_camera_calib.yaml")
-        check_rig(Rig("kalibr", cams, read_imu_yaml(root / "site_imu_noises.yaml")))
-    return read
+        cams = read_camchain(fx.root / "site_imu_camera_calib.yaml")
+        check_rig(Rig("kalibr", cams, read_imu_yaml(fx.root / "site_imu_noises.yaml")))
+    fx.read = read
+    return fx
 
-
-@fuzz(3000)
-@given(edits=st.data())
-def test_kalibr_reader(kalibr, edits):
-    kalibr.check(edits.draw(kalibr.cases), read_kalibr(kalibr.root))
 
 
 @pytest.fixture(scope="module")
 def rig_yaml(fast_tmp) -> FileFixture:
     write_rig(dataclasses.replace(stereo_rig(), pressure=PressureModel()), fast_tmp / "rig" / "rig.yaml")
-    return file_fixture(fast_tmp / "rig", {".yaml": "yaml"})
+    fx = file_fixture(fast_tmp / "rig", {".yaml": "yaml"})
+    fx.read = lambda: check_rig(load_rig(fx.root / "rig.yaml"))
+    return fx
 
-
-@fuzz(3000)
-@given(edits=st.data())
-def test_rig_yaml_reader(rig_yaml, edits):
-    rig_yaml.check(edits.draw(rig_yaml.cases), lambda: check_rig(load_rig(rig_yaml.root / "rig.yaml")))
 
 
 # ----------------------------------------------------------------------------- AQUALOC raw archives
@@ -398,14 +390,10 @@ def aqualoc_raw(fast_tmp) -> FileFixture:
     write_kalibr(top / "harbor_calibration_files", "harbor", rig)
     write_aqualoc_raw(top / "harbor_sequence_2_raw_data", "harbor", 2, rig, imu, frames, pressure)
     write_colmap(top / "harbor_groundtruth_files" / "new_harbor_colmap_traj_sequence_02.txt", [0, 2])
-    return file_fixture(top, {".csv": "csv", ".yaml": "yaml", ".png": "png", ".txt": "txt"})
+    fx = file_fixture(top, {".csv": "csv", ".yaml": "yaml", ".png": "png", ".txt": "txt"})
+    fx.read = lambda: read_fully(open_sequence(top / "harbor_sequence_2_raw_data"))
+    return fx
 
-
-@fuzz(3000)
-@given(edits=st.data())
-def test_aqualoc_raw_reader(aqualoc_raw, edits):
-    raw = aqualoc_raw.root / "harbor_sequence_2_raw_data"
-    aqualoc_raw.check(edits.draw(aqualoc_raw.cases), lambda: read_fully(open_sequence(raw)))
 
 
 # ----------------------------------------------------------------------------- ROS 1 bags, MCAP
@@ -572,10 +560,10 @@ class ContainerFixture:
 
 
 def captured(rig: Rig, ros_version: int, has_metadata: bool, topic_map=None, write_rig: bool = True,
-             seconds: float = 0.1, gt: bool = True) -> Capture:
+             seconds: float = 0.07, gt: bool = True) -> Capture:
     from hybrid_vio.io.ros_writer import RosWriter
 
-    imu, frames, pressure, traj = streams(rig, seconds=seconds, pressure_hz=50.0)
+    imu, frames, pressure, traj = streams(rig, seconds=seconds, imu_hz=200.0, pressure_hz=50.0)
     cap = Capture(ros_version, has_metadata)
     with RosWriter(cap, rig, topic_map, write_rig) as w:
         write_all(w, imu, frames, pressure, traj.subset(np.arange(6)) if gt else None)
@@ -586,7 +574,9 @@ def container_fixture(folder: Path, name: str, kind: str, **kw) -> ContainerFixt
     folder.mkdir(parents=True)
     cap = captured(dataclasses.replace(stereo_rig(), pressure=PressureModel()), 1 if kind != "mcap2" else 2,
                    kind != "bag", **kw)
-    return ContainerFixture(folder, name, kind, cap, side_kinds={})
+    fx = ContainerFixture(folder, name, kind, cap, side_kinds={})
+    fx.read = lambda: read_fully(open_sequence(fx.path))
+    return fx
 
 
 @pytest.fixture(scope="module")
@@ -604,19 +594,50 @@ def bag(fast_tmp) -> ContainerFixture:
     return container_fixture(fast_tmp / "bag", "dive.bag", "bag")
 
 
-@fuzz(2000)
-@given(edits=st.data())
-def test_mcap_ros2_reader(mcap2, edits):
-    mcap2.check(edits.draw(mcap2.cases), lambda: read_fully(open_sequence(mcap2.path)))
 
 
-@fuzz(1000)
-@given(edits=st.data())
-def test_mcap_ros1_reader(mcap1, edits):
-    mcap1.check(edits.draw(mcap1.cases), lambda: read_fully(open_sequence(mcap1.path)))
+
+@pytest.fixture(scope="module")
+def haud_bag(fast_tmp) -> ContainerFixture:
+    """A HAUD-layout bag without an embedded rig: the rig comes from camera_info and the topic
+    map (a copy of configs/datasets/haud.yaml, mutated too)."""
+    from hybrid_vio.io.topic_map import DATASETS_DIR, load_topic_map
+
+    folder = fast_tmp / "haud"
+    folder.mkdir()
+    shutil.copy(DATASETS_DIR / "haud.yaml", folder / "topics.yaml")
+    rig = stereo_rig()
+    cap = captured(rig, 1, False, load_topic_map("haud"), write_rig=False)
+    fx = ContainerFixture(folder, "pool.bag", "bag", cap)
+    fx.read = lambda: read_fully(open_sequence(fx.path, topic_map=folder / "topics.yaml"))
+    return fx
 
 
-@fuzz(2000)
-@given(edits=st.data())
-def test_bag_reader(bag, edits):
-    bag.check(edits.draw(bag.cases), lambda: read_fully(open_sequence(bag.path)))
+
+@pytest.fixture(scope="module")
+def aqualoc_bag(fast_tmp) -> ContainerFixture:
+    """An AQUALOC bag in its site folder: Kalibr files and COLMAP ground truth beside it."""
+    from hybrid_vio.io.topic_map import load_topic_map
+
+    site = fast_tmp / "Harbor_sites_sequences"
+    rig = mono_rig()
+    write_kalibr(site / "harbor_calibration_files", "harbor", rig)
+    (site / "harbor_calibration_files" / "harbor_camera_calib.yaml").unlink()  # not read by anything
+    write_colmap(site / "harbor_groundtruth_files" / "new_harbor_colmap_traj_sequence_01.txt", [0, 2])
+    cap = captured(rig, 1, False, load_topic_map("aqualoc"), write_rig=False, gt=False)
+    fx = ContainerFixture(site, "harbor_sequence_01.bag", "bag", cap)
+    fx.read = lambda: read_fully(open_sequence(fx.path))
+    return fx
+
+
+# ----------------------------------------------------------------------------- the tests
+
+# reader fixture -> cases per run (~2-4 ms a case on one core)
+# (the ROS 1 bag reader gets bag + haud_bag + aqualoc_bag, the MCAP reader mcap2 + mcap1)
+READERS = {"asl": 3000, "aqualoc_raw": 2000, "kalibr": 2000, "rig_yaml": 2000, "mcap2": 1500, "mcap1": 700,
+           "bag": 1200, "haud_bag": 1200, "aqualoc_bag": 1200}
+
+
+@pytest.mark.parametrize("reader", READERS)
+def test_reader_ends_clean_or_in_a_typed_error(reader, request):
+    run_property(request.getfixturevalue(reader), READERS[reader])

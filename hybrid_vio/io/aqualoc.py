@@ -33,7 +33,7 @@ from hybrid_vio.io.asl import _floats, _is_file
 from hybrid_vio.io.fields import INT64_MAX
 from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
 from hybrid_vio.io.ros_sequence import RosSequence
-from hybrid_vio.io.topic_map import load_topic_map
+from hybrid_vio.io.topic_map import builtin_topic_map
 from hybrid_vio.trajectory import Trajectory
 
 _SEQ_RE = re.compile(r"sequence_0*(\d+)")
@@ -128,7 +128,7 @@ class AqualocBag(RosSequence):
                 rig = rig_from_mapping(rig_map, f"{path} (embedded rig)")
         if rig is None:
             rig = aqualoc_rig(Path(camchain), Path(imu_noises), site, f"aqualoc_{site}:{path.stem}")
-        super().__init__(path, topic_map or load_topic_map("aqualoc"), rig, max_imu_gap_ns)
+        super().__init__(path, topic_map or builtin_topic_map("aqualoc"), rig, max_imu_gap_ns)
         self.gt_path = Path(groundtruth) if groundtruth else find_groundtruth(path, site, sequence_number(path))
         self.gt_index_base = gt_index_base
 

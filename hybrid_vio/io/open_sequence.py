@@ -7,7 +7,7 @@ from pathlib import Path
 from hybrid_vio.data.rig import Rig
 from hybrid_vio.data.sequence import Sequence
 from hybrid_vio.errors import InputError
-from hybrid_vio.io.topic_map import TopicMap, load_topic_map
+from hybrid_vio.io.topic_map import TopicMap, builtin_topic_map, load_topic_map
 
 KINDS = ("asl", "aqualoc_raw", "aqualoc_bag", "haud", "bag", "mcap")
 
@@ -28,7 +28,7 @@ def detect_kind(path: Path) -> str:
         return "mcap"
     if "/rtimulib_node/imu" in container.topics and "/camera/image_raw" in container.topics:
         return "aqualoc_bag"
-    haud = load_topic_map("haud")
+    haud = builtin_topic_map("haud")
     if haud.imu in container.topics and all(c.image in container.topics for c in haud.cameras):
         return "haud"
     return "bag"
@@ -86,5 +86,5 @@ def open_sequence(path: str | Path, kind: str | None = None, topic_map: TopicMap
     from hybrid_vio.io.ros_sequence import RosSequence
 
     if kind == "haud" and topic_map is None:
-        topic_map = load_topic_map("haud")
+        topic_map = builtin_topic_map("haud")
     return RosSequence(path, topic_map, the_rig, max_imu_gap_ns)

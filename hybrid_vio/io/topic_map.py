@@ -6,10 +6,12 @@ Loaded strictly through hybrid_vio.config: an unknown or misspelt key is a Confi
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
 from hybrid_vio.config import load_config
+from hybrid_vio.errors import ConfigError
 
 DATASETS_DIR = Path(__file__).resolve().parents[2] / "configs" / "datasets"
 
@@ -72,7 +74,17 @@ def load_topic_map(path_or_name: str | Path) -> TopicMap:
     p = Path(path_or_name)
     if not p.suffix and not p.exists():
         p = DATASETS_DIR / f"{path_or_name}.yaml"
-    return load_config(p, TopicMap)
+    try:
+        return load_config(p, TopicMap)
+    except UnicodeDecodeError as exc:  # the loader reads the file as UTF-8 text
+        raise ConfigError(f"{p}: topic map is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+
+
+@lru_cache(maxsize=8)
+def builtin_topic_map(name: str) -> TopicMap:
+    """A map of configs/datasets/ by name, parsed once per process (the files ship with the
+    package; detecting a bag's layout would otherwise parse one per file opened)."""
+    return load_topic_map(DATASETS_DIR / f"{name}.yaml")
 
 
 def default_topic_map(n_cameras: int, pressure: bool, groundtruth: bool) -> TopicMap:
