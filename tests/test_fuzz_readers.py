@@ -15,10 +15,12 @@ HVIO_FUZZ_SCALE=10 runs ten times the cases for a deeper local search.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 import os
 import shutil
 import signal
+import sys
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -33,7 +35,7 @@ from io_synth import T0, mono_rig, stereo_rig, streams, write_all, write_aqualoc
 from hybrid_vio.data.messages import ImuSample, MonoFrame, PressureSample, StereoFrame
 from hybrid_vio.data.rig import PressureModel, Rig
 from hybrid_vio.data.sequence import MIN_PLAUSIBLE_NS
-from hybrid_vio.errors import HvioError
+from hybrid_vio.errors import ConfigError, HvioError, InputError
 from hybrid_vio.io import open_sequence
 from hybrid_vio.io.asl import AslSequence, AslWriter
 from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
@@ -46,16 +48,17 @@ INT64_MAX = 2**63 - 1
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
 
-def run_property(fixture, n: int, shrink: bool = True) -> None:
+def run_property(fixture, n: int, shrink: bool = True, read=None, names: tuple[str, ...] = ()) -> None:
     """The property over n cases (times HVIO_FUZZ_SCALE), reproducibly: each mutation of the
-    fixture reads cleanly or ends in a typed error naming a file (fixture.check)."""
+    fixture reads cleanly or ends in a typed error naming a file under its root or in
+    ``names`` (fixture.check). ``read`` replaces the fixture's own read."""
     phases = list(Phase) if shrink else [Phase.generate]
 
     @settings(max_examples=max(1, int(n * SCALE)), deadline=None, derandomize=True, database=None, phases=phases,
               report_multiple_bugs=False, suppress_health_check=list(HealthCheck), print_blob=False)
     @given(edits=fixture.cases)
     def prop(edits):
-        fixture.check(edits, fixture.read)
+        fixture.check(edits, read or fixture.read, names)
 
     prop()
 
@@ -74,8 +77,10 @@ BAD_CELLS = ("nan", "NaN", "inf", "-inf", "+Infinity", "1e999", "-1e999", "", " 
 BAD_VALUES = ("nan", ".nan", ".inf", "-.inf", "-1", "0", "1e400", "[]", "{}", "[1, 2]", "[.nan, 1, 2, 3]", "null",
               "abc", "true", "'12'", "[[1, 2], [3]]", "{a: 1}", "9" * 25, "&a [*a]", "!!binary AAAA", "[1, 2, 3, 4]",
               "[0, 0]", "[64, 40]", "[-64, 40]", "pinhole", "omni", "radtan", "fisheye", "none", "- x", ": :")
+_BAD_CELL = st.tuples(st.just("cell"), _FRAC, st.integers(0, 17),
+                      st.one_of(st.sampled_from(BAD_CELLS), st.sampled_from(("nan", "inf", "-inf")), st.text(max_size=6)))
 CSV_MUTATION = st.one_of(
-    st.tuples(st.just("cell"), _FRAC, st.integers(0, 17), st.one_of(st.sampled_from(BAD_CELLS), st.text(max_size=6))),
+    _BAD_CELL, _BAD_CELL, _BAD_CELL,  # the most telling edit: weighted up
     st.tuples(st.just("swap"), _FRAC), st.tuples(st.just("repeat"), _FRAC), st.tuples(st.just("drop"), _FRAC),
     st.tuples(st.just("drop_cell"), _FRAC), st.tuples(st.just("add_cell"), _FRAC, st.sampled_from(BAD_CELLS)),
     st.tuples(st.just("stamp"), _FRAC, st.integers(-2 * 10**9, 2 * 10**9)),
@@ -185,11 +190,13 @@ STRATEGIES = {"csv": CSV_MUTATION, "yaml": YAML_MUTATION, "png": IMAGE_MUTATION,
 def file_cases(files: dict[str, str], max_edits: int = 2):
     """Lists of (relative file, mutation): files maps each fixture file to its kind (csv, yaml,
     png, txt); a mutation may also be ('missing',): the file is deleted."""
-    names = sorted(files)
+    by_kind: dict[str, list[str]] = {}
+    for name in sorted(files):
+        by_kind.setdefault(files[name], []).append(name)
 
     @st.composite
-    def one(draw):
-        name = draw(st.sampled_from(names))
+    def one(draw):  # a kind first, then a file of it: seven PNGs do not drown two CSVs
+        name = draw(st.sampled_from(by_kind[draw(st.sampled_from(sorted(by_kind)))]))
         m = draw(st.one_of(STRATEGIES[files[name]], st.just(("missing",))))
         return name, m
 
@@ -223,7 +230,9 @@ class ReadHang(BaseException):
 
 
 @contextmanager
-def watchdog(seconds: float = HANG_S):
+def watchdog(seconds: float | None = None):
+    seconds = seconds or HANG_S
+
     def fire(signum, frame):
         raise ReadHang(f"the read took over {seconds} s")
 
@@ -310,9 +319,9 @@ class FileFixture:
     def __repr__(self) -> str:  # hypothesis prints it with a failing case
         return f"FileFixture({self.root})"
 
-    def check(self, edits, read) -> str:
+    def check(self, edits, read, names: tuple[str, ...] = ()) -> str:
         with mutated(self.root, self.originals, self.kinds, edits):
-            return typed_or_clean(read, (str(self.root),))
+            return typed_or_clean(read, (str(self.root), *names))
 
 
 def file_fixture(root: Path, pattern_kinds: dict[str, str]) -> FileFixture:
@@ -545,7 +554,7 @@ class ContainerFixture:
     def __repr__(self) -> str:
         return f"ContainerFixture({self.path})"
 
-    def check(self, edits, read) -> str:
+    def check(self, edits, read, names: tuple[str, ...] = ()) -> str:
         records, metadata = list(self.capture.records), {k: dict(v) for k, v in self.capture.metadata.items()}
         for where, e in edits:
             if where == "rec" and e[0] != "file":
@@ -556,7 +565,7 @@ class ContainerFixture:
                 self.path.write_bytes(mutate_bytes(self.path.read_bytes(), e[1]))
         side = [e for where, e in edits if where == "side"]
         with mutated(self.root, self.side_originals, self.side_kinds, side):
-            return typed_or_clean(read, (str(self.root),))
+            return typed_or_clean(read, (str(self.root), *names))
 
 
 def captured(rig: Rig, ros_version: int, has_metadata: bool, topic_map=None, write_rig: bool = True,
@@ -641,3 +650,86 @@ READERS = {"asl": 3000, "aqualoc_raw": 2000, "kalibr": 2000, "rig_yaml": 2000, "
 @pytest.mark.parametrize("reader", READERS)
 def test_reader_ends_clean_or_in_a_typed_error(reader, request):
     run_property(request.getfixturevalue(reader), READERS[reader])
+
+
+def convert_and_read_back(open_seq, out_dir: Path, to: str) -> None:
+    """Converts the (mutated) recording; a failed conversion must leave out_dir empty (the
+    writers build under a temporary name), a finished one must read back in full."""
+    from hybrid_vio.io.convert import convert
+
+    dst = out_dir / ("x" if to == "asl" else f"x.{to}")
+    try:
+        seq = open_seq()
+        n = sum(1 for _ in seq.iter_encoded())
+        convert(seq, dst, to)
+    except HvioError:
+        left = sorted(p.name for p in out_dir.iterdir())
+        assert not left, f"a failed conversion left {left} in {out_dir}"
+        raise
+    try:
+        read_fully(open_sequence(dst))
+        assert sum(1 for _ in open_sequence(dst).iter_encoded()) == n
+    finally:
+        shutil.rmtree(dst) if dst.is_dir() else dst.unlink()
+
+
+@pytest.mark.parametrize("reader,to", [("asl", "mcap"), ("aqualoc_bag", "asl"), ("mcap2", "bag")])
+def test_conversion_of_bad_input_leaves_nothing_half_written(reader, to, request, fast_tmp):
+    fixture = request.getfixturevalue(reader)
+    out_dir = fast_tmp / f"out_{reader}_{to}"
+    out_dir.mkdir()
+    path = fixture.path if hasattr(fixture, "path") else fixture.root
+    run_property(fixture, 150, read=lambda: convert_and_read_back(lambda: open_sequence(path), out_dir, to),
+                 names=(str(out_dir),))
+
+
+# ----------------------------------------------------------------------------- the tests catch regressions
+
+class BareError(ValueError):
+    """Stands in for the bare exception a regression would raise instead of the typed error."""
+
+
+# (module, its typed error, a fixture whose cases reach that module's raise statements)
+MUTANTS = [("hybrid_vio.io.asl", "InputError", "asl"), ("hybrid_vio.io.aqualoc", "InputError", "aqualoc_raw"),
+           ("hybrid_vio.io.kalibr", "InputError", "kalibr"), ("hybrid_vio.io.rig_yaml", "ConfigError", "rig_yaml"),
+           ("hybrid_vio.io.ros_msgs", "InputError", "mcap2"), ("hybrid_vio.io.mcap_io", "InputError", "mcap1"),
+           ("hybrid_vio.io.rosbag1_io", "InputError", "bag"), ("hybrid_vio.io.ros_sequence", "InputError", "haud_bag")]
+
+
+@pytest.mark.parametrize("module,error,reader", MUTANTS)
+def test_a_reader_raising_a_bare_exception_fails_the_property(module, error, reader, request, monkeypatch):
+    """Issue #16 acceptance: turn one reader's typed error into a bare exception and the
+    property fails on it (no shrinking: the first failing case is enough)."""
+    fixture = request.getfixturevalue(reader)
+    mod = importlib.import_module(module)
+    assert getattr(mod, error) in (InputError, ConfigError)
+    monkeypatch.setattr(mod, error, BareError)
+    with pytest.raises(BareError):
+        run_property(fixture, 400, shrink=False)
+
+
+def test_a_nan_let_through_fails_the_property(asl, monkeypatch):
+    import hybrid_vio.io.asl as asl_module
+
+    strict = asl_module._floats
+
+    def lenient(cells, path, line_no, names):  # the finiteness check forgotten
+        try:
+            return [float(c) for c in cells]
+        except ValueError:
+            return strict(cells, path, line_no, names)
+
+    monkeypatch.setattr(asl_module, "_floats", lenient)
+    with pytest.raises(AssertionError, match=r"nan|inf"):
+        run_property(asl, 400, shrink=False)
+
+
+def test_a_hanging_read_fails_the_property(asl, monkeypatch):
+    def forever(self):
+        while True:
+            yield from ()
+
+    monkeypatch.setattr(AslSequence, "_read_imu", forever)
+    monkeypatch.setattr(sys.modules[__name__], "HANG_S", 0.2)
+    with pytest.raises(ReadHang):
+        run_property(asl, 5, shrink=False)
