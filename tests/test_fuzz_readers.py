@@ -22,6 +22,7 @@ import shutil
 import signal
 import sys
 import tempfile
+from collections import Counter
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -48,19 +49,22 @@ INT64_MAX = 2**63 - 1
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
 
-def run_property(fixture, n: int, shrink: bool = True, read=None, names: tuple[str, ...] = ()) -> None:
+def run_property(fixture, n: int, shrink: bool = True, read=None, names: tuple[str, ...] = ()) -> Counter:
     """The property over n cases (times HVIO_FUZZ_SCALE), reproducibly: each mutation of the
     fixture reads cleanly or ends in a typed error naming a file under its root or in
-    ``names`` (fixture.check). ``read`` replaces the fixture's own read."""
+    ``names`` (fixture.check). ``read`` replaces the fixture's own read. Returns how many
+    cases ended 'clean' and in an 'error'."""
     phases = list(Phase) if shrink else [Phase.generate]
 
     @settings(max_examples=max(1, int(n * SCALE)), deadline=None, derandomize=True, database=None, phases=phases,
               report_multiple_bugs=False, suppress_health_check=list(HealthCheck), print_blob=False)
     @given(edits=fixture.cases)
     def prop(edits):
-        fixture.check(edits, read or fixture.read, names)
+        outcomes[fixture.check(edits, read or fixture.read, names)] += 1
 
+    outcomes: Counter = Counter()
     prop()
+    return outcomes
 
 
 # ----------------------------------------------------------------------------- mutations
@@ -353,7 +357,7 @@ def fast_tmp(tmp_path_factory):
 @pytest.fixture(scope="module")
 def asl(fast_tmp) -> FileFixture:
     rig = dataclasses.replace(stereo_rig(), pressure=PressureModel())
-    imu, frames, pressure, gt = streams(rig, seconds=0.1, pressure_hz=50.0)
+    imu, frames, pressure, gt = streams(rig, seconds=0.07, pressure_hz=50.0)
     root = fast_tmp / "asl" / "seq"
     with AslWriter(root, rig) as w:
         write_all(w, imu, frames, pressure, gt.subset(np.arange(6)))
@@ -394,11 +398,11 @@ def rig_yaml(fast_tmp) -> FileFixture:
 @pytest.fixture(scope="module")
 def aqualoc_raw(fast_tmp) -> FileFixture:
     rig = mono_rig()
-    imu, frames, pressure, _ = streams(rig, seconds=0.15, pressure_hz=40.0)
+    imu, frames, pressure, _ = streams(rig, seconds=0.1, pressure_hz=40.0)
     top = fast_tmp / "Harbor_sites_sequences"
     write_kalibr(top / "harbor_calibration_files", "harbor", rig)
     write_aqualoc_raw(top / "harbor_sequence_2_raw_data", "harbor", 2, rig, imu, frames, pressure)
-    write_colmap(top / "harbor_groundtruth_files" / "new_harbor_colmap_traj_sequence_02.txt", [0, 2])
+    write_colmap(top / "harbor_groundtruth_files" / "new_harbor_colmap_traj_sequence_02.txt", [0, 1])
     fx = file_fixture(top, {".csv": "csv", ".yaml": "yaml", ".png": "png", ".txt": "txt"})
     fx.read = lambda: read_fully(open_sequence(top / "harbor_sequence_2_raw_data"))
     return fx
@@ -632,8 +636,8 @@ def aqualoc_bag(fast_tmp) -> ContainerFixture:
     rig = mono_rig()
     write_kalibr(site / "harbor_calibration_files", "harbor", rig)
     (site / "harbor_calibration_files" / "harbor_camera_calib.yaml").unlink()  # not read by anything
-    write_colmap(site / "harbor_groundtruth_files" / "new_harbor_colmap_traj_sequence_01.txt", [0, 2])
-    cap = captured(rig, 1, False, load_topic_map("aqualoc"), write_rig=False, gt=False)
+    write_colmap(site / "harbor_groundtruth_files" / "new_harbor_colmap_traj_sequence_01.txt", [1, 0])
+    cap = captured(rig, 1, False, load_topic_map("aqualoc"), write_rig=False, seconds=0.12, gt=False)
     fx = ContainerFixture(site, "harbor_sequence_01.bag", "bag", cap)
     fx.read = lambda: read_fully(open_sequence(fx.path))
     return fx
@@ -643,13 +647,24 @@ def aqualoc_bag(fast_tmp) -> ContainerFixture:
 
 # reader fixture -> cases per run (~2-4 ms a case on one core)
 # (the ROS 1 bag reader gets bag + haud_bag + aqualoc_bag, the MCAP reader mcap2 + mcap1)
-READERS = {"asl": 3000, "aqualoc_raw": 2000, "kalibr": 2000, "rig_yaml": 2000, "mcap2": 1500, "mcap1": 700,
-           "bag": 1200, "haud_bag": 1200, "aqualoc_bag": 1200}
+READERS = {"asl": 3000, "aqualoc_raw": 2000, "kalibr": 2000, "rig_yaml": 2000, "mcap2": 1300, "mcap1": 700,
+           "bag": 1000, "haud_bag": 1000, "aqualoc_bag": 1000}
+
+
+@pytest.mark.parametrize("reader", READERS)
+def test_unmutated_fixture_reads_cleanly(reader, request):
+    """Else every case would end in an error and the property would test little."""
+    fixture = request.getfixturevalue(reader)
+    assert fixture.check([], fixture.read) == "clean"
 
 
 @pytest.mark.parametrize("reader", READERS)
 def test_reader_ends_clean_or_in_a_typed_error(reader, request):
-    run_property(request.getfixturevalue(reader), READERS[reader])
+    outcomes = run_property(request.getfixturevalue(reader), READERS[reader])
+    total = sum(outcomes.values())
+    print(f"{reader}: {dict(outcomes)}")
+    # both kinds of ending, often: mutations that all break the file (or none) test little
+    assert min(outcomes["clean"], outcomes["error"]) >= 0.05 * total, outcomes
 
 
 def convert_and_read_back(open_seq, out_dir: Path, to: str) -> None:
@@ -679,8 +694,9 @@ def test_conversion_of_bad_input_leaves_nothing_half_written(reader, to, request
     out_dir = fast_tmp / f"out_{reader}_{to}"
     out_dir.mkdir()
     path = fixture.path if hasattr(fixture, "path") else fixture.root
-    run_property(fixture, 150, read=lambda: convert_and_read_back(lambda: open_sequence(path), out_dir, to),
-                 names=(str(out_dir),))
+    outcomes = run_property(fixture, 150, names=(str(out_dir),),
+                            read=lambda: convert_and_read_back(lambda: open_sequence(path), out_dir, to))
+    assert min(outcomes["clean"], outcomes["error"]) > 0, outcomes
 
 
 # ----------------------------------------------------------------------------- the tests catch regressions

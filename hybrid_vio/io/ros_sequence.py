@@ -106,7 +106,7 @@ class RosSequence(Sequence):
         if rig is None and rig_map is not None:
             rig = rig_from_mapping(rig_map, f"{self.path} (embedded rig)")
         self.rig = rig or self._rig_from_camera_info()
-        if len(self.rig.cameras) < len(self.topic_map.cameras):
+        if len(self.rig.cameras) != len(self.topic_map.cameras):  # each camera needs its topic, and back
             raise InputError(f"{self.path}: the topic map lists {len(self.topic_map.cameras)} cameras, "
                              f"the rig {self.rig.name} has {len(self.rig.cameras)}")
         self._gt: Trajectory | None | bool = False
