@@ -36,7 +36,7 @@ from hybrid_vio.data.messages import ImuSample, MonoFrame, PressureSample, Stere
 from hybrid_vio.data.sequence import ReadReport, Sequence
 from hybrid_vio.data.rig import CameraModel, ImuModel, PressureModel, Rig
 from hybrid_vio.errors import InputError
-from hybrid_vio.io.fields import INT64_MAX, matrix4, number, numbers, read_text
+from hybrid_vio.io.fields import INT64_MAX, matrix4, naming, number, numbers, read_text
 from hybrid_vio.trajectory import Trajectory
 
 IMU_HEADER = ("#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
@@ -106,15 +106,11 @@ def camera_from_sensor_yaml(path: Path, name: str, time_offset_ns: int | None = 
     fu, fv, cu, cv = numbers(_field(d, "intrinsics", path), str(path), "intrinsics", 4)
     width, height = numbers(_field(d, "resolution", path), str(path), "resolution", 2, integer=True)
     distortion = numbers(d.get("distortion_coefficients", []), str(path), "distortion_coefficients")
-    try:
+    with naming(path):
         return CameraModel(name=name, width=width, height=height, fx=fu, fy=fv, cx=cu, cy=cv,
                            distortion_model=_DISTORTION_NAMES[model],  # type: ignore[arg-type]
                            distortion=tuple(distortion), T_b_c=_matrix4(d, "T_BS", path),
                            time_offset_ns=time_offset_ns, rate_hz=_num(d, "rate_hz", path, 20.0))
-    except InputError as exc:  # the model's own checks know the camera, not the file
-        if str(path) in str(exc):
-            raise
-        raise InputError(f"{path}: {exc}") from None
 
 
 def imu_from_sensor_yaml(path: Path) -> ImuModel:
@@ -122,28 +118,20 @@ def imu_from_sensor_yaml(path: Path) -> ImuModel:
     T = _matrix4(d, "T_BS", path)
     if not np.allclose(T, np.eye(4), atol=1e-9):
         raise InputError(f"{path}: field 'T_BS' of the IMU must be identity (body = IMU frame), got {T.tolist()}")
-    try:
+    with naming(path):
         return ImuModel(gyro_noise_density=_num(d, "gyroscope_noise_density", path),
                         accel_noise_density=_num(d, "accelerometer_noise_density", path),
                         gyro_random_walk=_num(d, "gyroscope_random_walk", path),
                         accel_random_walk=_num(d, "accelerometer_random_walk", path),
                         rate_hz=_num(d, "rate_hz", path, 200.0))
-    except InputError as exc:
-        if str(path) in str(exc):
-            raise
-        raise InputError(f"{path}: {exc}") from None
 
 
 def pressure_from_sensor_yaml(path: Path) -> PressureModel:
     p = read_sensor_yaml(path)
-    try:
+    with naming(path):
         return PressureModel(rate_hz=_num(p, "rate_hz", path, 10.0), noise_pa=_num(p, "noise_pa", path, 0.0),
                              water_density_kgpm3=_num(p, "water_density_kgpm3", path, 1025.0),
                              surface_pressure_pa=_num(p, "surface_pressure_pa", path, 101325.0))
-    except InputError as exc:
-        if str(path) in str(exc):
-            raise
-        raise InputError(f"{path}: {exc}") from None
 
 
 def _yaml_matrix(T: np.ndarray) -> str:

@@ -8,6 +8,7 @@ those, and a NaN that float() accepts would travel on into the estimator.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -73,3 +74,15 @@ def matrix4(value, where: str, field: str) -> np.ndarray:
     if rows is None or len(rows) != 16:
         raise InputError(f"{where}: field '{field}' is not a 4x4 matrix ({value!r})")
     return np.array(numbers(rows, where, field, 16), dtype=np.float64).reshape(4, 4)
+
+
+@contextmanager
+def naming(path: Path):
+    """Prefixes the file's name to an InputError raised without it (the rig models' own checks
+    know the camera or the IMU, not the file the values came from)."""
+    try:
+        yield
+    except InputError as exc:
+        if str(path) in str(exc):
+            raise
+        raise InputError(f"{path}: {exc}") from None

@@ -27,7 +27,7 @@ import yaml
 from hybrid_vio.conventions import s_to_ns
 from hybrid_vio.data.rig import CameraModel, ImuModel
 from hybrid_vio.errors import InputError
-from hybrid_vio.io.fields import matrix4, number, numbers, read_text
+from hybrid_vio.io.fields import matrix4, naming, number, numbers, read_text
 
 _MODELS = {"radtan": "radtan", "equidistant": "equidistant", "none": "none"}
 
@@ -72,12 +72,8 @@ def read_camchain(path: str | Path, rate_hz: float = 20.0, require_imu: bool = T
         c = d[n]
         if not isinstance(c, dict):
             raise InputError(f"{path}: field '{n}' is not a mapping")
-        try:
+        with naming(path):
             cams.append(_camera(c, n, path, cams[-1] if cams else None, rate_hz, require_imu))
-        except InputError as exc:  # the model's own checks know the camera, not the file
-            if str(path) in str(exc):
-                raise
-            raise InputError(f"{path}: {exc}") from None
     return tuple(cams)
 
 
