@@ -38,6 +38,7 @@ from hybrid_vio.data.rig import PressureModel, Rig
 from hybrid_vio.data.sequence import MIN_PLAUSIBLE_NS
 from hybrid_vio.errors import ConfigError, HvioError, InputError
 from hybrid_vio.io import open_sequence
+from hybrid_vio.io import ros_msgs as rm
 from hybrid_vio.io.asl import AslSequence, AslWriter
 from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
 from hybrid_vio.io.rig_yaml import load_rig, write_rig
@@ -487,8 +488,6 @@ def _replaced(value, choice: int):
 def mutate_message(raw: bytes, msgtype: str, ros_version: int, m) -> bytes:
     """One field of the message set to a bad value (re-encoded), or the std_msgs/String (an
     embedded layout) edited as YAML; where the value cannot be encoded, the bytes stay."""
-    from hybrid_vio.io import ros_msgs as rm
-
     codec = rm.Codec(ros_version)
     try:
         msg = codec.decode(raw, msgtype, "fixture")
@@ -515,7 +514,23 @@ RECORD_EDIT = st.one_of(
     st.tuples(st.just("swap"), _FRAC), st.tuples(st.just("repeat"), _FRAC), st.tuples(st.just("drop"), _FRAC),
     st.tuples(st.just("meta"), YAML_MUTATION),
     st.tuples(st.just("file"), BYTE_MUTATION),
+    st.tuples(st.just("image"), _FRAC, st.integers(1, 80), st.integers(1, 60)),  # valid, of another size
 )
+
+
+def resized_image(raw: bytes, msgtype: str, ros_version: int, width: int, height: int) -> bytes:
+    """An image message holding a valid grey image of width x height (PNG or raw mono8)."""
+    codec = rm.Codec(ros_version)
+    try:
+        msg = codec.decode(raw, msgtype, "fixture")
+    except HvioError:  # an earlier edit of this case broke the bytes already
+        return raw
+    img = np.full((height, width), 9, np.uint8)
+    if msgtype == rm.COMPRESSED:
+        msg.data = np.frombuffer(_png(img), np.uint8)
+    else:
+        msg.width, msg.height, msg.step, msg.encoding, msg.data = width, height, width, "mono8", img.reshape(-1)
+    return codec.encode(msg, msgtype)
 
 
 def edit_records(records: list, metadata: dict, ros_version: int, e) -> None:
@@ -535,6 +550,11 @@ def edit_records(records: list, metadata: dict, ros_version: int, e) -> None:
         nxt = next((j for j in range(k + 1, len(records)) if records[j][0] == topic), None)
         if nxt is not None:
             records[k], records[nxt] = (topic, msgtype, records[nxt][2], t), (topic, msgtype, raw, records[nxt][3])
+    elif kind == "image":
+        images = [j for j, r in enumerate(records) if r[1] in (rm.IMAGE, rm.COMPRESSED)]
+        j = images[_pos(images, e[1])]
+        records[j] = (records[j][0], records[j][1], resized_image(records[j][2], records[j][1], ros_version, e[2], e[3]),
+                      records[j][3])
     elif kind == "repeat":
         records.insert(k + 1, records[k])
     elif kind == "drop":
