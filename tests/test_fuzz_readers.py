@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
-from io_synth import T0, mono_rig, stereo_rig, streams, write_all, write_aqualoc_raw, write_colmap, write_kalibr
+from io_synth import mono_rig, stereo_rig, streams, write_all, write_aqualoc_raw, write_colmap, write_kalibr
 
 from hybrid_vio.data.messages import ImuSample, MonoFrame, PressureSample, StereoFrame
 from hybrid_vio.data.rig import PressureModel, Rig
@@ -46,8 +46,8 @@ from hybrid_vio.io.rig_yaml import load_rig, write_rig
 SCALE = float(os.environ.get("HVIO_FUZZ_SCALE", "1"))
 HANG_S = 20.0  # one read of these tiny fixtures takes milliseconds; this long is a hang
 INT64_MAX = 2**63 - 1
-# the bags below lack optional topics on purpose; the readers warn about skipped oddities
-pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+# the readers warn about the oddities they skip; numpy about the 1e30s checked on their way
+pytestmark = [pytest.mark.filterwarnings("ignore::UserWarning"), pytest.mark.filterwarnings("ignore::RuntimeWarning")]
 
 
 def run_property(fixture, n: int, shrink: bool = True, read=None, names: tuple[str, ...] = ()) -> Counter:
@@ -504,7 +504,7 @@ def mutate_message(raw: bytes, msgtype: str, ros_version: int, m) -> bytes:
     setattr(parent, path[-1], _replaced(value, m[3]))
     try:
         return codec.encode(msg, msgtype)
-    except Exception:  # a value its type cannot hold (a negative uint32): this case tests nothing
+    except Exception:  # noqa: BLE001 - a value its type cannot hold (a negative uint32): the case tests nothing
         return raw
 
 

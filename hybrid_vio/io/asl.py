@@ -33,8 +33,8 @@ import yaml
 
 from hybrid_vio.data.encoded import EncodedFrame, EncodedImage
 from hybrid_vio.data.messages import ImuSample, MonoFrame, PressureSample, StereoFrame
-from hybrid_vio.data.sequence import ReadReport, Sequence
 from hybrid_vio.data.rig import CameraModel, ImuModel, PressureModel, Rig
+from hybrid_vio.data.sequence import ReadReport, Sequence
 from hybrid_vio.errors import InputError
 from hybrid_vio.io.fields import INT64_MAX, matrix4, naming, number, numbers, read_text
 from hybrid_vio.trajectory import Trajectory

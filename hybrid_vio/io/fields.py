@@ -29,7 +29,7 @@ def read_text(path: Path, what: str) -> str:
             from None
 
 
-def _finite(v: int | float) -> bool:
+def _finite(v: float) -> bool:
     try:
         return math.isfinite(v)
     except OverflowError:  # an int beyond any float

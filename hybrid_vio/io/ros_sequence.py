@@ -19,7 +19,7 @@ from hybrid_vio.data.encoded import EncodedFrame
 from hybrid_vio.data.messages import ImuSample, PressureSample
 from hybrid_vio.data.rig import CameraModel, ImuModel, Rig
 from hybrid_vio.data.sequence import ReadReport, Sequence
-from hybrid_vio.errors import ConfigError, InputError
+from hybrid_vio.errors import InputError
 from hybrid_vio.io import ros_msgs as rm
 from hybrid_vio.io.mcap_io import open_container
 from hybrid_vio.io.rig_yaml import rig_from_mapping
