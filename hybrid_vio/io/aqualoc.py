@@ -29,10 +29,11 @@ from hybrid_vio.data.rig import PressureModel, Rig
 from hybrid_vio.data.sequence import ReadReport, Sequence
 from hybrid_vio.errors import InputError
 from hybrid_vio.io import ros_msgs as rm
-from hybrid_vio.io.asl import _floats
+from hybrid_vio.io.asl import _floats, _is_file
+from hybrid_vio.io.fields import INT64_MAX
 from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
 from hybrid_vio.io.ros_sequence import RosSequence
-from hybrid_vio.io.topic_map import load_topic_map
+from hybrid_vio.io.topic_map import builtin_topic_map
 from hybrid_vio.trajectory import Trajectory
 
 _SEQ_RE = re.compile(r"sequence_0*(\d+)")
@@ -127,7 +128,7 @@ class AqualocBag(RosSequence):
                 rig = rig_from_mapping(rig_map, f"{path} (embedded rig)")
         if rig is None:
             rig = aqualoc_rig(Path(camchain), Path(imu_noises), site, f"aqualoc_{site}:{path.stem}")
-        super().__init__(path, topic_map or load_topic_map("aqualoc"), rig, max_imu_gap_ns)
+        super().__init__(path, topic_map or builtin_topic_map("aqualoc"), rig, max_imu_gap_ns)
         self.gt_path = Path(groundtruth) if groundtruth else find_groundtruth(path, site, sequence_number(path))
         self.gt_index_base = gt_index_base
 
@@ -137,7 +138,8 @@ class AqualocBag(RosSequence):
         topic = self.topic_map.cameras[0].image
         v = self.container.ros_version(topic)
         offset = self.rig.cameras[0].time_offset_ns
-        stamps = np.fromiter((rm.header_stamp_ns(raw, v) + offset for raw in self.container.iter_raw(topic)),
+        where = f"{self.path}: topic {topic}"
+        stamps = np.fromiter((rm.header_stamp_ns(raw, v, where) + offset for raw in self.container.iter_raw(topic)),
                              dtype=np.int64)
         return read_colmap_groundtruth(self.gt_path, stamps, f"{self.path}: topic {topic}", self.gt_index_base)
 
@@ -148,8 +150,17 @@ def _csv_rows(path: Path, n_cols: int) -> Iterator[tuple[int, list[str]]]:
         f = path.open("r", encoding="utf-8", newline="")
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    lines = enumerate(f, start=1)
+    line_no = 0
     with f:
-        for line_no, line in enumerate(f, start=1):
+        while True:
+            try:
+                line_no, line = next(lines)
+            except StopIteration:
+                return
+            except UnicodeDecodeError as exc:
+                raise InputError(f"{path}:{line_no + 1}: not UTF-8 text ({exc.reason} at byte {exc.start} "
+                                 f"of the block read)") from None
             cells = [c.strip() for c in line.strip().split(",")]
             if not cells or not cells[0] or cells[0].startswith("#"):
                 continue
@@ -170,9 +181,12 @@ def _is_number(cell: str) -> bool:
 
 def _int_stamp(cell: str, path: Path, line_no: int) -> int:
     try:
-        return int(cell)
+        t = int(cell)
     except ValueError:
         raise InputError(f"{path}:{line_no}: column 't_ns' has value '{cell}', not an integer (ns)") from None
+    if abs(t) > INT64_MAX:
+        raise InputError(f"{path}:{line_no}: column 't_ns' has value {t}, past the int64 range of ns stamps")
+    return t
 
 
 class AqualocRaw(Sequence):
@@ -237,7 +251,7 @@ class AqualocRaw(Sequence):
         missing = 0
         for _, t, name in self.image_rows():
             p = self.image_dir / Path(name).name
-            if not p.is_file():
+            if not _is_file(p):
                 missing += 1
                 continue
             yield EncodedFrame(t + offset, 0, EncodedImage(p.read_bytes(), "png", str(p)))
