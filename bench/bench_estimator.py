@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import shutil
 import statistics
 import subprocess
@@ -60,14 +59,11 @@ TARGET_PERCENT = {"tank_survey": 0.3, "pool_repetitive": 0.5, "harbor_turbid": 1
 
 
 def variant_config(scene: str, variant: str, out_dir: Path) -> Path:
-    text = (REPO / "configs" / "runtime" / f"{scene}.yaml").read_text()
-    head, est = text.split("\nestimator:", 1)
-    for key, value in VARIANTS[variant].items():
-        est, n = re.subn(rf"^(\s+{key}: )\S+", rf"\g<1>{value}", est, count=1, flags=re.M)
-        if n != 1:
-            raise SystemExit(f"configs/runtime/{scene}.yaml: estimator.{key} not found")
+    """The scene's shipped config with the variant's estimator keys on top (an overlay)."""
+    lines = [f"base: {REPO / 'configs' / 'runtime' / f'{scene}.yaml'}", "estimator:"]
+    lines += [f"  {key}: {value}" for key, value in VARIANTS[variant].items()]
     path = out_dir / f"{scene}_{variant}.yaml"
-    path.write_text(head + "\nestimator:" + est)
+    path.write_text("\n".join(lines if VARIANTS[variant] else lines[:1]) + "\n")
     return path
 
 

@@ -137,15 +137,11 @@ def test_camera_model_matches_opencv(model: str, dist: list[float]) -> None:
 
 def test_frontend_config_is_strict(tmp_path: Path) -> None:
     assert rt.frontend_options(DEFAULT_CONFIG) == rt.frontend_options("")
-    cfg = yaml.safe_load(Path(DEFAULT_CONFIG).read_text())
-    cfg["frontend"]["klt"]["max_fb_eror_px"] = 0.5
     bad = tmp_path / "bad.yaml"
-    bad.write_text(yaml.safe_dump(cfg))
+    bad.write_text(f"base: {DEFAULT_CONFIG}\nfrontend:\n  klt:\n    max_fb_eror_px: 0.5\n")
     with pytest.raises(ConfigError, match="frontend.klt.max_fb_eror_px"):
         rt.frontend_options(str(bad))
-    cfg = yaml.safe_load(Path(DEFAULT_CONFIG).read_text())
-    cfg["frontend"]["detector"]["max_features"] = 0
-    bad.write_text(yaml.safe_dump(cfg))
+    bad.write_text(f"base: {DEFAULT_CONFIG}\nfrontend:\n  detector:\n    max_features: 0\n")
     with pytest.raises(ConfigError, match="detector.max_features"):
         rt.Frontend(_calibration("cam0", "none", []), None, str(bad))
 

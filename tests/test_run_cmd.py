@@ -32,7 +32,7 @@ def test_run_folder_on_real_euroc(euroc_micro, repo_root, tmp_path, capsys):
 
 def test_bad_config_stops_before_running(euroc_micro, repo_root, tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
-    bad.write_text((repo_root / "configs/runtime/euroc.yaml").read_text().replace("huber_k: 1.345", "huber_k: -1"))
+    bad.write_text(f"base: {repo_root / 'configs/runtime/euroc.yaml'}\nestimator:\n  huber_k: -1\n")
     out = tmp_path / "run"
     assert main(["run", "--seq", str(euroc_micro), "--config", str(bad), "--out", str(out)]) == 3
     assert "huber_k" in capsys.readouterr().err
@@ -60,12 +60,11 @@ def test_mono_start_up_window_loses_no_frame(euroc_micro, repo_root, tmp_path, c
     end of a sequence shorter than the window: the trajectory has the same frames as a run that
     starts at once, and run.json says how it went."""
     seq = _mono_copy(euroc_micro, tmp_path)
-    text = (repo_root / "configs/runtime/euroc.yaml").read_text()
-    assert "mono_init_window_s: 0.0" in text
+    euroc = repo_root / "configs/runtime/euroc.yaml"
     rows = {}
     for window in ("0.0", "1.0", "5.0"):
         cfg = tmp_path / f"mono_{window}.yaml"
-        cfg.write_text(text.replace("mono_init_window_s: 0.0", f"mono_init_window_s: {window}"))
+        cfg.write_text(f"base: {euroc}\nestimator:\n  mono_init_window_s: {window}\n")
         out = tmp_path / f"run_{window}"
         assert main(["run", "--seq", str(seq), "--config", str(cfg), "--out", str(out)]) == 0
         capsys.readouterr()

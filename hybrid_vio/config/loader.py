@@ -3,7 +3,11 @@
 Every field of the target dataclass must be present (unless it has a default), every key in
 the file must be a field, and every value must have the field's type. Violations raise
 :class:`~hybrid_vio.errors.ConfigError` naming the file and the dotted key. YAML is read with
-``yaml.safe_load``: a config is data, never code.
+PyYAML's safe loader (a config is data, never code), and a key given twice in one mapping is an
+error naming both lines (PyYAML alone keeps the last, yaml-cpp the first).
+
+Runtime configs are resolved by the C++ loader (``base:`` overlays, ``--set`` overrides, the
+option tables' checks) and returned as the dataclasses of :mod:`hybrid_vio.config.schema`.
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ import dataclasses
 import math
 import types
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
 
 import yaml
@@ -21,21 +26,68 @@ from hybrid_vio.errors import ConfigError
 T = TypeVar("T")
 
 
+class _DuplicateKey(yaml.YAMLError):
+    def __init__(self, key: Any, first_line: int, second_line: int) -> None:
+        super().__init__(f"key '{key}' appears twice, on lines {first_line} and {second_line}")
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a key given twice in one mapping."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: dict[Any, int] = {}
+        for key_node, _value in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue  # `<<:` merges may override on purpose
+            key = self.construct_object(key_node, deep=True)
+            line = key_node.start_mark.line + 1
+            try:
+                if key in seen:
+                    raise _DuplicateKey(key, seen[key], line)
+            except TypeError:
+                continue  # unhashable: PyYAML's own construct_mapping says so
+            seen[key] = line
+        return super().construct_mapping(node, deep=deep)
+
+
 def load_yaml(path: str | Path) -> Any:
-    """Reads a YAML file safely; ConfigError if it is missing or malformed."""
+    """Reads a YAML file safely; ConfigError if it is missing, malformed or has a duplicate key."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"{path}: config file not readable ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
+    except _DuplicateKey as exc:
+        raise ConfigError(f"{path}: {exc}") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML: {exc}") from None
 
 
-def load_config(path: str | Path, cls: type[T]) -> T:
-    """Loads ``path`` into dataclass ``cls``, validating every key (see module doc)."""
+def load_runtime_config(path: str | Path | None, overrides: Sequence[str] = ()) -> Any:
+    """Resolves a runtime config with the C++ loader (``base:`` chain, then each
+    ``section.key=value`` of ``overrides``) into a :class:`~hybrid_vio.config.schema` RuntimeConfig.
+    ``path`` None: the built-in defaults. ConfigError names the file and line (or the --set)."""
+    from hybrid_vio.config import schema
+    from hybrid_vio.runtime import native
+
+    overrides = [str(o) for o in overrides]
+    resolved = native.resolve_config("" if path is None else str(path), overrides)
+    return schema.build(schema.runtime_classes()["RuntimeConfig"], resolved)
+
+
+def load_config(path: str | Path, cls: type[T] | None = None, *, overrides: Sequence[str] = ()) -> T:
+    """Loads ``path`` into dataclass ``cls``, validating every key (see module doc).
+
+    ``cls`` None or RuntimeConfig: a runtime config, resolved by :func:`load_runtime_config`
+    (``overrides`` apply there only)."""
+    if cls is None or getattr(cls, "__module__", "") == "hybrid_vio.config.schema":
+        return load_runtime_config(path, overrides)
+    if overrides:
+        raise TypeError("overrides apply to runtime configs only")
     data = load_yaml(path)
     return from_mapping(data, cls, source=str(path))
 
@@ -135,4 +187,4 @@ def _convert(value: Any, hint: Any, source: str, key: str) -> Any:
     raise ConfigError(f"{source}: key '{key}': unsupported field type {hint}")  # a schema bug
 
 
-__all__ = ["load_yaml", "load_config", "from_mapping"]
+__all__ = ["load_yaml", "load_config", "load_runtime_config", "from_mapping"]

@@ -1,110 +1,85 @@
-"""Config schemas. Field names equal YAML keys; units in names (docs/conventions.md).
+"""The runtime config's Python view, built from the C++ option tables (never written by hand).
 
-``RuntimeConfig`` mirrors the C++ ``hvio::RuntimeOptions`` (runtime_cpp/include/hvio/
-runtime_options.h): both loaders read the same configs/runtime/*.yaml, and a test checks
-that they agree.
+``hybrid_vio._runtime.config_table()`` lists every key of ``hvio::RuntimeOptions`` (dotted key,
+type, range or choices, built-in default, doc; runtime_cpp/include/hvio/core/option_table.h).
+From it this module builds frozen dataclasses, one per section (``RuntimeConfig.estimator`` is
+an ``EstimatorConfig``, ``RuntimeConfig.frontend.klt`` a ``FrontendKltConfig``), whose fields
+carry the row in ``dataclasses.field(...).metadata``. Values come from the C++ loader
+(:func:`hybrid_vio.config.load_config`), so both languages see one resolved config.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
+import dataclasses
+import functools
+from typing import Any, Literal
+
+# Section path -> class name where the historical name differs from the generated one.
+_CLASS_NAMES = {"": "RuntimeConfig", "imu": "ImuNoiseConfig"}
+_TYPES = {"bool": bool, "int": int, "float": float, "str": str}
 
 
-@dataclass(frozen=True)
-class ImuNoiseConfig:
-    gyro_noise_density: float  # rad/s/sqrt(Hz)
-    accel_noise_density: float  # m/s^2/sqrt(Hz)
-    gyro_random_walk: float  # rad/s^2/sqrt(Hz)
-    accel_random_walk: float  # m/s^3/sqrt(Hz)
-    integration_sigma: float  # m/s^2
-    gravity_mps2: float
+def config_table() -> list[dict[str, Any]]:
+    """The C++ table's rows (key, type, allowed, min/max or choices, default, doc)."""
+    from hybrid_vio.runtime import native
 
-    def validate(self) -> None:
-        for name, value in vars(self).items():
-            if not value > 0:
-                raise ValueError(f"{name} must be > 0, got {value}")
+    return native.config_table()
 
 
-@dataclass(frozen=True)
-class SmootherConfig:
-    lag_s: float
-
-    def validate(self) -> None:
-        if not self.lag_s > 0:
-            raise ValueError(f"lag_s must be > 0, got {self.lag_s}")
+def _class_name(section: str) -> str:
+    if section in _CLASS_NAMES:
+        return _CLASS_NAMES[section]
+    return "".join(part.capitalize() for part in section.replace(".", "_").split("_")) + "Config"
 
 
-@dataclass(frozen=True)
-class EstimatorConfig:
-    """runtime_cpp/include/hvio/backend/estimator_options.h says what each field does."""
-
-    keyframe_interval_s: float
-    min_keyframe_interval_s: float
-    relinearize_skip: int
-    relinearize_threshold: float
-    solver_iterations: int
-    factorization: Literal["cholesky", "qr"]
-    pixel_sigma_px: float
-    use_huber: bool
-    huber_k: float
-    weight_mode: Literal["uniform", "handmade", "learned"]
-    min_weight: float
-    min_track_observations: int
-    min_depth_m: float
-    max_depth_m: float
-    max_reprojection_px: float
-    min_features: int
-    landmark_prior_sigma_m: float
-    init_velocity_sigma_mps: float
-    init_accel_bias_sigma: float
-    init_gyro_bias_sigma: float
-    init_imu_window_s: float
-    mono_init_window_s: float
-    estimate_extrinsic: bool
-    extrinsic_rotation_sigma_rad: float
-    extrinsic_translation_sigma_m: float
-    use_depth: bool
-    depth_sigma_m: float
-    max_speed_mps: float
-    max_imu_gap_s: float
-
-    def validate(self) -> None:
-        for name in ("keyframe_interval_s", "relinearize_threshold", "pixel_sigma_px", "huber_k", "min_weight", "depth_sigma_m", "landmark_prior_sigma_m", "max_speed_mps",
-                     "extrinsic_rotation_sigma_rad", "extrinsic_translation_sigma_m"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        if not 0.0 <= self.mono_init_window_s <= 30.0:
-            raise ValueError(f"mono_init_window_s must be within 0..30 s, got {self.mono_init_window_s}")
-        if self.solver_iterations < 1:
-            raise ValueError(f"solver_iterations must be >= 1, got {self.solver_iterations}")
-        if not 0.0 <= self.min_keyframe_interval_s <= self.keyframe_interval_s:
-            raise ValueError(f"min_keyframe_interval_s must be within 0..keyframe_interval_s "
-                             f"({self.keyframe_interval_s}), got {self.min_keyframe_interval_s}")
+def _field_type(row: dict[str, Any]) -> Any:
+    if row["type"] == "choice":
+        return Literal[tuple(row["choices"])]
+    return _TYPES[row["type"]]
 
 
-@dataclass(frozen=True)
-class InferenceConfig:
-    onnx_library: str  # empty: $HVIO_ORT_LIBRARY, else the onnxruntime wheel's library
-    intra_op_threads: int
+def _make_section(section: str, rows: list[dict[str, Any]], classes: dict[str, type]) -> type:
+    depth = section.count(".") + 1 if section else 0
+    fields: list[tuple[str, Any, Any]] = []
+    children: list[str] = []
+    for row in rows:
+        parts = row["key"].split(".")
+        if len(parts) == depth + 1:
+            meta = {k: v for k, v in row.items() if k != "default"}
+            fields.append((parts[-1], _field_type(row), dataclasses.field(default=row["default"], metadata=meta)))
+        elif parts[depth] not in children:
+            children.append(parts[depth])
+    for child in children:
+        sub = f"{section}.{child}" if section else child
+        sub_rows = [r for r in rows if r["key"].startswith(sub + ".")]
+        cls = _make_section(sub, sub_rows, classes)
+        fields.append((child, cls, dataclasses.field(default_factory=cls)))
+    cls = dataclasses.make_dataclass(_class_name(section), fields, frozen=True, module=__name__)
+    cls.__doc__ = f"Section '{section or '(top level)'}' of a runtime config (C++ RuntimeOptions table)."
+    classes[_class_name(section)] = cls
+    return cls
 
-    def validate(self) -> None:
-        if self.intra_op_threads < 1:
-            raise ValueError(f"intra_op_threads must be >= 1, got {self.intra_op_threads}")
+
+@functools.cache
+def runtime_classes() -> dict[str, type]:
+    """Class name -> generated dataclass, for every section of the runtime config."""
+    classes: dict[str, type] = {}
+    _make_section("", config_table(), classes)
+    return classes
 
 
-@dataclass(frozen=True)
-class RuntimeConfig:
-    name: str
-    imu: ImuNoiseConfig
-    smoother: SmootherConfig
-    # The front-end's ~50 options are read and validated by the C++ runtime alone
-    # (FrontendOptions::fromYaml; `hvio check-config` runs it); Python only carries them.
-    frontend: dict
-    estimator: EstimatorConfig
-    inference: InferenceConfig
+def build(cls: type, data: dict[str, Any]) -> Any:
+    """A generated dataclass from the C++ loader's resolved mapping."""
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        value = data[f.name]
+        kwargs[f.name] = build(f.type, value) if dataclasses.is_dataclass(f.type) else value
+    return cls(**kwargs)
 
-    def validate(self) -> None:
-        if self.smoother.lag_s < 2 * self.estimator.keyframe_interval_s:
-            raise ValueError(f"smoother.lag_s ({self.smoother.lag_s} s) must hold at least two "
-                             "estimator.keyframe_interval_s")
+
+def __getattr__(name: str) -> type:
+    # Classes are generated on first use: importing hybrid_vio.config needs no C++ extension.
+    classes = runtime_classes()
+    if name in classes:
+        return classes[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,9 +1,13 @@
 // hvio-run: the onboard runtime's command-line program (no Python needed on the vehicle).
 // Errors are typed in the library; this main() is the one place that maps them to exit codes.
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <map>
+#include <set>
 #include <string>
+#include <vector>
 
 #include "hvio/commands.h"
 #include "hvio/core/errors.h"
@@ -15,15 +19,18 @@ constexpr const char* kUsage = R"(usage: hvio-run <command> [options]
 
 commands:
   version                                  versions of the runtime and its libraries (JSON)
-  check-config --config YAML               validate a runtime config and print it resolved
-  preintegrate --imu CSV --t0-ns N --t1-ns N [--config YAML]
+  check-config --config YAML [--set K=V]...
+                                           validate a runtime config and print it resolved
+  preintegrate --imu CSV --t0-ns N --t1-ns N [--config YAML] [--set K=V]...
                                            IMU pre-integration of an ASL imu0/data.csv (JSON)
   model-info --model ONNX [--config YAML]  load a model, check its contract, print it (JSON)
-  run --seq ASL_DIR --config YAML --out DIR [--max-duration-s S]
+  run --seq ASL_DIR --config YAML --out DIR [--max-duration-s S] [--set K=V]...
                                            front-end + estimator on an ASL folder; writes the
                                            run folder (trajectory.tum, keyframes.tum,
                                            landmarks.ply, timing.csv, run.json)
 
+--set section.key=value (repeatable) overrides one config key, e.g.
+  --set estimator.weight_mode=uniform; it is checked as a line of the file would be.
 exit codes: 0 ok, 1 bad input, 2 bad command line, 3 bad config, 4 bad model, 5 runtime failure
 )";
 
@@ -31,20 +38,45 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-std::map<std::string, std::string> parseFlags(int argc, char** argv, int first) {
-  std::map<std::string, std::string> flags;
+// The flags each command takes; any other is refused (a typo must not be silently ignored).
+const std::map<std::string, std::set<std::string>> kCommandFlags = {
+    {"version", {}},
+    {"check-config", {"config", "set"}},
+    {"preintegrate", {"imu", "t0-ns", "t1-ns", "config", "set"}},
+    {"model-info", {"model", "config", "set"}},
+    {"run", {"seq", "config", "out", "max-duration-s", "set"}},
+};
+
+struct Flags {
+  std::map<std::string, std::string> values;
+  std::vector<std::string> sets;  ///< --set K=V, in order
+};
+
+Flags parseFlags(int argc, char** argv, int first, const std::set<std::string>& known) {
+  Flags flags;
   for (int i = first; i < argc; ++i) {
-    std::string key = argv[i];
-    if (key.rfind("--", 0) != 0) throw UsageError("unexpected argument '" + key + "'");
-    if (i + 1 >= argc) throw UsageError("flag " + key + " needs a value");
-    flags[key.substr(2)] = argv[++i];
+    const std::string arg = argv[i];
+    if (arg.rfind("--", 0) != 0) throw UsageError("unexpected argument '" + arg + "'");
+    const std::string key = arg.substr(2);
+    if (!known.count(key)) {
+      std::string list;
+      for (const auto& k : known) list += (list.empty() ? "--" : ", --") + k;
+      throw UsageError("unknown flag " + arg + " (this command takes: " + (list.empty() ? "none" : list) + ")");
+    }
+    if (i + 1 >= argc) throw UsageError("flag " + arg + " needs a value");
+    const std::string value = argv[++i];
+    if (key == "set") {
+      flags.sets.push_back(value);
+    } else if (!flags.values.emplace(key, value).second) {
+      throw UsageError("flag " + arg + " given twice");
+    }
   }
   return flags;
 }
 
-std::string need(const std::map<std::string, std::string>& flags, const std::string& key) {
-  auto it = flags.find(key);
-  if (it == flags.end()) throw UsageError("missing --" + key);
+std::string need(const Flags& flags, const std::string& key) {
+  auto it = flags.values.find(key);
+  if (it == flags.values.end()) throw UsageError("missing --" + key);
   return it->second;
 }
 
@@ -59,12 +91,19 @@ hvio::TimeNs parseNs(const std::string& flag, const std::string& value) {
   }
 }
 
-hvio::RuntimeOptions optionsFrom(const std::map<std::string, std::string>& flags) {
-  auto it = flags.find("config");
-  if (it != flags.end()) return hvio::RuntimeOptions::fromFile(it->second);
-  hvio::RuntimeOptions defaults;
-  defaults.name = "built-in defaults";
-  return defaults;
+double parseSeconds(const std::string& flag, const std::string& value) {
+  char* end = nullptr;
+  const double v = std::strtod(value.c_str(), &end);
+  if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(v) || v < 0.0) {
+    throw UsageError("--" + flag + " must be a number of seconds >= 0, got '" + value + "'");
+  }
+  return v;
+}
+
+// --config (else the built-in defaults) with the --set overrides on top.
+hvio::RuntimeOptions optionsFrom(const Flags& flags) {
+  auto it = flags.values.find("config");
+  return hvio::RuntimeOptions::load(it == flags.values.end() ? "" : it->second, flags.sets);
 }
 
 }  // namespace
@@ -75,12 +114,21 @@ int main(int argc, char** argv) {
     return argc < 2 ? 2 : 0;
   }
   const std::string command = argv[1];
+  for (int i = 2; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
+      std::cout << kUsage;
+      return 0;
+    }
+  }
   try {
-    const auto flags = parseFlags(argc, argv, 2);
+    const auto known = kCommandFlags.find(command);
+    if (known == kCommandFlags.end()) throw UsageError("unknown command '" + command + "'");
+    const auto flags = parseFlags(argc, argv, 2, known->second);
     if (command == "version") {
       std::cout << hvio::commands::versions().dump(2) << "\n";
     } else if (command == "check-config") {
-      std::cout << hvio::RuntimeOptions::fromFile(need(flags, "config")).toJson() << "\n";
+      need(flags, "config");
+      std::cout << optionsFrom(flags).toJson() << "\n";
     } else if (command == "preintegrate") {
       const auto options = optionsFrom(flags);
       std::cout << hvio::commands::preintegrateAslImu(need(flags, "imu"),
@@ -96,12 +144,12 @@ int main(int argc, char** argv) {
       req.sequence_dir = need(flags, "seq");
       req.out_dir = need(flags, "out");
       req.config_path = need(flags, "config");
-      if (flags.count("max-duration-s")) req.max_duration_s = std::stod(flags.at("max-duration-s"));
-      const auto summary = hvio::pipeline::runAslSequence(req, hvio::RuntimeOptions::fromFile(req.config_path));
+      if (flags.values.count("max-duration-s")) {
+        req.max_duration_s = parseSeconds("max-duration-s", flags.values.at("max-duration-s"));
+      }
+      const auto summary = hvio::pipeline::runAslSequence(req, optionsFrom(flags));
       std::cout << nlohmann::json{{"counts", summary["counts"]}, {"timing", summary["timing"]},
                                   {"failures", summary["failures"]}}.dump(2) << "\n";
-    } else {
-      throw UsageError("unknown command '" + command + "'");
     }
   } catch (const UsageError& e) {
     std::cerr << "hvio-run: " << e.what() << "\n\n" << kUsage;

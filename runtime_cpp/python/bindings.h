@@ -37,6 +37,7 @@ inline py::array_t<float> arrayFrom(const hvio::inference::Tensor& t) {
 }
 
 // One per domain, each in bind_<domain>.cpp; module.cpp calls them all.
+void bindConfig(py::module_& m);
 void bindInference(py::module_& m);
 void bindPipeline(py::module_& m);
 void bindFrontend(py::module_& m);

@@ -49,9 +49,6 @@ PYBIND11_MODULE(_runtime, m) {
   });
 
   m.def("versions", [] { return toPython(hvio::commands::versions()); });
-  m.def("check_config", [](const std::string& path) {
-    return toPython(nlohmann::json::parse(hvio::RuntimeOptions::fromFile(path).toJson()));
-  }, py::arg("path"), "Validate a runtime YAML with the C++ loader; returns the resolved values.");
   m.def("preintegrate_asl_imu",
         [](const std::string& imu_csv, std::int64_t t0_ns, std::int64_t t1_ns, const std::string& config,
            const std::array<double, 3>& ba, const std::array<double, 3>& bg) {
@@ -79,6 +76,7 @@ PYBIND11_MODULE(_runtime, m) {
     return py::make_tuple(t, gyro, accel);
   }, py::arg("path"), "Read an ASL imu0/data.csv with the C++ reader: (t_ns, gyro_b_radps, accel_b_mps2).");
 
+  hvio::python::bindConfig(m);
   hvio::python::bindInference(m);
   hvio::python::bindPipeline(m);
   hvio::python::bindFrontend(m);

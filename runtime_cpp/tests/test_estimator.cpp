@@ -284,7 +284,7 @@ TEST(VioEstimator, MonoWithPressureKeepsTheScale) {
   opt.keyframe_interval_s = 0.2;
   opt.depth_sigma_m = 0.006;
   opt.landmark_prior_sigma_m = 10.0;
-  opt.factorization = "qr";
+  opt.factorization = hvio::backend::Factorization::Qr;
   const RunResult r = run(sc, opt);
   EXPECT_EQ(r.reinits, 0);
   EXPECT_NEAR(r.distance_ratio, 1.0, 0.05);
@@ -310,7 +310,7 @@ TEST(VioEstimator, MonoAlignmentFindsTheCruisingSpeed) {
   opt.keyframe_interval_s = 0.2;
   opt.depth_sigma_m = 0.006;
   opt.landmark_prior_sigma_m = 10.0;
-  opt.factorization = "qr";
+  opt.factorization = hvio::backend::Factorization::Qr;
   opt.mono_init_window_s = 3.0;
   const RunResult aligned = run(sc, opt);
   for (const auto& e : aligned.events) std::cout << e.kind << ": " << e.detail << "\n";  // the fit's summary

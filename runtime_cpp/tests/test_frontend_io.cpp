@@ -55,12 +55,11 @@ TEST(FrontendOptionsYaml, DefaultFileEqualsBuiltInDefaults) {
   EXPECT_EQ(nlohmann::json::parse(o.toJson()), nlohmann::json::parse(frontend::FrontendOptions{}.toJson()));
 }
 
-TEST(FrontendOptionsYaml, UnknownMissingAndOutOfRangeKeysAreConfigErrors) {
+TEST(FrontendOptionsYaml, UnknownAndOutOfRangeKeysAreConfigErrors) {
   const fs::path d = tempDir("opts");
-  std::ifstream in(std::string(HVIO_SOURCE_DIR) + "/../configs/runtime/default.yaml");
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  auto expectError = [&](const std::string& edited, const std::string& needle) {
-    write(d / "f.yaml", edited);
+  auto expectError = [&](const std::string& frontend_yaml, const std::string& needle) {
+    write(d / "f.yaml", "base: " + std::string(HVIO_SOURCE_DIR) + "/../configs/runtime/default.yaml\nfrontend:\n" +
+                            frontend_yaml);
     try {
       frontend::FrontendOptions::fromFile((d / "f.yaml").string());
       ADD_FAILURE() << "no error for " << needle;
@@ -68,17 +67,10 @@ TEST(FrontendOptionsYaml, UnknownMissingAndOutOfRangeKeysAreConfigErrors) {
       EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
     }
   };
-  std::string t = text;
-  expectError(t.replace(t.find("    window_px: 15"), 17, "    window_px: 15\n    window_pix: 15"),
-              "unknown key 'frontend.klt.window_pix'");
-  t = text;
-  expectError(t.replace(t.find("    window_px: 15"), 17, ""), "missing key 'frontend.klt.window_px'");
-  t = text;
-  expectError(t.replace(t.find("    window_px: 15"), 17, "    window_px: 14"), "klt.window_px");
-  t = text;
-  expectError(t.replace(t.find("    w_min: 0.05"), 15, "    w_min: 0.0"), "weight.w_min");
-  t = text;
-  expectError(t.replace(t.find("type: fast"), 10, "type: orb"), "detector.type");
+  expectError("  klt:\n    window_pix: 15\n", "unknown key 'frontend.klt.window_pix'");
+  expectError("  klt:\n    window_px: 14\n", "klt.window_px");
+  expectError("  weight:\n    w_min: 0.0\n", "weight.w_min");
+  expectError("  detector:\n    type: orb\n", "detector.type");
   fs::remove_all(d);
 }
 

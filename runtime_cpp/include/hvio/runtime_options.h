@@ -1,11 +1,15 @@
-// Options of the whole runtime, read from configs/runtime/<name>.yaml (strict: every key
-// known, none missing). Python mirrors them in hybrid_vio.config.schema.RuntimeConfig.
+// Options of the whole runtime: the built-in defaults (member initialisers of each options
+// struct), then a config file and its `base:` chain (configs/runtime/<name>.yaml), then
+// `--set section.key=value` overrides. One table per struct (option_table.h) parses, checks
+// and echoes every key; Python's view (hybrid_vio.config) is built from the same table.
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "hvio/backend/estimator_options.h"
 #include "hvio/backend/imu_preintegration.h"
+#include "hvio/core/option_table.h"
 #include "hvio/frontend/frontend_options.h"
 #include "hvio/inference/onnx_model.h"
 
@@ -23,8 +27,19 @@ struct RuntimeOptions {
   backend::EstimatorOptions estimator;
   inference::OnnxRuntimeOptions inference;
 
-  /// Throws ConfigError naming the file and key.
-  static RuntimeOptions fromFile(const std::string& path);
+  /// Resolves `path` onto the built-in defaults: a file may say `base: other.yaml` (relative to
+  /// itself) and list only what differs. Then each override "section.key=value" in order
+  /// (the value read as YAML, same checks as in a file). An empty path: built-in defaults.
+  /// Throws ConfigError naming the file and line (or the --set), the key and the value.
+  static RuntimeOptions load(const std::string& path, const std::vector<std::string>& overrides = {});
+  /// load(path) with no overrides.
+  static RuntimeOptions fromFile(const std::string& path) { return load(path); }
+
+  /// Every key of every section, dotted ("estimator.huber_k"), in echo order.
+  static const options::Table<RuntimeOptions>& table();
+  /// Relations between keys (the rows' ranges hold already); ConfigError naming where the
+  /// offending key was set.
+  void validate(const options::Origins& at) const;
   /// Every resolved value, as JSON (echoed into run.json and printed by hvio-run).
   std::string toJson() const;
 };

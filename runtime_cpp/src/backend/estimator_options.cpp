@@ -2,72 +2,43 @@
 
 namespace hvio::backend {
 
-EstimatorOptions EstimatorOptions::fromYaml(YamlReader r) {
-  EstimatorOptions o;
-  o.keyframe_interval_s = r.get<double>("keyframe_interval_s");
-  o.min_keyframe_interval_s = r.get<double>("min_keyframe_interval_s");
-  o.relinearize_skip = r.get<int>("relinearize_skip");
-  o.relinearize_threshold = r.get<double>("relinearize_threshold");
-  o.solver_iterations = r.get<int>("solver_iterations");
-  o.factorization = r.get<std::string>("factorization");
-  o.pixel_sigma_px = r.get<double>("pixel_sigma_px");
-  o.use_huber = r.get<bool>("use_huber");
-  o.huber_k = r.get<double>("huber_k");
-  o.weight_mode = r.get<std::string>("weight_mode");
-  o.min_weight = r.get<double>("min_weight");
-  o.min_track_observations = r.get<int>("min_track_observations");
-  o.min_depth_m = r.get<double>("min_depth_m");
-  o.max_depth_m = r.get<double>("max_depth_m");
-  o.max_reprojection_px = r.get<double>("max_reprojection_px");
-  o.min_features = r.get<int>("min_features");
-  o.landmark_prior_sigma_m = r.get<double>("landmark_prior_sigma_m");
-  o.init_velocity_sigma_mps = r.get<double>("init_velocity_sigma_mps");
-  o.init_accel_bias_sigma = r.get<double>("init_accel_bias_sigma");
-  o.init_gyro_bias_sigma = r.get<double>("init_gyro_bias_sigma");
-  o.init_imu_window_s = r.get<double>("init_imu_window_s");
-  o.mono_init_window_s = r.get<double>("mono_init_window_s");
-  o.estimate_extrinsic = r.get<bool>("estimate_extrinsic");
-  o.extrinsic_rotation_sigma_rad = r.get<double>("extrinsic_rotation_sigma_rad");
-  o.extrinsic_translation_sigma_m = r.get<double>("extrinsic_translation_sigma_m");
-  o.use_depth = r.get<bool>("use_depth");
-  o.depth_sigma_m = r.get<double>("depth_sigma_m");
-  o.max_speed_mps = r.get<double>("max_speed_mps");
-  o.max_imu_gap_s = r.get<double>("max_imu_gap_s");
-  r.finish();
-  const std::string& f = r.file();
-  auto positive = [&](const char* key, double v) {
-    if (!(v > 0.0)) throw ConfigError(f + ": key 'estimator." + key + "' must be > 0, got " + std::to_string(v));
+const options::Table<EstimatorOptions>& EstimatorOptions::table() {
+  using namespace options;
+  using E = EstimatorOptions;
+  // clang-format off
+  static const Table<E> rows = {
+      number("keyframe_interval_s", &E::keyframe_interval_s, Bounds::positive(), "a keyframe at least this often, s (also through visual gaps)"),
+      number("min_keyframe_interval_s", &E::min_keyframe_interval_s, Bounds::atLeast(0), "front-end keyframes closer than this (s) are folded into pre-integration; <= keyframe_interval_s"),
+      number("relinearize_skip", &E::relinearize_skip, Bounds::atLeast(1), "iSAM2: relinearise every n updates"),
+      number("relinearize_threshold", &E::relinearize_threshold, Bounds::positive(), "iSAM2: relinearise a variable once its update exceeds this"),
+      number("solver_iterations", &E::solver_iterations, Bounds::atLeast(1), "iSAM2 steps per keyframe"),
+      choice("factorization", &E::factorization, {{Factorization::Cholesky, "cholesky"}, {Factorization::Qr, "qr"}}, "iSAM2 linear solver (qr: slower, for weak landmark priors)"),
+      number("pixel_sigma_px", &E::pixel_sigma_px, Bounds::positive(), "visual noise: Robust(Huber(huber_k), Isotropic(sigma / sqrt(w)))"),
+      flag("use_huber", &E::use_huber, "Huber loss on reprojection factors"),
+      number("huber_k", &E::huber_k, Bounds::positive(), "Huber threshold in units of sigma"),
+      choice("weight_mode", &E::weight_mode, {{WeightMode::Uniform, "uniform"}, {WeightMode::Handmade, "handmade"}, {WeightMode::Learned, "learned"}}, "reliability weight w of visual factors (uniform: w = 1)"),
+      number("min_weight", &E::min_weight, Bounds::positive(), "floor of w, so no factor gets an infinite sigma"),
+      number("min_track_observations", &E::min_track_observations, Bounds::atLeast(1), "keyframe observations before a mono landmark enters"),
+      number("min_depth_m", &E::min_depth_m, Bounds::positive(), "nearest accepted stereo triangulation depth, m"),
+      number("max_depth_m", &E::max_depth_m, Bounds::positive(), "farthest accepted stereo triangulation depth, m"),
+      number("max_reprojection_px", &E::max_reprojection_px, Bounds::positive(), "observations further than this from the estimate are dropped"),
+      number("min_features", &E::min_features, Bounds::atLeast(0), "fewer tracked features: a visual gap, IMU only"),
+      number("landmark_prior_sigma_m", &E::landmark_prior_sigma_m, Bounds::positive(), "prior on a new landmark where it was triangulated, m"),
+      number("init_velocity_sigma_mps", &E::init_velocity_sigma_mps, Bounds::positive(), "start speed prior, m/s"),
+      number("init_accel_bias_sigma", &E::init_accel_bias_sigma, Bounds::positive(), "start accelerometer bias prior, m/s^2"),
+      number("init_gyro_bias_sigma", &E::init_gyro_bias_sigma, Bounds::positive(), "start gyroscope bias prior, rad/s"),
+      number("init_imu_window_s", &E::init_imu_window_s, Bounds::positive(), "accelerometer average for the gravity direction, s"),
+      number("mono_init_window_s", &E::mono_init_window_s, Bounds::closed(0, 30), "mono: seconds buffered for the visual-inertial alignment; 0 = start from the priors"),
+      flag("estimate_extrinsic", &E::estimate_extrinsic, "camera-IMU T_b_c0 as a variable, prior = calibration"),
+      number("extrinsic_rotation_sigma_rad", &E::extrinsic_rotation_sigma_rad, Bounds::positive(), "extrinsic prior, rotation, rad"),
+      number("extrinsic_translation_sigma_m", &E::extrinsic_translation_sigma_m, Bounds::positive(), "extrinsic prior, translation, m"),
+      flag("use_depth", &E::use_depth, "pressure/depth factor where the sequence has pressure"),
+      number("depth_sigma_m", &E::depth_sigma_m, Bounds::positive(), "depth factor sigma, m"),
+      number("max_speed_mps", &E::max_speed_mps, Bounds::positive(), "faster: divergence, re-initialise"),
+      number("max_imu_gap_s", &E::max_imu_gap_s, Bounds::positive(), "IMU gaps longer than this are reported as gaps, s"),
   };
-  positive("keyframe_interval_s", o.keyframe_interval_s);
-  positive("relinearize_threshold", o.relinearize_threshold);
-  positive("pixel_sigma_px", o.pixel_sigma_px);
-  positive("huber_k", o.huber_k);
-  positive("min_weight", o.min_weight);
-  positive("depth_sigma_m", o.depth_sigma_m);
-  positive("landmark_prior_sigma_m", o.landmark_prior_sigma_m);
-  positive("extrinsic_rotation_sigma_rad", o.extrinsic_rotation_sigma_rad);
-  positive("extrinsic_translation_sigma_m", o.extrinsic_translation_sigma_m);
-  positive("max_speed_mps", o.max_speed_mps);
-  if (o.solver_iterations < 1) {
-    throw ConfigError(f + ": key 'estimator.solver_iterations' must be >= 1, got " + std::to_string(o.solver_iterations));
-  }
-  if (!(o.min_keyframe_interval_s >= 0.0 && o.min_keyframe_interval_s <= o.keyframe_interval_s)) {
-    throw ConfigError(f + ": key 'estimator.min_keyframe_interval_s' must be within 0.." +
-                      std::to_string(o.keyframe_interval_s) + " (keyframe_interval_s), got " +
-                      std::to_string(o.min_keyframe_interval_s));
-  }
-  if (!(o.mono_init_window_s >= 0.0 && o.mono_init_window_s <= 30.0)) {
-    throw ConfigError(f + ": key 'estimator.mono_init_window_s' must be within 0..30 s, got " +
-                      std::to_string(o.mono_init_window_s));
-  }
-  if (o.factorization != "cholesky" && o.factorization != "qr") {
-    throw ConfigError(f + ": key 'estimator.factorization' is '" + o.factorization + "', expected cholesky or qr");
-  }
-  if (o.weight_mode != "uniform" && o.weight_mode != "handmade" && o.weight_mode != "learned") {
-    throw ConfigError(f + ": key 'estimator.weight_mode' is '" + o.weight_mode +
-                      "', expected uniform, handmade or learned");
-  }
-  return o;
+  // clang-format on
+  return rows;
 }
 
 }  // namespace hvio::backend

@@ -7,30 +7,20 @@
 
 namespace hvio::backend {
 
-ImuNoiseOptions ImuNoiseOptions::fromYaml(YamlReader r) {
-  ImuNoiseOptions o;
-  o.gyro_noise_density = r.get<double>("gyro_noise_density");
-  o.accel_noise_density = r.get<double>("accel_noise_density");
-  o.gyro_random_walk = r.get<double>("gyro_random_walk");
-  o.accel_random_walk = r.get<double>("accel_random_walk");
-  o.integration_sigma = r.get<double>("integration_sigma");
-  o.gravity_mps2 = r.get<double>("gravity_mps2");
-  r.finish();
-  o.validate(r.file());
-  return o;
-}
-
-void ImuNoiseOptions::validate(const std::string& where) const {
-  const std::pair<const char*, double> positive[] = {
-      {"gyro_noise_density", gyro_noise_density}, {"accel_noise_density", accel_noise_density},
-      {"gyro_random_walk", gyro_random_walk},     {"accel_random_walk", accel_random_walk},
-      {"integration_sigma", integration_sigma},   {"gravity_mps2", gravity_mps2}};
-  for (const auto& [name, value] : positive) {
-    if (!(value > 0.0) || !std::isfinite(value)) {
-      throw ConfigError(where + ": imu." + name + " must be a positive number, got " +
-                        std::to_string(value));
-    }
-  }
+const options::Table<ImuNoiseOptions>& ImuNoiseOptions::table() {
+  using namespace options;
+  using I = ImuNoiseOptions;
+  // clang-format off
+  static const Table<I> rows = {
+      number("gyro_noise_density", &I::gyro_noise_density, Bounds::positive(), "rad/s/sqrt(Hz)"),
+      number("accel_noise_density", &I::accel_noise_density, Bounds::positive(), "m/s^2/sqrt(Hz)"),
+      number("gyro_random_walk", &I::gyro_random_walk, Bounds::positive(), "rad/s^2/sqrt(Hz)"),
+      number("accel_random_walk", &I::accel_random_walk, Bounds::positive(), "m/s^3/sqrt(Hz)"),
+      number("integration_sigma", &I::integration_sigma, Bounds::positive(), "m/s^2, numerical integration error"),
+      number("gravity_mps2", &I::gravity_mps2, Bounds::positive(), "magnitude of gravity, m/s^2"),
+  };
+  // clang-format on
+  return rows;
 }
 
 PreintegrationParamsPtr makePreintegrationParams(const ImuNoiseOptions& n) {

@@ -108,7 +108,7 @@ struct VioEstimator::Impl {
     p.relinearizeThreshold = opt.relinearize_threshold;
     p.relinearizeSkip = std::max(1, opt.relinearize_skip);
     p.findUnusedFactorSlots = true;
-    p.factorization = opt.factorization == "qr" ? gtsam::ISAM2Params::QR : gtsam::ISAM2Params::CHOLESKY;
+    p.factorization = opt.factorization == Factorization::Qr ? gtsam::ISAM2Params::QR : gtsam::ISAM2Params::CHOLESKY;
     smoother = std::make_unique<gtsam::IncrementalFixedLagSmoother>(opt.lag_s, p);
     landmark_of_track.clear();
     track_of_landmark.clear();
@@ -133,7 +133,7 @@ struct VioEstimator::Impl {
   }
 
   gtsam::SharedNoiseModel pixelNoise(float weight) const {
-    const double w = opt.weight_mode == "uniform" ? 1.0 : std::max<double>(opt.min_weight, std::min<double>(1.0, weight));
+    const double w = opt.weight_mode == WeightMode::Uniform ? 1.0 : std::max<double>(opt.min_weight, std::min<double>(1.0, weight));
     auto base = gtsam::noiseModel::Isotropic::Sigma(2, opt.pixel_sigma_px / std::sqrt(w));
     if (!opt.use_huber) return base;
     return gtsam::noiseModel::Robust::Create(gtsam::noiseModel::mEstimator::Huber::Create(opt.huber_k), base);

@@ -1,73 +1,104 @@
 #include "hvio/runtime_options.h"
 
+#include <algorithm>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 namespace hvio {
+namespace {
 
-RuntimeOptions RuntimeOptions::fromFile(const std::string& path) {
-  YamlReader root = YamlReader::fromFile(path);
+namespace fs = std::filesystem;
+using namespace options;
+
+// A `base:` chain deeper than this is a mistake, not a layout.
+constexpr std::size_t kMaxBaseDepth = 8;
+
+// clang-format off
+Table<SmootherOptions> smootherRows() {
+  return {number("lag_s", &SmootherOptions::lag_s, Bounds::positive(), "fixed-lag window, s (method.md M5); >= 2 estimator.keyframe_interval_s")};
+}
+
+Table<inference::OnnxRuntimeOptions> inferenceRows() {
+  using O = inference::OnnxRuntimeOptions;
+  return {text("onnx_library", &O::library_path, "ONNX Runtime library; empty: $HVIO_ORT_LIBRARY, else the onnxruntime wheel's"),
+          number("intra_op_threads", &O::intra_op_threads, Bounds::atLeast(1), "ONNX Runtime threads per model")};
+}
+// clang-format on
+
+// The file `base` names, relative to the file that names it.
+fs::path basePath(const std::string& file, const YAML::Node& base, const std::vector<fs::path>& chain) {
+  const std::string where = yaml::where(file, base);
+  const std::string name = yaml::asString(base, where, "base");
+  const fs::path p = fs::path(name).is_absolute() ? fs::path(name) : fs::path(file).parent_path() / name;
+  std::error_code ec;
+  const fs::path resolved = fs::weakly_canonical(p, ec);
+  if (ec || !fs::is_regular_file(resolved)) {
+    throw ConfigError(where + ": key 'base' has value '" + name + "': no such file " + p.string());
+  }
+  if (std::find(chain.begin(), chain.end(), resolved) != chain.end()) {
+    throw ConfigError(where + ": key 'base' has value '" + name + "': the chain of bases is a cycle");
+  }
+  if (chain.size() >= kMaxBaseDepth) {
+    throw ConfigError(where + ": key 'base': more than " + std::to_string(kMaxBaseDepth) + " nested bases");
+  }
+  return resolved;
+}
+
+// Applies `file` onto `o`, its base first (so the file's own keys win).
+void applyFile(RuntimeOptions& o, Origins& at, const std::string& file, std::vector<fs::path>& chain) {
+  const YAML::Node root = yaml::loadFile(file);
+  yaml::requireUniqueKeys(root, file, "");
+  if (const YAML::Node base = root["base"]) {
+    chain.push_back(basePath(file, base, chain));
+    applyFile(o, at, chain.back().string(), chain);
+  }
+  apply(RuntimeOptions::table(), o, root, file, at, {"base"});
+}
+
+}  // namespace
+
+const Table<RuntimeOptions>& RuntimeOptions::table() {
+  using R = RuntimeOptions;
+  static const Table<R> rows = [] {
+    Table<R> t{text("name", &R::name, "config name, echoed into run.json")};
+    append(t, nest("imu", &R::imu, backend::ImuNoiseOptions::table()));
+    append(t, nest("smoother", &R::smoother, smootherRows()));
+    append(t, nest("frontend", &R::frontend, frontend::FrontendOptions::table()));
+    append(t, nest("estimator", &R::estimator, backend::EstimatorOptions::table()));
+    append(t, nest("inference", &R::inference, inferenceRows()));
+    return t;
+  }();
+  return rows;
+}
+
+RuntimeOptions RuntimeOptions::load(const std::string& path, const std::vector<std::string>& overrides) {
   RuntimeOptions o;
-  o.name = root.get<std::string>("name");
-  o.imu = backend::ImuNoiseOptions::fromYaml(root.child("imu"));
-  {
-    YamlReader s = root.child("smoother");
-    o.smoother.lag_s = s.get<double>("lag_s");
-    s.finish();
-    if (!(o.smoother.lag_s > 0.0)) {
-      throw ConfigError(path + ": key 'smoother.lag_s' must be > 0, got " + std::to_string(o.smoother.lag_s));
-    }
+  Origins at;
+  if (path.empty()) {
+    o.name = "built-in defaults";
+  } else {
+    std::error_code ec;
+    std::vector<fs::path> chain{fs::weakly_canonical(path, ec)};
+    applyFile(o, at, path, chain);
   }
-  o.frontend = frontend::FrontendOptions::fromYaml(root.child("frontend"));
-  o.estimator = backend::EstimatorOptions::fromYaml(root.child("estimator"));
+  for (const auto& assignment : overrides) applyOverride(table(), o, assignment, at);
+  o.validate(at);
   o.estimator.lag_s = o.smoother.lag_s;  // one window length, stated once in smoother.lag_s
-  if (o.smoother.lag_s < 2 * o.estimator.keyframe_interval_s) {
-    throw ConfigError(path + ": key 'smoother.lag_s' (" + std::to_string(o.smoother.lag_s) +
-                      " s) must hold at least two estimator.keyframe_interval_s");
-  }
-  {
-    YamlReader inf = root.child("inference");
-    o.inference.library_path = inf.get<std::string>("onnx_library");
-    o.inference.intra_op_threads = inf.get<int>("intra_op_threads");
-    inf.finish();
-    if (o.inference.intra_op_threads < 1) {
-      throw ConfigError(path + ": key 'inference.intra_op_threads' must be >= 1, got " +
-                        std::to_string(o.inference.intra_op_threads));
-    }
-  }
-  root.finish();
   return o;
 }
 
-std::string RuntimeOptions::toJson() const {
-  nlohmann::json j;
-  j["name"] = name;
-  j["imu"] = {{"gyro_noise_density", imu.gyro_noise_density},
-              {"accel_noise_density", imu.accel_noise_density},
-              {"gyro_random_walk", imu.gyro_random_walk},
-              {"accel_random_walk", imu.accel_random_walk},
-              {"integration_sigma", imu.integration_sigma},
-              {"gravity_mps2", imu.gravity_mps2}};
-  j["smoother"] = {{"lag_s", smoother.lag_s}};
-  j["frontend"] = nlohmann::json::parse(frontend.toJson());
+void RuntimeOptions::validate(const Origins& at) const {
   const auto& e = estimator;
-  j["estimator"] = {{"keyframe_interval_s", e.keyframe_interval_s}, {"min_keyframe_interval_s", e.min_keyframe_interval_s},
-                    {"relinearize_skip", e.relinearize_skip},
-                    {"relinearize_threshold", e.relinearize_threshold}, {"solver_iterations", e.solver_iterations}, {"factorization", e.factorization},
-                    {"pixel_sigma_px", e.pixel_sigma_px}, {"use_huber", e.use_huber}, {"huber_k", e.huber_k},
-                    {"weight_mode", e.weight_mode}, {"min_weight", e.min_weight},
-                    {"min_track_observations", e.min_track_observations}, {"min_depth_m", e.min_depth_m},
-                    {"max_depth_m", e.max_depth_m}, {"max_reprojection_px", e.max_reprojection_px},
-                    {"min_features", e.min_features}, {"landmark_prior_sigma_m", e.landmark_prior_sigma_m}, {"init_velocity_sigma_mps", e.init_velocity_sigma_mps},
-                    {"init_accel_bias_sigma", e.init_accel_bias_sigma}, {"init_gyro_bias_sigma", e.init_gyro_bias_sigma},
-                    {"init_imu_window_s", e.init_imu_window_s}, {"mono_init_window_s", e.mono_init_window_s},
-                    {"estimate_extrinsic", e.estimate_extrinsic},
-                    {"extrinsic_rotation_sigma_rad", e.extrinsic_rotation_sigma_rad},
-                    {"extrinsic_translation_sigma_m", e.extrinsic_translation_sigma_m}, {"use_depth", e.use_depth},
-                    {"depth_sigma_m", e.depth_sigma_m}, {"max_speed_mps", e.max_speed_mps},
-                    {"max_imu_gap_s", e.max_imu_gap_s}};
-  j["inference"] = {{"onnx_library", inference.library_path},
-                    {"intra_op_threads", inference.intra_op_threads}};
-  return j.dump(2);
+  require(e.min_keyframe_interval_s <= e.keyframe_interval_s, at, "estimator.min_keyframe_interval_s",
+          e.min_keyframe_interval_s,
+          "<= estimator.keyframe_interval_s (" + nlohmann::json(e.keyframe_interval_s).dump() + ")",
+          "estimator.keyframe_interval_s");
+  require(smoother.lag_s >= 2 * e.keyframe_interval_s, at, "smoother.lag_s", smoother.lag_s,
+          ">= 2 estimator.keyframe_interval_s (" + nlohmann::json(e.keyframe_interval_s).dump() + " s)",
+          "estimator.keyframe_interval_s");
+  frontend.checkRelations(at, "frontend.");
 }
+
+std::string RuntimeOptions::toJson() const { return options::toJson(table(), *this).dump(2); }
 
 }  // namespace hvio

@@ -52,7 +52,7 @@ std::vector<Candidate> detectInCell(const cv::Mat& grey, const cv::Rect& cell, i
   // FAST needs a 3-px ring around each pixel: detect on a slightly larger ROI, keep the cell.
   const cv::Rect padded = (cell + cv::Size(6, 6) - cv::Point(3, 3)) & cv::Rect(0, 0, grey.cols, grey.rows);
   const cv::Mat roi = grey(padded);
-  if (o.type == "fast") {
+  if (o.type == DetectorType::Fast) {
     std::vector<cv::KeyPoint> kps;
     cv::FAST(roi, kps, fast_threshold, true);
     for (const auto& k : kps) {
@@ -114,7 +114,7 @@ std::vector<cv::Point2f> detectFeatures(const cv::Mat& grey, const std::vector<c
       const cv::Rect cell(x0, y0, x1 - x0, y1 - y0);
       std::vector<Candidate> cands = detectInCell(grey, cell, need, o, o.fast_threshold);
       // Weak texture: a second, more sensitive pass where the first found nothing usable.
-      if (cands.empty() && o.type == "fast" && o.fast_threshold_min < o.fast_threshold) {
+      if (cands.empty() && o.type == DetectorType::Fast && o.fast_threshold_min < o.fast_threshold) {
         cands = detectInCell(grey, cell, need, o, o.fast_threshold_min);
       }
       int taken = 0, spare = 0;

@@ -1,12 +1,18 @@
-// Options of the visual-inertial estimator (method.md section 1), read strictly from the
-// `estimator:` section of configs/runtime/<name>.yaml.
+// Options of the visual-inertial estimator (method.md section 1), the `estimator:` section of
+// configs/runtime/<name>.yaml. Each key is a row of table() (estimator_options.cpp: type, range,
+// doc); the member initialisers below are the built-in defaults.
 #pragma once
 
 #include <string>
 
-#include "hvio/core/yaml_reader.h"
+#include "hvio/core/option_table.h"
 
 namespace hvio::backend {
+
+/// How a visual factor's sigma uses the front-end's reliability weight w (method.md M3).
+enum class WeightMode { Uniform, Handmade, Learned };
+/// iSAM2's linear solver.
+enum class Factorization { Cholesky, Qr };
 
 struct EstimatorOptions {
   // Fixed-lag smoothing (M5).
@@ -24,24 +30,23 @@ struct EstimatorOptions {
   /// triangulated landmarks settle before the next keyframe builds on them (stereo in weak
   /// texture); mono keeps 1, a second step over-fits its short tracks.
   int solver_iterations = 1;
-  /// iSAM2's linear solver: "cholesky" (fast) or "qr" (about 4x the back-end time on
-  /// harbor_turbid, but solvable where weak landmark priors leave Cholesky an indeterminate system).
-  std::string factorization = "cholesky";
+  /// iSAM2's linear solver: Cholesky (fast) or QR (several times the back-end time, but
+  /// solvable where weak landmark priors leave Cholesky an indeterminate system).
+  Factorization factorization = Factorization::Cholesky;
 
   // Visual factors (M2, M3): Robust(Huber(k), Isotropic(sigma_px / sqrt(w))).
   double pixel_sigma_px = 1.0;
   bool use_huber = true;
   double huber_k = 1.345;               ///< in units of sigma
-  std::string weight_mode = "handmade"; ///< "uniform" | "handmade" | "learned" (as the front-end set it)
+  WeightMode weight_mode = WeightMode::Handmade;  ///< uniform: w = 1; else w as the front-end set it
   double min_weight = 0.05;             ///< floor of w, so no factor gets an infinite sigma
   int min_track_observations = 2;       ///< keyframe observations before a mono landmark enters
   double min_depth_m = 0.2, max_depth_m = 25.0;  ///< accepted stereo triangulation depths
   double max_reprojection_px = 8.0;     ///< observations further than this from the estimate are dropped
   int min_features = 12;                ///< below this a frame is a visual gap (IMU-only)
   /// Prior on each new landmark's world position where it was triangulated. Stereo: 1 m. Mono:
-  /// 10 m with factorization "qr", as the prior holds the scale the trajectory had at that
-  /// moment (test MonoWithPressureKeepsTheScale: distance 0.63x the truth after 8 s with 1 m,
-  /// 0.99x after 16 s with 10 m).
+  /// 10 m with factorization qr, as the prior holds the scale the trajectory had at that
+  /// moment (test MonoWithPressureKeepsTheScale prints the effect).
   double landmark_prior_sigma_m = 1.0;
 
   // Priors and initialisation.
@@ -68,7 +73,8 @@ struct EstimatorOptions {
   double max_speed_mps = 4.0;           ///< above this the state is declared divergent
   double max_imu_gap_s = 0.5;           ///< IMU gaps longer than this are reported as gaps
 
-  static EstimatorOptions fromYaml(YamlReader reader);
+  /// One row per key (estimator_options.cpp); relations between keys: RuntimeOptions::validate.
+  static const options::Table<EstimatorOptions>& table();
 };
 
 }  // namespace hvio::backend

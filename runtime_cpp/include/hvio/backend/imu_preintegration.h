@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "hvio/core/messages.h"
-#include "hvio/core/yaml_reader.h"
+#include "hvio/core/option_table.h"
 
 namespace hvio::backend {
 
@@ -20,8 +20,8 @@ struct ImuNoiseOptions {
   double integration_sigma = 1e-8;         ///< m/s^2, numerical integration error
   double gravity_mps2 = 9.81;
 
-  static ImuNoiseOptions fromYaml(YamlReader reader);
-  void validate(const std::string& where) const;  ///< throws ConfigError
+  /// One row per key of the `imu:` section (imu_preintegration.cpp).
+  static const options::Table<ImuNoiseOptions>& table();
 };
 
 // boost::shared_ptr in GTSAM 4.1/4.2, std::shared_ptr in 4.3: take whatever GTSAM returns.

@@ -1,15 +1,18 @@
-// Options of the visual front-end, read strictly (every key known, none missing) from the
-// `frontend:` section of a runtime config (configs/runtime/<name>.yaml).
+// Options of the visual front-end, the `frontend:` section of a runtime config
+// (configs/runtime/<name>.yaml). Each key is a row of FrontendOptions::table()
+// (frontend_options.cpp: type, range, doc); member initialisers are the built-in defaults.
 #pragma once
 
 #include <string>
 
-#include "hvio/core/yaml_reader.h"
+#include "hvio/core/option_table.h"
 
 namespace hvio::frontend {
 
+enum class DetectorType { Fast, ShiTomasi };
+
 struct DetectorOptions {
-  std::string type = "fast";        ///< "fast" | "shi_tomasi" (run per grid cell)
+  DetectorType type = DetectorType::Fast;  ///< FAST or Shi-Tomasi, run per grid cell
   int max_features = 150;           ///< per frame, tracked + new
   int grid_cols = 8, grid_rows = 6; ///< bucketing grid: features spread over weak texture
   int fast_threshold = 20;          ///< grey levels
@@ -133,12 +136,14 @@ struct FrontendOptions {
   KeyframeOptions keyframe;
   QualityOptions quality;
 
-  /// Reads the `frontend` section given as `section`; throws ConfigError naming the key.
-  static FrontendOptions fromYaml(YamlReader section);
-  /// Reads the `frontend` section of a runtime config; the other sections are RuntimeOptions'.
+  /// One row per key, "klt.window_px" etc. (frontend_options.cpp).
+  static const options::Table<FrontendOptions>& table();
+  /// The `frontend` section of a runtime config as RuntimeOptions::load resolves it.
   static FrontendOptions fromFile(const std::string& path);
-  /// Throws ConfigError (naming `file` and the key) for an out-of-range value.
-  void validate(const std::string& file) const;
+  /// Ranges and relations of options set in code; ConfigError naming `where` and the key.
+  void validate(const std::string& where) const;
+  /// Relations between keys the table's ranges cannot state; keys shown as `prefix` + key.
+  void checkRelations(const options::Origins& at, const std::string& prefix = "") const;
   std::string toJson() const;
 };
 
