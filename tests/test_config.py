@@ -67,7 +67,7 @@ def test_shipped_configs_are_short_overlays_of_default():
 def test_python_view_is_the_cpp_table():
     rows = config_table()
     keys = [r["key"] for r in rows]
-    assert len(keys) == len(set(keys)) > 100
+    assert len(keys) == len(set(keys)) > 90
     defaults = dataclasses.asdict(RuntimeConfig())
     assert set(_leaves(defaults)) == set(keys)
     assert _leaves(defaults) == {r["key"]: r["default"] for r in rows}

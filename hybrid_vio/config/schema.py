@@ -54,7 +54,8 @@ def _make_section(section: str, rows: list[dict[str, Any]], classes: dict[str, t
         sub_rows = [r for r in rows if r["key"].startswith(sub + ".")]
         cls = _make_section(sub, sub_rows, classes)
         fields.append((child, cls, dataclasses.field(default_factory=cls)))
-    cls = dataclasses.make_dataclass(_class_name(section), fields, frozen=True, module=__name__)
+    cls = dataclasses.make_dataclass(_class_name(section), fields, frozen=True)
+    cls.__module__ = __name__  # (make_dataclass takes module= only from Python 3.12)
     cls.__doc__ = f"Section '{section or '(top level)'}' of a runtime config (C++ RuntimeOptions table)."
     classes[_class_name(section)] = cls
     return cls
