@@ -247,7 +247,7 @@ def _mutated_config(draw) -> bytes:
 
 
 _TABLE = config_table()
-_FUZZ = settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+_FUZZ = settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @_FUZZ

@@ -85,6 +85,8 @@ def load_config(path: str | Path, cls: type[T] | None = None, *, overrides: Sequ
     ``cls`` None or RuntimeConfig: a runtime config, resolved by :func:`load_runtime_config`
     (``overrides`` apply there only)."""
     if cls is None or getattr(cls, "__module__", "") == "hybrid_vio.config.schema":
+        if cls is not None and cls.__name__ != "RuntimeConfig":
+            raise TypeError(f"{cls.__name__} is a section of RuntimeConfig: load the RuntimeConfig")
         return load_runtime_config(path, overrides)
     if overrides:
         raise TypeError("overrides apply to runtime configs only")
