@@ -31,6 +31,8 @@ def register(sub) -> None:
     p.add_argument("--seq", required=True, help="recording: ASL folder, MCAP, ROS 1 bag, AQUALOC raw folder or bag")
     p.add_argument("--config", required=True, help="runtime config, configs/runtime/<name>.yaml")
     p.add_argument("--out", required=True, help="run folder to write")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override one config key (repeatable), checked as a line of the file; echoed in run.json")
     p.add_argument("--overwrite", action="store_true", help="replace --out if it exists and is not empty")
     p.add_argument("--max-duration-s", type=float_in(0.0, unit="s"), default=0.0,
                    help="stop after this much sequence time (0: all)")
@@ -85,7 +87,7 @@ def _run_stream(args, kind: str, out_dir: str) -> dict:
     seq = open_sequence(args.seq, kind=kind, topic_map=args.topic_map,
                         calib=tuple(args.calib) if args.calib else None, rig=args.rig, max_imu_gap_ns=None)
     context = {"sequence": str(args.seq), "source_format": kind, "config_path": str(args.config)}
-    run = native.RecordingRun(out_dir, str(args.config), _calibrations(seq.rig), context)
+    run = native.RecordingRun(out_dir, str(args.config), _calibrations(seq.rig), context, args.overrides)
     try:
         stream_sequence(seq, run, args.max_duration_s)
     except BaseException:
@@ -101,7 +103,7 @@ def run(args) -> int:
     from hybrid_vio.io.open_sequence import detect_kind
     from hybrid_vio.runtime import native
 
-    load_config(args.config, RuntimeConfig)  # typed check in Python first: clear errors, no run
+    load_config(args.config, RuntimeConfig, overrides=args.overrides)  # clear errors before anything runs
     seq_path = Path(args.seq)
     if not seq_path.exists():
         raise InputError(f"{seq_path}: no such file or folder (--seq)")
@@ -109,7 +111,8 @@ def run(args) -> int:
     folder = native.StagedFolder(str(args.out), args.overwrite)
     try:
         if kind == "asl":
-            summary = native.run_sequence(str(seq_path), str(args.config), folder.path, args.max_duration_s)
+            summary = native.run_sequence(str(seq_path), str(args.config), folder.path, args.max_duration_s,
+                                          args.overrides)
         else:
             summary = _run_stream(args, kind, folder.path)
     except KeyboardInterrupt:

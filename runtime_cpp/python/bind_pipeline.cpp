@@ -66,8 +66,9 @@ hvio::pipeline::RunContext contextFrom(const py::dict& d, const hvio::RuntimeOpt
 }
 
 // Runs the C++ ASL source on a thread of its own while this one watches for Ctrl-C.
-py::object runAsl(const std::string& seq, const std::string& config, const std::string& out_dir, double max_s) {
-  const auto options = optionsFrom(config);
+py::object runAsl(const std::string& seq, const std::string& config, const std::string& out_dir, double max_s,
+                  const std::vector<std::string>& overrides) {
+  const auto options = hvio::RuntimeOptions::load(config, overrides);
   std::atomic<bool> stop{false};
   hvio::pipeline::RunRequest req{seq, out_dir, config, max_s, &stop};
   nlohmann::json info;
@@ -105,7 +106,7 @@ py::object runAsl(const std::string& seq, const std::string& config, const std::
 
 void bindPipeline(py::module_& m) {
   m.def("run_sequence", &runAsl, py::arg("sequence_dir"), py::arg("config"), py::arg("out_dir"),
-        py::arg("max_duration_s") = 0.0,
+        py::arg("max_duration_s") = 0.0, py::arg("overrides") = std::vector<std::string>{},
         "Front-end + estimator on an ASL folder (the C++ ASL source, as hvio-run); writes the run folder "
         "and returns run.json's content. Ctrl-C stops it and leaves an interrupted run.");
 
@@ -118,18 +119,20 @@ void bindPipeline(py::module_& m) {
   py::class_<RecordingRun>(m, "RecordingRun",
                            "One run fed message by message (time order) from any reader; writes the run folder.")
       .def(py::init([](const std::string& out_dir, const std::string& config,
-                       const std::vector<hvio::frontend::CameraCalibration>& cameras, const py::dict& context) {
+                       const std::vector<hvio::frontend::CameraCalibration>& cameras, const py::dict& context,
+                       const std::vector<std::string>& overrides) {
              if (cameras.empty() || cameras.size() > 2) {
                throw hvio::InputError("a run needs 1 (mono) or 2 (stereo) cameras, got " +
                                       std::to_string(cameras.size()));
              }
-             const auto options = optionsFrom(config);
+             const auto options = hvio::RuntimeOptions::load(config, overrides);
              hvio::pipeline::RigCalibration rig;
              rig.left = cameras[0];
              if (cameras.size() == 2) rig.right = cameras[1];
              return std::make_unique<RecordingRun>(out_dir, options, rig, contextFrom(context, options));
            }),
-           py::arg("out_dir"), py::arg("config"), py::arg("cameras"), py::arg("context"))
+           py::arg("out_dir"), py::arg("config"), py::arg("cameras"), py::arg("context"),
+           py::arg("overrides") = std::vector<std::string>{})
       .def("push_imu",
            [](RecordingRun& run, std::int64_t t_ns, const DoubleArray& gyro, const DoubleArray& accel) {
              hvio::ImuSample s;

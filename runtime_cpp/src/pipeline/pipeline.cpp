@@ -65,7 +65,8 @@ struct Pipeline::Impl {
   RuntimeOptions options;
   RigCalibration rig;
   PipelineSink* sink;
-  StreamLimits limits;
+  const backend::ImuNoiseOptions& imu_limits;
+  const StreamOptions& limits;
   frontend::CameraModel left_model;
   std::optional<frontend::CameraModel> right_model;
   bool use_gyro_prior;
@@ -88,8 +89,8 @@ struct Pipeline::Impl {
   std::map<PipelineEventKind, int> n_events;
   PipelineSummary out;
 
-  Impl(const RuntimeOptions& o, const RigCalibration& r, PipelineSink* s, const StreamLimits& l)
-      : options(o), rig(r), sink(s), limits(l), left_model(r.left) {
+  Impl(const RuntimeOptions& o, const RigCalibration& r, PipelineSink* s)
+      : options(o), rig(r), sink(s), imu_limits(options.imu), limits(options.stream), left_model(r.left) {
     if (!sink) throw std::invalid_argument("Pipeline: sink is null");
     if (rig.right) right_model.emplace(*rig.right);
     use_gyro_prior = options.frontend.klt.imu_rotation_prior || options.frontend.ransac.use_rotation_prior;
@@ -103,11 +104,11 @@ struct Pipeline::Impl {
   // --- inputs ----------------------------------------------------------------------------
   bool imuSane(const ImuSample& s) {
     const double w = s.gyro_b_radps.norm(), a = s.accel_b_mps2.norm();
-    if (std::isfinite(w) && std::isfinite(a) && w <= limits.gyro_range_rps && a <= limits.accel_range_mps2) return true;
+    if (std::isfinite(w) && std::isfinite(a) && w <= imu_limits.gyro_range_rps && a <= imu_limits.accel_range_mps2) return true;
     ++out.counts.imu_rejected;
     event(s.t_ns, PipelineEventKind::kImuRejected,
           "IMU sample with |gyro| " + fmt(w) + " rad/s, |accel| " + fmt(a) + " m/s^2 (ranges " +
-              fmt(limits.gyro_range_rps, 1) + " rad/s, " + fmt(limits.accel_range_mps2, 1) + " m/s^2); rejected",
+              fmt(imu_limits.gyro_range_rps, 1) + " rad/s, " + fmt(imu_limits.accel_range_mps2, 1) + " m/s^2); rejected",
           std::isfinite(w + a) ? std::max(w, a) : 0.0);
     return false;
   }
@@ -368,9 +369,8 @@ struct Pipeline::Impl {
   }
 };
 
-Pipeline::Pipeline(const RuntimeOptions& options, const RigCalibration& rig, PipelineSink* sink,
-                   const StreamLimits& limits)
-    : impl_(std::make_unique<Impl>(options, rig, sink, limits)) {}
+Pipeline::Pipeline(const RuntimeOptions& options, const RigCalibration& rig, PipelineSink* sink)
+    : impl_(std::make_unique<Impl>(options, rig, sink)) {}
 Pipeline::~Pipeline() = default;
 
 void Pipeline::feedImu(const ImuSample& s) { impl_->feedImu(s); }

@@ -65,11 +65,11 @@ void StagedFolder::commit() {
 }
 
 RecordingRun::RecordingRun(const std::string& out_dir, const RuntimeOptions& options, const RigCalibration& rig,
-                           RunContext context, const StreamLimits& limits)
+                           RunContext context)
     : context_(std::move(context)) {
   cv::setNumThreads(1);  // the speed targets are stated single-threaded
   report_ = std::make_unique<RunReport>(out_dir);
-  pipeline_ = std::make_unique<Pipeline>(options, rig, report_.get(), limits);
+  pipeline_ = std::make_unique<Pipeline>(options, rig, report_.get());
   runner_ = std::make_unique<StreamRunner>(*pipeline_);
   wall0_ms_ = nowMs();
 }
@@ -108,8 +108,8 @@ nlohmann::json RecordingRun::finish(const std::atomic<bool>* stop) {
   return report_->close(pipeline_->summary(), context_);
 }
 
-nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& options, const StreamLimits& limits) {
-  const io::AslRecording rec = io::readAslRecording(req.sequence_dir, secondsToNs(limits.max_clock_jump_s));
+nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& options) {
+  const io::AslRecording rec = io::readAslRecording(req.sequence_dir, secondsToNs(options.stream.max_clock_jump_s));
   RunContext context;
   context.sequence = req.sequence_dir;
   context.source_format = "asl";
@@ -119,7 +119,7 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
   for (const auto& n : rec.stamp_notes) context.source_notes.push_back({SourceNoteKind::kStamp, n});
   context.missing_images = rec.missingImages();
   context.sequence_s = io::aslDurationS(rec, req.max_duration_s);
-  RecordingRun run(req.out_dir, options, rec.rig, context, limits);
+  RecordingRun run(req.out_dir, options, rec.rig, context);
   io::streamAsl(rec, req.max_duration_s, [&](Message m) {
     if (req.stop && req.stop->load()) return false;
     return run.push(std::move(m));

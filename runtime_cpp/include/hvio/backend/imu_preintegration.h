@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "hvio/core/messages.h"
-#include "hvio/core/yaml_reader.h"
+#include "hvio/core/option_table.h"
 
 namespace hvio::backend {
 
@@ -19,9 +19,12 @@ struct ImuNoiseOptions {
   double accel_random_walk = 3.0e-3;       ///< m/s^3/sqrt(Hz)
   double integration_sigma = 1e-8;         ///< m/s^2, numerical integration error
   double gravity_mps2 = 9.81;
+  /// Readings beyond the sensor's range are not readings: the pipeline rejects and counts them.
+  double gyro_range_rps = 35.0;     ///< |rate|, rad/s (2000 deg/s, the widest common MEMS range)
+  double accel_range_mps2 = 160.0;  ///< |specific force|, m/s^2 (16 g)
 
-  static ImuNoiseOptions fromYaml(YamlReader reader);
-  void validate(const std::string& where) const;  ///< throws ConfigError
+  /// One row per key of the `imu:` section (imu_preintegration.cpp).
+  static const options::Table<ImuNoiseOptions>& table();
 };
 
 // boost::shared_ptr in GTSAM 4.1/4.2, std::shared_ptr in 4.3: take whatever GTSAM returns.

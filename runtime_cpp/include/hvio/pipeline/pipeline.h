@@ -6,7 +6,7 @@
 // What it guards, because recordings are wrong in the ways real ones are (issue #17):
 // - IMU samples that are not finite or outside the sensor's range are rejected and counted;
 // - stamps that do not increase are dropped; a forward jump of a sensor clock beyond
-//   max_clock_jump_s starts a new segment: a fresh front-end and estimator (no velocity or
+//   stream.max_clock_jump_s starts a new segment: a fresh front-end and estimator (no velocity or
 //   bias carried from before), marked in the trajectory and in run.json;
 // - a stereo pair whose right image is missing runs as a left-only frame; frames after the
 //   IMU stream ended are counted, not run blind.
@@ -28,16 +28,6 @@
 #include "hvio/runtime_options.h"
 
 namespace hvio::pipeline {
-
-/// Sensor sanity limits at the pipeline's entrance.
-struct StreamLimits {
-  double gyro_range_rps = 35.0;     ///< |rate| above this is not a real reading (2000 deg/s MEMS range)
-  double accel_range_mps2 = 160.0;  ///< |specific force| above this neither (16 g)
-  double max_clock_jump_s = 5.0;    ///< a forward step of a clock beyond this starts a new segment
-  /// A frame waits at most this much sequence time for the IMU to pass its stamp (an IMU gap):
-  /// long enough to see most gaps whole, short enough to bound the frames held.
-  double max_frame_wait_s = 3.0;
-};
 
 /// The cameras the sequence was recorded with (the IMU noise comes from the config).
 struct RigCalibration {
@@ -119,8 +109,8 @@ struct PipelineSummary {
 
 class Pipeline {
  public:
-  Pipeline(const RuntimeOptions& options, const RigCalibration& rig, PipelineSink* sink,
-           const StreamLimits& limits = {});
+  /// Sanity limits from options.imu (gyro_range_rps, accel_range_mps2) and options.stream.
+  Pipeline(const RuntimeOptions& options, const RigCalibration& rig, PipelineSink* sink);
   ~Pipeline();
   Pipeline(const Pipeline&) = delete;
   Pipeline& operator=(const Pipeline&) = delete;

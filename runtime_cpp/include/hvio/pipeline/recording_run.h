@@ -37,7 +37,7 @@ class StagedFolder {
 class RecordingRun {
  public:
   RecordingRun(const std::string& out_dir, const RuntimeOptions& options, const RigCalibration& rig,
-               RunContext context, const StreamLimits& limits = {});
+               RunContext context);
   ~RecordingRun();
 
   /// The source's next message, in time order; false once the run stopped.
@@ -75,7 +75,6 @@ struct RunRequest {
 /// Runs an ASL folder; returns the summary also written to run.json. Bad input files raise
 /// InputError before anything runs; trouble during the run (bad frames, gaps, divergence,
 /// clock jumps) is reported in run.json's status, reasons and events.
-nlohmann::json runAslSequence(const RunRequest& request, const RuntimeOptions& options,
-                              const StreamLimits& limits = {});
+nlohmann::json runAslSequence(const RunRequest& request, const RuntimeOptions& options);
 
 }  // namespace hvio::pipeline
