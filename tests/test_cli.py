@@ -18,10 +18,10 @@ def test_help_lists_commands(capsys):
 
 def test_bad_config_exits_3_without_traceback(tmp_path, capsys):
     path = tmp_path / "c.yaml"
-    path.write_text("name: x\n")
+    path.write_text("name: x\nestimator:\n  huber_kk: 1.0\n")  # a typo: every key is checked
     assert main(["check-config", str(path)]) == 3
     err = capsys.readouterr().err
-    assert "missing key 'imu'" in err and str(path) in err and "Traceback" not in err
+    assert "huber_kk" in err and str(path) in err and "Traceback" not in err
 
 
 def test_export_of_a_broken_checkpoint_exits_4(tmp_path, capsys):
