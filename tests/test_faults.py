@@ -105,6 +105,7 @@ def test_no_usable_frames_fails_with_exit_code_5(survey):
     proc, info, _, _ = _run(survey, Fault("cam0_missing"))
     assert proc.returncode == 5, proc.stderr
     assert info["status"] == "failed" and "no usable frames" in info["reasons"][0]
+    assert "listed images absent" in info["reasons"][0]
 
 
 def test_a_camera_that_stops_early_is_reported_and_the_run_covers_the_sequence(survey, clean):

@@ -164,22 +164,22 @@ pipeline::PipelineSummary healthySummary() {
 
 TEST(RunHealth, OkDegradedAndFailedWithTheirReasons) {
   auto s = healthySummary();
-  EXPECT_EQ(pipeline::judgeRun(s, false, 0).status, pipeline::RunStatus::kOk);
+  EXPECT_EQ(pipeline::judgeRun(s, {}).status, pipeline::RunStatus::kOk);
   s.counts.imu_rejected = 5;
-  auto h = pipeline::judgeRun(s, false, 0);
+  auto h = pipeline::judgeRun(s, {});
   EXPECT_EQ(h.status, pipeline::RunStatus::kDegraded);
   ASSERT_EQ(h.reasons.size(), 1u);
   EXPECT_NE(h.reasons[0].find("5 IMU sample"), std::string::npos) << h.reasons[0];
   s.segments.resize(2);  // a restart after a clock jump
-  EXPECT_EQ(pipeline::judgeRun(s, false, 0).reasons.size(), 2u);
+  EXPECT_EQ(pipeline::judgeRun(s, {}).reasons.size(), 2u);
   s.max_step_m = 1e6;  // a kilometre-scale jump between two frames is never "degraded"
   s.max_step_speed_mps = 2e7;
-  EXPECT_EQ(pipeline::judgeRun(s, false, 0).status, pipeline::RunStatus::kFailed);
+  EXPECT_EQ(pipeline::judgeRun(s, {}).status, pipeline::RunStatus::kFailed);
   auto none = healthySummary();
   none.counts.frames = none.counts.initialised_frames = 0;
-  EXPECT_EQ(pipeline::judgeRun(none, false, 0).status, pipeline::RunStatus::kFailed);
-  EXPECT_EQ(pipeline::judgeRun(healthySummary(), true, 0).status, pipeline::RunStatus::kFailed);
-  EXPECT_EQ(pipeline::judgeRun(healthySummary(), false, 3).status, pipeline::RunStatus::kDegraded);
+  EXPECT_EQ(pipeline::judgeRun(none, {}).status, pipeline::RunStatus::kFailed);
+  EXPECT_EQ(pipeline::judgeRun(healthySummary(), {true, 0, 0}).status, pipeline::RunStatus::kFailed);
+  EXPECT_EQ(pipeline::judgeRun(healthySummary(), {false, 3, 0}).status, pipeline::RunStatus::kDegraded);
 }
 
 TEST(RunReport, WritesTheFolderMarksSegmentsAndKeepsAnInterruptedRunPartial) {

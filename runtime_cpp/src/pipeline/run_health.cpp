@@ -47,13 +47,14 @@ class Judge {
 };
 
 // What makes the output unusable.
-void judgeFailures(const PipelineSummary& s, const EstimatorCounts& e, bool interrupted, const HealthLimits& l,
+void judgeFailures(const PipelineSummary& s, const EstimatorCounts& e, const SourceFacts& src, const HealthLimits& l,
                    Judge& judge) {
   const auto& n = s.counts;
-  if (interrupted) judge.fail("interrupted before the end of the sequence");
+  if (src.interrupted) judge.fail("interrupted before the end of the sequence");
   if (n.frames == 0) {
-    judge.fail("no usable frames (" + std::to_string(n.bad_frames) + " bad, " + std::to_string(n.unpaired_right) +
-               " right images without a left one)");
+    judge.fail("no usable frames (" + std::to_string(src.missing_images) + " listed images absent, " +
+               std::to_string(n.bad_frames) + " undecodable, " + std::to_string(n.frames_without_imu) +
+               " without IMU, " + std::to_string(n.unpaired_right) + " right images without a left one)");
     return;
   }
   if (n.initialised_frames == 0) judge.fail("the estimator never initialised (" + std::to_string(n.frames) + " frames)");
@@ -114,12 +115,15 @@ const char* toString(RunStatus status) {
   return "failed";
 }
 
-RunHealth judgeRun(const PipelineSummary& summary, bool interrupted, int source_issues, const HealthLimits& limits) {
+RunHealth judgeRun(const PipelineSummary& summary, const SourceFacts& source, const HealthLimits& limits) {
   const EstimatorCounts e = countEstimatorEvents(summary);
   Judge judge;
-  judgeFailures(summary, e, interrupted, limits, judge);
+  judgeFailures(summary, e, source, limits, judge);
   judgeDegradations(summary, e, limits, judge);
-  if (source_issues > 0) judge.degrade(std::to_string(source_issues) + " row(s) skipped or dropped by the reader (events)");
+  if (source.issues > 0) judge.degrade(std::to_string(source.issues) + " row(s) skipped or dropped by the reader (events)");
+  if (source.missing_images > 0 && summary.counts.frames > 0) {
+    judge.degrade(std::to_string(source.missing_images) + " listed image(s) absent from the recording");
+  }
   return judge.result();
 }
 

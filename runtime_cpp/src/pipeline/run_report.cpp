@@ -144,7 +144,7 @@ void RunReport::onTiming(const FrameTiming& t) {
 }
 
 nlohmann::json RunReport::runJson(const PipelineSummary& s, const RunContext& c, const std::vector<double>& rss) {
-  const RunHealth health = judgeRun(s, c.interrupted, static_cast<int>(c.source_notes.size()));
+  const RunHealth health = judgeRun(s, {c.interrupted, static_cast<int>(c.source_notes.size()), c.missing_images});
   nlohmann::json info;
   info["status"] = toString(health.status);
   info["reasons"] = health.reasons;

@@ -26,8 +26,13 @@ struct HealthLimits {
   double max_speed_mps = 4.0;          ///< a step between frames faster than this is a jump
 };
 
-/// `source_issues`: rows the reader skipped or dropped before the pipeline saw them.
-RunHealth judgeRun(const PipelineSummary& summary, bool interrupted, int source_issues,
-                   const HealthLimits& limits = {});
+/// What the source knows about the recording that the pipeline did not see.
+struct SourceFacts {
+  bool interrupted = false;  ///< stopped by the user before the end
+  int issues = 0;            ///< rows the reader skipped or dropped
+  int missing_images = 0;    ///< listed by the recording, absent
+};
+
+RunHealth judgeRun(const PipelineSummary& summary, const SourceFacts& source, const HealthLimits& limits = {});
 
 }  // namespace hvio::pipeline
