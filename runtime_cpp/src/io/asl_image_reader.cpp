@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "hvio/core/errors.h"
+#include "hvio/io/csv_cells.h"
 #include "hvio/io/stamp_filter.h"
 
 namespace hvio::io {
@@ -48,15 +49,7 @@ std::vector<ImageRow> readRows(const std::string& csv) {
       throw InputError(csv + ":" + std::to_string(line_no) + ": expected 'timestamp,filename', got '" + line + "'");
     }
     const std::string stamp = trim(line.substr(0, comma));
-    ImageRow row{0, trim(line.substr(comma + 1)), line_no};
-    try {
-      size_t used = 0;
-      row.t_ns = std::stoll(stamp, &used);
-      if (used != stamp.size()) throw std::invalid_argument(stamp);
-    } catch (const std::exception&) {
-      throw InputError(csv + ":" + std::to_string(line_no) + ": column 'timestamp' has value '" + stamp +
-                       "', not an integer of nanoseconds");
-    }
+    ImageRow row{stampCell(stamp, csv, line_no), trim(line.substr(comma + 1)), line_no};
     if (row.file.empty()) throw InputError(csv + ":" + std::to_string(line_no) + ": column 'filename' is empty");
     rows.push_back(std::move(row));
   }

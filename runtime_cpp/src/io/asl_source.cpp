@@ -9,6 +9,7 @@
 
 #include "hvio/core/errors.h"
 #include "hvio/io/asl_imu_reader.h"
+#include "hvio/io/csv_cells.h"
 #include "hvio/io/euroc_calibration.h"
 #include "hvio/io/stamp_filter.h"
 
@@ -42,19 +43,6 @@ TimeNs timeOffsetNs(const std::string& sensor_yaml) {
   }
 }
 
-double cell(const std::string& text, const std::string& path, int line_no, const char* column) {
-  if (text.empty() || text == "\r") return std::numeric_limits<double>::quiet_NaN();
-  try {
-    size_t used = 0;
-    const double v = std::stod(text, &used);
-    if (used != text.size() && text.substr(used) != "\r") throw std::invalid_argument(text);
-    return v;
-  } catch (const std::exception&) {
-    throw InputError(path + ":" + std::to_string(line_no) + ": column '" + column + "' has value '" + text +
-                     "', not a number");
-  }
-}
-
 // Pressure extension of the ASL layout: pressure0/data.csv "#timestamp [ns],pressure [Pa],depth [m]".
 std::vector<PressureSample> readPressure(const std::string& mav0) {
   std::vector<PressureSample> out;
@@ -72,16 +60,9 @@ std::vector<PressureSample> readPressure(const std::string& mav0) {
     std::getline(ss, pa, ',');
     std::getline(ss, depth, ',');
     PressureSample s;
-    try {
-      size_t used = 0;
-      s.t_ns = std::stoll(t, &used);
-      if (used != t.size()) throw std::invalid_argument(t);
-    } catch (const std::exception&) {
-      throw InputError(path + ":" + std::to_string(line_no) + ": column 'timestamp' has value '" + t +
-                       "', not an integer of nanoseconds");
-    }
-    s.pressure_pa = cell(pa, path, line_no, "pressure");
-    s.depth_m = cell(depth, path, line_no, "depth");
+    s.t_ns = stampCell(t, path, line_no);
+    s.pressure_pa = numberCell(pa, path, line_no, "pressure");
+    s.depth_m = numberCell(depth, path, line_no, "depth");
     out.push_back(s);
   }
   return out;

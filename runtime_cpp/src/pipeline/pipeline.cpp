@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "hvio/core/errors.h"
+#include "hvio/core/format.h"
 #include "hvio/core/thread_clock.h"
 #include "hvio/frontend/frontend.h"
 #include "hvio/pipeline/gyro_rotation.h"
@@ -21,13 +22,7 @@ double msSince(Clock::time_point t0) { return std::chrono::duration<double, std:
 // with a thousand bad rows gives a readable run.json.
 constexpr int kEventsPerKind = 20;
 
-std::string fmt(double v, int decimals = 3) {
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(decimals);
-  os << v;
-  return os.str();
-}
+std::string fmt(double v, int decimals = 3) { return fixed(v, decimals); }
 
 backend::CameraGeometry geometryOf(const frontend::CameraCalibration& c) {
   backend::CameraGeometry g;

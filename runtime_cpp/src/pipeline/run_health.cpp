@@ -1,18 +1,14 @@
 #include "hvio/pipeline/run_health.h"
 
+#include "hvio/core/format.h"
+
 #include <sstream>
 
 namespace hvio::pipeline {
 
 namespace {
 
-std::string fmt(double v, int decimals = 2) {
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(decimals);
-  os << v;
-  return os.str();
-}
+std::string fmt(double v, int decimals = 2) { return fixed(v, decimals); }
 
 struct EstimatorCounts {
   int divergences = 0, imu_gaps = 0, reinitialisations = 0;
