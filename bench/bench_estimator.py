@@ -163,7 +163,7 @@ def summary_lines(rows: list[dict]) -> list[str]:
         worst = max(ok) if len(ok) == len(ate) and ok else float("nan")
         target = TARGET_PERCENT.get(scene, float("nan"))
         t = [r.get("timing", {}) for r in cell]
-        med = lambda k: statistics.median([x.get(k, 0.0) for x in t]) if t else 0.0  # noqa: E731
+        med = lambda k, t=t: statistics.median([x.get(k, 0.0) for x in t]) if t else 0.0
         e2e = [r.get("realtime_factor_end_to_end", 0.0) for r in cell]
         e2e_min, e2e_med = min(e2e), statistics.median(e2e)
         lines.append(

@@ -37,7 +37,6 @@ if str(REPO) not in sys.path:
 from hybrid_vio import _runtime as rt  # noqa: E402
 from hybrid_vio.errors import InputError  # noqa: E402
 
-
 # Columns of the evidence array: the order of hvio::FeatureEvidence (core/features.h).
 EVIDENCE_NAMES = ("rms_contrast", "gradient_snr", "fb_error_px", "track_length", "stereo_residual_px",
                   "reprojection_rms_px", "patch_mean", "patch_saturation")
@@ -59,7 +58,7 @@ class Cam:
     height: int
 
     @staticmethod
-    def from_sensor_yaml(path: Path) -> "Cam":
+    def from_sensor_yaml(path: Path) -> Cam:
         text = "\n".join(line for line in path.read_text().splitlines() if not line.startswith("%YAML"))
         y = yaml.safe_load(text)
         fu, fv, cu, cv = y["intrinsics"]

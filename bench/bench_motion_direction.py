@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from bench_frontend import Cam, Poses, read_groundtruth  # noqa: E402  (truth independent of hvio)
+
 from hybrid_vio import _runtime as rt  # noqa: E402
 
 

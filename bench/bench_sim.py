@@ -29,7 +29,6 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=0, help="also time N rendering processes (0: skip)")
     args = ap.parse_args()
 
-    import numpy as np
     import torch
 
     from hybrid_vio.sim.config import load_scene

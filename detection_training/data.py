@@ -83,7 +83,8 @@ class LetterboxCache:
     def __init__(self, split: CocoSplit, image_dir: str | Path, input_w: int, input_h: int, cache_dir: str | Path,
                  progress=None) -> None:
         image_dir = Path(image_dir)
-        key = hashlib.sha1(("|".join(im["file_name"] for im in split.images) + f"|{image_dir.resolve()}|{input_w}x{input_h}").encode()).hexdigest()[:16]
+        names = "|".join(im["file_name"] for im in split.images)
+        key = hashlib.sha1((names + f"|{image_dir.resolve()}|{input_w}x{input_h}").encode()).hexdigest()[:16]
         cache_dir = Path(os.path.expanduser(str(cache_dir)))
         cache_dir.mkdir(parents=True, exist_ok=True)
         path = cache_dir / f"{key}.npy"

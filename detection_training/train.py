@@ -148,7 +148,7 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
     model = build_detector(mc, len(names))
     ema = EMA(model, cfg.optim.ema_decay)
     decay, no_decay = [], []
-    for n_, p in model.named_parameters():
+    for _, p in model.named_parameters():
         (no_decay if p.ndim <= 1 else decay).append(p)
     opt = torch.optim.AdamW([{"params": decay, "weight_decay": cfg.optim.weight_decay},
                              {"params": no_decay, "weight_decay": 0.0}], lr=cfg.optim.lr)
@@ -241,7 +241,8 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
         tmp.write_text(json.dumps(log, indent=1))
         os.replace(tmp, out / "train_log.json")
         plot_curves(log, out / "curves.png")
-        msg = f"epoch {epoch + 1}: loss {record['loss']:.3f} (cls {record['cls']:.3f} box {record['box']:.3f} ctr {record['ctr']:.3f}) {record['epoch_seconds']} s"
+        msg = (f"epoch {epoch + 1}: loss {record['loss']:.3f} (cls {record['cls']:.3f} box {record['box']:.3f} "
+               f"ctr {record['ctr']:.3f}) {record['epoch_seconds']} s")
         if "val" in record:
             v = record["val"]
             msg += f" | val mAP50 {v['map50']:.3f} mAP50-95 {v['map50_95']:.3f} " + " ".join(

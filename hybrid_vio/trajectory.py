@@ -76,6 +76,6 @@ class Trajectory:
         T[:, :3, 3] = self.p_w
         return T
 
-    def subset(self, index: np.ndarray) -> "Trajectory":
+    def subset(self, index: np.ndarray) -> Trajectory:
         return Trajectory(self.t_ns[index], self.p_w[index], self.q_w_xyzw[index], self.frame, self.source,
                           None if self.v_w is None else self.v_w[index], self.repeated_stamps_ok, self.notes)

@@ -112,7 +112,9 @@ def test_coco_map_perfect_and_shifted(shared_data):
     gt = load_coco_ground_truth(shared_data / "uodd" / "annotations" / "instances_val.json")
     ids = sorted(gt.getImgIds())[:10]
     anns = gt.loadAnns(gt.getAnnIds(imgIds=ids))
-    perfect = [DetectionRecord(a["image_id"], a["category_id"], 0.9, (a["bbox"][0], a["bbox"][1], a["bbox"][0] + a["bbox"][2], a["bbox"][1] + a["bbox"][3])) for a in anns]
+    perfect = [DetectionRecord(a["image_id"], a["category_id"], 0.9,
+                               (a["bbox"][0], a["bbox"][1], a["bbox"][0] + a["bbox"][2], a["bbox"][1] + a["bbox"][3]))
+               for a in anns]
     r = coco_map(gt, perfect, ids)
     assert r["map50"] == pytest.approx(1.0) and r["map50_95"] == pytest.approx(1.0)
     # boxes shifted by 60 % of their width: IoU < 0.5, so nothing matches at 0.5
@@ -224,8 +226,9 @@ def test_corrupt_file_is_refused(native, tmp_path):
 
 
 def test_eval_detector_cli_handler(shared_data, tmp_path, capsys):
-    from hybrid_vio.cli.eval_detector import run_eval_detector
     import argparse
+
+    from hybrid_vio.cli.eval_detector import run_eval_detector
 
     uodd = shared_data / "uodd"
     out = tmp_path / "report.json"

@@ -9,8 +9,14 @@ from scipy.spatial.transform import Rotation
 
 from hybrid_vio.errors import InputError
 from hybrid_vio.eval.perturb import lissajous
-from hybrid_vio.io.trajectory_formats import (detect_format, read_aqualoc_colmap, read_euroc_csv, read_kitti,
-                                              read_trajectory, read_tum, write_tum)
+from hybrid_vio.io.trajectory_formats import (
+    detect_format,
+    read_aqualoc_colmap,
+    read_kitti,
+    read_trajectory,
+    read_tum,
+    write_tum,
+)
 
 EUROC_HEADER = ("#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z [], "
                 "v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "

@@ -12,18 +12,17 @@ import sys
 import zipfile
 from pathlib import Path
 
+import evo.core.metrics as evo_metrics  # noqa: E402  (a pinned dependency: requirements/lock.txt)
 import numpy as np
 import pytest
-
-from hybrid_vio.eval.evaluate import EvalOptions, RpeDelta, evaluate_trajectory
-from hybrid_vio.eval.perturb import Perturbation, lissajous, perturb
-from hybrid_vio.io.trajectory_formats import write_tum
-
-import evo.core.metrics as evo_metrics  # noqa: E402  (a pinned dependency: requirements/lock.txt)
 from evo.core import sync  # noqa: E402
 from evo.core.trajectory import PoseTrajectory3D  # noqa: E402
 from evo.main_ape import ape as evo_ape  # noqa: E402
 from evo.main_rpe import rpe as evo_rpe  # noqa: E402
+
+from hybrid_vio.eval.evaluate import EvalOptions, RpeDelta, evaluate_trajectory
+from hybrid_vio.eval.perturb import Perturbation, lissajous, perturb
+from hybrid_vio.io.trajectory_formats import write_tum
 
 TOL = 1e-6
 STATS = ("rmse", "mean", "median", "std", "min", "max")

@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 import warnings
 
-import cv2
 import numpy as np
 import pytest
 from io_synth import T0, mono_rig, stereo_rig, streams, write_all, write_aqualoc_raw, write_colmap, write_kalibr
@@ -18,8 +17,8 @@ from hybrid_vio.errors import ConfigError, InputError
 from hybrid_vio.io import open_sequence
 from hybrid_vio.io import ros_msgs as rm
 from hybrid_vio.io.asl import AslWriter
-from hybrid_vio.io.rosbag1_io import Bag1Writer
 from hybrid_vio.io.ros_writer import bag_writer, mcap_writer
+from hybrid_vio.io.rosbag1_io import Bag1Writer
 from hybrid_vio.io.topic_map import load_topic_map
 
 AQ = load_topic_map("aqualoc")
@@ -153,7 +152,7 @@ def test_groundtruth_index_past_the_last_image(tmp_path):
     write_colmap(gt, [0, 4, 5])
     with pytest.raises(InputError, match=rf"{gt}: line 3: column 'img_number' value 5 points past the last image "
                                          r"\(5 images in .*topic /camera/image_raw"):
-        open_sequence(bag).groundtruth
+        _ = open_sequence(bag).groundtruth
 
 
 def test_pressure_in_the_wrong_unit(tmp_path):

@@ -7,13 +7,12 @@ import filecmp
 
 import numpy as np
 import pytest
-from io_synth import (mono_rig, stereo_rig, streams, write_aqualoc_raw, write_all, write_colmap,
-                      write_kalibr)
+from io_synth import mono_rig, stereo_rig, streams, write_all, write_aqualoc_raw, write_colmap, write_kalibr
 
 from hybrid_vio.data.messages import ImuSample, MonoFrame, PressureSample, StereoFrame
 from hybrid_vio.io import open_sequence
-from hybrid_vio.io.asl import AslWriter
 from hybrid_vio.io.aqualoc import AqualocBag, AqualocRaw
+from hybrid_vio.io.asl import AslWriter
 from hybrid_vio.io.convert import convert
 from hybrid_vio.io.rig_yaml import rig_to_mapping
 from hybrid_vio.io.ros_sequence import RosSequence

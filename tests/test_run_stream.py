@@ -55,9 +55,8 @@ def test_a_conversion_runs_directly_to_the_same_bytes(tank, tmp_path, repo_root,
 
 
 def test_an_aqualoc_raw_archive_runs_directly(tank, tmp_path, repo_root, no_asl_writes):
-    from tests.io_synth import write_aqualoc_raw, write_kalibr
-
     from hybrid_vio.data.rig import Rig
+    from tests.io_synth import write_aqualoc_raw, write_kalibr
 
     src = open_sequence(tank)
     cam0 = src.rig.cameras[0]

@@ -21,7 +21,8 @@ def register(sub) -> None:
                                         "pressure + animals) into an ASL folder")
     p.add_argument("--scene", required=True, help="bench scene name (configs/bench/<name>.yaml) or a scene .yaml")
     p.add_argument("--seed", type=int_in(0), default=0, help="random seed (same seed, same bytes)")
-    p.add_argument("--duration", type=float_in(0.0, lo_open=True, unit=" s"), default=None, help="seconds to simulate (default: the scene's)")
+    p.add_argument("--duration", type=float_in(0.0, lo_open=True, unit=" s"), default=None,
+                   help="seconds to simulate (default: the scene's)")
     p.add_argument("--short", action="store_true", help="the scene's short variant (seconds to generate)")
     p.add_argument("--out", required=True, type=path_arg, help="output folder (written atomically)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output folder")

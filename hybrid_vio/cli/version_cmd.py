@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 
-
 ORDER = 99
 
 
@@ -14,11 +13,11 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from hybrid_vio import __version__
-    from hybrid_vio.runtime import native
-
     import onnxruntime
     import torch
+
+    from hybrid_vio import __version__
+    from hybrid_vio.runtime import native
 
     info = {"hybrid_vio": __version__, "runtime": native.versions(),
             "onnxruntime_python": onnxruntime.__version__, "torch": torch.__version__}

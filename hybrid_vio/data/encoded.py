@@ -73,7 +73,7 @@ class EncodedImage:
         return img
 
     @staticmethod
-    def from_array(img: np.ndarray, source: str = "<memory>") -> "EncodedImage":
+    def from_array(img: np.ndarray, source: str = "<memory>") -> EncodedImage:
         img = np.ascontiguousarray(img)
         if img.size == 0:
             raise InputError(f"{source}: image is empty")

@@ -6,7 +6,6 @@ All stamps are int64 ns on the IMU clock (readers apply the camera-IMU offset on
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Union
 
 import numpy as np
 
@@ -39,4 +38,4 @@ class PressureSample:
     depth_m: float | None = None  # depth below the surface, m (positive down)
 
 
-Message = Union[ImuSample, MonoFrame, StereoFrame, PressureSample]
+Message = ImuSample | MonoFrame | StereoFrame | PressureSample

@@ -41,7 +41,7 @@ class PosePair:
     def __len__(self) -> int:
         return int(self.t_ns.shape[0])
 
-    def with_estimate(self, p_est: np.ndarray, R_est: np.ndarray) -> "PosePair":
+    def with_estimate(self, p_est: np.ndarray, R_est: np.ndarray) -> PosePair:
         """The same matches with transformed estimate poses (after alignment)."""
         return PosePair(self.t_ns, self.t_est_ns, self.p_gt, self.R_gt, p_est, R_est, self.i_gt, self.i_est,
                         self.t_max_diff_s, self.t_offset_s)

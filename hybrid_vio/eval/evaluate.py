@@ -33,7 +33,7 @@ class RpeDelta:
             raise InputError(f"RPE delta in metres must be > 0, got {self.value}")
 
     @staticmethod
-    def parse(text: str) -> "RpeDelta":
+    def parse(text: str) -> RpeDelta:
         """'10f' / '10' -> 10 frames, '1m' / '0.5m' -> metres."""
         s = text.strip().lower()
         try:

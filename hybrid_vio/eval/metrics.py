@@ -37,7 +37,7 @@ class ErrorStats:
     count: int
 
     @staticmethod
-    def of(errors: np.ndarray) -> "ErrorStats":
+    def of(errors: np.ndarray) -> ErrorStats:
         e = np.asarray(errors, dtype=np.float64)
         if e.size == 0:
             raise InputError("no errors to summarise (empty set of pose pairs)")

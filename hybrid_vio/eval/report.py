@@ -7,13 +7,12 @@ import csv
 import io
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 
-from hybrid_vio.io.atomic import write_text_atomic  # noqa: F401 (re-exported)
 from hybrid_vio.eval.evaluate import RpeDelta, TrajectoryEvaluation, header_dict, header_lines
 from hybrid_vio.eval.suite import SuiteResult
+from hybrid_vio.io.atomic import write_text_atomic  # noqa: F401 (re-exported)
 
 
 def _json_clean(x):

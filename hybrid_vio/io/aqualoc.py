@@ -18,8 +18,8 @@ row 0 is the first image), not a time; the pose gets that image's stamp on the I
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 

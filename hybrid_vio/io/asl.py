@@ -24,8 +24,8 @@ import csv
 import os
 import shutil
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import cv2
 import numpy as np
@@ -501,7 +501,7 @@ class AslWriter:
             f.close()
         shutil.rmtree(self.tmp, ignore_errors=True)
 
-    def __enter__(self) -> "AslWriter":
+    def __enter__(self) -> AslWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:

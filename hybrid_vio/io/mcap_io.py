@@ -7,8 +7,8 @@ it). Each topic is streamed through its own reader, which seeks chunk by chunk.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 from hybrid_vio.errors import InputError
 from hybrid_vio.io.ros_msgs import normalize_type

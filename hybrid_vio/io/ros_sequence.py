@@ -9,8 +9,8 @@ topic map's ``T_b_c0`` and ``imu_noise``. Camera stamps are read from the messag
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import yaml

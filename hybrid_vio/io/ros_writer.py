@@ -127,7 +127,7 @@ class RosWriter:
     def abort(self) -> None:
         self.c.abort()
 
-    def __enter__(self) -> "RosWriter":
+    def __enter__(self) -> RosWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:

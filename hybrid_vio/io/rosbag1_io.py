@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 from hybrid_vio.errors import InputError
 from hybrid_vio.io.ros_msgs import normalize_type, typestore

@@ -63,7 +63,7 @@ def _read_rows(path: Path, sep: str | None, comment: str = "#") -> list[tuple[in
     if not path.is_file():
         raise InputError(f"{path}: no such file")
     rows = []
-    with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
+    with open(path, encoding="utf-8-sig", errors="replace") as f:
         for lineno, line in enumerate(f, start=1):
             s = line.strip()
             if not s or s.startswith(comment) or s.startswith("%"):
@@ -303,7 +303,7 @@ def detect_format(path: str | os.PathLike) -> str:
 def _first_data_line(path: Path) -> tuple[int, str]:
     if not path.is_file():
         raise InputError(f"{path}: no such file")
-    with open(path, "r", encoding="utf-8-sig", errors="replace") as f:
+    with open(path, encoding="utf-8-sig", errors="replace") as f:
         for lineno, line in enumerate(f, start=1):
             s = line.strip()
             if s and not s.startswith(("#", "%")) and _is_number(re.split(r"[,\s]+", s)[0]):

@@ -19,10 +19,10 @@ import numpy as np
 import torch
 
 from hybrid_vio.data.rig import CameraModel
-from hybrid_vio.sim.kernels import native as _native
 from hybrid_vio.sim.animals import CLASS_ID, CLASSES, Animal
 from hybrid_vio.sim.camera import pixel_rays, project
 from hybrid_vio.sim.config import LightsConfig, SceneConfig, WaterConfig
+from hybrid_vio.sim.kernels import native as _native
 from hybrid_vio.sim.seabed import Seabed
 from hybrid_vio.sim.sensor import vignette
 from hybrid_vio.sim.water import D_MAX_M, D_MIN_M, Lamp, backscatter_table

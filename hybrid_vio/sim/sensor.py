@@ -13,8 +13,8 @@ import numpy as np
 import torch
 
 from hybrid_vio.data.rig import CameraModel
-from hybrid_vio.sim.kernels import native as _native
 from hybrid_vio.sim.config import RenderConfig
+from hybrid_vio.sim.kernels import native as _native
 
 
 def vignette(cam: CameraModel, ray_len: np.ndarray, strength: float) -> np.ndarray:
