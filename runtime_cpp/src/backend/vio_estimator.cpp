@@ -2,16 +2,17 @@
 
 #include <gtsam/geometry/Cal3_S2.h>
 #include <gtsam/nonlinear/NonlinearFactorGraph.h>
+#include <gtsam/slam/BetweenFactor.h>
 #include <gtsam/slam/PriorFactor.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "hvio/backend/depth_factor.h"
 #include "hvio/backend/extrinsic_projection_factor.h"
 #include "hvio/backend/gtsam_compat.h"
+#include "hvio/backend/landmark_book.h"
 #include "hvio/backend/mono_alignment.h"
 #include "hvio/backend/start_priors.h"
 #include "hvio/backend/triangulation.h"
@@ -23,14 +24,58 @@ namespace {
 
 // Seconds after a start or re-initialisation during which min_keyframe_interval_s is not applied.
 constexpr double kSettleAfterStartS = 1.0;
+// A depth reading belongs to a keyframe within this much time (the sensor runs at ~15 Hz; further
+// off, the heave in between makes it another pose's depth).
+constexpr TimeNs kDepthMatchWindowNs = 200000000LL;
+// Depth readings kept behind the latest keyframe: plenty for the match window above.
+constexpr double kPressureHistoryS = 1.0;
+// The bookkeeping of marginalised landmarks is swept every this many keyframes (a sweep walks
+// every booked landmark; the smoother drops a few per keyframe).
+constexpr int kLandmarkSweepEveryKeyframes = 16;
+// After each update the stored poses of this many newest keyframes are refreshed from the
+// smoother: a window's worth at the usual spacings; older ones have left it or barely move.
+constexpr int kRefreshedKeyframes = 64;
+// Gauge of a start: position and yaw pinned to this (m, rad); the tilt from the accelerometer is off
+// by the vehicle's acceleration over the window (about 1 deg per 0.17 m/s^2): 3 deg of slack.
+constexpr double kGaugeSigma = 1e-4;
+constexpr double kStartTiltSigmaRad = 0.05;
+// A re-initialisation carries yaw and tilt from the state it restarts from, good to about a degree.
+constexpr double kRestartYawSigmaRad = 0.01;
+constexpr double kRestartTiltSigmaRad = 0.02;
+// Position prior of a restart: the IMU prediction from the last sane keyframe is good to a few cm;
+// across an IMU gap, this plus init_velocity_sigma_mps per second bridged.
+constexpr double kDivergenceRestartPosSigmaM = 0.05;
+constexpr double kGapRestartPosSigmaM = 0.1;
+// A constant-velocity guess bridges an IMU gap for at most this long, then the position is held:
+// a vehicle keeps its speed for a few seconds, but over a clock jump of an hour the guess would be
+// kilometres off.
+constexpr double kMaxBridgeS = 3.0;
+// Random walk of the surface height (depth zero) between keyframes, m/sqrt(s): atmospheric
+// pressure drifts by about 1 hPa (1 cm of water) an hour; 1e-3 allows 6 cm an hour and 2 mm over a
+// 3-s window, so the window's readings average the sensor noise out of the reference.
+constexpr double kSurfaceRandomWalkMPerSqrtS = 1e-3;
+// The estimated mount may move by a few sigma of its prior, not become a different mount.
+constexpr double kMaxExtrinsicRotationDeg = 10.0;
+constexpr double kMaxExtrinsicTranslationM = 0.2;
+// A solver's message in an event is cut to this length (GTSAM's run to pages).
+constexpr size_t kMaxSolverMessageChars = 160;
+// Points closer than this in front of a camera are taken as behind it (their pixel is meaningless).
+constexpr double kMinPointDepthM = 1e-3;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-bool finite(const gtsam::Vector& v) { return v.allFinite(); }
+using gtsam::symbol_shorthand::Z;  // Z(k): the surface height (world z of depth zero) at keyframe k
 
-std::string fmt(double v) {
-  std::ostringstream os;
-  os.precision(4);
-  os << v;
-  return os.str();
+// One smoother update: new factors, initial values and timestamps of the new variables.
+struct GraphUpdate {
+  gtsam::NonlinearFactorGraph graph;
+  gtsam::Values values;
+  gtsam::FixedLagSmoother::KeyTimestampMap stamps;
+};
+
+std::string solverMessage(const std::exception& e) {
+  std::string why = std::string("solver: ") + e.what();
+  std::replace(why.begin(), why.end(), '\n', ' ');
+  return why.substr(0, kMaxSolverMessageChars);
 }
 
 }  // namespace
@@ -39,6 +84,7 @@ struct VioEstimator::Impl {
   EstimatorOptions opt;
   ImuNoiseOptions imu_noise;
   RigGeometry rig;
+  PlausibilityBounds bounds;
   std::vector<gtsam::Cal3_S2::shared_ptr> K;
   // Body-to-camera extrinsics: camera i is T_b_c0 * T_c0_ci. T_b_c0 is the variable E(0) when
   // estimate_extrinsic is on (its latest estimate here), else the calibration; the rig's
@@ -58,24 +104,30 @@ struct VioEstimator::Impl {
   TimeNs anchor_t_ns = 0;                // latest start or re-initialisation
   gtsam::NavState kf_state;              // latest estimate of keyframe kf
   gtsam::imuBias::ConstantBias kf_bias;
-  double z_ref_w = 0.0;                  // surface height for the depth factor
-  bool have_z_ref = false;
-  bool in_visual_gap = false;
+  // The latest keyframe that passed every check (restarts after a divergence fall back to it),
+  // and how many divergences came since.
+  gtsam::NavState sane_state;
+  gtsam::imuBias::ConstantBias sane_bias;
+  TimeNs sane_t_ns = 0;
+  int divergences_in_a_row = 0;
 
-  // track_id -> landmark key index (a new index each time a track re-enters the graph)
-  std::map<std::int64_t, std::uint64_t> landmark_of_track;
-  std::map<std::uint64_t, std::int64_t> track_of_landmark;
-  std::map<std::uint64_t, int> landmark_observations;
-  std::uint64_t next_landmark = 0;
-  // mono tracks waiting for parallax: track -> (keyframe index, measurement px, weight)
-  struct PendingObs { int kf; gtsam::Point2 px; float w; };
-  std::map<std::int64_t, std::vector<PendingObs>> pending;
+  // Surface height: its latest estimate (kept across restarts) and the keyframe whose Z key holds
+  // it in the current smoother (-1: none yet).
+  std::optional<double> z_surface_w;
+  int surface_kf = -1;
+  TimeNs surface_t_ns = 0;
 
-  // A weak prior at the first triangulation (estimator.landmark_prior_sigma_m). It sits at the
+  // Gaps and bursts, each reported once: the IMU's last sample before a gap still open, the start
+  // of a visual gap, the event of the current burst of refused IMU samples.
+  std::optional<TimeNs> imu_gap_from_ns;
+  std::optional<TimeNs> visual_gap_from_ns;
+  std::optional<size_t> bad_imu_event;
+  TimeNs last_frame_t_ns = 0;
+
+  LandmarkBook book;
+  // A weak prior at the first triangulation (estimator.landmark_prior_sigma_m): it sits at the
   // triangulated world position, which in mono carries the scale of that moment, so mono keeps it
-  // weak. With Cholesky, 5 m left the along-ray direction of low-parallax mono landmarks
-  // IndeterminantLinearSystem failures (harbor_turbid: 2 re-inits in 20 s; 1 m: none); QR takes
-  // 10 m without one.
+  // weak (docs/estimator.md: what Cholesky and QR take).
   gtsam::SharedNoiseModel landmark_prior;
   std::map<int, TimeNs> kf_stamps;
   std::map<int, gtsam::Pose3> kf_poses;  // latest known estimate of every keyframe
@@ -88,7 +140,8 @@ struct VioEstimator::Impl {
   bool replaying = false;
   std::vector<EstimatorState> delayed;
 
-  Impl(const EstimatorOptions& o, const ImuNoiseOptions& n, const RigGeometry& r) : opt(o), imu_noise(n), rig(r) {
+  Impl(const EstimatorOptions& o, const ImuNoiseOptions& n, const RigGeometry& r, const PlausibilityBounds& b)
+      : opt(o), imu_noise(n), rig(r), bounds(b) {
     if (rig.cameras.empty() || rig.cameras.size() > 2) {
       throw ConfigError("estimator: the rig needs 1 (mono) or 2 (stereo) cameras, got " +
                         std::to_string(rig.cameras.size()));
@@ -100,8 +153,7 @@ struct VioEstimator::Impl {
     resetSmoother();
   }
 
-  void event(TimeNs t, EventKind kind, const std::string& detail,
-             double size = std::numeric_limits<double>::quiet_NaN()) {
+  void event(TimeNs t, EventKind kind, const std::string& detail, double size = kNaN) {
     events->push_back({t, kind, detail, size});
   }
 
@@ -112,15 +164,70 @@ struct VioEstimator::Impl {
     p.findUnusedFactorSlots = true;
     p.factorization = opt.factorization == "qr" ? gtsam::ISAM2Params::QR : gtsam::ISAM2Params::CHOLESKY;
     smoother = std::make_unique<gtsam::IncrementalFixedLagSmoother>(opt.lag_s, p);
-    landmark_of_track.clear();
-    track_of_landmark.clear();
-    landmark_observations.clear();
-    pending.clear();
+    book.clear();
+    surface_kf = -1;
   }
 
   bool stereo() const { return rig.cameras.size() == 2; }
 
   gtsam::Pose3 T_b_c(int cam) const { return T_b_c0.compose(T_c0_ci[cam]); }
+
+  // ------------------------------------------------------------------ measurements in
+
+  void addImu(const ImuSample& s) {
+    std::string why;
+    if (!imuSampleSane(s, bounds, &why)) {
+      refuseImu(s, why);
+      return;
+    }
+    bad_imu_event.reset();
+    if (!imu.empty() && s.t_ns <= imu.back().t_ns) {
+      event(s.t_ns, EventKind::kTimeJump,
+            "IMU stamp " + std::to_string(s.t_ns) + " ns is not after " + std::to_string(imu.back().t_ns) +
+                " ns; dropped",
+            nsToSeconds(imu.back().t_ns - s.t_ns));
+      return;
+    }
+    imu.push_back(s);
+  }
+
+  // A non-finite or physically impossible sample: dropped, one event per burst of them.
+  void refuseImu(const ImuSample& s, const std::string& why) {
+    const EventKind kind = s.accel_b_mps2.allFinite() && s.gyro_b_radps.allFinite() ? EventKind::kImuOutOfRange
+                                                                                    : EventKind::kNanMeasurement;
+    if (bad_imu_event && (*events)[*bad_imu_event].kind == kind) {
+      EstimatorEvent& e = (*events)[*bad_imu_event];
+      e.size += 1;
+      const std::string head = e.detail.substr(0, e.detail.find(';'));
+      e.detail = head + "; " + fmt4(e.size) + " samples in a row dropped, the last at " + std::to_string(s.t_ns) + " ns";
+      return;
+    }
+    event(s.t_ns, kind, "IMU sample at " + std::to_string(s.t_ns) + " ns is " + why + "; dropped", 1.0);
+    bad_imu_event = events->size() - 1;
+  }
+
+  std::optional<double> depthAt(TimeNs t) const {
+    if (pressure.empty()) return std::nullopt;
+    const PressureSample* best = nullptr;
+    for (const auto& p : pressure) {
+      if (!best || std::llabs(p.t_ns - t) < std::llabs(best->t_ns - t)) best = &p;
+    }
+    if (std::llabs(best->t_ns - t) > kDepthMatchWindowNs || !std::isfinite(best->depth_m)) return std::nullopt;
+    return best->depth_m;
+  }
+
+  void pruneImu(TimeNs keep_from) {
+    // Keep the last sample at or before keep_from: it holds over the start of the next interval.
+    auto it = std::upper_bound(imu.begin(), imu.end(), keep_from,
+                               [](TimeNs t, const ImuSample& s) { return t < s.t_ns; });
+    if (it != imu.begin()) --it;
+    imu.erase(imu.begin(), it);
+    while (!pressure.empty() && pressure.front().t_ns < keep_from - secondsToNs(kPressureHistoryS)) {
+      pressure.pop_front();
+    }
+  }
+
+  // ------------------------------------------------------------------ factors
 
   // One reprojection factor of camera `cam`: with the extrinsic fixed (GTSAM's projection
   // factor with body_P_sensor) or as the variable E(0).
@@ -146,15 +253,229 @@ struct VioEstimator::Impl {
     return {c.fx * xn.x + c.cx, c.fy * xn.y + c.cy};
   }
 
-  std::optional<double> depthAt(TimeNs t) const {
-    if (pressure.empty()) return std::nullopt;
-    const PressureSample* best = nullptr;
-    for (const auto& p : pressure) {
-      if (!best || std::llabs(p.t_ns - t) < std::llabs(best->t_ns - t)) best = &p;
+  // The depth factor of keyframe kf (at the pose guess T_w_b) and its surface variable Z(kf): a
+  // random walk from the previous one in the smoother, or, the first in this smoother, a prior at
+  // the surface carried from before (a restart) or at the one this reading puts it (a start: the
+  // reading is the prior, so it gets no factor besides).
+  void addDepth(TimeNs t, const gtsam::Pose3& T_w_b, GraphUpdate& g) {
+    const std::optional<double> d = opt.use_depth ? depthAt(t) : std::nullopt;
+    if (!d) return;
+    const gtsam::Key z = Z(kf);
+    const double dt = nsToSeconds(t - surface_t_ns);
+    const double walk_var = kSurfaceRandomWalkMPerSqrtS * kSurfaceRandomWalkMPerSqrtS * std::max(dt, 1e-3);
+    const bool linked = surface_kf >= 0 && smoother->getLinearizationPoint().exists(Z(surface_kf));
+    bool factor = true;
+    if (linked) {
+      g.graph.emplace_shared<gtsam::BetweenFactor<double>>(Z(surface_kf), z, 0.0,
+                                                           gtsam::noiseModel::Isotropic::Variance(1, walk_var));
+    } else {
+      factor = z_surface_w.has_value();
+      if (!z_surface_w) z_surface_w = T_w_b.transformFrom(rig.pressure_lever_arm_b).z() + *d;
+      const double var = opt.depth_sigma_m * opt.depth_sigma_m + (factor ? walk_var : 0.0);
+      g.graph.addPrior(z, *z_surface_w, gtsam::noiseModel::Isotropic::Variance(1, var));
     }
-    if (std::llabs(best->t_ns - t) > 200000000LL || !std::isfinite(best->depth_m)) return std::nullopt;
-    return best->depth_m;
+    g.values.insert(z, *z_surface_w);
+    g.stamps[z] = nsToSeconds(t);
+    if (factor) {
+      g.graph.emplace_shared<DepthFactor>(X(kf), z, *d, rig.pressure_lever_arm_b,
+                                          gtsam::noiseModel::Isotropic::Sigma(1, opt.depth_sigma_m));
+    }
+    surface_kf = kf;
+    surface_t_ns = t;
   }
+
+  // Inserts keyframe k at t with priors around `state` (first start and re-initialisation).
+  // Roll and pitch get `tilt_sigma` (gravity makes them observable once the vehicle moves);
+  // yaw and position are the gauge and get the tight `rot_sigma` / `pos_sigma`. Velocity and
+  // biases get the start's priors (init_*), whatever the state they restart from.
+  void anchor(TimeNs t, const gtsam::NavState& state, const gtsam::imuBias::ConstantBias& bias, double pos_sigma,
+              double rot_sigma, double tilt_sigma, GraphUpdate& g) {
+    ++kf;
+    const double ts = nsToSeconds(t);
+    g.values.insert(X(kf), state.pose());
+    g.values.insert(V(kf), gtsam::Vector3(state.velocity()));
+    g.values.insert(B(kf), bias);
+    g.stamps[X(kf)] = g.stamps[V(kf)] = g.stamps[B(kf)] = ts;
+    g.graph.addPrior(X(kf), state.pose(),
+                     worldFramePosePrior(state.pose().rotation(),
+                                         gtsam::Vector3(tilt_sigma * tilt_sigma, tilt_sigma * tilt_sigma, rot_sigma * rot_sigma),
+                                         gtsam::Vector3::Constant(pos_sigma * pos_sigma)));
+    g.graph.addPrior(V(kf), gtsam::Vector3(state.velocity()),
+                     gtsam::noiseModel::Isotropic::Sigma(3, opt.init_velocity_sigma_mps));
+    g.graph.addPrior(B(kf), bias, startBiasPrior(opt));
+    if (opt.estimate_extrinsic) {
+      // Around the latest estimate (the calibration at the start); a re-initialisation starts
+      // a new smoother, so what was learnt before survives only as this mean.
+      g.values.insert(E(0), T_b_c0);
+      g.stamps[E(0)] = ts;
+      gtsam::Vector6 sigmas;
+      sigmas << gtsam::Vector3::Constant(opt.extrinsic_rotation_sigma_rad),
+          gtsam::Vector3::Constant(opt.extrinsic_translation_sigma_m);
+      g.graph.addPrior(E(0), T_b_c0, gtsam::noiseModel::Diagonal::Sigmas(sigmas));
+    }
+    addDepth(t, state.pose(), g);
+    kf_t_ns = t;
+    anchor_t_ns = t;
+    kf_stamps[kf] = t;
+  }
+
+  // ------------------------------------------------------------------ landmarks
+
+  // Stereo triangulation from normalised coordinates of both cameras (midpoint of the two
+  // rays in camera 0), checked against the configured depth range.
+  std::optional<gtsam::Point3> triangulateStereo(const FeatureObs& o, const gtsam::Pose3& T_w_b) const {
+    const gtsam::Pose3& T_c0_c1 = T_c0_ci[1];
+    const gtsam::Vector3 d0(o.xn0.x, o.xn0.y, 1.0);
+    const gtsam::Vector3 d1 = T_c0_c1.rotation().matrix() * gtsam::Vector3(o.xn1.x, o.xn1.y, 1.0);
+    const gtsam::Vector3 b = T_c0_c1.translation();
+    // Solve s*d0 - u*d1 = b in least squares.
+    Eigen::Matrix<double, 3, 2> A;
+    A << d0, -d1;
+    const Eigen::Vector2d su = A.colPivHouseholderQr().solve(b);
+    const double depth0 = su(0);
+    if (!(depth0 > opt.min_depth_m && depth0 < opt.max_depth_m) || su(1) <= 0) return std::nullopt;
+    const gtsam::Point3 p_c0 = 0.5 * (su(0) * d0 + (b + su(1) * d1));
+    return T_w_b.compose(T_b_c0).transformFrom(p_c0);
+  }
+
+  double reprojectionErrorPx(int cam, const gtsam::Pose3& T_w_b, const gtsam::Point3& p_w,
+                             const gtsam::Point2& measured) const {
+    const gtsam::Point3 p_c = T_w_b.compose(T_b_c(cam)).transformTo(p_w);
+    if (p_c.z() <= kMinPointDepthM) return std::numeric_limits<double>::infinity();
+    const auto& c = rig.cameras[cam];
+    const gtsam::Point2 uv(c.fx * p_c.x() / p_c.z() + c.cx, c.fy * p_c.y() / p_c.z() + c.cy);
+    return (uv - measured).norm();
+  }
+
+  // Multi-view triangulation of a left-camera track: the current view (last in `views`, at the
+  // predicted pose) and earlier keyframes at their linearisation points. Requires 1.5 deg of
+  // parallax between the first and last rays, positive depth in the configured range and
+  // every view within max_reprojection_px; otherwise the track waits for more views.
+  std::optional<gtsam::Point3> triangulateViews(const std::vector<LandmarkBook::PendingView>& views,
+                                                const gtsam::Pose3& T_w_b_pred, const gtsam::Values& lin) const {
+    MonoCameraSet cams;
+    gtsam::Point2Vector meas;
+    for (const auto& q : views) {
+      const gtsam::Pose3 T = q.kf == kf ? T_w_b_pred : lin.at<gtsam::Pose3>(X(q.kf));
+      cams.emplace_back(T.compose(T_b_c0), *K[0]);
+      meas.push_back(q.px);
+    }
+    return triangulateTrack(cams, meas, opt.min_depth_m, opt.max_depth_m, opt.max_reprojection_px);
+  }
+
+  // An observation of a landmark already in the graph; returns the factors added. Outliers
+  // against the IMU prediction (a moving animal, a wrong match, KLT slipping on noise in weak
+  // texture) do not enter; Huber handles the rest. Over one keyframe interval the prediction is
+  // good to a few millimetres, so max_reprojection_px is a safe gate (docs/estimator.md).
+  int observeLandmark(const FeatureObs& o, std::uint64_t id, const gtsam::Point3& p_w, const gtsam::Pose3& T_w_b_pred,
+                      GraphUpdate& g) {
+    const gtsam::Point2 px0 = pixelOf(0, o.xn0);
+    if (reprojectionErrorPx(0, T_w_b_pred, p_w, px0) > opt.max_reprojection_px) return 0;
+    const gtsam::Key key = L(id);
+    addProjection(0, px0, o.weight, X(kf), key, g.graph);
+    int n = 1;
+    if (stereo() && o.has_right) {
+      addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), key, g.graph);
+      ++n;
+    }
+    g.stamps[key] = nsToSeconds(kf_t_ns);
+    book.addView(id);
+    return n;
+  }
+
+  // A track not in the graph: a new landmark from the stereo pair where the right view matched,
+  // else (mono, or a stereo track the right camera lost: dim water, low texture) from two or more
+  // keyframes of the left camera once the rays have parallax. Earlier left views still in the
+  // window join the landmark as factors. Returns the factors added.
+  int startLandmark(const FeatureObs& o, const gtsam::Pose3& T_w_b_pred, const gtsam::Values& lin, GraphUpdate& g) {
+    const gtsam::Point2 px0 = pixelOf(0, o.xn0);
+    auto& views = book.pending(o.track_id);
+    views.erase(std::remove_if(views.begin(), views.end(),
+                               [&](const LandmarkBook::PendingView& q) { return q.kf == kf || !lin.exists(X(q.kf)); }),
+                views.end());
+    const bool stereo_view = stereo() && o.has_right;
+    std::optional<gtsam::Point3> p_w = stereo_view ? triangulateStereo(o, T_w_b_pred) : std::nullopt;
+    if (!p_w) {
+      views.push_back({kf, px0, o.weight});
+      if (static_cast<int>(views.size()) < std::max(2, opt.min_track_observations)) return 0;
+      p_w = triangulateViews(views, T_w_b_pred, lin);
+      if (!p_w) return 0;
+      views.pop_back();  // the current view is added below with the others
+    }
+    const std::uint64_t id = book.addLandmark(o.track_id, 1);
+    const gtsam::Key key = L(id);
+    g.values.insert(key, *p_w);
+    g.stamps[key] = nsToSeconds(kf_t_ns);
+    // A weak prior keeps a landmark its views barely constrain (nearly parallel rays, views
+    // Huber has all but switched off) from making the system singular (see landmark_prior).
+    g.graph.addPrior(key, *p_w, landmark_prior);
+    addProjection(0, px0, o.weight, X(kf), key, g.graph);
+    int n = 1;
+    if (stereo_view) {
+      addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), key, g.graph);
+      ++n;
+    }
+    for (const auto& q : views) {
+      if (reprojectionErrorPx(0, lin.at<gtsam::Pose3>(X(q.kf)), *p_w, q.px) > opt.max_reprojection_px) continue;
+      addProjection(0, q.px, q.weight, X(q.kf), key, g.graph);
+      ++n;
+      book.addView(id);
+    }
+    book.erasePending(o.track_id);
+    return n;
+  }
+
+  // The frame's observations as factors on keyframe kf; returns how many.
+  int addVisualFactors(const FrameFeatures& ff, const gtsam::Pose3& T_w_b_pred, GraphUpdate& g) {
+    const gtsam::Values& lin = smoother->getLinearizationPoint();
+    auto in_graph = [&](std::uint64_t id) { return lin.exists(L(id)) || g.values.exists(L(id)); };
+    int n = 0;
+    for (const FeatureObs& o : ff.obs) {
+      if (o.track_id < 0) continue;
+      const std::optional<std::uint64_t> id = book.landmarkOf(o.track_id);
+      if (id && in_graph(*id)) {
+        const gtsam::Key key = L(*id);
+        const gtsam::Point3 p_w = g.values.exists(key) ? g.values.at<gtsam::Point3>(key) : lin.at<gtsam::Point3>(key);
+        n += observeLandmark(o, *id, p_w, T_w_b_pred, g);
+        continue;
+      }
+      if (id) book.forgetTrack(o.track_id);  // its landmark was marginalised: start afresh
+      n += startLandmark(o, T_w_b_pred, lin, g);
+    }
+    // Tracks the front-end lost before they could be triangulated, and landmarks the smoother
+    // has marginalised, leave the book (memory stays flat over long dives).
+    book.prunePending(kf, [&](int k) { return lin.exists(X(k)); });
+    if (kf % kLandmarkSweepEveryKeyframes == 0) book.pruneMarginalised(in_graph);
+    return n;
+  }
+
+  // ------------------------------------------------------------------ checks
+
+  // The estimated mount against its calibration.
+  ExtrinsicEstimate extrinsicAgainstCalibration(const gtsam::Pose3& T) const {
+    ExtrinsicEstimate e{rig.cameras[0].T_b_c, T};
+    const gtsam::Pose3 d = e.calibrated.between(T);
+    e.rotation_change_deg = gtsam::Rot3::Logmap(d.rotation()).norm() * 180.0 / M_PI;
+    e.translation_change_m = d.translation().norm();
+    return e;
+  }
+
+  bool extrinsicSane(const gtsam::Pose3& T, std::string* why) const {
+    const ExtrinsicEstimate e = extrinsicAgainstCalibration(T);
+    if (!T.matrix().allFinite() || e.rotation_change_deg > kMaxExtrinsicRotationDeg ||
+        e.translation_change_m > kMaxExtrinsicTranslationM) {
+      *why = "camera-IMU extrinsic moved " + fmt4(e.rotation_change_deg) + " deg, " + fmt4(e.translation_change_m) +
+             " m from the calibration";
+      return false;
+    }
+    return true;
+  }
+
+  bool sane(const gtsam::NavState& s, const gtsam::imuBias::ConstantBias& b, std::string* why) const {
+    return stateSane(s, b, opt.max_speed_mps, bounds, why);
+  }
+
+  // ------------------------------------------------------------------ start
 
   // Gravity direction from the mean specific force over the first window (vehicle near rest
   // or moving slowly: an AUV's accelerations of a few cm/s^2 tilt it by under 0.3 deg).
@@ -178,256 +499,262 @@ struct VioEstimator::Impl {
     return gtsam::Rot3::AxisAngle(gtsam::Unit3(axis / s).point3(), std::atan2(s, c));
   }
 
-  // Inserts keyframe k at t with priors around `state` (first start and re-initialisation).
-  // Roll and pitch get `tilt_sigma` (gravity makes them observable once the vehicle moves);
-  // yaw and position are the gauge and get the tight `rot_sigma` / `pos_sigma`.
-  void anchor(TimeNs t, const gtsam::NavState& state, const gtsam::imuBias::ConstantBias& bias,
-              double pos_sigma, double rot_sigma, double tilt_sigma, gtsam::NonlinearFactorGraph& graph,
-              gtsam::Values& values, gtsam::FixedLagSmoother::KeyTimestampMap& stamps) {
-    ++kf;
-    const double ts = nsToSeconds(t);
-    values.insert(X(kf), state.pose());
-    values.insert(V(kf), gtsam::Vector3(state.velocity()));
-    values.insert(B(kf), bias);
-    stamps[X(kf)] = stamps[V(kf)] = stamps[B(kf)] = ts;
-    graph.addPrior(X(kf), state.pose(),
-                   worldFramePosePrior(state.pose().rotation(),
-                                       gtsam::Vector3(tilt_sigma * tilt_sigma, tilt_sigma * tilt_sigma, rot_sigma * rot_sigma),
-                                       gtsam::Vector3::Constant(pos_sigma * pos_sigma)));
-    graph.addPrior(V(kf), gtsam::Vector3(state.velocity()),
-                   gtsam::noiseModel::Isotropic::Sigma(3, opt.init_velocity_sigma_mps));
-    graph.addPrior(B(kf), bias, startBiasPrior(opt));
-    if (opt.estimate_extrinsic) {
-      // Around the latest estimate (the calibration at the start); a re-initialisation starts
-      // a new smoother, so what was learnt before survives only as this mean.
-      values.insert(E(0), T_b_c0);
-      stamps[E(0)] = ts;
-      gtsam::Vector6 sigmas;
-      sigmas << gtsam::Vector3::Constant(opt.extrinsic_rotation_sigma_rad),
-          gtsam::Vector3::Constant(opt.extrinsic_translation_sigma_m);
-      graph.addPrior(E(0), T_b_c0, gtsam::noiseModel::Diagonal::Sigmas(sigmas));
+  // The first state: the accelerometer's attitude at rest (v = 0, zero biases), or, for the first
+  // frame of a mono replay, the alignment's attitude, velocity and biases with the configured
+  // priors around them, not the fit's own confidence: the replayed frames bring that evidence a
+  // second time (docs/estimator.md).
+  std::pair<gtsam::NavState, gtsam::imuBias::ConstantBias> startState(TimeNs t) {
+    gtsam::NavState s0(gravityAlignedAttitude(t), gtsam::Point3(0, 0, 0), gtsam::Vector3::Zero());
+    gtsam::imuBias::ConstantBias b0;
+    if (aligned_start) {
+      s0 = gtsam::NavState(aligned_start->state0.pose().rotation(), gtsam::Point3(0, 0, 0),
+                           aligned_start->state0.velocity());
+      b0 = aligned_start->bias;
     }
+    aligned_start.reset();
+    return {s0, b0};
+  }
+
+  EstimatorState stateOut(TimeNs t, const gtsam::NavState& s, const gtsam::imuBias::ConstantBias& b,
+                          bool keyframe) const {
+    EstimatorState out;
+    out.t_ns = t;
+    out.T_w_b = s.pose();
+    out.v_w = s.velocity();
+    out.bias = b;
+    out.is_keyframe = keyframe;
+    out.initialised = true;
+    return out;
+  }
+
+  // Keyframe kf's estimate is taken: the state later frames predict from and restarts fall back to.
+  void acceptKeyframe(TimeNs t, const gtsam::NavState& s, const gtsam::imuBias::ConstantBias& b) {
     kf_t_ns = t;
-    anchor_t_ns = t;
-    kf_stamps[kf] = t;
+    kf_state = s;
+    kf_bias = b;
+    sane_state = s;
+    sane_bias = b;
+    sane_t_ns = t;
+    divergences_in_a_row = 0;
+    kf_poses[kf] = s.pose();
+    if (surface_kf == kf) z_surface_w = smoother->calculateEstimate<double>(Z(kf));
+    pruneImu(t);
   }
 
-  // Stereo triangulation from normalised coordinates of both cameras (midpoint of the two
-  // rays in camera 0), checked against the configured depth range.
-  std::optional<gtsam::Point3> triangulateStereo(const FeatureObs& o, const gtsam::Pose3& T_w_b) const {
-    const gtsam::Pose3& T_c0_c1 = T_c0_ci[1];
-    const gtsam::Vector3 d0(o.xn0.x, o.xn0.y, 1.0);
-    const gtsam::Vector3 d1 = T_c0_c1.rotation().matrix() * gtsam::Vector3(o.xn1.x, o.xn1.y, 1.0);
-    const gtsam::Vector3 b = T_c0_c1.translation();
-    // Solve s*d0 - u*d1 = b in least squares.
-    Eigen::Matrix<double, 3, 2> A;
-    A << d0, -d1;
-    const Eigen::Vector2d su = A.colPivHouseholderQr().solve(b);
-    const double depth0 = su(0);
-    if (!(depth0 > opt.min_depth_m && depth0 < opt.max_depth_m) || su(1) <= 0) return std::nullopt;
-    const gtsam::Point3 p_c0 = 0.5 * (su(0) * d0 + (b + su(1) * d1));
-    return T_w_b.compose(T_b_c0).transformFrom(p_c0);
-  }
-
-  double reprojectionErrorPx(int cam, const gtsam::Pose3& T_w_b, const gtsam::Point3& p_w,
-                             const gtsam::Point2& measured) const {
-    const gtsam::Point3 p_c = T_w_b.compose(T_b_c(cam)).transformTo(p_w);
-    if (p_c.z() <= 1e-3) return 1e9;
-    const auto& c = rig.cameras[cam];
-    const gtsam::Point2 uv(c.fx * p_c.x() / p_c.z() + c.cx, c.fy * p_c.y() / p_c.z() + c.cy);
-    return (uv - measured).norm();
-  }
-
-  // Multi-view triangulation of a left-camera track: the current view (last in `obs`, at the
-  // predicted pose) and earlier keyframes at their linearisation points. Requires 1.5 deg of
-  // parallax between the first and last rays, positive depth in the configured range and
-  // every view within max_reprojection_px; otherwise the track waits for more views.
-  std::optional<gtsam::Point3> triangulateViews(const std::vector<PendingObs>& obs, const gtsam::Pose3& T_w_b_pred,
-                                                const gtsam::Values& lin) const {
-    MonoCameraSet cams;
-    gtsam::Point2Vector meas;
-    for (const auto& q : obs) {
-      const gtsam::Pose3 T = q.kf == kf ? T_w_b_pred : lin.at<gtsam::Pose3>(X(q.kf));
-      cams.emplace_back(T.compose(T_b_c0), *K[0]);
-      meas.push_back(q.px);
+  EstimatorState initialise(const FrameFeatures& ff) {
+    EstimatorState out;
+    out.t_ns = ff.t_ns;
+    if (imu.empty() || imu.front().t_ns > ff.t_ns - secondsToNs(opt.init_imu_window_s) / 2) {
+      return out;  // not enough IMU history yet to find gravity
     }
-    return triangulateTrack(cams, meas, opt.min_depth_m, opt.max_depth_m, opt.max_reprojection_px);
+    if (!stereo() && opt.mono_init_window_s > 0 && !replaying) return bufferForAlignment(ff);
+    const auto [s0, b0] = startState(ff.t_ns);
+    GraphUpdate g;
+    anchor(ff.t_ns, s0, b0, kGaugeSigma, kGaugeSigma, kStartTiltSigmaRad, g);
+    const int n_visual = addVisualFactors(ff, s0.pose(), g);
+    try {
+      smoother->update(g.graph, g.values, g.stamps);
+    } catch (const std::exception& e) {
+      event(ff.t_ns, EventKind::kDivergence, std::string("initialisation failed: ") + e.what());
+      resetSmoother();
+      z_surface_w.reset();
+      kf = -1;
+      return out;
+    }
+    initialised = true;
+    acceptKeyframe(ff.t_ns, s0, b0);
+    out = stateOut(ff.t_ns, s0, b0, true);
+    out.n_visual_factors = n_visual;
+    return out;
   }
 
-  int addVisualFactors(const FrameFeatures& ff, const gtsam::Pose3& T_w_b_pred, gtsam::NonlinearFactorGraph& graph,
-                       gtsam::Values& values, gtsam::FixedLagSmoother::KeyTimestampMap& stamps) {
-    const double ts = nsToSeconds(ff.t_ns);
-    const gtsam::Values& lin = smoother->getLinearizationPoint();
-    int n = 0;
-    for (const FeatureObs& o : ff.obs) {
-      if (o.track_id < 0) continue;
-      const gtsam::Point2 px0 = pixelOf(0, o.xn0);
-      auto it = landmark_of_track.find(o.track_id);
-      bool known = it != landmark_of_track.end() && (lin.exists(L(it->second)) || values.exists(L(it->second)));
-      if (known) {
-        const gtsam::Key key = L(it->second);
-        const gtsam::Point3 p_w = values.exists(key) ? values.at<gtsam::Point3>(key) : lin.at<gtsam::Point3>(key);
-        // Outliers against the IMU prediction (a moving animal, a wrong match, KLT slipping on
-        // noise in weak texture) do not enter; Huber handles the rest. Over one keyframe interval
-        // the prediction is good to a few millimetres, so max_reprojection_px is a safe gate
-        // (measured: 4x looser gave tank_survey 0.40 % instead of 0.14 %).
-        if (reprojectionErrorPx(0, T_w_b_pred, p_w, px0) > opt.max_reprojection_px) continue;
-        addProjection(0, px0, o.weight, X(kf), key, graph);
-        ++n;
-        if (stereo() && o.has_right) {
-          addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), key, graph);
-          ++n;
-        }
-        stamps[key] = ts;
-        ++landmark_observations[it->second];
-        continue;
-      }
-      if (it != landmark_of_track.end()) {  // its landmark was marginalised: start afresh
-        track_of_landmark.erase(it->second);
-        landmark_of_track.erase(it);
-      }
-      // A new landmark: from the stereo pair where the right view matched, else (mono, or a
-      // stereo track the right camera lost: dim water, low texture) from two or more keyframes
-      // of the left camera once the rays have parallax. Earlier left views still in the window
-      // join the landmark as factors.
-      auto& obs = pending[o.track_id];
-      obs.erase(std::remove_if(obs.begin(), obs.end(), [&](const PendingObs& q) {
-                  return q.kf == kf || !lin.exists(X(q.kf));
-                }), obs.end());
-      std::optional<gtsam::Point3> p_w;
-      const bool stereo_view = stereo() && o.has_right;
-      if (stereo_view) {
-        p_w = triangulateStereo(o, T_w_b_pred);
-      }
-      if (!p_w) {
-        obs.push_back({kf, px0, o.weight});
-        if (static_cast<int>(obs.size()) < std::max(2, opt.min_track_observations)) continue;
-        p_w = triangulateViews(obs, T_w_b_pred, lin);
-        if (!p_w) continue;
-        obs.pop_back();  // the current view is added below with the others
-      }
-      const std::uint64_t id = next_landmark++;
-      const gtsam::Key key = L(id);
-      landmark_of_track[o.track_id] = id;
-      track_of_landmark[id] = o.track_id;
-      values.insert(key, *p_w);
-      stamps[key] = ts;
-      // A weak prior keeps a landmark its views barely constrain (nearly parallel rays, views
-      // Huber has all but switched off) from making the system singular (see landmark_prior).
-      graph.addPrior(key, *p_w, landmark_prior);
-      addProjection(0, px0, o.weight, X(kf), key, graph);
-      ++n;
-      int n_views = 1;
-      if (stereo_view) {
-        addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), key, graph);
-        ++n;
-      }
-      for (const auto& q : obs) {
-        if (reprojectionErrorPx(0, lin.at<gtsam::Pose3>(X(q.kf)), *p_w, q.px) > opt.max_reprojection_px) continue;
-        addProjection(0, q.px, q.w, X(q.kf), key, graph);
-        ++n;
-        ++n_views;
-      }
-      landmark_observations[id] = n_views;
-      pending.erase(o.track_id);
-    }
-    // Tracks the front-end lost before they could be triangulated: forget them once their
-    // last view has left the window (memory stays flat over long dives).
-    for (auto it = pending.begin(); it != pending.end();) {
-      if (it->second.empty() || (it->second.back().kf != kf && !lin.exists(X(it->second.back().kf)))) {
-        it = pending.erase(it);
-      } else {
-        ++it;
-      }
-    }
-    // Likewise the bookkeeping of landmarks the smoother has marginalised.
-    if (kf % 16 == 0) {
-      for (auto it = track_of_landmark.begin(); it != track_of_landmark.end();) {
-        if (lin.exists(L(it->first)) || values.exists(L(it->first))) {
-          ++it;
-          continue;
-        }
-        auto t = landmark_of_track.find(it->second);
-        if (t != landmark_of_track.end() && t->second == it->first) landmark_of_track.erase(t);
-        landmark_observations.erase(it->first);
-        it = track_of_landmark.erase(it);
-      }
-    }
-    return n;
-  }
-
-  bool stateSane(const gtsam::NavState& s, const gtsam::imuBias::ConstantBias& b, std::string* why) const {
-    if (!finite(s.pose().translation()) || !finite(s.velocity()) || !s.pose().rotation().matrix().allFinite() ||
-        !finite(b.vector())) {
-      *why = "non-finite state";
-      return false;
-    }
-    if (s.velocity().norm() > opt.max_speed_mps) {
-      *why = "speed " + fmt(s.velocity().norm()) + " m/s above max_speed_mps " + fmt(opt.max_speed_mps);
-      return false;
-    }
-    if (b.accelerometer().norm() > 2.0 || b.gyroscope().norm() > 0.5) {
-      *why = "IMU bias out of range (|b_a| " + fmt(b.accelerometer().norm()) + " m/s^2, |b_g| " +
-             fmt(b.gyroscope().norm()) + " rad/s)";
-      return false;
-    }
-    return true;
-  }
-
-  // The estimated mount may move by a few sigma of its prior, not by a different mount: more
-  // than 10 deg or 0.2 m from the calibration is a divergence (re-initialised around the last
-  // good estimate).
-  ExtrinsicEstimate extrinsicAgainstCalibration(const gtsam::Pose3& T) const {
-    ExtrinsicEstimate e{rig.cameras[0].T_b_c, T};
-    const gtsam::Pose3 d = e.calibrated.between(T);
-    e.rotation_change_deg = gtsam::Rot3::Logmap(d.rotation()).norm() * 180.0 / M_PI;
-    e.translation_change_m = d.translation().norm();
-    return e;
-  }
-
-  bool extrinsicSane(const gtsam::Pose3& T, std::string* why) const {
-    const ExtrinsicEstimate e = extrinsicAgainstCalibration(T);
-    if (!T.matrix().allFinite() || e.rotation_change_deg > 10.0 || e.translation_change_m > 0.2) {
-      *why = "camera-IMU extrinsic moved " + fmt(e.rotation_change_deg) + " deg, " + fmt(e.translation_change_m) +
-             " m from the calibration";
-      return false;
-    }
-    return true;
-  }
-
-  void pruneImu(TimeNs keep_from) {
-    // Keep the last sample at or before keep_from: it holds over the start of the next interval.
-    auto it = std::upper_bound(imu.begin(), imu.end(), keep_from,
-                               [](TimeNs t, const ImuSample& s) { return t < s.t_ns; });
-    if (it != imu.begin()) --it;
-    imu.erase(imu.begin(), it);
-    // Depth is looked up within 0.2 s of a keyframe; a second of it is plenty.
-    while (!pressure.empty() && pressure.front().t_ns < keep_from - secondsToNs(1.0)) pressure.pop_front();
-  }
-
-  // Re-initialises from `state` (the last good one, or a prediction) at time t.
+  // Re-initialises from `state` at time t: a new smoother anchored there (reported).
   void reinitialise(TimeNs t, const gtsam::NavState& state, const gtsam::imuBias::ConstantBias& bias,
                     const std::string& why, double pos_sigma) {
     event(t, EventKind::kReinit, why);
     ++*reinit_count;
     resetSmoother();
-    gtsam::NonlinearFactorGraph graph;
-    gtsam::Values values;
-    gtsam::FixedLagSmoother::KeyTimestampMap stamps;
-    anchor(t, state, bias, pos_sigma, 0.01, 0.02, graph, values, stamps);
-    smoother->update(graph, values, stamps);
+    GraphUpdate g;
+    anchor(t, state, bias, pos_sigma, kRestartYawSigmaRad, kRestartTiltSigmaRad, g);
+    smoother->update(g.graph, g.values, g.stamps);
     kf_state = state;
     kf_bias = bias;
     kf_poses[kf] = state.pose();
+    if (surface_kf == kf) z_surface_w = smoother->calculateEstimate<double>(Z(kf));
+    pruneImu(t);
   }
+
+  // ------------------------------------------------------------------ IMU gaps
+
+  // No IMU sample within max_imu_gap_s before t: the gap is still open (the IMU may come back).
+  bool imuGapOpen(TimeNs t) const { return imu.empty() || imu.back().t_ns + secondsToNs(opt.max_imu_gap_s) < t; }
+
+  // Constant velocity from the latest keyframe, for at most kMaxBridgeS.
+  gtsam::NavState constantVelocityGuess(TimeNs t) const {
+    const double dt = std::min(nsToSeconds(t - kf_t_ns), kMaxBridgeS);
+    return gtsam::NavState(kf_state.pose().rotation(), kf_state.pose().translation() + kf_state.velocity() * dt,
+                           kf_state.velocity());
+  }
+
+  // A frame while the IMU is missing: the constant-velocity guess, not a keyframe. The gap is
+  // reported once, when the IMU is back (restartAfterImuGap) or at the end (finish).
+  EstimatorState bridgeOpenImuGap(TimeNs t) {
+    if (!imu_gap_from_ns) imu_gap_from_ns = imu.empty() ? kf_t_ns : imu.back().t_ns;
+    return stateOut(t, constantVelocityGuess(t), kf_bias, false);
+  }
+
+  // The longest stretch without IMU between the latest keyframe and t: [from, to] ns.
+  std::pair<TimeNs, TimeNs> longestImuHole(TimeNs t) const {
+    TimeNs from = kf_t_ns, to = kf_t_ns;
+    if (imu.empty() || imu.front().t_ns > kf_t_ns) to = imu.empty() ? t : std::min(imu.front().t_ns, t);
+    for (size_t i = 1; i < imu.size() && imu[i - 1].t_ns < t; ++i) {
+      if (imu[i].t_ns - imu[i - 1].t_ns > to - from) {
+        from = imu[i - 1].t_ns;
+        to = imu[i].t_ns;
+      }
+    }
+    return {from, to};
+  }
+
+  // The IMU is back after a gap: one event with the gap's length and one restart, from the
+  // constant-velocity guess (the position held beyond kMaxBridgeS) with the start's priors.
+  EstimatorState restartAfterImuGap(TimeNs t) {
+    const auto [from, to] = longestImuHole(t);
+    const double gap_s = nsToSeconds(to - from);
+    event(t, EventKind::kImuGap,
+          "no IMU for " + fmt4(gap_s) + " s (" + std::to_string(from) + " to " + std::to_string(to) + " ns)", gap_s);
+    imu_gap_from_ns.reset();
+    const double since_kf_s = nsToSeconds(t - kf_t_ns);
+    const gtsam::NavState guess = constantVelocityGuess(t);
+    std::string why = "IMU gap of " + fmt4(gap_s) + " s";
+    if (since_kf_s > kMaxBridgeS) why += "; constant velocity for " + fmt4(kMaxBridgeS) + " s, then the position held";
+    reinitialise(t, guess, kf_bias, why,
+                 kGapRestartPosSigmaM + opt.init_velocity_sigma_mps * std::min(since_kf_s, kMaxBridgeS));
+    return stateOut(t, guess, kf_bias, true);
+  }
+
+  // The end of the run with the IMU still missing: the gap is reported up to the last frame.
+  void reportUnclosedImuGap() {
+    if (!imu_gap_from_ns) return;
+    const double gap_s = nsToSeconds(last_frame_t_ns - *imu_gap_from_ns);
+    event(last_frame_t_ns, EventKind::kImuGap,
+          "no IMU from " + std::to_string(*imu_gap_from_ns) + " ns to the last frame (" + fmt4(gap_s) + " s)", gap_s);
+    imu_gap_from_ns.reset();
+  }
+
+  // ------------------------------------------------------------------ keyframes
+
+  void noteVisualGap(const FrameFeatures& ff, bool enough) {
+    if (!enough && !visual_gap_from_ns) {
+      event(ff.t_ns, EventKind::kVisualGap, "only " + std::to_string(ff.obs.size()) + " features (min_features " +
+                                                std::to_string(opt.min_features) + "): IMU-only");
+      visual_gap_from_ns = ff.t_ns;
+    } else if (enough && visual_gap_from_ns) {
+      const double gap_s = nsToSeconds(ff.t_ns - *visual_gap_from_ns);
+      event(ff.t_ns, EventKind::kVisualRecovered,
+            std::to_string(ff.obs.size()) + " features after " + fmt4(gap_s) + " s IMU-only", gap_s);
+      visual_gap_from_ns.reset();
+    }
+  }
+
+  // Keyframe kf+1 at the frame: its variables at the IMU prediction, the IMU factor from the last
+  // keyframe, depth and (with enough features) the visual factors. Returns the visual factors added.
+  int buildKeyframeGraph(const FrameFeatures& ff, const gtsam::NavState& predicted, const PreintegrationResult& pim,
+                         bool enough, GraphUpdate& g) {
+    const int prev = kf;
+    ++kf;
+    const double ts = nsToSeconds(ff.t_ns);
+    g.values.insert(X(kf), predicted.pose());
+    g.values.insert(V(kf), gtsam::Vector3(predicted.velocity()));
+    g.values.insert(B(kf), kf_bias);
+    g.stamps[X(kf)] = g.stamps[V(kf)] = g.stamps[B(kf)] = ts;
+    if (opt.estimate_extrinsic) g.stamps[E(0)] = ts;  // never marginalised: it is seen by every keyframe
+    g.graph.emplace_shared<gtsam::CombinedImuFactor>(X(prev), V(prev), X(kf), V(kf), B(prev), B(kf), pim.pim);
+    addDepth(ff.t_ns, predicted.pose(), g);
+    kf_stamps[kf] = ff.t_ns;
+    kf_t_ns = ff.t_ns;  // the stamps of the landmarks seen now
+    return enough ? addVisualFactors(ff, predicted.pose(), g) : 0;
+  }
+
+  // Updates the smoother and reads keyframe kf back; nullopt (with the reason) where the solver
+  // failed or the estimate is implausible (speed, acceleration since the last keyframe, biases,
+  // the mount).
+  std::optional<std::pair<gtsam::NavState, gtsam::imuBias::ConstantBias>> solve(const GraphUpdate& g, std::string* why) {
+    try {
+      smoother->update(g.graph, g.values, g.stamps);
+      for (int i = 1; i < opt.solver_iterations; ++i) smoother->update();
+      const gtsam::NavState est(smoother->calculateEstimate<gtsam::Pose3>(X(kf)),
+                                smoother->calculateEstimate<gtsam::Vector3>(V(kf)));
+      const auto bias = smoother->calculateEstimate<gtsam::imuBias::ConstantBias>(B(kf));
+      if (!sane(est, bias, why)) return std::nullopt;
+      if (smoother->getLinearizationPoint().exists(V(kf - 1)) &&
+          !accelerationSane(smoother->calculateEstimate<gtsam::Vector3>(V(kf - 1)), kf_stamps.at(kf - 1),
+                            est.velocity(), kf_stamps.at(kf), bounds, why)) {
+        return std::nullopt;
+      }
+      if (opt.estimate_extrinsic) {
+        const gtsam::Pose3 T = smoother->calculateEstimate<gtsam::Pose3>(E(0));
+        if (!extrinsicSane(T, why)) return std::nullopt;
+        T_b_c0 = T;
+      }
+      return std::make_pair(est, bias);
+    } catch (const std::exception& e) {
+      *why = solverMessage(e);
+      return std::nullopt;
+    }
+  }
+
+  // After a divergence: never from the diverged estimate. The IMU prediction from the last sane
+  // keyframe (its velocity, its biases) where that prediction is itself plausible; otherwise, or
+  // after a second divergence in a row, the last sane pose at rest with the start's priors (v = 0
+  // +- init_velocity_sigma_mps) and the last sane biases (zero after a second divergence).
+  std::pair<gtsam::NavState, gtsam::imuBias::ConstantBias> restartState(TimeNs t, const gtsam::NavState& predicted,
+                                                                         std::string* how) {
+    ++divergences_in_a_row;
+    std::string unused;
+    if (divergences_in_a_row == 1 && sane(predicted, kf_bias, &unused) &&
+        accelerationSane(sane_state.velocity(), sane_t_ns, predicted.velocity(), t, bounds, &unused)) {
+      *how = "from the IMU prediction since the last sane keyframe";
+      return {predicted, kf_bias};
+    }
+    const bool again = divergences_in_a_row > 1;
+    *how = std::string("from the last sane pose at rest") + (again ? ", zero biases (divergence " +
+                                                                         std::to_string(divergences_in_a_row) + " in a row)"
+                                                                   : "");
+    return {gtsam::NavState(sane_state.pose(), gtsam::Vector3::Zero()),
+            again ? gtsam::imuBias::ConstantBias() : sane_bias};
+  }
+
+  EstimatorState recoverFromDivergence(TimeNs t, const gtsam::NavState& predicted, const std::string& why) {
+    event(t, EventKind::kDivergence, why);
+    std::string how;
+    const auto [start, bias] = restartState(t, predicted, &how);
+    reinitialise(t, start, bias, why + "; restarting " + how, kDivergenceRestartPosSigmaM);
+    return stateOut(t, start, bias, true);
+  }
+
+  EstimatorState solveAndCheck(TimeNs t, const gtsam::NavState& predicted, const GraphUpdate& g) {
+    std::string why;
+    const auto solved = solve(g, &why);
+    if (!solved) return recoverFromDivergence(t, predicted, why);
+    // Refresh the stored estimates of the keyframes still in the window.
+    const gtsam::Values& lin = smoother->getLinearizationPoint();
+    for (auto it = kf_poses.lower_bound(std::max(0, kf - kRefreshedKeyframes)); it != kf_poses.end(); ++it) {
+      if (lin.exists(X(it->first))) it->second = smoother->calculateEstimate<gtsam::Pose3>(X(it->first));
+    }
+    acceptKeyframe(t, solved->first, solved->second);
+    return stateOut(t, solved->first, solved->second, true);
+  }
+
+  // ------------------------------------------------------------------ frames
 
   bool wantsKeyframe(TimeNs t_ns, bool frontend_keyframe) const {
     if (!initialised) return true;
     const double since_kf_s = nsToSeconds(t_ns - kf_t_ns);
     if (since_kf_s >= opt.keyframe_interval_s - 1e-6) return true;
     // Right after a (re-)start the velocity is only a prior: every front-end keyframe goes into
-    // the graph for a second so it is observed at once (frames skipped meanwhile are
-    // IMU-predicted from that prior: 4 cm off in 0.15 s on the demo's survey start).
+    // the graph for a second so it is observed at once (frames skipped meanwhile would be
+    // IMU-predicted from that prior; docs/estimator.md).
     const bool settling = nsToSeconds(t_ns - anchor_t_ns) < kSettleAfterStartS;
     const double min_interval_s = settling ? 0.0 : opt.min_keyframe_interval_s;
     return frontend_keyframe && since_kf_s >= min_interval_s - 1e-6;
@@ -461,7 +788,7 @@ struct VioEstimator::Impl {
     in.R_w_b0 = gravityAlignedAttitude(init_window.front().t_ns);
     MonoAlignmentResult a = alignMonoStart(in, opt, imu_noise, rig);
     std::string why;
-    if (a.ok && !stateSane(a.state0, a.bias, &why)) {
+    if (a.ok && !sane(a.state0, a.bias, &why)) {
       a.ok = false;
       a.detail = why + " (" + a.detail + ")";
     }
@@ -484,188 +811,39 @@ struct VioEstimator::Impl {
     return last;
   }
 
+  // One frame: initialise; bridge or close an IMU gap; predict; a keyframe's graph; solve and check.
   EstimatorState process(const FrameFeatures& ff) {
-    EstimatorState out;
-    out.t_ns = ff.t_ns;
-    const bool enough = static_cast<int>(ff.obs.size()) >= opt.min_features;
-    if (!initialised) {
-      if (imu.empty() || imu.front().t_ns > ff.t_ns - secondsToNs(opt.init_imu_window_s) / 2) {
-        return out;  // not enough IMU history yet to find gravity
-      }
-      if (!stereo() && opt.mono_init_window_s > 0 && !replaying) return bufferForAlignment(ff);
-      gtsam::NonlinearFactorGraph graph;
-      gtsam::Values values;
-      gtsam::FixedLagSmoother::KeyTimestampMap stamps;
-      gtsam::NavState s0(gravityAlignedAttitude(ff.t_ns), gtsam::Point3(0, 0, 0), gtsam::Vector3::Zero());
-      gtsam::imuBias::ConstantBias b0;
-      if (aligned_start) {  // the replay's first frame, where the fit's state holds
-        // The alignment's attitude, velocity and biases with the configured priors around them, not
-        // the fit's own confidence: the replayed frames bring that evidence a second time, and a
-        // 4-s window's speed is good to about 8 % rms on harbor_turbid (with the fit's marginal as
-        // the prior, seed 2's 20-s run went from 1.6 % to 17 %).
-        s0 = gtsam::NavState(aligned_start->state0.pose().rotation(), gtsam::Point3(0, 0, 0), aligned_start->state0.velocity());
-        b0 = aligned_start->bias;
-      }
-      aligned_start.reset();
-      // Tilt from the accelerometer is off by the vehicle's acceleration over the window
-      // (about 1 deg per 0.17 m/s^2): 3 deg of slack, refined by the smoother.
-      anchor(ff.t_ns, s0, b0, 1e-4, 1e-4, 0.05, graph, values, stamps);
-      if (auto d = depthAt(ff.t_ns); d && opt.use_depth) {
-        z_ref_w = s0.pose().transformFrom(rig.pressure_lever_arm_b).z() + *d;
-        have_z_ref = true;
-      }
-      out.n_visual_factors = addVisualFactors(ff, s0.pose(), graph, values, stamps);
-      try {
-        smoother->update(graph, values, stamps);
-      } catch (const std::exception& e) {
-        event(ff.t_ns, EventKind::kDivergence, std::string("initialisation failed: ") + e.what());
-        resetSmoother();
-        kf = -1;
-        return out;
-      }
-      initialised = true;
-      kf_state = s0;
-      kf_bias = b0;
-      kf_poses[kf] = s0.pose();
-      pruneImu(ff.t_ns);
-      out.T_w_b = s0.pose();
-      out.v_w = s0.velocity();
-      out.bias = b0;
-      out.initialised = out.is_keyframe = true;
-      return out;
-    }
-
-    // IMU pre-integration from the last keyframe to this frame.
+    last_frame_t_ns = ff.t_ns;
+    if (!initialised) return initialise(ff);
+    if (imuGapOpen(ff.t_ns)) return bridgeOpenImuGap(ff.t_ns);
     std::optional<PreintegrationResult> pim;
     try {
       pim = preintegrate(imu, kf_t_ns, ff.t_ns, imu_noise, kf_bias, secondsToNs(opt.max_imu_gap_s));
-    } catch (const InputError& e) {
-      // An IMU gap: nothing to integrate across. Continue from a constant-velocity guess with
-      // a loose position prior and say so.
-      const double dt = nsToSeconds(ff.t_ns - kf_t_ns);
-      event(ff.t_ns, EventKind::kImuGap, e.what());
-      const gtsam::NavState guess(kf_state.pose().rotation(), kf_state.pose().translation() + kf_state.velocity() * dt,
-                                  kf_state.velocity());
-      reinitialise(ff.t_ns, guess, kf_bias, "IMU gap of " + fmt(dt) + " s", 0.1 + opt.init_velocity_sigma_mps * dt);
-      pruneImu(ff.t_ns);
-      out.T_w_b = guess.pose();
-      out.v_w = guess.velocity();
-      out.initialised = out.is_keyframe = true;
-      return out;
+    } catch (const InputError&) {
+      return restartAfterImuGap(ff.t_ns);
     }
     const gtsam::NavState predicted = pim->pim.predict(kf_state, kf_bias);
-
-    if (!enough && !in_visual_gap) {
-      event(ff.t_ns, EventKind::kVisualGap, "only " + std::to_string(ff.obs.size()) + " features (min_features " +
-                                       std::to_string(opt.min_features) + "): IMU-only");
-      in_visual_gap = true;
-    } else if (enough && in_visual_gap) {
-      event(ff.t_ns, EventKind::kVisualRecovered, std::to_string(ff.obs.size()) + " features");
-      in_visual_gap = false;
-    }
-    if (!wantsKeyframe(ff.t_ns, ff.is_keyframe && enough)) {
-      out.T_w_b = predicted.pose();
-      out.v_w = predicted.velocity();
-      out.bias = kf_bias;
-      out.initialised = true;
-      return out;
-    }
-
-    gtsam::NonlinearFactorGraph graph;
-    gtsam::Values values;
-    gtsam::FixedLagSmoother::KeyTimestampMap stamps;
-    const int prev = kf;
-    ++kf;
-    const double ts = nsToSeconds(ff.t_ns);
-    values.insert(X(kf), predicted.pose());
-    values.insert(V(kf), gtsam::Vector3(predicted.velocity()));
-    values.insert(B(kf), kf_bias);
-    stamps[X(kf)] = stamps[V(kf)] = stamps[B(kf)] = ts;
-    if (opt.estimate_extrinsic) stamps[E(0)] = ts;  // never marginalised: it is seen by every keyframe
-    graph.emplace_shared<gtsam::CombinedImuFactor>(X(prev), V(prev), X(kf), V(kf), B(prev), B(kf), pim->pim);
-    if (auto d = depthAt(ff.t_ns); d && opt.use_depth) {
-      if (!have_z_ref) {
-        z_ref_w = predicted.pose().transformFrom(rig.pressure_lever_arm_b).z() + *d;
-        have_z_ref = true;
-      }
-      graph.emplace_shared<DepthFactor>(X(kf), *d, z_ref_w, rig.pressure_lever_arm_b,
-                                        gtsam::noiseModel::Isotropic::Sigma(1, opt.depth_sigma_m));
-    }
-    if (enough) out.n_visual_factors = addVisualFactors(ff, predicted.pose(), graph, values, stamps);
-    kf_stamps[kf] = ff.t_ns;
-
-    std::string why;
-    gtsam::NavState est;
-    gtsam::imuBias::ConstantBias bias;
-    bool ok = true;
-    try {
-      smoother->update(graph, values, stamps);
-      for (int i = 1; i < opt.solver_iterations; ++i) smoother->update();
-      est = gtsam::NavState(smoother->calculateEstimate<gtsam::Pose3>(X(kf)),
-                            smoother->calculateEstimate<gtsam::Vector3>(V(kf)));
-      bias = smoother->calculateEstimate<gtsam::imuBias::ConstantBias>(B(kf));
-      ok = stateSane(est, bias, &why);
-      if (ok && opt.estimate_extrinsic) {
-        const gtsam::Pose3 T = smoother->calculateEstimate<gtsam::Pose3>(E(0));
-        ok = extrinsicSane(T, &why);
-        if (ok) T_b_c0 = T;
-      }
-    } catch (const std::exception& e) {
-      ok = false;
-      why = std::string("solver: ") + e.what();
-      std::replace(why.begin(), why.end(), '\n', ' ');
-      why = why.substr(0, 160);
-    }
-    if (!ok) {
-      event(ff.t_ns, EventKind::kDivergence, why);
-      kf_t_ns = ff.t_ns;
-      // The IMU prediction from the last good keyframe is the best continuation we have.
-      reinitialise(ff.t_ns, predicted, kf_bias, why, 0.05);
-      pruneImu(ff.t_ns);
-      out.T_w_b = predicted.pose();
-      out.v_w = predicted.velocity();
-      out.initialised = out.is_keyframe = true;
-      return out;
-    }
-    kf_t_ns = ff.t_ns;
-    kf_state = est;
-    kf_bias = bias;
-    // Refresh the stored estimates of the keyframes still in the window.
-    const gtsam::Values& lin = smoother->getLinearizationPoint();
-    for (auto it = kf_poses.lower_bound(std::max(0, kf - 64)); it != kf_poses.end(); ++it) {
-      if (lin.exists(X(it->first))) it->second = smoother->calculateEstimate<gtsam::Pose3>(X(it->first));
-    }
-    kf_poses[kf] = est.pose();
-    pruneImu(ff.t_ns);
-    out.T_w_b = est.pose();
-    out.v_w = est.velocity();
-    out.bias = bias;
-    out.is_keyframe = true;
-    out.initialised = true;
+    const bool enough = static_cast<int>(ff.obs.size()) >= opt.min_features;
+    noteVisualGap(ff, enough);
+    if (!wantsKeyframe(ff.t_ns, ff.is_keyframe && enough)) return stateOut(ff.t_ns, predicted, kf_bias, false);
+    GraphUpdate g;
+    const int n_visual = buildKeyframeGraph(ff, predicted, *pim, enough, g);
+    EstimatorState out = solveAndCheck(ff.t_ns, predicted, g);
+    out.n_visual_factors = n_visual;
     return out;
   }
 };
 
-VioEstimator::VioEstimator(const EstimatorOptions& options, const ImuNoiseOptions& imu, const RigGeometry& rig)
-    : impl_(std::make_unique<Impl>(options, imu, rig)) {
+VioEstimator::VioEstimator(const EstimatorOptions& options, const ImuNoiseOptions& imu, const RigGeometry& rig,
+                           const PlausibilityBounds& bounds)
+    : impl_(std::make_unique<Impl>(options, imu, rig, bounds)) {
   impl_->events = &events_;
   impl_->reinit_count = &reinit_count_;
 }
 
 VioEstimator::~VioEstimator() = default;
 
-void VioEstimator::addImu(const ImuSample& s) {
-  if (!s.gyro_b_radps.allFinite() || !s.accel_b_mps2.allFinite()) {
-    impl_->event(s.t_ns, EventKind::kNanMeasurement, "IMU sample at " + std::to_string(s.t_ns) + " ns is not finite; dropped");
-    return;
-  }
-  if (!impl_->imu.empty() && s.t_ns <= impl_->imu.back().t_ns) {
-    impl_->event(s.t_ns, EventKind::kTimeJump, "IMU stamp " + std::to_string(s.t_ns) + " ns is not after " +
-                                          std::to_string(impl_->imu.back().t_ns) + " ns; dropped");
-    return;
-  }
-  impl_->imu.push_back(s);
-}
+void VioEstimator::addImu(const ImuSample& s) { impl_->addImu(s); }
 
 void VioEstimator::addPressure(const PressureSample& s) {
   if (!std::isfinite(s.depth_m)) return;
@@ -675,8 +853,10 @@ void VioEstimator::addPressure(const PressureSample& s) {
 EstimatorState VioEstimator::addFrame(const FrameFeatures& ff) {
   const std::optional<TimeNs> last_t = impl_->lastTakenFrameNs();
   if (last_t && ff.t_ns <= *last_t) {
-    impl_->event(ff.t_ns, EventKind::kTimeJump, "frame stamp " + std::to_string(ff.t_ns) + " ns is not after the last frame taken at " +
-                                           std::to_string(*last_t) + " ns; frame skipped");
+    impl_->event(ff.t_ns, EventKind::kTimeJump,
+                 "frame stamp " + std::to_string(ff.t_ns) + " ns is not after the last frame taken at " +
+                     std::to_string(*last_t) + " ns; frame skipped",
+                 nsToSeconds(*last_t - ff.t_ns));
     EstimatorState s;
     s.t_ns = ff.t_ns;
     return s;
@@ -690,6 +870,7 @@ std::optional<ExtrinsicEstimate> VioEstimator::extrinsicEstimate() const {
 }
 
 void VioEstimator::finish() {
+  impl_->reportUnclosedImuGap();
   if (impl_->init_window.empty()) return;
   impl_->delayed.push_back(impl_->alignAndReplay());
 }
@@ -713,9 +894,9 @@ std::vector<std::pair<TimeNs, gtsam::Pose3>> VioEstimator::keyframePoses() const
 std::vector<LandmarkEstimate> VioEstimator::landmarks() const {
   std::vector<LandmarkEstimate> out;
   const gtsam::Values est = impl_->smoother->calculateEstimate();
-  for (const auto& [id, track] : impl_->track_of_landmark) {
+  for (const auto& [id, track] : impl_->book.tracks()) {
     if (!est.exists(L(id))) continue;
-    out.push_back({track, est.at<gtsam::Point3>(L(id)), impl_->landmark_observations[id]});
+    out.push_back({track, est.at<gtsam::Point3>(L(id)), impl_->book.views(id)});
   }
   return out;
 }

@@ -149,22 +149,268 @@ FrontendResult Frontend::processMono(TimeNs t_ns, const cv::Mat& image, const Ei
   return process(t_ns, image, nullptr, R_c_prev, nullptr);
 }
 
+// One frame's intermediate results, passed through the steps of process().
+struct Frontend::FrameWork {
+  TimeNs t_ns = 0;
+  std::int64_t frame = 0;
+  cv::Mat grey, grey_r;
+  ImageQuality q;
+  cv::Mat smooth, proc;  ///< pre-filtered; contrast-normalised for detection
+  Pyramid pyr;
+  std::vector<cv::Point2f> from, cur;  ///< positions of tracks_ in the previous and this frame
+  std::vector<float> fb_error_px;      ///< KLT's forward-backward error per track of tracks_
+  std::vector<size_t> idx;             ///< tracks_ that passed KLT, the anchors and the flow check
+  std::vector<Track> kept;             ///< continued and new tracks
+  std::vector<float> fb_kept;
+  KeyframeDecision kf;
+  bool use_right = false;
+  StereoMatches st;
+  FrontendResult out;
+};
+
+void Frontend::preprocess(FrameWork& f) const {
+  // Contrast normalisation for detection (CLAHE), brightness normalisation for tracking. Both on
+  // the pre-filtered image (noise and 1-px specks out) when prefilter_sigma_px > 0.
+  f.smooth = gaussianPrefilter(f.grey, options_.klt.prefilter_sigma_px);
+  if (clahe_) clahe_->apply(f.smooth, f.proc); else f.proc = f.smooth;
+  f.pyr = buildPyramid(trackImage(f.smooth, f.q), options_.klt);
+}
+
+void Frontend::trackPrevious(const Eigen::Matrix3d* R, FrameWork& f) {
+  const auto& opt = options_;
+  FrontendStats& stats = f.out.stats;
+  f.from.resize(tracks_.size());
+  for (size_t i = 0; i < tracks_.size(); ++i) f.from[i] = tracks_[i].uv;
+  std::vector<cv::Point2f> guess;
+  if (R != nullptr && opt.klt.imu_rotation_prior) {  // where the point goes if it were at infinity
+    guess = f.from;
+    for (size_t i = 0; i < f.from.size(); ++i) {
+      Eigen::Vector3d b;
+      cv::Point2d uv;
+      if (left_.unproject(f.from[i], &b) && left_.project(*R * b, &uv)) guess[i] = cv::Point2f(uv);
+    }
+  }
+  // Frame-to-frame KLT with the forward-backward check and the SNR gate.
+  const KltResult klt = trackForwardBackward(prev_pyr_, f.pyr, f.from, guess.empty() ? nullptr : &guess, opt.klt,
+                                             opt.klt.max_fb_error_px);
+  const float border = 1.0f;
+  std::vector<size_t> idx_fb;
+  const double snr_gate = opt.klt.min_track_snr * prev_noise_grad_var_;
+  for (size_t i = 0; i < f.from.size(); ++i) {
+    if (!std::isfinite(klt.fb_error_px[i]) || !left_.inImage(klt.pts[i], border)) {
+      ++stats.lost_klt;
+    } else if (!klt.ok[i]) {
+      ++stats.rejected_fb;
+    } else if (snr_gate > 0 && !(klt.min_eig[i] >= snr_gate)) {
+      ++stats.rejected_snr;
+    } else {
+      idx_fb.push_back(i);
+    }
+  }
+  f.fb_error_px = klt.fb_error_px;
+  // Drift-free refinement from each track's anchor frame.
+  f.cur = klt.pts;
+  if (opt.klt.anchor_frames > 0) {
+    const std::vector<unsigned char> ok = refineFromAnchors(f.pyr, idx_fb, &f.cur);
+    std::vector<size_t> keep;
+    for (size_t k = 0; k < idx_fb.size(); ++k) {
+      if (ok[k] && left_.inImage(f.cur[idx_fb[k]], border)) keep.push_back(idx_fb[k]); else ++stats.rejected_anchor;
+    }
+    idx_fb = std::move(keep);
+  }
+  // Local flow consistency among the tracks that passed the checks so far.
+  f.idx.clear();
+  if (opt.klt.max_flow_deviation_px <= 0) {
+    f.idx = std::move(idx_fb);
+    return;
+  }
+  std::vector<cv::Point2f> a(idx_fb.size()), b(idx_fb.size());
+  for (size_t k = 0; k < idx_fb.size(); ++k) {
+    a[k] = f.from[idx_fb[k]];
+    b[k] = f.cur[idx_fb[k]];
+  }
+  const std::vector<unsigned char> ok = flowConsistent(a, b, opt.klt.flow_neighbours, opt.klt.max_flow_deviation_px,
+                                                       nullptr, opt.klt.flow_deviation_fraction);
+  for (size_t k = 0; k < idx_fb.size(); ++k) {
+    if (ok[k]) f.idx.push_back(idx_fb[k]); else ++stats.rejected_flow;
+  }
+}
+
+void Frontend::rejectGeometricOutliers(const Eigen::Matrix3d* R, FrameWork& f) const {
+  // On undistorted coordinates; the survivors continue their tracks.
+  FrontendStats& stats = f.out.stats;
+  std::vector<cv::Point2d> x_prev, x_cur;
+  std::vector<size_t> idx_ok;
+  for (size_t i : f.idx) {
+    cv::Point2d a, b;
+    if (left_.undistortToNormalised(f.from[i], &a) && left_.undistortToNormalised(f.cur[i], &b)) {
+      x_prev.push_back(a);
+      x_cur.push_back(b);
+      idx_ok.push_back(i);
+    } else {
+      ++stats.lost_klt;
+    }
+  }
+  const OutlierRejection rej = rejectOutliers(x_prev, x_cur, left_.calibration().fx, options_.ransac,
+                                              options_.ransac.use_rotation_prior ? R : nullptr);
+  stats.ransac_model = rej.model;
+  for (size_t k = 0; k < idx_ok.size(); ++k) {
+    if (!rej.inlier[k]) {
+      ++stats.rejected_ransac;
+      continue;
+    }
+    Track t = tracks_[idx_ok[k]];
+    t.uv = f.cur[idx_ok[k]];
+    t.length += 1;
+    if (rej.ran) {
+      t.epi_sq_sum += static_cast<double>(rej.residual_px[k]) * rej.residual_px[k];
+      t.epi_n += 1;
+    }
+    f.kept.push_back(t);
+    f.fb_kept.push_back(f.fb_error_px[idx_ok[k]]);
+  }
+}
+
+void Frontend::detectNew(FrameWork& f) {
+  // New features where the grid has room.
+  const auto& opt = options_;
+  std::vector<cv::Point2f> existing(f.kept.size());
+  for (size_t i = 0; i < f.kept.size(); ++i) existing[i] = f.kept[i].uv;
+  CornerGate gate;
+  if (opt.detector.min_corner_snr > 0) {
+    gate.smooth = f.smooth;
+    gate.noise_grad_var = f.q.noise_sigma * f.q.noise_sigma * noiseGradientVariance(opt.klt.prefilter_sigma_px);
+  }
+  const std::vector<cv::Point2f> fresh = detectFeatures(f.proc, existing, opt.detector, &gate);
+  for (const auto& p : fresh) {
+    f.kept.push_back(Track{next_id_++, p, 1, 0.0, 0, std::numeric_limits<float>::quiet_NaN(), f.frame, p});
+    f.fb_kept.push_back(0.f);
+  }
+  f.out.stats.detected = static_cast<int>(fresh.size());
+}
+
+void Frontend::decideKeyframe(FrameWork& f) {
+  // Before stereo: whoever consumes only keyframes may skip their matching.
+  std::vector<cv::Point2f> uv0(f.kept.size());
+  std::vector<std::int64_t> ids(f.kept.size());
+  for (size_t i = 0; i < f.kept.size(); ++i) {
+    uv0[i] = f.kept[i].uv;
+    ids[i] = f.kept[i].id;
+  }
+  f.kf = keyframes_.decide(f.t_ns, ids, uv0);
+  f.out.features.is_keyframe = f.kf.is_keyframe;
+  f.out.stats.parallax_px = f.kf.parallax_px;
+  f.out.stats.tracked_fraction = f.kf.tracked_fraction;
+  f.out.stats.keyframe_reason = f.kf.reason;
+}
+
+void Frontend::matchRight(bool have_right, const StereoWanted* stereo_wanted, FrameWork& f) const {
+  const auto& opt = options_;
+  const size_t n = f.kept.size();
+  const bool stereo_possible = have_right && opt.stereo.enabled && n > 0;
+  f.use_right = stereo_possible && (!stereo_wanted || (*stereo_wanted)(f.kf.is_keyframe));
+  f.out.stats.stereo_skipped = stereo_possible && !f.use_right;
+  if (!f.use_right) return;
+  const ImageQuality qr = assessImage(f.grey_r, opt.quality, opt.evidence.saturation_level);
+  if (qr.degenerate) {
+    f.out.warnings.push_back({f.t_ns, right_->calibration().name, WarningKind::kDegenerateFrame,
+                              qr.reason + "; no stereo matches this frame"});
+    f.use_right = false;
+    return;
+  }
+  // The right pyramid needs derivatives only for the backward (right -> left) check.
+  const Pyramid pyr_r = buildPyramid(trackImage(gaussianPrefilter(f.grey_r, opt.klt.prefilter_sigma_px), qr), opt.klt,
+                                     opt.stereo.max_fb_error_px > 0);
+  // Stereo prior: a track's last depth; new features start from the median depth of the others.
+  std::vector<float> prior(n), known;
+  std::vector<cv::Point2f> uv0(n);
+  for (size_t i = 0; i < n; ++i) {
+    uv0[i] = f.kept[i].uv;
+    prior[i] = f.kept[i].depth_m;
+    if (std::isfinite(prior[i])) known.push_back(prior[i]);
+  }
+  float median_depth_m = std::numeric_limits<float>::quiet_NaN();
+  if (!known.empty()) {
+    std::nth_element(known.begin(), known.begin() + known.size() / 2, known.end());
+    median_depth_m = known[known.size() / 2];
+  }
+  f.st = matchStereo(f.pyr, pyr_r, uv0, left_, *right_, T_c1_c0_, opt.stereo, opt.klt, &prior, median_depth_m);
+}
+
+void Frontend::buildObservations(FrameWork& f) const {
+  // Evidence and the hand-made weight (M3).
+  const auto& opt = options_;
+  FrontendStats& stats = f.out.stats;
+  stats.noise_sigma = f.q.noise_sigma;
+  const size_t n = f.kept.size();
+  f.out.features.obs.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    FeatureObs& o = f.out.features.obs[i];
+    Track& t = f.kept[i];
+    o.track_id = t.id;
+    o.uv0 = t.uv;
+    patchEvidence(f.grey, t.uv, stats.noise_sigma, opt.evidence, &o.evidence);
+    o.evidence.fb_error_px = f.fb_kept[i];
+    o.evidence.track_length = static_cast<float>(t.length);
+    // The front-end has no landmarks: its "reprojection history" is the RMS of the track's
+    // epipolar residuals against each frame's RANSAC model; the back-end may overwrite it.
+    o.evidence.reprojection_rms_px = t.epi_n > 0 ? static_cast<float>(std::sqrt(t.epi_sq_sum / t.epi_n)) : 0.f;
+    if (!f.st.ok.empty() && f.st.ok[i]) {
+      o.has_right = true;
+      o.uv1 = f.st.uv1[i];
+      o.evidence.stereo_residual_px = f.st.epipolar_px[i];
+      ++stats.stereo_matched;
+      t.depth_m = f.st.depth_m[i];
+    } else if (f.use_right) {
+      t.depth_m = std::numeric_limits<float>::quiet_NaN();
+    }  // stereo skipped: the track keeps its last depth as the next prior
+    o.weight = handMadeWeight(o.evidence, o.has_right, opt.weight);
+    o.patch = exportPatch(f.grey, t.uv, opt.evidence);
+  }
+}
+
+void Frontend::commitFrame(FrameWork& f) {
+  const auto& opt = options_;
+  // Anchors: re-anchor old ones here, keep this frame's pyramid while a track refers to it.
+  if (opt.klt.anchor_frames > 0) {
+    for (Track& t : f.kept) {
+      if (f.frame - t.anchor_frame >= opt.klt.anchor_frames) {
+        t.anchor_frame = f.frame;
+        t.anchor_uv = t.uv;
+      }
+    }
+    anchors_[f.frame] = f.pyr;  // shares the pixels with prev_pyr_
+    for (auto it = anchors_.begin(); it != anchors_.end();) {
+      const bool used = std::any_of(f.kept.begin(), f.kept.end(), [&](const Track& t) { return t.anchor_frame == it->first; });
+      it = used ? std::next(it) : anchors_.erase(it);
+    }
+  }
+  tracks_ = std::move(f.kept);
+  prev_pyr_ = std::move(f.pyr);
+  // Noise in the tracking image: the sensor's, times the brightness gain of trackImage, through
+  // the pre-filter and the gradient (image_filter.h noiseGradientVariance).
+  const double track_gain = opt.klt.normalise_brightness ? brightnessGain(f.q.std) : 1.0;
+  prev_noise_grad_var_ = f.q.noise_sigma * f.q.noise_sigma * track_gain * track_gain *
+                         noiseGradientVariance(opt.klt.prefilter_sigma_px);
+  has_prev_ = true;
+}
+
 FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::Mat* right_in,
                                  const Eigen::Matrix3d* R, const StereoWanted* stereo_wanted) {
   const auto t_start = std::chrono::steady_clock::now();
   const double cpu_start = threadCpuMs();
-  FrontendResult out;
-  out.features.t_ns = t_ns;
   if (has_time_ && t_ns <= last_t_ns_) {
     throw InputError("frame t_ns=" + std::to_string(t_ns) + " is not after the previous frame's " +
                      std::to_string(last_t_ns_));
   }
-  const cv::Mat grey = toGrey(left_in, left_, "left");
-  cv::Mat grey_r;
-  if (right_in) grey_r = toGrey(*right_in, *right_, "right");
+  FrameWork f;
+  f.t_ns = t_ns;
+  f.out.features.t_ns = t_ns;
+  f.grey = toGrey(left_in, left_, "left");
+  if (right_in) f.grey_r = toGrey(*right_in, *right_, "right");
   has_time_ = true;
   last_t_ns_ = t_ns;
-  const auto& opt = options_;
+  FrontendStats& stats = f.out.stats;
   auto lap = [last = cpu_start]() mutable {
     const double now = threadCpuMs();
     const double ms = now - last;
@@ -172,245 +418,43 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
     return ms;
   };
   auto finish = [&]() {
-    out.stats.cpu_ms = threadCpuMs() - cpu_start;
-    out.stats.elapsed_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();
-    return out;
+    stats.cpu_ms = threadCpuMs() - cpu_start;
+    stats.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();
+    return std::move(f.out);
   };
-
-  // 1. A frame nothing can be tracked in (black, saturated, one grey): no features, a warning,
-  //    and the tracks end here (KLT across it would only invent motion).
-  const ImageQuality q = assessImage(grey, opt.quality, opt.evidence.saturation_level);
-  if (q.degenerate) {
-    out.warnings.push_back({t_ns, left_.calibration().name, WarningKind::kDegenerateFrame,
-                            q.reason + "; no features, tracks reset"});
+  // A frame nothing can be tracked in (black, saturated, one grey): no features, a warning, and
+  // the tracks end here (KLT across it would only invent motion).
+  f.q = assessImage(f.grey, options_.quality, options_.evidence.saturation_level);
+  if (f.q.degenerate) {
+    f.out.warnings.push_back({t_ns, left_.calibration().name, WarningKind::kDegenerateFrame,
+                              f.q.reason + "; no features, tracks reset"});
     reset();
     return finish();
   }
-  const std::int64_t frame = frame_no_++;
-
-  // 2. Contrast normalisation for detection (CLAHE), brightness normalisation for tracking.
-  //    Both on the pre-filtered image (noise and 1-px specks out) when prefilter_sigma_px > 0.
-  const cv::Mat smooth = gaussianPrefilter(grey, opt.klt.prefilter_sigma_px);
-  cv::Mat proc;
-  if (clahe_) clahe_->apply(smooth, proc); else proc = smooth;
-  Pyramid pyr = buildPyramid(trackImage(smooth, q), opt.klt);
-  out.stats.preprocess_ms = lap();
-
-  // 3. Frame-to-frame KLT with the forward-backward check.
-  std::vector<Track> kept;
-  std::vector<float> fb_kept;
+  f.frame = frame_no_++;
+  preprocess(f);
+  stats.preprocess_ms = lap();
   if (has_prev_ && !tracks_.empty()) {
-    std::vector<cv::Point2f> from(tracks_.size());
-    for (size_t i = 0; i < tracks_.size(); ++i) from[i] = tracks_[i].uv;
-    std::vector<cv::Point2f> guess;
-    if (R != nullptr && opt.klt.imu_rotation_prior) {  // where the point goes if it were at infinity
-      guess = from;
-      for (size_t i = 0; i < from.size(); ++i) {
-        Eigen::Vector3d b;
-        cv::Point2d uv;
-        if (left_.unproject(from[i], &b) && left_.project(*R * b, &uv)) guess[i] = cv::Point2f(uv);
-      }
-    }
-    const KltResult klt = trackForwardBackward(prev_pyr_, pyr, from, guess.empty() ? nullptr : &guess, opt.klt,
-                                               opt.klt.max_fb_error_px);
-    const float border = 1.0f;
-    std::vector<size_t> idx_fb;
-    const double snr_gate = opt.klt.min_track_snr * prev_noise_grad_var_;
-    for (size_t i = 0; i < from.size(); ++i) {
-      if (!std::isfinite(klt.fb_error_px[i]) || !left_.inImage(klt.pts[i], border)) {
-        ++out.stats.lost_klt;
-      } else if (!klt.ok[i]) {
-        ++out.stats.rejected_fb;
-      } else if (snr_gate > 0 && !(klt.min_eig[i] >= snr_gate)) {
-        ++out.stats.rejected_snr;
-      } else {
-        idx_fb.push_back(i);
-      }
-    }
-    // 3b. Drift-free refinement from each track's anchor frame.
-    std::vector<cv::Point2f> cur = klt.pts;
-    if (opt.klt.anchor_frames > 0) {
-      const std::vector<unsigned char> ok = refineFromAnchors(pyr, idx_fb, &cur);
-      std::vector<size_t> keep;
-      for (size_t k = 0; k < idx_fb.size(); ++k) {
-        if (ok[k] && left_.inImage(cur[idx_fb[k]], border)) keep.push_back(idx_fb[k]); else ++out.stats.rejected_anchor;
-      }
-      idx_fb = std::move(keep);
-    }
-    // 3c. Local flow consistency among the tracks that passed the checks so far.
-    std::vector<size_t> idx;
-    if (opt.klt.max_flow_deviation_px > 0) {
-      std::vector<cv::Point2f> a(idx_fb.size()), b(idx_fb.size());
-      for (size_t k = 0; k < idx_fb.size(); ++k) {
-        a[k] = from[idx_fb[k]];
-        b[k] = cur[idx_fb[k]];
-      }
-      const std::vector<unsigned char> ok =
-          flowConsistent(a, b, opt.klt.flow_neighbours, opt.klt.max_flow_deviation_px, nullptr,
-                         opt.klt.flow_deviation_fraction);
-      for (size_t k = 0; k < idx_fb.size(); ++k) {
-        if (ok[k]) idx.push_back(idx_fb[k]); else ++out.stats.rejected_flow;
-      }
-    } else {
-      idx = std::move(idx_fb);
-    }
-    out.stats.klt_ms = lap();
-    // 4. Geometric outlier rejection on undistorted coordinates.
-    std::vector<cv::Point2d> x_prev, x_cur;
-    std::vector<size_t> idx_ok;
-    for (size_t i : idx) {
-      cv::Point2d a, b;
-      if (left_.undistortToNormalised(from[i], &a) && left_.undistortToNormalised(cur[i], &b)) {
-        x_prev.push_back(a);
-        x_cur.push_back(b);
-        idx_ok.push_back(i);
-      } else {
-        ++out.stats.lost_klt;
-      }
-    }
-    const OutlierRejection rej =
-        rejectOutliers(x_prev, x_cur, left_.calibration().fx, opt.ransac, opt.ransac.use_rotation_prior ? R : nullptr);
-    out.stats.ransac_model = rej.model;
-    for (size_t k = 0; k < idx_ok.size(); ++k) {
-      if (!rej.inlier[k]) {
-        ++out.stats.rejected_ransac;
-        continue;
-      }
-      Track t = tracks_[idx_ok[k]];
-      t.uv = cur[idx_ok[k]];
-      t.length += 1;
-      if (rej.ran) {
-        t.epi_sq_sum += static_cast<double>(rej.residual_px[k]) * rej.residual_px[k];
-        t.epi_n += 1;
-      }
-      kept.push_back(t);
-      fb_kept.push_back(klt.fb_error_px[idx_ok[k]]);
-    }
-    out.stats.ransac_ms = lap();
+    trackPrevious(R, f);
+    stats.klt_ms = lap();
+    rejectGeometricOutliers(R, f);
+    stats.ransac_ms = lap();
   }
-  out.stats.tracked = static_cast<int>(kept.size());
-
-  // 5. New features where the grid has room.
-  std::vector<cv::Point2f> existing(kept.size());
-  for (size_t i = 0; i < kept.size(); ++i) existing[i] = kept[i].uv;
-  CornerGate gate;
-  if (opt.detector.min_corner_snr > 0) {
-    gate.smooth = smooth;
-    gate.noise_grad_var = q.noise_sigma * q.noise_sigma * noiseGradientVariance(opt.klt.prefilter_sigma_px);
+  stats.tracked = static_cast<int>(f.kept.size());
+  detectNew(f);
+  stats.detect_ms = lap();
+  decideKeyframe(f);
+  matchRight(right_in != nullptr, stereo_wanted, f);
+  stats.stereo_ms = lap();
+  buildObservations(f);
+  stats.evidence_ms = lap();
+  const size_t n = f.kept.size();
+  if (static_cast<int>(n) < options_.quality.min_features_warning) {
+    f.out.warnings.push_back({t_ns, left_.calibration().name, WarningKind::kFewFeatures,
+                              "only " + std::to_string(n) + " (< " + std::to_string(options_.quality.min_features_warning) +
+                                  "): weak texture or low contrast"});
   }
-  const std::vector<cv::Point2f> fresh = detectFeatures(proc, existing, opt.detector, &gate);
-  for (const auto& p : fresh) {
-    kept.push_back(Track{next_id_++, p, 1, 0.0, 0, std::numeric_limits<float>::quiet_NaN(), frame, p});
-    fb_kept.push_back(0.f);
-  }
-  out.stats.detected = static_cast<int>(fresh.size());
-  out.stats.detect_ms = lap();
-
-  // 6. Keyframe (before stereo: whoever consumes only keyframes may skip their matching).
-  const size_t n = kept.size();
-  std::vector<cv::Point2f> uv0(n);
-  std::vector<std::int64_t> ids(n);
-  for (size_t i = 0; i < n; ++i) {
-    uv0[i] = kept[i].uv;
-    ids[i] = kept[i].id;
-  }
-  const KeyframeDecision kf = keyframes_.decide(t_ns, ids, uv0);
-  out.features.is_keyframe = kf.is_keyframe;
-  out.stats.parallax_px = kf.parallax_px;
-  out.stats.tracked_fraction = kf.tracked_fraction;
-  out.stats.keyframe_reason = kf.reason;
-
-  // 7. Stereo.
-  const bool stereo_possible = right_in != nullptr && opt.stereo.enabled && n > 0;
-  bool use_right = stereo_possible && (!stereo_wanted || (*stereo_wanted)(kf.is_keyframe));
-  out.stats.stereo_skipped = stereo_possible && !use_right;
-  ImageQuality qr;
-  if (use_right) {
-    qr = assessImage(grey_r, opt.quality, opt.evidence.saturation_level);
-    if (qr.degenerate) {
-      out.warnings.push_back({t_ns, right_->calibration().name, WarningKind::kDegenerateFrame,
-                              qr.reason + "; no stereo matches this frame"});
-      use_right = false;
-    }
-  }
-  StereoMatches st;
-  if (use_right) {
-    // The right pyramid needs derivatives only for the backward (right -> left) check.
-    const Pyramid pyr_r = buildPyramid(trackImage(gaussianPrefilter(grey_r, opt.klt.prefilter_sigma_px), qr), opt.klt,
-                                       opt.stereo.max_fb_error_px > 0);
-    // Stereo prior: a track's last depth; new features start from the median depth of the others.
-    std::vector<float> prior(n), known;
-    for (size_t i = 0; i < n; ++i) {
-      prior[i] = kept[i].depth_m;
-      if (std::isfinite(prior[i])) known.push_back(prior[i]);
-    }
-    float median_depth_m = std::numeric_limits<float>::quiet_NaN();
-    if (!known.empty()) {
-      std::nth_element(known.begin(), known.begin() + known.size() / 2, known.end());
-      median_depth_m = known[known.size() / 2];
-    }
-    st = matchStereo(pyr, pyr_r, uv0, left_, *right_, T_c1_c0_, opt.stereo, opt.klt, &prior, median_depth_m);
-  }
-
-  out.stats.stereo_ms = lap();
-
-  // 8. Evidence and the hand-made weight (M3).
-  out.stats.noise_sigma = q.noise_sigma;
-  out.features.obs.resize(n);
-  for (size_t i = 0; i < n; ++i) {
-    FeatureObs& o = out.features.obs[i];
-    const Track& t = kept[i];
-    o.track_id = t.id;
-    o.uv0 = t.uv;
-    patchEvidence(grey, t.uv, out.stats.noise_sigma, opt.evidence, &o.evidence);
-    o.evidence.fb_error_px = fb_kept[i];
-    o.evidence.track_length = static_cast<float>(t.length);
-    // The front-end has no landmarks: its "reprojection history" is the RMS of the track's
-    // epipolar residuals against each frame's RANSAC model; the back-end may overwrite it.
-    o.evidence.reprojection_rms_px = t.epi_n > 0 ? static_cast<float>(std::sqrt(t.epi_sq_sum / t.epi_n)) : 0.f;
-    if (!st.ok.empty() && st.ok[i]) {
-      o.has_right = true;
-      o.uv1 = st.uv1[i];
-      o.evidence.stereo_residual_px = st.epipolar_px[i];
-      ++out.stats.stereo_matched;
-      kept[i].depth_m = st.depth_m[i];
-    } else if (use_right) {
-      kept[i].depth_m = std::numeric_limits<float>::quiet_NaN();
-    }  // stereo skipped: the track keeps its last depth as the next prior
-    o.weight = handMadeWeight(o.evidence, o.has_right, opt.weight);
-    o.patch = exportPatch(grey, t.uv, opt.evidence);
-  }
-
-  out.stats.evidence_ms = lap();
-
-  if (static_cast<int>(n) < opt.quality.min_features_warning) {
-    out.warnings.push_back({t_ns, left_.calibration().name, WarningKind::kFewFeatures,
-                            "only " + std::to_string(n) + " (< " + std::to_string(opt.quality.min_features_warning) +
-                                "): weak texture or low contrast"});
-  }
-  // Anchors: re-anchor old ones here, keep this frame's pyramid while a track refers to it.
-  if (opt.klt.anchor_frames > 0) {
-    for (Track& t : kept) {
-      if (frame - t.anchor_frame >= opt.klt.anchor_frames) {
-        t.anchor_frame = frame;
-        t.anchor_uv = t.uv;
-      }
-    }
-    anchors_[frame] = pyr;  // shares the pixels with prev_pyr_
-    for (auto it = anchors_.begin(); it != anchors_.end();) {
-      const bool used = std::any_of(kept.begin(), kept.end(), [&](const Track& t) { return t.anchor_frame == it->first; });
-      it = used ? std::next(it) : anchors_.erase(it);
-    }
-  }
-  tracks_ = std::move(kept);
-  prev_pyr_ = std::move(pyr);
-  // Noise in the tracking image: the sensor's, times the brightness gain of trackImage, through
-  // the pre-filter and the gradient (image_filter.h noiseGradientVariance).
-  const double track_gain = opt.klt.normalise_brightness ? brightnessGain(q.std) : 1.0;
-  prev_noise_grad_var_ = q.noise_sigma * q.noise_sigma * track_gain * track_gain *
-                         noiseGradientVariance(opt.klt.prefilter_sigma_px);
-  has_prev_ = true;
+  commitFrame(f);
   return finish();
 }
 

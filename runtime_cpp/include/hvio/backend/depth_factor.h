@@ -1,11 +1,13 @@
-// Pressure/depth factor (AQUALOC-like vehicles): a unary factor on the body pose T_w_b.
+// Pressure/depth factor (AQUALOC-like vehicles): a binary factor on the body pose T_w_b and the
+// surface height z_s (world z of depth zero), as GTSAM's BarometricFactor keeps its offset.
 //
-//   r = (z_ref_w - z_w(T_w_b * l_b)) - depth_m
+//   r = (z_s - z_w(T_w_b * l_b)) - depth_m
 //
 // depth_m is the measured depth (positive down) of the pressure sensor, l_b its lever arm in
-// the body frame, z_ref_w the world height of the surface (the world is z up, so depth grows
-// as z falls). z_ref_w is fixed at initialisation: z of the sensor at the first pose plus the
-// first depth, which removes the atmospheric offset of the sensor.
+// the body frame (the world is z up, so depth grows as z falls). z_s is a variable: its prior
+// comes from the first reading (with the sensor's sigma), and the estimator lets it drift as a
+// slow random walk between keyframes (atmospheric pressure, tide, sensor drift). A surface
+// frozen at the first reading would make that one sample's noise a bias on every height.
 #pragma once
 
 #include <gtsam/geometry/Pose3.h>
@@ -13,23 +15,25 @@
 
 namespace hvio::backend {
 
-class DepthFactor : public gtsam::NoiseModelFactor1<gtsam::Pose3> {
+class DepthFactor : public gtsam::NoiseModelFactor2<gtsam::Pose3, double> {
  public:
-  DepthFactor(gtsam::Key pose_key, double depth_m, double z_ref_w, const gtsam::Point3& lever_arm_b,
+  DepthFactor(gtsam::Key pose_key, gtsam::Key surface_key, double depth_m, const gtsam::Point3& lever_arm_b,
               const gtsam::SharedNoiseModel& noise)
-      : NoiseModelFactor1(noise, pose_key), depth_m_(depth_m), z_ref_w_(z_ref_w), lever_arm_b_(lever_arm_b) {}
+      : NoiseModelFactor2(noise, pose_key, surface_key), depth_m_(depth_m), lever_arm_b_(lever_arm_b) {}
 
-  gtsam::Vector evaluateError(const gtsam::Pose3& T_w_b,
-                              boost::optional<gtsam::Matrix&> H = boost::none) const override {
+  gtsam::Vector evaluateError(const gtsam::Pose3& T_w_b, const double& z_s_w,
+                              boost::optional<gtsam::Matrix&> H_pose = boost::none,
+                              boost::optional<gtsam::Matrix&> H_surface = boost::none) const override {
     gtsam::Point3 p_w;
-    if (H) {
-      gtsam::Matrix36 H_pose;  // d p_w / d T_w_b in GTSAM's local (rotation, translation) order
-      p_w = T_w_b.transformFrom(lever_arm_b_, H_pose);
-      *H = -H_pose.row(2);
+    if (H_pose) {
+      gtsam::Matrix36 H;  // d p_w / d T_w_b in GTSAM's local (rotation, translation) order
+      p_w = T_w_b.transformFrom(lever_arm_b_, H);
+      *H_pose = -H.row(2);
     } else {
       p_w = T_w_b.transformFrom(lever_arm_b_);
     }
-    return gtsam::Vector1((z_ref_w_ - p_w.z()) - depth_m_);
+    if (H_surface) *H_surface = gtsam::Matrix11::Identity();
+    return gtsam::Vector1((z_s_w - p_w.z()) - depth_m_);
   }
 
   gtsam::NonlinearFactor::shared_ptr clone() const override {
@@ -40,7 +44,6 @@ class DepthFactor : public gtsam::NoiseModelFactor1<gtsam::Pose3> {
 
  private:
   double depth_m_;
-  double z_ref_w_;
   gtsam::Point3 lever_arm_b_;
 };
 

@@ -9,7 +9,8 @@
 //
 // Factors: CombinedImuFactor between keyframes (r_B of M2); one reprojection factor per
 // camera observation with noise Robust(Huber(k), Isotropic(2, sigma_px / sqrt(w))) (M2, M3);
-// DepthFactor from the pressure sensor; priors at (re-)initialisation. With
+// DepthFactor from the pressure sensor on X(k) and the surface height Z(k) (a variable: prior
+// from the first reading, a slow random walk between keyframes); priors at (re-)initialisation. With
 // estimate_extrinsic, T_b_c0 is the variable E(0) (prior from calibration, kept in the window)
 // and the reprojection factors are ExtrinsicProjectionFactor. Fixed-lag smoothing
 // with IncrementalFixedLagSmoother marginalises old keyframes into a linear prior (M5);
@@ -21,9 +22,13 @@
 // biases, scale), the smoother starts from that fit at the window's first frame, and the
 // held-back frames are replayed through it (their states: takeDelayedStates, finish).
 //
-// Failure handling: IMU-only keyframes through visual gaps; divergence (NaN, absurd speed,
-// a solver exception) and IMU gaps re-initialise the smoother from the last good state, so the
-// trajectory stays continuous; every such event is recorded, nothing throws out of addFrame.
+// Failure handling: IMU-only keyframes through visual gaps. A divergence (non-finite state, speed,
+// acceleration or biases beyond the bounds of state_plausibility.h, a mount that moved, a solver
+// exception) re-initialises the smoother, never from the diverged estimate: from the IMU
+// prediction since the last sane keyframe, or that keyframe's pose at rest. An IMU gap is bridged
+// at constant velocity (for at most a few seconds, then the position is held) while it lasts,
+// and reported and re-initialised once, when the IMU is back. Every such event is recorded
+// (estimator_events.h); nothing throws out of addFrame.
 #pragma once
 
 #include <gtsam/navigation/CombinedImuFactor.h>
@@ -39,6 +44,7 @@
 #include "hvio/backend/estimator_events.h"
 #include "hvio/backend/estimator_options.h"
 #include "hvio/backend/imu_preintegration.h"
+#include "hvio/backend/state_plausibility.h"
 #include "hvio/core/features.h"
 #include "hvio/core/messages.h"
 
@@ -80,9 +86,13 @@ struct LandmarkEstimate {
 
 class VioEstimator {
  public:
-  VioEstimator(const EstimatorOptions& options, const ImuNoiseOptions& imu, const RigGeometry& rig);
+  /// `bounds`: what the divergence checks and the IMU sample check take as physically possible.
+  VioEstimator(const EstimatorOptions& options, const ImuNoiseOptions& imu, const RigGeometry& rig,
+               const PlausibilityBounds& bounds = {});
   ~VioEstimator();
 
+  /// Non-finite samples and samples beyond the bounds are dropped (one event per burst), as are
+  /// stamps not after the previous one (a time_jump event).
   void addImu(const ImuSample& sample);
   void addPressure(const PressureSample& sample);
   /// Processes one frame's features; returns the state at the frame's time.

@@ -115,6 +115,16 @@ class Frontend {
                                                std::vector<cv::Point2f>* pts);
   FrontendResult process(TimeNs t_ns, const cv::Mat& left, const cv::Mat* right, const Eigen::Matrix3d* R,
                          const StereoWanted* stereo_wanted);
+  // The steps of process(), in order, on one frame's intermediate results.
+  struct FrameWork;
+  void preprocess(FrameWork& f) const;                                   ///< pre-filter, CLAHE, pyramid
+  void trackPrevious(const Eigen::Matrix3d* R, FrameWork& f);            ///< KLT, anchors, flow consistency
+  void rejectGeometricOutliers(const Eigen::Matrix3d* R, FrameWork& f) const;  ///< RANSAC; continues tracks
+  void detectNew(FrameWork& f);                                          ///< new features where there is room
+  void decideKeyframe(FrameWork& f);
+  void matchRight(bool have_right, const StereoWanted* stereo_wanted, FrameWork& f) const;
+  void buildObservations(FrameWork& f) const;                            ///< evidence and weights
+  void commitFrame(FrameWork& f);                                        ///< anchors, tracks, noise for the next frame
   cv::Mat toGrey(const cv::Mat& image, const CameraModel& cam, const char* which) const;
   /// The 8-bit image KLT tracks, from the pre-filtered one (klt options).
   cv::Mat trackImage(const cv::Mat& smooth, const ImageQuality& q) const;
