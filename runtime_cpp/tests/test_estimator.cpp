@@ -1,16 +1,11 @@
-// The VIO estimator on a synthetic stereo (and mono + pressure) scenario with exact truth, its
-// failure handling, and numerical Jacobians of every factor it uses.
+// The VIO estimator on a synthetic stereo (and mono + pressure) scenario with exact truth and its
+// failure handling: gaps, bad IMU samples, divergences. The factors' own tests are one file each
+// (test_<factor>.cpp).
 #include <gtest/gtest.h>
-#include <gtsam/base/TestableAssertions.h>
-#include <gtsam/geometry/Cal3_S2.h>
-#include <gtsam/inference/Symbol.h>
-#include <gtsam/nonlinear/factorTesting.h>
-#include <gtsam/slam/ProjectionFactor.h>
 
-#include "hvio/backend/depth_factor.h"
-#include "hvio/backend/extrinsic_projection_factor.h"
 #include "sim_scenario.h"
 
+#include <algorithm>
 #include <iostream>
 #include <optional>
 
@@ -21,6 +16,8 @@ namespace {
 
 struct RunResult {
   double max_pos_err_m = 0, final_pos_err_m = 0;
+  double max_abs_position_m = 0;      ///< the largest |p_w| of any state
+  double max_keyframe_speed_mps = 0;  ///< the largest |v_w| of any keyframe state
   int n_frames = 0, n_keyframes = 0;
   std::vector<hvio::backend::EstimatorEvent> events;
   int reinits = 0;
@@ -36,6 +33,15 @@ struct RunResult {
   int unwritten_at_end = 0;  ///< states finish() still had (a start-up window longer than the run)
 };
 
+// Faults injected into the scenario (times in s from its start; from < 0: none).
+struct Faults {
+  double drop_imu_from = -1, drop_imu_to = -1;      ///< an IMU gap
+  double dark_from = -1, dark_to = -1;              ///< frames with no features (a blackout)
+  double left_only_from = -1, left_only_to = -1;    ///< the right camera matches nothing
+  double absurd_imu_from = -1;                      ///< 5 IMU rows from here with values 1e20..1e30
+  const hvio::backend::RigGeometry* calibrated_rig = nullptr;  ///< what the estimator is told
+};
+
 hvio::backend::EstimatorOptions testOptions() {
   hvio::backend::EstimatorOptions o;
   o.lag_s = 2.0;
@@ -43,37 +49,110 @@ hvio::backend::EstimatorOptions testOptions() {
   return o;
 }
 
-// Feeds the scenario to the estimator. `drop_imu_from/to`: an IMU gap; `dark_from/to`: frames
-// with no features (a blackout).
-// `left_only_from/to`: the right camera matches nothing (every observation left-only).
-RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, double drop_imu_from = -1,
-              double drop_imu_to = -1, double dark_from = -1, double dark_to = -1, double left_only_from = -1,
-              double left_only_to = -1, const hvio::backend::RigGeometry* calibrated_rig = nullptr) {
+// The IMU reading at ts, or one of the absurd rows of `faults`.
+hvio::ImuSample imuSample(const Scenario& sc, hvio::TimeNs t_ns, double ts, const Faults& faults, int* n_absurd) {
+  hvio::ImuSample s;
+  s.t_ns = t_ns;
+  sc.imu(ts, &s.accel_b_mps2, &s.gyro_b_radps);
+  s.gyro_b_radps += sc.gyro_bias_radps;
+  if (faults.absurd_imu_from >= 0 && ts >= faults.absurd_imu_from && *n_absurd < 5) {
+    const double v = std::pow(10.0, 20 + 2.5 * (*n_absurd)++);
+    s.accel_b_mps2 = gtsam::Vector3(v, -v, v);
+    s.gyro_b_radps = gtsam::Vector3(-v, v, 0.5 * v);
+  }
+  return s;
+}
+
+// The features of the scenario's landmarks at frame time tf (none in a blackout).
+hvio::FrameFeatures frameFeatures(const Scenario& sc, const std::vector<gtsam::Point3>& lms, hvio::TimeNs t_frame,
+                                  double tf, const Faults& faults, std::mt19937& rng) {
+  const auto rig = sc.rig();
+  std::normal_distribution<double> px_noise(0.0, sc.pixel_noise_px);
+  hvio::FrameFeatures ff;
+  ff.t_ns = t_frame;
+  if (tf >= faults.dark_from && tf < faults.dark_to) return ff;
+  const gtsam::Pose3 T_w_b = sc.pose(tf);
+  for (size_t j = 0; j < lms.size(); ++j) {
+    hvio::FeatureObs o;
+    bool visible = true;
+    for (int c = 0; c < static_cast<int>(rig.cameras.size()) && visible; ++c) {
+      const gtsam::Point3 p_c = T_w_b.compose(rig.cameras[c].T_b_c).transformTo(lms[j]);
+      const double u = 400 * p_c.x() / p_c.z() + 320 + px_noise(rng), v = 400 * p_c.y() / p_c.z() + 240 + px_noise(rng);
+      visible = p_c.z() > 0.3 && p_c.z() < 12 && u > 0 && u < 640 && v > 0 && v < 480;
+      const cv::Point2f xn(static_cast<float>((u - 320) / 400), static_cast<float>((v - 240) / 400));
+      (c == 0 ? o.xn0 : o.xn1) = xn;
+      (c == 0 ? o.uv0 : o.uv1) = cv::Point2f(static_cast<float>(u), static_cast<float>(v));
+    }
+    if (!visible) continue;
+    o.track_id = static_cast<std::int64_t>(j);
+    o.has_right = !sc.mono && !(tf >= faults.left_only_from && tf < faults.left_only_to);
+    ff.obs.push_back(o);
+    if (ff.obs.size() >= 150) break;
+  }
+  return ff;
+}
+
+// One state the estimator returned, against the truth.
+void scoreState(const Scenario& sc, const hvio::backend::EstimatorState& state, hvio::TimeNs t0, const Faults& faults,
+                hvio::TimeNs* first_t, RunResult* r) {
+  const double tf_state = hvio::nsToSeconds(state.t_ns - t0);
+  const gtsam::Pose3 T_w_b_true = sc.pose(tf_state);
+  if (r->first_init_t_s < 0) {
+    r->first_init_t_s = tf_state;
+    r->first_speed_error_mps = (state.v_w.norm() - sc.velocity(tf_state).norm());
+    const gtsam::Unit3 up_est(state.T_w_b.rotation().unrotate(gtsam::Point3(0, 0, 1)));
+    const gtsam::Unit3 up_true(T_w_b_true.rotation().unrotate(gtsam::Point3(0, 0, 1)));
+    r->first_tilt_error_deg = std::acos(std::clamp(up_est.dot(up_true), -1.0, 1.0)) * 180.0 / M_PI;
+    r->first_gyro_bias_error_radps = (state.bias.gyroscope() - sc.gyro_bias_radps).norm();
+  }
+  if (state.is_keyframe) {
+    if (r->last_kf_t_s >= 0) {
+      r->min_kf_gap_s = std::min(r->min_kf_gap_s, tf_state - r->last_kf_t_s);
+      if (tf_state - r->first_init_t_s >= 1.0 + 1e-6) {
+        r->min_kf_gap_settled_s = std::min(r->min_kf_gap_settled_s, tf_state - r->last_kf_t_s);
+      }
+    }
+    r->last_kf_t_s = tf_state;
+    r->max_keyframe_speed_mps = std::max(r->max_keyframe_speed_mps, state.v_w.norm());
+  }
+  if (tf_state >= faults.left_only_from && tf_state < faults.left_only_to) r->left_only_factors += state.n_visual_factors;
+  if (*first_t < 0) *first_t = state.t_ns;
+  ++r->n_frames;
+  r->n_keyframes += state.is_keyframe;
+  // The estimator's world starts at the first body position with the first heading as yaw 0.
+  const gtsam::Pose3 T0 = sc.pose(hvio::nsToSeconds(*first_t - t0));
+  const gtsam::Pose3 T_est_truth(gtsam::Rot3::Rz(-T0.rotation().yaw()), gtsam::Point3(0, 0, 0));
+  const gtsam::Point3 p_truth = T_est_truth.transformFrom(T_w_b_true.translation() - T0.translation());
+  const double err = (state.T_w_b.translation() - p_truth).norm();
+  // Errors after 1 s: the start speed is unknown to the estimator (prior 0 +- 0.3 m/s).
+  if (tf_state - hvio::nsToSeconds(*first_t - t0) > 1.0) r->max_pos_err_m = std::max(r->max_pos_err_m, err);
+  r->final_pos_err_m = err;
+  r->max_abs_position_m = std::max(r->max_abs_position_m, state.T_w_b.translation().norm());
+  // Both start at the estimator's origin: the distances travelled are the norms.
+  if (p_truth.norm() > 1e-6) r->distance_ratio = state.T_w_b.translation().norm() / p_truth.norm();
+}
+
+// Feeds the scenario, with `faults`, to the estimator.
+RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, const Faults& faults = {}) {
   hvio::backend::ImuNoiseOptions noise;
   // The measurements come from the true rig; the estimator may be given another calibration.
-  hvio::backend::VioEstimator est(opt, noise, calibrated_rig ? *calibrated_rig : sc.rig());
-  const auto rig = sc.rig();
+  hvio::backend::VioEstimator est(opt, noise, faults.calibrated_rig ? *faults.calibrated_rig : sc.rig());
   const auto lms = sc.landmarks();
   std::mt19937 rng(5), rng_depth(7);
-  std::normal_distribution<double> px_noise(0.0, sc.pixel_noise_px);
   std::normal_distribution<double> depth_noise(0.0, std::max(0.0, sc.pressure_noise_m));
   const hvio::TimeNs t0 = 1000000000000LL;
   const hvio::TimeNs imu_dt = hvio::secondsToNs(1.0 / sc.imu_rate_hz), pressure_dt = hvio::secondsToNs(1.0 / 15.0);
   const int imu_per_frame = static_cast<int>(std::lround(sc.imu_rate_hz / sc.cam_rate_hz));
   RunResult r;
-  hvio::TimeNs t_imu = t0, t_pressure = t0;
+  hvio::TimeNs t_imu = t0, t_pressure = t0, first_t = -1;
+  int n_absurd = 0;
   const int n_frames = static_cast<int>(sc.duration_s * sc.cam_rate_hz);
-  hvio::TimeNs first_t = -1;
   for (int f = 0; f < n_frames; ++f) {
     const hvio::TimeNs t_frame = t0 + f * imu_per_frame * imu_dt;
     for (; t_imu <= t_frame; t_imu += imu_dt) {
       const double ts = hvio::nsToSeconds(t_imu - t0);
-      if (ts < 0 || (ts >= drop_imu_from && ts < drop_imu_to)) continue;
-      hvio::ImuSample s;
-      s.t_ns = t_imu;
-      sc.imu(ts, &s.accel_b_mps2, &s.gyro_b_radps);
-      s.gyro_b_radps += sc.gyro_bias_radps;
-      est.addImu(s);
+      if (ts < 0 || (ts >= faults.drop_imu_from && ts < faults.drop_imu_to)) continue;
+      est.addImu(imuSample(sc, t_imu, ts, faults, &n_absurd));
     }
     for (; sc.pressure_noise_m >= 0 && t_pressure <= t_frame; t_pressure += pressure_dt) {
       hvio::PressureSample p;  // surface 5 m above the start
@@ -83,28 +162,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
     }
     const double tf = hvio::nsToSeconds(t_frame - t0);
     if (tf < 0.5) continue;  // frames start once 0.5 s of IMU (moving) is there
-    hvio::FrameFeatures ff;
-    ff.t_ns = t_frame;
-    const gtsam::Pose3 T_w_b = sc.pose(tf);
-    if (!(tf >= dark_from && tf < dark_to)) {
-      for (size_t j = 0; j < lms.size(); ++j) {
-        hvio::FeatureObs o;
-        bool visible = true;
-        for (int c = 0; c < static_cast<int>(rig.cameras.size()) && visible; ++c) {
-          const gtsam::Point3 p_c = T_w_b.compose(rig.cameras[c].T_b_c).transformTo(lms[j]);
-          const double u = 400 * p_c.x() / p_c.z() + 320 + px_noise(rng), v = 400 * p_c.y() / p_c.z() + 240 + px_noise(rng);
-          visible = p_c.z() > 0.3 && p_c.z() < 12 && u > 0 && u < 640 && v > 0 && v < 480;
-          const cv::Point2f xn(static_cast<float>((u - 320) / 400), static_cast<float>((v - 240) / 400));
-          (c == 0 ? o.xn0 : o.xn1) = xn;
-          (c == 0 ? o.uv0 : o.uv1) = cv::Point2f(static_cast<float>(u), static_cast<float>(v));
-        }
-        if (!visible) continue;
-        o.track_id = static_cast<std::int64_t>(j);
-        o.has_right = !sc.mono && !(tf >= left_only_from && tf < left_only_to);
-        ff.obs.push_back(o);
-        if (ff.obs.size() >= 150) break;
-      }
-    }
+    hvio::FrameFeatures ff = frameFeatures(sc, lms, t_frame, tf, faults, rng);
     // The front-end votes for a keyframe on every frame only where a test checks the
     // estimator's own spacing (elsewhere keyframes come from keyframe_interval_s: faster).
     ff.is_keyframe = opt.min_keyframe_interval_s > 0.1;
@@ -114,40 +172,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
     std::vector<hvio::backend::EstimatorState> states = est.takeDelayedStates();
     states.push_back(current);
     for (const auto& state : states) {
-      if (!state.initialised) continue;
-      const double tf_state = hvio::nsToSeconds(state.t_ns - t0);
-      const gtsam::Pose3 T_w_b_true = sc.pose(tf_state);
-      if (r.first_init_t_s < 0) {
-        r.first_init_t_s = tf_state;
-        r.first_speed_error_mps = (state.v_w.norm() - sc.velocity(tf_state).norm());
-        const gtsam::Unit3 up_est(state.T_w_b.rotation().unrotate(gtsam::Point3(0, 0, 1)));
-        const gtsam::Unit3 up_true(T_w_b_true.rotation().unrotate(gtsam::Point3(0, 0, 1)));
-        r.first_tilt_error_deg = std::acos(std::clamp(up_est.dot(up_true), -1.0, 1.0)) * 180.0 / M_PI;
-        r.first_gyro_bias_error_radps = (state.bias.gyroscope() - sc.gyro_bias_radps).norm();
-      }
-      if (state.is_keyframe) {
-        if (r.last_kf_t_s >= 0) {
-          r.min_kf_gap_s = std::min(r.min_kf_gap_s, tf_state - r.last_kf_t_s);
-          if (tf_state - r.first_init_t_s >= 1.0 + 1e-6) {
-            r.min_kf_gap_settled_s = std::min(r.min_kf_gap_settled_s, tf_state - r.last_kf_t_s);
-          }
-        }
-        r.last_kf_t_s = tf_state;
-      }
-      if (tf_state >= left_only_from && tf_state < left_only_to) r.left_only_factors += state.n_visual_factors;
-      if (first_t < 0) first_t = state.t_ns;
-      ++r.n_frames;
-      r.n_keyframes += state.is_keyframe;
-      // The estimator's world starts at the first body position with the first heading as yaw 0.
-      const gtsam::Pose3 T0 = sc.pose(hvio::nsToSeconds(first_t - t0));
-      const gtsam::Pose3 T_est_truth(gtsam::Rot3::Rz(-T0.rotation().yaw()), gtsam::Point3(0, 0, 0));
-      const gtsam::Point3 p_truth = T_est_truth.transformFrom(T_w_b_true.translation() - T0.translation());
-      const double err = (state.T_w_b.translation() - p_truth).norm();
-      // Errors after 1 s: the start speed is unknown to the estimator (prior 0 +- 0.3 m/s).
-      if (tf_state - hvio::nsToSeconds(first_t - t0) > 1.0) r.max_pos_err_m = std::max(r.max_pos_err_m, err);
-      r.final_pos_err_m = err;
-      // Both start at the estimator's origin: the distances travelled are the norms.
-      if (p_truth.norm() > 1e-6) r.distance_ratio = state.T_w_b.translation().norm() / p_truth.norm();
+      if (state.initialised) scoreState(sc, state, t0, faults, &first_t, &r);
     }
   }
   est.finish();
@@ -156,6 +181,10 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, do
   r.reinits = est.reinitCount();
   if (const auto e = est.extrinsicEstimate()) r.T_b_c0_estimate = e->estimated;
   return r;
+}
+
+int countEvents(const RunResult& r, EventKind kind) {
+  return static_cast<int>(std::count_if(r.events.begin(), r.events.end(), [&](const auto& e) { return e.kind == kind; }));
 }
 
 bool hasEvent(const RunResult& r, hvio::backend::EventKind kind) {
@@ -179,7 +208,10 @@ TEST(VioEstimator, StereoScenarioTracksTruth) {
 
 TEST(VioEstimator, BlackoutIsBridgedByImuAndReported) {
   Scenario sc;
-  const RunResult r = run(sc, testOptions(), -1, -1, 4.0, 6.0);
+  Faults faults;
+  faults.dark_from = 4.0;
+  faults.dark_to = 6.0;
+  const RunResult r = run(sc, testOptions(), faults);
   EXPECT_TRUE(hasEvent(r, EventKind::kVisualGap));
   EXPECT_TRUE(hasEvent(r, EventKind::kVisualRecovered));
   EXPECT_LT(r.max_pos_err_m, 0.15);
@@ -189,7 +221,10 @@ TEST(VioEstimator, LeftOnlyTracksStillConstrainTheStereoRig) {
   // The right camera matches nothing (dim water, weak texture): the tracks become multi-view
   // landmarks of the left camera instead of being dropped (before, no new landmark entered the graph).
   Scenario sc;
-  const RunResult r = run(sc, testOptions(), -1, -1, -1, -1, 3.0, 1e9);
+  Faults faults;
+  faults.left_only_from = 3.0;
+  faults.left_only_to = 1e9;
+  const RunResult r = run(sc, testOptions(), faults);
   EXPECT_GT(r.left_only_factors, 1000);
   EXPECT_EQ(r.reinits, 0);
   EXPECT_LT(r.max_pos_err_m, 0.08) << "final " << r.final_pos_err_m;
@@ -209,12 +244,62 @@ TEST(VioEstimator, KeyframesKeepTheMinimumSpacing) {
 
 TEST(VioEstimator, ImuGapIsReportedAndTheRunGoesOn) {
   Scenario sc;
-  const RunResult r = run(sc, testOptions(), 5.0, 8.0);  // a 3-s IMU gap
-  EXPECT_TRUE(hasEvent(r, EventKind::kImuGap));
-  EXPECT_TRUE(hasEvent(r, EventKind::kReinit));
-  EXPECT_GT(r.n_frames, 200);  // it went on to the end
+  Faults faults;
+  faults.drop_imu_from = 5.0;
+  faults.drop_imu_to = 8.0;
+  const RunResult r = run(sc, testOptions(), faults);  // a 3-s IMU gap
+  // Reported once, with its length, and one restart (before: one of each per frame of the gap).
+  ASSERT_EQ(countEvents(r, EventKind::kImuGap), 1);
+  EXPECT_EQ(countEvents(r, EventKind::kReinit), 1);
+  EXPECT_EQ(r.reinits, 1);
+  EXPECT_GT(r.n_frames, 200);  // it went on to the end, the frames of the gap bridged
   // 3 s without IMU on a turning path cannot be bridged exactly; it must stay bounded.
   EXPECT_LT(r.final_pos_err_m, 1.5);
+}
+
+TEST(VioEstimator, OneSecondImuGapIsOneEventOfOneSecond) {
+  Scenario sc;
+  Faults faults;
+  faults.drop_imu_from = 5.0;
+  faults.drop_imu_to = 6.0;
+  const RunResult r = run(sc, testOptions(), faults);
+  ASSERT_EQ(countEvents(r, EventKind::kImuGap), 1);
+  EXPECT_EQ(countEvents(r, EventKind::kReinit), 1);
+  const auto gap = std::find_if(r.events.begin(), r.events.end(), [](const auto& e) { return e.kind == EventKind::kImuGap; });
+  // The samples either side are 5 ms outside the gap.
+  EXPECT_NEAR(gap->size, 1.0, 0.02) << gap->detail;
+  EXPECT_EQ(toString(gap->kind), "imu_gap");
+  EXPECT_LT(r.final_pos_err_m, 0.5);
+}
+
+TEST(VioEstimator, AbsurdImuRowsAreRefusedAndTheTrajectoryHolds) {
+  // Five rows of 1e20..1e30 (a corrupted log): before, positions near 1e28 m for the rest of the run.
+  Scenario sc;
+  Faults faults;
+  faults.absurd_imu_from = 4.0;
+  const RunResult r = run(sc, testOptions(), faults);
+  EXPECT_LT(r.max_abs_position_m, 1e3);
+  EXPECT_LT(r.max_pos_err_m, 0.1) << "final " << r.final_pos_err_m;
+  EXPECT_EQ(r.reinits, 0);
+  ASSERT_EQ(countEvents(r, EventKind::kImuOutOfRange), 1);  // one burst, one event
+  const auto e = std::find_if(r.events.begin(), r.events.end(),
+                              [](const auto& ev) { return ev.kind == EventKind::kImuOutOfRange; });
+  EXPECT_EQ(e->size, 5.0) << e->detail;
+}
+
+TEST(VioEstimator, DivergenceNeverRestartsFromTheDivergedState) {
+  // A speed bound below the vehicle's 0.4 m/s: every solved keyframe is "diverged". Each restart
+  // must come from a plausible state (the IMU prediction only where it is itself within the
+  // bounds, else at rest), so no keyframe state ever leaves the bounds and the run stays bounded.
+  Scenario sc;
+  sc.duration_s = 6.0;
+  auto opt = testOptions();
+  opt.max_speed_mps = 0.3;
+  const RunResult r = run(sc, opt);
+  EXPECT_GT(countEvents(r, EventKind::kDivergence), 3);
+  EXPECT_EQ(countEvents(r, EventKind::kDivergence), countEvents(r, EventKind::kReinit));
+  EXPECT_LE(r.max_keyframe_speed_mps, opt.max_speed_mps + 1e-9);
+  EXPECT_LT(r.max_abs_position_m, 10.0);
 }
 
 TEST(VioEstimator, BadImuSamplesAreDroppedAndReported) {
@@ -230,7 +315,24 @@ TEST(VioEstimator, BadImuSamplesAreDroppedAndReported) {
   est.addImu(s);
   ASSERT_EQ(est.events().size(), 2u);
   EXPECT_EQ(est.events()[0].kind, EventKind::kTimeJump);
+  EXPECT_NEAR(est.events()[0].size, 1.0, 1e-12);  // 1 s back
   EXPECT_EQ(est.events()[1].kind, EventKind::kNanMeasurement);
+  // A burst of bad samples is one event that counts them; a good sample ends the burst.
+  for (int i = 1; i <= 3; ++i) {
+    s.t_ns = 3000000000 + i;
+    est.addImu(s);
+  }
+  ASSERT_EQ(est.events().size(), 2u);
+  EXPECT_EQ(est.events()[1].size, 4.0) << est.events()[1].detail;
+  s.accel_b_mps2 = {0, 0, 9.81};
+  s.t_ns = 3100000000;
+  est.addImu(s);
+  s.t_ns = 3200000000;
+  s.gyro_b_radps = {0, 1e3, 0};  // 57000 deg/s: no gyroscope measures that
+  est.addImu(s);
+  ASSERT_EQ(est.events().size(), 3u);
+  EXPECT_EQ(est.events()[2].kind, EventKind::kImuOutOfRange);
+  EXPECT_EQ(toString(est.events()[2].kind), "imu_out_of_range");
 }
 
 // A mount knocked by 1.5 deg and 3.7 cm (the rig as a whole, as after a re-fit): with
@@ -253,7 +355,9 @@ TEST(VioEstimator, EstimatedExtrinsicMovesTowardsTheTrueMount) {
   opt.estimate_extrinsic = true;
   opt.extrinsic_rotation_sigma_rad = 0.05;
   opt.extrinsic_translation_sigma_m = 0.05;
-  const RunResult r = run(sc, opt, -1, -1, -1, -1, -1, -1, &calibrated);
+  Faults faults;
+  faults.calibrated_rig = &calibrated;
+  const RunResult r = run(sc, opt, faults);
   ASSERT_TRUE(r.T_b_c0_estimate.has_value());
   const auto [rot_deg, trans_m] = err(*r.T_b_c0_estimate);
   EXPECT_EQ(r.reinits, 0);
@@ -262,7 +366,7 @@ TEST(VioEstimator, EstimatedExtrinsicMovesTowardsTheTrueMount) {
   // it must not wander off, no more is claimed.
   EXPECT_LT(trans_m, trans0_m + 0.01) << "from " << trans0_m << " m";
   // The same knock with the extrinsic held fixed costs accuracy.
-  const RunResult fixed = run(sc, testOptions(), -1, -1, -1, -1, -1, -1, &calibrated);
+  const RunResult fixed = run(sc, testOptions(), faults);
   EXPECT_FALSE(fixed.T_b_c0_estimate.has_value());
   EXPECT_LT(r.max_pos_err_m, fixed.max_pos_err_m);
   std::cout << "extrinsic error: rotation " << rot0_deg << " -> " << rot_deg << " deg, translation " << trans0_m
@@ -334,61 +438,3 @@ TEST(VioEstimator, MonoAlignmentFindsTheCruisingSpeed) {
             << prior.first_tilt_error_deg << ") deg; distance ratio after 8 s " << aligned.distance_ratio << " ("
             << prior.distance_ratio << ")\n";
 }
-
-TEST(FactorJacobians, DepthFactorMatchesNumerical) {
-  using gtsam::symbol_shorthand::X;
-  hvio::backend::DepthFactor f(X(0), 3.2, 0.5, gtsam::Point3(0.1, -0.2, 0.3), gtsam::noiseModel::Isotropic::Sigma(1, 0.02));
-  gtsam::Values v;
-  v.insert(X(0), gtsam::Pose3(gtsam::Rot3::RzRyRx(0.3, -0.2, 0.7), gtsam::Point3(1, 2, -3)));
-  EXPECT_TRUE(gtsam::internal::testFactorJacobians("DepthFactor", f, v, 1e-6, 1e-7));
-  // The residual itself: surface at z = 0.5, sensor at z_w, measured depth 3.2.
-  const double z_w = v.at<gtsam::Pose3>(X(0)).transformFrom(gtsam::Point3(0.1, -0.2, 0.3)).z();
-  EXPECT_NEAR(f.unwhitenedError(v)(0), (0.5 - z_w) - 3.2, 1e-12);
-}
-
-TEST(FactorJacobians, ImuAndProjectionFactorsMatchNumerical) {
-  using gtsam::symbol_shorthand::B;
-  using gtsam::symbol_shorthand::L;
-  using gtsam::symbol_shorthand::V;
-  using gtsam::symbol_shorthand::X;
-  Scenario sc;
-  auto params = hvio::backend::makePreintegrationParams(hvio::backend::ImuNoiseOptions{});
-  gtsam::PreintegratedCombinedMeasurements pim(params, gtsam::imuBias::ConstantBias());
-  for (double t = 0; t < 0.5; t += 0.005) {
-    gtsam::Vector3 f, w;
-    sc.imu(t, &f, &w);
-    pim.integrateMeasurement(f, w, 0.005);
-  }
-  gtsam::CombinedImuFactor imu(X(0), V(0), X(1), V(1), B(0), B(1), pim);
-  gtsam::Values v;
-  v.insert(X(0), sc.pose(0));
-  v.insert(V(0), gtsam::Vector3(sc.velocity(0)));
-  v.insert(X(1), sc.pose(0.5).compose(gtsam::Pose3(gtsam::Rot3::Rz(0.01), gtsam::Point3(0.01, 0, 0))));
-  v.insert(V(1), gtsam::Vector3(sc.velocity(0.5)));
-  v.insert(B(0), gtsam::imuBias::ConstantBias(gtsam::Vector3(0.01, 0, 0), gtsam::Vector3(0, 0.001, 0)));
-  v.insert(B(1), gtsam::imuBias::ConstantBias());
-  EXPECT_TRUE(gtsam::internal::testFactorJacobians("CombinedImuFactor", imu, v, 1e-5, 1e-5));
-
-  const auto rig = sc.rig();
-  gtsam::Cal3_S2::shared_ptr K(new gtsam::Cal3_S2(400, 400, 0, 320, 240));
-  gtsam::GenericProjectionFactor<gtsam::Pose3, gtsam::Point3, gtsam::Cal3_S2> proj(
-      gtsam::Point2(300, 250), gtsam::noiseModel::Isotropic::Sigma(2, 1.0), X(0), L(0), K, rig.cameras[0].T_b_c);
-  v.insert(L(0), gtsam::Point3(2.0, 0.1, -2.0));
-  EXPECT_TRUE(gtsam::internal::testFactorJacobians("ProjectionFactor", proj, v, 1e-6, 1e-5));
-
-  // With the extrinsic as a variable, for both cameras (the second through the fixed baseline);
-  // at the calibrated mount it equals GTSAM's factor.
-  using gtsam::symbol_shorthand::E;
-  v.insert(E(0), rig.cameras[0].T_b_c.compose(gtsam::Pose3(gtsam::Rot3::RzRyRx(0.02, -0.01, 0.03), gtsam::Point3(0.01, 0.02, -0.01))));
-  for (int cam = 0; cam < 2; ++cam) {
-    hvio::backend::ExtrinsicProjectionFactor f(gtsam::Point2(300, 250), gtsam::noiseModel::Isotropic::Sigma(2, 1.0), X(0),
-                                               E(0), L(0), K, rig.cameras[0].T_b_c.between(rig.cameras[cam].T_b_c));
-    EXPECT_TRUE(gtsam::internal::testFactorJacobians("ExtrinsicProjectionFactor", f, v, 1e-6, 1e-5)) << "camera " << cam;
-  }
-  gtsam::Values at_calibration = v;
-  at_calibration.update(E(0), rig.cameras[0].T_b_c);
-  hvio::backend::ExtrinsicProjectionFactor f0(gtsam::Point2(300, 250), gtsam::noiseModel::Isotropic::Sigma(2, 1.0), X(0),
-                                              E(0), L(0), K);
-  EXPECT_TRUE(gtsam::assert_equal(proj.unwhitenedError(at_calibration), f0.unwhitenedError(at_calibration), 1e-9));
-}
-
