@@ -38,10 +38,8 @@ constexpr int kMaxIterations = 100;
 constexpr double kRelativeErrorTol = 1e-6;
 // A loose prior on the start velocity: the window, not the prior, decides it.
 constexpr double kVelocityPriorSigmaMps = 2.0;
-// The gauge of the window (position, yaw; with depth the surface height instead of the first
-// height): pinned to this (m, rad). The tilt as the accelerometer gave it, with 3 deg of slack.
-constexpr double kGaugeSigma = 1e-4;
-constexpr double kTiltSigmaRad = 0.05;
+// The window's gauge is the start's (start_priors.h kGaugeSigma): position, yaw and, with depth,
+// the surface height instead of the first height.
 // With depth, the first pose's height is left to all the readings (docs/estimator.md).
 constexpr double kFreeHeightSigmaM = 1.0;
 // A fit whose median reprojection error exceeds this many pixel sigmas is poor.
@@ -204,7 +202,7 @@ gtsam::NonlinearFactorGraph inertialGraph(const MonoAlignmentInputs& in, const E
     }
   }
   gtsam::NonlinearFactorGraph g;
-  const double g2 = kGaugeSigma * kGaugeSigma, tilt2 = kTiltSigmaRad * kTiltSigmaRad;
+  const double g2 = kGaugeSigma * kGaugeSigma, tilt2 = kStartTiltSigmaRad * kStartTiltSigmaRad;
   g.addPrior(X(0), states[0].pose(),
              worldFramePosePrior(w.R_w_b[0], gtsam::Vector3(tilt2, tilt2, g2),
                                  gtsam::Vector3(g2, g2, z_surface ? kFreeHeightSigmaM * kFreeHeightSigmaM : g2)));

@@ -35,10 +35,6 @@ constexpr int kLandmarkSweepEveryKeyframes = 16;
 // After each update the stored poses of this many newest keyframes are refreshed from the
 // smoother: a window's worth at the usual spacings; older ones have left it or barely move.
 constexpr int kRefreshedKeyframes = 64;
-// Gauge of a start: position and yaw pinned to this (m, rad); the tilt from the accelerometer is off
-// by the vehicle's acceleration over the window (about 1 deg per 0.17 m/s^2): 3 deg of slack.
-constexpr double kGaugeSigma = 1e-4;
-constexpr double kStartTiltSigmaRad = 0.05;
 // A re-initialisation carries yaw and tilt from the state it restarts from, good to about a degree.
 constexpr double kRestartYawSigmaRad = 0.01;
 constexpr double kRestartTiltSigmaRad = 0.02;

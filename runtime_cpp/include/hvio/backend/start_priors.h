@@ -21,6 +21,12 @@ using gtsam::symbol_shorthand::V;
 using gtsam::symbol_shorthand::X;
 using ProjectionFactor = gtsam::GenericProjectionFactor<gtsam::Pose3, gtsam::Point3, gtsam::Cal3_S2>;
 
+/// The gauge of a start (the smoother's and the alignment's): position and yaw pinned to this
+/// (m, rad). The tilt from the accelerometer is off by the vehicle's acceleration over its window
+/// (about 1 deg per 0.17 m/s^2): kStartTiltSigmaRad gives it 3 deg of slack.
+constexpr double kGaugeSigma = 1e-4;
+constexpr double kStartTiltSigmaRad = 0.05;
+
 /// A prior on a pose T_w_b with variances given in the world: rotation about world x, y (tilt)
 /// and z (yaw) in rad^2, position along world x, y, z in m^2. Pose3's tangent is in the body
 /// frame, so the world covariance C_w becomes R^T C_w R (an isotropic one is taken as it is:
