@@ -97,7 +97,8 @@ if(HVIO_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
   file(GLOB HVIO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_*.cpp)
-  add_executable(hvio_tests ${HVIO_TEST_SOURCES})
+  # factor_jacobians.cpp: the one translation unit that may include GTSAM 4.1's factorTesting.h.
+  add_executable(hvio_tests ${HVIO_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/tests/factor_jacobians.cpp)
   target_link_libraries(hvio_tests PRIVATE hvio_runtime GTest::gtest_main)
   target_compile_definitions(hvio_tests PRIVATE
     HVIO_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"

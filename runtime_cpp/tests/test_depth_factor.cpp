@@ -5,7 +5,7 @@
 #include <gtsam/inference/Symbol.h>
 #include <gtsam/nonlinear/LevenbergMarquardtOptimizer.h>
 #include <gtsam/nonlinear/NonlinearFactorGraph.h>
-#include <gtsam/nonlinear/factorTesting.h>
+#include "factor_jacobians.h"
 #include <gtsam/slam/BetweenFactor.h>
 #include <gtsam/slam/PriorFactor.h>
 
@@ -22,7 +22,7 @@ TEST(DepthFactor, JacobiansMatchNumerical) {
   gtsam::Values v;
   v.insert(X(0), gtsam::Pose3(gtsam::Rot3::RzRyRx(0.3, -0.2, 0.7), gtsam::Point3(1, 2, -3)));
   v.insert(Z(0), 0.5);
-  EXPECT_TRUE(gtsam::internal::testFactorJacobians("DepthFactor", f, v, 1e-6, 1e-7));
+  EXPECT_TRUE(hvio::testing::factorJacobiansMatchNumerical("DepthFactor", f, v, 1e-6, 1e-7));
   // The residual itself: surface at z = 0.5, sensor at z_w, measured depth 3.2.
   const double z_w = v.at<gtsam::Pose3>(X(0)).transformFrom(lever_b).z();
   EXPECT_NEAR(f.unwhitenedError(v)(0), (0.5 - z_w) - 3.2, 1e-12);

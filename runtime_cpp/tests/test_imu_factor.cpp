@@ -2,7 +2,7 @@
 // parameters, the scenario's IMU): Jacobians against numerical differentiation.
 #include <gtest/gtest.h>
 #include <gtsam/inference/Symbol.h>
-#include <gtsam/nonlinear/factorTesting.h>
+#include "factor_jacobians.h"
 
 #include "sim_scenario.h"
 
@@ -27,7 +27,7 @@ TEST(CombinedImuFactor, JacobiansMatchNumerical) {
   v.insert(V(1), gtsam::Vector3(sc.velocity(0.5)));
   v.insert(B(0), gtsam::imuBias::ConstantBias(gtsam::Vector3(0.01, 0, 0), gtsam::Vector3(0, 0.001, 0)));
   v.insert(B(1), gtsam::imuBias::ConstantBias());
-  EXPECT_TRUE(gtsam::internal::testFactorJacobians("CombinedImuFactor", imu, v, 1e-5, 1e-5));
+  EXPECT_TRUE(hvio::testing::factorJacobiansMatchNumerical("CombinedImuFactor", imu, v, 1e-5, 1e-5));
   // At the true states and zero bias the scenario's readings integrate exactly: the rotation and
   // velocity residuals vanish (the position's holds the zero-order hold's error, under a mm).
   gtsam::Values truth = v;

@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 #include <gtsam/geometry/Cal3_S2.h>
 #include <gtsam/inference/Symbol.h>
-#include <gtsam/nonlinear/factorTesting.h>
+#include "factor_jacobians.h"
 
 #include "hvio/backend/start_priors.h"
 #include "sim_scenario.h"
@@ -21,7 +21,7 @@ TEST(ProjectionFactor, JacobiansMatchNumerical) {
   gtsam::Values v;
   v.insert(X(0), sc.pose(0));
   v.insert(L(0), gtsam::Point3(2.0, 0.1, -2.0));
-  EXPECT_TRUE(gtsam::internal::testFactorJacobians("ProjectionFactor", proj, v, 1e-6, 1e-5));
+  EXPECT_TRUE(hvio::testing::factorJacobiansMatchNumerical("ProjectionFactor", proj, v, 1e-6, 1e-5));
   // The residual is the pixel error of the camera's projection.
   const gtsam::PinholeCamera<gtsam::Cal3_S2> cam(sc.pose(0).compose(rig.cameras[0].T_b_c), *K);
   EXPECT_LT((proj.unwhitenedError(v) - (cam.project(gtsam::Point3(2.0, 0.1, -2.0)) - gtsam::Point2(300, 250))).norm(),
