@@ -22,6 +22,9 @@
 namespace hvio::frontend {
 namespace {
 
+// Tracks closer than this to the image border are lost (KLT's window would leave the image).
+constexpr float kTrackBorderPx = 1.0f;
+
 // Global gain and offset to mean 128, std 48: one affine map per image, so KLT's brightness
 // constancy holds across exposure changes without CLAHE's tile-wise (content-dependent) mapping.
 cv::Mat normaliseBrightness(const cv::Mat& grey, double mean, double std) {
@@ -193,11 +196,10 @@ void Frontend::trackPrevious(const Eigen::Matrix3d* R, FrameWork& f) {
   // Frame-to-frame KLT with the forward-backward check and the SNR gate.
   const KltResult klt = trackForwardBackward(prev_pyr_, f.pyr, f.from, guess.empty() ? nullptr : &guess, opt.klt,
                                              opt.klt.max_fb_error_px);
-  const float border = 1.0f;
   std::vector<size_t> idx_fb;
   const double snr_gate = opt.klt.min_track_snr * prev_noise_grad_var_;
   for (size_t i = 0; i < f.from.size(); ++i) {
-    if (!std::isfinite(klt.fb_error_px[i]) || !left_.inImage(klt.pts[i], border)) {
+    if (!std::isfinite(klt.fb_error_px[i]) || !left_.inImage(klt.pts[i], kTrackBorderPx)) {
       ++stats.lost_klt;
     } else if (!klt.ok[i]) {
       ++stats.rejected_fb;
@@ -214,7 +216,7 @@ void Frontend::trackPrevious(const Eigen::Matrix3d* R, FrameWork& f) {
     const std::vector<unsigned char> ok = refineFromAnchors(f.pyr, idx_fb, &f.cur);
     std::vector<size_t> keep;
     for (size_t k = 0; k < idx_fb.size(); ++k) {
-      if (ok[k] && left_.inImage(f.cur[idx_fb[k]], border)) keep.push_back(idx_fb[k]); else ++stats.rejected_anchor;
+      if (ok[k] && left_.inImage(f.cur[idx_fb[k]], kTrackBorderPx)) keep.push_back(idx_fb[k]); else ++stats.rejected_anchor;
     }
     idx_fb = std::move(keep);
   }
