@@ -183,6 +183,17 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, co
   return r;
 }
 
+Faults imuGap(double from_s, double to_s) {
+  Faults f;
+  f.drop_imu_from = from_s;
+  f.drop_imu_to = to_s;
+  return f;
+}
+
+const hvio::backend::EstimatorEvent& firstEvent(const RunResult& r, EventKind kind) {
+  return *std::find_if(r.events.begin(), r.events.end(), [&](const auto& e) { return e.kind == kind; });
+}
+
 int countEvents(const RunResult& r, EventKind kind) {
   return static_cast<int>(std::count_if(r.events.begin(), r.events.end(), [&](const auto& e) { return e.kind == kind; }));
 }
@@ -244,10 +255,7 @@ TEST(VioEstimator, KeyframesKeepTheMinimumSpacing) {
 
 TEST(VioEstimator, ImuGapIsReportedAndTheRunGoesOn) {
   Scenario sc;
-  Faults faults;
-  faults.drop_imu_from = 5.0;
-  faults.drop_imu_to = 8.0;
-  const RunResult r = run(sc, testOptions(), faults);  // a 3-s IMU gap
+  const RunResult r = run(sc, testOptions(), imuGap(5.0, 8.0));  // a 3-s IMU gap
   // Reported once, with its length, and one restart (before: one of each per frame of the gap).
   ASSERT_EQ(countEvents(r, EventKind::kImuGap), 1);
   EXPECT_EQ(countEvents(r, EventKind::kReinit), 1);
@@ -259,16 +267,13 @@ TEST(VioEstimator, ImuGapIsReportedAndTheRunGoesOn) {
 
 TEST(VioEstimator, OneSecondImuGapIsOneEventOfOneSecond) {
   Scenario sc;
-  Faults faults;
-  faults.drop_imu_from = 5.0;
-  faults.drop_imu_to = 6.0;
-  const RunResult r = run(sc, testOptions(), faults);
+  const RunResult r = run(sc, testOptions(), imuGap(5.0, 6.0));
   ASSERT_EQ(countEvents(r, EventKind::kImuGap), 1);
   EXPECT_EQ(countEvents(r, EventKind::kReinit), 1);
-  const auto gap = std::find_if(r.events.begin(), r.events.end(), [](const auto& e) { return e.kind == EventKind::kImuGap; });
+  const auto& gap = firstEvent(r, EventKind::kImuGap);
   // The samples either side are 5 ms outside the gap.
-  EXPECT_NEAR(gap->size, 1.0, 0.02) << gap->detail;
-  EXPECT_EQ(toString(gap->kind), "imu_gap");
+  EXPECT_NEAR(gap.size, 1.0, 0.02) << gap.detail;
+  EXPECT_EQ(toString(gap.kind), "imu_gap");
   EXPECT_LT(r.final_pos_err_m, 0.5);
 }
 
@@ -282,9 +287,8 @@ TEST(VioEstimator, AbsurdImuRowsAreRefusedAndTheTrajectoryHolds) {
   EXPECT_LT(r.max_pos_err_m, 0.1) << "final " << r.final_pos_err_m;
   EXPECT_EQ(r.reinits, 0);
   ASSERT_EQ(countEvents(r, EventKind::kImuOutOfRange), 1);  // one burst, one event
-  const auto e = std::find_if(r.events.begin(), r.events.end(),
-                              [](const auto& ev) { return ev.kind == EventKind::kImuOutOfRange; });
-  EXPECT_EQ(e->size, 5.0) << e->detail;
+  const auto& e = firstEvent(r, EventKind::kImuOutOfRange);
+  EXPECT_EQ(e.size, 5.0) << e.detail;
 }
 
 TEST(VioEstimator, DivergenceNeverRestartsFromTheDivergedState) {
