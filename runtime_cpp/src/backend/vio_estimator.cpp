@@ -46,10 +46,11 @@ constexpr double kGapRestartPosSigmaM = 0.1;
 // a vehicle keeps its speed for a few seconds, but over a clock jump of an hour the guess would be
 // kilometres off.
 constexpr double kMaxBridgeS = 3.0;
-// Random walk of the surface height (depth zero) between keyframes, m/sqrt(s): atmospheric
-// pressure drifts by about 1 hPa (1 cm of water) an hour; 1e-3 allows 6 cm an hour and 2 mm over a
-// 3-s window, so the window's readings average the sensor noise out of the reference.
-constexpr double kSurfaceRandomWalkMPerSqrtS = 1e-3;
+// Random walk of the surface height (depth zero) between keyframes, m/sqrt(s): 1e-4 allows 6 mm an
+// hour (a pressure sensor's drift, or 0.6 hPa of weather) and 0.2 mm over a 3-s window, so the
+// readings average the sensor noise out of the reference; 1e-3 let the stereo scenes' vertical
+// wander (docs/estimator.md).
+constexpr double kSurfaceRandomWalkMPerSqrtS = 1e-4;
 // The estimated mount may move by a few sigma of its prior, not become a different mount.
 constexpr double kMaxExtrinsicRotationDeg = 10.0;
 constexpr double kMaxExtrinsicTranslationM = 0.2;
