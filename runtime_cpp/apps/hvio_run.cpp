@@ -144,8 +144,11 @@ int runCommand(const Flags& flags) {
     throw;
   }
   folder.commit();
-  std::cout << nlohmann::json{{"status", summary["status"]}, {"counts", summary["counts"]},
-                              {"timing", summary["timing"]}, {"failures", summary["failures"]}}.dump(2)
+  std::cout << nlohmann::json{{"status", summary["status"]},
+                              {"counts", summary["counts"]},
+                              {"timing", summary["timing"]},
+                              {"failures", summary["failures"]}}
+                   .dump(2)
             << "\n";
   const std::string status = summary["status"];
   if (status != "ok") std::cerr << "hvio-run: run " << status << ": " << summary["reasons"].dump() << "\n";
@@ -178,10 +181,8 @@ int main(int argc, char** argv) {
       std::cout << optionsFrom(flags).toJson() << "\n";
     } else if (command == "preintegrate") {
       const auto options = optionsFrom(flags);
-      std::cout << hvio::commands::preintegrateAslImu(need(flags, "imu"),
-                                                      parseNs("t0-ns", need(flags, "t0-ns")),
-                                                      parseNs("t1-ns", need(flags, "t1-ns")),
-                                                      options)
+      std::cout << hvio::commands::preintegrateAslImu(need(flags, "imu"), parseNs("t0-ns", need(flags, "t0-ns")),
+                                                      parseNs("t1-ns", need(flags, "t1-ns")), options)
                        .dump(2)
                 << "\n";
     } else if (command == "model-info") {

@@ -24,11 +24,13 @@ using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecas
 cv::Mat matFrom(const ImageArray& a, const char* name) {
   if (a.ndim() == 2) {
     return cv::Mat(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), CV_8UC1,
-                   const_cast<std::uint8_t*>(a.data())).clone();
+                   const_cast<std::uint8_t*>(a.data()))
+        .clone();
   }
   if (a.ndim() == 3 && a.shape(2) == 3) {
     return cv::Mat(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), CV_8UC3,
-                   const_cast<std::uint8_t*>(a.data())).clone();
+                   const_cast<std::uint8_t*>(a.data()))
+        .clone();
   }
   throw hvio::InputError(std::string(name) + " image must be uint8 [H, W] or [H, W, 3], got " +
                          std::to_string(a.ndim()) + " dimensions");
@@ -130,8 +132,9 @@ FrontendOptions frontendOptionsFrom(const std::string& path) {
 }  // namespace
 
 void bindFrontend(py::module_& m) {
-  m.def("set_cv_threads", [](int n) { cv::setNumThreads(n); }, py::arg("n"),
-        "Threads of the runtime's OpenCV (not the opencv-python module's): 1 = single-threaded.");
+  m.def(
+      "set_cv_threads", [](int n) { cv::setNumThreads(n); }, py::arg("n"),
+      "Threads of the runtime's OpenCV (not the opencv-python module's): 1 = single-threaded.");
 
   py::class_<CameraCalibration>(m, "CameraCalibration")
       .def(py::init([](const std::string& name, int width, int height, double fx, double fy, double cx, double cy,
@@ -171,103 +174,119 @@ void bindFrontend(py::module_& m) {
       .def_readonly("cy", &CameraCalibration::cy)
       .def_property_readonly("distortion_model",
                              [](const CameraCalibration& c) { return hvio::frontend::toString(c.distortion_model); })
-      .def_property_readonly("distortion", [](const CameraCalibration& c) {
-        return std::vector<double>(c.distortion.begin(), c.distortion.end());
-      })
-      .def_property_readonly("T_b_c", [](const CameraCalibration& c) {
-        py::array_t<double> T({4, 4});
-        auto v = T.mutable_unchecked<2>();
-        for (int r = 0; r < 4; ++r)
-          for (int k = 0; k < 4; ++k) v(r, k) = c.T_b_c(r, k);
-        return T;
-      })
-      .def("project", [](const CameraCalibration& c, const DoubleArray& p_c) {
-        if (p_c.ndim() != 2 || p_c.shape(1) != 3) throw hvio::InputError("project: points must be [N, 3]");
-        const CameraModel cam(c);
-        const py::ssize_t n = p_c.shape(0);
-        py::array_t<double> uv({n, py::ssize_t(2)});
-        py::array_t<bool> ok(n);
-        auto pv = p_c.unchecked<2>();
-        auto uvv = uv.mutable_unchecked<2>();
-        auto okv = ok.mutable_unchecked<1>();
-        for (py::ssize_t i = 0; i < n; ++i) {
-          cv::Point2d q(std::nan(""), std::nan(""));
-          okv(i) = cam.project({pv(i, 0), pv(i, 1), pv(i, 2)}, &q);
-          uvv(i, 0) = okv(i) ? q.x : std::nan("");
-          uvv(i, 1) = okv(i) ? q.y : std::nan("");
-        }
-        return py::make_tuple(uv, ok);
-      }, py::arg("p_c"), "Points in the camera frame [N, 3] -> (pixels [N, 2], ok [N]).")
-      .def("unproject", [](const CameraCalibration& c, const DoubleArray& uv) {
-        if (uv.ndim() != 2 || uv.shape(1) != 2) throw hvio::InputError("unproject: pixels must be [N, 2]");
-        const CameraModel cam(c);
-        const py::ssize_t n = uv.shape(0);
-        py::array_t<double> b({n, py::ssize_t(3)});
-        py::array_t<bool> ok(n);
-        auto uvv = uv.unchecked<2>();
-        auto bv = b.mutable_unchecked<2>();
-        auto okv = ok.mutable_unchecked<1>();
-        for (py::ssize_t i = 0; i < n; ++i) {
-          Eigen::Vector3d f(std::nan(""), std::nan(""), std::nan(""));
-          okv(i) = cam.unproject({uvv(i, 0), uvv(i, 1)}, &f);
-          for (int k = 0; k < 3; ++k) bv(i, k) = okv(i) ? f[k] : std::nan("");
-        }
-        return py::make_tuple(b, ok);
-      }, py::arg("uv"), "Pixels [N, 2] -> (unit bearings in the camera frame [N, 3], ok [N]).");
+      .def_property_readonly(
+          "distortion",
+          [](const CameraCalibration& c) { return std::vector<double>(c.distortion.begin(), c.distortion.end()); })
+      .def_property_readonly("T_b_c",
+                             [](const CameraCalibration& c) {
+                               py::array_t<double> T({4, 4});
+                               auto v = T.mutable_unchecked<2>();
+                               for (int r = 0; r < 4; ++r)
+                                 for (int k = 0; k < 4; ++k) v(r, k) = c.T_b_c(r, k);
+                               return T;
+                             })
+      .def(
+          "project",
+          [](const CameraCalibration& c, const DoubleArray& p_c) {
+            if (p_c.ndim() != 2 || p_c.shape(1) != 3) throw hvio::InputError("project: points must be [N, 3]");
+            const CameraModel cam(c);
+            const py::ssize_t n = p_c.shape(0);
+            py::array_t<double> uv({n, py::ssize_t(2)});
+            py::array_t<bool> ok(n);
+            auto pv = p_c.unchecked<2>();
+            auto uvv = uv.mutable_unchecked<2>();
+            auto okv = ok.mutable_unchecked<1>();
+            for (py::ssize_t i = 0; i < n; ++i) {
+              cv::Point2d q(std::nan(""), std::nan(""));
+              okv(i) = cam.project({pv(i, 0), pv(i, 1), pv(i, 2)}, &q);
+              uvv(i, 0) = okv(i) ? q.x : std::nan("");
+              uvv(i, 1) = okv(i) ? q.y : std::nan("");
+            }
+            return py::make_tuple(uv, ok);
+          },
+          py::arg("p_c"), "Points in the camera frame [N, 3] -> (pixels [N, 2], ok [N]).")
+      .def(
+          "unproject",
+          [](const CameraCalibration& c, const DoubleArray& uv) {
+            if (uv.ndim() != 2 || uv.shape(1) != 2) throw hvio::InputError("unproject: pixels must be [N, 2]");
+            const CameraModel cam(c);
+            const py::ssize_t n = uv.shape(0);
+            py::array_t<double> b({n, py::ssize_t(3)});
+            py::array_t<bool> ok(n);
+            auto uvv = uv.unchecked<2>();
+            auto bv = b.mutable_unchecked<2>();
+            auto okv = ok.mutable_unchecked<1>();
+            for (py::ssize_t i = 0; i < n; ++i) {
+              Eigen::Vector3d f(std::nan(""), std::nan(""), std::nan(""));
+              okv(i) = cam.unproject({uvv(i, 0), uvv(i, 1)}, &f);
+              for (int k = 0; k < 3; ++k) bv(i, k) = okv(i) ? f[k] : std::nan("");
+            }
+            return py::make_tuple(b, ok);
+          },
+          py::arg("uv"), "Pixels [N, 2] -> (unit bearings in the camera frame [N, 3], ok [N]).");
 
   m.def("read_euroc_camera", &hvio::io::readEurocCameraYaml, py::arg("path"), py::arg("name") = "",
         "Read an EuRoC mav0/camK/sensor.yaml with the C++ reader.");
-  m.def("read_asl_images", [](const std::string& cam_dir) {
-    const auto list = hvio::io::readAslImageList(cam_dir);
-    py::array_t<std::int64_t> t(static_cast<py::ssize_t>(list.frames.size()));
-    auto tv = t.mutable_unchecked<1>();
-    std::vector<std::string> paths;
-    for (size_t i = 0; i < list.frames.size(); ++i) {
-      tv(i) = list.frames[i].t_ns;
-      paths.push_back(list.frames[i].path);
-    }
-    return py::make_tuple(t, paths, list.missing_images);
-  }, py::arg("cam_dir"), "Read mav0/camK/data.csv: (t_ns, image paths, number of rows without an image).");
-  m.def("frontend_options", [](const std::string& path) {
-    return toPython(nlohmann::json::parse(frontendOptionsFrom(path).toJson()));
-  }, py::arg("path") = "", "Validate a front-end YAML (a 'frontend:' section) with the C++ loader.");
+  m.def(
+      "read_asl_images",
+      [](const std::string& cam_dir) {
+        const auto list = hvio::io::readAslImageList(cam_dir);
+        py::array_t<std::int64_t> t(static_cast<py::ssize_t>(list.frames.size()));
+        auto tv = t.mutable_unchecked<1>();
+        std::vector<std::string> paths;
+        for (size_t i = 0; i < list.frames.size(); ++i) {
+          tv(i) = list.frames[i].t_ns;
+          paths.push_back(list.frames[i].path);
+        }
+        return py::make_tuple(t, paths, list.missing_images);
+      },
+      py::arg("cam_dir"), "Read mav0/camK/data.csv: (t_ns, image paths, number of rows without an image).");
+  m.def(
+      "frontend_options",
+      [](const std::string& path) { return toPython(nlohmann::json::parse(frontendOptionsFrom(path).toJson())); },
+      py::arg("path") = "", "Validate a front-end YAML (a 'frontend:' section) with the C++ loader.");
 
   py::class_<Frontend>(m, "Frontend")
-      .def(py::init([](const CameraCalibration& left, std::optional<CameraCalibration> right,
-                       const std::string& config) {
-             return Frontend(frontendOptionsFrom(config), left, std::move(right));
-           }),
+      .def(py::init(
+               [](const CameraCalibration& left, std::optional<CameraCalibration> right, const std::string& config) {
+                 return Frontend(frontendOptionsFrom(config), left, std::move(right));
+               }),
            py::arg("left"), py::arg("right") = py::none(), py::arg("config") = "")
       .def_property_readonly("is_stereo", &Frontend::isStereo)
       .def("reset", &Frontend::reset)
-      .def("process_stereo", [](Frontend& f, std::int64_t t_ns, const ImageArray& left, const ImageArray& right,
-                                std::optional<DoubleArray> R_c_prev, bool stereo_on_keyframes_only) {
-        const cv::Mat l = matFrom(left, "left"), r = matFrom(right, "right");
-        Eigen::Matrix3d R;
-        if (R_c_prev) R = matrix3From(*R_c_prev, "R_c_prev");
-        hvio::frontend::FrontendResult res;
-        {
-          py::gil_scoped_release release;
-          // As the pipeline runs it (there the estimator's keyframes decide; here the front-end's).
-          const Frontend::StereoWanted keyframes_only = [](bool keyframe) { return keyframe; };
-          res = f.processStereo(t_ns, l, r, R_c_prev ? &R : nullptr,
-                                stereo_on_keyframes_only ? keyframes_only : Frontend::StereoWanted{});
-        }
-        return resultToPython(res);
-      }, py::arg("t_ns"), py::arg("left"), py::arg("right"), py::arg("R_c_prev") = py::none(),
-      py::arg("stereo_on_keyframes_only") = false)
-      .def("process_mono", [](Frontend& f, std::int64_t t_ns, const ImageArray& image,
-                              std::optional<DoubleArray> R_c_prev) {
-        const cv::Mat img = matFrom(image, "mono");
-        Eigen::Matrix3d R;
-        if (R_c_prev) R = matrix3From(*R_c_prev, "R_c_prev");
-        hvio::frontend::FrontendResult res;
-        {
-          py::gil_scoped_release release;
-          res = f.processMono(t_ns, img, R_c_prev ? &R : nullptr);
-        }
-        return resultToPython(res);
-      }, py::arg("t_ns"), py::arg("image"), py::arg("R_c_prev") = py::none());
+      .def(
+          "process_stereo",
+          [](Frontend& f, std::int64_t t_ns, const ImageArray& left, const ImageArray& right,
+             std::optional<DoubleArray> R_c_prev, bool stereo_on_keyframes_only) {
+            const cv::Mat l = matFrom(left, "left"), r = matFrom(right, "right");
+            Eigen::Matrix3d R;
+            if (R_c_prev) R = matrix3From(*R_c_prev, "R_c_prev");
+            hvio::frontend::FrontendResult res;
+            {
+              py::gil_scoped_release release;
+              // As the pipeline runs it (there the estimator's keyframes decide; here the front-end's).
+              const Frontend::StereoWanted keyframes_only = [](bool keyframe) { return keyframe; };
+              res = f.processStereo(t_ns, l, r, R_c_prev ? &R : nullptr,
+                                    stereo_on_keyframes_only ? keyframes_only : Frontend::StereoWanted{});
+            }
+            return resultToPython(res);
+          },
+          py::arg("t_ns"), py::arg("left"), py::arg("right"), py::arg("R_c_prev") = py::none(),
+          py::arg("stereo_on_keyframes_only") = false)
+      .def(
+          "process_mono",
+          [](Frontend& f, std::int64_t t_ns, const ImageArray& image, std::optional<DoubleArray> R_c_prev) {
+            const cv::Mat img = matFrom(image, "mono");
+            Eigen::Matrix3d R;
+            if (R_c_prev) R = matrix3From(*R_c_prev, "R_c_prev");
+            hvio::frontend::FrontendResult res;
+            {
+              py::gil_scoped_release release;
+              res = f.processMono(t_ns, img, R_c_prev ? &R : nullptr);
+            }
+            return resultToPython(res);
+          },
+          py::arg("t_ns"), py::arg("image"), py::arg("R_c_prev") = py::none());
 }
 
 }  // namespace hvio::python

@@ -6,9 +6,12 @@
 
 namespace hvio::python {
 void bindInference(py::module_& m) {
-  m.def("model_info", [](const std::string& model, const std::string& config) {
-    return toPython(hvio::commands::modelInfo(model, optionsFrom(config)));
-  }, py::arg("model"), py::arg("config") = "");
+  m.def(
+      "model_info",
+      [](const std::string& model, const std::string& config) {
+        return toPython(hvio::commands::modelInfo(model, optionsFrom(config)));
+      },
+      py::arg("model"), py::arg("config") = "");
 
   py::class_<hvio::inference::OnnxModel>(m, "OnnxModel")
       .def(py::init([](const std::string& path, const std::string& kind, int threads) {
@@ -18,22 +21,25 @@ void bindInference(py::module_& m) {
            }),
            py::arg("path"), py::arg("expected_kind") = "", py::arg("intra_op_threads") = 1)
       .def_property_readonly("contract_json", [](const hvio::inference::OnnxModel& m) { return m.contract().raw_json; })
-      .def("run", [](const hvio::inference::OnnxModel& model, const std::vector<FloatArray>& inputs) {
-        std::vector<hvio::inference::Tensor> tensors;
-        for (const auto& a : inputs) tensors.push_back(tensorFrom(a));
-        std::vector<hvio::inference::Tensor> outputs;
-        {
-          py::gil_scoped_release release;
-          outputs = model.run(tensors);
-        }
-        py::list result;
-        for (auto& t : outputs) {
-          py::array_t<float> a(t.shape);
-          std::copy(t.data.begin(), t.data.end(), a.mutable_data());
-          result.append(a);
-        }
-        return result;
-      }, py::arg("inputs"));
+      .def(
+          "run",
+          [](const hvio::inference::OnnxModel& model, const std::vector<FloatArray>& inputs) {
+            std::vector<hvio::inference::Tensor> tensors;
+            for (const auto& a : inputs) tensors.push_back(tensorFrom(a));
+            std::vector<hvio::inference::Tensor> outputs;
+            {
+              py::gil_scoped_release release;
+              outputs = model.run(tensors);
+            }
+            py::list result;
+            for (auto& t : outputs) {
+              py::array_t<float> a(t.shape);
+              std::copy(t.data.begin(), t.data.end(), a.mutable_data());
+              result.append(a);
+            }
+            return result;
+          },
+          py::arg("inputs"));
 }
 
 }  // namespace hvio::python

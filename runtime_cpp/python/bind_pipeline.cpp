@@ -133,54 +133,58 @@ void bindPipeline(py::module_& m) {
            }),
            py::arg("out_dir"), py::arg("config"), py::arg("cameras"), py::arg("context"),
            py::arg("overrides") = std::vector<std::string>{})
-      .def("push_imu",
-           [](RecordingRun& run, std::int64_t t_ns, const DoubleArray& gyro, const DoubleArray& accel) {
-             hvio::ImuSample s;
-             s.t_ns = t_ns;
-             s.gyro_b_radps = vec3(gyro, "gyro_b_radps");
-             s.accel_b_mps2 = vec3(accel, "accel_b_mps2");
-             return push(run, s);
-           },
-           py::arg("t_ns"), py::arg("gyro_b_radps"), py::arg("accel_b_mps2"))
-      .def("push_pressure",
-           [](RecordingRun& run, std::int64_t t_ns, std::optional<double> pressure_pa, std::optional<double> depth_m) {
-             hvio::PressureSample s;
-             s.t_ns = t_ns;
-             if (pressure_pa) s.pressure_pa = *pressure_pa;
-             if (depth_m) s.depth_m = *depth_m;
-             return push(run, s);
-           },
-           py::arg("t_ns"), py::arg("pressure_pa"), py::arg("depth_m"))
-      .def("push_encoded_image",
-           [](RecordingRun& run, std::int64_t t_ns, int cam_id, const py::bytes& data, const std::string& source) {
-             hvio::pipeline::ImageMessage img;
-             img.t_ns = t_ns;
-             img.cam_id = cam_id;
-             img.image.source = source;
-             const std::string_view view(data);
-             img.image.encoded.assign(view.begin(), view.end());
-             return push(run, std::move(img));
-           },
-           py::arg("t_ns"), py::arg("cam_id"), py::arg("data"), py::arg("source"),
-           "PNG/JPEG bytes, decoded in the run's decode thread (as the ASL source's files are)")
-      .def("push_pixels",
-           [](RecordingRun& run, std::int64_t t_ns, int cam_id,
-              const py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>& image,
-              const std::string& source) {
-             if (image.ndim() != 2 && !(image.ndim() == 3 && image.shape(2) == 3)) {
-               throw hvio::InputError(source + ": image must be HxW grey or HxWx3 BGR");
-             }
-             hvio::pipeline::ImageMessage img;
-             img.t_ns = t_ns;
-             img.cam_id = cam_id;
-             img.image.source = source;
-             const int type = image.ndim() == 2 ? CV_8UC1 : CV_8UC3;
-             img.image.pixels = cv::Mat(static_cast<int>(image.shape(0)), static_cast<int>(image.shape(1)), type,
-                                        const_cast<std::uint8_t*>(image.data()))
-                                    .clone();
-             return push(run, std::move(img));
-           },
-           py::arg("t_ns"), py::arg("cam_id"), py::arg("image"), py::arg("source"))
+      .def(
+          "push_imu",
+          [](RecordingRun& run, std::int64_t t_ns, const DoubleArray& gyro, const DoubleArray& accel) {
+            hvio::ImuSample s;
+            s.t_ns = t_ns;
+            s.gyro_b_radps = vec3(gyro, "gyro_b_radps");
+            s.accel_b_mps2 = vec3(accel, "accel_b_mps2");
+            return push(run, s);
+          },
+          py::arg("t_ns"), py::arg("gyro_b_radps"), py::arg("accel_b_mps2"))
+      .def(
+          "push_pressure",
+          [](RecordingRun& run, std::int64_t t_ns, std::optional<double> pressure_pa, std::optional<double> depth_m) {
+            hvio::PressureSample s;
+            s.t_ns = t_ns;
+            if (pressure_pa) s.pressure_pa = *pressure_pa;
+            if (depth_m) s.depth_m = *depth_m;
+            return push(run, s);
+          },
+          py::arg("t_ns"), py::arg("pressure_pa"), py::arg("depth_m"))
+      .def(
+          "push_encoded_image",
+          [](RecordingRun& run, std::int64_t t_ns, int cam_id, const py::bytes& data, const std::string& source) {
+            hvio::pipeline::ImageMessage img;
+            img.t_ns = t_ns;
+            img.cam_id = cam_id;
+            img.image.source = source;
+            const std::string_view view(data);
+            img.image.encoded.assign(view.begin(), view.end());
+            return push(run, std::move(img));
+          },
+          py::arg("t_ns"), py::arg("cam_id"), py::arg("data"), py::arg("source"),
+          "PNG/JPEG bytes, decoded in the run's decode thread (as the ASL source's files are)")
+      .def(
+          "push_pixels",
+          [](RecordingRun& run, std::int64_t t_ns, int cam_id,
+             const py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>& image,
+             const std::string& source) {
+            if (image.ndim() != 2 && !(image.ndim() == 3 && image.shape(2) == 3)) {
+              throw hvio::InputError(source + ": image must be HxW grey or HxWx3 BGR");
+            }
+            hvio::pipeline::ImageMessage img;
+            img.t_ns = t_ns;
+            img.cam_id = cam_id;
+            img.image.source = source;
+            const int type = image.ndim() == 2 ? CV_8UC1 : CV_8UC3;
+            img.image.pixels = cv::Mat(static_cast<int>(image.shape(0)), static_cast<int>(image.shape(1)), type,
+                                       const_cast<std::uint8_t*>(image.data()))
+                                   .clone();
+            return push(run, std::move(img));
+          },
+          py::arg("t_ns"), py::arg("cam_id"), py::arg("image"), py::arg("source"))
       .def("add_source_notes", &RecordingRun::addSourceNotes, py::arg("notes"), py::arg("missing_images"))
       .def("cancel", &RecordingRun::cancel)
       .def("finish", &finishPolling, "Waits for the pipeline, writes the run folder, returns run.json's content.");

@@ -9,9 +9,7 @@
 
 namespace hvio::python {
 
-py::object toPython(const nlohmann::json& j) {
-  return py::module_::import("json").attr("loads")(j.dump());
-}
+py::object toPython(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
 
 hvio::RuntimeOptions optionsFrom(const std::string& config_path) {
   if (!config_path.empty()) return hvio::RuntimeOptions::fromFile(config_path);
@@ -49,32 +47,36 @@ PYBIND11_MODULE(_runtime, m) {
   });
 
   m.def("versions", [] { return toPython(hvio::commands::versions()); });
-  m.def("preintegrate_asl_imu",
-        [](const std::string& imu_csv, std::int64_t t0_ns, std::int64_t t1_ns, const std::string& config,
-           const std::array<double, 3>& ba, const std::array<double, 3>& bg) {
-          return toPython(hvio::commands::preintegrateAslImu(imu_csv, t0_ns, t1_ns, optionsFrom(config),
-                                                             Eigen::Vector3d(ba[0], ba[1], ba[2]),
-                                                             Eigen::Vector3d(bg[0], bg[1], bg[2])));
-        },
-        py::arg("imu_csv"), py::arg("t0_ns"), py::arg("t1_ns"), py::arg("config") = "",
-        py::arg("bias_accel") = std::array<double, 3>{0, 0, 0}, py::arg("bias_gyro") = std::array<double, 3>{0, 0, 0});
-  m.def("read_asl_imu", [](const std::string& path) {
-    const auto samples = hvio::io::readAslImuCsv(path);
-    const auto n = static_cast<py::ssize_t>(samples.size());
-    py::array_t<std::int64_t> t(n);
-    py::array_t<double> gyro({n, py::ssize_t(3)}), accel({n, py::ssize_t(3)});
-    auto tv = t.mutable_unchecked<1>();
-    auto gv = gyro.mutable_unchecked<2>();
-    auto av = accel.mutable_unchecked<2>();
-    for (py::ssize_t i = 0; i < n; ++i) {
-      tv(i) = samples[i].t_ns;
-      for (int k = 0; k < 3; ++k) {
-        gv(i, k) = samples[i].gyro_b_radps[k];
-        av(i, k) = samples[i].accel_b_mps2[k];
-      }
-    }
-    return py::make_tuple(t, gyro, accel);
-  }, py::arg("path"), "Read an ASL imu0/data.csv with the C++ reader: (t_ns, gyro_b_radps, accel_b_mps2).");
+  m.def(
+      "preintegrate_asl_imu",
+      [](const std::string& imu_csv, std::int64_t t0_ns, std::int64_t t1_ns, const std::string& config,
+         const std::array<double, 3>& ba, const std::array<double, 3>& bg) {
+        return toPython(hvio::commands::preintegrateAslImu(imu_csv, t0_ns, t1_ns, optionsFrom(config),
+                                                           Eigen::Vector3d(ba[0], ba[1], ba[2]),
+                                                           Eigen::Vector3d(bg[0], bg[1], bg[2])));
+      },
+      py::arg("imu_csv"), py::arg("t0_ns"), py::arg("t1_ns"), py::arg("config") = "",
+      py::arg("bias_accel") = std::array<double, 3>{0, 0, 0}, py::arg("bias_gyro") = std::array<double, 3>{0, 0, 0});
+  m.def(
+      "read_asl_imu",
+      [](const std::string& path) {
+        const auto samples = hvio::io::readAslImuCsv(path);
+        const auto n = static_cast<py::ssize_t>(samples.size());
+        py::array_t<std::int64_t> t(n);
+        py::array_t<double> gyro({n, py::ssize_t(3)}), accel({n, py::ssize_t(3)});
+        auto tv = t.mutable_unchecked<1>();
+        auto gv = gyro.mutable_unchecked<2>();
+        auto av = accel.mutable_unchecked<2>();
+        for (py::ssize_t i = 0; i < n; ++i) {
+          tv(i) = samples[i].t_ns;
+          for (int k = 0; k < 3; ++k) {
+            gv(i, k) = samples[i].gyro_b_radps[k];
+            av(i, k) = samples[i].accel_b_mps2[k];
+          }
+        }
+        return py::make_tuple(t, gyro, accel);
+      },
+      py::arg("path"), "Read an ASL imu0/data.csv with the C++ reader: (t_ns, gyro_b_radps, accel_b_mps2).");
 
   hvio::python::bindConfig(m);
   hvio::python::bindInference(m);

@@ -19,7 +19,7 @@ struct Scenario {
   double imu_rate_hz = 200.0;
   double cam_rate_hz = 20.0;
   double pixel_noise_px = 0.3;
-  double wobble_rad = 0.0;  ///< extra roll/pitch/yaw oscillation (excites the camera-IMU extrinsic)
+  double wobble_rad = 0.0;         ///< extra roll/pitch/yaw oscillation (excites the camera-IMU extrinsic)
   bool mono = false;               ///< the left camera only
   double pressure_noise_m = -1.0;  ///< depth sensor at 15 Hz with this noise; < 0: none
   gtsam::Vector3 gyro_bias_radps = gtsam::Vector3::Zero();  ///< added to every gyro reading

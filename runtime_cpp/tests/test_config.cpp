@@ -70,8 +70,8 @@ TEST(RuntimeConfig, DefaultYamlDiffersFromTheBuiltInsOnlyWhereItSaysSo) {
   const auto diff = nlohmann::json::diff(built_in, file);
   std::set<std::string> changed;
   for (const auto& d : diff) changed.insert(d["path"].get<std::string>());
-  EXPECT_EQ(changed, (std::set<std::string>{"/name", "/estimator/min_keyframe_interval_s",
-                                            "/estimator/solver_iterations"}));
+  EXPECT_EQ(changed,
+            (std::set<std::string>{"/name", "/estimator/min_keyframe_interval_s", "/estimator/solver_iterations"}));
 }
 
 TEST(RuntimeConfig, EmptyPathIsTheBuiltInDefaults) {
@@ -87,7 +87,7 @@ TEST(RuntimeConfig, OverlayInheritsItsBaseAndOverridesIt) {
   write(d / "mid" / "mid.yaml", "base: ../base.yaml\nname: mid\nestimator:\n  huber_k: 3.0\n");
   const std::string top = write(d / "top.yaml", "base: mid/mid.yaml\nfrontend:\n  klt:\n    window_px: 21\n");
   const auto o = hvio::RuntimeOptions::load(top);
-  EXPECT_EQ(o.name, "mid");                  // inherited from the nearest file that sets it
+  EXPECT_EQ(o.name, "mid");                    // inherited from the nearest file that sets it
   EXPECT_DOUBLE_EQ(o.estimator.huber_k, 3.0);  // mid over base
   EXPECT_EQ(o.estimator.factorization, hvio::backend::Factorization::Qr);
   EXPECT_DOUBLE_EQ(o.smoother.lag_s, 3.0);
@@ -151,8 +151,8 @@ TEST(RuntimeConfig, DuplicateKeysNameTheKeyAndBothLines) {
 
 TEST(RuntimeConfig, OverridesGoThroughTheSameChecks) {
   const std::string def = (kConfigs / "default.yaml").string();
-  const auto o = hvio::RuntimeOptions::load(
-      def, {"estimator.weight_mode=uniform", "estimator.huber_k=2", "estimator.huber_k=2.5", "frontend.klt.window_px=21"});
+  const auto o = hvio::RuntimeOptions::load(def, {"estimator.weight_mode=uniform", "estimator.huber_k=2",
+                                                  "estimator.huber_k=2.5", "frontend.klt.window_px=21"});
   EXPECT_EQ(o.estimator.weight_mode, hvio::backend::WeightMode::Uniform);
   EXPECT_DOUBLE_EQ(o.estimator.huber_k, 2.5);  // the last one wins
   EXPECT_EQ(o.frontend.klt.window_px, 21);
@@ -174,10 +174,12 @@ TEST(RuntimeConfig, OverridesGoThroughTheSameChecks) {
 
 TEST(RuntimeConfig, RelationsNameWhereTheKeyWasSet) {
   const fs::path d = tempDir();
-  const std::string kf = write(d / "k.yaml", "estimator:\n  keyframe_interval_s: 0.1\n  min_keyframe_interval_s: 0.2\n");
+  const std::string kf =
+      write(d / "k.yaml", "estimator:\n  keyframe_interval_s: 0.1\n  min_keyframe_interval_s: 0.2\n");
   EXPECT_HAS(errorOf(kf), kf + ":3: key 'estimator.min_keyframe_interval_s' has value '0.2', must be <=");
   const std::string lag = write(d / "l.yaml", "smoother:\n  lag_s: 0.4\n");
-  EXPECT_HAS(errorOf(lag), lag + ":2: key 'smoother.lag_s' has value '0.4', must be >= 2 estimator.keyframe_interval_s");
+  EXPECT_HAS(errorOf(lag),
+             lag + ":2: key 'smoother.lag_s' has value '0.4', must be >= 2 estimator.keyframe_interval_s");
   const std::string snr = write(d / "s.yaml", "frontend:\n  klt:\n    min_track_snr: 3\n    highpass_px: 8\n");
   EXPECT_HAS(errorOf(snr), snr + ":3: key 'frontend.klt.min_track_snr' has value '3.0', must be 0 when");
   const std::string odd = write(d / "o.yaml", "frontend:\n  klt:\n    window_px: 14\n");

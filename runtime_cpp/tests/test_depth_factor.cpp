@@ -5,9 +5,9 @@
 #include <gtsam/inference/Symbol.h>
 #include <gtsam/nonlinear/LevenbergMarquardtOptimizer.h>
 #include <gtsam/nonlinear/NonlinearFactorGraph.h>
-#include "factor_jacobians.h"
 #include <gtsam/slam/BetweenFactor.h>
 #include <gtsam/slam/PriorFactor.h>
+#include "factor_jacobians.h"
 
 #include <random>
 
@@ -64,7 +64,7 @@ TEST(DepthFactor, SurfaceVariableAveragesTheFirstReadingsNoise) {
     variable_err_sum += std::abs(result.at<double>(Z(0)) - surface_z);
   }
   const double frozen_err = frozen_err_sum / trials, variable_err = variable_err_sum / trials;
-  EXPECT_GT(frozen_err, 0.003);          // ~ 0.8 sigma, the mean |error| of one reading
+  EXPECT_GT(frozen_err, 0.003);               // ~ 0.8 sigma, the mean |error| of one reading
   EXPECT_LT(variable_err, 0.2 * frozen_err);  // ~ 1/sqrt(100) of it
 }
 
@@ -86,7 +86,9 @@ TEST(DepthFactor, SurfaceRandomWalkFollowsADrift) {
     graph.emplace_shared<hvio::backend::DepthFactor>(X(k), Z(k), surface - T.z() + noise(rng), gtsam::Point3(0, 0, 0),
                                                      gtsam::noiseModel::Isotropic::Sigma(1, sigma_m));
     if (k == 0) graph.addPrior(Z(0), 5.0, gtsam::noiseModel::Isotropic::Sigma(1, sigma_m));
-    if (k > 0) graph.emplace_shared<gtsam::BetweenFactor<double>>(Z(k - 1), Z(k), 0.0, gtsam::noiseModel::Isotropic::Sigma(1, 0.002));
+    if (k > 0)
+      graph.emplace_shared<gtsam::BetweenFactor<double>>(Z(k - 1), Z(k), 0.0,
+                                                         gtsam::noiseModel::Isotropic::Sigma(1, 0.002));
   }
   const gtsam::Values result = gtsam::LevenbergMarquardtOptimizer(graph, values).optimize();
   EXPECT_NEAR(result.at<double>(Z(n - 1)), 5.02, 0.006);

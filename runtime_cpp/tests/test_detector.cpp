@@ -76,9 +76,9 @@ TEST(Detector, LetterboxKeepsAspectAndPadsGrey) {
   const auto p = d.preprocess(img);
   EXPECT_NEAR(p.scale, 0.5, 1e-12);
   const std::size_t plane = static_cast<std::size_t>(c.input_width) * c.input_height;
-  EXPECT_NEAR(p.tensor.data[0], 1.0f, 1e-6);            // R plane, top-left: image
-  EXPECT_NEAR(p.tensor.data[plane], 0.0f, 1e-6);        // G plane
-  const std::size_t bottom = plane - 1;                  // bottom-right: padding
+  EXPECT_NEAR(p.tensor.data[0], 1.0f, 1e-6);      // R plane, top-left: image
+  EXPECT_NEAR(p.tensor.data[plane], 0.0f, 1e-6);  // G plane
+  const std::size_t bottom = plane - 1;           // bottom-right: padding
   EXPECT_NEAR(p.tensor.data[bottom], 114.f / 255.f, 1e-6);
   EXPECT_THROW(d.preprocess(cv::Mat(10, 10, CV_8UC1)), hvio::InputError);
 }

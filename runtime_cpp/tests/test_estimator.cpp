@@ -22,23 +22,23 @@ struct RunResult {
   std::vector<hvio::backend::EstimatorEvent> events;
   int reinits = 0;
   double first_init_t_s = -1, last_kf_t_s = -1;
-  double min_kf_gap_s = 1e9;          ///< over all keyframes
-  double min_kf_gap_settled_s = 1e9;  ///< over keyframes 1 s or more after the start
-  int left_only_factors = 0;  ///< visual factors added while the right camera matched nothing
+  double min_kf_gap_s = 1e9;                    ///< over all keyframes
+  double min_kf_gap_settled_s = 1e9;            ///< over keyframes 1 s or more after the start
+  int left_only_factors = 0;                    ///< visual factors added while the right camera matched nothing
   std::optional<gtsam::Pose3> T_b_c0_estimate;  ///< estimate_extrinsic: the final mount
-  double distance_ratio = 0;  ///< distance the estimate travelled since its start / the truth's
-  double first_speed_error_mps = 0;  ///< estimated - true speed at the first initialised state
-  double first_tilt_error_deg = 0;    ///< angle between estimated and true gravity (body frame) there
-  double first_gyro_bias_error_radps = 0;  ///< |estimated - true gyro bias| there
-  int unwritten_at_end = 0;  ///< states finish() still had (a start-up window longer than the run)
+  double distance_ratio = 0;                    ///< distance the estimate travelled since its start / the truth's
+  double first_speed_error_mps = 0;             ///< estimated - true speed at the first initialised state
+  double first_tilt_error_deg = 0;              ///< angle between estimated and true gravity (body frame) there
+  double first_gyro_bias_error_radps = 0;       ///< |estimated - true gyro bias| there
+  int unwritten_at_end = 0;                     ///< states finish() still had (a start-up window longer than the run)
 };
 
 // Faults injected into the scenario (times in s from its start; from < 0: none).
 struct Faults {
-  double drop_imu_from = -1, drop_imu_to = -1;      ///< an IMU gap
-  double dark_from = -1, dark_to = -1;              ///< frames with no features (a blackout)
-  double left_only_from = -1, left_only_to = -1;    ///< the right camera matches nothing
-  double absurd_imu_from = -1;                      ///< 5 IMU rows from here with values 1e20..1e30
+  double drop_imu_from = -1, drop_imu_to = -1;                 ///< an IMU gap
+  double dark_from = -1, dark_to = -1;                         ///< frames with no features (a blackout)
+  double left_only_from = -1, left_only_to = -1;               ///< the right camera matches nothing
+  double absurd_imu_from = -1;                                 ///< 5 IMU rows from here with values 1e20..1e30
   const hvio::backend::RigGeometry* calibrated_rig = nullptr;  ///< what the estimator is told
 };
 
@@ -115,7 +115,8 @@ void scoreState(const Scenario& sc, const hvio::backend::EstimatorState& state, 
     r->last_kf_t_s = tf_state;
     r->max_keyframe_speed_mps = std::max(r->max_keyframe_speed_mps, state.v_w.norm());
   }
-  if (tf_state >= faults.left_only_from && tf_state < faults.left_only_to) r->left_only_factors += state.n_visual_factors;
+  if (tf_state >= faults.left_only_from && tf_state < faults.left_only_to)
+    r->left_only_factors += state.n_visual_factors;
   if (*first_t < 0) *first_t = state.t_ns;
   ++r->n_frames;
   r->n_keyframes += state.is_keyframe;
@@ -195,7 +196,8 @@ const hvio::backend::EstimatorEvent& firstEvent(const RunResult& r, EventKind ki
 }
 
 int countEvents(const RunResult& r, EventKind kind) {
-  return static_cast<int>(std::count_if(r.events.begin(), r.events.end(), [&](const auto& e) { return e.kind == kind; }));
+  return static_cast<int>(
+      std::count_if(r.events.begin(), r.events.end(), [&](const auto& e) { return e.kind == kind; }));
 }
 
 bool hasEvent(const RunResult& r, hvio::backend::EventKind kind) {
@@ -349,7 +351,8 @@ TEST(VioEstimator, EstimatedExtrinsicMovesTowardsTheTrueMount) {
   const gtsam::Pose3 knock(gtsam::Rot3::AxisAngle(gtsam::Unit3(1, -2, 0.5).point3(), 1.5 * M_PI / 180),
                            gtsam::Point3(0.03, -0.02, 0.01));
   auto calibrated = truth;
-  for (auto& c : calibrated.cameras) c.T_b_c = truth.cameras[0].T_b_c.compose(knock).compose(truth.cameras[0].T_b_c.between(c.T_b_c));
+  for (auto& c : calibrated.cameras)
+    c.T_b_c = truth.cameras[0].T_b_c.compose(knock).compose(truth.cameras[0].T_b_c.between(c.T_b_c));
   auto err = [&](const gtsam::Pose3& T) {
     const gtsam::Pose3 d = truth.cameras[0].T_b_c.between(T);
     return std::make_pair(gtsam::Rot3::Logmap(d.rotation()).norm() * 180 / M_PI, d.translation().norm());
@@ -401,8 +404,8 @@ TEST(VioEstimator, MonoWithPressureKeepsTheScale) {
   sc.duration_s = 8.0;  // long enough to show it
   const RunResult pinned = run(sc, opt);
   EXPECT_LT(pinned.distance_ratio, 0.8);  // the prior, not the data, holds the scale
-  std::cout << "mono + pressure: estimated / true distance " << r.distance_ratio << " after 16 s (landmark prior 10 m), "
-            << pinned.distance_ratio << " after 8 s (1 m)\n";
+  std::cout << "mono + pressure: estimated / true distance " << r.distance_ratio
+            << " after 16 s (landmark prior 10 m), " << pinned.distance_ratio << " after 8 s (1 m)\n";
 }
 
 // The mono start-up alignment on a vehicle already cruising at 0.8 m/s (the prior start assumes
@@ -429,7 +432,7 @@ TEST(VioEstimator, MonoAlignmentFindsTheCruisingSpeed) {
   EXPECT_LT(aligned.first_init_t_s, 0.6);  // the window's frames were not lost
   EXPECT_EQ(aligned.unwritten_at_end, 0);
   EXPECT_LT(std::abs(aligned.first_speed_error_mps), 0.1 * sc.speed_mps);  // 3 s give it to ~5 %
-  EXPECT_LT(aligned.first_gyro_bias_error_radps, 0.001);  // of 5.4 mrad/s
+  EXPECT_LT(aligned.first_gyro_bias_error_radps, 0.001);                   // of 5.4 mrad/s
   EXPECT_LT(aligned.first_tilt_error_deg, 0.3);
   EXPECT_NEAR(aligned.distance_ratio, 1.0, 0.1);
   opt.mono_init_window_s = 0.0;

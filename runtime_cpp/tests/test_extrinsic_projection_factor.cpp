@@ -28,7 +28,8 @@ TEST(ExtrinsicProjectionFactor, JacobiansMatchNumericalAndGtsamAtTheCalibration)
   for (int cam = 0; cam < 2; ++cam) {
     hvio::backend::ExtrinsicProjectionFactor f(gtsam::Point2(300, 250), noise, X(0), E(0), L(0), K,
                                                rig.cameras[0].T_b_c.between(rig.cameras[cam].T_b_c));
-    EXPECT_TRUE(hvio::testing::factorJacobiansMatchNumerical("ExtrinsicProjectionFactor", f, v, 1e-6, 1e-5)) << "camera " << cam;
+    EXPECT_TRUE(hvio::testing::factorJacobiansMatchNumerical("ExtrinsicProjectionFactor", f, v, 1e-6, 1e-5))
+        << "camera " << cam;
   }
   gtsam::Values at_calibration = v;
   at_calibration.update(E(0), rig.cameras[0].T_b_c);

@@ -23,9 +23,9 @@ using gtsam::symbol_shorthand::X;
 namespace {
 
 // Known motion: constant world acceleration, constant yaw rate (w = world, b = body).
-constexpr double kYawRate = 0.3;                       // rad/s
-const gtsam::Vector3 kAccel_w(0.1, 0.2, 0.05);         // m/s^2
-const gtsam::Vector3 kVel0_w(0.5, 0.0, 0.0);           // m/s
+constexpr double kYawRate = 0.3;                // rad/s
+const gtsam::Vector3 kAccel_w(0.1, 0.2, 0.05);  // m/s^2
+const gtsam::Vector3 kVel0_w(0.5, 0.0, 0.0);    // m/s
 const gtsam::Vector3 kGravity_w(0, 0, -9.81);
 
 gtsam::Pose3 truePose(double t) {
@@ -49,9 +49,9 @@ TEST(FactorGraph, ImuVisualFixedLagRecoversKnownTrajectory) {
     for (int j = 0; j < 4; ++j) landmarks_w.emplace_back(8.0 + 0.5 * (i % 2), -2.0 + i, -1.5 + j);
 
   const double reliability_w = 0.8;  // one weight for all: sigma_px / sqrt(w)
-  auto pixel_noise = gtsam::noiseModel::Robust::Create(
-      gtsam::noiseModel::mEstimator::Huber::Create(1.345),
-      gtsam::noiseModel::Isotropic::Sigma(2, 1.0 / std::sqrt(reliability_w)));
+  auto pixel_noise =
+      gtsam::noiseModel::Robust::Create(gtsam::noiseModel::mEstimator::Huber::Create(1.345),
+                                        gtsam::noiseModel::Isotropic::Sigma(2, 1.0 / std::sqrt(reliability_w)));
 
   const double lag_s = 1.0;
   gtsam::ISAM2Params isam_params;
@@ -67,8 +67,8 @@ TEST(FactorGraph, ImuVisualFixedLagRecoversKnownTrajectory) {
     gtsam::Values initial;
     gtsam::FixedLagSmoother::KeyTimestampMap stamps;
     // Perturbed initial guess: 5 cm and ~1 deg off.
-    initial.insert(X(k), truePose(t).compose(gtsam::Pose3(gtsam::Rot3::RzRyRx(0.01, -0.015, 0.02),
-                                                          gtsam::Point3(0.05, -0.04, 0.03))));
+    initial.insert(X(k), truePose(t).compose(
+                             gtsam::Pose3(gtsam::Rot3::RzRyRx(0.01, -0.015, 0.02), gtsam::Point3(0.05, -0.04, 0.03))));
     initial.insert(V(k), gtsam::Vector3(trueVel(t) + gtsam::Vector3(0.05, 0.02, -0.03)));
     initial.insert(B(k), zero_bias);
     stamps[X(k)] = stamps[V(k)] = stamps[B(k)] = t;

@@ -38,9 +38,7 @@ std::vector<cv::Point3d> randomPoints(int n, double max_angle_tan, unsigned seed
   return p;
 }
 
-cv::Mat K(const CameraCalibration& c) {
-  return (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
-}
+cv::Mat K(const CameraCalibration& c) { return (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1); }
 
 }  // namespace
 

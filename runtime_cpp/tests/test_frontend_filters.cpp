@@ -8,9 +8,9 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "frontend_test_images.h"
 #include "hvio/frontend/feature_detector.h"
 #include "hvio/frontend/flow_consistency.h"
-#include "frontend_test_images.h"
 #include "hvio/frontend/frontend.h"
 #include "hvio/frontend/image_filter.h"
 
@@ -101,7 +101,7 @@ TEST(FrontendFlow, RejectsPointsThatDoNotMoveWithTheirNeighbours) {
     }
   const std::vector<size_t> stuck = {5, 33, 61};
   for (size_t i : stuck) to[i] = from[i];  // locked on something fixed to the camera
-  to[47] += cv::Point2f(2.f, 2.f);          // a closer particle: more parallax
+  to[47] += cv::Point2f(2.f, 2.f);         // a closer particle: more parallax
   std::vector<float> dev;
   const auto ok = flowConsistent(from, to, 8, 1.0, &dev);
   for (size_t i = 0; i < ok.size(); ++i) {
@@ -139,7 +139,8 @@ TEST(FrontendFlow, PipelineDropsTracksLockedOnAStaticPattern) {
         now[ob.track_id] = ob.uv0;
         const auto it = prev.find(ob.track_id);
         if (it == prev.end()) continue;
-        worst = std::max(worst, static_cast<double>(std::hypot(ob.uv0.x - it->second.x - 2.f, ob.uv0.y - it->second.y)));
+        worst =
+            std::max(worst, static_cast<double>(std::hypot(ob.uv0.x - it->second.x - 2.f, ob.uv0.y - it->second.y)));
         ++*continued;
       }
       prev = std::move(now);

@@ -58,8 +58,8 @@ TEST(FrontendOptionsYaml, DefaultFileEqualsBuiltInDefaults) {
 TEST(FrontendOptionsYaml, UnknownAndOutOfRangeKeysAreConfigErrors) {
   const fs::path d = tempDir("opts");
   auto expectError = [&](const std::string& frontend_yaml, const std::string& needle) {
-    write(d / "f.yaml", "base: " + std::string(HVIO_SOURCE_DIR) + "/../configs/runtime/default.yaml\nfrontend:\n" +
-                            frontend_yaml);
+    write(d / "f.yaml",
+          "base: " + std::string(HVIO_SOURCE_DIR) + "/../configs/runtime/default.yaml\nfrontend:\n" + frontend_yaml);
     try {
       frontend::FrontendOptions::fromFile((d / "f.yaml").string());
       ADD_FAILURE() << "no error for " << needle;
@@ -109,8 +109,8 @@ TEST(EurocCalibration, ReadsTheGenuineFormat) {
 
 TEST(EurocCalibration, RealEurocFilesWhenPresent) {
   const char* shared = std::getenv("HVIO_SHARED_DATA");
-  const fs::path mav0 = fs::path(shared ? shared : std::string(HVIO_SOURCE_DIR) + "/../../shared/data") /
-                        "euroc_v101_micro" / "mav0";
+  const fs::path mav0 =
+      fs::path(shared ? shared : std::string(HVIO_SOURCE_DIR) + "/../../shared/data") / "euroc_v101_micro" / "mav0";
   if (!fs::exists(mav0 / "cam1" / "sensor.yaml")) GTEST_SKIP() << "real EuRoC fixture not found at " << mav0;
   const auto s = io::readEurocStereo(mav0.string());
   EXPECT_NEAR(s.T_c0_c1().translation().norm(), 0.110, 0.002);  // the VI-sensor's 11 cm baseline

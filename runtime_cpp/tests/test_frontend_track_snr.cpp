@@ -87,7 +87,7 @@ TEST(FrontendTrackSnr, GateDropsTracksOnNoiseAndKeepsTexture) {
     o.detector.fast_threshold = 8;
     o.detector.fast_threshold_min = 4;
     o.klt.prefilter_sigma_px = 1.0;
-    o.klt.max_fb_error_px = 2.0;      // the gate, not the forward-backward check, is under test
+    o.klt.max_fb_error_px = 2.0;  // the gate, not the forward-backward check, is under test
     o.klt.min_track_snr = min_track_snr;
     Frontend fe(o, pinhole(w, h));
     *rejected = *kept_left = *kept_right = 0;
@@ -97,7 +97,7 @@ TEST(FrontendTrackSnr, GateDropsTracksOnNoiseAndKeepsTexture) {
       *rejected += r.stats.rejected_snr;
       for (const auto& ob : r.features.obs) {
         if (ob.evidence.track_length < 2) continue;  // new this frame
-        if (ob.uv0.x < w / 2 - 20) ++*kept_left;   // the boundary band moves with the floor
+        if (ob.uv0.x < w / 2 - 20) ++*kept_left;     // the boundary band moves with the floor
         if (ob.uv0.x > w / 2 + 20) ++*kept_right;
       }
     }

@@ -8,9 +8,9 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "frontend_test_images.h"
 #include "hvio/core/errors.h"
 #include "hvio/frontend/feature_detector.h"
-#include "frontend_test_images.h"
 #include "hvio/frontend/frontend.h"
 #include "hvio/frontend/keyframe_policy.h"
 #include "hvio/frontend/klt_tracker.h"
@@ -54,8 +54,8 @@ TEST(FrontendKlt, ForwardBackwardOnKnownShift) {
   FrontendOptions o;
   const auto pts = detectFeatures(a, {}, o.detector);
   ASSERT_GT(pts.size(), 60u);
-  const KltResult r = trackForwardBackward(buildPyramid(a, o.klt), buildPyramid(b, o.klt), pts, nullptr, o.klt,
-                                           o.klt.max_fb_error_px);
+  const KltResult r =
+      trackForwardBackward(buildPyramid(a, o.klt), buildPyramid(b, o.klt), pts, nullptr, o.klt, o.klt.max_fb_error_px);
   int ok = 0;
   std::vector<double> err;
   for (size_t i = 0; i < pts.size(); ++i) {
@@ -74,8 +74,8 @@ TEST(FrontendKlt, UnrelatedImageFailsTheForwardBackwardCheck) {
   const cv::Mat a = texture(320, 240, 7), b = texture(320, 240, 99);
   FrontendOptions o;
   const auto pts = detectFeatures(a, {}, o.detector);
-  const KltResult r = trackForwardBackward(buildPyramid(a, o.klt), buildPyramid(b, o.klt), pts, nullptr, o.klt,
-                                           o.klt.max_fb_error_px);
+  const KltResult r =
+      trackForwardBackward(buildPyramid(a, o.klt), buildPyramid(b, o.klt), pts, nullptr, o.klt, o.klt.max_fb_error_px);
   const int ok = static_cast<int>(std::count(r.ok.begin(), r.ok.end(), 1));
   EXPECT_LT(ok, static_cast<int>(0.2 * pts.size())) << "fb check should reject tracking into another scene";
 }
@@ -172,8 +172,8 @@ TEST(FrontendWeight, FollowsTheM3Formula) {
   e.gradient_snr = 8.0f;
   e.track_length = 10.0f;
   const float w_good = handMadeWeight(e, false, p);
-  const double expect = 64.0 / (64.0 + p.snr_half * p.snr_half) *
-                        (1.0 - (1.0 - p.young_weight) * std::exp(-9.0 / p.length_scale_frames));
+  const double expect =
+      64.0 / (64.0 + p.snr_half * p.snr_half) * (1.0 - (1.0 - p.young_weight) * std::exp(-9.0 / p.length_scale_frames));
   EXPECT_NEAR(w_good, expect, 1e-6);
   e.fb_error_px = 0.4f;
   EXPECT_LT(handMadeWeight(e, false, p), w_good);
@@ -291,10 +291,10 @@ TEST(FrontendPipeline, StereoOnlyWhereTheConsumerWantsIt) {
 }
 
 TEST(FrontendPipeline, GyroRotationGoesWhereTheOptionsSay) {
-  // Image content moving left by 6 px/frame (enough for an essential matrix), and the rotation that explains it (a pan to the
-  // right: about -y of the x-right, y-down, z-forward camera). With ransac.use_rotation_prior
-  // alone, RANSAC fits the translation given that rotation (2 points); without it the 5-point
-  // essential matrix, whether or not a rotation is passed. The tracks survive either way.
+  // Image content moving left by 6 px/frame (enough for an essential matrix), and the rotation that explains it (a pan
+  // to the right: about -y of the x-right, y-down, z-forward camera). With ransac.use_rotation_prior alone, RANSAC fits
+  // the translation given that rotation (2 points); without it the 5-point essential matrix, whether or not a rotation
+  // is passed. The tracks survive either way.
   const int w = 320, h = 240;
   const cv::Mat big = texture(w + 100, h, 2);
   const double fx = pinhole(w, h).fx;

@@ -33,8 +33,8 @@ void expectInputError(const std::vector<std::string>& rows, const std::string& f
 }  // namespace
 
 TEST(AslImuReader, ReadsRows) {
-  const auto path = writeImu("imu.csv", {"1403715273262142976,0.1,0.2,0.3,9.0,0.1,-0.2",
-                                         "1403715273267142912,0.1,0.2,0.3,9.0,0.1,-0.2"});
+  const auto path = writeImu(
+      "imu.csv", {"1403715273262142976,0.1,0.2,0.3,9.0,0.1,-0.2", "1403715273267142912,0.1,0.2,0.3,9.0,0.1,-0.2"});
   const auto s = hvio::io::readAslImuCsv(path);
   ASSERT_EQ(s.size(), 2u);
   EXPECT_EQ(s[1].t_ns, 1403715273267142912LL);
@@ -63,8 +63,8 @@ TEST(Preintegration, ConstantRateAndForceMatchClosedForm) {
     samples.push_back(s);
   }
   hvio::backend::ImuNoiseOptions noise;
-  const auto r = hvio::backend::preintegrate(samples, 1100000000LL, 2100000000LL, noise,
-                                             gtsam::imuBias::ConstantBias());
+  const auto r =
+      hvio::backend::preintegrate(samples, 1100000000LL, 2100000000LL, noise, gtsam::imuBias::ConstantBias());
   EXPECT_NEAR(r.dt_s, 1.0, 1e-12);
   EXPECT_NEAR(gtsam::Rot3::Logmap(r.delta_R).z(), wz * 1.0, 1e-9);
   // Pre-integrated (gravity-free) velocity: integral of R(t) * f dt = (0, 0, 9.81 * 1 s).

@@ -115,8 +115,9 @@ TEST(OnnxContract, ParserNamesTheBrokenField) {
   expectField(R"({"contract_version":9,"model_kind":"d","model_version":"1",)" + ok_io + "}", "contract_version");
   expectField(R"({"contract_version":1,"model_version":"1",)" + ok_io + "}", "model_kind");
   expectField(R"({"contract_version":1,"model_kind":"d","model_version":"1","outputs":[]})", "inputs");
-  expectField(R"({"contract_version":1,"model_kind":"d","model_version":"1","inputs":[{"name":"x"}],"outputs":[{"name":"y","shape":[1]}]})",
-              "inputs[0].shape");
+  expectField(
+      R"({"contract_version":1,"model_kind":"d","model_version":"1","inputs":[{"name":"x"}],"outputs":[{"name":"y","shape":[1]}]})",
+      "inputs[0].shape");
   const auto c = hvio::inference::parseContract(
       R"({"contract_version":1,"model_kind":"d","model_version":"1",)" + ok_io + "}", "m.onnx");
   EXPECT_EQ(c.inputs[0].shape, (std::vector<std::int64_t>{-1, 4}));

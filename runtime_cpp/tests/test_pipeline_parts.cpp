@@ -3,10 +3,10 @@
 // report (folder, segments, interrupted runs) and the staged run folder.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
@@ -94,8 +94,8 @@ TEST(StampFilter, DropsStampsThatGoBackAndSingleCorruptedOnesKeepsRealJumps) {
   const TimeNs s = kNsPerSecond, J = 5 * s;
   std::vector<std::string> notes;
   // 3 goes back, 5 is a corrupted stamp (7e18) the next row ignores, 8.. is a real 1-h jump.
-  const std::vector<TimeNs> t = {100 * s, 101 * s, 102 * s, 101 * s, 103 * s, 7000000000 * s,
-                                 104 * s, 105 * s, 3705 * s, 3706 * s};
+  const std::vector<TimeNs> t = {100 * s,        101 * s, 102 * s, 101 * s,  103 * s,
+                                 7000000000 * s, 104 * s, 105 * s, 3705 * s, 3706 * s};
   EXPECT_EQ(io::stampOutliers(t, J, "imu.csv", &notes), (std::vector<size_t>{3, 5}));
   ASSERT_EQ(notes.size(), 2u);
   EXPECT_NE(notes[0].find("imu.csv: row 4"), std::string::npos) << notes[0];

@@ -36,13 +36,15 @@ py::array_t<T, py::array::c_style> need(const py::handle& obj, const char* name,
   if (!py::isinstance<py::array>(obj)) throw std::invalid_argument(std::string(name) + ": expected a numpy array");
   auto a = py::reinterpret_borrow<py::array>(obj);
   if (!a.dtype().is(py::dtype::of<T>()) || !(a.flags() & py::array::c_style))
-    throw std::invalid_argument(std::string(name) + ": expected a C-contiguous " + std::string(py::str(py::dtype::of<T>())) +
-                                " array, got " + std::string(py::str(a.dtype())) + " " + shapeOf(a));
+    throw std::invalid_argument(std::string(name) + ": expected a C-contiguous " +
+                                std::string(py::str(py::dtype::of<T>())) + " array, got " +
+                                std::string(py::str(a.dtype())) + " " + shapeOf(a));
   bool ok = a.ndim() == static_cast<py::ssize_t>(shape.size());
   for (size_t i = 0; ok && i < shape.size(); ++i) ok = shape[i] < 0 || a.shape(i) == shape[i];
   if (!ok) {
     std::string want = "(";
-    for (size_t i = 0; i < shape.size(); ++i) want += (i ? ", " : "") + (shape[i] < 0 ? std::string("*") : std::to_string(shape[i]));
+    for (size_t i = 0; i < shape.size(); ++i)
+      want += (i ? ", " : "") + (shape[i] < 0 ? std::string("*") : std::to_string(shape[i]));
     throw std::invalid_argument(std::string(name) + ": expected shape " + want + "), got " + shapeOf(a));
   }
   return py::array_t<T, py::array::c_style>(a);
@@ -135,15 +137,17 @@ class PyRaycaster {
       for (int k = 0; k < 3; ++k) l.p_c[k] = lp.at(i, k), l.axis_c[k] = lp.at(i, 3 + k);
       s.lights.lamps.push_back(l);
     }
-    s.bs = BackscatterTable{bs.data(), static_cast<int>(bs.shape(0)), static_cast<int>(bs.shape(1)),
-                            static_cast<int>(bs.shape(2)), d_min_m, d_max_m};
+    s.bs = BackscatterTable{
+        bs.data(), static_cast<int>(bs.shape(0)), static_cast<int>(bs.shape(1)), static_cast<int>(bs.shape(2)), d_min_m,
+        d_max_m};
     cams_.push_back(std::move(s));
     return static_cast<int>(cams_.size()) - 1;
   }
 
   py::tuple render(int camera, py::handle R_w_c, py::handle o_w, float ambient_on, float lamps_on, py::handle animals_f,
                    py::handle animals_i) {
-    if (camera < 0 || camera >= static_cast<int>(cams_.size())) throw std::invalid_argument("camera index out of range");
+    if (camera < 0 || camera >= static_cast<int>(cams_.size()))
+      throw std::invalid_argument("camera index out of range");
     const CameraSlot& s = cams_[camera];
     FrameState fs;
     auto R = need<float>(R_w_c, "R_w_c", {3, 3});
@@ -179,7 +183,9 @@ class PyRaycaster {
     return py::make_tuple(radiance, depth, instance);
   }
 
-  float textureNoise(int cls, std::array<float, 3> p, float scale) const { return impl_->textureNoise(cls, p.data(), scale); }
+  float textureNoise(int cls, std::array<float, 3> p, float scale) const {
+    return impl_->textureNoise(cls, p.data(), scale);
+  }
 
  private:
   std::unique_ptr<Raycaster> impl_;
@@ -209,82 +215,85 @@ PYBIND11_MODULE(_native, m) {
            "(radiance [3, H, W], depth [H, W] (inf = nothing hit), instance [H, W] int32 (-1 = none))")
       .def("texture_noise", &PyRaycaster::textureNoise, py::arg("cls"), py::arg("p"), py::arg("scale") = 1.0f);
 
-  m.def("add_marine_snow",
-        [](py::handle out, py::handle depth, py::handle p_cell, py::handle size_m, py::handle brightness, double cell_m,
-           int width, int height, double fx, double fy, double cx, double cy, const std::string& model,
-           const std::vector<double>& dist, py::handle T_w_c, std::array<double, 3> beta, std::array<double, 3> ambient,
-           double intensity, double cone_half_angle_rad, py::handle lamps, double ambient_on, double lamps_on) {
-          const CameraIntrinsics cam = cameraOf(width, height, fx, fy, cx, cy, model, dist);
-          auto o = need<float>(out, "out", {3, height, width});
-          auto d = need<float>(depth, "depth", {height, width});
-          auto pc = need<double>(p_cell, "p_cell", {-1, 3});
-          const py::ssize_t n = pc.shape(0);
-          auto sz = need<double>(size_m, "size_m", {n});
-          auto br = need<double>(brightness, "brightness", {n});
-          auto T = need<double>(T_w_c, "T_w_c", {4, 4});
-          auto lp = need<double>(lamps, "lamps", {-1, 6});
-          SnowParticles p{pc.data(), sz.data(), br.data(), static_cast<int>(n), cell_m};
-          SnowLight l;
-          for (int k = 0; k < 3; ++k) l.beta_per_m[k] = beta[k], l.ambient_rgb[k] = ambient[k];
-          l.intensity = intensity, l.cone_half_angle_rad = cone_half_angle_rad;
-          l.lamps.assign(lp.data(), lp.data() + lp.size());
-          l.ambient_on = ambient_on, l.lamps_on = lamps_on;
+  m.def(
+      "add_marine_snow",
+      [](py::handle out, py::handle depth, py::handle p_cell, py::handle size_m, py::handle brightness, double cell_m,
+         int width, int height, double fx, double fy, double cx, double cy, const std::string& model,
+         const std::vector<double>& dist, py::handle T_w_c, std::array<double, 3> beta, std::array<double, 3> ambient,
+         double intensity, double cone_half_angle_rad, py::handle lamps, double ambient_on, double lamps_on) {
+        const CameraIntrinsics cam = cameraOf(width, height, fx, fy, cx, cy, model, dist);
+        auto o = need<float>(out, "out", {3, height, width});
+        auto d = need<float>(depth, "depth", {height, width});
+        auto pc = need<double>(p_cell, "p_cell", {-1, 3});
+        const py::ssize_t n = pc.shape(0);
+        auto sz = need<double>(size_m, "size_m", {n});
+        auto br = need<double>(brightness, "brightness", {n});
+        auto T = need<double>(T_w_c, "T_w_c", {4, 4});
+        auto lp = need<double>(lamps, "lamps", {-1, 6});
+        SnowParticles p{pc.data(), sz.data(), br.data(), static_cast<int>(n), cell_m};
+        SnowLight l;
+        for (int k = 0; k < 3; ++k) l.beta_per_m[k] = beta[k], l.ambient_rgb[k] = ambient[k];
+        l.intensity = intensity, l.cone_half_angle_rad = cone_half_angle_rad;
+        l.lamps.assign(lp.data(), lp.data() + lp.size());
+        l.ambient_on = ambient_on, l.lamps_on = lamps_on;
+        py::gil_scoped_release nogil;
+        return addMarineSnow(p, cam, T.data(), l, d.data(), o.mutable_data());
+      },
+      py::arg("out"), py::arg("depth"), py::arg("p_cell"), py::arg("size_m"), py::arg("brightness"), py::arg("cell_m"),
+      py::arg("width"), py::arg("height"), py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"), py::arg("model"),
+      py::arg("distortion"), py::arg("T_w_c"), py::arg("beta_per_m"), py::arg("ambient_rgb"), py::arg("intensity"),
+      py::arg("cone_half_angle_rad"), py::arg("lamps"), py::arg("ambient_on"), py::arg("lamps_on"),
+      "Adds marine snow to out [3, H, W] in place; returns the number of particles drawn.");
+
+  m.def(
+      "motion_blur",
+      [](py::handle img, py::handle depth, py::handle rays_c, py::handle R_end_mid, std::array<float, 3> t_end_mid,
+         int taps, int width, int height, double fx, double fy, double cx, double cy, const std::string& model,
+         const std::vector<double>& dist) -> py::object {
+        const CameraIntrinsics cam = cameraOf(width, height, fx, fy, cx, cy, model, dist);
+        auto im = need<float>(img, "img", {3, height, width});
+        auto d = need<float>(depth, "depth", {height, width});
+        auto r = need<float>(rays_c, "rays_c", {py::ssize_t(width) * height, 3});
+        auto R = need<float>(R_end_mid, "R_end_mid", {3, 3});
+        if (taps < 1) throw std::invalid_argument("taps must be >= 1");
+        ExposureMotion mo;
+        mo.rays_c = r.data(), mo.depth_m = d.data();
+        std::copy(R.data(), R.data() + 9, mo.R_end_mid);
+        std::copy(t_end_mid.begin(), t_end_mid.end(), mo.t_end_mid);
+        F32 out({py::ssize_t(3), py::ssize_t(height), py::ssize_t(width)});
+        bool blurred;
+        {
           py::gil_scoped_release nogil;
-          return addMarineSnow(p, cam, T.data(), l, d.data(), o.mutable_data());
-        },
-        py::arg("out"), py::arg("depth"), py::arg("p_cell"), py::arg("size_m"), py::arg("brightness"), py::arg("cell_m"),
-        py::arg("width"), py::arg("height"), py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"),
-        py::arg("model"), py::arg("distortion"), py::arg("T_w_c"), py::arg("beta_per_m"), py::arg("ambient_rgb"),
-        py::arg("intensity"), py::arg("cone_half_angle_rad"), py::arg("lamps"), py::arg("ambient_on"),
-        py::arg("lamps_on"), "Adds marine snow to out [3, H, W] in place; returns the number of particles drawn.");
+          blurred = motionBlur(cam, mo, taps, im.data(), out.mutable_data());
+        }
+        if (!blurred) return py::none();
+        return std::move(out);
+      },
+      py::arg("img"), py::arg("depth"), py::arg("rays_c"), py::arg("R_end_mid"), py::arg("t_end_mid"), py::arg("taps"),
+      py::arg("width"), py::arg("height"), py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"), py::arg("model"),
+      py::arg("distortion"),
+      "The image averaged along each pixel's motion over the exposure, or None where it moves under 0.35 px.");
 
-  m.def("motion_blur",
-        [](py::handle img, py::handle depth, py::handle rays_c, py::handle R_end_mid, std::array<float, 3> t_end_mid,
-           int taps, int width, int height, double fx, double fy, double cx, double cy, const std::string& model,
-           const std::vector<double>& dist) -> py::object {
-          const CameraIntrinsics cam = cameraOf(width, height, fx, fy, cx, cy, model, dist);
-          auto im = need<float>(img, "img", {3, height, width});
-          auto d = need<float>(depth, "depth", {height, width});
-          auto r = need<float>(rays_c, "rays_c", {py::ssize_t(width) * height, 3});
-          auto R = need<float>(R_end_mid, "R_end_mid", {3, 3});
-          if (taps < 1) throw std::invalid_argument("taps must be >= 1");
-          ExposureMotion mo;
-          mo.rays_c = r.data(), mo.depth_m = d.data();
-          std::copy(R.data(), R.data() + 9, mo.R_end_mid);
-          std::copy(t_end_mid.begin(), t_end_mid.end(), mo.t_end_mid);
-          F32 out({py::ssize_t(3), py::ssize_t(height), py::ssize_t(width)});
-          bool blurred;
-          {
-            py::gil_scoped_release nogil;
-            blurred = motionBlur(cam, mo, taps, im.data(), out.mutable_data());
-          }
-          if (!blurred) return py::none();
-          return std::move(out);
-        },
-        py::arg("img"), py::arg("depth"), py::arg("rays_c"), py::arg("R_end_mid"), py::arg("t_end_mid"), py::arg("taps"),
-        py::arg("width"), py::arg("height"), py::arg("fx"), py::arg("fy"), py::arg("cx"), py::arg("cy"),
-        py::arg("model"), py::arg("distortion"),
-        "The image averaged along each pixel's motion over the exposure, or None where it moves under 0.35 px.");
-
-  m.def("expose",
-        [](py::handle radiance, py::handle vignette, py::handle noise, float gain, float shot_noise, float read_noise,
-           float gamma, bool colour) {
-          auto rad = need<float>(radiance, "radiance", {3, -1, -1});
-          const py::ssize_t H = rad.shape(1), W = rad.shape(2);
-          auto vig = need<float>(vignette, "vignette", {H, W});
-          auto nz = need<float>(noise, "noise", {colour ? 3 : 1, H, W});
-          if (!(gamma > 0)) throw std::invalid_argument("gamma must be > 0");
-          SensorParams p{gain, shot_noise, read_noise, gamma, colour};
-          py::array_t<std::uint8_t> out = colour ? py::array_t<std::uint8_t>({H, W, py::ssize_t(3)})
-                                                 : py::array_t<std::uint8_t>({H, W});
-          {
-            py::gil_scoped_release nogil;
-            hvio::sim::expose(p, static_cast<int>(W), static_cast<int>(H), rad.data(), vig.data(), nz.data(),
-                              out.mutable_data());
-          }
-          return out;
-        },
-        py::arg("radiance"), py::arg("vignette"), py::arg("noise"), py::arg("gain"), py::arg("shot_noise"),
-        py::arg("read_noise"), py::arg("gamma"), py::arg("colour"),
-        "uint8 BGR [H, W, 3] (colour) or grey [H, W] from linear radiance, with shot + read noise and gamma.");
+  m.def(
+      "expose",
+      [](py::handle radiance, py::handle vignette, py::handle noise, float gain, float shot_noise, float read_noise,
+         float gamma, bool colour) {
+        auto rad = need<float>(radiance, "radiance", {3, -1, -1});
+        const py::ssize_t H = rad.shape(1), W = rad.shape(2);
+        auto vig = need<float>(vignette, "vignette", {H, W});
+        auto nz = need<float>(noise, "noise", {colour ? 3 : 1, H, W});
+        if (!(gamma > 0)) throw std::invalid_argument("gamma must be > 0");
+        SensorParams p{gain, shot_noise, read_noise, gamma, colour};
+        py::array_t<std::uint8_t> out =
+            colour ? py::array_t<std::uint8_t>({H, W, py::ssize_t(3)}) : py::array_t<std::uint8_t>({H, W});
+        {
+          py::gil_scoped_release nogil;
+          hvio::sim::expose(p, static_cast<int>(W), static_cast<int>(H), rad.data(), vig.data(), nz.data(),
+                            out.mutable_data());
+        }
+        return out;
+      },
+      py::arg("radiance"), py::arg("vignette"), py::arg("noise"), py::arg("gain"), py::arg("shot_noise"),
+      py::arg("read_noise"), py::arg("gamma"), py::arg("colour"),
+      "uint8 BGR [H, W, 3] (colour) or grey [H, W] from linear radiance, with shot + read noise and gamma.");
 }

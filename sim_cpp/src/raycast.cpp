@@ -277,8 +277,8 @@ HVIO_SIM_INLINE void lightRowT(const LightRow& a) {
         const V inv = 1.f / r_l;
         Lx *= inv, Ly *= inv, Lz *= inv;
         const V lam = fm::vmax(-(Lx * nx + Ly * ny + Lz * nz), fm::splat<V>(0.f));
-        const V ang =
-            fm::acos(fm::vclamp(Lx * lp.axis_c[0] + Ly * lp.axis_c[1] + Lz * lp.axis_c[2], -1.f, 1.f)) * a.inv_half_angle;
+        const V ang = fm::acos(fm::vclamp(Lx * lp.axis_c[0] + Ly * lp.axis_c[1] + Lz * lp.axis_c[2], -1.f, 1.f)) *
+                      a.inv_half_angle;
         const V e = k_lamp * fm::exp(-ang * ang) * lam * inv * inv;
         for (int k = 0; k < 3; ++k) E[k] += e * lights.colour_rgb[k] * fm::exp(-beta[k] * r_l);
       }
@@ -410,9 +410,28 @@ void Raycaster::shade(const CameraRays& cam, const LightsParams& lights, const B
                     wx * ((1.f - wz) * c1[z0 * 3 + k] + wz * c1[z1 * 3 + k]);
       }
     }
-    const LightRow lr{hemi, tt, rx, ry, rz, ncx, ncy, ncz, lit, dist, {alb[0], alb[1], alb[2]},
-                      {J0[0], J0[1], J0[2]}, {S[0], S[1], S[2]}, radiance + static_cast<long>(r) * W, n_px, W, W4,
-                      lamps, inv_half_angle, &lights, &wp, &f};
+    const LightRow lr{hemi,
+                      tt,
+                      rx,
+                      ry,
+                      rz,
+                      ncx,
+                      ncy,
+                      ncz,
+                      lit,
+                      dist,
+                      {alb[0], alb[1], alb[2]},
+                      {J0[0], J0[1], J0[2]},
+                      {S[0], S[1], S[2]},
+                      radiance + static_cast<long>(r) * W,
+                      n_px,
+                      W,
+                      W4,
+                      lamps,
+                      inv_half_angle,
+                      &lights,
+                      &wp,
+                      &f};
     lightRow(lr);
   }
 }

@@ -46,8 +46,8 @@ inline void upsampleIndex(int dst, int in_size, float scale, int& i0, int& i1, f
 
 }  // namespace
 
-int addMarineSnow(const SnowParticles& p, const CameraIntrinsics& cam, const double T_w_c[16],
-                  const SnowLight& light, const float* depth_m, float* out) {
+int addMarineSnow(const SnowParticles& p, const CameraIntrinsics& cam, const double T_w_c[16], const SnowLight& light,
+                  const float* depth_m, float* out) {
   const int W = cam.width, H = cam.height;
   const long n_px = static_cast<long>(W) * H;
   constexpr int kPool = 4;  // defocused layer at quarter resolution
@@ -108,7 +108,8 @@ int addMarineSnow(const SnowParticles& p, const CameraIntrinsics& cam, const dou
               const float e = static_cast<float>(energy[k] * wts[q]);
               if (defocused) {  // pooled: the 4x4 block's mean
                 const int bx = uu / kPool, by = vv / kPool;
-                const int cnt = (std::min(W, (bx + 1) * kPool) - bx * kPool) * (std::min(H, (by + 1) * kPool) - by * kPool);
+                const int cnt =
+                    (std::min(W, (bx + 1) * kPool) - bx * kPool) * (std::min(H, (by + 1) * kPool) - by * kPool);
                 soft[(static_cast<long>(k) * h4 + by) * w4 + bx] += e / cnt;
               } else {
                 out[k * n_px + static_cast<long>(vv) * W + uu] += e;

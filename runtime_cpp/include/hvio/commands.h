@@ -12,8 +12,7 @@ namespace hvio::commands {
 
 /// Pre-integrates an ASL imu0/data.csv over [t0_ns, t1_ns] with the given IMU bias
 /// (accelerometer m/s^2, gyroscope rad/s; zero by default).
-nlohmann::json preintegrateAslImu(const std::string& imu_csv, TimeNs t0_ns, TimeNs t1_ns,
-                                  const RuntimeOptions& options,
+nlohmann::json preintegrateAslImu(const std::string& imu_csv, TimeNs t0_ns, TimeNs t1_ns, const RuntimeOptions& options,
                                   const Eigen::Vector3d& bias_accel = Eigen::Vector3d::Zero(),
                                   const Eigen::Vector3d& bias_gyro = Eigen::Vector3d::Zero());
 

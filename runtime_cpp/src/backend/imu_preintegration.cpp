@@ -38,43 +38,42 @@ PreintegrationParamsPtr makePreintegrationParams(const ImuNoiseOptions& n) {
   return p;
 }
 
-PreintegrationResult preintegrate(const std::vector<ImuSample>& samples, TimeNs t0_ns,
-                                  TimeNs t1_ns, const ImuNoiseOptions& noise,
-                                  const gtsam::imuBias::ConstantBias& bias, TimeNs max_gap_ns) {
+PreintegrationResult preintegrate(const std::vector<ImuSample>& samples, TimeNs t0_ns, TimeNs t1_ns,
+                                  const ImuNoiseOptions& noise, const gtsam::imuBias::ConstantBias& bias,
+                                  TimeNs max_gap_ns) {
   if (t1_ns <= t0_ns) {
-    throw InputError("preintegrate: t1_ns " + std::to_string(t1_ns) + " is not after t0_ns " +
-                     std::to_string(t0_ns));
+    throw InputError("preintegrate: t1_ns " + std::to_string(t1_ns) + " is not after t0_ns " + std::to_string(t0_ns));
   }
   // The last reading may be held up to max_gap_ns past its stamp (a frame that arrives just
   // after the latest IMU sample).
   if (samples.empty() || samples.front().t_ns > t0_ns || samples.back().t_ns + max_gap_ns < t1_ns) {
     throw InputError("preintegrate: IMU samples [" +
-                     (samples.empty() ? std::string("none")
-                                      : std::to_string(samples.front().t_ns) + ", " +
-                                            std::to_string(samples.back().t_ns)) +
-                     "] ns do not cover [" + std::to_string(t0_ns) + ", " +
-                     std::to_string(t1_ns) + "] ns");
+                     (samples.empty()
+                          ? std::string("none")
+                          : std::to_string(samples.front().t_ns) + ", " + std::to_string(samples.back().t_ns)) +
+                     "] ns do not cover [" + std::to_string(t0_ns) + ", " + std::to_string(t1_ns) + "] ns");
   }
-  PreintegrationResult result{0.0, 0, gtsam::Rot3(), Eigen::Vector3d::Zero(),
-                              Eigen::Vector3d::Zero(), Eigen::Matrix<double, 15, 15>::Zero(),
-                              gtsam::PreintegratedCombinedMeasurements(
-                                  makePreintegrationParams(noise), bias)};
+  PreintegrationResult result{0.0,
+                              0,
+                              gtsam::Rot3(),
+                              Eigen::Vector3d::Zero(),
+                              Eigen::Vector3d::Zero(),
+                              Eigen::Matrix<double, 15, 15>::Zero(),
+                              gtsam::PreintegratedCombinedMeasurements(makePreintegrationParams(noise), bias)};
   // First sample at or before t0: it holds over the start of the interval.
-  auto it = std::upper_bound(samples.begin(), samples.end(), t0_ns,
-                             [](TimeNs t, const ImuSample& s) { return t < s.t_ns; });
+  auto it =
+      std::upper_bound(samples.begin(), samples.end(), t0_ns, [](TimeNs t, const ImuSample& s) { return t < s.t_ns; });
   --it;
   for (; it != samples.end() && it->t_ns < t1_ns; ++it) {
     const auto next = std::next(it);
     const TimeNs seg_begin = std::max(it->t_ns, t0_ns);
     const TimeNs seg_end = next == samples.end() ? t1_ns : std::min(next->t_ns, t1_ns);
     if (next != samples.end() && next->t_ns - it->t_ns > max_gap_ns) {
-      throw InputError("preintegrate: IMU gap of " +
-                       std::to_string(nsToSeconds(next->t_ns - it->t_ns)) + " s after t_ns " +
-                       std::to_string(it->t_ns));
+      throw InputError("preintegrate: IMU gap of " + std::to_string(nsToSeconds(next->t_ns - it->t_ns)) +
+                       " s after t_ns " + std::to_string(it->t_ns));
     }
     if (seg_end <= seg_begin) continue;
-    result.pim.integrateMeasurement(it->accel_b_mps2, it->gyro_b_radps,
-                                    nsToSeconds(seg_end - seg_begin));
+    result.pim.integrateMeasurement(it->accel_b_mps2, it->gyro_b_radps, nsToSeconds(seg_end - seg_begin));
     ++result.n_samples;
   }
   result.dt_s = result.pim.deltaTij();

@@ -118,7 +118,8 @@ std::string integrateWindow(const MonoAlignmentInputs& in, const EstimatorOption
 
 // World rays of the tracks seen in the first keyframe and in the latest keyframe that shares at
 // least kMinTracks of them; that keyframe's index, or -1.
-int commonRays(const Window& w, const gtsam::Rot3& R_b_c, std::vector<std::pair<gtsam::Vector3, gtsam::Vector3>>* pairs) {
+int commonRays(const Window& w, const gtsam::Rot3& R_b_c,
+               std::vector<std::pair<gtsam::Vector3, gtsam::Vector3>>* pairs) {
   for (int k = w.n() - 1; k > 0; --k) {
     pairs->clear();
     for (const auto& [id, obs] : w.tracks) {
@@ -180,8 +181,8 @@ std::vector<gtsam::NavState> startStates(const Window& w, const Travel& travel, 
   };
   const std::vector<gtsam::NavState> at_rest = integrate(gtsam::Vector3::Zero());
   // Camera-centre displacement from the IMU alone (v0 = 0), lever arm included.
-  const gtsam::Vector3 c_imu = at_rest[travel.k_last].pose().compose(T_b_c).translation() -
-                               at_rest[0].pose().compose(T_b_c).translation();
+  const gtsam::Vector3 c_imu =
+      at_rest[travel.k_last].pose().compose(T_b_c).translation() - at_rest[0].pose().compose(T_b_c).translation();
   return integrate((kSpeedGuessMps * T_s * travel.dir_w - c_imu) / T_s);
 }
 
@@ -206,7 +207,8 @@ gtsam::NonlinearFactorGraph inertialGraph(const MonoAlignmentInputs& in, const E
   g.addPrior(X(0), states[0].pose(),
              worldFramePosePrior(w.R_w_b[0], gtsam::Vector3(tilt2, tilt2, g2),
                                  gtsam::Vector3(g2, g2, z_surface ? kFreeHeightSigmaM * kFreeHeightSigmaM : g2)));
-  g.addPrior(V(0), gtsam::Vector3(states[0].velocity()), gtsam::noiseModel::Isotropic::Sigma(3, kVelocityPriorSigmaMps));
+  g.addPrior(V(0), gtsam::Vector3(states[0].velocity()),
+             gtsam::noiseModel::Isotropic::Sigma(3, kVelocityPriorSigmaMps));
   g.addPrior(B(0), gtsam::imuBias::ConstantBias(), startBiasPrior(opt));
   for (int k = 1; k < w.n(); ++k) {
     g.emplace_shared<gtsam::CombinedImuFactor>(X(k - 1), V(k - 1), X(k), V(k), B(k - 1), B(k), w.pims[k - 1].pim);
@@ -244,8 +246,8 @@ std::string fitOnce(const MonoAlignmentInputs& in, const EstimatorOptions& opt, 
     if (!p_w) continue;
     values.insert(L(fit->n_landmarks), *p_w);
     for (size_t i = 0; i < obs.size(); ++i) {
-      fit->projections.emplace_back(new ProjectionFactor(px[i], in.pixel_noise(obs[i].second->weight),
-                                                         X(obs[i].first), L(fit->n_landmarks), K, cam.T_b_c));
+      fit->projections.emplace_back(new ProjectionFactor(px[i], in.pixel_noise(obs[i].second->weight), X(obs[i].first),
+                                                         L(fit->n_landmarks), K, cam.T_b_c));
       fit->graph.push_back(fit->projections.back());
     }
     ++fit->n_landmarks;
@@ -314,8 +316,8 @@ MonoAlignmentResult summarise(const EstimatorOptions& opt, const Window& w, cons
              " rad/s from " + std::to_string(w.n()) + " keyframes over " +
              fmt(nsToSeconds(w.kfs.back()->t_ns - w.kfs[0]->t_ns)) + " s, " + std::to_string(fit.n_landmarks) +
              " landmarks (" + std::to_string(fit.projections.size()) + " views), " + std::to_string(n_depth) +
-             " depths, median reprojection " + fmt(median_reprojection_px) + " px, " +
-             std::to_string(fit.iterations) + " iterations";
+             " depths, median reprojection " + fmt(median_reprojection_px) + " px, " + std::to_string(fit.iterations) +
+             " iterations";
   if (median_reprojection_px > kMaxMedianResidualSigmas * opt.pixel_sigma_px) {
     r.detail = "poor fit: " + r.detail;
     return r;

@@ -42,15 +42,15 @@ bool accelerationSane(const gtsam::Vector3& v0_w, TimeNs t0_ns, const gtsam::Vec
   return true;
 }
 
-bool imuSampleSane(const ImuSample& s, const PlausibilityBounds& bounds, std::string* why) {
+bool imuSampleSane(const ImuSample& s, const ImuNoiseOptions& sensor, std::string* why) {
   if (!s.gyro_b_radps.allFinite() || !s.accel_b_mps2.allFinite()) {
     *why = "not finite";
     return false;
   }
-  if (s.accel_b_mps2.norm() > bounds.max_imu_accel_mps2 || s.gyro_b_radps.norm() > bounds.max_imu_gyro_radps) {
+  if (s.accel_b_mps2.norm() > sensor.accel_range_mps2 || s.gyro_b_radps.norm() > sensor.gyro_range_rps) {
     *why = "|a| " + fmt4(s.accel_b_mps2.norm()) + " m/s^2, |w| " + fmt4(s.gyro_b_radps.norm()) +
-           " rad/s beyond the IMU bounds (" + fmt4(bounds.max_imu_accel_mps2) + " m/s^2, " +
-           fmt4(bounds.max_imu_gyro_radps) + " rad/s)";
+           " rad/s beyond the IMU bounds (" + fmt4(sensor.accel_range_mps2) + " m/s^2, " + fmt4(sensor.gyro_range_rps) +
+           " rad/s)";
     return false;
   }
   return true;

@@ -91,15 +91,15 @@ struct VioEstimator::Impl {
   std::vector<EstimatorEvent>* events = nullptr;
   int* reinit_count = nullptr;
 
-  std::vector<ImuSample> imu;            // buffer since the last keyframe (plus one before)
-  std::deque<PressureSample> pressure;   // recent depth readings
+  std::vector<ImuSample> imu;           // buffer since the last keyframe (plus one before)
+  std::deque<PressureSample> pressure;  // recent depth readings
   std::unique_ptr<gtsam::IncrementalFixedLagSmoother> smoother;
 
   bool initialised = false;
-  int kf = -1;                           // index of the latest keyframe
+  int kf = -1;  // index of the latest keyframe
   TimeNs kf_t_ns = 0;
-  TimeNs anchor_t_ns = 0;                // latest start or re-initialisation
-  gtsam::NavState kf_state;              // latest estimate of keyframe kf
+  TimeNs anchor_t_ns = 0;    // latest start or re-initialisation
+  gtsam::NavState kf_state;  // latest estimate of keyframe kf
   gtsam::imuBias::ConstantBias kf_bias;
   // The latest keyframe that passed every check (restarts after a divergence fall back to it),
   // and how many divergences came since.
@@ -173,7 +173,7 @@ struct VioEstimator::Impl {
 
   void addImu(const ImuSample& s) {
     std::string why;
-    if (!imuSampleSane(s, bounds, &why)) {
+    if (!imuSampleSane(s, imu_noise, &why)) {
       refuseImu(s, why);
       return;
     }
@@ -196,7 +196,8 @@ struct VioEstimator::Impl {
       EstimatorEvent& e = (*events)[*bad_imu_event];
       e.size += 1;
       const std::string head = e.detail.substr(0, e.detail.find(';'));
-      e.detail = head + "; " + fmt4(e.size) + " samples in a row dropped, the last at " + std::to_string(s.t_ns) + " ns";
+      e.detail =
+          head + "; " + fmt4(e.size) + " samples in a row dropped, the last at " + std::to_string(s.t_ns) + " ns";
       return;
     }
     event(s.t_ns, kind, "IMU sample at " + std::to_string(s.t_ns) + " ns is " + why + "; dropped", 1.0);
@@ -215,8 +216,8 @@ struct VioEstimator::Impl {
 
   void pruneImu(TimeNs keep_from) {
     // Keep the last sample at or before keep_from: it holds over the start of the next interval.
-    auto it = std::upper_bound(imu.begin(), imu.end(), keep_from,
-                               [](TimeNs t, const ImuSample& s) { return t < s.t_ns; });
+    auto it =
+        std::upper_bound(imu.begin(), imu.end(), keep_from, [](TimeNs t, const ImuSample& s) { return t < s.t_ns; });
     if (it != imu.begin()) --it;
     imu.erase(imu.begin(), it);
     while (!pressure.empty() && pressure.front().t_ns < keep_from - secondsToNs(kPressureHistoryS)) {
@@ -239,7 +240,8 @@ struct VioEstimator::Impl {
   }
 
   gtsam::SharedNoiseModel pixelNoise(float weight) const {
-    const double w = opt.weight_mode == WeightMode::Uniform ? 1.0 : std::max<double>(opt.min_weight, std::min<double>(1.0, weight));
+    const double w =
+        opt.weight_mode == WeightMode::Uniform ? 1.0 : std::max<double>(opt.min_weight, std::min<double>(1.0, weight));
     auto base = gtsam::noiseModel::Isotropic::Sigma(2, opt.pixel_sigma_px / std::sqrt(w));
     if (!opt.use_huber) return base;
     return gtsam::noiseModel::Robust::Create(gtsam::noiseModel::mEstimator::Huber::Create(opt.huber_k), base);
@@ -293,10 +295,11 @@ struct VioEstimator::Impl {
     g.values.insert(V(kf), gtsam::Vector3(state.velocity()));
     g.values.insert(B(kf), bias);
     g.stamps[X(kf)] = g.stamps[V(kf)] = g.stamps[B(kf)] = ts;
-    g.graph.addPrior(X(kf), state.pose(),
-                     worldFramePosePrior(state.pose().rotation(),
-                                         gtsam::Vector3(tilt_sigma * tilt_sigma, tilt_sigma * tilt_sigma, rot_sigma * rot_sigma),
-                                         gtsam::Vector3::Constant(pos_sigma * pos_sigma)));
+    g.graph.addPrior(
+        X(kf), state.pose(),
+        worldFramePosePrior(state.pose().rotation(),
+                            gtsam::Vector3(tilt_sigma * tilt_sigma, tilt_sigma * tilt_sigma, rot_sigma * rot_sigma),
+                            gtsam::Vector3::Constant(pos_sigma * pos_sigma)));
     g.graph.addPrior(V(kf), gtsam::Vector3(state.velocity()),
                      gtsam::noiseModel::Isotropic::Sigma(3, opt.init_velocity_sigma_mps));
     g.graph.addPrior(B(kf), bias, startBiasPrior(opt));
@@ -643,8 +646,9 @@ struct VioEstimator::Impl {
 
   void noteVisualGap(const FrameFeatures& ff, bool enough) {
     if (!enough && !visual_gap_from_ns) {
-      event(ff.t_ns, EventKind::kVisualGap, "only " + std::to_string(ff.obs.size()) + " features (min_features " +
-                                                std::to_string(opt.min_features) + "): IMU-only");
+      event(ff.t_ns, EventKind::kVisualGap,
+            "only " + std::to_string(ff.obs.size()) + " features (min_features " + std::to_string(opt.min_features) +
+                "): IMU-only");
       visual_gap_from_ns = ff.t_ns;
     } else if (enough && visual_gap_from_ns) {
       const double gap_s = nsToSeconds(ff.t_ns - *visual_gap_from_ns);
@@ -676,7 +680,8 @@ struct VioEstimator::Impl {
   // Updates the smoother and reads keyframe kf back; nullopt (with the reason) where the solver
   // failed or the estimate is implausible (speed, acceleration since the last keyframe, biases,
   // the mount).
-  std::optional<std::pair<gtsam::NavState, gtsam::imuBias::ConstantBias>> solve(const GraphUpdate& g, std::string* why) {
+  std::optional<std::pair<gtsam::NavState, gtsam::imuBias::ConstantBias>> solve(const GraphUpdate& g,
+                                                                                std::string* why) {
     try {
       smoother->update(g.graph, g.values, g.stamps);
       for (int i = 1; i < opt.solver_iterations; ++i) smoother->update();
@@ -706,7 +711,7 @@ struct VioEstimator::Impl {
   // after a second divergence in a row, the last sane pose at rest with the start's priors (v = 0
   // +- init_velocity_sigma_mps) and the last sane biases (zero after a second divergence).
   std::pair<gtsam::NavState, gtsam::imuBias::ConstantBias> restartState(TimeNs t, const gtsam::NavState& predicted,
-                                                                         std::string* how) {
+                                                                        std::string* how) {
     ++divergences_in_a_row;
     std::string unused;
     if (divergences_in_a_row == 1 && sane(predicted, kf_bias, &unused) &&
@@ -715,9 +720,8 @@ struct VioEstimator::Impl {
       return {predicted, kf_bias};
     }
     const bool again = divergences_in_a_row > 1;
-    *how = std::string("from the last sane pose at rest") + (again ? ", zero biases (divergence " +
-                                                                         std::to_string(divergences_in_a_row) + " in a row)"
-                                                                   : "");
+    *how = std::string("from the last sane pose at rest") +
+           (again ? ", zero biases (divergence " + std::to_string(divergences_in_a_row) + " in a row)" : "");
     return {gtsam::NavState(sane_state.pose(), gtsam::Vector3::Zero()),
             again ? gtsam::imuBias::ConstantBias() : sane_bias};
   }

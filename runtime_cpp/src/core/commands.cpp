@@ -11,12 +11,11 @@ namespace {
 nlohmann::json vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 }  // namespace
 
-nlohmann::json preintegrateAslImu(const std::string& imu_csv, TimeNs t0_ns, TimeNs t1_ns,
-                                  const RuntimeOptions& options, const Eigen::Vector3d& bias_accel,
-                                  const Eigen::Vector3d& bias_gyro) {
+nlohmann::json preintegrateAslImu(const std::string& imu_csv, TimeNs t0_ns, TimeNs t1_ns, const RuntimeOptions& options,
+                                  const Eigen::Vector3d& bias_accel, const Eigen::Vector3d& bias_gyro) {
   const auto samples = io::readAslImuCsv(imu_csv);
-  const auto r = backend::preintegrate(samples, t0_ns, t1_ns, options.imu,
-                                       gtsam::imuBias::ConstantBias(bias_accel, bias_gyro));
+  const auto r =
+      backend::preintegrate(samples, t0_ns, t1_ns, options.imu, gtsam::imuBias::ConstantBias(bias_accel, bias_gyro));
   nlohmann::json j;
   j["imu_csv"] = imu_csv;
   j["t0_ns"] = t0_ns;
@@ -47,8 +46,8 @@ nlohmann::json versions() {
   return {{"hvio_runtime", kVersion},
           {"gtsam", GTSAM_VERSION_STRING},
           {"opencv", CV_VERSION},
-          {"eigen", std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) +
-                        "." + std::to_string(EIGEN_MINOR_VERSION)}};
+          {"eigen", std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "." +
+                        std::to_string(EIGEN_MINOR_VERSION)}};
 }
 
 }  // namespace hvio::commands

@@ -15,11 +15,16 @@ std::string number(double v) {
 
 const char* typeName(ValueType type) {
   switch (type) {
-    case ValueType::Bool: return "bool";
-    case ValueType::Int: return "int";
-    case ValueType::Double: return "float";
-    case ValueType::String: return "str";
-    case ValueType::Choice: return "choice";
+    case ValueType::Bool:
+      return "bool";
+    case ValueType::Int:
+      return "int";
+    case ValueType::Double:
+      return "float";
+    case ValueType::String:
+      return "str";
+    case ValueType::Choice:
+      return "choice";
   }
   return "?";
 }
@@ -44,8 +49,8 @@ std::string Origins::of(const std::string& key) const {
   return it == where_.end() ? fallback_ : it->second;
 }
 
-void require(bool ok, const Origins& at, const std::string& key, const nlohmann::json& value,
-             const std::string& rule, const std::string& other) {
+void require(bool ok, const Origins& at, const std::string& key, const nlohmann::json& value, const std::string& rule,
+             const std::string& other) {
   if (ok) return;
   const std::string shown = value.is_string() ? value.get<std::string>() : value.dump();
   const std::string also = other.empty() ? "" : "; " + other + " from " + at.of(other);
@@ -54,8 +59,7 @@ void require(bool ok, const Origins& at, const std::string& key, const nlohmann:
 
 namespace detail {
 
-void checkBounds(const Bounds& b, double v, const std::string& text, const std::string& where,
-                 const std::string& key) {
+void checkBounds(const Bounds& b, double v, const std::string& text, const std::string& where, const std::string& key) {
   if (!b.contains(v)) {
     throw ConfigError(where + ": key '" + key + "' has value '" + text + "', must be " + b.describe());
   }

@@ -9,10 +9,11 @@ namespace {
 
 [[noreturn]] void wrongType(const YAML::Node& node, const std::string& where, const std::string& key,
                             const std::string& expected) {
-  if (!node.IsDefined() || node.IsNull()) throw ConfigError(where + ": key '" + key + "' has no value, expected " + expected);
+  if (!node.IsDefined() || node.IsNull())
+    throw ConfigError(where + ": key '" + key + "' has no value, expected " + expected);
   const bool quoted = node.IsScalar() && node.Tag() == "!";
-  throw ConfigError(where + ": key '" + key + "' has value '" + text(node) + "'" + (quoted ? " (quoted: a string)" : "") +
-                    ", expected " + expected);
+  throw ConfigError(where + ": key '" + key + "' has value '" + text(node) + "'" +
+                    (quoted ? " (quoted: a string)" : "") + ", expected " + expected);
 }
 
 // A plain (unquoted) scalar: only those may be read as numbers or booleans, as in PyYAML.

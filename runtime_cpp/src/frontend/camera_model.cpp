@@ -18,20 +18,23 @@ DistortionModel distortionModelFromString(const std::string& name, const std::st
 
 std::string toString(DistortionModel model) {
   switch (model) {
-    case DistortionModel::kRadtan: return "radtan";
-    case DistortionModel::kEquidistant: return "equidistant";
-    default: return "none";
+    case DistortionModel::kRadtan:
+      return "radtan";
+    case DistortionModel::kEquidistant:
+      return "equidistant";
+    default:
+      return "none";
   }
 }
 
 void CameraCalibration::validate() const {
   if (width <= 0 || height <= 0) {
-    throw InputError("camera " + name + ": resolution " + std::to_string(width) + "x" +
-                     std::to_string(height) + " is not positive");
+    throw InputError("camera " + name + ": resolution " + std::to_string(width) + "x" + std::to_string(height) +
+                     " is not positive");
   }
   if (!(fx > 0 && fy > 0) || !std::isfinite(fx) || !std::isfinite(fy)) {
-    throw InputError("camera " + name + ": focal lengths fx=" + std::to_string(fx) +
-                     ", fy=" + std::to_string(fy) + " must be finite and > 0");
+    throw InputError("camera " + name + ": focal lengths fx=" + std::to_string(fx) + ", fy=" + std::to_string(fy) +
+                     " must be finite and > 0");
   }
   for (double d : distortion) {
     if (!std::isfinite(d)) throw InputError("camera " + name + ": a distortion coefficient is not finite");

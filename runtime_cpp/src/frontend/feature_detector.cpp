@@ -110,7 +110,8 @@ std::vector<cv::Point2f> detectFeatures(const cv::Mat& grey, const std::vector<c
       const int need = quota - count[cy * o.grid_cols + cx];
       if (need <= 0) continue;
       const int x0 = usable.x + cx * usable.width / o.grid_cols, x1 = usable.x + (cx + 1) * usable.width / o.grid_cols;
-      const int y0 = usable.y + cy * usable.height / o.grid_rows, y1 = usable.y + (cy + 1) * usable.height / o.grid_rows;
+      const int y0 = usable.y + cy * usable.height / o.grid_rows,
+                y1 = usable.y + (cy + 1) * usable.height / o.grid_rows;
       const cv::Rect cell(x0, y0, x1 - x0, y1 - y0);
       std::vector<Candidate> cands = detectInCell(grey, cell, need, o, o.fast_threshold);
       // Weak texture: a second, more sensitive pass where the first found nothing usable.

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <limits>
 #include <cmath>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -38,8 +38,10 @@ cv::Mat normaliseBrightness(const cv::Mat& grey, double mean, double std) {
 
 std::string toString(WarningKind kind) {
   switch (kind) {
-    case WarningKind::kDegenerateFrame: return "degenerate frame";
-    case WarningKind::kFewFeatures: return "few features";
+    case WarningKind::kDegenerateFrame:
+      return "degenerate frame";
+    case WarningKind::kFewFeatures:
+      return "few features";
   }
   return "unknown";
 }
@@ -175,7 +177,10 @@ void Frontend::preprocess(FrameWork& f) const {
   // Contrast normalisation for detection (CLAHE), brightness normalisation for tracking. Both on
   // the pre-filtered image (noise and 1-px specks out) when prefilter_sigma_px > 0.
   f.smooth = gaussianPrefilter(f.grey, options_.klt.prefilter_sigma_px);
-  if (clahe_) clahe_->apply(f.smooth, f.proc); else f.proc = f.smooth;
+  if (clahe_)
+    clahe_->apply(f.smooth, f.proc);
+  else
+    f.proc = f.smooth;
   f.pyr = buildPyramid(trackImage(f.smooth, f.q), options_.klt);
 }
 
@@ -216,7 +221,10 @@ void Frontend::trackPrevious(const Eigen::Matrix3d* R, FrameWork& f) {
     const std::vector<unsigned char> ok = refineFromAnchors(f.pyr, idx_fb, &f.cur);
     std::vector<size_t> keep;
     for (size_t k = 0; k < idx_fb.size(); ++k) {
-      if (ok[k] && left_.inImage(f.cur[idx_fb[k]], kTrackBorderPx)) keep.push_back(idx_fb[k]); else ++stats.rejected_anchor;
+      if (ok[k] && left_.inImage(f.cur[idx_fb[k]], kTrackBorderPx))
+        keep.push_back(idx_fb[k]);
+      else
+        ++stats.rejected_anchor;
     }
     idx_fb = std::move(keep);
   }
@@ -234,7 +242,10 @@ void Frontend::trackPrevious(const Eigen::Matrix3d* R, FrameWork& f) {
   const std::vector<unsigned char> ok = flowConsistent(a, b, opt.klt.flow_neighbours, opt.klt.max_flow_deviation_px,
                                                        nullptr, opt.klt.flow_deviation_fraction);
   for (size_t k = 0; k < idx_fb.size(); ++k) {
-    if (ok[k]) f.idx.push_back(idx_fb[k]); else ++stats.rejected_flow;
+    if (ok[k])
+      f.idx.push_back(idx_fb[k]);
+    else
+      ++stats.rejected_flow;
   }
 }
 
@@ -383,7 +394,8 @@ void Frontend::commitFrame(FrameWork& f) {
     }
     anchors_[f.frame] = f.pyr;  // shares the pixels with prev_pyr_
     for (auto it = anchors_.begin(); it != anchors_.end();) {
-      const bool used = std::any_of(f.kept.begin(), f.kept.end(), [&](const Track& t) { return t.anchor_frame == it->first; });
+      const bool used =
+          std::any_of(f.kept.begin(), f.kept.end(), [&](const Track& t) { return t.anchor_frame == it->first; });
       it = used ? std::next(it) : anchors_.erase(it);
     }
   }
@@ -392,13 +404,13 @@ void Frontend::commitFrame(FrameWork& f) {
   // Noise in the tracking image: the sensor's, times the brightness gain of trackImage, through
   // the pre-filter and the gradient (image_filter.h noiseGradientVariance).
   const double track_gain = opt.klt.normalise_brightness ? brightnessGain(f.q.std) : 1.0;
-  prev_noise_grad_var_ = f.q.noise_sigma * f.q.noise_sigma * track_gain * track_gain *
-                         noiseGradientVariance(opt.klt.prefilter_sigma_px);
+  prev_noise_grad_var_ =
+      f.q.noise_sigma * f.q.noise_sigma * track_gain * track_gain * noiseGradientVariance(opt.klt.prefilter_sigma_px);
   has_prev_ = true;
 }
 
-FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::Mat* right_in,
-                                 const Eigen::Matrix3d* R, const StereoWanted* stereo_wanted) {
+FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::Mat* right_in, const Eigen::Matrix3d* R,
+                                 const StereoWanted* stereo_wanted) {
   const auto t_start = std::chrono::steady_clock::now();
   const double cpu_start = threadCpuMs();
   if (has_time_ && t_ns <= last_t_ns_) {
@@ -428,8 +440,8 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   // the tracks end here (KLT across it would only invent motion).
   f.q = assessImage(f.grey, options_.quality, options_.evidence.saturation_level);
   if (f.q.degenerate) {
-    f.out.warnings.push_back({t_ns, left_.calibration().name, WarningKind::kDegenerateFrame,
-                              f.q.reason + "; no features, tracks reset"});
+    f.out.warnings.push_back(
+        {t_ns, left_.calibration().name, WarningKind::kDegenerateFrame, f.q.reason + "; no features, tracks reset"});
     reset();
     return finish();
   }
@@ -453,7 +465,8 @@ FrontendResult Frontend::process(TimeNs t_ns, const cv::Mat& left_in, const cv::
   const size_t n = f.kept.size();
   if (static_cast<int>(n) < options_.quality.min_features_warning) {
     f.out.warnings.push_back({t_ns, left_.calibration().name, WarningKind::kFewFeatures,
-                              "only " + std::to_string(n) + " (< " + std::to_string(options_.quality.min_features_warning) +
+                              "only " + std::to_string(n) + " (< " +
+                                  std::to_string(options_.quality.min_features_warning) +
                                   "): weak texture or low contrast"});
   }
   commitFrame(f);

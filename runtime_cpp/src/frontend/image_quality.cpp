@@ -73,8 +73,8 @@ double estimateNoiseSigma(const cv::Mat& grey) {
     // Integer sum per row (|v| <= 16 * 255, a row < 2^31): exact, and the compiler vectorises it.
     int row_sum = 0;
     for (int x = 1; x < W - 1; ++x) {
-      const int v = a[x - 1] - 2 * a[x] + a[x + 1] - 2 * (b[x - 1] - 2 * b[x] + b[x + 1]) + c[x - 1] - 2 * c[x] +
-                    c[x + 1];
+      const int v =
+          a[x - 1] - 2 * a[x] + a[x + 1] - 2 * (b[x - 1] - 2 * b[x] + b[x + 1]) + c[x - 1] - 2 * c[x] + c[x + 1];
       row_sum += v < 0 ? -v : v;
     }
     sum += row_sum;

@@ -48,8 +48,7 @@ KltResult trackForward(const Pyramid& a, const Pyramid& b, const std::vector<cv:
 }
 
 KltResult trackForwardBackward(const Pyramid& a, const Pyramid& b, const std::vector<cv::Point2f>& from,
-                               const std::vector<cv::Point2f>* initial, const KltOptions& o,
-                               double max_fb_error_px) {
+                               const std::vector<cv::Point2f>* initial, const KltOptions& o, double max_fb_error_px) {
   KltResult r = trackForward(a, b, from, initial, o);
   const size_t n = from.size();
   if (n == 0) return r;

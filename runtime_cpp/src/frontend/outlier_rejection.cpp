@@ -112,8 +112,8 @@ OutlierRejection rejectOutliers(const std::vector<cv::Point2d>& x_prev, const st
 
   std::vector<cv::Point2d> p0(x_prev), p1(x_cur);
   cv::Mat mask;
-  const cv::Mat E_all = cv::findEssentialMat(p0, p1, cv::Mat::eye(3, 3, CV_64F), cv::RANSAC, o.confidence, thr,
-                                             o.max_iterations, mask);
+  const cv::Mat E_all =
+      cv::findEssentialMat(p0, p1, cv::Mat::eye(3, 3, CV_64F), cv::RANSAC, o.confidence, thr, o.max_iterations, mask);
   if (E_all.rows < 3) return out;  // no model: keep every track rather than lose them all
   Eigen::Matrix3d E;
   for (int r = 0; r < 3; ++r)
@@ -121,7 +121,8 @@ OutlierRejection rejectOutliers(const std::vector<cv::Point2d>& x_prev, const st
   out.ran = true;
   out.model = "essential";
   for (size_t i = 0; i < n; ++i) {
-    const double d = sampson(E, Eigen::Vector3d(x_prev[i].x, x_prev[i].y, 1.0), Eigen::Vector3d(x_cur[i].x, x_cur[i].y, 1.0));
+    const double d =
+        sampson(E, Eigen::Vector3d(x_prev[i].x, x_prev[i].y, 1.0), Eigen::Vector3d(x_cur[i].x, x_cur[i].y, 1.0));
     out.residual_px[i] = static_cast<float>(d * focal_px);
     out.inlier[i] = mask.at<unsigned char>(static_cast<int>(i)) != 0;
   }

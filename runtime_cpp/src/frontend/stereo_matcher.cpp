@@ -90,8 +90,8 @@ StereoMatches matchStereo(const Pyramid& left_pyr, const Pyramid& right_pyr, con
     if (!klt_ok[i] || !right.inImage(m.uv1[i], 2.f)) continue;
     epipolarCheck(left, right, T_c1_c0, uv0[i], m.uv1[i], &m.epipolar_px[i], &m.depth_m[i]);
     const float e = m.epipolar_px[i], z = m.depth_m[i];
-    m.ok[i] = std::isfinite(e) && e <= s.max_epipolar_px && std::isfinite(z) && z >= s.min_depth_m &&
-              z <= s.max_depth_m;
+    m.ok[i] =
+        std::isfinite(e) && e <= s.max_epipolar_px && std::isfinite(z) && z >= s.min_depth_m && z <= s.max_depth_m;
     if (m.ok[i] && held(i)) {
       const float z_prior = (*prior_depth_m)[i];
       m.ok[i] = std::abs(z - z_prior) <= s.max_depth_change * z_prior;

@@ -61,8 +61,8 @@ Ort::Env& ortEnv(const std::string& requested) {
     const OrtApiBase* base = get_api_base();
     const OrtApi* api = base->GetApi(ORT_API_VERSION);
     if (!api) {
-      l.error = "ONNX Runtime '" + path + "' (version " + base->GetVersionString() +
-                ") does not provide API version " + std::to_string(ORT_API_VERSION);
+      l.error = "ONNX Runtime '" + path + "' (version " + base->GetVersionString() + ") does not provide API version " +
+                std::to_string(ORT_API_VERSION);
       return;
     }
     Ort::InitApi(api);
@@ -74,22 +74,19 @@ Ort::Env& ortEnv(const std::string& requested) {
   return *l.env;
 }
 
-std::vector<std::int64_t> shapeOf(const nlohmann::json& j, const std::string& field,
-                                  const std::string& model_path) {
+std::vector<std::int64_t> shapeOf(const nlohmann::json& j, const std::string& field, const std::string& model_path) {
   if (!j.is_array()) throw ModelError(model_path + ": contract field '" + field + "' must be a list");
   std::vector<std::int64_t> shape;
   for (const auto& d : j) {
     if (!d.is_number_integer()) {
-      throw ModelError(model_path + ": contract field '" + field + "' has a non-integer dimension " +
-                       d.dump());
+      throw ModelError(model_path + ": contract field '" + field + "' has a non-integer dimension " + d.dump());
     }
     shape.push_back(d.get<std::int64_t>());
   }
   return shape;
 }
 
-std::vector<TensorSpec> specsOf(const nlohmann::json& root, const std::string& field,
-                                const std::string& model_path) {
+std::vector<TensorSpec> specsOf(const nlohmann::json& root, const std::string& field, const std::string& model_path) {
   if (!root.contains(field) || !root[field].is_array() || root[field].empty()) {
     throw ModelError(model_path + ": contract field '" + field + "' is missing or empty");
   }
@@ -124,8 +121,7 @@ std::string shapeString(const std::vector<std::int64_t>& shape) {
   return os.str();
 }
 
-bool shapeMatches(const std::vector<std::int64_t>& declared,
-                  const std::vector<std::int64_t>& actual) {
+bool shapeMatches(const std::vector<std::int64_t>& declared, const std::vector<std::int64_t>& actual) {
   if (declared.size() != actual.size()) return false;
   for (std::size_t i = 0; i < declared.size(); ++i) {
     if (declared[i] >= 0 && actual[i] >= 0 && declared[i] != actual[i]) return false;
@@ -155,9 +151,8 @@ ModelContract parseContract(const std::string& json, const std::string& model_pa
   }
   c.contract_version = root["contract_version"].get<int>();
   if (c.contract_version != kSupportedContractVersion) {
-    throw ModelError(model_path + ": contract field 'contract_version' is " +
-                     std::to_string(c.contract_version) + "; this runtime reads version " +
-                     std::to_string(kSupportedContractVersion));
+    throw ModelError(model_path + ": contract field 'contract_version' is " + std::to_string(c.contract_version) +
+                     "; this runtime reads version " + std::to_string(kSupportedContractVersion));
   }
   for (const char* key : {"model_kind", "model_version"}) {
     if (!root.contains(key) || !root[key].is_string() || root[key].get<std::string>().empty()) {
@@ -174,9 +169,8 @@ ModelContract parseContract(const std::string& json, const std::string& model_pa
     c.input_mean = n.at("mean").get<std::vector<float>>();
     c.input_std = n.at("std").get<std::vector<float>>();
     if (c.input_mean.size() != c.input_std.size()) {
-      throw ModelError(model_path + ": contract field 'normalisation' has " +
-                       std::to_string(c.input_mean.size()) + " means but " +
-                       std::to_string(c.input_std.size()) + " stds");
+      throw ModelError(model_path + ": contract field 'normalisation' has " + std::to_string(c.input_mean.size()) +
+                       " means but " + std::to_string(c.input_std.size()) + " stds");
     }
     for (float s : c.input_std) {
       if (!(s > 0.f)) throw ModelError(model_path + ": contract field 'normalisation.std' has a non-positive value");
@@ -187,8 +181,7 @@ ModelContract parseContract(const std::string& json, const std::string& model_pa
 
 class OnnxModel::Impl {
  public:
-  Impl(const std::string& path, const std::string& expected_kind, const OnnxRuntimeOptions& o)
-      : path_(path) {
+  Impl(const std::string& path, const std::string& expected_kind, const OnnxRuntimeOptions& o) : path_(path) {
     Ort::Env& env = ortEnv(o.library_path);
     Ort::SessionOptions so;
     so.SetIntraOpNumThreads(o.intra_op_threads);
@@ -202,11 +195,13 @@ class OnnxModel::Impl {
     Ort::AllocatorWithDefaultOptions alloc;
     Ort::ModelMetadata meta = session_->GetModelMetadata();
     Ort::AllocatedStringPtr value = meta.LookupCustomMetadataMapAllocated(kContractKey, alloc);
-    if (!value) throw ModelError(path + ": metadata key '" + std::string(kContractKey) + "' is missing (not exported by hvio export?)");
+    if (!value)
+      throw ModelError(path + ": metadata key '" + std::string(kContractKey) +
+                       "' is missing (not exported by hvio export?)");
     contract_ = parseContract(value.get(), path);
     if (!expected_kind.empty() && contract_.model_kind != expected_kind) {
-      throw ModelError(path + ": contract field 'model_kind' is '" + contract_.model_kind +
-                       "', expected '" + expected_kind + "'");
+      throw ModelError(path + ": contract field 'model_kind' is '" + contract_.model_kind + "', expected '" +
+                       expected_kind + "'");
     }
     checkAgainstGraph(true);
     checkAgainstGraph(false);
@@ -224,18 +219,16 @@ class OnnxModel::Impl {
     for (std::size_t i = 0; i < inputs.size(); ++i) {
       const Tensor& t = inputs[i];
       if (!shapeMatches(contract_.inputs[i].shape, t.shape) || t.data.size() != t.numel()) {
-        throw InputError(path_ + ": input '" + contract_.inputs[i].name + "' has shape " +
-                         shapeString(t.shape) + ", the contract says " +
-                         shapeString(contract_.inputs[i].shape));
+        throw InputError(path_ + ": input '" + contract_.inputs[i].name + "' has shape " + shapeString(t.shape) +
+                         ", the contract says " + shapeString(contract_.inputs[i].shape));
       }
-      values.push_back(Ort::Value::CreateTensor<float>(mem, const_cast<float*>(t.data.data()),
-                                                       t.data.size(), t.shape.data(),
-                                                       t.shape.size()));
+      values.push_back(Ort::Value::CreateTensor<float>(mem, const_cast<float*>(t.data.data()), t.data.size(),
+                                                       t.shape.data(), t.shape.size()));
     }
     std::vector<Ort::Value> out;
     try {
-      out = session_->Run(Ort::RunOptions{nullptr}, input_names_.data(), values.data(),
-                          values.size(), output_names_.data(), output_names_.size());
+      out = session_->Run(Ort::RunOptions{nullptr}, input_names_.data(), values.data(), values.size(),
+                          output_names_.data(), output_names_.size());
     } catch (const Ort::Exception& e) {
       throw RuntimeFailure(path_ + ": inference failed: " + e.what());
     }
@@ -269,8 +262,8 @@ class OnnxModel::Impl {
       const auto shape = type.GetTensorTypeAndShapeInfo().GetShape();
       const std::string where = field + "[" + std::to_string(i) + "]";
       if (specs[i].name != name.get()) {
-        throw ModelError(path_ + ": contract field '" + where + ".name' is '" + specs[i].name +
-                         "', the graph's is '" + name.get() + "'");
+        throw ModelError(path_ + ": contract field '" + where + ".name' is '" + specs[i].name + "', the graph's is '" +
+                         name.get() + "'");
       }
       if (!shapeMatches(specs[i].shape, shape)) {
         throw ModelError(path_ + ": contract field '" + where + ".shape' is " + shapeString(specs[i].shape) +
@@ -286,8 +279,7 @@ class OnnxModel::Impl {
   std::vector<const char*> output_names_;
 };
 
-OnnxModel::OnnxModel(const std::string& model_path, const std::string& expected_kind,
-                     const OnnxRuntimeOptions& options)
+OnnxModel::OnnxModel(const std::string& model_path, const std::string& expected_kind, const OnnxRuntimeOptions& options)
     : impl_(std::make_unique<Impl>(model_path, expected_kind, options)) {}
 OnnxModel::~OnnxModel() = default;
 OnnxModel::OnnxModel(OnnxModel&&) noexcept = default;

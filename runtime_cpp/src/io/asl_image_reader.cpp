@@ -1,8 +1,8 @@
 #include "hvio/io/asl_image_reader.h"
 
+#include <sys/stat.h>
 #include <fstream>
 #include <sstream>
-#include <sys/stat.h>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -87,7 +87,8 @@ AslImageList readAslImageList(const std::string& cam_dir) {
 AslImageList readAslImageList(const std::string& cam_dir, TimeNs max_jump_ns, std::vector<std::string>* notes) {
   const std::string csv = cam_dir + "/data.csv";
   std::vector<ImageRow> rows = readRows(csv);
-  dropStampOutliers(&rows, [](const ImageRow& r) { return r.t_ns; }, max_jump_ns, csv, notes);
+  dropStampOutliers(
+      &rows, [](const ImageRow& r) { return r.t_ns; }, max_jump_ns, csv, notes);
   return existing(cam_dir, rows);
 }
 

@@ -38,8 +38,7 @@ std::vector<ImuSample> readAslImuCsv(const std::string& path, std::vector<std::s
     std::string bad_value;
     for (int col = 0; col < 7; ++col) {
       if (!std::getline(ss, cell, ',')) {
-        throw InputError(path + ":" + std::to_string(line_no) + ": expected 7 columns, found " +
-                         std::to_string(col));
+        throw InputError(path + ":" + std::to_string(line_no) + ": expected 7 columns, found " + std::to_string(col));
       }
       cell = trim(cell);
       try {
@@ -51,14 +50,15 @@ std::vector<ImuSample> readAslImuCsv(const std::string& path, std::vector<std::s
         }
         if (used != cell.size()) throw std::invalid_argument(cell);
       } catch (const std::exception&) {
-        throw InputError(path + ":" + std::to_string(line_no) + ": column '" + kColumns[col] +
-                         "' has value '" + cell + "', not a number");
+        throw InputError(path + ":" + std::to_string(line_no) + ": column '" + kColumns[col] + "' has value '" + cell +
+                         "', not a number");
       }
       if (col > 0 && !std::isfinite(values[col]) && bad_value.empty()) {
-        bad_value = path + ":" + std::to_string(line_no) + ": column '" + kColumns[col] + "' is not finite ('" + cell + "')";
+        bad_value =
+            path + ":" + std::to_string(line_no) + ": column '" + kColumns[col] + "' is not finite ('" + cell + "')";
         if (skipped) continue;
-        throw InputError(path + ":" + std::to_string(line_no) + ": column '" + kColumns[col] +
-                         "' is not finite ('" + cell + "')");
+        throw InputError(path + ":" + std::to_string(line_no) + ": column '" + kColumns[col] + "' is not finite ('" +
+                         cell + "')");
       }
     }
     if (stamp < 100000000000LL) {  // < 100 s in ns: almost surely seconds or ms
@@ -71,9 +71,8 @@ std::vector<ImuSample> readAslImuCsv(const std::string& path, std::vector<std::s
     }
     // Tolerant reading leaves the stamps' order to dropStampOutliers (io/stamp_filter.h).
     if (!skipped && !samples.empty() && stamp <= samples.back().t_ns) {
-      throw InputError(path + ":" + std::to_string(line_no) + ": column 'timestamp' value " +
-                       std::to_string(stamp) + " ns is not after the previous row's " +
-                       std::to_string(samples.back().t_ns) + " ns");
+      throw InputError(path + ":" + std::to_string(line_no) + ": column 'timestamp' value " + std::to_string(stamp) +
+                       " ns is not after the previous row's " + std::to_string(samples.back().t_ns) + " ns");
     }
     ImuSample s;
     s.t_ns = stamp;

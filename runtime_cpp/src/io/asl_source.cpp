@@ -79,10 +79,12 @@ AslRecording readAslRecording(const std::string& dir, TimeNs max_jump_ns) {
   r.time_offset_ns = timeOffsetNs(r.mav0 + "/cam0/sensor.yaml");
   const std::string imu_csv = r.mav0 + "/imu0/data.csv";
   r.imu = readAslImuCsv(imu_csv, &r.nonfinite_notes);
-  dropStampOutliers(&r.imu, [](const ImuSample& s) { return s.t_ns; }, max_jump_ns, imu_csv, &r.stamp_notes);
+  dropStampOutliers(
+      &r.imu, [](const ImuSample& s) { return s.t_ns; }, max_jump_ns, imu_csv, &r.stamp_notes);
   r.pressure = readPressure(r.mav0);
-  dropStampOutliers(&r.pressure, [](const PressureSample& s) { return s.t_ns; }, max_jump_ns,
-                    r.mav0 + "/pressure0/data.csv", &r.stamp_notes);
+  dropStampOutliers(
+      &r.pressure, [](const PressureSample& s) { return s.t_ns; }, max_jump_ns, r.mav0 + "/pressure0/data.csv",
+      &r.stamp_notes);
   r.cams[0] = readAslImageList(r.mav0 + "/cam0", max_jump_ns, &r.stamp_notes);
   if (stereo) r.cams[1] = readAslImageList(r.mav0 + "/cam1", max_jump_ns, &r.stamp_notes);
   return r;

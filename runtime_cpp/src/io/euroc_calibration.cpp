@@ -65,8 +65,7 @@ frontend::CameraCalibration readEurocCameraYaml(const std::string& path, const s
     if (c.name.empty()) c.name = "cam";
   }
   if (root["sensor_type"] && root["sensor_type"].as<std::string>() != "camera") {
-    throw InputError(path + ": field 'sensor_type' is '" + root["sensor_type"].as<std::string>() +
-                     "', not 'camera'");
+    throw InputError(path + ": field 'sensor_type' is '" + root["sensor_type"].as<std::string>() + "', not 'camera'");
   }
   if (root["camera_model"] && root["camera_model"].as<std::string>() != "pinhole") {
     throw InputError(path + ": field 'camera_model' is '" + root["camera_model"].as<std::string>() +

@@ -14,7 +14,8 @@ std::vector<size_t> stampOutliers(const std::vector<TimeNs>& t, TimeNs max_jump_
   std::vector<size_t> drop;
   auto note = [&](size_t i, const std::string& why) {
     drop.push_back(i);
-    if (notes) notes->push_back(where + ": row " + std::to_string(i + 1) + " stamp " + std::to_string(t[i]) + " ns " + why);
+    if (notes)
+      notes->push_back(where + ": row " + std::to_string(i + 1) + " stamp " + std::to_string(t[i]) + " ns " + why);
   };
   bool have_last = false;
   TimeNs last = 0;
@@ -36,7 +37,8 @@ std::vector<size_t> stampOutliers(const std::vector<TimeNs>& t, TimeNs max_jump_
       continue;
     }
     if (t[i] - last > max_jump_ns && has_next && continues(last, t[i + 1], max_jump_ns)) {
-      note(i, "jumps ahead while the next row goes on from " + std::to_string(last) + " ns (a corrupted stamp); dropped");
+      note(i,
+           "jumps ahead while the next row goes on from " + std::to_string(last) + " ns (a corrupted stamp); dropped");
       continue;
     }
     last = t[i];

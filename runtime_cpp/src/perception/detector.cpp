@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -23,7 +23,8 @@ double sigmoid(double x) { return 1.0 / (1.0 + std::exp(-x)); }
 DetectorContract parseDetectorContract(const inference::ModelContract& c, const std::string& path) {
   DetectorContract d;
   if (c.inputs.size() != 1) throw ModelError(fieldError(path, "inputs", "must list one tensor (the image)"));
-  if (c.outputs.size() != 1) throw ModelError(fieldError(path, "outputs", "must list one tensor (the raw predictions)"));
+  if (c.outputs.size() != 1)
+    throw ModelError(fieldError(path, "outputs", "must list one tensor (the raw predictions)"));
   const auto& in = c.inputs[0].shape;
   if (in.size() != 4 || in[1] != 3 || in[2] <= 0 || in[3] <= 0 || in[2] % 32 || in[3] % 32) {
     throw ModelError(fieldError(path, "inputs[0].shape", "must be [1, 3, H, W] with fixed H, W multiples of 32"));
@@ -47,7 +48,8 @@ DetectorContract parseDetectorContract(const inference::ModelContract& c, const 
   }
   for (const auto& s : extra["strides"]) {
     if (!s.is_number_integer() || s.get<int>() <= 0 || d.input_width % s.get<int>() || d.input_height % s.get<int>()) {
-      throw ModelError(fieldError(path, "extra.strides", "has " + s.dump() + ", not a positive divisor of the input size"));
+      throw ModelError(
+          fieldError(path, "extra.strides", "has " + s.dump() + ", not a positive divisor of the input size"));
     }
     d.strides.push_back(s.get<int>());
     d.num_points += static_cast<std::int64_t>(d.input_width / d.strides.back()) * (d.input_height / d.strides.back());
@@ -59,24 +61,28 @@ DetectorContract parseDetectorContract(const inference::ModelContract& c, const 
     d.input_scale = extra["input_scale"].get<float>();
   }
   if (extra.contains("pad_value")) {
-    if (!extra["pad_value"].is_number_integer()) throw ModelError(fieldError(path, "extra.pad_value", "must be an integer"));
+    if (!extra["pad_value"].is_number_integer())
+      throw ModelError(fieldError(path, "extra.pad_value", "must be an integer"));
     d.pad_value = extra["pad_value"].get<int>();
   }
   if (extra.value("layout", "") != "ltrb_px,centerness_logit,class_logits") {
-    throw ModelError(fieldError(path, "extra.layout", "is '" + extra.value("layout", std::string("(missing)")) +
-                                                          "', expected 'ltrb_px,centerness_logit,class_logits'"));
+    throw ModelError(fieldError(path, "extra.layout",
+                                "is '" + extra.value("layout", std::string("(missing)")) +
+                                    "', expected 'ltrb_px,centerness_logit,class_logits'"));
   }
   const auto& out = c.outputs[0].shape;
   const auto cols = static_cast<std::int64_t>(5 + d.class_names.size());
   if (out.size() != 3) throw ModelError(fieldError(path, "outputs[0].shape", "must be [1, N, 5 + classes]"));
   if (out[2] != cols) {
-    throw ModelError(fieldError(path, "class_names", "lists " + std::to_string(d.class_names.size()) +
-                                                         " classes, but outputs[0].shape has " + std::to_string(out[2]) +
-                                                         " columns (5 + classes = " + std::to_string(cols) + ")"));
+    throw ModelError(fieldError(path, "class_names",
+                                "lists " + std::to_string(d.class_names.size()) +
+                                    " classes, but outputs[0].shape has " + std::to_string(out[2]) +
+                                    " columns (5 + classes = " + std::to_string(cols) + ")"));
   }
   if (out[1] != d.num_points) {
-    throw ModelError(fieldError(path, "outputs[0].shape", "has " + std::to_string(out[1]) + " rows, the input size and " +
-                                                              "extra.strides give " + std::to_string(d.num_points)));
+    throw ModelError(fieldError(path, "outputs[0].shape",
+                                "has " + std::to_string(out[1]) + " rows, the input size and " + "extra.strides give " +
+                                    std::to_string(d.num_points)));
   }
   return d;
 }
@@ -139,8 +145,8 @@ inference::Tensor Detector::infer(const inference::Tensor& input) const {
   return std::move(out.at(0));
 }
 
-std::vector<Detection> Detector::decode(const inference::Tensor& raw, double scale, int image_width,
-                                        int image_height, std::int64_t t_ns) const {
+std::vector<Detection> Detector::decode(const inference::Tensor& raw, double scale, int image_width, int image_height,
+                                        std::int64_t t_ns) const {
   const std::int64_t n = contract_.num_points;
   const int nc = static_cast<int>(contract_.class_names.size());
   const int cols = 5 + nc;
@@ -186,7 +192,8 @@ std::vector<Detection> Detector::decode(const inference::Tensor& raw, double sca
   std::vector<Cand> kept;
   for (int c = 0; c < nc; ++c) {
     std::vector<Cand> cls;
-    for (const auto& k : cands) if (k.cls == c) cls.push_back(k);
+    for (const auto& k : cands)
+      if (k.cls == c) cls.push_back(k);
     std::stable_sort(cls.begin(), cls.end(), by_score);
     std::vector<bool> removed(cls.size(), false);
     for (std::size_t i = 0; i < cls.size(); ++i) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "hvio/backend/state_plausibility.h"
 #include "hvio/core/errors.h"
 #include "hvio/core/format.h"
 #include "hvio/core/thread_clock.h"
@@ -45,13 +46,20 @@ struct FrameJob {
 
 const char* toString(PipelineEventKind kind) {
   switch (kind) {
-    case PipelineEventKind::kImuRejected: return "imu_rejected";
-    case PipelineEventKind::kStampDropped: return "stamp_dropped";
-    case PipelineEventKind::kClockJump: return "clock_jump";
-    case PipelineEventKind::kSegmentStart: return "segment_start";
-    case PipelineEventKind::kUnpairedStereo: return "unpaired_stereo";
-    case PipelineEventKind::kBadFrame: return "bad_frame";
-    case PipelineEventKind::kImuEnded: return "no_imu";
+    case PipelineEventKind::kImuRejected:
+      return "imu_rejected";
+    case PipelineEventKind::kStampDropped:
+      return "stamp_dropped";
+    case PipelineEventKind::kClockJump:
+      return "clock_jump";
+    case PipelineEventKind::kSegmentStart:
+      return "segment_start";
+    case PipelineEventKind::kUnpairedStereo:
+      return "unpaired_stereo";
+    case PipelineEventKind::kBadFrame:
+      return "bad_frame";
+    case PipelineEventKind::kImuEnded:
+      return "no_imu";
   }
   return "unknown";
 }
@@ -60,7 +68,6 @@ struct Pipeline::Impl {
   RuntimeOptions options;
   RigCalibration rig;
   PipelineSink* sink;
-  const backend::ImuNoiseOptions& imu_limits;
   const StreamOptions& limits;
   frontend::CameraModel left_model;
   std::optional<frontend::CameraModel> right_model;
@@ -85,7 +92,7 @@ struct Pipeline::Impl {
   PipelineSummary out;
 
   Impl(const RuntimeOptions& o, const RigCalibration& r, PipelineSink* s)
-      : options(o), rig(r), sink(s), imu_limits(options.imu), limits(options.stream), left_model(r.left) {
+      : options(o), rig(r), sink(s), limits(options.stream), left_model(r.left) {
     if (!sink) throw std::invalid_argument("Pipeline: sink is null");
     if (rig.right) right_model.emplace(*rig.right);
     use_gyro_prior = options.frontend.klt.imu_rotation_prior || options.frontend.ransac.use_rotation_prior;
@@ -98,13 +105,10 @@ struct Pipeline::Impl {
 
   // --- inputs ----------------------------------------------------------------------------
   bool imuSane(const ImuSample& s) {
-    const double w = s.gyro_b_radps.norm(), a = s.accel_b_mps2.norm();
-    if (std::isfinite(w) && std::isfinite(a) && w <= imu_limits.gyro_range_rps && a <= imu_limits.accel_range_mps2) return true;
+    std::string why;
+    if (backend::imuSampleSane(s, options.imu, &why)) return true;
     ++out.counts.imu_rejected;
-    event(s.t_ns, PipelineEventKind::kImuRejected,
-          "IMU sample with |gyro| " + fmt(w) + " rad/s, |accel| " + fmt(a) + " m/s^2 (ranges " +
-              fmt(imu_limits.gyro_range_rps, 1) + " rad/s, " + fmt(imu_limits.accel_range_mps2, 1) + " m/s^2); rejected",
-          std::isfinite(w + a) ? std::max(w, a) : 0.0);
+    event(s.t_ns, PipelineEventKind::kImuRejected, "IMU sample " + why + "; rejected");
     return false;
   }
 
@@ -139,8 +143,8 @@ struct Pipeline::Impl {
 
   void feedImage(TimeNs t, int cam, const cv::Mat& image, const std::string& error) {
     if (cam < 0 || cam > 1 || (cam == 1 && !rig.right)) {
-      throw InputError("image of camera " + std::to_string(cam) + " for a rig of " +
-                       std::to_string(rig.right ? 2 : 1) + " camera(s)");
+      throw InputError("image of camera " + std::to_string(cam) + " for a rig of " + std::to_string(rig.right ? 2 : 1) +
+                       " camera(s)");
     }
     if (!stampIncreases(last_image_t[cam], t, cam == 0 ? "cam0" : "cam1")) return;
     if (!rig.right) {
@@ -279,19 +283,20 @@ struct Pipeline::Impl {
 
   // The back-end wants undistorted normalised coordinates; the front-end owns the models.
   void normalise(std::vector<FeatureObs>& obs) const {
-    obs.erase(std::remove_if(obs.begin(), obs.end(), [&](FeatureObs& o) {
-                cv::Point2d xy;
-                if (!left_model.undistortToNormalised(o.uv0, &xy)) return true;
-                o.xn0 = cv::Point2f(static_cast<float>(xy.x), static_cast<float>(xy.y));
-                if (o.has_right) {
-                  if (right_model && right_model->undistortToNormalised(o.uv1, &xy)) {
-                    o.xn1 = cv::Point2f(static_cast<float>(xy.x), static_cast<float>(xy.y));
-                  } else {
-                    o.has_right = false;
-                  }
-                }
-                return false;
-              }),
+    obs.erase(std::remove_if(obs.begin(), obs.end(),
+                             [&](FeatureObs& o) {
+                               cv::Point2d xy;
+                               if (!left_model.undistortToNormalised(o.uv0, &xy)) return true;
+                               o.xn0 = cv::Point2f(static_cast<float>(xy.x), static_cast<float>(xy.y));
+                               if (o.has_right) {
+                                 if (right_model && right_model->undistortToNormalised(o.uv1, &xy)) {
+                                   o.xn1 = cv::Point2f(static_cast<float>(xy.x), static_cast<float>(xy.y));
+                                 } else {
+                                   o.has_right = false;
+                                 }
+                               }
+                               return false;
+                             }),
               obs.end());
   }
 

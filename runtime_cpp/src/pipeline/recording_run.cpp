@@ -28,7 +28,8 @@ StagedFolder::StagedFolder(const std::string& final_dir, bool overwrite) : final
   if (fs::exists(final_, ec) && !(fs::is_directory(final_, ec) && fs::is_empty(final_, ec)) && !overwrite) {
     throw InputError(final_ + ": the run folder exists and is not empty; choose another --out or pass --overwrite");
   }
-  if (fs::exists(final_, ec) && !fs::is_directory(final_, ec)) throw InputError(final_ + ": exists and is not a folder");
+  if (fs::exists(final_, ec) && !fs::is_directory(final_, ec))
+    throw InputError(final_ + ": exists and is not a folder");
   const fs::path p = fs::absolute(fs::path(final_)).lexically_normal();
   const fs::path parent = p.has_parent_path() ? p.parent_path() : fs::path(".");
   fs::create_directories(parent, ec);

@@ -53,7 +53,8 @@ void judgeFailures(const PipelineSummary& s, const EstimatorCounts& e, const Sou
                " without IMU, " + std::to_string(n.unpaired_right) + " right images without a left one)");
     return;
   }
-  if (n.initialised_frames == 0) judge.fail("the estimator never initialised (" + std::to_string(n.frames) + " frames)");
+  if (n.initialised_frames == 0)
+    judge.fail("the estimator never initialised (" + std::to_string(n.frames) + " frames)");
   if (e.divergences >= l.failed_divergences) {
     judge.fail("repeated divergences: " + std::to_string(e.divergences) + " (failed from " +
                std::to_string(l.failed_divergences) + ")");
@@ -79,15 +80,19 @@ void judgeDegradations(const PipelineSummary& s, const EstimatorCounts& e, const
                   std::to_string(s.segments.size()) + " segments, each its own world frame");
   }
   if (e.imu_gaps > 0) judge.degrade(std::to_string(e.imu_gaps) + " IMU gap(s)");
-  if (n.imu_rejected > 0) judge.degrade(std::to_string(n.imu_rejected) + " IMU sample(s) outside the sensor range, rejected");
-  if (n.stamps_dropped > 0) judge.degrade(std::to_string(n.stamps_dropped) + " message(s) with a stamp that went back, dropped");
+  if (n.imu_rejected > 0)
+    judge.degrade(std::to_string(n.imu_rejected) + " IMU sample(s) outside the sensor range, rejected");
+  if (n.stamps_dropped > 0)
+    judge.degrade(std::to_string(n.stamps_dropped) + " message(s) with a stamp that went back, dropped");
   if (n.unpaired_stereo > 0) {
     judge.degrade(std::to_string(n.unpaired_stereo) + " of " + std::to_string(n.frames + n.bad_frames) +
                   " frames without a right image, run left-only");
   }
-  if (n.unpaired_right > 0) judge.degrade(std::to_string(n.unpaired_right) + " right image(s) without a left one, unused");
+  if (n.unpaired_right > 0)
+    judge.degrade(std::to_string(n.unpaired_right) + " right image(s) without a left one, unused");
   if (n.frames_without_imu > 0) {
-    judge.degrade(std::to_string(n.frames_without_imu) + " frame(s) without IMU (an outage or after the IMU ended), not run");
+    judge.degrade(std::to_string(n.frames_without_imu) +
+                  " frame(s) without IMU (an outage or after the IMU ended), not run");
   }
   if (n.bad_frames > 0) judge.degrade(std::to_string(n.bad_frames) + " frame(s) could not be used (bad_frames)");
   const double seq_s = nsToSeconds(s.t_last_ns - s.t_first_ns);
@@ -104,9 +109,12 @@ void judgeDegradations(const PipelineSummary& s, const EstimatorCounts& e, const
 
 const char* toString(RunStatus status) {
   switch (status) {
-    case RunStatus::kOk: return "ok";
-    case RunStatus::kDegraded: return "degraded";
-    case RunStatus::kFailed: return "failed";
+    case RunStatus::kOk:
+      return "ok";
+    case RunStatus::kDegraded:
+      return "degraded";
+    case RunStatus::kFailed:
+      return "failed";
   }
   return "failed";
 }
@@ -116,7 +124,8 @@ RunHealth judgeRun(const PipelineSummary& summary, const SourceFacts& source, co
   Judge judge;
   judgeFailures(summary, e, source, limits, judge);
   judgeDegradations(summary, e, limits, judge);
-  if (source.issues > 0) judge.degrade(std::to_string(source.issues) + " row(s) skipped or dropped by the reader (events)");
+  if (source.issues > 0)
+    judge.degrade(std::to_string(source.issues) + " row(s) skipped or dropped by the reader (events)");
   if (source.missing_images > 0 && summary.counts.frames > 0) {
     judge.degrade(std::to_string(source.missing_images) + " listed image(s) absent from the recording");
   }

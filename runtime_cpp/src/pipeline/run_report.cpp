@@ -60,25 +60,32 @@ nlohmann::json timingJson(const PipelineSummary& s, const RunContext& c, const s
   // realtime_factor: sequence time / wall time (images decoded beside the pipeline);
   // realtime_factor_cpu: sequence time / the pipeline thread's CPU time (front-end + estimator,
   // single-threaded, unaffected by other processes); decode_cpu_s: the decoding thread's.
-  return {{"wall_s", c.wall_s}, {"sequence_s", c.sequence_s},
+  return {{"wall_s", c.wall_s},
+          {"sequence_s", c.sequence_s},
           {"realtime_factor", c.wall_s > 0 ? c.sequence_s / c.wall_s : 0.0},
           {"pipeline_cpu_s", c.pipeline_cpu_s},
           {"realtime_factor_cpu", c.pipeline_cpu_s > 0 ? c.sequence_s / c.pipeline_cpu_s : 0.0},
           {"decode_cpu_s", c.decode_cpu_s},
           {"total_cpu_ms_median", percentile(s.frame_cpu_ms, 0.5)},
           {"total_cpu_ms_p99", percentile(s.frame_cpu_ms, 0.99)},
-          {"rss_mb_per_minute", rss}, {"rss_mb_end", residentMb()},
-          {"frontend_ms_median", percentile(s.frontend_ms, 0.5)}, {"backend_ms_median", percentile(s.backend_ms, 0.5)},
-          {"total_ms_median", percentile(s.total_ms, 0.5)}, {"total_ms_p99", percentile(s.total_ms, 0.99)}};
+          {"rss_mb_per_minute", rss},
+          {"rss_mb_end", residentMb()},
+          {"frontend_ms_median", percentile(s.frontend_ms, 0.5)},
+          {"backend_ms_median", percentile(s.backend_ms, 0.5)},
+          {"total_ms_median", percentile(s.total_ms, 0.5)},
+          {"total_ms_p99", percentile(s.total_ms, 0.99)}};
 }
 
 }  // namespace
 
 const char* toString(SourceNoteKind kind) {
   switch (kind) {
-    case SourceNoteKind::kNonFinite: return "nan_measurement";
-    case SourceNoteKind::kStamp: return "time_jump";
-    case SourceNoteKind::kOther: return "source";
+    case SourceNoteKind::kNonFinite:
+      return "nan_measurement";
+    case SourceNoteKind::kStamp:
+      return "time_jump";
+    case SourceNoteKind::kOther:
+      return "source";
   }
   return "source";
 }
@@ -158,27 +165,37 @@ nlohmann::json RunReport::runJson(const PipelineSummary& s, const RunContext& c,
   nlohmann::json segments = nlohmann::json::array();
   for (const auto& seg : s.segments) {
     reinits += seg.reinitialisations;
-    segments.push_back({{"index", seg.segment.index}, {"t_start_ns", seg.segment.t_start_ns},
-                        {"reason", seg.segment.reason}, {"keyframes", seg.keyframes.size()}});
+    segments.push_back({{"index", seg.segment.index},
+                        {"t_start_ns", seg.segment.t_start_ns},
+                        {"reason", seg.segment.reason},
+                        {"keyframes", seg.keyframes.size()}});
   }
   const auto& n = s.counts;
-  info["counts"] = {{"frames", n.frames}, {"keyframes", n.keyframes}, {"imu_samples", n.imu_samples},
-                    {"pressure_samples", n.pressure_samples}, {"missing_images", c.missing_images},
-                    {"unpaired_stereo", n.unpaired_stereo}, {"unpaired_right", n.unpaired_right},
-                    {"bad_frames", n.bad_frames}, {"reinitialisations", reinits},
-                    {"imu_rejected", n.imu_rejected}, {"stamps_dropped", n.stamps_dropped},
+  info["counts"] = {{"frames", n.frames},
+                    {"keyframes", n.keyframes},
+                    {"imu_samples", n.imu_samples},
+                    {"pressure_samples", n.pressure_samples},
+                    {"missing_images", c.missing_images},
+                    {"unpaired_stereo", n.unpaired_stereo},
+                    {"unpaired_right", n.unpaired_right},
+                    {"bad_frames", n.bad_frames},
+                    {"reinitialisations", reinits},
+                    {"imu_rejected", n.imu_rejected},
+                    {"stamps_dropped", n.stamps_dropped},
                     {"frames_without_imu", n.frames_without_imu},
-                    {"initialised_frames", n.initialised_frames}, {"segments", s.segments.size()}};
+                    {"initialised_frames", n.initialised_frames},
+                    {"segments", s.segments.size()}};
   info["segments"] = segments;
   int n_div = 0, n_gaps = 0;
   info["events"] = eventsJson(s, c, &n_div, &n_gaps);
   info["failures"] = {{"divergences", n_div}, {"gaps", n_gaps}, {"bad_frames", s.bad_frames}};
-  info["health"] = {{"visual_gap_s", s.visual_gap_s}, {"max_step_m", s.max_step_m},
-                    {"max_step_speed_mps", s.max_step_speed_mps}};
+  info["health"] = {
+      {"visual_gap_s", s.visual_gap_s}, {"max_step_m", s.max_step_m}, {"max_step_speed_mps", s.max_step_speed_mps}};
   if (!s.segments.empty() && s.segments.back().extrinsic) {
     // estimate_extrinsic: the mount the estimator ended with, and how far it is from the calibration.
     const auto& e = *s.segments.back().extrinsic;
-    info["extrinsic_T_b_c0"] = {{"calibrated", poseRows(e.calibrated)}, {"estimated", poseRows(e.estimated)},
+    info["extrinsic_T_b_c0"] = {{"calibrated", poseRows(e.calibrated)},
+                                {"estimated", poseRows(e.estimated)},
                                 {"rotation_change_deg", e.rotation_change_deg},
                                 {"translation_change_m", e.translation_change_m}};
   }
@@ -225,7 +242,10 @@ void RunReport::fail(const std::string& why, const RunContext& context) {
   closed_ = true;
   trajectory_.close();
   timing_.close();
-  nlohmann::json info = {{"status", "failed"}, {"reasons", {why}}, {"error", why}, {"sequence", context.sequence},
+  nlohmann::json info = {{"status", "failed"},
+                         {"reasons", {why}},
+                         {"error", why},
+                         {"sequence", context.sequence},
                          {"config_path", context.config_path}};
   writeFileAtomically(dir_ + "/run.json", info.dump(2) + "\n");
 }

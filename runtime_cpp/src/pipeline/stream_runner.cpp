@@ -14,7 +14,7 @@ namespace hvio::pipeline {
 namespace {
 // Messages decoded ahead of the pipeline: ~6 frames of IMU + stereo pairs (images ~0.3-1 MB).
 constexpr size_t kDecodedAhead = 64;
-}
+}  // namespace
 
 TimeNs stampOf(const Message& m) {
   return std::visit([](const auto& x) { return x.t_ns; }, m);
@@ -25,8 +25,9 @@ cv::Mat decodeGrey(const ImageData& image) {
   if (!image.pixels.empty()) {
     if (image.pixels.depth() != CV_8U) throw InputError(image.source + ": image is not 8-bit");
     if (image.pixels.channels() == 1) return image.pixels;
-    if (image.pixels.channels() != 3) throw InputError(image.source + ": image has " +
-                                                       std::to_string(image.pixels.channels()) + " channels, expected 1 or 3");
+    if (image.pixels.channels() != 3)
+      throw InputError(image.source + ": image has " + std::to_string(image.pixels.channels()) +
+                       " channels, expected 1 or 3");
     cv::cvtColor(image.pixels, out, cv::COLOR_BGR2GRAY);
     return out;
   }
@@ -40,7 +41,8 @@ cv::Mat decodeGrey(const ImageData& image) {
   }
   if (data->empty()) throw InputError(image.source + ": image is empty (0 bytes)");
   out = cv::imdecode(*data, cv::IMREAD_GRAYSCALE);
-  if (out.empty()) throw InputError(image.source + ": image cannot be decoded (" + std::to_string(data->size()) + " bytes)");
+  if (out.empty())
+    throw InputError(image.source + ": image cannot be decoded (" + std::to_string(data->size()) + " bytes)");
   return out;
 }
 
@@ -56,9 +58,7 @@ StreamRunner::~StreamRunner() {
   join();
 }
 
-bool StreamRunner::push(Message message) {
-  return !cancelled_ && input_.push({n_pushed_++, std::move(message)});
-}
+bool StreamRunner::push(Message message) { return !cancelled_ && input_.push({n_pushed_++, std::move(message)}); }
 
 void StreamRunner::decodeLoop() {
   const double cpu0 = threadCpuMs();

@@ -18,10 +18,18 @@ typedef std::int32_t I4 __attribute__((vector_size(16)));
 typedef float V8 __attribute__((vector_size(32)));  // AVX2 lanes, used only where the CPU has them
 typedef std::int32_t I8 __attribute__((vector_size(32)));
 
-template <class V> struct IntOf;
-template <> struct IntOf<V4> { typedef I4 type; };
-template <> struct IntOf<V8> { typedef I8 type; };
-template <class V> constexpr int kLanes = sizeof(V) / sizeof(float);
+template <class V>
+struct IntOf;
+template <>
+struct IntOf<V4> {
+  typedef I4 type;
+};
+template <>
+struct IntOf<V8> {
+  typedef I8 type;
+};
+template <class V>
+constexpr int kLanes = sizeof(V) / sizeof(float);
 
 template <class V = V4>
 HVIO_SIM_INLINE V splat(float x) {

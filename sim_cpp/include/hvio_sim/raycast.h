@@ -104,18 +104,17 @@ class Raycaster {
   Raycaster(FloorScene floor, WaterParams water, AnimalTextures textures)
       : floor_(floor), water_(water), tex_(textures) {}
 
-  void render(const CameraRays& cam, const LightsParams& lights, const BackscatterTable& bs,
-              const FrameState& frame, const std::vector<AnimalInView>& animals, RenderTargets out);
+  void render(const CameraRays& cam, const LightsParams& lights, const BackscatterTable& bs, const FrameState& frame,
+              const std::vector<AnimalInView>& animals, RenderTargets out);
 
   /// Band-limited 3-D texture noise of a class at p (m), in about [-1, 1].
   float textureNoise(int cls, const float p[3], float scale = 1.0f) const;
 
  private:
   void castGeometry(const CameraRays& cam, const FrameState& f, float* t_out);
-  void castAnimal(const CameraRays& cam, const FrameState& f, const AnimalInView& a, float* t_best,
-                  std::int32_t* ids);
-  void shade(const CameraRays& cam, const LightsParams& lights, const BackscatterTable& bs,
-             const FrameState& f, const float* t, const std::int32_t* ids, float* radiance);
+  void castAnimal(const CameraRays& cam, const FrameState& f, const AnimalInView& a, float* t_best, std::int32_t* ids);
+  void shade(const CameraRays& cam, const LightsParams& lights, const BackscatterTable& bs, const FrameState& f,
+             const float* t, const std::int32_t* ids, float* radiance);
   void animalAlbedo(const AnimalInView& a, const float q[3], float out[3]) const;
 
   FloorScene floor_;
@@ -127,7 +126,8 @@ class Raycaster {
   static constexpr int kRowFields = 19;  // shading's per-row structure of arrays
   std::vector<float> row_;
   std::vector<float> bs_row_;
-  std::vector<float> geo_row_;  // ray directions, t and slopes of the row in the Newton steps  // backscatter table at the current image row
+  std::vector<float> geo_row_;  // ray directions, t and slopes of the row in the Newton steps  // backscatter table at
+                                // the current image row
 };
 
 }  // namespace hvio::sim

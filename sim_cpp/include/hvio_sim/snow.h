@@ -10,8 +10,8 @@
 namespace hvio::sim {
 
 struct SnowParticles {
-  const double* p_cell = nullptr;  // [n, 3] positions in one cell (m)
-  const double* size_m = nullptr;  // [n]
+  const double* p_cell = nullptr;      // [n, 3] positions in one cell (m)
+  const double* size_m = nullptr;      // [n]
   const double* brightness = nullptr;  // [n]
   int n = 0;
   double cell_m = 4.0;
@@ -28,7 +28,7 @@ struct SnowLight {
 
 /// Adds the particles' radiance to out [3, H, W]; depth [H, W] (z, inf = open water) occludes.
 /// T_w_c: row-major 4x4. Returns the number of particles drawn.
-int addMarineSnow(const SnowParticles& p, const CameraIntrinsics& cam, const double T_w_c[16],
-                  const SnowLight& light, const float* depth_m, float* out);
+int addMarineSnow(const SnowParticles& p, const CameraIntrinsics& cam, const double T_w_c[16], const SnowLight& light,
+                  const float* depth_m, float* out);
 
 }  // namespace hvio::sim

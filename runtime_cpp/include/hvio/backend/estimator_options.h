@@ -16,13 +16,13 @@ enum class Factorization { Cholesky, Qr };
 
 struct EstimatorOptions {
   // Fixed-lag smoothing (M5).
-  double lag_s = 3.0;                   ///< window length (from smoother.lag_s of the config)
-  double keyframe_interval_s = 0.25;    ///< a keyframe at least this often (also in blackouts)
+  double lag_s = 3.0;                 ///< window length (from smoother.lag_s of the config)
+  double keyframe_interval_s = 0.25;  ///< a keyframe at least this often (also in blackouts)
   /// Front-end keyframes closer than this are folded into pre-integration: stereo landmarks
   /// are triangulated per frame, so fewer keyframes cost little accuracy and halve the
   /// back-end time; mono needs every front-end keyframe (0.02) since its tracks are short.
   double min_keyframe_interval_s = 0.02;
-  int relinearize_skip = 1;             ///< iSAM2: relinearise every n updates
+  int relinearize_skip = 1;  ///< iSAM2: relinearise every n updates
   /// iSAM2: a variable is relinearised once its update exceeds this (rad / m / m/s, all
   /// tangent components alike). Larger relinearises fewer variables per keyframe.
   double relinearize_threshold = 0.01;
@@ -37,23 +37,23 @@ struct EstimatorOptions {
   // Visual factors (M2, M3): Robust(Huber(k), Isotropic(sigma_px / sqrt(w))).
   double pixel_sigma_px = 1.0;
   bool use_huber = true;
-  double huber_k = 1.345;               ///< in units of sigma
+  double huber_k = 1.345;                         ///< in units of sigma
   WeightMode weight_mode = WeightMode::Handmade;  ///< uniform: w = 1; else w as the front-end set it
-  double min_weight = 0.05;             ///< floor of w, so no factor gets an infinite sigma
-  int min_track_observations = 2;       ///< keyframe observations before a mono landmark enters
-  double min_depth_m = 0.2, max_depth_m = 25.0;  ///< accepted stereo triangulation depths
-  double max_reprojection_px = 8.0;     ///< observations further than this from the estimate are dropped
-  int min_features = 12;                ///< below this a frame is a visual gap (IMU-only)
+  double min_weight = 0.05;                       ///< floor of w, so no factor gets an infinite sigma
+  int min_track_observations = 2;                 ///< keyframe observations before a mono landmark enters
+  double min_depth_m = 0.2, max_depth_m = 25.0;   ///< accepted stereo triangulation depths
+  double max_reprojection_px = 8.0;               ///< observations further than this from the estimate are dropped
+  int min_features = 12;                          ///< below this a frame is a visual gap (IMU-only)
   /// Prior on each new landmark's world position where it was triangulated. Stereo: 1 m. Mono:
   /// 10 m with factorization qr, as the prior holds the scale the trajectory had at that
   /// moment (test MonoWithPressureKeepsTheScale prints the effect).
   double landmark_prior_sigma_m = 1.0;
 
   // Priors and initialisation.
-  double init_velocity_sigma_mps = 0.3; ///< unknown start speed (AUVs move at 0.2-0.6 m/s)
-  double init_accel_bias_sigma = 0.05;  ///< m/s^2
-  double init_gyro_bias_sigma = 0.01;   ///< rad/s
-  double init_imu_window_s = 0.5;       ///< accelerometer average for the gravity direction
+  double init_velocity_sigma_mps = 0.3;  ///< unknown start speed (AUVs move at 0.2-0.6 m/s)
+  double init_accel_bias_sigma = 0.05;   ///< m/s^2
+  double init_gyro_bias_sigma = 0.01;    ///< rad/s
+  double init_imu_window_s = 0.5;        ///< accelerometer average for the gravity direction
   /// Mono only: seconds of frames buffered at the start for the visual-inertial alignment
   /// (mono_alignment.h), whose velocity, attitude and biases then start the smoother and the
   /// buffered frames are run through it. 0: start at once from the priors above (v = 0).
@@ -66,12 +66,12 @@ struct EstimatorOptions {
   double extrinsic_translation_sigma_m = 0.01;
 
   // Pressure / depth factor.
-  bool use_depth = true;                ///< if the sequence has pressure
+  bool use_depth = true;  ///< if the sequence has pressure
   double depth_sigma_m = 0.02;
 
   // Failure detection (never crash: report, re-initialise, go on).
-  double max_speed_mps = 4.0;           ///< above this the state is declared divergent
-  double max_imu_gap_s = 0.5;           ///< IMU gaps longer than this are reported as gaps
+  double max_speed_mps = 4.0;  ///< above this the state is declared divergent
+  double max_imu_gap_s = 0.5;  ///< IMU gaps longer than this are reported as gaps
 
   /// One row per key (estimator_options.cpp); relations between keys: RuntimeOptions::validate.
   static const options::Table<EstimatorOptions>& table();

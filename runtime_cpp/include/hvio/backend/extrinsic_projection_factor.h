@@ -18,10 +18,12 @@ namespace hvio::backend {
 
 class ExtrinsicProjectionFactor : public gtsam::NoiseModelFactor3<gtsam::Pose3, gtsam::Pose3, gtsam::Point3> {
  public:
-  ExtrinsicProjectionFactor(const gtsam::Point2& measured_px, const gtsam::SharedNoiseModel& noise,
-                            gtsam::Key pose_key, gtsam::Key extrinsic_key, gtsam::Key point_key,
-                            const gtsam::Cal3_S2::shared_ptr& K, const gtsam::Pose3& T_c0_ci = gtsam::Pose3())
-      : NoiseModelFactor3(noise, pose_key, extrinsic_key, point_key), measured_px_(measured_px), K_(K),
+  ExtrinsicProjectionFactor(const gtsam::Point2& measured_px, const gtsam::SharedNoiseModel& noise, gtsam::Key pose_key,
+                            gtsam::Key extrinsic_key, gtsam::Key point_key, const gtsam::Cal3_S2::shared_ptr& K,
+                            const gtsam::Pose3& T_c0_ci = gtsam::Pose3())
+      : NoiseModelFactor3(noise, pose_key, extrinsic_key, point_key),
+        measured_px_(measured_px),
+        K_(K),
         T_c0_ci_(T_c0_ci) {}
 
   gtsam::Vector evaluateError(const gtsam::Pose3& T_w_b, const gtsam::Pose3& T_b_c0, const gtsam::Point3& p_w,

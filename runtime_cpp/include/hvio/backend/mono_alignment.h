@@ -16,8 +16,8 @@
 #include <vector>
 
 #include <gtsam/linear/NoiseModel.h>
-#include <gtsam/navigation/NavState.h>
 #include <gtsam/navigation/ImuBias.h>
+#include <gtsam/navigation/NavState.h>
 
 #include "hvio/backend/estimator_options.h"
 #include "hvio/backend/imu_preintegration.h"
@@ -27,18 +27,18 @@ namespace hvio::backend {
 
 struct MonoAlignmentResult {
   bool ok = false;
-  std::string detail;        ///< why it failed, or what it found (speed, biases, keyframes, landmarks, residual)
-  gtsam::NavState state0;    ///< at the window's first frame; world: gravity-aligned, origin and yaw there
+  std::string detail;      ///< why it failed, or what it found (speed, biases, keyframes, landmarks, residual)
+  gtsam::NavState state0;  ///< at the window's first frame; world: gravity-aligned, origin and yaw there
   gtsam::imuBias::ConstantBias bias;
 };
 
 /// What the alignment needs from the estimator: measurements and its noise models.
 struct MonoAlignmentInputs {
-  const std::vector<FrameFeatures>* frames = nullptr;  ///< the window, in time order
-  const std::vector<ImuSample>* imu = nullptr;         ///< covering the window
-  std::function<std::optional<double>(TimeNs)> depth_at;  ///< measured depth near t, if any
+  const std::vector<FrameFeatures>* frames = nullptr;         ///< the window, in time order
+  const std::vector<ImuSample>* imu = nullptr;                ///< covering the window
+  std::function<std::optional<double>(TimeNs)> depth_at;      ///< measured depth near t, if any
   std::function<gtsam::SharedNoiseModel(float)> pixel_noise;  ///< of a reliability weight
-  gtsam::Rot3 R_w_b0;        ///< attitude at the first frame from the accelerometer (yaw 0)
+  gtsam::Rot3 R_w_b0;  ///< attitude at the first frame from the accelerometer (yaw 0)
 };
 
 /// Fits the window; `ok` false (with the reason) where it cannot: too few keyframes or tracks,

@@ -7,6 +7,7 @@
 
 #include <string>
 
+#include "hvio/backend/imu_preintegration.h"
 #include "hvio/core/messages.h"
 
 namespace hvio::backend {
@@ -22,10 +23,6 @@ struct PlausibilityBounds {
   /// estimate beyond them has absorbed an error the model does not have.
   double max_accel_bias_mps2 = 2.0;
   double max_gyro_bias_radps = 0.5;
-  /// One IMU sample: 16 g and 2000 deg/s, the widest ranges of MEMS IMUs. A reading beyond
-  /// them is a corrupted row, not a measurement.
-  double max_imu_accel_mps2 = 16.0 * 9.81;
-  double max_imu_gyro_radps = 2000.0 * M_PI / 180.0;
 };
 
 /// Finite, |v| <= max_speed_mps, biases within the bounds; else false with the reason.
@@ -36,8 +33,9 @@ bool stateSane(const gtsam::NavState& s, const gtsam::imuBias::ConstantBias& b, 
 bool accelerationSane(const gtsam::Vector3& v0_w, TimeNs t0_ns, const gtsam::Vector3& v1_w, TimeNs t1_ns,
                       const PlausibilityBounds& bounds, std::string* why);
 
-/// Finite and within the IMU bounds; else false with the reason.
-bool imuSampleSane(const ImuSample& s, const PlausibilityBounds& bounds, std::string* why);
+/// Finite and within the sensor's range (imu.gyro_range_rps, imu.accel_range_mps2: a reading
+/// beyond them is a corrupted row, not a measurement); else false with the reason.
+bool imuSampleSane(const ImuSample& s, const ImuNoiseOptions& sensor, std::string* why);
 
 /// Short number formatting for event details (4 significant digits).
 std::string fmt4(double v);

@@ -26,22 +26,22 @@ struct FeatureEvidence {
 
   static constexpr int kSize = 8;
   std::array<float, kSize> asArray() const {
-    return {rms_contrast, gradient_snr, fb_error_px, track_length,
-            stereo_residual_px, reprojection_rms_px, patch_mean, patch_saturation};
+    return {rms_contrast,       gradient_snr,        fb_error_px, track_length,
+            stereo_residual_px, reprojection_rms_px, patch_mean,  patch_saturation};
   }
 };
 
 /// One feature seen in one (stereo) frame.
 struct FeatureObs {
-  std::int64_t track_id = -1;       ///< stable across frames while the track lives
-  cv::Point2f uv0;                  ///< pixel in camera 0 (distorted image coordinates)
-  cv::Point2f xn0;                  ///< camera 0, undistorted normalised plane (x/z, y/z)
+  std::int64_t track_id = -1;  ///< stable across frames while the track lives
+  cv::Point2f uv0;             ///< pixel in camera 0 (distorted image coordinates)
+  cv::Point2f xn0;             ///< camera 0, undistorted normalised plane (x/z, y/z)
   bool has_right = false;
-  cv::Point2f uv1;                  ///< pixel in camera 1, valid if has_right
-  cv::Point2f xn1;                  ///< camera 1, undistorted normalised plane, valid if has_right
+  cv::Point2f uv1;  ///< pixel in camera 1, valid if has_right
+  cv::Point2f xn1;  ///< camera 1, undistorted normalised plane, valid if has_right
   FeatureEvidence evidence;
-  float weight = 1.f;               ///< reliability w in (0, 1] (uniform, hand-made M3 or learned)
-  cv::Mat patch;                    ///< small grey patch (CV_8U) for the learned model; may be empty
+  float weight = 1.f;  ///< reliability w in (0, 1] (uniform, hand-made M3 or learned)
+  cv::Mat patch;       ///< small grey patch (CV_8U) for the learned model; may be empty
 };
 
 /// Everything the front-end says about one frame.

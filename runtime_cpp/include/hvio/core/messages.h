@@ -14,8 +14,8 @@ namespace hvio {
 /// One IMU reading in the body (= IMU) frame.
 struct ImuSample {
   TimeNs t_ns = 0;
-  Eigen::Vector3d gyro_b_radps = Eigen::Vector3d::Zero();   ///< angular rate, rad/s
-  Eigen::Vector3d accel_b_mps2 = Eigen::Vector3d::Zero();   ///< specific force, m/s^2
+  Eigen::Vector3d gyro_b_radps = Eigen::Vector3d::Zero();  ///< angular rate, rad/s
+  Eigen::Vector3d accel_b_mps2 = Eigen::Vector3d::Zero();  ///< specific force, m/s^2
 };
 
 /// One camera image; a stereo pair is two frames with one stamp (cam_id 0 and 1).

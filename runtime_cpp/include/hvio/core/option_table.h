@@ -55,8 +55,8 @@ class Origins {
 
 /// Throws ConfigError "<where key was set>: key '<key>' has value '<value>', must be <rule>";
 /// a relation names where the `other` key it compares with was set, too.
-void require(bool ok, const Origins& at, const std::string& key, const nlohmann::json& value,
-             const std::string& rule, const std::string& other = "");
+void require(bool ok, const Origins& at, const std::string& key, const nlohmann::json& value, const std::string& rule,
+             const std::string& other = "");
 
 /// One row: `key` is dotted relative to S. read() parses a YAML value into the member (type and
 /// range checked, errors prefixed by `where` and naming `shown_key`); get() gives it as JSON.
@@ -75,8 +75,7 @@ using Table = std::vector<Field<S>>;
 
 namespace detail {
 // Range check of a parsed number; the message quotes the value as it was written.
-void checkBounds(const Bounds& b, double v, const std::string& text, const std::string& where,
-                 const std::string& key);
+void checkBounds(const Bounds& b, double v, const std::string& text, const std::string& where, const std::string& key);
 std::string choiceList(const std::vector<std::string>& choices);
 }  // namespace detail
 
@@ -146,8 +145,9 @@ Table<Outer> nest(const std::string& prefix, Inner Outer::*member, const Table<I
   Table<Outer> out;
   for (const auto& f : inner) {
     Field<Outer> g{prefix + "." + f.key, f.type, f.bounds, f.choices, f.doc, {}, {}};
-    g.read = [member, read = f.read](Outer& o, const YAML::Node& n, const std::string& where,
-                                     const std::string& k) { read(o.*member, n, where, k); };
+    g.read = [member, read = f.read](Outer& o, const YAML::Node& n, const std::string& where, const std::string& k) {
+      read(o.*member, n, where, k);
+    };
     g.get = [member, get = f.get](const Outer& o) { return get(o.*member); };
     out.push_back(std::move(g));
   }

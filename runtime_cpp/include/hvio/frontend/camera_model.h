@@ -21,10 +21,10 @@ std::string toString(DistortionModel model);
 /// Calibration of one camera (what a sensor.yaml / Kalibr camchain holds).
 struct CameraCalibration {
   std::string name = "cam0";
-  int width = 0, height = 0;            ///< px
+  int width = 0, height = 0;              ///< px
   double fx = 0, fy = 0, cx = 0, cy = 0;  ///< px
   DistortionModel distortion_model = DistortionModel::kNone;
-  std::array<double, 4> distortion{0, 0, 0, 0};  ///< radtan: k1 k2 p1 p2; equidistant: k1..k4
+  std::array<double, 4> distortion{0, 0, 0, 0};         ///< radtan: k1 k2 p1 p2; equidistant: k1..k4
   Eigen::Matrix4d T_b_c = Eigen::Matrix4d::Identity();  ///< camera pose in the body (IMU) frame
 
   /// Throws InputError naming the camera and the field for a non-positive size or focal

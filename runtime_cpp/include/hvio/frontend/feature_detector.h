@@ -15,8 +15,8 @@ namespace hvio::frontend {
 /// other, at most max_features - existing.size() of them, best response first per cell.
 /// With `gate`, a candidate must also reach o.min_corner_snr (cornerSnr of image_filter.h).
 struct CornerGate {
-  cv::Mat smooth;              ///< the pre-filtered (not contrast-stretched) image
-  double noise_grad_var = 0;   ///< noise_sigma^2 * noiseGradientVariance(prefilter sigma)
+  cv::Mat smooth;             ///< the pre-filtered (not contrast-stretched) image
+  double noise_grad_var = 0;  ///< noise_sigma^2 * noiseGradientVariance(prefilter sigma)
 };
 std::vector<cv::Point2f> detectFeatures(const cv::Mat& grey, const std::vector<cv::Point2f>& existing,
                                         const DetectorOptions& o, const CornerGate* gate = nullptr);

@@ -26,22 +26,22 @@ namespace hvio::frontend {
 
 /// Counts and timings of one frame, for logs and benches.
 struct FrontendStats {
-  int tracked = 0;             ///< tracks continued from the previous frame
-  int lost_klt = 0;            ///< KLT failed or left the image
-  int rejected_fb = 0;         ///< e_fb above the threshold
-  int rejected_flow = 0;       ///< flow unlike the neighbours' (klt.max_flow_deviation_px)
-  int rejected_anchor = 0;     ///< anchored and frame-to-frame positions disagree (drift)
-  int rejected_snr = 0;        ///< KLT window too weak for its noise (klt.min_track_snr)
-  int rejected_ransac = 0;     ///< geometric outliers
-  int detected = 0;            ///< new features this frame
+  int tracked = 0;          ///< tracks continued from the previous frame
+  int lost_klt = 0;         ///< KLT failed or left the image
+  int rejected_fb = 0;      ///< e_fb above the threshold
+  int rejected_flow = 0;    ///< flow unlike the neighbours' (klt.max_flow_deviation_px)
+  int rejected_anchor = 0;  ///< anchored and frame-to-frame positions disagree (drift)
+  int rejected_snr = 0;     ///< KLT window too weak for its noise (klt.min_track_snr)
+  int rejected_ransac = 0;  ///< geometric outliers
+  int detected = 0;         ///< new features this frame
   int stereo_matched = 0;
-  std::string ransac_model;    ///< "essential", "translation_given_rotation" or "none"
-  double noise_sigma = 0.0;    ///< grey levels, estimated on cam0
-  double parallax_px = 0.0;    ///< since the last keyframe
+  std::string ransac_model;  ///< "essential", "translation_given_rotation" or "none"
+  double noise_sigma = 0.0;  ///< grey levels, estimated on cam0
+  double parallax_px = 0.0;  ///< since the last keyframe
   double tracked_fraction = 0.0;
   std::string keyframe_reason;
-  double elapsed_ms = 0.0;     ///< wall time of this call
-  double cpu_ms = 0.0;         ///< CPU time of the calling thread (all of it when cv::setNumThreads(1))
+  double elapsed_ms = 0.0;  ///< wall time of this call
+  double cpu_ms = 0.0;      ///< CPU time of the calling thread (all of it when cv::setNumThreads(1))
   // Thread CPU time per stage, ms: quality + CLAHE + pyramid, KLT, RANSAC, detection, stereo
   // (right CLAHE + pyramid + matching), evidence + weight + patches.
   bool stereo_skipped = false;  ///< stereo matching skipped on request (processStereo's stereo_wanted)
@@ -106,7 +106,7 @@ class Frontend {
     int length;
     double epi_sq_sum;  ///< sum of squared RANSAC residuals, px^2
     int epi_n;
-    float depth_m;      ///< last stereo depth, NaN if none: the next frame's stereo prior
+    float depth_m;                  ///< last stereo depth, NaN if none: the next frame's stereo prior
     std::int64_t anchor_frame = 0;  ///< frame number of the anchor (klt.anchor_frames)
     cv::Point2f anchor_uv;          ///< position in the anchor frame
   };
@@ -117,14 +117,14 @@ class Frontend {
                          const StereoWanted* stereo_wanted);
   // The steps of process(), in order, on one frame's intermediate results.
   struct FrameWork;
-  void preprocess(FrameWork& f) const;                                   ///< pre-filter, CLAHE, pyramid
-  void trackPrevious(const Eigen::Matrix3d* R, FrameWork& f);            ///< KLT, anchors, flow consistency
+  void preprocess(FrameWork& f) const;                                         ///< pre-filter, CLAHE, pyramid
+  void trackPrevious(const Eigen::Matrix3d* R, FrameWork& f);                  ///< KLT, anchors, flow consistency
   void rejectGeometricOutliers(const Eigen::Matrix3d* R, FrameWork& f) const;  ///< RANSAC; continues tracks
-  void detectNew(FrameWork& f);                                          ///< new features where there is room
+  void detectNew(FrameWork& f);                                                ///< new features where there is room
   void decideKeyframe(FrameWork& f);
   void matchRight(bool have_right, const StereoWanted* stereo_wanted, FrameWork& f) const;
-  void buildObservations(FrameWork& f) const;                            ///< evidence and weights
-  void commitFrame(FrameWork& f);                                        ///< anchors, tracks, noise for the next frame
+  void buildObservations(FrameWork& f) const;  ///< evidence and weights
+  void commitFrame(FrameWork& f);              ///< anchors, tracks, noise for the next frame
   cv::Mat toGrey(const cv::Mat& image, const CameraModel& cam, const char* which) const;
   /// The 8-bit image KLT tracks, from the pre-filtered one (klt options).
   cv::Mat trackImage(const cv::Mat& smooth, const ImageQuality& q) const;
@@ -143,8 +143,8 @@ class Frontend {
   TimeNs last_t_ns_ = 0;
   bool has_time_ = false;
   std::int64_t next_id_ = 0;
-  std::int64_t frame_no_ = 0;                  ///< frames processed since the last reset
-  std::map<std::int64_t, Pyramid> anchors_;    ///< anchor frames with live tracks
+  std::int64_t frame_no_ = 0;                ///< frames processed since the last reset
+  std::map<std::int64_t, Pyramid> anchors_;  ///< anchor frames with live tracks
 };
 
 }  // namespace hvio::frontend

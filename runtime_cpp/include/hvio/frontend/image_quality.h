@@ -10,11 +10,11 @@
 namespace hvio::frontend {
 
 struct ImageQuality {
-  double mean = 0.0, std = 0.0;       ///< grey levels
-  double saturated_fraction = 0.0;    ///< pixels >= saturation level
-  double noise_sigma = 0.0;           ///< estimateNoiseSigma of the frame, grey levels
-  bool degenerate = false;            ///< black, saturated, uniform or noise only: nothing to track
-  std::string reason;                 ///< why, in words with the numbers, when degenerate
+  double mean = 0.0, std = 0.0;     ///< grey levels
+  double saturated_fraction = 0.0;  ///< pixels >= saturation level
+  double noise_sigma = 0.0;         ///< estimateNoiseSigma of the frame, grey levels
+  bool degenerate = false;          ///< black, saturated, uniform or noise only: nothing to track
+  std::string reason;               ///< why, in words with the numbers, when degenerate
 };
 
 /// `grey` is CV_8UC1.

@@ -17,8 +17,8 @@ namespace hvio::frontend {
 
 struct KeyframeDecision {
   bool is_keyframe = false;
-  std::string reason;           ///< "first", "parallax", "tracked_fraction", "interval" or ""
-  double parallax_px = 0.0;     ///< median displacement of the common features since the keyframe
+  std::string reason;        ///< "first", "parallax", "tracked_fraction", "interval" or ""
+  double parallax_px = 0.0;  ///< median displacement of the common features since the keyframe
   double tracked_fraction = 0.0;
 };
 
@@ -27,7 +27,10 @@ class KeyframePolicy {
   explicit KeyframePolicy(KeyframeOptions o) : o_(o) {}
   /// Decides for the frame at t_ns with these tracks; a keyframe becomes the new reference.
   KeyframeDecision decide(TimeNs t_ns, const std::vector<std::int64_t>& ids, const std::vector<cv::Point2f>& uv);
-  void reset() { has_keyframe_ = false; kf_uv_.clear(); }
+  void reset() {
+    has_keyframe_ = false;
+    kf_uv_.clear();
+  }
 
  private:
   KeyframeOptions o_;

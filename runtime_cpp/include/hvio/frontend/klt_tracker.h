@@ -18,9 +18,9 @@ using Pyramid = std::vector<cv::Mat>;
 Pyramid buildPyramid(const cv::Mat& grey, const KltOptions& o, bool with_derivatives = true);
 
 struct KltResult {
-  std::vector<cv::Point2f> pts;      ///< position in image b
-  std::vector<float> fb_error_px;    ///< forward-backward error (inf where the track failed)
-  std::vector<unsigned char> ok;     ///< tracked, inside image b, and e_fb <= max_fb_error_px
+  std::vector<cv::Point2f> pts;    ///< position in image b
+  std::vector<float> fb_error_px;  ///< forward-backward error (inf where the track failed)
+  std::vector<unsigned char> ok;   ///< tracked, inside image b, and e_fb <= max_fb_error_px
   /// Smaller eigenvalue of the mean gradient tensor (grey levels^2 / px^2 of image a) over the
   /// window at `from`, as OpenCV solves with it (trackForwardBackward only; NaN where failed).
   std::vector<float> min_eig;
@@ -30,8 +30,7 @@ struct KltResult {
 /// position in b (e.g. from an IMU rotation or a stereo prior); otherwise b's search starts at
 /// `from`.
 KltResult trackForwardBackward(const Pyramid& a, const Pyramid& b, const std::vector<cv::Point2f>& from,
-                               const std::vector<cv::Point2f>* initial, const KltOptions& o,
-                               double max_fb_error_px);
+                               const std::vector<cv::Point2f>* initial, const KltOptions& o, double max_fb_error_px);
 
 /// Forward only (no backward pass): ok = tracked and inside b; fb_error_px is 0 where ok.
 KltResult trackForward(const Pyramid& a, const Pyramid& b, const std::vector<cv::Point2f>& from,

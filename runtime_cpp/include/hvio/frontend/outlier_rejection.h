@@ -14,10 +14,10 @@
 namespace hvio::frontend {
 
 struct OutlierRejection {
-  bool ran = false;                      ///< false: too few points or too little parallax to judge
-  std::string model;                     ///< "essential" | "translation_given_rotation" | "none"
-  std::vector<unsigned char> inlier;     ///< one per point (all 1 when !ran)
-  std::vector<float> residual_px;        ///< epipolar distance to the model, px (0 when !ran)
+  bool ran = false;                   ///< false: too few points or too little parallax to judge
+  std::string model;                  ///< "essential" | "translation_given_rotation" | "none"
+  std::vector<unsigned char> inlier;  ///< one per point (all 1 when !ran)
+  std::vector<float> residual_px;     ///< epipolar distance to the model, px (0 when !ran)
 };
 
 /// `x_prev`, `x_cur`: normalised undistorted coordinates; `focal_px` converts the pixel

@@ -16,10 +16,10 @@
 namespace hvio::frontend {
 
 struct StereoMatches {
-  std::vector<cv::Point2f> uv1;           ///< pixel in the right image
-  std::vector<unsigned char> ok;          ///< passed KLT, fb, epipolar and depth checks
-  std::vector<float> epipolar_px;         ///< distance to the epipolar line, right-camera px
-  std::vector<float> depth_m;             ///< triangulated depth along the left optical axis
+  std::vector<cv::Point2f> uv1;    ///< pixel in the right image
+  std::vector<unsigned char> ok;   ///< passed KLT, fb, epipolar and depth checks
+  std::vector<float> epipolar_px;  ///< distance to the epipolar line, right-camera px
+  std::vector<float> depth_m;      ///< triangulated depth along the left optical axis
 };
 
 /// Distance (right-camera pixels, measured on the undistorted normalised plane times fx) of

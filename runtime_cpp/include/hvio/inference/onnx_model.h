@@ -23,14 +23,14 @@ struct TensorSpec {
 
 struct ModelContract {
   int contract_version = 0;
-  std::string model_kind;      ///< "reliability_net", "detector", ...
-  std::string model_version;   ///< version of the trained model
+  std::string model_kind;     ///< "reliability_net", "detector", ...
+  std::string model_version;  ///< version of the trained model
   std::vector<TensorSpec> inputs;
   std::vector<TensorSpec> outputs;
   std::vector<std::string> class_names;  ///< detector classes; empty otherwise
   std::vector<float> input_mean;         ///< per-channel normalisation (x - mean) / std
   std::vector<float> input_std;
-  std::string raw_json;                  ///< the metadata string as stored
+  std::string raw_json;  ///< the metadata string as stored
 };
 
 /// A dense float32 tensor, row-major.
@@ -48,8 +48,7 @@ struct OnnxRuntimeOptions {
 class OnnxModel {
  public:
   /// Loads and validates; throws ModelError (bad model/contract) or RuntimeFailure (no ORT).
-  OnnxModel(const std::string& model_path, const std::string& expected_kind,
-            const OnnxRuntimeOptions& options = {});
+  OnnxModel(const std::string& model_path, const std::string& expected_kind, const OnnxRuntimeOptions& options = {});
   ~OnnxModel();
   OnnxModel(OnnxModel&&) noexcept;
   OnnxModel& operator=(OnnxModel&&) noexcept;

@@ -19,8 +19,8 @@ struct AslImageEntry {
 };
 
 struct AslImageList {
-  std::vector<AslImageEntry> frames;   ///< rows whose image exists, in file order
-  int missing_images = 0;              ///< rows skipped because the image file is absent
+  std::vector<AslImageEntry> frames;  ///< rows whose image exists, in file order
+  int missing_images = 0;             ///< rows skipped because the image file is absent
 };
 
 /// Throws InputError naming the file, the line and the value for a malformed row or a

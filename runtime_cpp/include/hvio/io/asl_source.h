@@ -16,12 +16,12 @@
 namespace hvio::io {
 
 struct AslRecording {
-  std::string mav0;                    ///< the folder holding imu0/, cam0/, ...
+  std::string mav0;  ///< the folder holding imu0/, cam0/, ...
   pipeline::RigCalibration rig;
   std::vector<ImuSample> imu;
-  std::vector<PressureSample> pressure;  ///< empty without pressure0/
-  AslImageList cams[2];                ///< cam0, and cam1 where the rig is stereo
-  TimeNs time_offset_ns = 0;           ///< t_imu = t_cam + offset (applied in streamAsl)
+  std::vector<PressureSample> pressure;      ///< empty without pressure0/
+  AslImageList cams[2];                      ///< cam0, and cam1 where the rig is stereo
+  TimeNs time_offset_ns = 0;                 ///< t_imu = t_cam + offset (applied in streamAsl)
   std::vector<std::string> nonfinite_notes;  ///< IMU rows skipped for a non-finite value, by file and line
   std::vector<std::string> stamp_notes;      ///< rows dropped for their stamp (io/stamp_filter.h)
   int missingImages() const { return cams[0].missing_images + cams[1].missing_images; }

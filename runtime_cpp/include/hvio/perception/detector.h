@@ -26,22 +26,22 @@ struct Detection {
 };
 
 struct DetectorOptions {
-  float score_threshold = 0.3f;   ///< sqrt(p_class * p_centreness) above which a point counts
-  float iou_threshold = 0.6f;     ///< class-wise NMS
-  int pre_nms_top_k = 1000;       ///< best candidates kept before NMS
-  int max_detections = 100;       ///< best detections kept after NMS
+  float score_threshold = 0.3f;           ///< sqrt(p_class * p_centreness) above which a point counts
+  float iou_threshold = 0.6f;             ///< class-wise NMS
+  int pre_nms_top_k = 1000;               ///< best candidates kept before NMS
+  int max_detections = 100;               ///< best detections kept after NMS
   inference::OnnxRuntimeOptions runtime;  ///< intra_op_threads = 1 by default
 };
 
 /// The facts of the detector contract (export/CONTRACT.md, "detector").
 struct DetectorContract {
   int input_width = 0, input_height = 0;
-  std::vector<int> strides;                ///< extra.strides, output rows level by level
+  std::vector<int> strides;  ///< extra.strides, output rows level by level
   std::vector<std::string> class_names;
-  std::array<float, 3> mean{}, std{};      ///< applied after scaling by input_scale
-  float input_scale = 1.f / 255.f;         ///< extra.input_scale: uint8 -> float
-  int pad_value = 114;                     ///< extra.pad_value: letterbox border grey
-  std::int64_t num_points = 0;             ///< rows of the output
+  std::array<float, 3> mean{}, std{};  ///< applied after scaling by input_scale
+  float input_scale = 1.f / 255.f;     ///< extra.input_scale: uint8 -> float
+  int pad_value = 114;                 ///< extra.pad_value: letterbox border grey
+  std::int64_t num_points = 0;         ///< rows of the output
 };
 
 /// Letterbox result: a [1, 3, H, W] float tensor (RGB, normalised) and the scale applied.
@@ -64,8 +64,8 @@ class Detector {
   // The steps, exposed for the parity tests.
   Preprocessed preprocess(const cv::Mat& image_bgr) const;
   inference::Tensor infer(const inference::Tensor& input) const;
-  std::vector<Detection> decode(const inference::Tensor& raw, double scale, int image_width,
-                                int image_height, std::int64_t t_ns = 0) const;
+  std::vector<Detection> decode(const inference::Tensor& raw, double scale, int image_width, int image_height,
+                                std::int64_t t_ns = 0) const;
 
   const DetectorContract& contract() const { return contract_; }
   const DetectorOptions& options() const { return options_; }

@@ -63,7 +63,7 @@ struct Segment {
 struct FrameTiming {
   TimeNs t_ns = 0;
   double frontend_ms = 0, backend_ms = 0, total_ms = 0;  ///< wall time (latency on this machine, load included)
-  double frontend_cpu_ms = 0, backend_cpu_ms = 0;         ///< the pipeline thread's CPU time (the work itself)
+  double frontend_cpu_ms = 0, backend_cpu_ms = 0;        ///< the pipeline thread's CPU time (the work itself)
 };
 
 /// Where the pipeline's outputs go as they are made.
@@ -98,12 +98,12 @@ struct PipelineSummary {
   PipelineCounts counts;
   std::vector<PipelineEvent> events;
   std::vector<SegmentResult> segments;
-  std::map<std::string, int> warnings;  ///< front-end warnings by kind
-  std::vector<std::string> bad_frames;  ///< the first ones, with why
-  TimeNs t_first_ns = 0, t_last_ns = 0; ///< first and last frame fed
-  double visual_gap_s = 0;              ///< keyframe time without any visual factor
-  double max_step_m = 0;                ///< largest position step between consecutive frames
-  double max_step_speed_mps = 0;        ///< the largest of step / time between consecutive frames
+  std::map<std::string, int> warnings;   ///< front-end warnings by kind
+  std::vector<std::string> bad_frames;   ///< the first ones, with why
+  TimeNs t_first_ns = 0, t_last_ns = 0;  ///< first and last frame fed
+  double visual_gap_s = 0;               ///< keyframe time without any visual factor
+  double max_step_m = 0;                 ///< largest position step between consecutive frames
+  double max_step_speed_mps = 0;         ///< the largest of step / time between consecutive frames
   std::vector<double> frame_cpu_ms, frontend_ms, backend_ms, total_ms;
 };
 

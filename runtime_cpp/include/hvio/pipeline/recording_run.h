@@ -65,10 +65,10 @@ class RecordingRun {
 };
 
 struct RunRequest {
-  std::string sequence_dir;   ///< ASL folder (with or without the mav0/ level)
-  std::string out_dir;        ///< run folder to write (itself, no staging: callers stage)
-  std::string config_path;    ///< echoed into run.json
-  double max_duration_s = 0;  ///< > 0: stop after this much sequence time
+  std::string sequence_dir;                 ///< ASL folder (with or without the mav0/ level)
+  std::string out_dir;                      ///< run folder to write (itself, no staging: callers stage)
+  std::string config_path;                  ///< echoed into run.json
+  double max_duration_s = 0;                ///< > 0: stop after this much sequence time
   const std::atomic<bool>* stop = nullptr;  ///< set (e.g. by SIGINT): stop within a frame
 };
 

@@ -20,10 +20,10 @@ struct RunHealth {
 
 /// Thresholds of the judgement, each with why it is where it is.
 struct HealthLimits {
-  int failed_divergences = 5;          ///< repeated divergences: the estimate keeps breaking
-  double failed_uncovered_fraction = 0.5;  ///< less than half the frames with a state
+  int failed_divergences = 5;                  ///< repeated divergences: the estimate keeps breaking
+  double failed_uncovered_fraction = 0.5;      ///< less than half the frames with a state
   double degraded_visual_gap_fraction = 0.25;  ///< a quarter of the keyframe time IMU-only
-  double max_speed_mps = 4.0;          ///< a step between frames faster than this is a jump
+  double max_speed_mps = 4.0;                  ///< a step between frames faster than this is a jump
 };
 
 /// What the source knows about the recording that the pipeline did not see.

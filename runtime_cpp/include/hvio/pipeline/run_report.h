@@ -32,12 +32,12 @@ struct RunContext {
   std::string sequence;       ///< the recording, as named on the command line
   std::string source_format;  ///< asl, mcap, bag, aqualoc_raw, ...
   std::string config_path;
-  nlohmann::json config;      ///< the resolved config (echo)
+  nlohmann::json config;                 ///< the resolved config (echo)
   std::vector<SourceNote> source_notes;  ///< what the reader skipped or repaired, by name
-  int missing_images = 0;     ///< listed by the source but absent
+  int missing_images = 0;                ///< listed by the source but absent
   double wall_s = 0, pipeline_cpu_s = 0, decode_cpu_s = 0;
-  double sequence_s = 0;      ///< sequence time the run covered (first to last frame fed)
-  bool interrupted = false;   ///< stopped by the user (Ctrl-C): the run is incomplete
+  double sequence_s = 0;     ///< sequence time the run covered (first to last frame fed)
+  bool interrupted = false;  ///< stopped by the user (Ctrl-C): the run is incomplete
 };
 
 class RunReport : public PipelineSink {

@@ -18,10 +18,10 @@ namespace hvio::pipeline {
 /// a file to read and decode (ASL), PNG/JPEG bytes (bags, MCAP), or decoded pixels (raw
 /// image messages). Decoding happens in the pipeline's decode stage, one function for all.
 struct ImageData {
-  std::string source;             ///< file or "<bag>:<topic>", named in errors
-  std::string path;               ///< file to read
+  std::string source;                 ///< file or "<bag>:<topic>", named in errors
+  std::string path;                   ///< file to read
   std::vector<std::uint8_t> encoded;  ///< PNG / JPEG bytes
-  cv::Mat pixels;                 ///< 8-bit grey or BGR
+  cv::Mat pixels;                     ///< 8-bit grey or BGR
 };
 
 /// One camera's image at t_ns (IMU clock: the source applied the camera-IMU time offset).

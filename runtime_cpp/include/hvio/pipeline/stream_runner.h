@@ -11,9 +11,9 @@
 #include <deque>
 #include <exception>
 #include <map>
-#include <vector>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include "hvio/pipeline/pipeline.h"
 #include "hvio/pipeline/stream_messages.h"
