@@ -25,6 +25,7 @@ struct StreamOptions {
   /// A frame waits at most this much sequence time for the IMU to pass its stamp (an outage):
   /// long enough to see most IMU gaps whole, short enough to bound the frames held.
   double max_frame_wait_s = 3.0;
+  int decode_workers = 2;  ///< threads decoding images beside the pipeline thread
 };
 
 struct RuntimeOptions {

@@ -21,7 +21,8 @@ Table<SmootherOptions> smootherRows() {
 Table<StreamOptions> streamRows() {
   using S = StreamOptions;
   return {number("max_clock_jump_s", &S::max_clock_jump_s, Bounds::positive(), "a forward step of a sensor clock beyond this restarts the estimator in a new segment, s"),
-          number("max_frame_wait_s", &S::max_frame_wait_s, Bounds::positive(), "longest a frame waits for the IMU to pass its stamp, s; then it is counted, not run")};
+          number("max_frame_wait_s", &S::max_frame_wait_s, Bounds::positive(), "longest a frame waits for the IMU to pass its stamp, s; then it is counted, not run"),
+          number("decode_workers", &S::decode_workers, Bounds::atLeast(1), "threads decoding images beside the pipeline thread")};
 }
 
 Table<inference::OnnxRuntimeOptions> inferenceRows() {

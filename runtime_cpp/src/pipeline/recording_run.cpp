@@ -19,7 +19,9 @@ double nowMs() {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-constexpr int kPollMs = 50;  // how often a waiting run looks at its stop flag (Ctrl-C within 0.1 s)
+constexpr int kPollMs = 50;
+constexpr size_t kInputCapacity = 256;  // messages queued before decoding (~25 frames with their IMU)  // how often a
+                                        // waiting run looks at its stop flag (Ctrl-C within 0.1 s)
 
 }  // namespace
 
@@ -71,7 +73,7 @@ RecordingRun::RecordingRun(const std::string& out_dir, const RuntimeOptions& opt
   cv::setNumThreads(1);  // the speed targets are stated single-threaded
   report_ = std::make_unique<RunReport>(out_dir);
   pipeline_ = std::make_unique<Pipeline>(options, rig, report_.get());
-  runner_ = std::make_unique<StreamRunner>(*pipeline_);
+  runner_ = std::make_unique<StreamRunner>(*pipeline_, kInputCapacity, options.stream.decode_workers);
   wall0_ms_ = nowMs();
 }
 
