@@ -1,4 +1,5 @@
 #include "hvio/backend/mono_alignment.h"
+#include "hvio/core/format.h"
 
 #include <gtsam/geometry/Cal3_S2.h>
 #include <gtsam/nonlinear/LevenbergMarquardtOptimizer.h>
@@ -47,13 +48,6 @@ constexpr double kMaxMedianResidualSigmas = 2.0;
 constexpr size_t kMaxSolverMessageChars = 160;
 
 using gtsam::symbol_shorthand::Z;  // Z(0): the surface height (world z of depth zero)
-
-std::string fmt(double v) {
-  std::ostringstream os;
-  os.precision(3);
-  os << v;
-  return os.str();
-}
 
 gtsam::Vector3 ray(const cv::Point2f& xn) { return gtsam::Vector3(xn.x, xn.y, 1.0).normalized(); }
 
@@ -151,8 +145,8 @@ std::string directionOfTravel(const Window& w, const gtsam::Rot3& R_b_c, Travel*
   std::nth_element(parallax.begin(), parallax.begin() + parallax.size() / 2, parallax.end());
   const double median_parallax = parallax[parallax.size() / 2];
   if (median_parallax < kMinParallaxRad) {
-    return "median parallax " + fmt(median_parallax * 180.0 / M_PI) + " deg over " +
-           fmt(nsToSeconds(w.kfs[travel->k_last]->t_ns - w.kfs[0]->t_ns)) + " s (at rest?)";
+    return "median parallax " + significant(median_parallax * 180.0 / M_PI, 3) + " deg over " +
+           significant(nsToSeconds(w.kfs[travel->k_last]->t_ns - w.kfs[0]->t_ns), 3) + " s (at rest?)";
   }
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(N, Eigen::ComputeFullV);
   travel->dir_w = svd.matrixV().col(2);
@@ -311,13 +305,14 @@ MonoAlignmentResult summarise(const EstimatorOptions& opt, const Window& w, cons
   const double median_reprojection_px = residuals[residuals.size() / 2];
   r.state0 = gtsam::NavState(fit.result.at<gtsam::Pose3>(X(0)), fit.result.at<gtsam::Vector3>(V(0)));
   r.bias = fit.result.at<gtsam::imuBias::ConstantBias>(B(0));
-  r.detail = "speed " + fmt(r.state0.velocity().norm()) + " +- " + fmt(std::sqrt(velocity_cov.trace())) +
-             " m/s, |b_a| " + fmt(r.bias.accelerometer().norm()) + " m/s^2, |b_g| " + fmt(r.bias.gyroscope().norm()) +
-             " rad/s from " + std::to_string(w.n()) + " keyframes over " +
-             fmt(nsToSeconds(w.kfs.back()->t_ns - w.kfs[0]->t_ns)) + " s, " + std::to_string(fit.n_landmarks) +
-             " landmarks (" + std::to_string(fit.projections.size()) + " views), " + std::to_string(n_depth) +
-             " depths, median reprojection " + fmt(median_reprojection_px) + " px, " + std::to_string(fit.iterations) +
-             " iterations";
+  r.detail = "speed " + significant(r.state0.velocity().norm(), 3) + " +- " +
+             significant(std::sqrt(velocity_cov.trace()), 3) + " m/s, |b_a| " +
+             significant(r.bias.accelerometer().norm(), 3) + " m/s^2, |b_g| " +
+             significant(r.bias.gyroscope().norm(), 3) + " rad/s from " + std::to_string(w.n()) + " keyframes over " +
+             significant(nsToSeconds(w.kfs.back()->t_ns - w.kfs[0]->t_ns), 3) + " s, " +
+             std::to_string(fit.n_landmarks) + " landmarks (" + std::to_string(fit.projections.size()) + " views), " +
+             std::to_string(n_depth) + " depths, median reprojection " + significant(median_reprojection_px, 3) +
+             " px, " + std::to_string(fit.iterations) + " iterations";
   if (median_reprojection_px > kMaxMedianResidualSigmas * opt.pixel_sigma_px) {
     r.detail = "poor fit: " + r.detail;
     return r;

@@ -1,4 +1,5 @@
 #include "hvio/backend/vio_estimator.h"
+#include "hvio/core/format.h"
 
 #include <gtsam/geometry/Cal3_S2.h>
 #include <gtsam/nonlinear/NonlinearFactorGraph.h>
@@ -196,8 +197,8 @@ struct VioEstimator::Impl {
       EstimatorEvent& e = (*events)[*bad_imu_event];
       e.size += 1;
       const std::string head = e.detail.substr(0, e.detail.find(';'));
-      e.detail =
-          head + "; " + fmt4(e.size) + " samples in a row dropped, the last at " + std::to_string(s.t_ns) + " ns";
+      e.detail = head + "; " + significant(e.size, 4) + " samples in a row dropped, the last at " +
+                 std::to_string(s.t_ns) + " ns";
       return;
     }
     event(s.t_ns, kind, "IMU sample at " + std::to_string(s.t_ns) + " ns is " + why + "; dropped", 1.0);
@@ -464,8 +465,8 @@ struct VioEstimator::Impl {
     const ExtrinsicEstimate e = extrinsicAgainstCalibration(T);
     if (!T.matrix().allFinite() || e.rotation_change_deg > kMaxExtrinsicRotationDeg ||
         e.translation_change_m > kMaxExtrinsicTranslationM) {
-      *why = "camera-IMU extrinsic moved " + fmt4(e.rotation_change_deg) + " deg, " + fmt4(e.translation_change_m) +
-             " m from the calibration";
+      *why = "camera-IMU extrinsic moved " + significant(e.rotation_change_deg, 4) + " deg, " +
+             significant(e.translation_change_m, 4) + " m from the calibration";
       return false;
     }
     return true;
@@ -622,12 +623,14 @@ struct VioEstimator::Impl {
     const auto [from, to] = longestImuHole(t);
     const double gap_s = nsToSeconds(to - from);
     event(t, EventKind::kImuGap,
-          "no IMU for " + fmt4(gap_s) + " s (" + std::to_string(from) + " to " + std::to_string(to) + " ns)", gap_s);
+          "no IMU for " + significant(gap_s, 4) + " s (" + std::to_string(from) + " to " + std::to_string(to) + " ns)",
+          gap_s);
     imu_gap_from_ns.reset();
     const double since_kf_s = nsToSeconds(t - kf_t_ns);
     const gtsam::NavState guess = constantVelocityGuess(t);
-    std::string why = "IMU gap of " + fmt4(gap_s) + " s";
-    if (since_kf_s > kMaxBridgeS) why += "; constant velocity for " + fmt4(kMaxBridgeS) + " s, then the position held";
+    std::string why = "IMU gap of " + significant(gap_s, 4) + " s";
+    if (since_kf_s > kMaxBridgeS)
+      why += "; constant velocity for " + significant(kMaxBridgeS, 4) + " s, then the position held";
     reinitialise(t, guess, kf_bias, why,
                  kGapRestartPosSigmaM + opt.init_velocity_sigma_mps * std::min(since_kf_s, kMaxBridgeS));
     return stateOut(t, guess, kf_bias, true);
@@ -638,7 +641,8 @@ struct VioEstimator::Impl {
     if (!imu_gap_from_ns) return;
     const double gap_s = nsToSeconds(last_frame_t_ns - *imu_gap_from_ns);
     event(last_frame_t_ns, EventKind::kImuGap,
-          "no IMU from " + std::to_string(*imu_gap_from_ns) + " ns to the last frame (" + fmt4(gap_s) + " s)", gap_s);
+          "no IMU from " + std::to_string(*imu_gap_from_ns) + " ns to the last frame (" + significant(gap_s, 4) + " s)",
+          gap_s);
     imu_gap_from_ns.reset();
   }
 
@@ -653,7 +657,7 @@ struct VioEstimator::Impl {
     } else if (enough && visual_gap_from_ns) {
       const double gap_s = nsToSeconds(ff.t_ns - *visual_gap_from_ns);
       event(ff.t_ns, EventKind::kVisualRecovered,
-            std::to_string(ff.obs.size()) + " features after " + fmt4(gap_s) + " s IMU-only", gap_s);
+            std::to_string(ff.obs.size()) + " features after " + significant(gap_s, 4) + " s IMU-only", gap_s);
       visual_gap_from_ns.reset();
     }
   }

@@ -2,14 +2,12 @@
 
 #include <sstream>
 
+#include "hvio/core/format.h"
+
 namespace hvio::options {
 namespace {
 
-std::string number(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
+std::string number(double v) { return significant(v, 6); }  // as a stream prints it
 
 }  // namespace
 

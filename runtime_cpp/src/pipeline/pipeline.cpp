@@ -23,8 +23,6 @@ double msSince(Clock::time_point t0) { return std::chrono::duration<double, std:
 // with a thousand bad rows gives a readable run.json.
 constexpr int kEventsPerKind = 20;
 
-std::string fmt(double v, int decimals = 3) { return fixed(v, decimals); }
-
 backend::CameraGeometry geometryOf(const frontend::CameraCalibration& c) {
   backend::CameraGeometry g;
   g.T_b_c = gtsam::Pose3(c.T_b_c);
@@ -252,8 +250,8 @@ struct Pipeline::Impl {
       startSegment(t, segment_index < 0 ? "start" : "restart");
     } else if (last_frame_t && t - *last_frame_t > secondsToNs(limits.max_clock_jump_s)) {
       const double jump_s = nsToSeconds(t - *last_frame_t);
-      event(t, PipelineEventKind::kClockJump, "camera clock jumped " + fmt(jump_s) + " s forward", jump_s);
-      startSegment(t, "clock jump of " + fmt(jump_s) + " s");
+      event(t, PipelineEventKind::kClockJump, "camera clock jumped " + fixed(jump_s, 3) + " s forward", jump_s);
+      startSegment(t, "clock jump of " + fixed(jump_s, 3) + " s");
     }
     last_frame_t = t;
     const std::optional<Eigen::Matrix3d> R_c1_c0 = drainSensors(t);

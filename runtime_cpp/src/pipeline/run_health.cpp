@@ -8,8 +8,6 @@ namespace hvio::pipeline {
 
 namespace {
 
-std::string fmt(double v, int decimals = 2) { return fixed(v, decimals); }
-
 struct EstimatorCounts {
   int divergences = 0, imu_gaps = 0, reinitialisations = 0;
 };
@@ -61,11 +59,11 @@ void judgeFailures(const PipelineSummary& s, const EstimatorCounts& e, const Sou
   }
   const double covered = static_cast<double>(n.initialised_frames) / static_cast<double>(n.frames);
   if (n.initialised_frames > 0 && covered < l.failed_uncovered_fraction) {
-    judge.fail("only " + fmt(100 * covered, 0) + " % of the frames have a state");
+    judge.fail("only " + fixed(100 * covered, 0) + " % of the frames have a state");
   }
   if (s.max_step_speed_mps > 10 * l.max_speed_mps) {
-    judge.fail("the trajectory jumps: " + fmt(s.max_step_m, 3) + " m between two frames (" +
-               fmt(s.max_step_speed_mps, 1) + " m/s)");
+    judge.fail("the trajectory jumps: " + fixed(s.max_step_m, 3) + " m between two frames (" +
+               fixed(s.max_step_speed_mps, 1) + " m/s)");
   }
 }
 
@@ -97,10 +95,10 @@ void judgeDegradations(const PipelineSummary& s, const EstimatorCounts& e, const
   if (n.bad_frames > 0) judge.degrade(std::to_string(n.bad_frames) + " frame(s) could not be used (bad_frames)");
   const double seq_s = nsToSeconds(s.t_last_ns - s.t_first_ns);
   if (seq_s > 0 && s.visual_gap_s > l.degraded_visual_gap_fraction * seq_s) {
-    judge.degrade(fmt(s.visual_gap_s, 1) + " s of " + fmt(seq_s, 1) + " s without visual updates (IMU only)");
+    judge.degrade(fixed(s.visual_gap_s, 1) + " s of " + fixed(seq_s, 1) + " s without visual updates (IMU only)");
   }
   if (s.max_step_speed_mps > l.max_speed_mps && s.max_step_speed_mps <= 10 * l.max_speed_mps) {
-    judge.degrade("a step of " + fmt(s.max_step_m, 3) + " m between two frames (" + fmt(s.max_step_speed_mps, 1) +
+    judge.degrade("a step of " + fixed(s.max_step_m, 3) + " m between two frames (" + fixed(s.max_step_speed_mps, 1) +
                   " m/s)");
   }
 }

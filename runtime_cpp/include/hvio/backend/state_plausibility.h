@@ -37,7 +37,4 @@ bool accelerationSane(const gtsam::Vector3& v0_w, TimeNs t0_ns, const gtsam::Vec
 /// beyond them is a corrupted row, not a measurement); else false with the reason.
 bool imuSampleSane(const ImuSample& s, const ImuNoiseOptions& sensor, std::string* why);
 
-/// Short number formatting for event details (4 significant digits).
-std::string fmt4(double v);
-
 }  // namespace hvio::backend
