@@ -8,22 +8,6 @@ namespace hvio::pipeline {
 
 namespace {
 
-struct EstimatorCounts {
-  int divergences = 0, imu_gaps = 0, reinitialisations = 0;
-};
-
-EstimatorCounts countEstimatorEvents(const PipelineSummary& s) {
-  EstimatorCounts c;
-  for (const auto& seg : s.segments) {
-    c.reinitialisations += seg.reinitialisations;
-    for (const auto& e : seg.events) {
-      c.divergences += e.kind == backend::EventKind::kDivergence;
-      c.imu_gaps += e.kind == backend::EventKind::kImuGap;
-    }
-  }
-  return c;
-}
-
 class Judge {
  public:
   void fail(const std::string& why) {
@@ -104,6 +88,19 @@ void judgeDegradations(const PipelineSummary& s, const EstimatorCounts& e, const
 }
 
 }  // namespace
+
+EstimatorCounts countEstimatorEvents(const PipelineSummary& s) {
+  EstimatorCounts c;
+  for (const auto& seg : s.segments) {
+    c.reinitialisations += seg.reinitialisations;
+    for (const auto& e : seg.events) {
+      c.divergences += e.kind == backend::EventKind::kDivergence;
+      c.imu_gaps += e.kind == backend::EventKind::kImuGap;
+      c.visual_gaps += e.kind == backend::EventKind::kVisualGap;
+    }
+  }
+  return c;
+}
 
 const char* toString(RunStatus status) {
   switch (status) {

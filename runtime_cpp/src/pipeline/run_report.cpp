@@ -37,7 +37,7 @@ nlohmann::json poseRows(const gtsam::Pose3& T) {
   return m;
 }
 
-nlohmann::json eventsJson(const PipelineSummary& s, const RunContext& c, int* n_div, int* n_gaps) {
+nlohmann::json eventsJson(const PipelineSummary& s, const RunContext& c) {
   nlohmann::json events = nlohmann::json::array();
   for (const auto& note : c.source_notes) {
     events.push_back({{"t_ns", nullptr}, {"kind", toString(note.kind)}, {"detail", note.detail}});
@@ -49,22 +49,21 @@ nlohmann::json eventsJson(const PipelineSummary& s, const RunContext& c, int* n_
     for (const auto& e : seg.events) {
       const std::string kind = backend::toString(e.kind);
       events.push_back({{"t_ns", e.t_ns}, {"kind", kind}, {"detail", e.detail}, {"segment", seg.segment.index}});
-      *n_div += e.kind == backend::EventKind::kDivergence;
-      *n_gaps += e.kind == backend::EventKind::kImuGap || e.kind == backend::EventKind::kVisualGap;
     }
   }
   return events;
 }
 
 nlohmann::json timingJson(const PipelineSummary& s, const RunContext& c, const std::vector<double>& rss) {
+  const double seq_s = nsToSeconds(s.t_last_ns - s.t_first_ns);  // first to last frame fed
   // realtime_factor: sequence time / wall time (images decoded beside the pipeline);
   // realtime_factor_cpu: sequence time / the pipeline thread's CPU time (front-end + estimator,
   // single-threaded, unaffected by other processes); decode_cpu_s: the decoding thread's.
   return {{"wall_s", c.wall_s},
-          {"sequence_s", c.sequence_s},
-          {"realtime_factor", c.wall_s > 0 ? c.sequence_s / c.wall_s : 0.0},
+          {"sequence_s", seq_s},
+          {"realtime_factor", c.wall_s > 0 ? seq_s / c.wall_s : 0.0},
           {"pipeline_cpu_s", c.pipeline_cpu_s},
-          {"realtime_factor_cpu", c.pipeline_cpu_s > 0 ? c.sequence_s / c.pipeline_cpu_s : 0.0},
+          {"realtime_factor_cpu", c.pipeline_cpu_s > 0 ? seq_s / c.pipeline_cpu_s : 0.0},
           {"decode_cpu_s", c.decode_cpu_s},
           {"total_cpu_ms_median", percentile(s.frame_cpu_ms, 0.5)},
           {"total_cpu_ms_p99", percentile(s.frame_cpu_ms, 0.99)},
@@ -161,10 +160,9 @@ nlohmann::json RunReport::runJson(const PipelineSummary& s, const RunContext& c,
   info["config"] = c.config;
   info["versions"] = commands::versions();
   info["mode"] = s.stereo ? "stereo" : "mono";
-  int reinits = 0;
+  const EstimatorCounts e = countEstimatorEvents(s);
   nlohmann::json segments = nlohmann::json::array();
   for (const auto& seg : s.segments) {
-    reinits += seg.reinitialisations;
     segments.push_back({{"index", seg.segment.index},
                         {"t_start_ns", seg.segment.t_start_ns},
                         {"reason", seg.segment.reason},
@@ -179,16 +177,16 @@ nlohmann::json RunReport::runJson(const PipelineSummary& s, const RunContext& c,
                     {"unpaired_stereo", n.unpaired_stereo},
                     {"unpaired_right", n.unpaired_right},
                     {"bad_frames", n.bad_frames},
-                    {"reinitialisations", reinits},
+                    {"reinitialisations", e.reinitialisations},
                     {"imu_rejected", n.imu_rejected},
                     {"stamps_dropped", n.stamps_dropped},
                     {"frames_without_imu", n.frames_without_imu},
                     {"initialised_frames", n.initialised_frames},
                     {"segments", s.segments.size()}};
   info["segments"] = segments;
-  int n_div = 0, n_gaps = 0;
-  info["events"] = eventsJson(s, c, &n_div, &n_gaps);
-  info["failures"] = {{"divergences", n_div}, {"gaps", n_gaps}, {"bad_frames", s.bad_frames}};
+  info["events"] = eventsJson(s, c);
+  info["failures"] = {
+      {"divergences", e.divergences}, {"gaps", e.imu_gaps + e.visual_gaps}, {"bad_frames", s.bad_frames}};
   info["health"] = {
       {"visual_gap_s", s.visual_gap_s}, {"max_step_m", s.max_step_m}, {"max_step_speed_mps", s.max_step_speed_mps}};
   if (!s.segments.empty() && s.segments.back().extrinsic) {

@@ -26,6 +26,12 @@ struct HealthLimits {
   double max_speed_mps = 4.0;                  ///< a step between frames faster than this is a jump
 };
 
+/// What the estimator's events say, over every segment.
+struct EstimatorCounts {
+  int divergences = 0, imu_gaps = 0, visual_gaps = 0, reinitialisations = 0;
+};
+EstimatorCounts countEstimatorEvents(const PipelineSummary& summary);
+
 /// What the source knows about the recording that the pipeline did not see.
 struct SourceFacts {
   bool interrupted = false;  ///< stopped by the user before the end
