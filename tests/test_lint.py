@@ -8,8 +8,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 from tests.conftest import REPO_ROOT
 
 
@@ -22,8 +20,7 @@ def test_ruff_passes():
 
 def test_clang_format_passes():
     exe = shutil.which("clang-format")
-    if exe is None:
-        pytest.skip("clang-format is not installed (tools/setup/apt.sh installs it)")
+    assert exe is not None, "clang-format is not installed: make setup (tools/setup/apt.sh) installs it"
     files = sorted(str(p) for d in ("runtime_cpp", "sim_cpp") for p in (REPO_ROOT / d).rglob("*")
                    if p.suffix in (".h", ".cpp"))
     proc = subprocess.run([exe, "--dry-run", "--Werror", *files], capture_output=True, text=True, cwd=REPO_ROOT)

@@ -104,11 +104,6 @@ TimeNs lastFrameStamp(const AslRecording& r, double max_duration_s) {
 
 }  // namespace
 
-double aslDurationS(const AslRecording& r, double max_duration_s) {
-  if (r.cams[0].frames.empty()) return 0.0;
-  return nsToSeconds(lastFrameStamp(r, max_duration_s) - (r.cams[0].frames.front().t_ns + r.time_offset_ns));
-}
-
 void streamAsl(const AslRecording& r, double max_duration_s, const std::function<bool(pipeline::Message)>& push) {
   const TimeNs frames_end = lastFrameStamp(r, max_duration_s);
   const TimeNs sensors_end = r.imu.empty() ? 0 : frames_end + secondsToNs(kSensorTailS);

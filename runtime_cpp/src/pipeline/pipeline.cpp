@@ -175,7 +175,7 @@ struct Pipeline::Impl {
   }
 
   void queueFrame(FrameJob job) {
-    if (out.counts.frames == 0 && frame_queue.empty() && !last_frame_t) out.t_first_ns = job.t_ns;
+    if (out.t_last_ns == 0) out.t_first_ns = job.t_ns;
     out.t_last_ns = std::max(out.t_last_ns, job.t_ns);
     frame_queue.push_back(std::move(job));
     runReadyFrames();

@@ -104,10 +104,6 @@ nlohmann::json RecordingRun::finish(const std::atomic<bool>* stop) {
   context_.wall_s = (nowMs() - wall0_ms_) / 1e3;
   context_.pipeline_cpu_s = runner_->pipelineCpuMs() / 1e3;
   context_.decode_cpu_s = runner_->decodeCpuMs() / 1e3;
-  if (context_.sequence_s <= 0) {
-    const auto& s = pipeline_->summary();
-    context_.sequence_s = nsToSeconds(s.t_last_ns - s.t_first_ns);
-  }
   return report_->close(pipeline_->summary(), context_);
 }
 
@@ -121,7 +117,6 @@ nlohmann::json runAslSequence(const RunRequest& req, const RuntimeOptions& optio
   for (const auto& n : rec.nonfinite_notes) context.source_notes.push_back({SourceNoteKind::kNonFinite, n});
   for (const auto& n : rec.stamp_notes) context.source_notes.push_back({SourceNoteKind::kStamp, n});
   context.missing_images = rec.missingImages();
-  context.sequence_s = io::aslDurationS(rec, req.max_duration_s);
   RecordingRun run(req.out_dir, options, rec.rig, context);
   io::streamAsl(rec, req.max_duration_s, [&](Message m) {
     if (req.stop && req.stop->load()) return false;

@@ -37,7 +37,4 @@ AslRecording readAslRecording(const std::string& dir, TimeNs max_clock_jump_ns);
 void streamAsl(const AslRecording& recording, double max_duration_s,
                const std::function<bool(pipeline::Message)>& push);
 
-/// The sequence time streamAsl covers: first to last frame pushed, s.
-double aslDurationS(const AslRecording& recording, double max_duration_s);
-
 }  // namespace hvio::io

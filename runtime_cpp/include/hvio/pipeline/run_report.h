@@ -36,7 +36,6 @@ struct RunContext {
   std::vector<SourceNote> source_notes;  ///< what the reader skipped or repaired, by name
   int missing_images = 0;                ///< listed by the source but absent
   double wall_s = 0, pipeline_cpu_s = 0, decode_cpu_s = 0;
-  double sequence_s = 0;     ///< sequence time the run covered (first to last frame fed)
   bool interrupted = false;  ///< stopped by the user (Ctrl-C): the run is incomplete
 };
 
