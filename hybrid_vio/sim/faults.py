@@ -21,7 +21,7 @@ from hybrid_vio.errors import InputError
 NS = 1_000_000_000
 GT_CSV = "state_groundtruth_estimate0/data.csv"
 FAULT_KINDS = ("clean", "clock_jump", "stamp_outlier", "imu_spikes", "imu_nan", "imu_gap", "cam0_missing",
-               "cam1_short", "imu_short")
+               "cam1_short", "imu_short", "late_start")
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,8 @@ class Fault:
                 "imu_gap": f"IMU gap of {self.size:g} s at {self.at_s:g} s",
                 "cam0_missing": "every cam0 image missing",
                 "cam1_short": f"cam1 list ends at {self.at_s:g} s",
-                "imu_short": f"IMU ends at {self.at_s:g} s"}[self.kind]
+                "imu_short": f"IMU ends at {self.at_s:g} s",
+                "late_start": f"the recording starts at {self.at_s:g} s (no fault: a start while moving)"}[self.kind]
 
 
 def _rows(path: Path) -> tuple[list[str], list[list[str]]]:
@@ -99,11 +100,11 @@ def _fault_imu(mav0: Path, fault: Fault, t_at: int) -> None:
     _write(path, head, rows)
 
 
-def _truncate(mav0: Path, t_end: int) -> None:
+def _keep_between(mav0: Path, t_from: int, t_end: int) -> None:
     for csv in ["imu0/data.csv", "pressure0/data.csv", "cam0/data.csv", "cam1/data.csv", GT_CSV]:
         if (mav0 / csv).exists():
             head, rows = _rows(mav0 / csv)
-            _write(mav0 / csv, head, [r for r in rows if int(r[0]) <= t_end])
+            _write(mav0 / csv, head, [r for r in rows if t_from <= int(r[0]) <= t_end])
 
 
 def inject(src: str | Path, dst: str | Path, fault: Fault, duration_s: float | None = None) -> Path:
@@ -118,9 +119,10 @@ def inject(src: str | Path, dst: str | Path, fault: Fault, duration_s: float | N
     mav0 = dst / "mav0"
     _copy_tree(src_mav0, mav0)
     _, imu = _rows(mav0 / "imu0" / "data.csv")
+    t0 = int(imu[0][0])
     if duration_s is not None:
-        _truncate(mav0, int(imu[0][0]) + int(duration_s * NS))
-    t_at = int(imu[0][0]) + int(fault.at_s * NS)
+        _keep_between(mav0, t0, t0 + int(duration_s * NS))
+    t_at = t0 + int(fault.at_s * NS)
     if fault.kind == "clock_jump":
         for csv in ["imu0/data.csv", "pressure0/data.csv", "cam0/data.csv", "cam1/data.csv", GT_CSV]:
             _shift_from(mav0 / csv, t_at, int(fault.size * NS))
@@ -130,6 +132,8 @@ def inject(src: str | Path, dst: str | Path, fault: Fault, duration_s: float | N
     elif fault.kind == "cam1_short":
         head, rows = _rows(mav0 / "cam1" / "data.csv")
         _write(mav0 / "cam1" / "data.csv", head, [r for r in rows if int(r[0]) < t_at])
+    elif fault.kind == "late_start":
+        _keep_between(mav0, t_at, np.iinfo(np.int64).max)
     elif fault.kind != "clean":
         _fault_imu(mav0, fault, t_at)
     (dst / "fault.json").write_text(json.dumps({"kind": fault.kind, "at_s": fault.at_s, "size": fault.size,

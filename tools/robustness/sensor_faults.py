@@ -30,8 +30,9 @@ def cases(duration_s: float) -> list[Fault]:
 
 
 def run_case(seq: Path, fault: Fault, work: Path, config: Path) -> dict:
-    faulted = inject(seq, work / f"seq_{fault.kind}_{fault.size:g}", fault)
-    out = work / f"run_{fault.kind}_{fault.size:g}"
+    name = f"{fault.kind}_{fault.at_s:g}_{fault.size:g}"
+    faulted = inject(seq, work / f"seq_{name}", fault)
+    out = work / f"run_{name}"
     proc = subprocess.run([hvio_run_path(), "run", "--seq", str(faulted), "--config", str(config), "--out", str(out)],
                           capture_output=True, text=True)
     row = {"case": fault.label(), "exit": proc.returncode, "stderr": proc.stderr.strip().splitlines()[-1:] or [""]}
@@ -46,16 +47,19 @@ def run_case(seq: Path, fault: Fault, work: Path, config: Path) -> dict:
     return row
 
 
-def table(rows: list[dict], duration_s: float, seed: int) -> str:
+def table(rows: list[dict], duration_s: float, seed: int, late_starts: list[float]) -> str:
     clean = rows[0]["segments"][0]["ate_rmse_m"] if rows[0]["segments"] else float("nan")
     lines = [f"## Sensor faults (tank_survey, {duration_s:g} s, seed {seed}, `hvio-run run`)", "",
              "Produced by `.venv/bin/python tools/robustness/sensor_faults.py "
-             f"--duration {duration_s:g} --seed {seed}`. ATE: SE3-aligned per segment (a restart of the estimator "
+             f"--duration {duration_s:g} --seed {seed}"
+             + (" --late-starts " + " ".join(f"{s:g}" for s in late_starts) if late_starts else "")
+             + "`. ATE: SE3-aligned per segment (a restart of the estimator "
              f"starts a new world frame); the clean run's ATE is {clean:.3f} m.", "",
-             "| case | status | exit | segments: poses, ATE m (x clean) | largest step m | reasons |",
+             "| case | status | exit | segments: poses, ATE m (x clean, % of path) | largest step m | reasons |",
              "|---|---|---|---|---|---|"]
     for r in rows:
-        segs = "; ".join(f"{s['n_poses']}, {s['ate_rmse_m']:.3f} ({s['ate_rmse_m'] / clean:.1f}x)"
+        segs = "; ".join(f"{s['n_poses']}, {s['ate_rmse_m']:.3f} ({s['ate_rmse_m'] / clean:.1f}x, "
+                         f"{100 * s['ate_rmse_m'] / max(s['path_m'], 1e-9):.2f} % of path)"
                          for s in r["segments"]) or "-"
         step = max((s["max_step_m"] for s in r["segments"]), default=float("nan"))
         reasons = "; ".join(r["reasons"]) or "-"
@@ -69,6 +73,8 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--scale", type=float, default=1.0, help="image scale of the simulation")
     ap.add_argument("--out", default=str(REPO / "docs" / "robustness_faults.md"))
+    ap.add_argument("--late-starts", type=float, nargs="*", default=[],
+                    help="also run the recording cut to start at these seconds (no fault), ATE printed")
     args = ap.parse_args()
     from hybrid_vio.sim.config import load_scene
     from hybrid_vio.sim.simulate import simulate
@@ -79,10 +85,10 @@ def main() -> int:
                  render_scale=args.scale)
         config = REPO / "configs" / "runtime" / "tank_survey.yaml"
         rows = []
-        for fault in cases(args.duration):
+        for fault in cases(args.duration) + [Fault("late_start", s) for s in args.late_starts]:
             rows.append(run_case(work / "seq", fault, work, config))
             print(json.dumps({k: rows[-1][k] for k in ("case", "status", "exit")}), flush=True)
-    text = table(rows, args.duration, args.seed)
+    text = table(rows, args.duration, args.seed, args.late_starts)
     Path(args.out).write_text(text)
     print(text)
     return 0
