@@ -230,6 +230,21 @@ TEST(VioEstimator, BlackoutIsBridgedByImuAndReported) {
   EXPECT_LT(r.max_pos_err_m, 0.15);
 }
 
+TEST(VioEstimator, StereoStartWaitsForFeatures) {
+  // The recording begins in a blackout while the vehicle moves: no start from the velocity prior
+  // alone (its dead reckoning ran away, issue #17); the start comes with the features, reported.
+  Scenario sc;
+  Faults faults;
+  faults.dark_from = 0.0;
+  faults.dark_to = 3.0;
+  const RunResult r = run(sc, testOptions(), faults);
+  EXPECT_GE(r.first_init_t_s, 3.0);
+  ASSERT_EQ(countEvents(r, EventKind::kDelayedStart), 1);
+  EXPECT_NEAR(firstEvent(r, EventKind::kDelayedStart).size, 2.5, 0.06);  // frames from 0.5 s
+  EXPECT_LT(r.max_pos_err_m, 0.05);
+  EXPECT_EQ(r.reinits, 0);
+}
+
 TEST(VioEstimator, LeftOnlyTracksStillConstrainTheStereoRig) {
   // The right camera matches nothing (dim water, weak texture): the tracks become multi-view
   // landmarks of the left camera instead of being dropped (before, no new landmark entered the graph).

@@ -182,6 +182,22 @@ TEST(RunHealth, OkDegradedAndFailedWithTheirReasons) {
   EXPECT_EQ(pipeline::judgeRun(healthySummary(), {false, 3, 0}).status, pipeline::RunStatus::kDegraded);
 }
 
+TEST(RunHealth, ALateStartIsDegradedWithItsWait) {
+  auto s = healthySummary();
+  backend::EstimatorEvent wait;
+  wait.kind = backend::EventKind::kDelayedStart;
+  wait.size = 0.5;  // a few frames: a normal start
+  s.segments[0].events.push_back(wait);
+  EXPECT_EQ(pipeline::judgeRun(s, {}).status, pipeline::RunStatus::kOk);
+  s.segments[0].events[0].size = 3.0;
+  s.counts.initialised_frames = 140;  // 30 % of the frames before the start
+  const auto h = pipeline::judgeRun(s, {});
+  EXPECT_EQ(h.status, pipeline::RunStatus::kDegraded);
+  ASSERT_EQ(h.reasons.size(), 2u);
+  EXPECT_NE(h.reasons[0].find("30 % of the frames without a state"), std::string::npos) << h.reasons[0];
+  EXPECT_NE(h.reasons[1].find("waited 3.00 s"), std::string::npos) << h.reasons[1];
+}
+
 TEST(RunReport, WritesTheFolderMarksSegmentsAndKeepsAnInterruptedRunPartial) {
   const fs::path d = fs::temp_directory_path() / ("hvio_test_report_" + std::to_string(::getpid()));
   fs::remove_all(d);

@@ -24,6 +24,8 @@ std::string toString(EventKind kind) {
       return "mono_alignment";
     case EventKind::kMonoAlignmentFailed:
       return "mono_alignment_failed";
+    case EventKind::kDelayedStart:
+      return "delayed_start";
   }
   return "unknown";
 }

@@ -28,6 +28,7 @@ const options::Table<EstimatorOptions>& EstimatorOptions::table() {
       number("init_accel_bias_sigma", &E::init_accel_bias_sigma, Bounds::positive(), "start accelerometer bias prior, m/s^2"),
       number("init_gyro_bias_sigma", &E::init_gyro_bias_sigma, Bounds::positive(), "start gyroscope bias prior, rad/s"),
       number("init_imu_window_s", &E::init_imu_window_s, Bounds::positive(), "accelerometer average for the gravity direction, s"),
+      number("init_min_stereo_features", &E::init_min_stereo_features, Bounds::atLeast(0), "stereo: the start waits for a frame with this many stereo matches"),
       number("mono_init_window_s", &E::mono_init_window_s, Bounds::closed(0, 30), "mono: seconds buffered for the visual-inertial alignment; 0 = start from the priors"),
       flag("estimate_extrinsic", &E::estimate_extrinsic, "camera-IMU T_b_c0 as a variable, prior = calibration"),
       number("extrinsic_rotation_sigma_rad", &E::extrinsic_rotation_sigma_rad, Bounds::positive(), "extrinsic prior, rotation, rad"),

@@ -121,6 +121,7 @@ struct VioEstimator::Impl {
   std::optional<TimeNs> visual_gap_from_ns;
   std::optional<size_t> bad_imu_event;
   TimeNs last_frame_t_ns = 0;
+  std::optional<TimeNs> first_start_try_ns;  // the first frame a stereo start could have used
 
   LandmarkBook book;
   // A weak prior at the first triangulation (estimator.landmark_prior_sigma_m): it sits at the
@@ -542,6 +543,25 @@ struct VioEstimator::Impl {
     pruneImu(t);
   }
 
+  // A stereo start needs features: with none, the velocity is only its prior and the IMU's dead
+  // reckoning from it runs away (a recording that begins in a blackout, or a restart after a clock
+  // jump inside one). The wait is reported once, when the start comes.
+  bool enoughVisionToStart(const FrameFeatures& ff) {
+    if (!stereo()) return true;
+    const auto n = std::count_if(ff.obs.begin(), ff.obs.end(), [](const FeatureObs& o) { return o.has_right; });
+    if (!first_start_try_ns) first_start_try_ns = ff.t_ns;
+    if (n < opt.init_min_stereo_features) return false;
+    const double waited_s = nsToSeconds(ff.t_ns - *first_start_try_ns);
+    if (waited_s > 0) {
+      event(ff.t_ns, EventKind::kDelayedStart,
+            "the start waited " + significant(waited_s, 3) + " s for a frame with " +
+                std::to_string(opt.init_min_stereo_features) + " stereo features (this one has " + std::to_string(n) +
+                ")",
+            waited_s);
+    }
+    return true;
+  }
+
   EstimatorState initialise(const FrameFeatures& ff) {
     EstimatorState out;
     out.t_ns = ff.t_ns;
@@ -549,6 +569,7 @@ struct VioEstimator::Impl {
       return out;  // not enough IMU history yet to find gravity
     }
     if (!stereo() && opt.mono_init_window_s > 0 && !replaying) return bufferForAlignment(ff);
+    if (!enoughVisionToStart(ff)) return out;
     const auto [s0, b0] = startState(ff.t_ns);
     GraphUpdate g;
     anchor(ff.t_ns, s0, b0, kGaugeSigma, kGaugeSigma, kStartTiltSigmaRad, g);

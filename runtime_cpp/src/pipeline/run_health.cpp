@@ -61,6 +61,13 @@ void judgeDegradations(const PipelineSummary& s, const EstimatorCounts& e, const
     judge.degrade(std::to_string(s.segments.size() - 1) + " restart(s) of the estimator (clock jumps): " +
                   std::to_string(s.segments.size()) + " segments, each its own world frame");
   }
+  const double covered = n.frames > 0 ? static_cast<double>(n.initialised_frames) / static_cast<double>(n.frames) : 1;
+  if (covered < 1 - l.degraded_uncovered_fraction && covered >= l.failed_uncovered_fraction) {
+    judge.degrade(fixed(100 * (1 - covered), 0) + " % of the frames without a state");
+  }
+  if (e.start_wait_s > l.degraded_start_wait_s) {
+    judge.degrade("a start waited " + fixed(e.start_wait_s, 2) + " s for enough stereo features (no state before)");
+  }
   if (e.imu_gaps > 0) judge.degrade(std::to_string(e.imu_gaps) + " IMU gap(s)");
   if (n.imu_rejected > 0)
     judge.degrade(std::to_string(n.imu_rejected) + " IMU sample(s) outside the sensor range, rejected");
@@ -97,6 +104,7 @@ EstimatorCounts countEstimatorEvents(const PipelineSummary& s) {
       c.divergences += e.kind == backend::EventKind::kDivergence;
       c.imu_gaps += e.kind == backend::EventKind::kImuGap;
       c.visual_gaps += e.kind == backend::EventKind::kVisualGap;
+      if (e.kind == backend::EventKind::kDelayedStart) c.start_wait_s = std::max(c.start_wait_s, e.size);
     }
   }
   return c;

@@ -21,11 +21,12 @@ enum class EventKind {
   kImuOutOfRange,        ///< IMU samples beyond physical bounds dropped; size: how many in this burst
   kMonoAlignment,        ///< the mono start-up alignment's fit (detail: speed, biases, landmarks, ...)
   kMonoAlignmentFailed,  ///< the alignment did not fit; the start is the prior one
+  kDelayedStart,         ///< the start waited for stereo features; size: how long, s
 };
 
 /// The event kind as run.json writes it: "imu_gap", "visual_gap", "visual_recovered",
 /// "divergence", "reinit", "time_jump", "nan_measurement", "imu_out_of_range",
-/// "mono_alignment", "mono_alignment_failed".
+/// "mono_alignment", "mono_alignment_failed", "delayed_start".
 std::string toString(EventKind kind);
 
 struct EstimatorEvent {

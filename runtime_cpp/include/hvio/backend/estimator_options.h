@@ -54,6 +54,9 @@ struct EstimatorOptions {
   double init_accel_bias_sigma = 0.05;   ///< m/s^2
   double init_gyro_bias_sigma = 0.01;    ///< rad/s
   double init_imu_window_s = 0.5;        ///< accelerometer average for the gravity direction
+  /// Stereo: a start waits for a frame with this many stereo-matched features. A start without
+  /// vision has only the velocity prior, and IMU dead reckoning from it runs away (docs/estimator.md).
+  int init_min_stereo_features = 20;
   /// Mono only: seconds of frames buffered at the start for the visual-inertial alignment
   /// (mono_alignment.h), whose velocity, attitude and biases then start the smoother and the
   /// buffered frames are run through it. 0: start at once from the priors above (v = 0).
