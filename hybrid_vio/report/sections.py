@@ -1,0 +1,159 @@
+"""One function per report section, each fed by one typed result (results.py).
+
+A stage that is not part of this build arrives as :class:`NotRun`; its section says so and
+shows no number. The census (#21), loop closure (#19) and reconstruction (#22) replace their
+``NotRun`` branch here with a table or figure of their own result type when they land.
+"""
+
+from __future__ import annotations
+
+import math
+
+from hybrid_vio.report.blocks import Gallery, Image, NotRunNote, Para, Section, Table
+from hybrid_vio.report.results import AccuracyResult, DetectionResult, Figure, HealthResult, NotRun, SurveyMeta, SurveyReport
+
+
+def _f(x: float, digits: int = 3) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}"
+
+
+def section_overview(r: SurveyReport) -> Section:
+    """What ran, what it found, what did not run: the first thing a reader sees."""
+    h = r.health
+    rows = [("run status", h.status + (f" ({'; '.join(h.reasons)})" if h.reasons else "")),
+            ("sequence", f"{r.meta.sequence} ({r.meta.source_format}, {r.meta.mode})"),
+            ("duration", f"{_f(h.sequence_s, 1)} s of recording, {h.frames} frames, {h.keyframes} keyframes"),
+            ("real-time factor", f"{_f(h.realtime_factor, 2)} (sequence time / wall time)")]
+    if isinstance(r.accuracy, AccuracyResult):
+        a = r.accuracy
+        rows.append(("ATE RMSE", f"{_f(a.ate_rmse_m, 3)} m ({_f(a.ate_percent_of_path, 2)} % of "
+                                 f"{_f(a.path_length_m, 1)} m, {a.alignment}-aligned)"))
+    if isinstance(r.detections, DetectionResult):
+        d = r.detections
+        found = ", ".join(f"{s} {n}" for s, n in zip(d.species, d.detections_per_species))
+        rows.append(("detections", f"{found} on {d.frames_examined} keyframes (detections, not animals)"))
+    missing = [name for name, v in (("ground-truth evaluation", r.accuracy), ("detections", r.detections),
+                                    ("census", r.census), ("loop closure", r.loops),
+                                    ("specimen reconstruction", r.specimens)) if isinstance(v, NotRun)]
+    rows.append(("not run", ", ".join(missing) if missing else "nothing: every stage ran"))
+    return Section("overview", "Overview", (Table((), tuple(rows), table_id="overview-table"),),
+                   status=h.status)
+
+
+def section_trajectory(fig: Figure | NotRun) -> Section:
+    if isinstance(fig, NotRun):
+        return Section("trajectory", "Trajectory", (NotRunNote("trajectory plot", fig.reason),), "not run")
+    return Section("trajectory", "Trajectory", (Image(fig),))
+
+
+def section_accuracy(a: AccuracyResult | NotRun) -> Section:
+    if isinstance(a, NotRun):
+        return Section("accuracy", "Accuracy against ground truth",
+                       (NotRunNote("ground-truth evaluation", a.reason),), "not run")
+    rows = [("ATE translation", f"RMSE {_f(a.ate_rmse_m, 4)} m, mean {_f(a.ate_mean_m, 4)} m, "
+                                f"max {_f(a.ate_max_m, 4)} m"),
+            ("ATE / path length", f"{_f(a.ate_percent_of_path, 3)} % of {_f(a.path_length_m, 2)} m"),
+            ("ATE rotation", f"RMSE {_f(a.ate_rot_rmse_deg, 3)} deg"),
+            *((f"RPE per {label}", f"{_f(t, 4)} m, {_f(r, 3)} deg (RMSE)") for label, t, r in a.rpe),
+            ("alignment", f"{a.alignment}, {a.matched_poses} matched poses"),
+            ("ground truth", a.ground_truth)]
+    blocks = [Table(("metric", "value"), tuple(rows), table_id="accuracy-table"),
+              *((Image(a.figure),) if a.figure else ()),
+              Para("The same numbers as `hvio eval traj --est RUN/trajectory.tum --gt SEQ` with its defaults "
+                   "(evo's conventions, docs/evaluation.md).")]
+    blocks += [Para(f"warning: {w}") for w in a.warnings]
+    return Section("accuracy", "Accuracy against ground truth", tuple(blocks))
+
+
+def section_health(h: HealthResult) -> Section:
+    rows = [("status", h.status), ("reasons", "; ".join(h.reasons) or "none"),
+            ("frames / initialised / keyframes", f"{h.frames} / {h.initialised_frames} / {h.keyframes}"),
+            ("re-initialisations", str(h.reinitialisations)), ("segments (world frames)", str(h.segments)),
+            ("gaps (IMU + visual)", str(h.gaps)), ("longest visual gap", f"{_f(h.visual_gap_s, 2)} s"),
+            ("divergences", str(h.divergences)), ("missing images", str(h.missing_images)),
+            ("real-time factor (wall / CPU)", f"{_f(h.realtime_factor, 2)} / {_f(h.realtime_factor_cpu, 2)}"),
+            ("time per frame (median / p99)", f"{_f(h.total_ms_median, 1)} / {_f(h.total_ms_p99, 1)} ms"),
+            ("wall time", f"{_f(h.wall_s, 1)} s for {_f(h.sequence_s, 1)} s of recording")]
+    blocks = [Table((), tuple(rows), table_id="health-table")]
+    if h.event_counts:
+        blocks.append(Table(("event", "count"), tuple((k, str(n)) for k, n in h.event_counts), table_id="events-table",
+                            caption="events of the run (run.json events)"))
+    blocks += [Para(f"warning: {w}") for w in h.warnings]
+    return Section("health", "Run health", tuple(blocks), status=h.status)
+
+
+def section_loops(loops: NotRun) -> Section:
+    return Section("loops", "Loop closure", (NotRunNote("loop closure", loops.reason),), "not run")
+
+
+def section_census(census: NotRun) -> Section:
+    """The paper's Table 2 (count, coverage area, density, density centre per species), the
+    density map and the sub-region grid: from the census (#21) once it exists."""
+    return Section("census", "Census (Table 2, density map, sub-regions)",
+                   (NotRunNote("census", census.reason),), "not run")
+
+
+def detection_table(d: DetectionResult) -> Table:
+    """Detections per species; with the recording's truth, the animals in view on the same
+    keyframes (box count, also per keyframe) and the detector's mAP@0.5 on them."""
+    t = d.truth
+    header = ("species", "detections", "keyframes with one", "% of keyframes")
+    if t is not None:
+        header += ("boxes in view (truth)", "mAP@0.5")
+    rows = []
+    for k, (s, n, f) in enumerate(zip(d.species, d.detections_per_species, d.frames_per_species)):
+        row = (s, str(n), str(f), _f(100.0 * f / d.frames_examined if d.frames_examined else float("nan"), 1))
+        if t is not None:
+            row += (str(t.visible_per_species[k]), _f(t.map50_per_species[k], 3))
+        rows.append(row)
+    return Table(header, tuple(rows), table_id="detections-table",
+                 caption=f"detector detections on {d.frames_examined} keyframes, score >= {d.score_threshold:g}")
+
+
+def section_detections(d: DetectionResult | NotRun) -> Section:
+    if isinstance(d, NotRun):
+        return Section("detections", "Species detections", (NotRunNote("detector", d.reason),), "not run")
+    facts = [("model", f"{d.model} ({d.model_version})"),
+             ("frames examined", f"{d.frames_examined} keyframes (left camera), {d.frames_with_detections} with a "
+                                 "detection"),
+             ("time", f"{_f(d.mean_ms_per_frame, 1)} ms per keyframe (C++ runtime)")]
+    if d.truth is not None:
+        facts.append(("truth", f"{d.truth.source}: mAP@0.5 {_f(d.truth.map50, 3)} over all detections "
+                               "(score >= 0.05, COCO practice)"))
+    blocks = [Table((), tuple(facts)), detection_table(d),
+              Para("These are detections per keyframe: one animal seen on several keyframes is counted on each. "
+                   "They are not a census of animals (see Census)."
+                   + (f" Per-keyframe counts: {d.csv_file}." if d.csv_file else ""))]
+    if d.examples:
+        legend = "Red: detections with species and score" + (
+            "; green: the boxes of the animals in view, from the recording's truth." if d.truth else ".")
+        blocks += [Para(f"The keyframes with the most detections, spread over the survey. {legend}"),
+                   Gallery(tuple(e.image for e in d.examples))]
+    else:
+        blocks.append(Para("No keyframe had a detection to show."))
+    return Section("detections", "Species detections", tuple(blocks))
+
+
+def section_specimens(specimens: NotRun) -> Section:
+    return Section("specimens", "Specimens (renders and morphometrics)",
+                   (NotRunNote("specimen reconstruction", specimens.reason),), "not run")
+
+
+def section_files(files: tuple[tuple[str, str], ...]) -> Section:
+    return Section("files", "Files", (Table(("file", "what it holds"), files, table_id="files-table"),))
+
+
+def section_provenance(m: SurveyMeta) -> Section:
+    v = m.versions
+    ver = ", ".join(f"{k} {v[k]}" for k in sorted(v) if isinstance(v[k], str))
+    rows = (("command", m.command), ("config", m.config), ("run folder", m.run_folder),
+            ("created (UTC)", m.created_utc), ("versions", ver or "n/a"))
+    return Section("provenance", "Provenance", (Table((), rows, table_id="provenance-table"),))
+
+
+def all_sections(r: SurveyReport) -> list[Section]:
+    """The report's sections in reading order."""
+    return [section_overview(r), section_trajectory(r.trajectory), section_accuracy(r.accuracy),
+            section_health(r.health), section_loops(r.loops), section_census(r.census),
+            section_detections(r.detections), section_specimens(r.specimens), section_files(r.files),
+            section_provenance(r.meta)]
