@@ -29,8 +29,9 @@ test: test-fixtures
 	@rc=0; (cd $(BUILD) && ctest --output-on-failure --timeout 300) || rc=1; \
 	 $(PY) -m pytest -q || rc=1; exit $$rc
 
+# hvio survey on a built-in simulated survey; ends with the report's tables and its path.
 demo: setup
-	@$(VENV)/bin/hvio demo --out runs/demo
+	@$(PY) -m hybrid_vio.cli.main demo --out runs/demo
 
 clean:
 	rm -rf build runs

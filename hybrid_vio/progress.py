@@ -72,6 +72,13 @@ class Reporter:
         if self.level >= NORMAL:
             print(message, file=self.out, flush=True)
 
+    def log(self, message: str) -> None:
+        """A result line on stdout, printed even when quiet; on a terminal the bar's line is
+        cleared first so the two do not run into each other (the bar redraws on its next update)."""
+        if self.is_tty and self.level >= NORMAL:
+            print("\r\x1b[2K", end="", file=self.out, flush=True)
+        print(message, flush=True)
+
     def detail(self, message: str) -> None:
         """A line shown with --verbose only."""
         if self.level >= VERBOSE:
@@ -107,6 +114,7 @@ class Bar:
         self._t0 = time.monotonic()
         self._last_draw = -1e9
         self._last_plain_n = 0
+        self._first: tuple[float, int] | None = None  # (time, count) of the first update: the rate starts there
         self._closed = False
         self._tty = reporter.is_tty
 
@@ -129,12 +137,26 @@ class Bar:
 
     def update(self, n: int = 1) -> None:
         self.n += n
+        self._mark_first()
         self._maybe_draw(final=False)
 
     def set(self, n: int) -> None:
         """Sets the count (for watchers that read progress from elsewhere)."""
         self.n = max(self.n, n)
+        self._mark_first()
         self._maybe_draw(final=False)
+
+    def _mark_first(self) -> None:
+        if self._first is None and self.n > 0:  # the set-up before the first item is not the loop's rate
+            self._first = (time.monotonic(), self.n)
+
+    def rate(self) -> float:
+        """Items per second since the first update (since the start before any)."""
+        now = time.monotonic()
+        t, n = self._first if self._first is not None else (self._t0, 0)
+        if self.n > n and now > t:
+            return (self.n - n) / (now - t)
+        return self.n / (now - self._t0) if now > self._t0 else 0.0
 
     def close(self) -> None:
         if self._closed:
@@ -145,7 +167,7 @@ class Bar:
     def line(self) -> str:
         """`label  n/total unit  pct  rate  elapsed<eta  postfix` (the total parts when known)."""
         elapsed = time.monotonic() - self._t0
-        rate = self.n / elapsed if elapsed > 0 else 0.0
+        rate = self.rate()
         parts = [self.label]
         if self.total:
             frac = min(1.0, self.n / self.total)

@@ -45,17 +45,19 @@ def register(sub) -> None:
     p.add_argument("--ros1", action="store_true", help="MCAP with ROS 1 messages instead of ROS 2")
     p.add_argument("--no-embed-rig", action="store_true", help="do not store the rig in the output bag/MCAP")
     p.add_argument("--overwrite", action="store_true", help="replace DST if it exists (never the source itself)")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (as --quiet)")
+    from hybrid_vio.progress import add_progress_args
+
+    add_progress_args(p)
     p.set_defaults(handler=run)
 
 
 def run(args) -> int:
     import dataclasses
 
-    from tqdm import tqdm
-
     from hybrid_vio.io.convert import convert
     from hybrid_vio.io.topic_map import load_topic_map
+    from hybrid_vio.progress import Reporter
 
     refuse_own_input("DST", args.dst, {"SRC": args.src, "--topic-map": args.topic_map, "--calib": args.calib,
                                        "--rig": args.rig, "--groundtruth": args.groundtruth,
@@ -66,7 +68,7 @@ def run(args) -> int:
     seq = open_from_args(args)
     out_map = load_topic_map(args.out_topic_map) if args.out_topic_map else None
     total = _estimate(seq)
-    with tqdm(total=total, unit="msg", disable=args.no_progress, desc=f"{args.src} -> {args.to}") as bar:
+    with Reporter.from_args(args).bar(f"{args.src} -> {args.to}", total, "msg") as bar:
         stats = convert(seq, args.dst, args.to, overwrite=args.overwrite, topic_map=out_map,
                         ros_version=1 if args.ros1 else 2, embed_rig=not args.no_embed_rig,
                         progress=lambda _m: bar.update(1))

@@ -1,37 +1,81 @@
-"""``hvio demo``: the main job end to end on a built-in default, as far as the pipeline exists.
+"""``hvio demo``: the main job end to end on a built-in example: ``hvio survey`` on a short
+simulated tank survey, ending with the report's tables in the terminal and where it is.
 
-Stages run in order and each writes into the run folder; every later stage of the toolkit
-(simulation, estimation, census, reconstruction) joins this list when it lands.
+Stages run in order and each writes into the demo folder: the simulated recording
+(sequence/), the survey (survey/: run, evaluation, detector, report.html) and the runtime
+checks. The later stages of the toolkit (census, loop closure, reconstruction) appear in the
+report when the survey runs them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
 
 from hybrid_vio.cli.args import path_arg
+from hybrid_vio.progress import Reporter, add_progress_args
 
 ORDER = 10
 DEMO_MARKER = "demo.json"  # an earlier demo's folder: replaced without --overwrite
+DEMO_DURATION_S = 30.0  # one lane, the turn and most of the way back
+DEMO_RENDER_SCALE = 0.5  # 320 x 240 px
 
 
 def register(sub) -> None:
-    p = sub.add_parser("demo", help="run the whole pipeline on a built-in short example")
+    p = sub.add_parser("demo", help="hvio survey on a built-in short simulated survey; prints where the report is")
     p.add_argument("--out", default="runs/demo", type=path_arg,
                    help="run folder (default: runs/demo); an earlier demo there is replaced, any other non-empty "
                         "folder is refused without --overwrite")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out that is not a demo folder")
+    add_progress_args(p)
     p.set_defaults(handler=run)
 
 
-def _stage_runtime_versions(out: Path) -> dict:
+def demo_scene():
+    """The paper's tank scene cut to an 8 x 4.6 m corner with two lanes (the same water, floor,
+    rig and animal mix), so that 30 s cover a lane, the turn and most of the way back."""
+    from hybrid_vio.sim.config import load_scene
+
+    s = load_scene("tank_survey")
+    return dataclasses.replace(
+        s, name="demo_tank", seabed=dataclasses.replace(s.seabed, size_m=(8.0, 4.6)),
+        animals=dataclasses.replace(s.animals, counts={"sea_cucumber": 10, "sea_urchin": 10, "scallop": 8}),
+        trajectory=dataclasses.replace(s.trajectory, lanes=2, margin_m=1.5, revisit=False))
+
+
+def _stage_simulate(out: Path, reporter: Reporter) -> dict:
+    """The short simulated survey (stereo + IMU + pressure + animals, with ground truth)."""
+    from hybrid_vio.sim.simulate import simulate
+
+    with reporter.bar("simulate", None, "frame") as bar:
+        def progress(i: int, n: int) -> None:
+            bar.total = n
+            bar.set(i)
+
+        return simulate(demo_scene(), seed=0, out_dir=out / "sequence", duration_s=DEMO_DURATION_S, overwrite=True,
+                        render_scale=DEMO_RENDER_SCALE, write_depth=False, progress=progress)
+
+
+def _survey(out: Path, reporter: Reporter):
+    """``hvio survey`` on it: the command a user runs on a dive, parsed from its own flags."""
+    from hybrid_vio.cli.main import build_parser
+    from hybrid_vio.cli.survey_cmd import command_line, survey
+
+    config = Path(__file__).resolve().parents[2] / "configs" / "runtime" / "tank_survey.yaml"
+    args = build_parser().parse_args(["survey", "--seq", str(out / "sequence"), "--config", str(config),
+                                      "--out", str(out / "survey")])
+    return survey(args, reporter, command_line(args))
+
+
+def _stage_runtime_versions(out: Path, reporter: Reporter) -> dict:
     from hybrid_vio.runtime import native
 
     return native.versions()
 
 
-def _stage_reliability_model(out: Path) -> dict:
+def _stage_reliability_model(out: Path, reporter: Reporter) -> dict:
     """Exports the reliability net and runs it through the C++ runtime (ONNX Runtime)."""
     import numpy as np
     import torch
@@ -52,119 +96,44 @@ def _stage_reliability_model(out: Path) -> dict:
             "weight_range": [float(weights.min()), float(weights.max())], "cpp_inference_ms": round(dt_ms, 3)}
 
 
-def _stage_simulate(out: Path) -> dict:
-    """A short simulated tank survey (stereo + IMU + pressure + animals, half resolution)."""
-    from hybrid_vio.sim.config import load_scene
-    from hybrid_vio.sim.simulate import simulate
+def _survey_summary(report, out: Path) -> dict:
+    """demo.json's survey entry: where the report is and its headline numbers."""
+    from hybrid_vio.report.results import AccuracyResult, DetectionResult
 
-    return simulate(load_scene("tank_survey"), seed=0, out_dir=out / "sequence", short=True, overwrite=True,
-                    render_scale=0.5)
-
-
-def _stage_estimate(out: Path) -> dict:
-    """The onboard pipeline (C++ front-end + GTSAM estimator) on the simulated survey, scored
-    against the simulator's ground truth with the evaluation suite (SE3 alignment)."""
-    from hybrid_vio.eval.evaluate import EvalOptions, evaluate_trajectory
-    from hybrid_vio.eval.plots import plot_traj_evaluation
-    from hybrid_vio.io.asl import AslSequence
-    from hybrid_vio.io.trajectory_formats import read_tum
-    from hybrid_vio.runtime import native
-
-    config = Path(__file__).resolve().parents[2] / "configs" / "runtime" / "tank_survey.yaml"
-    run_dir = out / "run"
-    summary = native.run_sequence(str(out / "sequence"), str(config), str(run_dir))
-    ev = evaluate_trajectory(AslSequence(out / "sequence").groundtruth, read_tum(run_dir / "trajectory.tum"),
-                             EvalOptions(align="se3"), skip_empty_rpe=True)
-    plot_traj_evaluation(ev, run_dir / "trajectory.png", title="hvio demo: tank survey (simulated)")
-    from hybrid_vio.io.run_mcap import write_run_mcap
-
-    write_run_mcap(run_dir, out / "sequence")
-    return {"run": str(run_dir), "frames": summary["counts"]["frames"], "keyframes": summary["counts"]["keyframes"],
-            "divergences": summary["failures"]["divergences"], "ate_rmse_m": round(ev.ate.trans.rmse, 4),
-            "ate_percent_of_path": round(ev.ate_percent_of_path, 3), "path_m": round(ev.gt_path_length_m, 3),
-            "realtime_factor": round(summary["timing"]["realtime_factor"], 2),
-            "plot": str(run_dir / "trajectory.png"), "foxglove": str(run_dir / "run.mcap")}
-
-
-def _stage_detector(out: Path) -> dict:
-    """The shipped species detector through the C++ runtime on the simulated survey's left
-    frames: detections per species against the animals the simulator says are in view, COCO
-    mAP against its boxes (a real-to-sim transfer figure: the model never saw a render), and
-    a few frames drawn with both (green: truth, red: detections). One detection pass serves
-    all three: the metric keeps low scores (COCO practice), counts and drawings use 0.3."""
-    import cv2
-
-    from hybrid_vio.eval.detection_metrics import DetectionRecord, coco_map, load_coco_ground_truth
-    from hybrid_vio.eval.detector_eval import DEFAULT_MODEL, EVAL_MAX_DETECTIONS, EVAL_SCORE_THRESHOLD
-    from hybrid_vio.runtime import native
-
-    shown_score = 0.3
-    cam_dir = out / "sequence" / "mav0" / "cam0"
-    annotations = cam_dir / "annotations.json"
-    gt = load_coco_ground_truth(annotations)
-    names = {c["id"]: c["name"] for c in gt.loadCats(gt.getCatIds())}
-    cat_of = {n: c for c, n in names.items()}
-    detector = native.Detector(str(DEFAULT_MODEL), score_threshold=EVAL_SCORE_THRESHOLD,
-                               max_detections=EVAL_MAX_DETECTIONS)
-    counts = {name: 0 for name in detector.class_names}
-    truth = {name: 0 for name in names.values()}
-    records: list[DetectionRecord] = []
-    frames = out / "detector"
-    frames.mkdir(parents=True, exist_ok=True)  # cv2.imwrite below reports no reason: check each write
-    images = sorted(gt.loadImgs(gt.getImgIds()), key=lambda im: im["file_name"])
-    drawn = {images[k]["id"] for k in range(0, len(images), max(1, len(images) // 4))}
-    for im in images:
-        image = cv2.imread(str(cam_dir / "data" / im["file_name"]), cv2.IMREAD_COLOR)
-        dets = detector.detect(image, t_ns=int(im["timestamp_ns"]))  # before anything is drawn on it
-        for a in gt.loadAnns(gt.getAnnIds(imgIds=[im["id"]])):
-            truth[names[a["category_id"]]] += 1
-            if im["id"] in drawn:
-                x, y, w, h = (int(round(v)) for v in a["bbox"])
-                cv2.rectangle(image, (x, y), (x + w, y + h), (0, 200, 0), 1)
-        for d in dets:
-            records.append(DetectionRecord(im["id"], cat_of[d.class_name], d.score, d.box_px))
-            if d.score < shown_score:
-                continue
-            counts[d.class_name] += 1
-            if im["id"] in drawn:
-                x0, y0, x1, y1 = (int(round(v)) for v in d.box_px)
-                cv2.rectangle(image, (x0, y0), (x1, y1), (0, 0, 255), 1)
-                cv2.putText(image, f"{d.class_name} {d.score:.2f}", (x0, max(8, y0 - 2)), cv2.FONT_HERSHEY_SIMPLEX,
-                            0.3, (0, 0, 255), 1)
-        if im["id"] in drawn and not cv2.imwrite(str(frames / im["file_name"]), image):
-            from hybrid_vio.errors import OutputError
-
-            raise OutputError(f"{frames / im['file_name']}: cannot write (OpenCV could not encode or save it)")
-    report = coco_map(gt, records, [im["id"] for im in images])
-    return {"model": str(DEFAULT_MODEL), "frames": len(images), "source": str(cam_dir),
-            "detections_per_species": counts, "score_threshold": shown_score, "visible_animals_per_species": truth,
-            "sim_map50": round(report["map50"], 3),
-            "sim_map50_per_class": {k: (None if v["map50"] is None else round(v["map50"], 3))
-                                    for k, v in report["per_class"].items()},
-            "annotated": str(frames)}
-
-
-STAGES = (
-    ("simulate", _stage_simulate),
-    ("estimate", _stage_estimate),
-    ("runtime", _stage_runtime_versions),
-    ("reliability_model", _stage_reliability_model),
-    ("detector", _stage_detector),
-)
+    entry = {"report": str(out / "survey" / "report.html"), "numbers": str(out / "survey" / "survey.json"),
+             "status": report.health.status, "frames": report.health.frames,
+             "realtime_factor": round(report.health.realtime_factor, 2)}
+    if isinstance(report.accuracy, AccuracyResult):
+        entry.update(ate_rmse_m=round(report.accuracy.ate_rmse_m, 4),
+                     ate_percent_of_path=round(report.accuracy.ate_percent_of_path, 3),
+                     path_m=round(report.accuracy.path_length_m, 3))
+    if isinstance(report.detections, DetectionResult):
+        entry["detections_per_species"] = dict(zip(report.detections.species, report.detections.detections_per_species))
+    return entry
 
 
 def run(args) -> int:
+    from hybrid_vio.cli.survey_cmd import print_summary
     from hybrid_vio.io.atomic import replaced_in_place, write_text_atomic
 
     out = Path(args.out)
+    reporter = Reporter.from_args(args)
     summary = {}
     # built at its final path (run.json and demo.json record it); the old folder comes back on failure
     with replaced_in_place(out, overwrite=args.overwrite, owned_marker=DEMO_MARKER):
-        for name, stage in STAGES:
+        t0 = time.perf_counter()
+        summary["simulate"] = _stage_simulate(out, reporter)
+        reporter.write(f"[demo] simulate: done in {time.perf_counter() - t0:.1f} s")
+        t0 = time.perf_counter()
+        report = _survey(out, reporter)
+        summary["survey"] = _survey_summary(report, out)
+        reporter.write(f"[demo] survey: done in {time.perf_counter() - t0:.1f} s")
+        for name, stage in (("runtime", _stage_runtime_versions), ("reliability_model", _stage_reliability_model)):
             t0 = time.perf_counter()
-            summary[name] = stage(out)
-            print(f"[demo] {name}: done in {time.perf_counter() - t0:.2f} s")
+            summary[name] = stage(out, reporter)
+            reporter.write(f"[demo] {name}: done in {time.perf_counter() - t0:.2f} s")
         write_text_atomic(out / DEMO_MARKER, json.dumps(summary, indent=2))
-    print(json.dumps(summary, indent=2))
-    print(f"[demo] summary written to {out / 'demo.json'}")
-    return 0
+    print()
+    print_summary(report, out / "survey")
+    print(f"        every stage's summary: {out / DEMO_MARKER}")
+    return 5 if report.health.status == "failed" else 0  # as hvio survey

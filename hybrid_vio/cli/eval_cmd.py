@@ -98,6 +98,9 @@ def register(sub) -> None:
     s.add_argument("--overwrite", action="store_true", help="replace a non-empty --out that is not a suite output")
     s.add_argument("--no-plots", action="store_true", help="tables only")
     _add_metric_options(s)
+    from hybrid_vio.progress import add_progress_args
+
+    add_progress_args(s)
     s.set_defaults(handler=run_suite)
 
     _register_plugins(kinds)
@@ -164,8 +167,10 @@ def run_suite(args) -> int:
     refuse_own_input("--out", out, {"RUNS_DIR": args.runs_dir, "--gt-root": args.gt_root})
     check_replaceable(out, args.overwrite, SUITE_MARKER)  # before the work, not after it
     check_writable(out, folder=True)
+    from hybrid_vio.progress import Reporter
+
     options = _options(args)
-    res = evaluate_suite(args.runs_dir, args.gt_root, options)
+    res = evaluate_suite(args.runs_dir, args.gt_root, options, progress=Reporter.from_args(args))
     rows = report.suite_rows(res)
     md = report.suite_markdown(res, rows)
     with staged_folder(out, overwrite=args.overwrite, owned_marker=SUITE_MARKER) as tmp:

@@ -8,10 +8,10 @@ Scenes are configs/bench/<scene>.yaml (or a path to a scene YAML). See docs/simu
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 from hybrid_vio.cli.args import float_in, int_in, path_arg, refuse_own_input
+from hybrid_vio.progress import Reporter, add_progress_args
 
 ORDER = 20
 
@@ -33,6 +33,7 @@ def register(sub) -> None:
                    help="render in N processes (same bytes for any N); 0 = one per core for runs of 120+ frames")
     p.add_argument("--bag", choices=("aqualoc", "haud"),
                    help="also write OUT.bag, a ROS 1 bag with that dataset's topic map (configs/datasets/)")
+    add_progress_args(p)
     p.set_defaults(handler=run)
 
 
@@ -49,14 +50,15 @@ def run(args) -> int:
 
     scene = load_scene(args.scene)
 
-    def progress(i: int, n: int) -> None:
-        if sys.stderr.isatty() and (i % 20 == 0 or i == n):
-            print(f"\r[simulate] frame {i}/{n}", end="" if i < n else "\n", file=sys.stderr)
+    with Reporter.from_args(args).bar("simulate", None, "frame") as bar:
+        def progress(i: int, n: int) -> None:
+            bar.total = n
+            bar.set(i)
 
-    summary = simulate(scene, args.seed, args.out, duration_s=args.duration, short=args.short,
-                       write_depth=not args.no_depth, imu_noise=not args.noise_free_imu,
-                       overwrite=args.overwrite, render_scale=args.scale, progress=progress,
-                       workers=args.workers)
+        summary = simulate(scene, args.seed, args.out, duration_s=args.duration, short=args.short,
+                           write_depth=not args.no_depth, imu_noise=not args.noise_free_imu,
+                           overwrite=args.overwrite, render_scale=args.scale, progress=progress,
+                           workers=args.workers)
     publish_mode(args.out)  # written through a mkdtemp folder (0700)
     if args.bag:
         # Through the data issue's converter: one bag writer in the project.

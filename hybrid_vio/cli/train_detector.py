@@ -16,12 +16,11 @@ def register_train(kinds) -> None:
     p.add_argument("--out-dir", type=path_arg, help="override out_dir (checkpoints, log, curves)")
     p.add_argument("--fresh", action="store_true", help="ignore an existing checkpoint in out_dir and start over")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (log lines only)")
+    p.add_argument("-v", "--verbose", action="store_true", help="more detail while training")
     p.set_defaults(handler=run_train_detector)
 
 
 def run_train_detector(args) -> int:
-    from tqdm import tqdm
-
     from detection_training.config import DetectorTrainConfig
     from detection_training.train import train
     from hybrid_vio.config import load_config
@@ -34,8 +33,10 @@ def run_train_detector(args) -> int:
     from hybrid_vio.io.atomic import check_writable
 
     check_writable(cfg.out_dir, folder=True)  # before the data loads and the first epoch, not after it
-    progress = None if args.no_progress else tqdm
-    summary = train(cfg, Path(args.config).resolve().parent, resume=not args.fresh, progress=progress,
-                    log_fn=(tqdm.write if progress else lambda m: print(m, flush=True)))
+    from hybrid_vio.progress import Reporter
+
+    reporter = Reporter.from_args(args)  # --no-progress: bars off, the log lines stay (they are the result)
+    summary = train(cfg, Path(args.config).resolve().parent, resume=not args.fresh,
+                    progress=None if args.no_progress else reporter, log_fn=reporter.log)
     print(json.dumps({"out_dir": cfg.out_dir, "last_epoch": summary.get("epoch"), "val": summary.get("val")}, indent=1))
     return 0

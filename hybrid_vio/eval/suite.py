@@ -124,7 +124,8 @@ class SuiteResult:
         return [r for r in self.runs if r.run.method == method and r.run.sequence == sequence]
 
 
-def evaluate_suite(root: str | Path, gt_root: str | Path, options: EvalOptions) -> SuiteResult:
+def evaluate_suite(root: str | Path, gt_root: str | Path, options: EvalOptions, progress=None) -> SuiteResult:
+    """``progress``: a callable that wraps the runs in a bar (hybrid_vio.progress.Reporter)."""
     runs = discover_runs(root)
     gts: dict[str, Trajectory] = {}
     gt_paths: dict[str, str] = {}
@@ -133,7 +134,7 @@ def evaluate_suite(root: str | Path, gt_root: str | Path, options: EvalOptions) 
         gts[seq] = read_trajectory(p)  # bad ground truth is the user's input error: raise
         gt_paths[seq] = str(p)
     results = []
-    for run in runs:
+    for run in progress(runs, desc="score runs") if progress else runs:
         rate, ms = processing_rate(run)
         failure = run_failure(run)
         ev = None

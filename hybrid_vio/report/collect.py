@@ -47,7 +47,11 @@ def health_from_run_json(info: dict, source: str = "run.json") -> HealthResult:
 def accuracy_from_evaluation(ev) -> AccuracyResult:
     """The numbers of a :class:`~hybrid_vio.eval.evaluate.TrajectoryEvaluation` the report shows."""
     deg = 180.0 / math.pi
-    rpe = tuple((f"{r.delta:g} {r.delta_unit}", r.trans.rmse, r.rot.rmse * deg) for r in ev.rpe)
+    def label(r) -> str:
+        unit = "frame" if r.delta_unit == "frames" and r.delta == 1 else r.delta_unit
+        return f"{r.delta:g} {unit}"
+
+    rpe = tuple((label(r), r.trans.rmse, r.rot.rmse * deg) for r in ev.rpe)
     return AccuracyResult(ground_truth=ev.gt_source, alignment=ev.alignment.mode, matched_poses=len(ev.pair),
                           path_length_m=ev.gt_path_length_m, ate_rmse_m=ev.ate.trans.rmse,
                           ate_mean_m=ev.ate.trans.mean, ate_max_m=ev.ate.trans.max,

@@ -8,6 +8,8 @@ import os
 import numpy as np
 
 SPECIES_COLOURS = ("tab:orange", "tab:purple", "tab:cyan", "tab:olive", "tab:pink")
+# one keyframe often shows several species: nested markers, the largest first, keep each visible
+SPECIES_MARKERS = (("o", 11, "none"), ("s", 7, "none"), ("^", 4, None), ("D", 3, None), ("v", 3, None))
 
 
 def plot_survey_top_view(p_est_w: np.ndarray, path: str | os.PathLike, title: str, p_gt_w: np.ndarray | None = None,
@@ -26,7 +28,9 @@ def plot_survey_top_view(p_est_w: np.ndarray, path: str | os.PathLike, title: st
         ax.plot(p_est_w[0, 0], p_est_w[0, 1], "o", color="tab:red", ms=6, label="start")
     for k, (species, p) in enumerate((marks or {}).items()):
         if len(p):
-            ax.plot(p[:, 0], p[:, 1], "^", ms=6, ls="none", color=SPECIES_COLOURS[k % len(SPECIES_COLOURS)],
+            marker, size, face = SPECIES_MARKERS[k % len(SPECIES_MARKERS)]
+            colour = SPECIES_COLOURS[k % len(SPECIES_COLOURS)]
+            ax.plot(p[:, 0], p[:, 1], marker, ms=size, ls="none", color=colour, mfc=face or colour, mew=1.2,
                     label=f"keyframes with a {species} detection ({len(p)})")
     ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3), ax.legend(loc="best", fontsize=8)

@@ -97,7 +97,7 @@ def _trajectory_figure(est, ev, detections, out: Path) -> Figure | NotRun:
     title = "top view: estimate" + (" and ground truth" if ev is not None else "") + ", keyframes with detections"
     plot_survey_top_view(p_est, out / name, title, ev.pair.p_gt if ev is not None else None, marks)
     caption = ("Top view of the estimated path" + (" (aligned to the ground truth, black)" if ev is not None else "")
-               + "; triangles mark keyframes where the detector saw a species.")
+               + "; markers: the keyframes where the detector saw each species.")
     return Figure(name, caption)
 
 
