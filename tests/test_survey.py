@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from hybrid_vio.cli.main import main
-from tests import chromium
+from hybrid_vio.report import browser as chromium
 
 SECTIONS = ("overview", "trajectory", "accuracy", "health", "loops", "census", "detections", "specimens", "files",
             "provenance")
@@ -179,3 +179,22 @@ def test_the_browser_checks_can_fail(tmp_path):
     dom, console = chromium.dump_dom(broken)
     assert 'data-images-loaded="0"' in dom and 'data-images-total="1"' in dom
     assert any("undefinedFunction" in line for line in console)
+
+
+def test_demo_is_the_survey_on_its_built_in_example(tmp_path, monkeypatch, capsys):
+    """The demo's wiring on a 3-s cut of its scene (the real one runs 30 s): the survey's report
+    inside the demo folder, its numbers in demo.json, the tables and the path printed last."""
+    from hybrid_vio.cli import demo_cmd
+
+    monkeypatch.setattr(demo_cmd, "DEMO_DURATION_S", 3.0)
+    monkeypatch.setattr(demo_cmd, "DEMO_RENDER_SCALE", 0.3)
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "-q"]) == 0
+    stdout = capsys.readouterr().out
+    summary = json.loads((out / "demo.json").read_text())
+    survey = json.loads((out / "survey" / "survey.json").read_text())
+    assert summary["survey"]["report"] == str(out / "survey" / "report.html") and (out / "survey" / "report.html").is_file()
+    assert summary["survey"]["ate_rmse_m"] == pytest.approx(survey["accuracy"]["ate_rmse_m"], abs=1e-4)
+    assert summary["simulate"]["frames"] == survey["health"]["frames"] == 60
+    tail = stdout[stdout.index("run status"):]
+    assert "species" in tail and "detections" in tail and f"report: {(out / 'survey' / 'report.html').resolve()}" in tail
