@@ -43,6 +43,10 @@ def _format_duration(s: float) -> str:
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60:02d}:{s % 60:02d}"
 
 
+def _format_rate(r: float) -> str:
+    return "?" if r != r else f"{r:.1f}"
+
+
 @dataclass
 class Reporter:
     """Where progress goes and how much of it; ``tty`` None: asks the stream."""
@@ -151,12 +155,12 @@ class Bar:
             self._first = (time.monotonic(), self.n)
 
     def rate(self) -> float:
-        """Items per second since the first update (since the start before any)."""
+        """Items per second since the first update; NaN (shown '?') until a second one."""
         now = time.monotonic()
-        t, n = self._first if self._first is not None else (self._t0, 0)
-        if self.n > n and now > t:
-            return (self.n - n) / (now - t)
-        return self.n / (now - self._t0) if now > self._t0 else 0.0
+        if self._first is None:
+            return 0.0
+        t, n = self._first
+        return (self.n - n) / (now - t) if self.n > n and now > t else float("nan")
 
     def close(self) -> None:
         if self._closed:
@@ -175,9 +179,9 @@ class Bar:
             filled = int(round(frac * width))
             parts.append(f"[{'#' * filled}{'.' * (width - filled)}] {self.n}/{self.total} {self.unit} {100 * frac:3.0f}%")
             eta = (self.total - self.n) / rate if rate > 0 else float("nan")
-            parts.append(f"{rate:.1f} {self.unit}/s {_format_duration(elapsed)}<{_format_duration(eta)}")
+            parts.append(f"{_format_rate(rate)} {self.unit}/s {_format_duration(elapsed)}<{_format_duration(eta)}")
         else:
-            parts.append(f"{self.n} {self.unit} {rate:.1f} {self.unit}/s {_format_duration(elapsed)}")
+            parts.append(f"{self.n} {self.unit} {_format_rate(rate)} {self.unit}/s {_format_duration(elapsed)}")
         if self.postfix:
             parts.append(self.postfix)
         return "  ".join(parts)

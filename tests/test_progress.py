@@ -72,3 +72,16 @@ def test_from_args_reads_the_flags():
     assert Reporter.from_args(A()).level == VERBOSE
     A.no_progress = True
     assert Reporter.from_args(A()).level == QUIET
+
+
+def test_set_up_before_the_first_item_does_not_make_the_rate():
+    import time
+
+    bar = Reporter(QUIET, io.StringIO(), tty=False).bar("simulate", total=100, unit="frame")
+    time.sleep(0.3)  # building the world: no frame yet
+    bar.update(1)
+    assert "? frame/s" in bar.line() and "<?" in bar.line()  # one item: no rate, no ETA
+    time.sleep(0.05)
+    bar.update(9)
+    rate = float(bar.line().split(" frame/s")[0].split()[-1])
+    assert rate > 9 / 0.3  # counted from the first frame, not from the start of the set-up
