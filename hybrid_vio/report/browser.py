@@ -20,6 +20,7 @@ FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
          "--disable-background-networking", "--disable-component-update", "--disable-sync", "--hide-scrollbars",
          "--enable-logging=stderr", "--v=0", "--virtual-time-budget=5000")
 TIMEOUT_S = 120
+WINDOW_EXTRA_PX = 200
 
 
 def chromium() -> str:
@@ -54,10 +55,17 @@ def dump_dom(page: Path) -> tuple[str, list[str]]:
 
 def screenshot(page: Path, png: Path, width: int = 1280, height: int = 2400) -> list[str]:
     """Writes ``png``; returns the page's console messages."""
+    import cv2
+
     png = Path(png).resolve()
-    proc = _run(page, f"--screenshot={png}", f"--window-size={width},{height}")
-    if not png.is_file():
+    # headless Chromium paints a viewport somewhat shorter than the window it is given and fills
+    # the rest with the page background: ask for more, keep the top ``height`` rows
+    proc = _run(page, f"--screenshot={png}", f"--window-size={width},{height + WINDOW_EXTRA_PX}")
+    img = cv2.imread(str(png), cv2.IMREAD_COLOR) if png.is_file() else None
+    if img is None:
         raise RuntimeFailure(f"chromium wrote no screenshot {png}: {proc.stderr[-1000:]}")
+    if not cv2.imwrite(str(png), img[:height]):
+        raise RuntimeFailure(f"{png}: cannot write the cropped screenshot")
     return console_messages(proc.stderr)
 
 

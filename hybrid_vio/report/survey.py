@@ -177,7 +177,7 @@ def write_report(report: SurveyReport, out: Path) -> None:
     from hybrid_vio.report.sections import all_sections
 
     sections = all_sections(report)
-    title = f"Survey report: {Path(report.meta.sequence).name}"
+    title = f"Survey report: {'/'.join(Path(report.meta.sequence).parts[-3:])}"
     subtitle = (f"hvio survey, {report.meta.created_utc} UTC; run status {report.health.status}; "
                 "stages not in this build are marked 'not run'")
     write_text_atomic(out / "report.html", page_html(title, subtitle, sections, out))
