@@ -198,3 +198,19 @@ def test_demo_is_the_survey_on_its_built_in_example(tmp_path, monkeypatch, capsy
     assert summary["simulate"]["frames"] == survey["health"]["frames"] == 60
     tail = stdout[stdout.index("run status"):]
     assert "species" in tail and "detections" in tail and f"report: {(out / 'survey' / 'report.html').resolve()}" in tail
+
+
+def test_an_mcap_recording_needs_no_conversion_and_gives_the_same_report(survey_dir, tiny_seq, tmp_path, repo_root):
+    """The survey streams an MCAP into the same C++ run: the same trajectory error and detections
+    as on the ASL folder it was converted from (the simulator's boxes are ASL-only)."""
+    mcap = tmp_path / "seq.mcap"
+    assert main(["convert", str(tiny_seq), str(mcap), "--to", "mcap", "-q"]) == 0
+    out = tmp_path / "report"
+    assert main(["survey", "--seq", str(mcap), "--config", _config(repo_root), "--out", str(out), "--no-mcap",
+                 "-q"]) == 0
+    asl = json.loads((survey_dir / "survey.json").read_text())
+    got = json.loads((out / "survey.json").read_text())
+    assert got["meta"]["source_format"] == "mcap"
+    assert got["accuracy"]["ate_rmse_m"] == pytest.approx(asl["accuracy"]["ate_rmse_m"], rel=1e-6)
+    assert got["detections"]["detections_per_species"] == asl["detections"]["detections_per_species"]
+    assert got["detections"]["truth"] is None
