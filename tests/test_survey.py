@@ -214,3 +214,16 @@ def test_an_mcap_recording_needs_no_conversion_and_gives_the_same_report(survey_
     assert got["accuracy"]["ate_rmse_m"] == pytest.approx(asl["accuracy"]["ate_rmse_m"], rel=1e-6)
     assert got["detections"]["detections_per_species"] == asl["detections"]["detections_per_species"]
     assert got["detections"]["truth"] is None
+
+
+def test_a_failed_run_still_gets_its_report_and_exits_5(tiny_seq, tmp_path, repo_root, capsys):
+    out = tmp_path / "report"
+    code = main(["survey", "--seq", str(tiny_seq), "--config", _config(repo_root), "--out", str(out),
+                 "--max-duration-s", "0.1", "--no-mcap", "-q"])  # 3 frames: the estimator cannot start
+    assert code == 5 and "never initialised" in capsys.readouterr().err
+    info = json.loads((out / "survey.json").read_text())
+    assert info["health"]["status"] == "failed" and info["health"]["reasons"]
+    html = (out / "report.html").read_text()
+    assert "never initialised" in html and 'data-status="failed"' in html
+    for what in ("ground-truth evaluation", "trajectory plot", "detector"):
+        assert f"<strong>{what}: not run.</strong>" in html, what
