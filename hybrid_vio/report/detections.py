@@ -134,6 +134,8 @@ def _pick(shown: list[list], k: int) -> list[int]:
 def _examples(frames: list[_Frame], shown: list[list], truth, out_dir: Path, rel_dir: str) -> tuple:
     import cv2
 
+    from hybrid_vio.io.atomic import write_bytes_atomic
+
     examples = []
     for i in _pick(shown, MAX_EXAMPLES):
         f = frames[i]
@@ -152,8 +154,6 @@ def _examples(frames: list[_Frame], shown: list[list], truth, out_dir: Path, rel
         ok, png = cv2.imencode(".png", img)
         if not ok:
             raise OutputError(f"{out_dir / name}: OpenCV could not encode the image")
-        from hybrid_vio.io.atomic import write_bytes_atomic
-
         write_bytes_atomic(out_dir / name, png.tobytes())
         names = [d.class_name for d in shown[i]]
         what = ", ".join(f"{names.count(n)} {n}" for n in dict.fromkeys(names))

@@ -67,8 +67,11 @@ def _evaluate(seq, est, reporter):
 def _read_trajectory(path: Path):
     from hybrid_vio.io.trajectory_formats import read_tum
 
-    if not path.is_file() or not any(line.strip() and not line.startswith("#") for line in open(path)):
+    if not path.is_file():
         return None
+    with open(path) as f:
+        if not any(line.strip() and not line.startswith("#") for line in f):
+            return None  # a run that never initialised writes the header only
     return read_tum(path)
 
 
