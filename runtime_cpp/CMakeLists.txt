@@ -49,6 +49,13 @@ find_path(ONNXRUNTIME_INCLUDE_DIR onnxruntime_cxx_api.h
 if(NOT ONNXRUNTIME_INCLUDE_DIR)
   message(FATAL_ERROR "ONNX Runtime headers not found: set ONNXRUNTIME_ROOT (tools/setup/onnxruntime_sdk.sh)")
 endif()
+# libdeflate: PNG frames inflate about twice as fast as with zlib (io/png_grey.h).
+find_path(LIBDEFLATE_INCLUDE_DIR libdeflate.h)
+find_library(LIBDEFLATE_LIBRARY deflate)
+if(NOT LIBDEFLATE_INCLUDE_DIR OR NOT LIBDEFLATE_LIBRARY)
+  message(FATAL_ERROR "libdeflate not found: install libdeflate-dev (tools/setup/apt.sh)")
+endif()
+
 add_library(onnxruntime_headers INTERFACE)
 target_include_directories(onnxruntime_headers SYSTEM INTERFACE ${ONNXRUNTIME_INCLUDE_DIR})
 
@@ -61,7 +68,8 @@ target_include_directories(hvio_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(hvio_runtime
   PUBLIC ${HVIO_GTSAM_LIBS} Eigen3::Eigen ${OpenCV_LIBS} yaml-cpp nlohmann_json::nlohmann_json
          Boost::serialization Boost::system Boost::filesystem Boost::thread Boost::timer Boost::chrono Threads::Threads
-  PRIVATE onnxruntime_headers ${CMAKE_DL_LIBS})
+  PRIVATE onnxruntime_headers ${LIBDEFLATE_LIBRARY} ${CMAKE_DL_LIBS})
+target_include_directories(hvio_runtime SYSTEM PRIVATE ${LIBDEFLATE_INCLUDE_DIR})
 target_compile_definitions(hvio_runtime PRIVATE HVIO_DEFAULT_ORT_LIBRARY="${HVIO_DEFAULT_ORT_LIBRARY}")
 target_compile_options(hvio_runtime PRIVATE -Wall -Wextra -Wno-unused-parameter)
 

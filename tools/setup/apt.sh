@@ -5,8 +5,8 @@ PACKAGES=(build-essential cmake ninja-build pkg-config libgtest-dev
   libeigen3-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev
   libboost-serialization-dev libboost-system-dev libboost-filesystem-dev libboost-thread-dev
   libboost-program-options-dev libboost-date-time-dev libboost-timer-dev libboost-chrono-dev
-  libboost-regex-dev ccache clang-format
-  chromium)  # chromium: the headless-browser check of the survey report (tests/test_survey_browser.py)
+  libboost-regex-dev libdeflate-dev ccache clang-format
+  chromium)  # chromium: the headless-browser check of the survey report (tests/test_survey.py)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

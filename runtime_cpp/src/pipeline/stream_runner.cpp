@@ -8,6 +8,7 @@
 
 #include "hvio/core/errors.h"
 #include "hvio/core/thread_clock.h"
+#include "hvio/io/png_grey.h"
 
 namespace hvio::pipeline {
 
@@ -40,6 +41,7 @@ cv::Mat decodeGrey(const ImageData& image) {
     data = &bytes;
   }
   if (data->empty()) throw InputError(image.source + ": image is empty (0 bytes)");
+  if (auto grey = io::decodePngGrey(data->data(), data->size(), image.source)) return *grey;
   out = cv::imdecode(*data, cv::IMREAD_GRAYSCALE);
   if (out.empty())
     throw InputError(image.source + ": image cannot be decoded (" + std::to_string(data->size()) + " bytes)");
