@@ -149,27 +149,47 @@ class SegmentError:
     ate_rmse_m: float  # SE3-aligned within the segment
     path_m: float
     max_step_m: float  # largest position step between consecutive frames of the segment
+    t_first_pose_ns: int = 0  # the segment's first and last states (0: none)
+    t_last_pose_ns: int = 0
+
+
+def _span_error(est, groundtruth, mask: np.ndarray, index: int, t_start_ns: int) -> SegmentError:
+    from hybrid_vio.eval.evaluate import EvalOptions, evaluate_trajectory
+    from hybrid_vio.trajectory import Trajectory
+
+    if mask.sum() < 3:
+        return SegmentError(index, t_start_ns, int(mask.sum()), float("nan"), 0.0, 0.0)
+    part = Trajectory(est.t_ns[mask], est.p_w[mask], est.q_w_xyzw[mask], est.frame, f"{est.source}[segment {index}]")
+    ev = evaluate_trajectory(groundtruth, part, EvalOptions(align="se3"), skip_empty_rpe=True)
+    steps = np.linalg.norm(np.diff(part.p_w, axis=0), axis=1)
+    return SegmentError(index, t_start_ns, int(mask.sum()), float(ev.ate.trans.rmse), ev.gt_path_length_m,
+                        float(steps.max()), int(part.t_ns[0]), int(part.t_ns[-1]))
 
 
 def segment_errors(run_dir: str | Path, groundtruth) -> list[SegmentError]:
     """ATE of each segment of a run (run.json's segments) against ``groundtruth`` (Trajectory)."""
-    from hybrid_vio.eval.evaluate import EvalOptions, evaluate_trajectory
     from hybrid_vio.io.trajectory_formats import read_tum
-    from hybrid_vio.trajectory import Trajectory
 
     run_dir = Path(run_dir)
     info = json.loads((run_dir / "run.json").read_text())
     est = read_tum(run_dir / "trajectory.tum")
     starts = [int(s["t_start_ns"]) for s in info.get("segments", [])] or [int(est.t_ns[0])]
     bounds = starts[1:] + [np.iinfo(np.int64).max]
-    out = []
-    for k, (t0, t1) in enumerate(zip(starts, bounds)):
-        m = (est.t_ns >= t0) & (est.t_ns < t1)
-        if m.sum() < 3:
-            out.append(SegmentError(k, t0, int(m.sum()), float("nan"), 0.0, 0.0))
-            continue
-        part = Trajectory(est.t_ns[m], est.p_w[m], est.q_w_xyzw[m], est.frame, f"{est.source}[segment {k}]")
-        ev = evaluate_trajectory(groundtruth, part, EvalOptions(align="se3"), skip_empty_rpe=True)
-        steps = np.linalg.norm(np.diff(part.p_w, axis=0), axis=1)
-        out.append(SegmentError(k, t0, int(m.sum()), float(ev.ate.trans.rmse), ev.gt_path_length_m, float(steps.max())))
-    return out
+    return [_span_error(est, groundtruth, (est.t_ns >= t0) & (est.t_ns < t1), k, t0)
+            for k, (t0, t1) in enumerate(zip(starts, bounds))]
+
+
+def span_error(run_dir: str | Path, groundtruth, t_from_ns: int, t_to_ns: int) -> SegmentError:
+    """ATE of a run's states in [t_from_ns, t_to_ns], SE3-aligned on their own (the clean run on the
+    span of a faulted run's segment)."""
+    from hybrid_vio.io.trajectory_formats import read_tum
+
+    est = read_tum(Path(run_dir) / "trajectory.tum")
+    return _span_error(est, groundtruth, (est.t_ns >= t_from_ns) & (est.t_ns <= t_to_ns), 0, t_from_ns)
+
+
+def original_stamp_ns(fault: Fault, t_ns: int, t_first_imu_ns: int) -> int:
+    """The stamp a faulted recording's ``t_ns`` had before ``fault`` (undoes a clock jump)."""
+    if fault.kind == "clock_jump" and t_ns >= t_first_imu_ns + int(fault.at_s * NS) + int(fault.size * NS):
+        return t_ns - int(fault.size * NS)
+    return t_ns

@@ -19,7 +19,7 @@ sys.path.insert(0, str(REPO))
 
 from hybrid_vio.io.trajectory_formats import read_euroc_csv  # noqa: E402
 from hybrid_vio.runtime import hvio_run_path  # noqa: E402
-from hybrid_vio.sim.faults import GT_CSV, Fault, inject, segment_errors  # noqa: E402
+from hybrid_vio.sim.faults import GT_CSV, Fault, inject, original_stamp_ns, segment_errors, span_error  # noqa: E402
 
 
 def cases(duration_s: float) -> list[Fault]:
@@ -44,7 +44,22 @@ def run_case(seq: Path, fault: Fault, work: Path, config: Path) -> dict:
     if (out / "trajectory.tum").exists() and info.get("counts", {}).get("frames", 0) > 0:
         gt = read_euroc_csv(faulted / "mav0" / GT_CSV)
         row["segments"] = [s.__dict__ for s in segment_errors(out, gt)]
+    row["run"] = str(out)
     return row
+
+
+def add_clean_spans(row: dict, fault: Fault, clean: dict, seq: Path) -> None:
+    """The clean run's ATE on the span of each of the row's segments (its own SE3 alignment): what
+    "within 5x the clean run on the segment" compares with."""
+    gt = read_euroc_csv(seq / "mav0" / GT_CSV)
+    with open(seq / "mav0" / "imu0" / "data.csv") as f:  # the clock the faults are placed on
+        t_imu0 = int(next(line for line in f if not line.startswith("#")).split(",")[0])
+    for s in row["segments"]:
+        if s["n_poses"] < 3:
+            s["clean_ate_m"] = float("nan")
+            continue
+        t0, t1 = (original_stamp_ns(fault, s[k], t_imu0) for k in ("t_first_pose_ns", "t_last_pose_ns"))
+        s["clean_ate_m"] = span_error(clean["run"], gt, t0, t1).ate_rmse_m
 
 
 def table(rows: list[dict], duration_s: float, seed: int, late_starts: list[float]) -> str:
@@ -55,10 +70,13 @@ def table(rows: list[dict], duration_s: float, seed: int, late_starts: list[floa
              + (" --late-starts " + " ".join(f"{s:g}" for s in late_starts) if late_starts else "")
              + "`. ATE: SE3-aligned per segment (a restart of the estimator "
              f"starts a new world frame); the clean run's ATE is {clean:.3f} m.", "",
-             "| case | status | exit | segments: poses, ATE m (x clean, % of path) | largest step m | reasons |",
+             "x clean: the segment's ATE over the clean run's on the same span (aligned on its own).", "",
+             "| case | status | exit | segments: poses, ATE m (clean on the span m, x clean, % of path) "
+             "| largest step m | reasons |",
              "|---|---|---|---|---|---|"]
     for r in rows:
-        segs = "; ".join(f"{s['n_poses']}, {s['ate_rmse_m']:.3f} ({s['ate_rmse_m'] / clean:.1f}x, "
+        segs = "; ".join(f"{s['n_poses']}, {s['ate_rmse_m']:.3f} ({s['clean_ate_m']:.3f}, "
+                         f"{s['ate_rmse_m'] / s['clean_ate_m']:.1f}x, "
                          f"{100 * s['ate_rmse_m'] / max(s['path_m'], 1e-9):.2f} % of path)"
                          for s in r["segments"]) or "-"
         step = max((s["max_step_m"] for s in r["segments"]), default=float("nan"))
@@ -87,6 +105,7 @@ def main() -> int:
         rows = []
         for fault in cases(args.duration) + [Fault("late_start", s) for s in args.late_starts]:
             rows.append(run_case(work / "seq", fault, work, config))
+            add_clean_spans(rows[-1], fault, rows[0], work / "seq")
             print(json.dumps({k: rows[-1][k] for k in ("case", "status", "exit")}), flush=True)
     text = table(rows, args.duration, args.seed, args.late_starts)
     Path(args.out).write_text(text)
