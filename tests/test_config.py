@@ -276,6 +276,8 @@ def test_fuzzed_overrides_resolve_or_fail_naming_the_set(key, value):
     try:
         resolved = native.resolve_config(str(DEFAULT), [assignment])
     except ConfigError as exc:
-        assert str(exc).startswith("--set ") or str(DEFAULT) in str(exc), str(exc)
+        # A bad value names its --set; a relation it breaks names both keys and where each came from.
+        assert (str(exc).startswith("--set ") or str(DEFAULT) in str(exc)
+                or f"from --set {assignment}" in str(exc)), str(exc)
     else:
         assert _leaves(resolved).keys() == {r["key"] for r in _TABLE}
