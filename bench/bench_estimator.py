@@ -7,6 +7,8 @@ association), writing the suite table and plots under --work/report:
   handmade   the configs/runtime/<scene>.yaml as shipped (hand-made M3 weights + Huber)
   uniform    the same with estimator.weight_mode: uniform (every w = 1)
   no_huber   the same with estimator.use_huber: false
+  learned    the same with estimator.weight_mode: learned (models/reliability/reliability.onnx,
+             reliability_net of method.md M3, evaluated by ONNX Runtime once per frame)
 
 and, asked for with --variants (mono scenes; stereo configs ignore the key):
 
@@ -46,6 +48,7 @@ VARIANTS = {
     "handmade": {},
     "uniform": {"weight_mode": "uniform"},
     "no_huber": {"use_huber": "false"},
+    "learned": {"weight_mode": "learned"},
     # Mono only (stereo configs ignore the key): the start from the priors (v = 0) or after the
     # visual-inertial alignment over the first 4 s (runtime_cpp/.../mono_alignment.h).
     "mono_prior_start": {"mono_init_window_s": "0.0"},

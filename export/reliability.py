@@ -16,8 +16,10 @@ OUTPUT_NAME = "weight"
 OPSET = 17
 
 
-def export_reliability_net(model: ReliabilityNet, out_path: str | Path, model_version: str) -> ModelContract:
-    """Writes ``out_path`` atomically (temporary name, then rename) and returns its contract."""
+def export_reliability_net(model: ReliabilityNet, out_path: str | Path, model_version: str,
+                           trained_on: dict | None = None) -> ModelContract:
+    """Writes ``out_path`` atomically (temporary name, then rename) and returns its contract;
+    ``trained_on`` (simulator, scenes, seeds) goes into ``extra.trained_on``."""
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     model = model.eval()
@@ -28,7 +30,9 @@ def export_reliability_net(model: ReliabilityNet, out_path: str | Path, model_ve
         inputs=[TensorSpec(INPUT_NAME, [-1, n])],
         outputs=[TensorSpec(OUTPUT_NAME, [-1, 1])],
         extra={"evidence_features": list(EVIDENCE_FEATURES), "w_min": model.w_min,
-               "note": "raw evidence in; standardisation is inside the graph"},
+               "sigma_ref_px": model.sigma_ref_px, "output": "w = clamp(sigma_ref^2 / sigma^2, w_min, 1)",
+               "note": "raw evidence in; log1p and standardisation are inside the graph",
+               "trained_on": trained_on or {}},
     )
     fd, tmp = tempfile.mkstemp(suffix=".onnx", dir=out_path.parent)
     os.close(fd)

@@ -62,7 +62,10 @@ target_link_libraries(hvio_runtime
   PUBLIC ${HVIO_GTSAM_LIBS} Eigen3::Eigen ${OpenCV_LIBS} yaml-cpp nlohmann_json::nlohmann_json
          Boost::serialization Boost::system Boost::filesystem Boost::thread Boost::timer Boost::chrono Threads::Threads
   PRIVATE onnxruntime_headers ${CMAKE_DL_LIBS})
-target_compile_definitions(hvio_runtime PRIVATE HVIO_DEFAULT_ORT_LIBRARY="${HVIO_DEFAULT_ORT_LIBRARY}")
+set(HVIO_DEFAULT_RELIABILITY_MODEL "${CMAKE_CURRENT_SOURCE_DIR}/../models/reliability/reliability.onnx" CACHE STRING
+    "reliability_net model estimator.weight_mode learned loads when neither the config nor HVIO_RELIABILITY_MODEL names one")
+target_compile_definitions(hvio_runtime PRIVATE HVIO_DEFAULT_ORT_LIBRARY="${HVIO_DEFAULT_ORT_LIBRARY}"
+                                                HVIO_DEFAULT_RELIABILITY_MODEL="${HVIO_DEFAULT_RELIABILITY_MODEL}")
 target_compile_options(hvio_runtime PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
 add_executable(hvio-run apps/hvio_run.cpp)

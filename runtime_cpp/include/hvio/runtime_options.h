@@ -26,6 +26,9 @@ struct StreamOptions {
   /// long enough to see most IMU gaps whole, short enough to bound the frames held.
   double max_frame_wait_s = 3.0;
   int decode_workers = 2;  ///< threads decoding images beside the pipeline thread
+  /// Writes features.csv (every observation: pixel, evidence, weight) into the run folder,
+  /// the training data of the learned weight (reliability_net/dataset.py).
+  bool features_csv = false;
 };
 
 struct RuntimeOptions {

@@ -22,13 +22,15 @@ Table<StreamOptions> streamRows() {
   using S = StreamOptions;
   return {number("max_clock_jump_s", &S::max_clock_jump_s, Bounds::positive(), "a forward step of a sensor clock beyond this restarts the estimator in a new segment, s"),
           number("max_frame_wait_s", &S::max_frame_wait_s, Bounds::positive(), "longest a frame waits for the IMU to pass its stamp, s; then it is counted, not run"),
-          number("decode_workers", &S::decode_workers, Bounds::atLeast(1), "threads decoding images beside the pipeline thread")};
+          number("decode_workers", &S::decode_workers, Bounds::atLeast(1), "threads decoding images beside the pipeline thread"),
+          flag("features_csv", &S::features_csv, "write features.csv (every observation's pixel, evidence and weight) into the run folder")};
 }
 
 Table<inference::OnnxRuntimeOptions> inferenceRows() {
   using O = inference::OnnxRuntimeOptions;
   return {text("onnx_library", &O::library_path, "ONNX Runtime library; empty: $HVIO_ORT_LIBRARY, else the onnxruntime wheel's"),
-          number("intra_op_threads", &O::intra_op_threads, Bounds::atLeast(1), "ONNX Runtime threads per model")};
+          number("intra_op_threads", &O::intra_op_threads, Bounds::atLeast(1), "ONNX Runtime threads per model"),
+          text("reliability_model", &O::reliability_model, "reliability_net ONNX of estimator.weight_mode learned; empty: $HVIO_RELIABILITY_MODEL, else models/reliability/reliability.onnx")};
 }
 // clang-format on
 

@@ -10,6 +10,7 @@
 #include "hvio/core/format.h"
 #include "hvio/core/thread_clock.h"
 #include "hvio/frontend/frontend.h"
+#include "hvio/frontend/reliability_weight.h"
 #include "hvio/pipeline/gyro_rotation.h"
 
 namespace hvio::pipeline {
@@ -75,6 +76,7 @@ struct Pipeline::Impl {
   std::unique_ptr<frontend::Frontend> fe;
   std::unique_ptr<backend::VioEstimator> est;
   GyroRotation gyro;
+  std::optional<frontend::LearnedWeight> learned_weight;  // estimator.weight_mode learned
   int segment_index = -1;
   Segment current_segment;
   bool finished = false;
@@ -95,6 +97,9 @@ struct Pipeline::Impl {
     if (rig.right) right_model.emplace(*rig.right);
     use_gyro_prior = options.frontend.klt.imu_rotation_prior || options.frontend.ransac.use_rotation_prior;
     out.stereo = rig.right.has_value();
+    if (options.estimator.weight_mode == backend::WeightMode::Learned) {
+      learned_weight.emplace(frontend::reliabilityModelPath(options.inference.reliability_model), options.inference);
+    }
   }
 
   void event(TimeNs t, PipelineEventKind kind, const std::string& detail, double size = 0) {
@@ -317,6 +322,8 @@ struct Pipeline::Impl {
     }
     countWarnings(fr);
     normalise(fr.features.obs);
+    if (learned_weight) learned_weight->apply(&fr.features.obs);  // one batch per frame (M3)
+    if (options.stream.features_csv) sink->onFeatures(fr.features);
     const double fe_ms = msSince(t0);
     const auto t1 = Clock::now();
     const double cpu_be0_ms = threadCpuMs();

@@ -10,6 +10,7 @@
 
 #include "hvio/commands.h"
 #include "hvio/core/errors.h"
+#include "hvio/frontend/reliability_weight.h"
 
 namespace hvio::pipeline {
 
@@ -139,6 +140,24 @@ void RunReport::onState(const backend::EstimatorState& s) {
   trajectory_ << tumLine(s.t_ns, s.T_w_b);
 }
 
+void RunReport::onFeatures(const FrameFeatures& f) {
+  if (!features_.is_open()) {
+    features_.open(dir_ + "/features.csv.partial");
+    if (!features_) throw InputError(dir_ + ": cannot write features.csv into the run folder");
+    features_ << "t_ns,track_id,u0,v0,xn0_x,xn0_y,has_right,xn1_x,xn1_y";
+    for (const auto& name : frontend::evidenceFeatureNames()) features_ << "," << name;
+    features_ << ",weight\n";
+    features_ << std::setprecision(7);
+  }
+  for (const auto& o : f.obs) {
+    features_ << f.t_ns << "," << o.track_id << "," << o.uv0.x << "," << o.uv0.y << "," << o.xn0.x << "," << o.xn0.y
+              << "," << int(o.has_right) << "," << (o.has_right ? o.xn1.x : 0.f) << ","
+              << (o.has_right ? o.xn1.y : 0.f);
+    for (float v : o.evidence.asArray()) features_ << "," << v;
+    features_ << "," << o.weight << "\n";
+  }
+}
+
 void RunReport::onTiming(const FrameTiming& t) {
   timing_ << t.t_ns << "," << t.frontend_ms << "," << t.backend_ms << "," << t.total_ms << "," << t.frontend_cpu_ms
           << "," << t.backend_cpu_ms << "\n";
@@ -226,9 +245,12 @@ nlohmann::json RunReport::close(const PipelineSummary& summary, const RunContext
   writeFileAtomically(dir_ + "/landmarks.ply", ply.str());
   trajectory_.close();
   timing_.close();
+  const bool has_features = features_.is_open();
+  features_.close();
   if (!context.interrupted) {  // an interrupted run keeps its streams as .partial: incomplete
     fs::rename(dir_ + "/trajectory.tum.partial", dir_ + "/trajectory.tum");
     fs::rename(dir_ + "/timing.csv.partial", dir_ + "/timing.csv");
+    if (has_features) fs::rename(dir_ + "/features.csv.partial", dir_ + "/features.csv");
   }
   nlohmann::json info = runJson(summary, context, rss_mb_per_minute_);
   writeFileAtomically(dir_ + "/run.json", info.dump(2) + "\n");

@@ -43,6 +43,8 @@ struct Tensor {
 struct OnnxRuntimeOptions {
   std::string library_path;  ///< empty: $HVIO_ORT_LIBRARY, then the build-time default
   int intra_op_threads = 1;  ///< 1 = single-threaded, as the speed targets are stated
+  /// reliability_net for estimator.weight_mode learned; empty: frontend::reliabilityModelPath's default
+  std::string reliability_model;
 };
 
 class OnnxModel {

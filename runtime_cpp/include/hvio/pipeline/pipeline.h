@@ -73,6 +73,8 @@ class PipelineSink {
   virtual void onSegment(const Segment& segment) = 0;
   virtual void onState(const backend::EstimatorState& state) = 0;
   virtual void onTiming(const FrameTiming& timing) = 0;
+  /// Every frame's observations as the estimator gets them (stream.features_csv only).
+  virtual void onFeatures(const FrameFeatures& features) {}
 };
 
 /// What one segment's estimator ended with.

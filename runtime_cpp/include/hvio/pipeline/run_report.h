@@ -47,6 +47,8 @@ class RunReport : public PipelineSink {
   void onSegment(const Segment& segment) override;
   void onState(const backend::EstimatorState& state) override;
   void onTiming(const FrameTiming& timing) override;
+  /// features.csv: one row per observation (header in run_report.cpp), written when asked.
+  void onFeatures(const FrameFeatures& features) override;
 
   /// run.json's content from the summary (pure: also what tests check).
   static nlohmann::json runJson(const PipelineSummary& summary, const RunContext& context,
@@ -62,7 +64,7 @@ class RunReport : public PipelineSink {
 
  private:
   std::string dir_;
-  std::ofstream trajectory_, timing_;
+  std::ofstream trajectory_, timing_, features_;
   std::vector<double> rss_mb_per_minute_;
   TimeNs t_first_ns_ = -1;
   bool closed_ = false;

@@ -1,0 +1,37 @@
+"""The training config of reliability_net (configs/train/reliability.yaml), strict keys."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from reliability_net.train import TrainOptions
+
+SCENES = ("tank_survey", "pool_repetitive", "harbor_turbid", "agile_blur", "blackout")
+
+
+@dataclass(frozen=True)
+class ReliabilityTrainConfig:
+    scenes: list[str] = field(default_factory=lambda: list(SCENES))
+    train_seeds: list[int] = field(default_factory=lambda: [100, 101])  # >= 100: never evaluated
+    dev_seeds: list[int] = field(default_factory=lambda: [1])  # validation (the bench's seeds 1-6)
+    duration_s: float = 8.0
+    scale: float = 1.0
+    rounds: int = 2  # collect with the current weight, train, export; again with the new one
+    workers: int = 2
+    sim_cache: str = "runs/train/reliability_sim"  # relative to the working directory
+    model_version: str = "1.0.0"
+    train: TrainOptions = field(default_factory=TrainOptions)
+
+    def validate(self) -> None:
+        unknown = [s for s in self.scenes if s not in SCENES]
+        if unknown:
+            raise ValueError(f"scenes: unknown scene {unknown[0]!r} (known: {', '.join(SCENES)})")
+        low = [s for s in self.train_seeds if s < 100]
+        if low:
+            raise ValueError(f"train_seeds: seed {low[0]} < 100 (seeds below 100 are evaluation seeds)")
+        if set(self.train_seeds) & set(self.dev_seeds):
+            raise ValueError("dev_seeds: overlaps train_seeds")
+        if self.rounds < 1:
+            raise ValueError(f"rounds: {self.rounds} < 1")
+        if not self.duration_s > 0 or not self.scale > 0:
+            raise ValueError("duration_s, scale: must be positive")

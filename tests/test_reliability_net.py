@@ -1,0 +1,148 @@
+"""The learned reliability weight (issue 18): training, export, the C++ runtime's inference."""
+
+from __future__ import annotations
+
+import numpy as np
+import onnxruntime as ort
+import pytest
+import torch
+
+from export.contract import ModelContract, TensorSpec, attach_contract, read_contract
+from export.reliability import INPUT_NAME, export_reliability_net
+from hybrid_vio.errors import ModelError
+from reliability_net.dataset import Observations, depth_at
+from reliability_net.model import EVIDENCE_FEATURES, ReliabilityNet
+from reliability_net.train import TrainOptions, evaluate_nll, fit, learned_weight, spearman
+
+F = len(EVIDENCE_FEATURES)
+
+
+def synthetic_observations(n: int, seed: int) -> Observations:
+    """Errors whose scale grows with fb_error_px and falls with gradient_snr, as on the simulator."""
+    rng = np.random.default_rng(seed)
+    ev = np.abs(rng.normal(1.0, 1.0, size=(n, F))).astype(np.float32)
+    ev[:, EVIDENCE_FEATURES.index("gradient_snr")] *= 20
+    sigma = 0.3 + 2.0 * ev[:, EVIDENCE_FEATURES.index("fb_error_px")] \
+        + 5.0 / (1.0 + ev[:, EVIDENCE_FEATURES.index("gradient_snr")])
+    e = rng.standard_t(4, size=(n, 2)) * sigma[:, None]
+    z = np.zeros(n, dtype=np.int64)
+    return Observations(ev, (e ** 2).mean(1), np.full(n, 2, np.int64), np.ones(n, np.float32), z, z)
+
+
+def test_training_lowers_the_held_out_nll_and_ranks_errors():
+    train, val = synthetic_observations(4000, 1), synthetic_observations(2000, 2)
+    o = TrainOptions(epochs=15, batch_size=512, lr=1e-2, seed=3)
+    before = ReliabilityNet(hidden=o.hidden, w_min=o.w_min, sigma_ref_px=o.sigma_ref_px)
+    model, log = fit(train, val, o)
+    assert log[-1]["val_nll"] < log[0]["val_nll"] < evaluate_nll(before, val, o.nu)
+    rho = spearman(learned_weight(model, val.evidence), np.sqrt(val.err2_px2))
+    assert rho < -0.4, rho  # bigger predicted error -> lower weight
+
+
+def test_training_is_deterministic_given_the_seed():
+    data = synthetic_observations(1000, 5)
+    o = TrainOptions(epochs=3, batch_size=256, seed=11)
+    a, _ = fit(data, None, o)
+    b, _ = fit(data, None, o)
+    for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items()):
+        assert ka == kb and torch.equal(va, vb), ka
+
+
+def test_weight_is_the_clamped_inverse_variance():
+    model = ReliabilityNet(w_min=0.1, sigma_ref_px=1.0)
+    x = torch.rand(50, F) * 5
+    w = model(x)[:, 0]
+    expected = torch.exp(-model.log_variance(x)[:, 0]).clamp(0.1, 1.0)
+    assert torch.allclose(w, expected)
+
+
+@pytest.fixture(scope="module")
+def trained_onnx(tmp_path_factory):
+    model, _ = fit(synthetic_observations(2000, 7), None, TrainOptions(epochs=3, batch_size=512, seed=1))
+    path = tmp_path_factory.mktemp("rel") / "reliability.onnx"
+    export_reliability_net(model, path, "test", trained_on={"scenes": ["synthetic"]})
+    return model, path
+
+
+def test_onnx_export_matches_torch_and_carries_the_contract(trained_onnx):
+    model, path = trained_onnx
+    x = synthetic_observations(300, 9).evidence
+    (y_ort,) = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(None, {INPUT_NAME: x})
+    np.testing.assert_allclose(y_ort[:, 0], learned_weight(model, x), atol=1e-5, rtol=1e-5)
+    extra = read_contract(path)["extra"]
+    assert extra["evidence_features"] == list(EVIDENCE_FEATURES)
+    assert extra["trained_on"] == {"scenes": ["synthetic"]} and extra["sigma_ref_px"] == 1.0
+
+
+def test_cpp_learned_weight_matches_onnxruntime_python(trained_onnx):
+    from hybrid_vio.runtime import native
+
+    model, path = trained_onnx
+    x = synthetic_observations(257, 10).evidence
+    (y_ort,) = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(None, {INPUT_NAME: x})
+    w_cpp = native.LearnedWeight(str(path)).weights(x)
+    np.testing.assert_allclose(w_cpp, y_ort[:, 0], atol=1e-5, rtol=1e-5)
+    np.testing.assert_allclose(w_cpp, learned_weight(model, x), atol=1e-5, rtol=1e-5)
+    assert native.LearnedWeight(str(path)).weights(np.zeros((0, F), np.float32)).shape == (0,)
+
+
+def _with_contract(src, dst, **changes):
+    c = read_contract(src)
+    c.update(changes)
+    dst.write_bytes(src.read_bytes())
+    attach_contract(dst, ModelContract(
+        model_kind=c["model_kind"], model_version=c["model_version"],
+        inputs=[TensorSpec(**t) for t in c["inputs"]], outputs=[TensorSpec(**t) for t in c["outputs"]],
+        extra=c["extra"]))
+
+
+def test_cpp_refuses_a_model_whose_feature_list_differs(trained_onnx, tmp_path):
+    from hybrid_vio.runtime import native
+
+    _, path = trained_onnx
+    extra = dict(read_contract(path)["extra"])
+    extra["evidence_features"] = list(reversed(EVIDENCE_FEATURES))
+    bad = tmp_path / "swapped.onnx"
+    _with_contract(path, bad, extra=extra)
+    with pytest.raises(ModelError, match=r"swapped.onnx: contract field 'extra.evidence_features' is \[patch_saturation"):
+        native.LearnedWeight(str(bad))
+    del extra["evidence_features"]
+    _with_contract(path, bad, extra=extra)
+    with pytest.raises(ModelError, match="'extra.evidence_features' is missing"):
+        native.LearnedWeight(str(bad))
+
+
+def test_cpp_refuses_a_model_of_another_kind(trained_onnx, tmp_path):
+    from hybrid_vio.runtime import native
+
+    _, path = trained_onnx
+    bad = tmp_path / "kind.onnx"
+    _with_contract(path, bad, model_kind="detector")
+    with pytest.raises(ModelError, match="model_kind' is 'detector', expected 'reliability_net'"):
+        native.LearnedWeight(str(bad))
+
+
+def test_run_with_a_mismatched_model_exits_4(trained_onnx, tmp_path, capsys):
+    from hybrid_vio.cli.main import main
+
+    _, path = trained_onnx
+    extra = dict(read_contract(path)["extra"])
+    extra["evidence_features"] = list(EVIDENCE_FEATURES[:-1]) + ["image_noise"]
+    bad = tmp_path / "other_features.onnx"
+    _with_contract(path, bad, extra=extra)
+    code = main(["run", "--seq", "../shared/data/euroc_v101_micro", "--config", "configs/runtime/euroc.yaml",
+                 "--out", str(tmp_path / "run"), "--set", "estimator.weight_mode=learned",
+                 "--set", f"inference.reliability_model={bad}"])
+    assert code == 4
+    assert "extra.evidence_features" in capsys.readouterr().err
+
+
+def test_depth_lookup_refuses_edges_and_holes():
+    depth = np.full((10, 10), 2.0, dtype=np.float32)
+    assert depth_at(depth, 4.3, 5.6) == pytest.approx(2.0)
+    depth[5, 5] = 1.0  # an animal's edge
+    assert np.isnan(depth_at(depth, 4.5, 4.5))
+    depth[5, 5] = np.nan
+    assert np.isnan(depth_at(depth, 5.2, 5.2))
+    assert np.isnan(depth_at(depth, 9.5, 1.0))  # the bilinear 2x2 leaves the image
+
