@@ -12,9 +12,9 @@ SCENES = ("tank_survey", "pool_repetitive", "harbor_turbid", "agile_blur", "blac
 @dataclass(frozen=True)
 class ReliabilityTrainConfig:
     scenes: list[str] = field(default_factory=lambda: list(SCENES))
-    train_seeds: list[int] = field(default_factory=lambda: [100, 101])  # >= 100: never evaluated
+    train_seeds: list[int] = field(default_factory=lambda: [100])  # >= 100: never evaluated
     dev_seeds: list[int] = field(default_factory=lambda: [1])  # validation (the bench's seeds 1-6)
-    duration_s: float = 8.0
+    duration_s: float = 6.0
     scale: float = 1.0
     rounds: int = 2  # collect with the current weight, train, export; again with the new one
     workers: int = 2

@@ -2,9 +2,9 @@
 # --out DIR): simulate -> run -> train rounds on all bench scenes; seeds >= 100 train, the dev
 # seeds validate. See reliability_net/rounds.py and models/reliability/MODEL_CARD.md.
 scenes: [tank_survey, pool_repetitive, harbor_turbid, agile_blur, blackout]
-train_seeds: [100, 101]
+train_seeds: [100]
 dev_seeds: [1]
-duration_s: 8.0
+duration_s: 6.0
 scale: 1.0
 rounds: 2
 workers: 2
