@@ -36,12 +36,13 @@ class Job:
         return f"{self.scene}_s{self.seed}_{self.duration_s:g}s_x{self.scale:g}"
 
 
-def _cli(args: list[str], what: str) -> None:
+def _cli(args: list[str], what: str, must_write: Path | None = None) -> None:
     cmd = [sys.executable, "-m", "hybrid_vio.cli.main", *args]
     proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
-    if proc.returncode not in (0, 5):  # 5: a failed run still wrote its features
+    # Exit 5 (a run judged failed) still wrote its features; what it must write is checked.
+    if proc.returncode not in (0, 5) or (must_write is not None and not must_write.exists()):
         tail = (proc.stderr.strip().splitlines() or [f"exit {proc.returncode}"])[-1]
-        raise RuntimeFailure(f"{what} failed: {tail}")
+        raise RuntimeFailure(f"{what} failed (exit {proc.returncode}): {tail}")
 
 
 def simulate(job: Job, sim_cache: Path) -> Path:
@@ -68,7 +69,7 @@ def collect_one(job: Job, sim_cache: Path, round_dir: Path, model: Path | None) 
     seq = simulate(job, sim_cache)
     run = round_dir / "runs" / job.name
     _cli(["run", "--seq", str(seq), "--config", str(REPO / "configs" / "runtime" / f"{job.scene}.yaml"),
-          "--out", str(run), "--overwrite", *run_settings(model)], f"running {job.name}")
+          "--out", str(run), "--overwrite", *run_settings(model)], f"running {job.name}", run / "features.csv")
     obs = observations_of_run(run, seq)
     cached.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(cached, **{k: getattr(obs, k) for k in

@@ -6,7 +6,7 @@ train_seeds: [100]
 dev_seeds: [1]
 duration_s: 6.0
 scale: 1.0
-rounds: 2
+rounds: 1     # the shipped model: one round (a second one did not fit the session; see MODEL_CARD.md)
 workers: 2
 sim_cache: runs/train/reliability_sim
 model_version: "1.0.0"
