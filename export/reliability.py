@@ -30,7 +30,7 @@ def export_reliability_net(model: ReliabilityNet, out_path: str | Path, model_ve
         inputs=[TensorSpec(INPUT_NAME, [-1, n])],
         outputs=[TensorSpec(OUTPUT_NAME, [-1, 1])],
         extra={"evidence_features": list(EVIDENCE_FEATURES), "w_min": model.w_min,
-               "sigma_ref_px": model.sigma_ref_px, "output": "w = clamp(sigma_ref^2 / sigma^2, w_min, 1)",
+               "sigma_ref_px": round(float(torch.exp(0.5 * model.log_var_ref)), 9), "output": "w = clamp(sigma_ref^2 / sigma^2, w_min, 1)",
                "note": "raw evidence in; log1p and standardisation are inside the graph",
                "trained_on": trained_on or {}},
     )

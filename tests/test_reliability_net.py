@@ -17,6 +17,15 @@ from reliability_net.train import TrainOptions, evaluate_nll, fit, learned_weigh
 F = len(EVIDENCE_FEATURES)
 
 
+@pytest.fixture(autouse=True, scope="module")
+def one_torch_thread():
+    """Tiny batches: more threads only contend for the CPU the suite shares."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def synthetic_observations(n: int, seed: int) -> Observations:
     """Errors whose scale grows with fb_error_px and falls with gradient_snr, as on the simulator."""
     rng = np.random.default_rng(seed)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 from hybrid_vio.cli.args import int_in, path_arg, refuse_own_input
 
@@ -19,6 +20,7 @@ def register(sub) -> None:
     src.add_argument("--init-seed", type=int_in(0), help="export an untrained net with this seed (pipeline checks)")
     r.add_argument("--out", required=True, type=path_arg, help="output .onnx path")
     r.add_argument("--model-version", default="0.1.0")
+    r.add_argument("--sigma-ref-px", type=float, help="replace the checkpoint's sigma_ref_px (w = sigma_ref^2 / sigma^2)")
     r.set_defaults(handler=run_reliability)
     d = kinds.add_parser("detector", help="export the species detector from a training checkpoint")
     d.add_argument("--checkpoint", required=True, type=path_arg, help="best.pt / last.pt of hvio train detector (weights_only load)")
@@ -32,7 +34,7 @@ def run_reliability(args) -> int:
     import torch
 
     from export.reliability import export_reliability_net
-    from hybrid_vio.errors import ModelError
+    from hybrid_vio.errors import InputError, ModelError
     from hybrid_vio.runtime import native
     from reliability_net.model import ReliabilityNet
 
@@ -45,6 +47,10 @@ def run_reliability(args) -> int:
             raise ModelError(f"{args.checkpoint}: not a reliability_net state_dict ({exc})") from None
     else:
         torch.manual_seed(args.init_seed)
+    if args.sigma_ref_px is not None:
+        if not args.sigma_ref_px > 0:
+            raise InputError(f"--sigma-ref-px: {args.sigma_ref_px} is not positive")
+        model.log_var_ref.fill_(2.0 * math.log(args.sigma_ref_px))
     export_reliability_net(model, args.out, args.model_version)
     _honour_umask(args.out)
     info = native.model_info(args.out)  # the C++ runtime must accept what we wrote
