@@ -155,3 +155,22 @@ def test_depth_lookup_refuses_edges_and_holes():
     assert np.isnan(depth_at(depth, 5.2, 5.2))
     assert np.isnan(depth_at(depth, 9.5, 1.0))  # the bilinear 2x2 leaves the image
 
+
+
+def test_export_cli_rescales_sigma_ref(trained_onnx, tmp_path):
+    from hybrid_vio.cli.main import main
+
+    model, _ = trained_onnx
+    ckpt = tmp_path / "m.pt"
+    torch.save(model.state_dict(), ckpt)
+    out = tmp_path / "double.onnx"
+    assert main(["export", "reliability", "--checkpoint", str(ckpt), "--sigma-ref-px", "2", "--out", str(out)]) == 0
+    assert read_contract(out)["extra"]["sigma_ref_px"] == 2.0
+    x = synthetic_observations(200, 4).evidence
+    (w_two,) = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"]).run(None, {INPUT_NAME: x})
+    w_one = learned_weight(model, x)
+    free = (w_one > model.w_min) & (w_one < 0.25)  # neither result clamped
+    assert free.any()
+    np.testing.assert_allclose(w_two[free, 0], 4.0 * w_one[free], rtol=1e-5)
+    assert main(["export", "reliability", "--checkpoint", str(ckpt), "--sigma-ref-px", "-1",
+                 "--out", str(tmp_path / "bad.onnx")]) == 1
