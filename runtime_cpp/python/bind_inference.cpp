@@ -48,23 +48,24 @@ void bindInference(py::module_& m) {
              return std::make_unique<hvio::frontend::LearnedWeight>(path, hvio::inference::OnnxRuntimeOptions{});
            }),
            py::arg("path"))
-      .def("weights",
-           [](const hvio::frontend::LearnedWeight& w, const FloatArray& evidence) {
-             const auto n_features = static_cast<py::ssize_t>(hvio::FeatureEvidence::kSize);
-             if (evidence.ndim() != 2 || evidence.shape(1) != n_features) {
-               throw hvio::InputError("evidence must be [N, " + std::to_string(n_features) + "] float32");
-             }
-             std::vector<float> rows(evidence.data(), evidence.data() + evidence.size());
-             std::vector<float> out;
-             {
-               py::gil_scoped_release release;
-               out = w.weights(rows);
-             }
-             py::array_t<float> a(static_cast<py::ssize_t>(out.size()));
-             std::copy(out.begin(), out.end(), a.mutable_data());
-             return a;
-           },
-           py::arg("evidence"));
+      .def(
+          "weights",
+          [](const hvio::frontend::LearnedWeight& w, const FloatArray& evidence) {
+            const auto n_features = static_cast<py::ssize_t>(hvio::FeatureEvidence::kSize);
+            if (evidence.ndim() != 2 || evidence.shape(1) != n_features) {
+              throw hvio::InputError("evidence must be [N, " + std::to_string(n_features) + "] float32");
+            }
+            std::vector<float> rows(evidence.data(), evidence.data() + evidence.size());
+            std::vector<float> out;
+            {
+              py::gil_scoped_release release;
+              out = w.weights(rows);
+            }
+            py::array_t<float> a(static_cast<py::ssize_t>(out.size()));
+            std::copy(out.begin(), out.end(), a.mutable_data());
+            return a;
+          },
+          py::arg("evidence"));
 }
 
 }  // namespace hvio::python

@@ -29,9 +29,9 @@ float handMadeWeight(const FeatureEvidence& e, bool has_stereo, const WeightOpti
 
 const std::vector<std::string>& evidenceFeatureNames() {
   // FeatureEvidence::asArray()'s order (core/features.h).
-  static const std::vector<std::string> names = {"rms_contrast",       "gradient_snr",        "fb_error_px",
-                                                 "track_length",       "stereo_residual_px",  "reprojection_rms_px",
-                                                 "patch_mean",         "patch_saturation"};
+  static const std::vector<std::string> names = {"rms_contrast", "gradient_snr",       "fb_error_px",
+                                                 "track_length", "stereo_residual_px", "reprojection_rms_px",
+                                                 "patch_mean",   "patch_saturation"};
   return names;
 }
 

@@ -27,7 +27,6 @@ namespace hvio::frontend {
 /// over length_scale_frames frames. Saturated pixels carry no gradient information.
 float handMadeWeight(const FeatureEvidence& e, bool has_stereo, const WeightOptions& p);
 
-
 /// The names of FeatureEvidence's fields in asArray() order: the learned model's contract
 /// (`extra.evidence_features`, reliability_net.model.EVIDENCE_FEATURES) must list exactly these.
 const std::vector<std::string>& evidenceFeatureNames();
