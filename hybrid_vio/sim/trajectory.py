@@ -80,13 +80,18 @@ class SmoothTrajectory:
 
 
 def survey_polyline(traj: TrajectoryConfig, seabed: SeabedConfig) -> np.ndarray:
-    """Waypoints [M, 2] of the lawn-mower (lanes along x), then the revisit of lane 1."""
+    """Waypoints [M, 2] of the lawn-mower (lanes along x), then the revisit of lane 1; or, for
+    pattern circuit, laps around the outline of the lanes (first lane out, last lane back), so
+    the start is passed again, with the same heading, once a lap."""
     sx, sy = seabed.size_m
     m = traj.margin_m
     x0, x1 = m, sx - m
     ys = m + np.arange(traj.lanes) * traj.lane_spacing_m
     if ys[-1] > sy - m + 1e-9:
         raise ValueError(f"{traj.lanes} lanes at {traj.lane_spacing_m} m do not fit a {sy} m wide region")
+    if traj.pattern == "circuit":
+        lap = [(x0, ys[0]), (x1, ys[0]), (x1, ys[-1]), (x0, ys[-1])]
+        return np.asarray(lap * traj.laps + [(x0, ys[0]), (0.5 * (x0 + x1), ys[0])], dtype=np.float64)
     pts = []
     for k, y in enumerate(ys):
         a, b = (x0, x1) if k % 2 == 0 else (x1, x0)

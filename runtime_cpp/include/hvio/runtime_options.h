@@ -12,6 +12,7 @@
 #include "hvio/core/option_table.h"
 #include "hvio/frontend/frontend_options.h"
 #include "hvio/inference/onnx_model.h"
+#include "hvio/loop/loop_options.h"
 
 namespace hvio {
 
@@ -36,6 +37,7 @@ struct RuntimeOptions {
   frontend::FrontendOptions frontend;
   backend::EstimatorOptions estimator;
   inference::OnnxRuntimeOptions inference;
+  loop::LoopOptions loop;  ///< loop closure (docs/loop_closure.md)
 
   /// Resolves `path` onto the built-in defaults: a file may say `base: other.yaml` (relative to
   /// itself) and list only what differs. Then each override "section.key=value" in order

@@ -74,6 +74,7 @@ const Table<RuntimeOptions>& RuntimeOptions::table() {
     append(t, nest("frontend", &R::frontend, frontend::FrontendOptions::table()));
     append(t, nest("estimator", &R::estimator, backend::EstimatorOptions::table()));
     append(t, nest("inference", &R::inference, inferenceRows()));
+    append(t, nest("loop", &R::loop, loop::LoopOptions::table()));
     return t;
   }();
   return rows;

@@ -74,6 +74,7 @@ struct Pipeline::Impl {
   // The current segment's estimator and front-end (rebuilt by startSegment).
   std::unique_ptr<frontend::Frontend> fe;
   std::unique_ptr<backend::VioEstimator> est;
+  std::unique_ptr<loop::LoopCloser> loop_closer;  // loop.enabled, stereo: one per segment
   GyroRotation gyro;
   int segment_index = -1;
   Segment current_segment;
@@ -220,6 +221,8 @@ struct Pipeline::Impl {
     r.landmarks = est->landmarks();
     r.extrinsic = est->extrinsicEstimate();
     r.reinitialisations = est->reinitCount();
+    if (loop_closer) r.loop = loop_closer->finish();
+    loop_closer.reset();
     out.segments.push_back(std::move(r));
     est.reset();
   }
@@ -232,6 +235,7 @@ struct Pipeline::Impl {
     geometry.cameras.push_back(geometryOf(rig.left));
     if (rig.right) geometry.cameras.push_back(geometryOf(*rig.right));
     est = std::make_unique<backend::VioEstimator>(options.estimator, options.imu, geometry);
+    startLoopCloser();
     gyro = GyroRotation();
     last_state.reset();
     // IMU and pressure from before a jump belong to the old clock.
@@ -241,6 +245,16 @@ struct Pipeline::Impl {
     current_segment = {segment_index, t, reason};
     if (segment_index > 0) event(t, PipelineEventKind::kSegmentStart, "estimator restarted: " + reason);
     sink->onSegment(current_segment);
+  }
+
+  // Loop closure runs on stereo rigs only: its database keeps stereo points.
+  void startLoopCloser() {
+    if (!options.loop.enabled) return;
+    if (!right_model) {
+      out.loop_note = "loop closure needs a stereo rig; not run on this mono one";
+      return;
+    }
+    loop_closer = std::make_unique<loop::LoopCloser>(options.loop, loop::StereoRig{left_model, *right_model});
   }
 
   // --- one frame -------------------------------------------------------------------------
@@ -326,6 +340,9 @@ struct Pipeline::Impl {
     if (use_gyro_prior && state.initialised) gyro.setGyroBias(state.bias.gyroscope());
     for (const auto& earlier : est->takeDelayedStates()) emitState(earlier);  // the mono start-up window
     emitState(state);
+    if (loop_closer && state.initialised && state.is_keyframe && !job.right.empty()) {
+      loop_closer->addKeyframe(t, state.T_w_b, job.left, job.right);  // never blocks
+    }
     sink->onTiming({t, fe_ms, be_ms, fe_ms + be_ms, fe_cpu_ms, be_cpu_ms});
     out.frame_cpu_ms.push_back(fe_cpu_ms + be_cpu_ms);
     out.frontend_ms.push_back(fe_ms);
@@ -354,6 +371,7 @@ struct Pipeline::Impl {
         if (s.is_keyframe && s.n_visual_factors == 0) out.visual_gap_s += nsToSeconds(s.t_ns - last_state->t_ns);
       }
       last_state = s;
+      if (loop_closer) loop_closer->noteFrame(s.t_ns, s.T_w_b);
     }
     sink->onState(s);
   }

@@ -10,6 +10,7 @@
 
 #include "hvio/commands.h"
 #include "hvio/core/errors.h"
+#include "hvio/pipeline/loop_report.h"
 
 namespace hvio::pipeline {
 
@@ -198,6 +199,7 @@ nlohmann::json RunReport::runJson(const PipelineSummary& s, const RunContext& c,
                                 {"translation_change_m", e.translation_change_m}};
   }
   info["warnings"] = s.warnings;
+  info["loop"] = loopJson(s);
   info["timing"] = timingJson(s, c, rss);
   return info;
 }
@@ -224,6 +226,7 @@ nlohmann::json RunReport::close(const PipelineSummary& summary, const RunContext
       << "property int n_observations\nproperty int segment\nend_header\n"
       << ply_rows.str();
   writeFileAtomically(dir_ + "/landmarks.ply", ply.str());
+  writeLoopFiles(dir_, summary);
   trajectory_.close();
   timing_.close();
   if (!context.interrupted) {  // an interrupted run keeps its streams as .partial: incomplete

@@ -25,6 +25,7 @@
 
 #include "hvio/backend/vio_estimator.h"
 #include "hvio/frontend/camera_model.h"
+#include "hvio/loop/loop_closer.h"
 #include "hvio/runtime_options.h"
 
 namespace hvio::pipeline {
@@ -83,6 +84,7 @@ struct SegmentResult {
   std::vector<backend::LandmarkEstimate> landmarks;
   std::optional<backend::ExtrinsicEstimate> extrinsic;
   int reinitialisations = 0;
+  std::optional<loop::LoopResult> loop;  ///< loop.enabled on a stereo rig
 };
 
 struct PipelineCounts {
@@ -105,6 +107,7 @@ struct PipelineSummary {
   double max_step_m = 0;                 ///< largest position step between consecutive frames
   double max_step_speed_mps = 0;         ///< the largest of step / time between consecutive frames
   std::vector<double> frame_cpu_ms, frontend_ms, backend_ms, total_ms;
+  std::string loop_note;  ///< why loop closure did not run although enabled (mono)
 };
 
 class Pipeline {

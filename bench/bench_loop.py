@@ -1,0 +1,138 @@
+"""Loop closure on the simulator's scenes (issue 19, docs/loop_closure.md).
+
+For every scene and seed it simulates a sequence (cached under --work/sequences, or in
+--sim-cache), runs the pipeline once with loop.enabled (`hvio run`, this tree's runtime) and
+prints, per run:
+
+  ATE live      trajectory.tum, the estimator's output as published (loop closure never edits
+                the smoother, so this is also the run without loop closure)
+  ATE loop      trajectory_optimised.tum, every frame corrected by the final pose graph
+  loops         accepted / true / false: an accepted loop is false when its measured relative
+                pose is off the ground truth's by more than 0.3 m or 5 deg (issue 19)
+  refused       loops.csv rows refused, by reason
+  loop CPU      the loop thread's CPU seconds, and per second of sequence, beside the pipeline
+                thread's
+
+  .venv/bin/python bench/bench_loop.py --scenes tank_circuit --seeds 1 2 3 --duration 100
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+FALSE_LOOP_M, FALSE_LOOP_DEG = 0.3, 5.0  # issue 19's definition of a false loop
+
+
+def simulate(scene: str, seed: int, duration: float, out: Path) -> None:
+    if (out / "mav0" / "state_groundtruth_estimate0" / "data.csv").exists():
+        return
+    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "simulate", "--scene", scene, "--seed", str(seed),
+           "--duration", str(duration), "--no-depth", "--out", str(out), "--overwrite"]
+    print("[bench] simulating:", " ".join(cmd[3:]), flush=True)
+    subprocess.run(cmd, check=True, cwd=REPO)
+
+
+def ate_percent(gt, run_dir: Path, name: str) -> float:
+    from hybrid_vio.eval.evaluate import EvalOptions, evaluate_trajectory
+    from hybrid_vio.io.trajectory_formats import read_trajectory
+
+    est = read_trajectory(run_dir / name, "tum")
+    return evaluate_trajectory(gt, est, EvalOptions(align="se3", rpe_deltas=()), skip_empty_rpe=True).ate_percent_of_path
+
+
+def gt_pose(gt, t_ns: int) -> np.ndarray:
+    """T_w_b of the ground truth at t_ns (nearest sample: the simulator writes it at the IMU rate)."""
+    from scipy.spatial.transform import Rotation
+
+    i = int(np.clip(np.searchsorted(gt.t_ns, t_ns), 0, len(gt.t_ns) - 1))
+    if i > 0 and abs(gt.t_ns[i - 1] - t_ns) < abs(gt.t_ns[i] - t_ns):
+        i -= 1
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat(gt.q_w_xyzw[i]).as_matrix()
+    T[:3, 3] = gt.p_w[i]
+    return T
+
+
+def loop_errors(gt, loops_csv: Path) -> list[dict]:
+    """Each loops.csv row with its error against the ground truth's relative pose."""
+    from scipy.spatial.transform import Rotation
+
+    rows = []
+    lines = loops_csv.read_text().splitlines() if loops_csv.exists() else []
+    for line in lines[1:]:
+        c = line.split(",")
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_quat([float(x) for x in c[5:9]]).as_matrix()
+        T[:3, 3] = [float(x) for x in c[2:5]]
+        truth = np.linalg.inv(gt_pose(gt, int(c[0]))) @ gt_pose(gt, int(c[1]))
+        E = np.linalg.inv(truth) @ T
+        rows.append({"accepted": c[11] == "1", "reason": c[12], "inliers": int(c[9]),
+                     "err_m": float(np.linalg.norm(E[:3, 3])),
+                     "err_deg": float(np.degrees(Rotation.from_matrix(E[:3, :3]).magnitude()))})
+    return rows
+
+
+def run_one(seq: Path, config: Path, out: Path) -> dict:
+    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "run", "--seq", str(seq), "--config", str(config),
+           "--out", str(out), "--overwrite", "--set", "loop.enabled=true"]
+    subprocess.run(cmd, cwd=REPO, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    return json.loads((out / "run.json").read_text())
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenes", nargs="+", default=["tank_circuit"])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
+    ap.add_argument("--duration", type=float, default=100.0)
+    ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_loop")
+    ap.add_argument("--sim-cache", type=Path, default=None, help="folder of sequences <scene>_s<seed>_<duration>s")
+    ap.add_argument("--set", action="append", default=[], help="extra loop.* overrides for the run")
+    a = ap.parse_args()
+
+    from hybrid_vio.eval.suite import find_groundtruth
+    from hybrid_vio.io.trajectory_formats import read_trajectory
+
+    print("| scene | seed | ATE % live | ATE % loop | accepted | true | false | worst accepted err m / deg "
+          "| refused (by reason) | loop CPU s | loop CPU / s of sequence | pipeline CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for scene in a.scenes:
+        for seed in a.seeds:
+            name = f"{scene}_s{seed}_{a.duration:g}s"
+            seq = (a.sim_cache or a.work / "sequences") / name
+            simulate(scene, seed, a.duration, seq)
+            config = REPO / "configs" / "runtime" / f"{scene}.yaml"
+            if a.set:
+                config = a.work / f"{name}.yaml"
+                config.parent.mkdir(parents=True, exist_ok=True)
+                body = [f"base: {REPO / 'configs' / 'runtime' / f'{scene}.yaml'}", "loop:"]
+                body += [f"  {kv.split('=', 1)[0].removeprefix('loop.')}: {kv.split('=', 1)[1]}" for kv in a.set]
+                config.write_text("\n".join(body) + "\n")
+            out = a.work / "runs" / name
+            info = run_one(seq, config, out)
+            gt = read_trajectory(find_groundtruth(seq.parent, name))
+            live = ate_percent(gt, out, "trajectory.tum")
+            loop = ate_percent(gt, out, "trajectory_optimised.tum")
+            rows = loop_errors(gt, out / "loops.csv")
+            acc = [r for r in rows if r["accepted"]]
+            false = [r for r in acc if r["err_m"] > FALSE_LOOP_M or r["err_deg"] > FALSE_LOOP_DEG]
+            worst = (f"{max(r['err_m'] for r in acc):.3f} / {max(r['err_deg'] for r in acc):.2f}" if acc else "-")
+            seg = info["loop"]["segments"][0] if info["loop"].get("segments") else {}
+            seq_s = info["timing"]["sequence_s"]
+            cpu = info["loop"].get("thread_cpu_s", 0.0)
+            print(f"| {scene} | {seed} | {live:.3f} | {loop:.3f} | {len(acc)} | {len(acc) - len(false)} | "
+                  f"{len(false)} | {worst} | {json.dumps(seg.get('refused', {}))} | {cpu:.1f} | "
+                  f"{cpu / seq_s if seq_s else 0:.3f} | {info['timing']['pipeline_cpu_s']:.1f} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

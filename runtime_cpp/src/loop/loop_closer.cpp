@@ -1,0 +1,231 @@
+#include "hvio/loop/loop_closer.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "hvio/core/thread_clock.h"
+
+namespace hvio::loop {
+
+namespace {
+
+// A streak of consistent detections is broken when this many nodes pass without one.
+constexpr int kStreakGapNodes = 4;
+// Candidates nearest to the query's odometry position that are scored (bounds the search).
+constexpr size_t kMaxScored = 20;
+
+nlohmann::json poseJson(const gtsam::Pose3& T) {
+  const gtsam::Quaternion q = T.rotation().toQuaternion();
+  return {T.x(), T.y(), T.z(), q.x(), q.y(), q.z(), q.w()};
+}
+
+}  // namespace
+
+nlohmann::json LoopResult::toJson() const {
+  const LoopCounts& c = counts;
+  nlohmann::json j = {{"enabled", true},
+                      {"nodes", c.nodes},
+                      {"nodes_without_images", c.nodes_without_images},
+                      {"queries", c.queries},
+                      {"candidates", c.candidates},
+                      {"verified", c.verified},
+                      {"accepted", c.accepted},
+                      {"refused", c.refused},
+                      {"optimisations", c.optimisations},
+                      {"failed_optimisations", c.failed_optimisations},
+                      {"max_queue", c.max_queue},
+                      {"thread_cpu_s", c.thread_cpu_s}};
+  if (!nodes.empty())
+    j["final_T_map_odom"] = poseJson(nodes.back().T_w_b_optimised * nodes.back().T_w_b_odom.inverse());
+  return j;
+}
+
+LoopCloser::LoopCloser(const LoopOptions& options, const StereoRig& rig)
+    : o_(options), rig_(rig), graph_(options), thread_([this] { run(); }) {}
+
+LoopCloser::~LoopCloser() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+    queue_.clear();
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void LoopCloser::noteFrame(TimeNs t_ns, const gtsam::Pose3& T_w_b) {
+  if (!frames_.empty()) path_since_node_m_ += (T_w_b.translation() - frames_.back().second.translation()).norm();
+  frames_.emplace_back(t_ns, T_w_b);
+}
+
+bool LoopCloser::addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv::Mat& left, const cv::Mat& right) {
+  if (finished_) return false;
+  const bool due = !last_node_t_ || path_since_node_m_ >= o_.min_node_spacing_m ||
+                   nsToSeconds(t_ns - *last_node_t_) >= o_.min_node_interval_s;
+  if (!due) return false;
+  // Copies: a source may hand the pipeline pixels it reuses (Python arrays).
+  Input in{t_ns, T_w_b, last_node_t_ ? path_since_node_m_ : 0.0, cv::Mat(), cv::Mat()};
+  last_node_t_ = t_ns;
+  path_since_node_m_ = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (queued_with_images_ >= static_cast<size_t>(o_.queue_capacity)) {
+      ++nodes_without_images_;  // the loop thread is behind: the node joins the graph, unsearchable
+    } else {
+      ++queued_with_images_;
+      in.left = left.clone();
+      in.right = right.clone();
+    }
+    queue_.push_back(std::move(in));
+    max_queue_ = std::max(max_queue_, queue_.size());
+  }
+  cv_.notify_all();
+  return true;
+}
+
+gtsam::Pose3 LoopCloser::mapFromOdom() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return map_from_odom_;
+}
+
+void LoopCloser::run() {
+  const double cpu0_ms = threadCpuMs();
+  for (;;) {
+    Input in;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait(lock, [&] { return stop_ || closing_ || !queue_.empty(); });
+      if (stop_ || queue_.empty()) break;
+      in = std::move(queue_.front());
+      queue_.pop_front();
+      if (!in.left.empty()) --queued_with_images_;
+    }
+    process(in);
+  }
+  counts_.thread_cpu_s = (threadCpuMs() - cpu0_ms) * 1e-3;
+}
+
+void LoopCloser::process(Input& in) {
+  const int node = graph_.addNode(in.t_ns, in.T_w_b, in.path_m);
+  path_total_m_.push_back((path_total_m_.empty() ? 0.0 : path_total_m_.back()) + in.path_m);
+  ++counts_.nodes;
+  if (in.left.empty()) return;
+  KeyframeFeatures features = extractKeyframeFeatures(in.t_ns, in.left, in.right, rig_, o_);
+  if (const std::optional<LoopRecord> best = query(node, features)) {
+    records_.push_back(*best);
+    const auto match = std::find_if(database_.begin(), database_.end(),
+                                    [&](const Entry& e) { return e.features.t_ns == best->t_match_ns; });
+    consider(*best, node, match->node);
+  } else if (!streak_.empty() && node - streak_.back().query_node > kStreakGapNodes) {
+    breakStreak();
+  }
+  if (features.n_points > 0) database_.push_back({node, path_total_m_.back(), std::move(features)});
+}
+
+// The best verified candidate of the database for the query, if any reached PnP.
+std::optional<LoopRecord> LoopCloser::query(int node, const KeyframeFeatures& q) {
+  ++counts_.queries;
+  const gtsam::Pose3& T_w_q = graph_.odometry(node);
+  const double path_q = path_total_m_[node];
+  std::vector<std::pair<double, const Entry*>> near;
+  for (const Entry& e : database_) {
+    if (nsToSeconds(q.t_ns - e.features.t_ns) < o_.min_age_s) continue;
+    const double d = (graph_.odometry(e.node).translation() - T_w_q.translation()).norm();
+    if (d <= o_.search_radius_m + o_.search_drift_fraction * (path_q - e.path_total_m)) near.emplace_back(d, &e);
+  }
+  std::sort(near.begin(), near.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  if (near.size() > kMaxScored) near.resize(kMaxScored);
+  // Appearance score: the fraction of the query's corners with a ratio-test match to the candidate's points.
+  std::vector<std::tuple<double, const Entry*, std::vector<std::pair<int, int>>>> scored;
+  for (const auto& [d, e] : near) {
+    ++counts_.candidates;
+    auto pairs = matchToPoints(q, e->features);
+    const double score = q.xn.empty() ? 0.0 : static_cast<double>(pairs.size()) / static_cast<double>(q.xn.size());
+    if (score >= o_.min_score) scored.emplace_back(score, e, std::move(pairs));
+  }
+  std::sort(scored.begin(), scored.end(), [](const auto& a, const auto& b) { return std::get<0>(a) > std::get<0>(b); });
+  if (scored.size() > static_cast<size_t>(o_.max_candidates)) scored.resize(static_cast<size_t>(o_.max_candidates));
+  std::optional<LoopRecord> best;
+  const gtsam::Pose3 T_b_c0(rig_.left.calibration().T_b_c);
+  for (const auto& [score, e, pairs] : scored) {
+    LoopCheck check = verifyGeometry(q, e->features, pairs, T_b_c0, rig_.left.calibration().fx, o_);
+    if (check.ok) ++counts_.verified;
+    gateAgainstOdometry(T_w_q, graph_.odometry(e->node), path_q - e->path_total_m, o_, &check);
+    if (!check.ok) ++counts_.refused[check.reason];
+    if (check.inliers < o_.min_inliers) continue;  // no pose: not a row of loops.csv
+    LoopRecord r{q.t_ns, e->features.t_ns, check.T_query_match, check.inliers, score, check.ok, check.reason};
+    if (!best || (r.accepted && !best->accepted) || (r.accepted == best->accepted && r.inliers > best->inliers))
+      best = r;
+  }
+  return best;
+}
+
+// Streaks of consecutive, mutually consistent loops: accepted once consistent_detections long.
+void LoopCloser::consider(const LoopRecord& r, int node, int match_node) {
+  if (!r.accepted) return;
+  const gtsam::Pose3 T_w_m_loop = graph_.odometry(node) * r.T_query_match;
+  const gtsam::Vector3 offset = T_w_m_loop.translation() - graph_.odometry(match_node).translation();
+  const bool fits = !streak_.empty() && node - streak_.back().query_node <= kStreakGapNodes &&
+                    (offset - streak_.back().offset_w).norm() <= o_.consistency_m;
+  if (!fits) breakStreak();
+  records_.back().accepted = false;
+  records_.back().reason = "waiting";
+  streak_.push_back({records_.size() - 1, node, match_node, offset});
+  if (static_cast<int>(streak_.size()) < o_.consistent_detections) return;
+  for (Pending& p : streak_) {
+    if (records_[p.record].reason != "waiting") continue;
+    records_[p.record].accepted = true;
+    records_[p.record].reason.clear();
+    acceptLoop(p.query_node, p.match_node, records_[p.record].T_query_match);
+  }
+}
+
+// Loops of the streak still waiting for confirmation are refused: they found no consistent follower.
+void LoopCloser::breakStreak() {
+  for (const Pending& p : streak_) {
+    if (records_[p.record].reason != "waiting") continue;
+    records_[p.record].reason = "consistency";
+    ++counts_.refused["consistency"];
+  }
+  streak_.clear();
+}
+
+void LoopCloser::acceptLoop(int query_node, int match_node, const gtsam::Pose3& T_query_match) {
+  graph_.addLoop(query_node, match_node, T_query_match);
+  ++counts_.accepted;
+  ++counts_.optimisations;
+  if (!graph_.optimise()) ++counts_.failed_optimisations;
+  const gtsam::Pose3 correction = graph_.correction(graph_.size() - 1);
+  std::lock_guard<std::mutex> lock(mutex_);
+  map_from_odom_ = correction;
+}
+
+LoopResult LoopCloser::finish() {
+  LoopResult out;
+  if (finished_) return out;
+  finished_ = true;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closing_ = true;
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+  breakStreak();  // a streak still waiting at the end was never confirmed
+  out.counts = counts_;
+  out.counts.nodes_without_images = nodes_without_images_;
+  out.counts.max_queue = max_queue_;
+  out.loops = records_;
+  for (int i = 0; i < graph_.size(); ++i)
+    out.nodes.push_back({graph_.stamp(i), graph_.odometry(i), graph_.estimate(i)});
+  // Every frame corrected by the latest node at or before it (the first node's before it).
+  size_t k = 0;
+  for (const auto& [t, T] : frames_) {
+    while (k + 1 < out.nodes.size() && out.nodes[k + 1].t_ns <= t) ++k;
+    const gtsam::Pose3 correction =
+        out.nodes.empty() ? gtsam::Pose3() : out.nodes[k].T_w_b_optimised * out.nodes[k].T_w_b_odom.inverse();
+    out.frames_optimised.emplace_back(t, correction * T);
+  }
+  return out;
+}
+
+}  // namespace hvio::loop
