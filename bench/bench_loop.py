@@ -9,7 +9,8 @@ prints, per run:
   ATE loop      trajectory_optimised.tum, every frame corrected by the final pose graph
   loops         accepted / true / false: an accepted loop is false when its measured relative
                 pose is off the ground truth's by more than 0.3 m or 5 deg (issue 19)
-  refused       loops.csv rows refused, by reason
+  refused       candidates refused, by reason (run.json), and of the loops.csv rows refused how
+                many were truly false / truly true against the ground truth
   loop CPU      the loop thread's CPU seconds, and per second of sequence, beside the pipeline
                 thread's
 
@@ -81,7 +82,9 @@ def loop_errors(gt, loops_csv: Path) -> list[dict]:
     return rows
 
 
-def run_one(seq: Path, config: Path, out: Path) -> dict:
+def run_one(seq: Path, config: Path, out: Path, reuse: bool) -> dict:
+    if reuse and (out / "run.json").exists():
+        return json.loads((out / "run.json").read_text())
     cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "run", "--seq", str(seq), "--config", str(config),
            "--out", str(out), "--overwrite", "--set", "loop.enabled=true"]
     subprocess.run(cmd, cwd=REPO, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -95,6 +98,7 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=100.0)
     ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_loop")
     ap.add_argument("--sim-cache", type=Path, default=None, help="folder of sequences <scene>_s<seed>_<duration>s")
+    ap.add_argument("--reuse", action="store_true", help="keep runs of --work that finished")
     ap.add_argument("--set", action="append", default=[], help="extra loop.* overrides for the run")
     a = ap.parse_args()
 
@@ -102,8 +106,8 @@ def main() -> int:
     from hybrid_vio.io.trajectory_formats import read_trajectory
 
     print("| scene | seed | ATE % live | ATE % loop | accepted | true | false | worst accepted err m / deg "
-          "| refused (by reason) | loop CPU s | loop CPU / s of sequence | pipeline CPU s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| refused (by reason) | refused rows false / true | loop CPU s | loop CPU / s of sequence | pipeline CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for scene in a.scenes:
         for seed in a.seeds:
             name = f"{scene}_s{seed}_{a.duration:g}s"
@@ -117,19 +121,22 @@ def main() -> int:
                 body += [f"  {kv.split('=', 1)[0].removeprefix('loop.')}: {kv.split('=', 1)[1]}" for kv in a.set]
                 config.write_text("\n".join(body) + "\n")
             out = a.work / "runs" / name
-            info = run_one(seq, config, out)
+            info = run_one(seq, config, out, a.reuse)
             gt = read_trajectory(find_groundtruth(seq.parent, name))
             live = ate_percent(gt, out, "trajectory.tum")
             loop = ate_percent(gt, out, "trajectory_optimised.tum")
             rows = loop_errors(gt, out / "loops.csv")
             acc = [r for r in rows if r["accepted"]]
             false = [r for r in acc if r["err_m"] > FALSE_LOOP_M or r["err_deg"] > FALSE_LOOP_DEG]
+            bad = lambda r: r["err_m"] > FALSE_LOOP_M or r["err_deg"] > FALSE_LOOP_DEG  # noqa: E731
+            refused = [r for r in rows if not r["accepted"]]
+            n_bad = sum(bad(r) for r in refused)
             worst = (f"{max(r['err_m'] for r in acc):.3f} / {max(r['err_deg'] for r in acc):.2f}" if acc else "-")
             seg = info["loop"]["segments"][0] if info["loop"].get("segments") else {}
             seq_s = info["timing"]["sequence_s"]
             cpu = info["loop"].get("thread_cpu_s", 0.0)
             print(f"| {scene} | {seed} | {live:.3f} | {loop:.3f} | {len(acc)} | {len(acc) - len(false)} | "
-                  f"{len(false)} | {worst} | {json.dumps(seg.get('refused', {}))} | {cpu:.1f} | "
+                  f"{len(false)} | {worst} | {json.dumps(seg.get('refused', {}))} | {n_bad} / {len(refused) - n_bad} | {cpu:.1f} | "
                   f"{cpu / seq_s if seq_s else 0:.3f} | {info['timing']['pipeline_cpu_s']:.1f} |", flush=True)
     return 0
 
