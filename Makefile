@@ -5,12 +5,13 @@ VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build/runtime
 
-.PHONY: help setup test test-cpp test-python test-fixtures demo clean
+.PHONY: help setup test test-cpp test-python test-fixtures demo clean cross-aarch64 test-aarch64 package-aarch64
 
 help:
 	@echo "make demo    run the main job on a built-in short example (installs what it needs)"
 	@echo "make test    run the whole test suite: C++ (ctest) and Python (pytest)"
 	@echo "make setup   install/build everything (idempotent; slow parts cached in ~/.cache/hybrid_vio)"
+	@echo "make cross-aarch64 / test-aarch64 / package-aarch64   the Jetson build (docs/deploy_jetson.md)"
 
 setup:
 	@bash tools/setup/all.sh
@@ -31,6 +32,17 @@ test: test-fixtures
 
 demo: setup
 	@$(VENV)/bin/hvio demo --out runs/demo
+
+# The aarch64 (Jetson) runtime: cross-built here, tested under qemu-user, packaged; not part of
+# make test (docs/deploy_jetson.md).
+cross-aarch64:
+	@bash tools/setup/cross_aarch64.sh
+
+test-aarch64: setup cross-aarch64
+	@bash tools/cross/test_aarch64.sh
+
+package-aarch64: cross-aarch64
+	@tarball="$$(bash tools/cross/package.sh)" && bash tools/cross/check_package.sh "$$tarball"
 
 clean:
 	rm -rf build runs

@@ -12,7 +12,11 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
-set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
+# Installed binaries find their libraries where they were linked; a relocatable package (the
+# aarch64 tarball, tools/cross/package.sh) sets it OFF with CMAKE_INSTALL_RPATH=$ORIGIN/../lib.
+if(NOT DEFINED CMAKE_INSTALL_RPATH_USE_LINK_PATH)
+  set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
+endif()
 
 option(HVIO_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(HVIO_BUILD_PYTHON "Build the hybrid_vio._runtime extension module" ON)

@@ -12,8 +12,13 @@ FLAGS="-DCMAKE_BUILD_TYPE=Release -DGTSAM_BUILD_TESTS=OFF -DGTSAM_BUILD_EXAMPLES
 -DGTSAM_BUILD_TIMING_ALWAYS=OFF -DGTSAM_WITH_TBB=OFF -DGTSAM_BUILD_PYTHON=OFF \
 -DGTSAM_UNSTABLE_BUILD_PYTHON=OFF -DGTSAM_USE_SYSTEM_EIGEN=ON -DGTSAM_BUILD_WITH_MARCH_NATIVE=OFF \
 -DGTSAM_BUILD_UNSTABLE=ON -DGTSAM_INSTALL_MATLAB_TOOLBOX=OFF -DGTSAM_BUILD_DOCS=OFF"
-KEY="$(hash_of "$GTSAM_VERSION $SDIST $FLAGS $(uname -m) $(g++ -dumpfullversion)")"
-PREFIX="$HVIO_CACHE/gtsam-$GTSAM_VERSION-$KEY"
+# Cross builds (tools/setup/cross_aarch64.sh) pass a toolchain in HVIO_GTSAM_CROSS_ARGS and name
+# the target compiler and sysroot in HVIO_GTSAM_CROSS_ID; the native key is unchanged.
+CROSS_ARGS="${HVIO_GTSAM_CROSS_ARGS:-}"
+TARGET_ID="$(uname -m) $(g++ -dumpfullversion)"
+[[ -z "$CROSS_ARGS" ]] || TARGET_ID="$CROSS_ARGS ${HVIO_GTSAM_CROSS_ID:?names the cross target}"
+KEY="$(hash_of "$GTSAM_VERSION $SDIST $FLAGS $TARGET_ID")"
+PREFIX="$HVIO_CACHE/gtsam-$GTSAM_VERSION${CROSS_ARGS:+-cross}-$KEY"
 if [[ -f "$PREFIX/.complete" ]]; then
   echo "$PREFIX"; exit 0
 fi
@@ -26,7 +31,7 @@ SRC="$(find "$WORK" -maxdepth 3 -type f -name CMakeLists.txt -path '*/gtsam/CMak
 [[ -n "$SRC" && -f "$SRC/gtsam/navigation/CombinedImuFactor.h" ]] || { log "GTSAM source tree not found in sdist"; exit 1; }
 log "GTSAM $GTSAM_VERSION: building from $SRC (about 11 min on 2 cores)"
 # shellcheck disable=SC2086
-cmake -S "$SRC" -B "$WORK/build" -G Ninja -DCMAKE_INSTALL_PREFIX="$PREFIX" $FLAGS >"$WORK/configure.log" 2>&1 \
+cmake -S "$SRC" -B "$WORK/build" -G Ninja -DCMAKE_INSTALL_PREFIX="$PREFIX" $FLAGS $CROSS_ARGS >"$WORK/configure.log" 2>&1 \
   || { tail -40 "$WORK/configure.log" >&2; exit 1; }
 cmake --build "$WORK/build" -j "$(nproc)" >"$WORK/build.log" 2>&1 || { tail -60 "$WORK/build.log" >&2; exit 1; }
 cmake --install "$WORK/build" >"$WORK/install.log" 2>&1 || { tail -20 "$WORK/install.log" >&2; exit 1; }

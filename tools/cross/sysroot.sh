@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Assembles an arm64 sysroot from Debian 12's own arm64 packages, unpacked with dpkg-deb -x
+# into $HVIO_CACHE (never installed: the host's amd64 packages are left alone), and prints
+# its path. apt runs with a private state dir, so the host needs no `dpkg --add-architecture`.
+#   RUNTIME_SEEDS: libraries the runtime and GTSAM link, with their full Depends closure;
+#   DEV_ONLY:      headers, .so links and CMake configs, taken without their Depends (they
+#                  name every OpenCV module, and OpenCV's CMake config checks that each
+#                  module's file exists, so all module libraries come too, unlinked).
+source "$(dirname "${BASH_SOURCE[0]}")/../setup/common.sh"
+SUITE=bookworm
+RUNTIME_SEEDS=(libc6-dev libstdc++-12-dev libyaml-cpp0.7
+  libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libopencv-video406
+  libopencv-features2d406 libopencv-calib3d406)
+BOOST_PARTS=(serialization system filesystem thread timer chrono date-time program-options regex atomic)
+for p in "${BOOST_PARTS[@]}"; do RUNTIME_SEEDS+=("libboost-${p}1.74.0"); done
+DEV_ONLY=(libeigen3-dev nlohmann-json3-dev libyaml-cpp-dev libgtest-dev libboost1.74-dev)
+for p in "${BOOST_PARTS[@]}"; do DEV_ONLY+=("libboost-${p}1.74-dev"); done
+# Packages in the closure that no linked library needs (data, fonts, maintainer tools, the
+# Mesa/LLVM graphics drivers pulled in through alternatives): skipped to keep the sysroot small.
+SKIP_RE='^(fonts-|xfonts-|ttf-|.*-data$|.*-common$|dpkg$|debconf$|cdebconf$|tar$|install-info$|lsb-base$|sysvinit-utils$|libllvm|libgl1-mesa-dri$|libz3-)'
+KEY="$(hash_of "$SUITE ${RUNTIME_SEEDS[*]} ${DEV_ONLY[*]} $SKIP_RE")"
+SYSROOT="$HVIO_CACHE/sysroot-aarch64-$KEY"
+if [[ -f "$SYSROOT/.complete" ]]; then echo "$SYSROOT"; exit 0; fi
+APT_DIR="$HVIO_CACHE/build/apt-arm64"
+rm -rf "$SYSROOT" "$APT_DIR"
+mkdir -p "$APT_DIR/lists/partial" "$APT_DIR/archives/partial" "$APT_DIR/etc" "$APT_DIR/debs" "$SYSROOT"
+cat >"$APT_DIR/etc/$SUITE.sources" <<SRC
+Types: deb
+URIs: http://deb.debian.org/debian
+Suites: $SUITE $SUITE-updates
+Components: main
+Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
+
+Types: deb
+URIs: http://deb.debian.org/debian-security
+Suites: $SUITE-security
+Components: main
+Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
+SRC
+: >"$APT_DIR/status"
+APT_OPTS=(-o APT::Architecture=arm64 -o APT::Architectures::=arm64
+  -o Dir::State::Lists="$APT_DIR/lists" -o Dir::State::status="$APT_DIR/status"
+  -o Dir::Etc::SourceList=/dev/null -o Dir::Etc::SourceParts="$APT_DIR/etc"
+  -o Dir::Etc::Preferences=/dev/null -o Dir::Etc::PreferencesParts=/dev/null
+  -o Dir::Cache="$APT_DIR" -o Dir::Cache::Archives="$APT_DIR/archives")
+log "arm64 sysroot: package lists ($SUITE, arm64)"
+apt-get "${APT_OPTS[@]}" update -qq >&2
+DEPENDS_OPTS=(--recurse --no-recommends --no-suggests --no-conflicts --no-breaks --no-replaces --no-enhances)
+# Top-level lines of `apt-cache depends --recurse` are package names; virtual ones are <...>.
+mapfile -t CLOSURE < <(apt-cache "${APT_OPTS[@]}" depends "${DEPENDS_OPTS[@]}" "${RUNTIME_SEEDS[@]}" 2>/dev/null \
+  | grep -v '^[ <]' | grep -Ev "$SKIP_RE" | sort -u)
+# Every OpenCV module's -dev and library package (named by libopencv-dev's direct Depends).
+mapfile -t OPENCV < <(apt-cache "${APT_OPTS[@]}" depends libopencv-dev libopencv-contrib-dev 2>/dev/null \
+  | sed -n 's/^  Depends: \(libopencv[a-z0-9-]*\)$/\1/p' | sort -u)
+mapfile -t OPENCV_LIBS < <(apt-cache "${APT_OPTS[@]}" depends "${OPENCV[@]}" 2>/dev/null \
+  | sed -n 's/^  Depends: \(libopencv-[a-z0-9-]*406\)$/\1/p' | sort -u)
+ALL=("${CLOSURE[@]}" "${DEV_ONLY[@]}" libopencv-dev "${OPENCV[@]}" "${OPENCV_LIBS[@]}")
+mapfile -t ALL < <(printf '%s\n' "${ALL[@]}" | sort -u)
+log "arm64 sysroot: downloading ${#ALL[@]} packages"
+( cd "$APT_DIR/debs" && apt-get "${APT_OPTS[@]}" download -qq "${ALL[@]}" >&2 )
+for deb in "$APT_DIR"/debs/*.deb; do dpkg-deb -x "$deb" "$SYSROOT"; done
+# Absolute symlinks (e.g. lib/aarch64-linux-gnu/libfoo.so -> /lib/...) must point inside.
+find "$SYSROOT" -type l -lname '/*' -print0 | while IFS= read -r -d '' link; do
+  ln -sfn "$SYSROOT$(readlink "$link")" "$link"
+done
+printf '%s\n' "${ALL[@]}" >"$SYSROOT/.packages"
+rm -rf "$APT_DIR"
+touch "$SYSROOT/.complete"
+log "arm64 sysroot ready in $SYSROOT ($(du -sh "$SYSROOT" | cut -f1))"
+echo "$SYSROOT"
