@@ -20,7 +20,21 @@ for p in "${BOOST_PARTS[@]}"; do DEV_ONLY+=("libboost-${p}1.74-dev"); done
 SKIP_RE='^(fonts-|xfonts-|ttf-|.*-data$|.*-common$|dpkg$|debconf$|cdebconf$|tar$|install-info$|lsb-base$|sysvinit-utils$|libllvm|libgl1-mesa-dri$|libz3-)'
 KEY="$(hash_of "$SUITE ${RUNTIME_SEEDS[*]} ${DEV_ONLY[*]} $SKIP_RE")"
 SYSROOT="$HVIO_CACHE/sysroot-aarch64-$KEY"
-if [[ -f "$SYSROOT/.complete" ]]; then echo "$SYSROOT"; exit 0; fi
+# Maintainer scripts never run in an unpacked sysroot, so the links they would make through
+# update-alternatives are missing: BLAS and LAPACK (needed via libopencv_imgcodecs -> libgdal ->
+# libarmadillo) point at Debian's reference libblas3 / liblapack3, as a fresh install would.
+# A few libraries (libarmadillo, libogdi) sit in /usr/lib, outside the multiarch folder the
+# toolchain hands the linker (-rpath-link): linked into it. Idempotent; also applied to a
+# sysroot made before this step existed.
+alternatives() {
+  local lib="$1/usr/lib/aarch64-linux-gnu" f
+  [[ -e "$lib/libblas.so.3" ]] || ln -sfn blas/libblas.so.3 "$lib/libblas.so.3"
+  [[ -e "$lib/liblapack.so.3" ]] || ln -sfn lapack/liblapack.so.3 "$lib/liblapack.so.3"
+  for f in "$1"/usr/lib/lib*.so.*; do
+    [[ -e "$lib/$(basename "$f")" ]] || ln -sfn "../$(basename "$f")" "$lib/$(basename "$f")"
+  done
+}
+if [[ -f "$SYSROOT/.complete" ]]; then alternatives "$SYSROOT"; echo "$SYSROOT"; exit 0; fi
 APT_DIR="$HVIO_CACHE/build/apt-arm64"
 rm -rf "$SYSROOT" "$APT_DIR"
 mkdir -p "$APT_DIR/lists/partial" "$APT_DIR/archives/partial" "$APT_DIR/etc" "$APT_DIR/debs" "$SYSROOT"
@@ -63,6 +77,7 @@ for deb in "$APT_DIR"/debs/*.deb; do dpkg-deb -x "$deb" "$SYSROOT"; done
 find "$SYSROOT" -type l -lname '/*' -print0 | while IFS= read -r -d '' link; do
   ln -sfn "$SYSROOT$(readlink "$link")" "$link"
 done
+alternatives "$SYSROOT"
 printf '%s\n' "${ALL[@]}" >"$SYSROOT/.packages"
 rm -rf "$APT_DIR"
 touch "$SYSROOT/.complete"

@@ -57,6 +57,16 @@ cmake -S runtime_cpp -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   || { cat "$BUILD.configure.log" >&2; exit 1; }
 cmake --build "$BUILD" -j "${HVIO_JOBS:-$(nproc)}" >&2
 file -b "$BUILD/hvio-run" | grep -q 'ARM aarch64' || { log "build/aarch64/hvio-run is not an aarch64 binary"; exit 1; }
+# The simulator's kernels are a host tool (not in the package), but their AVX2 paths must keep
+# the portable fallback: compiled here for aarch64, where only that fallback exists.
+mkdir -p "$BUILD/sim-check"
+for src in sim_cpp/src/*.cpp; do
+  aarch64-linux-gnu-g++ --sysroot="$SYSROOT" -std=c++17 -O3 -fno-math-errno -Wall -Wextra -Wno-unused-parameter \
+    -Wno-psabi -Isim_cpp/include -c "$src" -o "$BUILD/sim-check/$(basename "$src" .cpp).o"
+done
+if aarch64-linux-gnu-nm -C "$BUILD"/sim-check/*.o | grep -i avx >&2; then
+  log "simulator kernels: AVX symbols in the aarch64 objects"; exit 1
+fi
 # Where tools/cross/package.sh and the qemu checks find the target's pieces.
 cat >"$BUILD/cross.env" <<ENV
 SYSROOT=$SYSROOT
