@@ -48,12 +48,15 @@ export CCACHE_DIR="$HVIO_CACHE/ccache" CCACHE_BASEDIR="$REPO_ROOT" CCACHE_NOHASH
 LAUNCHER=(); command -v ccache >/dev/null && LAUNCHER=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 # ONNX Runtime by file name: dlopen() searches hvio-run's RPATH, which is the cache folder in the
 # build tree and $ORIGIN/../lib once packaged. No Python extension or simulator for the target.
+# Tests are listed when ctest runs (PRE_TEST), not after linking: under qemu on a busy machine
+# the listing can outlast gtest_discover_tests' timeout.
 cmake -S runtime_cpp -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_TOOLCHAIN_FILE="$TOOLCHAIN" -DHVIO_AARCH64_SYSROOT="$SYSROOT" \
   -DHVIO_AARCH64_EXTRA_ROOTS="$GTSAM_PREFIX;$ORT_HEADERS" -DCMAKE_PREFIX_PATH="$GTSAM_PREFIX" \
   -DONNXRUNTIME_ROOT="$ORT_HEADERS" -DHVIO_DEFAULT_ORT_LIBRARY="$ORT_LIB" -DCMAKE_BUILD_RPATH="$ORT_AARCH64" \
   -DCMAKE_INSTALL_RPATH='$ORIGIN/../lib' -DCMAKE_INSTALL_RPATH_USE_LINK_PATH=OFF \
-  -DHVIO_BUILD_PYTHON=OFF -DHVIO_BUILD_SIM=OFF "${LAUNCHER[@]}" >"$BUILD.configure.log" 2>&1 \
+  -DHVIO_BUILD_PYTHON=OFF -DHVIO_BUILD_SIM=OFF -DCMAKE_GTEST_DISCOVER_TESTS_DISCOVERY_MODE=PRE_TEST \
+  "${LAUNCHER[@]}" >"$BUILD.configure.log" 2>&1 \
   || { cat "$BUILD.configure.log" >&2; exit 1; }
 cmake --build "$BUILD" -j "${HVIO_JOBS:-$(nproc)}" >&2
 file -b "$BUILD/hvio-run" | grep -q 'ARM aarch64' || { log "build/aarch64/hvio-run is not an aarch64 binary"; exit 1; }
