@@ -33,6 +33,7 @@ mapfile -t loaded < <(sed -n 's/.*calling init: \(.*\)$/\1/p' "$WORK"/ld.* | sor
 ((${#loaded[@]})) || { log "LD_DEBUG logged no library loads"; exit 1; }
 bad=0
 for lib in "${loaded[@]}"; do
+  lib="$(realpath -ms "$lib")"  # $ORIGIN/../lib -> .../bin/../lib
   case "$lib" in
     "$PKG"/lib/*|/lib/aarch64-linux-gnu/*|/lib/ld-linux-aarch64.so.1) ;;
     *) log "loaded from outside the package and glibc: $lib"; bad=1 ;;
