@@ -193,9 +193,8 @@ TEST(RunHealth, ALateStartIsDegradedWithItsWait) {
   s.counts.initialised_frames = 140;  // 30 % of the frames before the start
   const auto h = pipeline::judgeRun(s, {});
   EXPECT_EQ(h.status, pipeline::RunStatus::kDegraded);
-  ASSERT_EQ(h.reasons.size(), 2u);
-  EXPECT_NE(h.reasons[0].find("30 % of the frames without a state"), std::string::npos) << h.reasons[0];
-  EXPECT_NE(h.reasons[1].find("waited 3.00 s"), std::string::npos) << h.reasons[1];
+  ASSERT_EQ(h.reasons.size(), 1u);
+  EXPECT_NE(h.reasons[0].find("waited 3.00 s"), std::string::npos) << h.reasons[0];
 }
 
 TEST(RunReport, WritesTheFolderMarksSegmentsAndKeepsAnInterruptedRunPartial) {

@@ -8,12 +8,12 @@
 #                  module's file exists, so all module libraries come too, unlinked).
 source "$(dirname "${BASH_SOURCE[0]}")/../setup/common.sh"
 SUITE=bookworm
-RUNTIME_SEEDS=(libc6-dev libstdc++-12-dev libyaml-cpp0.7
+RUNTIME_SEEDS=(libc6-dev libstdc++-12-dev libyaml-cpp0.7 libdeflate0
   libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libopencv-video406
   libopencv-features2d406 libopencv-calib3d406)
 BOOST_PARTS=(serialization system filesystem thread timer chrono date-time program-options regex atomic)
 for p in "${BOOST_PARTS[@]}"; do RUNTIME_SEEDS+=("libboost-${p}1.74.0"); done
-DEV_ONLY=(libeigen3-dev nlohmann-json3-dev libyaml-cpp-dev libgtest-dev libboost1.74-dev)
+DEV_ONLY=(libeigen3-dev nlohmann-json3-dev libyaml-cpp-dev libgtest-dev libboost1.74-dev libdeflate-dev)
 for p in "${BOOST_PARTS[@]}"; do DEV_ONLY+=("libboost-${p}1.74-dev"); done
 # Packages in the closure that no linked library needs (data, fonts, maintainer tools, the
 # Mesa/LLVM graphics drivers pulled in through alternatives): skipped to keep the sysroot small.

@@ -61,10 +61,6 @@ void judgeDegradations(const PipelineSummary& s, const EstimatorCounts& e, const
     judge.degrade(std::to_string(s.segments.size() - 1) + " restart(s) of the estimator (clock jumps): " +
                   std::to_string(s.segments.size()) + " segments, each its own world frame");
   }
-  const double covered = n.frames > 0 ? static_cast<double>(n.initialised_frames) / static_cast<double>(n.frames) : 1;
-  if (covered < 1 - l.degraded_uncovered_fraction && covered >= l.failed_uncovered_fraction) {
-    judge.degrade(fixed(100 * (1 - covered), 0) + " % of the frames without a state");
-  }
   if (e.start_wait_s > l.degraded_start_wait_s) {
     judge.degrade("a start waited " + fixed(e.start_wait_s, 2) + " s for enough stereo features (no state before)");
   }

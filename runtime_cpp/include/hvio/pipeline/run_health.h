@@ -22,7 +22,6 @@ struct RunHealth {
 struct HealthLimits {
   int failed_divergences = 5;                  ///< repeated divergences: the estimate keeps breaking
   double failed_uncovered_fraction = 0.5;      ///< less than half the frames with a state
-  double degraded_uncovered_fraction = 0.1;    ///< a tenth of the frames without one (a late start)
   double degraded_visual_gap_fraction = 0.25;  ///< a quarter of the keyframe time IMU-only
   double degraded_start_wait_s = 1.0;          ///< a start that waited longer for stereo features
   double max_speed_mps = 4.0;                  ///< a step between frames faster than this is a jump
