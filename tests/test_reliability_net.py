@@ -131,7 +131,7 @@ def test_cpp_refuses_a_model_of_another_kind(trained_onnx, tmp_path):
         native.LearnedWeight(str(bad))
 
 
-def test_run_with_a_mismatched_model_exits_4(trained_onnx, tmp_path, capsys):
+def test_run_with_a_mismatched_model_exits_4(trained_onnx, euroc_micro, repo_root, tmp_path, capsys):
     from hybrid_vio.cli.main import main
 
     _, path = trained_onnx
@@ -139,7 +139,7 @@ def test_run_with_a_mismatched_model_exits_4(trained_onnx, tmp_path, capsys):
     extra["evidence_features"] = list(EVIDENCE_FEATURES[:-1]) + ["image_noise"]
     bad = tmp_path / "other_features.onnx"
     _with_contract(path, bad, extra=extra)
-    code = main(["run", "--seq", "../shared/data/euroc_v101_micro", "--config", "configs/runtime/euroc.yaml",
+    code = main(["run", "--seq", str(euroc_micro), "--config", str(repo_root / "configs/runtime/euroc.yaml"),
                  "--out", str(tmp_path / "run"), "--set", "estimator.weight_mode=learned",
                  "--set", f"inference.reliability_model={bad}"])
     assert code == 4
