@@ -1,7 +1,7 @@
-// PNG straight to grey for the frame decoders: PNG decoding was two thirds of `hvio run`'s CPU
-// on stereo recordings (docs/numbers.md), and zlib's inflate most of that. libdeflate inflates
-// about twice as fast; the unfilter is fused with the grey conversion, which is libpng's own
-// rule, so the image equals cv::imdecode(IMREAD_GRAYSCALE) bit for bit (test_png_grey.cpp).
+// PNG straight to grey for the frame decoders: PNG decoding was most of `hvio run`'s CPU on
+// stereo recordings, and zlib's inflate most of that (docs/numbers.md). libdeflate inflates
+// faster; the unfilter is fused with the grey conversion, which is libpng's own rule, so the
+// image equals cv::imdecode(IMREAD_GRAYSCALE) bit for bit (test_png_grey.cpp).
 #pragma once
 
 #include <cstddef>
