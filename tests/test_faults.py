@@ -13,8 +13,7 @@ import pytest
 
 from hybrid_vio.io.trajectory_formats import read_euroc_csv, read_tum
 from hybrid_vio.runtime import hvio_run_path
-from hybrid_vio.sim.faults import GT_CSV, Fault, inject, segment_errors
-from hybrid_vio.trajectory import Trajectory
+from hybrid_vio.sim.faults import GT_CSV, Fault, inject, segment_errors, span_error
 from tests.conftest import REPO_ROOT
 
 DURATION_S = 12.0
@@ -45,16 +44,6 @@ def clean(survey):
     return info, seq, out
 
 
-def _ate_after(run_dir, gt, t_from_ns: int) -> float:
-    """ATE of the part of a run after t_from_ns, aligned on its own (the clean reference)."""
-    from hybrid_vio.eval.evaluate import EvalOptions, evaluate_trajectory
-
-    est = read_tum(run_dir / "trajectory.tum")
-    m = est.t_ns >= t_from_ns
-    part = Trajectory(est.t_ns[m], est.p_w[m], est.q_w_xyzw[m], est.frame, "clean[after]")
-    return evaluate_trajectory(gt, part, EvalOptions(align="se3"), skip_empty_rpe=True).ate.trans.rmse
-
-
 def _t_fault(seq) -> int:
     rows = [r for r in (seq / "mav0" / "imu0" / "data.csv").read_text().splitlines() if r and r[0] != "#"]
     return int(rows[0].split(",")[0]) + int(FAULT_AT_S * 1e9)
@@ -75,7 +64,8 @@ def test_clock_jump_restarts_in_a_new_segment_as_good_as_the_clean_run(survey, c
     assert "# segment 1" in (out / "trajectory.tum").read_text()
     segs = segment_errors(out, read_euroc_csv(seq / "mav0" / GT_CSV))
     _, clean_seq, clean_out = clean
-    reference = _ate_after(clean_out, read_euroc_csv(clean_seq / "mav0" / GT_CSV), _t_fault(clean_seq))
+    reference = span_error(clean_out, read_euroc_csv(clean_seq / "mav0" / GT_CSV), _t_fault(clean_seq),
+                           np.iinfo(np.int64).max).ate_rmse_m
     assert segs[1].ate_rmse_m <= 5 * reference, (segs[1], reference)
     assert max(s.max_step_m for s in segs) < MAX_STEP_M
 

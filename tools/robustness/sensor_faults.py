@@ -48,18 +48,21 @@ def run_case(seq: Path, fault: Fault, work: Path, config: Path) -> dict:
     return row
 
 
-def add_clean_spans(row: dict, fault: Fault, clean: dict, seq: Path) -> None:
+def add_clean_spans(row: dict, fault: Fault, clean: dict, gt, t_imu0_ns: int) -> None:
     """The clean run's ATE on the span of each of the row's segments (its own SE3 alignment): what
-    "within 5x the clean run on the segment" compares with."""
-    gt = read_euroc_csv(seq / "mav0" / GT_CSV)
-    with open(seq / "mav0" / "imu0" / "data.csv") as f:  # the clock the faults are placed on
-        t_imu0 = int(next(line for line in f if not line.startswith("#")).split(",")[0])
+    "within 5x the clean run on the segment" compares with. ``gt``: the clean recording's truth;
+    ``t_imu0_ns``: its first IMU stamp, the clock the faults are placed on."""
     for s in row["segments"]:
         if s["n_poses"] < 3:
             s["clean_ate_m"] = float("nan")
             continue
-        t0, t1 = (original_stamp_ns(fault, s[k], t_imu0) for k in ("t_first_pose_ns", "t_last_pose_ns"))
+        t0, t1 = (original_stamp_ns(fault, s[k], t_imu0_ns) for k in ("t_first_pose_ns", "t_last_pose_ns"))
         s["clean_ate_m"] = span_error(clean["run"], gt, t0, t1).ate_rmse_m
+
+
+def first_imu_stamp_ns(seq: Path) -> int:
+    with open(seq / "mav0" / "imu0" / "data.csv") as f:
+        return int(next(line for line in f if not line.startswith("#")).split(",")[0])
 
 
 def table(rows: list[dict], duration_s: float, seed: int, late_starts: list[float]) -> str:
@@ -103,9 +106,10 @@ def main() -> int:
                  render_scale=args.scale)
         config = REPO / "configs" / "runtime" / "tank_survey.yaml"
         rows = []
+        gt, t_imu0_ns = read_euroc_csv(work / "seq" / "mav0" / GT_CSV), first_imu_stamp_ns(work / "seq")
         for fault in cases(args.duration) + [Fault("late_start", s) for s in args.late_starts]:
             rows.append(run_case(work / "seq", fault, work, config))
-            add_clean_spans(rows[-1], fault, rows[0], work / "seq")
+            add_clean_spans(rows[-1], fault, rows[0], gt, t_imu0_ns)
             print(json.dumps({k: rows[-1][k] for k in ("case", "status", "exit")}), flush=True)
     text = table(rows, args.duration, args.seed, args.late_starts)
     Path(args.out).write_text(text)

@@ -45,7 +45,6 @@ constexpr double kVelocityPriorSigmaMps = 2.0;
 constexpr double kFreeHeightSigmaM = 1.0;
 // A fit whose median reprojection error exceeds this many pixel sigmas is poor.
 constexpr double kMaxMedianResidualSigmas = 2.0;
-constexpr size_t kMaxSolverMessageChars = 160;
 
 using gtsam::symbol_shorthand::Z;  // Z(0): the surface height (world z of depth zero)
 
@@ -258,9 +257,7 @@ std::string fitOnce(const MonoAlignmentInputs& in, const EstimatorOptions& opt, 
     fit->result = solver.optimize();
     fit->iterations = solver.iterations();
   } catch (const std::exception& e) {
-    std::string why = e.what();
-    std::replace(why.begin(), why.end(), '\n', ' ');
-    return "solver: " + why.substr(0, kMaxSolverMessageChars);
+    return solverMessage(e);
   }
   return "";
 }

@@ -55,8 +55,6 @@ constexpr double kSurfaceRandomWalkMPerSqrtS = 1e-4;
 // The estimated mount may move by a few sigma of its prior, not become a different mount.
 constexpr double kMaxExtrinsicRotationDeg = 10.0;
 constexpr double kMaxExtrinsicTranslationM = 0.2;
-// A solver's message in an event is cut to this length (GTSAM's run to pages).
-constexpr size_t kMaxSolverMessageChars = 160;
 // Points closer than this in front of a camera are taken as behind it (their pixel is meaningless).
 constexpr double kMinPointDepthM = 1e-3;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -69,12 +67,6 @@ struct GraphUpdate {
   gtsam::Values values;
   gtsam::FixedLagSmoother::KeyTimestampMap stamps;
 };
-
-std::string solverMessage(const std::exception& e) {
-  std::string why = std::string("solver: ") + e.what();
-  std::replace(why.begin(), why.end(), '\n', ' ');
-  return why.substr(0, kMaxSolverMessageChars);
-}
 
 }  // namespace
 

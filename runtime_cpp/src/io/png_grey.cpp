@@ -136,8 +136,9 @@ std::optional<cv::Mat> decodePngGrey(const std::uint8_t* bytes, std::size_t size
   if (rc != LIBDEFLATE_SUCCESS || got != raw.size())
     throw InputError(source + ": PNG image data does not inflate to " + std::to_string(raw.size()) + " bytes");
   cv::Mat grey(static_cast<int>(h->height), static_cast<int>(h->width), CV_8U);
-  const std::vector<std::uint8_t> zeros(stride, 0);
-  const std::uint8_t* prev = zeros.data();
+  thread_local std::vector<std::uint8_t> zero_row;  // the row above the first one
+  zero_row.assign(stride, 0);
+  const std::uint8_t* prev = zero_row.data();
   for (std::uint32_t y = 0; y < h->height; ++y) {
     std::uint8_t* row = raw.data() + y * (stride + 1);
     if (row[0] > 4)

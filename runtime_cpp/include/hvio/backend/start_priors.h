@@ -1,6 +1,6 @@
 // What the estimator's graphs share: the variable keys, the reprojection factor with a fixed
-// extrinsic, and the priors a start puts on its first state (the smoother's anchor and the mono
-// start-up alignment's batch fit).
+// extrinsic, the priors a start puts on its first state (the smoother's anchor and the mono
+// start-up alignment's batch fit), and how a solver's failure is reported.
 #pragma once
 
 #include <gtsam/geometry/Cal3_S2.h>
@@ -8,6 +8,10 @@
 #include <gtsam/inference/Symbol.h>
 #include <gtsam/linear/NoiseModel.h>
 #include <gtsam/slam/ProjectionFactor.h>
+
+#include <algorithm>
+#include <exception>
+#include <string>
 
 #include "hvio/backend/estimator_options.h"
 
@@ -40,6 +44,14 @@ inline gtsam::SharedNoiseModel worldFramePosePrior(const gtsam::Rot3& R_w_b, con
   cov.bottomRightCorner<3, 3>() = isotropic ? gtsam::Matrix3(gtsam::Matrix3::Identity() * pos_var_w.x())
                                             : gtsam::Matrix3(R.transpose() * pos_var_w.asDiagonal() * R);
   return gtsam::noiseModel::Gaussian::Covariance(cov);
+}
+
+/// A solver's exception as one line for an event, cut to a readable length (GTSAM's run to pages).
+inline std::string solverMessage(const std::exception& e) {
+  constexpr size_t kMaxChars = 160;
+  std::string why = std::string("solver: ") + e.what();
+  std::replace(why.begin(), why.end(), '\n', ' ');
+  return why.substr(0, kMaxChars);
 }
 
 /// The start's prior on the IMU biases (init_accel_bias_sigma, init_gyro_bias_sigma).
