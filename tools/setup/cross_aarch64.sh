@@ -34,7 +34,17 @@ install_host_tools() {
 
 install_host_tools
 SYSROOT="$(bash tools/cross/sysroot.sh)"
-CROSS_ID="$(aarch64-linux-gnu-g++ -dumpfullversion) $(basename "$SYSROOT") $(sha256sum "$TOOLCHAIN" | cut -c1-12)"
+# GTSAM is keyed on the versions of what it links (glibc, libstdc++, Boost, Eigen), not on the
+# whole sysroot: a library only the runtime adds, or a point update, must not rebuild GTSAM.
+gtsam_inputs_id() {
+  local root="$1" lib="$1/usr/lib/aarch64-linux-gnu"
+  { grep -aom1 'release version [0-9.]*' "$root/lib/aarch64-linux-gnu/libc.so.6"
+    readlink "$lib/libstdc++.so.6"
+    (cd "$lib" && ls libboost_*.so.1.*.*)
+    grep -E '#define EIGEN_(WORLD|MAJOR|MINOR)_VERSION' "$root/usr/include/eigen3/Eigen/src/Core/util/Macros.h"
+  } | sha256sum | cut -c1-12
+}
+CROSS_ID="$(aarch64-linux-gnu-g++ -dumpfullversion) sysroot-libs-$(gtsam_inputs_id "$SYSROOT") $(sha256sum "$TOOLCHAIN" | cut -c1-12)"
 GTSAM_PREFIX="$(HVIO_GTSAM_CROSS_ARGS="-DCMAKE_TOOLCHAIN_FILE=$TOOLCHAIN -DHVIO_AARCH64_SYSROOT=$SYSROOT" \
   HVIO_GTSAM_CROSS_ID="$CROSS_ID" bash tools/setup/gtsam.sh)"
 ORT_HEADERS="$(bash tools/setup/onnxruntime_sdk.sh)"
