@@ -53,7 +53,7 @@ def _pose(tilt_deg: float) -> tuple[np.ndarray, np.ndarray]:
     return R.astype(np.float32), np.float32([5.0, 5.0, 1.0])
 
 
-NO_ANIMALS = (np.zeros((0, 21), np.float32), np.zeros((0, 6), np.int32))
+NO_ANIMALS = (np.zeros((0, 21), np.float32), np.zeros((0, 7), np.int32))
 
 
 def test_flat_floor_depth_is_the_closed_form_intersection():
@@ -73,8 +73,11 @@ def test_flat_floor_depth_is_the_closed_form_intersection():
     np.testing.assert_allclose(depth_up, 29.0, rtol=1e-6)
 
 
-def _m7_by_hand(r: np.ndarray, R: np.ndarray, o: np.ndarray, lamps: bool, ambient_on: float, lamps_on: float):
-    """Depth and radiance of the flat floor along ray r, term by term (method.md M7)."""
+def _m7_by_hand(r: np.ndarray, R: np.ndarray, o: np.ndarray, lamps: bool, ambient_on: float, lamps_on: float,
+                clear_water: bool = False):
+    """Depth and radiance of the flat floor along ray r, term by term (method.md M7);
+    ``clear_water``: the true radiance J (the light on the floor as in the water, no line of
+    sight attenuation, veil or backscatter)."""
     d = R @ r
     t = -float(o[2]) / d[2]
     dist = t * np.linalg.norm(r)
@@ -94,6 +97,8 @@ def _m7_by_hand(r: np.ndarray, R: np.ndarray, o: np.ndarray, lamps: bool, ambien
         E = E + lamps_on * INTENSITY * spot * lam / r_l ** 2 * np.array(LAMP_RGB) * np.exp(-np.array(BETA) * r_l)
         iz = np.clip(math.log(np.clip(dist, D_MIN, D_MAX) / D_MIN) / math.log(D_MAX / D_MIN) * N_D - 0.5, 0, N_D - 1)
         S = lamps_on * iz * np.array([1.0, 2.0, 3.0])
+    if clear_water:
+        return t, alb * E
     T = np.exp(-np.array(BETA) * dist)
     # the veil is ambient light scattered: it dims with the ambient light
     return t, alb * E * T + ambient_on * np.array(VEIL) * (1 - T) + S
@@ -111,6 +116,13 @@ def test_one_pixel_of_m7_by_hand(lamps, ambient_on, lamps_on):
                            lamps_on)
         assert depth[row, col] == pytest.approx(t, rel=2e-6)
         np.testing.assert_allclose(rad[:, row, col], I, rtol=2e-5, atol=1e-7)
+    clear, depth_c, _ = k.render(camera=0, R_w_c=R, o_w=o, ambient_on=ambient_on, lamps_on=lamps_on,
+                                 animals_f=NO_ANIMALS[0], animals_i=NO_ANIMALS[1], true_radiance=True)
+    np.testing.assert_array_equal(depth_c, depth)
+    for (row, col) in [(5, 7), (40, 60)]:
+        _, J = _m7_by_hand(rays[row * W + col].astype(np.float64), R.astype(np.float64), o, lamps, ambient_on,
+                           lamps_on, clear_water=True)
+        np.testing.assert_allclose(clear[:, row, col], J, rtol=2e-5, atol=1e-7)
     if lamps and lamps_on > 0:  # the lamps light the floor: brighter than without them
         dark, _, _ = k.render(camera=0, R_w_c=R, o_w=o, ambient_on=ambient_on, lamps_on=0.0,
                               animals_f=NO_ANIMALS[0], animals_i=NO_ANIMALS[1])
@@ -124,7 +136,7 @@ def test_a_sphere_on_the_floor_is_hit_where_its_closed_form_says():
     row = np.float32([*np.eye(3).reshape(-1), *c, rad_m, rad_m, rad_m, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3])
     # class 2 (scallop: no fringe, no arm cut-out), id 7, the whole image as its rectangle
     _, depth, inst = k.render(camera=0, R_w_c=R, o_w=o, ambient_on=1.0, lamps_on=1.0, animals_f=row[None],
-                              animals_i=np.int32([[2, 7, 0, H, 0, W]]))
+                              animals_i=np.int32([[2, 7, 0, H, 0, W, -1]]))
     d_w = rays.astype(np.float64) @ R.T.astype(np.float64)
     oc = o.astype(np.float64) - c
     A = (d_w * d_w).sum(1)
@@ -187,7 +199,7 @@ def test_bad_arrays_are_refused_with_their_name_and_shape():
     with pytest.raises(ValueError, match=r"R_w_c: expected a C-contiguous float32 array, got float64 \(3, 3\)"):
         k.render(camera=0, R_w_c=R.astype(np.float64), o_w=o, ambient_on=1.0, lamps_on=1.0,
                  animals_f=NO_ANIMALS[0], animals_i=NO_ANIMALS[1])
-    with pytest.raises(ValueError, match=r"animals_i: expected shape \(0, 6\), got \(1, 6\)"):
+    with pytest.raises(ValueError, match=r"animals_i: expected shape \(0, 7\), got \(1, 6\)"):
         k.render(camera=0, R_w_c=R, o_w=o, ambient_on=1.0, lamps_on=1.0, animals_f=NO_ANIMALS[0],
                  animals_i=np.zeros((1, 6), np.int32))
     with pytest.raises(ValueError, match="camera distortion model 'fisheye'"):

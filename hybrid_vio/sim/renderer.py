@@ -105,6 +105,7 @@ class Renderer:
                                        *a.tone_b] for a in animals], dtype=np.float32).reshape(-1, 21)
         self._centres = np.array([a.T_w_a[:3, 3] for a in animals]).reshape(-1, 3)
         self._radii = np.array([a.bounding_radius_m for a in animals])
+        self._appearance_index = np.full(len(animals), -1, dtype=np.int32)  # -1: procedural texture
         self.ambient_on = 1.0
         self.lamps_on = 1.0
 
@@ -132,16 +133,25 @@ class Renderer:
                     continue
                 a = self.animals[i]
                 rows.append(int(i))
-                rects.append((CLASS_ID[a.cls], a.id, r0, r1, c0, c1))
-        return self._animal_rows[rows], np.array(rects, dtype=np.int32).reshape(-1, 6)
+                rects.append((CLASS_ID[a.cls], a.id, r0, r1, c0, c1, int(self._appearance_index[i])))
+        return self._animal_rows[rows], np.array(rects, dtype=np.int32).reshape(-1, 7)
 
-    def render(self, T_w_cams: list[np.ndarray]) -> list[RenderOut]:
+    def render(self, T_w_cams: list[np.ndarray], true_radiance: bool = False) -> list[RenderOut]:
+        """One RenderOut per camera at the poses ``T_w_cams`` (world from camera, [4, 4]).
+
+        ``true_radiance=True``: the radiance J of method.md M7, the scene as the camera would
+        see it in clear water under the same light: the same ambient light and lamps reach each
+        surface as in the water (the lamp-to-surface leg keeps its attenuation, as the light
+        that arrives does), but the line of sight has no attenuation, no veil and no lamp
+        backscatter; open water is black. Depth and instance ids are the same as without it.
+        This is the target a reconstruction scores its radiance-corrected views against.
+        """
         outs = []
         for cs, T_w_c in zip(self.cams, T_w_cams):
             af, ai = self._animals_in_view(cs.cam, T_w_c)
             rad, depth, inst = self.kernel.render(
                 camera=cs.index, R_w_c=np.ascontiguousarray(T_w_c[:3, :3], dtype=np.float32),
                 o_w=T_w_c[:3, 3].astype(np.float32), ambient_on=self.ambient_on, lamps_on=self.lamps_on,
-                animals_f=af, animals_i=ai)
+                animals_f=af, animals_i=ai, true_radiance=true_radiance)
             outs.append(RenderOut(rad, depth, inst))
         return outs

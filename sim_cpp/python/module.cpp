@@ -144,8 +144,18 @@ class PyRaycaster {
     return static_cast<int>(cams_.size()) - 1;
   }
 
+  // Real instances' appearance maps [n, N, N, 6] (see AnimalInView::appearance), indexed by
+  // the 7th column of render()'s animals_i; kept alive here.
+  void setAppearances(py::handle atlas) {
+    auto a = need<float>(atlas, "appearances", {-1, -1, -1, 6});
+    if (a.shape(1) != a.shape(2) || a.shape(1) < 2)
+      throw std::invalid_argument("appearances: expected square maps [n, N, N, 6], got " + shapeOf(a));
+    atlas_ = a;
+    has_atlas_ = true;
+  }
+
   py::tuple render(int camera, py::handle R_w_c, py::handle o_w, float ambient_on, float lamps_on, py::handle animals_f,
-                   py::handle animals_i) {
+                   py::handle animals_i, bool true_radiance) {
     if (camera < 0 || camera >= static_cast<int>(cams_.size()))
       throw std::invalid_argument("camera index out of range");
     const CameraSlot& s = cams_[camera];
@@ -153,15 +163,18 @@ class PyRaycaster {
     auto R = need<float>(R_w_c, "R_w_c", {3, 3});
     std::copy(R.data(), R.data() + 9, fs.R_w_c);
     copyN<3>(o_w, "o_w", fs.o_w);
-    fs.ambient_on = ambient_on, fs.lamps_on = lamps_on;
-    // animals: per row R_w_a (9), c_w (3), semi axes (3), tone_a (3), tone_b (3); cls, id, r0, r1, c0, c1
+    fs.ambient_on = ambient_on, fs.lamps_on = lamps_on, fs.clear_water = true_radiance;
+    // animals: per row R_w_a (9), c_w (3), semi axes (3), tone_a (3), tone_b (3); cls, id, r0, r1, c0, c1,
+    // appearance index (-1: procedural)
     auto af = need<float>(animals_f, "animals_f", {-1, 21});
-    auto ai = need<std::int32_t>(animals_i, "animals_i", {af.shape(0), 6});
+    auto ai = need<std::int32_t>(animals_i, "animals_i", {af.shape(0), 7});
+    const py::ssize_t n_app = has_atlas_ ? atlas_.shape(0) : 0;
+    const int app_n = has_atlas_ ? static_cast<int>(atlas_.shape(1)) : 0;
     std::vector<AnimalInView> animals(af.shape(0));
     const int W = s.rays.width, H = s.rays.height;
     for (size_t j = 0; j < animals.size(); ++j) {
       const float* v = af.data() + 21 * j;
-      const std::int32_t* q = ai.data() + 6 * j;
+      const std::int32_t* q = ai.data() + 7 * j;
       AnimalInView& a = animals[j];
       std::copy(v, v + 9, a.R_w_a);
       std::copy(v + 9, v + 12, a.c_w);
@@ -171,6 +184,13 @@ class PyRaycaster {
       a.cls = q[0], a.id = q[1];
       if (a.cls < 0 || a.cls > 3) throw std::invalid_argument("animal class id must be 0..3");
       a.r0 = std::max(0, q[2]), a.r1 = std::min(H, q[3]), a.c0 = std::max(0, q[4]), a.c1 = std::min(W, q[5]);
+      if (q[6] >= n_app || q[6] < -1)
+        throw std::invalid_argument("animal " + std::to_string(a.id) + ": appearance index " + std::to_string(q[6]) +
+                                    " outside the " + std::to_string(n_app) + " set by set_appearances");
+      if (q[6] >= 0) {
+        a.appearance = atlas_.data() + static_cast<long>(q[6]) * app_n * app_n * 6;
+        a.appearance_n = app_n;
+      }
     }
     F32 radiance({py::ssize_t(3), py::ssize_t(H), py::ssize_t(W)});
     F32 depth({py::ssize_t(H), py::ssize_t(W)});
@@ -190,6 +210,8 @@ class PyRaycaster {
  private:
   std::unique_ptr<Raycaster> impl_;
   std::vector<py::object> keep_;
+  F32 atlas_;
+  bool has_atlas_ = false;
   std::vector<CameraSlot> cams_;
 };
 
@@ -211,8 +233,11 @@ PYBIND11_MODULE(_native, m) {
            py::arg("cone_half_angle_rad"), py::arg("bs_table"), py::arg("d_min_m"), py::arg("d_max_m"),
            "Register a camera's rays, lamps and backscatter table; returns its index.")
       .def("render", &PyRaycaster::render, py::arg("camera"), py::arg("R_w_c"), py::arg("o_w"), py::arg("ambient_on"),
-           py::arg("lamps_on"), py::arg("animals_f"), py::arg("animals_i"),
-           "(radiance [3, H, W], depth [H, W] (inf = nothing hit), instance [H, W] int32 (-1 = none))")
+           py::arg("lamps_on"), py::arg("animals_f"), py::arg("animals_i"), py::arg("true_radiance") = false,
+           "(radiance [3, H, W], depth [H, W] (inf = nothing hit), instance [H, W] int32 (-1 = none)); "
+           "true_radiance: J as in clear water (no line-of-sight attenuation, veil or backscatter)")
+      .def("set_appearances", &PyRaycaster::setAppearances, py::arg("appearances"),
+           "Real instances' maps [n, N, N, 6] (albedo rgb, relief, dh/du, dh/dv), by animals_i column 7")
       .def("texture_noise", &PyRaycaster::textureNoise, py::arg("cls"), py::arg("p"), py::arg("scale") = 1.0f);
 
   m.def(

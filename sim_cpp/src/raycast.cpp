@@ -178,6 +178,76 @@ void Raycaster::animalAlbedo(const AnimalInView& a, const float q[3], float out[
   }
 }
 
+namespace {
+
+// The entry and exit of a ray (origin o, direction d, unit frame) through the box
+// [-1, 1] x [-1, 1] x [kReliefBase, 1] that holds a textured animal's relief.
+inline bool reliefBox(const float o[3], const float d[3], float* t0, float* t1) {
+  const float lo[3] = {-1.f, -1.f, kReliefBase}, hi[3] = {1.f, 1.f, 1.f};
+  float a = -kInf, b = kInf;
+  for (int k = 0; k < 3; ++k) {
+    if (std::fabs(d[k]) < 1e-12f) {
+      if (o[k] < lo[k] || o[k] > hi[k]) return false;
+      continue;
+    }
+    const float inv = 1.f / d[k];
+    float ta = (lo[k] - o[k]) * inv, tb = (hi[k] - o[k]) * inv;
+    if (ta > tb) std::swap(ta, tb);
+    a = std::max(a, ta), b = std::min(b, tb);
+  }
+  *t0 = a, *t1 = b;
+  return a < b && b > 0.f;
+}
+
+// The relief's texel (6 channels) at unit-frame (x, y); x runs along the texture's columns.
+inline void reliefAt(const AnimalInView& a, float x, float y, float out[6]) {
+  const int n = a.appearance_n;
+  const MapView m{a.appearance, n, n, 6};
+  bilinear<6>(m, borderCoord((x + 1.f) * 0.5f * n - 0.5f, n), borderCoord((y + 1.f) * 0.5f * n - 0.5f, n), out);
+}
+
+// Signed height of a unit-frame point above the relief; positive (outside) off the silhouette.
+inline float aboveRelief(const AnimalInView& a, const float q[3], float tex[6]) {
+  reliefAt(a, q[0], q[1], tex);
+  if (!(tex[3] > 0.02f)) return 1.f;
+  return q[2] - (kReliefBase + (1.f - kReliefBase) * tex[3]);
+}
+
+}  // namespace
+
+// March along the ray through the relief's box, then bisect the first crossing: the surface
+// of a real instance's silhouette with its relief (a height field over the animal's top view).
+bool Raycaster::hitRelief(const AnimalInView& a, const float ol[3], const float dl[3], float t0, float t1, float* t,
+                          float q[3], float n_unit[3]) const {
+  constexpr int kSteps = 20, kBisect = 6;
+  float tex[6];
+  const float dt = (t1 - t0) / kSteps;
+  float prev = t0;
+  for (int s = 0; s <= kSteps; ++s) {
+    const float ts = t0 + s * dt;
+    const float p[3] = {ol[0] + ts * dl[0], ol[1] + ts * dl[1], ol[2] + ts * dl[2]};
+    if (aboveRelief(a, p, tex) > 0.f) {
+      prev = ts;
+      continue;
+    }
+    float lo = prev, hi = ts;  // lo outside (or the entry), hi inside
+    for (int b = 0; b < kBisect && s > 0; ++b) {
+      const float mid = 0.5f * (lo + hi);
+      const float pm[3] = {ol[0] + mid * dl[0], ol[1] + mid * dl[1], ol[2] + mid * dl[2]};
+      (aboveRelief(a, pm, tex) > 0.f ? lo : hi) = mid;
+    }
+    *t = hi;
+    for (int k = 0; k < 3; ++k) q[k] = ol[k] + hi * dl[k];
+    reliefAt(a, q[0], q[1], tex);
+    // z = base + (1 - base) h(x, y): the gradient of z - g(x, y), with dh/du = dh/dx
+    n_unit[0] = -(1.f - kReliefBase) * tex[4];
+    n_unit[1] = -(1.f - kReliefBase) * tex[5];
+    n_unit[2] = 1.f;
+    return true;
+  }
+  return false;
+}
+
 void Raycaster::castAnimal(const CameraRays& cam, const FrameState& f, const AnimalInView& a, float* t_best,
                            std::int32_t* ids) {
   const float* s = a.semi_axes_m;
@@ -186,6 +256,7 @@ void Raycaster::castAnimal(const CameraRays& cam, const FrameState& f, const Ani
   rotateT(a.R_w_a, oc, ol);
   for (int k = 0; k < 3; ++k) ol[k] /= s[k];
   const float C = dot3(ol, ol) - 1.f;
+  const bool textured = a.appearance != nullptr;
   for (int r = a.r0; r < a.r1; ++r) {
     for (int c = a.c0; c < a.c1; ++c) {
       const int i = r * cam.width + c;
@@ -193,43 +264,66 @@ void Raycaster::castAnimal(const CameraRays& cam, const FrameState& f, const Ani
       rotate(f.R_w_c, cam.rays_c + 3 * i, d);
       rotateT(a.R_w_a, d, dl);
       for (int k = 0; k < 3; ++k) dl[k] /= s[k];
-      const float A = dot3(dl, dl), dlol = dot3(dl, ol), B = 2.f * dlol;
-      const float disc = B * B - 4.f * A * C;
-      bool hit = disc > 0.f;
-      float t = (-B - std::sqrt(std::max(disc, 0.f))) / (2.f * A);
-      float q[3] = {ol[0] + t * dl[0], ol[1] + t * dl[1], ol[2] + t * dl[2]};  // on the unit sphere
-      if (a.cls == 1 && !hit) {
-        // spiny fringe: rays passing within 1.55 radii hit a spine where a spiky mask allows
-        const float tc = -dlol / A;
-        const float qc[3] = {ol[0] + tc * dl[0], ol[1] + tc * dl[1], ol[2] + tc * dl[2]};
-        const float rmin = std::sqrt(dot3(qc, qc));
-        if (rmin < 1.55f) {
-          const float inv = 1.f / std::max(rmin, 1e-6f);
-          const float dirn[3] = {qc[0] * inv, qc[1] * inv, qc[2] * inv};
-          if (textureNoise(1, dirn, 0.07f) > 0.1f + 1.5f * (rmin - 1.f)) {
-            t = tc;
-            q[0] = dirn[0], q[1] = dirn[1], q[2] = dirn[2];
-            hit = true;
-          }
-        }
-      }
-      if (a.cls == 3 && hit) {  // five arms cut out of a flat ellipsoid
-        const float phi = std::atan2(q[1], q[0]);
-        const float rr = std::sqrt(q[0] * q[0] + q[1] * q[1]);
-        const float arm = 0.28f + 0.72f * std::pow(std::fabs(std::cos(2.5f * phi)), 2.5f);
-        hit = rr < arm && q[2] > -0.2f;
+      float t = 0.f, q[3], g[3];  // g: gradient of the implicit surface in the unit frame
+      bool hit = false;
+      if (textured) {
+        float t0, t1;
+        hit = reliefBox(ol, dl, &t0, &t1) && t0 < t_best[i] &&
+              hitRelief(a, ol, dl, std::max(t0, 0.02f), std::min(t1, t_best[i]), &t, q, g);
+      } else {
+        hit = castEllipsoid(a, ol, dl, C, &t, q);
+        g[0] = q[0], g[1] = q[1], g[2] = q[2];
       }
       if (!(hit && t > 0.02f && t < t_best[i])) continue;
-      const float qs[3] = {q[0] / s[0], q[1] / s[1], q[2] / s[2]};
+      const float qs[3] = {g[0] / s[0], g[1] / s[1], g[2] / s[2]};
       float nrm[3];
       rotate(a.R_w_a, qs, nrm);
       const float inv = 1.f / std::sqrt(dot3(nrm, nrm));
       for (int k = 0; k < 3; ++k) normal_[3 * i + k] = nrm[k] * inv;
-      animalAlbedo(a, q, &albedo_[3 * i]);
+      if (textured) {
+        float tex[6];
+        reliefAt(a, q[0], q[1], tex);
+        for (int k = 0; k < 3; ++k) albedo_[3 * i + k] = tex[k];
+      } else {
+        animalAlbedo(a, q, &albedo_[3 * i]);
+      }
       t_best[i] = t;
       ids[i] = a.id;
     }
   }
+}
+
+// The procedural animal: the ellipsoid, the urchin's spiny fringe, the starfish's arms.
+bool Raycaster::castEllipsoid(const AnimalInView& a, const float ol[3], const float dl[3], float C, float* t_out,
+                              float q[3]) const {
+  const float A = dot3(dl, dl), dlol = dot3(dl, ol), B = 2.f * dlol;
+  const float disc = B * B - 4.f * A * C;
+  bool hit = disc > 0.f;
+  float t = (-B - std::sqrt(std::max(disc, 0.f))) / (2.f * A);
+  for (int k = 0; k < 3; ++k) q[k] = ol[k] + t * dl[k];  // on the unit sphere
+  if (a.cls == 1 && !hit) {
+    // spiny fringe: rays passing within 1.55 radii hit a spine where a spiky mask allows
+    const float tc = -dlol / A;
+    const float qc[3] = {ol[0] + tc * dl[0], ol[1] + tc * dl[1], ol[2] + tc * dl[2]};
+    const float rmin = std::sqrt(dot3(qc, qc));
+    if (rmin < 1.55f) {
+      const float inv = 1.f / std::max(rmin, 1e-6f);
+      const float dirn[3] = {qc[0] * inv, qc[1] * inv, qc[2] * inv};
+      if (textureNoise(1, dirn, 0.07f) > 0.1f + 1.5f * (rmin - 1.f)) {
+        t = tc;
+        q[0] = dirn[0], q[1] = dirn[1], q[2] = dirn[2];
+        hit = true;
+      }
+    }
+  }
+  if (a.cls == 3 && hit) {  // five arms cut out of a flat ellipsoid
+    const float phi = std::atan2(q[1], q[0]);
+    const float rr = std::sqrt(q[0] * q[0] + q[1] * q[1]);
+    const float arm = 0.28f + 0.72f * std::pow(std::fabs(std::cos(2.5f * phi)), 2.5f);
+    hit = rr < arm && q[2] > -0.2f;
+  }
+  *t_out = t;
+  return hit;
 }
 
 namespace {
@@ -246,6 +340,7 @@ struct LightRow {
   long n_px;
   int W, W4;
   bool lamps;
+  bool clear_water;  // true radiance: no attenuation along the line of sight, no veil, no backscatter
   float inv_half_angle;
   const LightsParams* lights;
   const WaterParams* water;
@@ -288,8 +383,11 @@ HVIO_SIM_INLINE void lightRowT(const LightRow& a) {
     const V l = fm::load<V>(a.lit + c), d = fm::load<V>(a.dist + c);
     for (int k = 0; k < 3; ++k) {
       const V J = l * fm::load<V>(a.alb[k] + c) * E[k] + fm::load<V>(a.J0[k] + c);
-      const V T = fm::exp(-beta[k] * d);
-      const V I = J * T + (wp.veil_rgb[k] * f.ambient_on) * (1.f - T) + f.lamps_on * fm::load<V>(a.S[k] + c);
+      V I = J;
+      if (!a.clear_water) {
+        const V T = fm::exp(-beta[k] * d);
+        I = J * T + (wp.veil_rgb[k] * f.ambient_on) * (1.f - T) + f.lamps_on * fm::load<V>(a.S[k] + c);
+      }
       float* o = a.out + k * a.n_px + c;
       if (c + N <= a.W) {
         fm::store(o, I);
@@ -428,6 +526,7 @@ void Raycaster::shade(const CameraRays& cam, const LightsParams& lights, const B
                       W,
                       W4,
                       lamps,
+                      f.clear_water,
                       inv_half_angle,
                       &lights,
                       &wp,

@@ -72,7 +72,15 @@ struct AnimalInView {
   int id = 0;
   float tone_a[3], tone_b[3];
   int r0 = 0, r1 = 0, c0 = 0, c1 = 0;
+  // a real instance's appearance (hybrid_vio/sim/appearance.py), or null: procedural texture.
+  // [n, n, 6] over the animal's top view, u along x, v along y in [-1, 1]: linear albedo rgb,
+  // relief h in [0, 1] (0 = outside the silhouette) and its slopes dh/du, dh/dv
+  const float* appearance = nullptr;
+  int appearance_n = 0;
 };
+
+/// The relief of a textured animal in its unit frame: z = kReliefBase + (1 - kReliefBase) h(u, v).
+constexpr float kReliefBase = -0.5f;
 
 /// The fixed part of one camera: per-pixel rays in the optical frame (z = 1) and their lengths.
 struct CameraRays {
@@ -87,6 +95,9 @@ struct FrameState {
   float o_w[3];
   float ambient_on = 1;
   float lamps_on = 1;
+  // true radiance: the scene as in clear water under the same light (no attenuation along the
+  // line of sight, no veil, no backscatter); the light reaching each surface is unchanged
+  bool clear_water = false;
 };
 
 /// Outputs, caller-owned: radiance [3, H, W] planar linear RGB; depth [H, W] along the optical
@@ -116,6 +127,9 @@ class Raycaster {
   void shade(const CameraRays& cam, const LightsParams& lights, const BackscatterTable& bs, const FrameState& f,
              const float* t, const std::int32_t* ids, float* radiance);
   void animalAlbedo(const AnimalInView& a, const float q[3], float out[3]) const;
+  bool castEllipsoid(const AnimalInView& a, const float ol[3], const float dl[3], float C, float* t, float q[3]) const;
+  bool hitRelief(const AnimalInView& a, const float ol[3], const float dl[3], float t0, float t1, float* t, float q[3],
+                 float n_unit[3]) const;
 
   FloorScene floor_;
   WaterParams water_;
@@ -126,8 +140,7 @@ class Raycaster {
   static constexpr int kRowFields = 19;  // shading's per-row structure of arrays
   std::vector<float> row_;
   std::vector<float> bs_row_;
-  std::vector<float> geo_row_;  // ray directions, t and slopes of the row in the Newton steps  // backscatter table at
-                                // the current image row
+  std::vector<float> geo_row_;  // ray directions, t and slopes of the row in the Newton steps
 };
 
 }  // namespace hvio::sim
