@@ -206,3 +206,54 @@ def test_bad_arrays_are_refused_with_their_name_and_shape():
         _native.motion_blur(img=np.zeros((3, H, W), np.float32), depth=np.ones((H, W), np.float32), rays_c=rays,
                             R_end_mid=np.eye(3, dtype=np.float32), t_end_mid=(0, 0, 0), taps=3, width=W, height=H,
                             fx=F, fy=F, cx=CX, cy=CY, model="fisheye", distortion=[])
+
+
+def _look_at(o: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """R_w_c with the optical axis (z) from o towards target, image x roughly along world x."""
+    z = (target - o) / np.linalg.norm(target - o)
+    x = np.cross([0.0, 1.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], 1).astype(np.float32)
+
+
+def test_appearance_map_is_worn_the_same_from_two_viewpoints():
+    """A textured animal (flat relief inside a disk silhouette, albedo linear in u and v): in
+    clear water and ambient light its flat top shows albedo x ambient exactly, and every hit
+    point, found from depth, lies on the map where that albedo is, seen straight down or from
+    the side: one 3-D object. Off the silhouette the floor is seen."""
+    n = 32
+    uv = (np.arange(n) + 0.5) / n * 2 - 1
+    U, V = np.meshgrid(uv, uv)  # columns along u (x), rows along v (y)
+    disk = U**2 + V**2 < 0.8**2
+    amap = np.zeros((1, n, n, 6), np.float32)
+    amap[0, ..., 0], amap[0, ..., 1], amap[0, ..., 2] = 0.2 + 0.3 * (U + 1), 0.2 + 0.3 * (V + 1), 0.5
+    amap[0, ..., 3] = np.where(disk, 0.5, 0.0)
+    k, rays = _kernel(lamps=False)
+    k.set_appearances(amap)
+    c, semi = np.array([5.0, 5.0, 0.05]), np.array([0.10, 0.06, 0.04])
+    R_a = Rotation.from_euler("z", 30, degrees=True).as_matrix()
+    row = np.float32([*R_a.reshape(-1), *c, *semi, 0, 0, 0, 0, 0, 0])
+    z_top = -0.5 + 1.5 * 0.5  # unit frame: kReliefBase + (1 - kReliefBase) h
+    for o in (np.array([5.0, 5.0, 0.9]), np.array([5.35, 4.9, 0.75])):
+        R = _look_at(o, c)
+        rad, depth, inst = k.render(camera=0, R_w_c=R, o_w=o.astype(np.float32), ambient_on=1.0, lamps_on=0.0,
+                                    animals_f=row[None], animals_i=np.int32([[2, 3, 0, H, 0, W, 0]]),
+                                    true_radiance=True)
+        hit = inst.reshape(-1) == 3
+        assert hit.sum() > 200
+        X = o + depth.reshape(-1, 1)[hit] * (rays[hit].astype(np.float64) @ R.T.astype(np.float64))
+        q = ((X - c) @ R_a) / semi  # the hit points in the animal's unit frame
+        # on the silhouette (its bilinear edge reaches a texel, 2 / n, beyond the disk), never off it
+        assert np.all(q[:, 0] ** 2 + q[:, 1] ** 2 < (0.8 + 2 / n) ** 2)
+        top = np.abs(q[:, 2] - z_top) < 0.02
+        assert top.mean() > 0.8
+        want = np.stack([0.2 + 0.3 * (q[top, 0] + 1), 0.2 + 0.3 * (q[top, 1] + 1), np.full(top.sum(), 0.5)], 1)
+        got = rad.reshape(3, -1)[:, hit][:, top].T / np.array(AMB)
+        inner = q[top, 0] ** 2 + q[top, 1] ** 2 < 0.7**2  # away from the bilinear edge of the disk
+        np.testing.assert_allclose(got[inner], want[inner], atol=0.01)
+        # just outside the disk (inside the animal's box) the floor is seen
+        outside = ~hit & (inst.reshape(-1) == -1)
+        assert outside.sum() > 0
+    with pytest.raises(ValueError, match="appearance index 1 outside the 1 set by set_appearances"):
+        k.render(camera=0, R_w_c=R, o_w=o.astype(np.float32), ambient_on=1.0, lamps_on=0.0, animals_f=row[None],
+                 animals_i=np.int32([[2, 3, 0, H, 0, W, 1]]))

@@ -50,7 +50,11 @@ class Animal:
 
     @property
     def bounding_radius_m(self) -> float:
-        return float(self.semi_axes_m.max() * (1.6 if self.cls == "sea_urchin" else 1.05))
+        # the urchin's spiny fringe; the others: the box [-1, 1]^2 x [-0.5, 1] (unit frame) that
+        # holds a worn instance's relief
+        if self.cls == "sea_urchin":
+            return float(self.semi_axes_m.max() * 1.6)
+        return float(np.linalg.norm(self.semi_axes_m) * 1.02)
 
     def to_json(self) -> dict:
         return {"id": self.id, "class": self.cls, "category_id": self.class_id,

@@ -1,6 +1,8 @@
 """The ray-casting renderer: per-pixel rays through the camera model into the scene — the
 height-field floor (Newton steps on h with its exact gradient), tank walls and the water
-surface as planes, animals as analytic ellipsoids with procedural texture — shaded with the
+surface as planes, animals as the height fields of real UODD instances (silhouette, relief and
+albedo cut from the training images, hybrid_vio.sim.appearance) or, without the data and for
+starfish, analytic ellipsoids with procedural texture — shaded with the
 ambient light and the vehicle's lamps and seen through the water (method.md M7 with the lamps'
 backscatter, see hybrid_vio.sim.water). The per-pixel work is the C++ kernel
 ``hybrid_vio.sim._native.Raycaster`` (sim_cpp/src/raycast.cpp); this module prepares its
@@ -20,6 +22,7 @@ import torch
 
 from hybrid_vio.data.rig import CameraModel
 from hybrid_vio.sim.animals import CLASS_ID, CLASSES, Animal
+from hybrid_vio.sim.appearance import animal_appearances
 from hybrid_vio.sim.camera import pixel_rays, project
 from hybrid_vio.sim.config import LightsConfig, SceneConfig, WaterConfig
 from hybrid_vio.sim.kernels import native as _native
@@ -66,7 +69,9 @@ def _hwc(m: torch.Tensor) -> np.ndarray:
 
 class Renderer:
     def __init__(self, scene: SceneConfig, cameras: list[CameraModel], T_c_lamps: list[list[np.ndarray]],
-                 seabed: Seabed, animals: list[Animal]) -> None:
+                 seabed: Seabed, animals: list[Animal], appearance_seed: int = 0, real_appearance: bool = True) -> None:
+        """``real_appearance``: the animals of UODD species wear real instances picked with
+        ``appearance_seed`` (hybrid_vio.sim.appearance); False keeps the procedural texture."""
         self.scene = scene
         self.water: WaterConfig = scene.water
         self.lights: LightsConfig = scene.lights
@@ -106,6 +111,13 @@ class Renderer:
         self._centres = np.array([a.T_w_a[:3, 3] for a in animals]).reshape(-1, 3)
         self._radii = np.array([a.bounding_radius_m for a in animals])
         self._appearance_index = np.full(len(animals), -1, dtype=np.int32)  # -1: procedural texture
+        self.appearance_instances: list = [None] * len(animals)  # the UODD instance each animal wears
+        if real_appearance and animals:
+            floor_rgb = seabed.albedo[0][0].reshape(3, -1).mean(1).numpy().astype(np.float64)
+            atlas, self._appearance_index, self.appearance_instances = animal_appearances(
+                animals, appearance_seed, floor_rgb)
+            if len(atlas):
+                self.kernel.set_appearances(atlas)
         self.ambient_on = 1.0
         self.lamps_on = 1.0
 
