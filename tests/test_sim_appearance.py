@@ -4,10 +4,13 @@ without the data the simulator says so and keeps the procedural texture."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
 
+from hybrid_vio.errors import InputError
 from hybrid_vio.sim import appearance as ap
 from hybrid_vio.sim.animals import Animal
 
@@ -73,3 +76,25 @@ def test_without_the_data_the_animals_stay_procedural(monkeypatch, tmp_path, cap
     atlas, index, worn = ap.animal_appearances(_animals(4), 1, FLOOR)
     assert len(atlas) == 0 and list(index) == [-1] * 4 and worn == [None] * 4
     assert "UODD not found at" in capsys.readouterr().err
+
+
+def test_true_radiance_pngs_are_the_frame_without_the_water(monkeypatch, tmp_path):
+    """hybrid_vio.sim.truth: the PNG of a chosen frame is written where the docs say, has the
+    recorded frame's size, and without the turbid water's veil it is darker and has more
+    contrast."""
+    from hybrid_vio.sim.config import load_scene
+    from hybrid_vio.sim.simulate import build_world, camera_offsets_ns, render_frame, scaled_scene
+    from hybrid_vio.sim.truth import write_true_radiance
+
+    monkeypatch.setenv("HVIO_SHARED_DATA", str(tmp_path / "none"))  # procedural animals: quick
+    world = build_world(scaled_scene(load_scene("harbor_turbid"), 0.25), 2, 4.0)
+    offs = camera_offsets_ns(world)
+    paths = write_true_radiance(world, tmp_path / "seq", 1000, offs, [3])
+    assert [p.relative_to(tmp_path) for p in paths] == [Path(f"seq/mav0/cam0/true_radiance/{1000 + offs[3]}.png")]
+    clear = cv2.imread(str(paths[0]), cv2.IMREAD_UNCHANGED)
+    recorded = render_frame(world, offs[3] * 1e-9, 3)[0][0]
+    assert clear.shape == recorded.shape
+    assert clear.astype(float).std() > 1.2 * recorded.astype(float).std()
+    assert clear.mean() < 0.8 * recorded.mean()
+    with pytest.raises(InputError, match="true radiance frame 99 outside"):
+        write_true_radiance(world, tmp_path / "seq", 1000, offs[:5], [99])

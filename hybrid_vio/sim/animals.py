@@ -111,12 +111,17 @@ def place_animals(counts: dict[str, int], size_m: tuple[float, float], height_at
     return out
 
 
-def write_animals_json(path, animals: list[Animal], scene: str, seed: int) -> None:
+def write_animals_json(path, animals: list[Animal], scene: str, seed: int, worn: list | None = None) -> None:
+    """``worn``: per animal the UODD instance it wears (hybrid_vio.sim.appearance) or None."""
     import os
 
+    docs = [a.to_json() for a in animals]
+    for d, inst in zip(docs, worn or [None] * len(animals)):
+        d["appearance"] = ({"source": "uodd_train", "annotation_id": inst.ann_id, "image": inst.file_name}
+                           if inst is not None else {"source": "procedural"})
     doc = {"scene": scene, "seed": seed, "frame": "world (z up), metres",
            "classes": {c: i for c, i in CLASS_ID.items()},
-           "animals": [a.to_json() for a in animals]}
+           "animals": docs}
     tmp = f"{path}.tmp"
     with open(tmp, "w", encoding="utf-8") as f:
         json.dump(doc, f, indent=1)

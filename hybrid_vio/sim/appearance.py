@@ -1,14 +1,15 @@
 """Animals that look like the real ones: each wears a real UODD training instance of its class.
 
 Per animal (seeded by the scene seed and the animal's id) one box of its class is picked from
-``uodd/annotations/instances_train.json``; the box is cut from its image, its foreground is
-segmented (GrabCut initialised by the box), turned so the body's long axis runs along the
-animal's x, cropped to the silhouette and resampled to an N x N map over the animal's top view
-(u along x, v along y, both in [-1, 1], the animal's species size). The map holds
+``uodd/annotations/instances_train.json``; the box is cut from its image with its silhouette
+(segmented by GrabCut from the box's ellipse, smoothed), turned so the silhouette's long axis
+runs along the animal's x, cropped to the silhouette and resampled to an N x N map over the
+animal's top view (u along x, v along y, both in [-1, 1], the animal's species size). The map
+holds
 
-* albedo (linear RGB): the crop over the median colour of the seabed around it in its image,
-  both less the real water's veil (estimated from the image's darkest pixels): the real
-  water's cast divides out times the simulated floor's mean albedo, so the animal
+* albedo (linear RGB): the crop over the colour of the seabed around it in its image, both
+  less the real water's veil (estimated from the image's darkest pixels), half of the real
+  water's cast kept (CAST_KEPT), times the simulated floor's mean albedo, so the animal
   stands out from the simulated floor as much as it did from the real one;
 * relief h in [0, 1] (0 off the silhouette): a dome from the distance to the silhouette's
   edge plus the crop's fine luminance (ribs, papillae, spines), and its slopes.
@@ -37,8 +38,10 @@ import numpy as np
 from hybrid_vio.errors import InputError
 
 MAP_N = 64  # texels across an animal's top view
-MIN_BOX_PX = 40  # smaller boxes carry too little texture (and are blurred more often)
-CACHE_VERSION = 7
+# the short side of a box worn, per species: smaller boxes carry too little texture and are
+# blurred more often (UODD median short sides: cucumber 45, urchin 30, scallop 60 px)
+MIN_BOX_PX = {"sea_cucumber": 40, "sea_urchin": 40, "scallop": 40}
+CACHE_VERSION = 9
 UODD_CLASS = {"sea_cucumber": 0, "sea_urchin": 1, "scallop": 2}
 # dome profile exponent (flatter shells have a smaller one) and the weight of the fine relief
 _RELIEF = {"sea_cucumber": (0.5, 0.30), "sea_urchin": (0.6, 0.35), "scallop": (0.3, 0.25)}
@@ -62,6 +65,7 @@ def _cache_dir() -> Path:
 
 @dataclass(frozen=True)
 class UoddInstance:
+    cls: str
     ann_id: int
     file_name: str
     bbox_xywh: tuple[float, float, float, float]
@@ -69,8 +73,8 @@ class UoddInstance:
 
 @functools.lru_cache(maxsize=4)
 def train_instances(root: Path) -> dict[str, list[UoddInstance]]:
-    """Per species, the training boxes whole enough to wear: at least MIN_BOX_PX on the short
-    side and not cut by the image border."""
+    """Per species, the training boxes whole enough to wear: at least MIN_BOX_PX[species] on
+    the short side and not cut by the image border."""
     path = root / "annotations" / "instances_train.json"
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
@@ -86,9 +90,9 @@ def train_instances(root: Path) -> dict[str, list[UoddInstance]]:
         if cls is None or im is None:
             continue
         x, y, w, h = (float(v) for v in a["bbox"])
-        if min(w, h) < MIN_BOX_PX or x < 2 or y < 2 or x + w > im["width"] - 2 or y + h > im["height"] - 2:
+        if min(w, h) < MIN_BOX_PX[cls] or x < 2 or y < 2 or x + w > im["width"] - 2 or y + h > im["height"] - 2:
             continue
-        out[cls].append(UoddInstance(int(a["id"]), im["file_name"], (x, y, w, h)))
+        out[cls].append(UoddInstance(cls, int(a["id"]), im["file_name"], (x, y, w, h)))
     return out
 
 
@@ -147,6 +151,7 @@ def _upright(crop: np.ndarray, fg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return crop_r[y0:y1, x0:x1], fg_r[y0:y1, x0:x1]
 
 
+
 def segment_instance(root: Path, inst: UoddInstance) -> dict[str, np.ndarray]:
     """The instance's upright crop resampled to MAP_N x MAP_N: ``ratio`` [N, N, 3] linear RGB
     over the seabed around it (RGB order), ``mask`` [N, N] uint8; cached on disk."""
@@ -166,6 +171,8 @@ def segment_instance(root: Path, inst: UoddInstance) -> dict[str, np.ndarray]:
     s = min(1.0, 160.0 / max(crop.shape[:2]))  # segment at <= 160 px: fast, enough for a 64 map
     small = cv2.resize(crop, None, fx=s, fy=s, interpolation=cv2.INTER_AREA) if s < 1 else crop
     rect = (int((x - X0) * s), int((y - Y0) * s), max(int(w * s), 2), max(int(h * s), 2))
+    # (tried: the box's ellipse for urchins and scallops instead of GrabCut, which takes some
+    # of their shadows in: the detector found them less often, docs/simulator.md)
     fg = _foreground(small, rect)
     up, fg_up = _upright(small, fg)
     tex = cv2.resize(up, (MAP_N, MAP_N), interpolation=cv2.INTER_AREA)
@@ -222,28 +229,41 @@ def appearance_map(seg: dict[str, np.ndarray], cls: str, floor_albedo_rgb: np.nd
 _warned = False
 
 
+def _data_present(root: Path) -> bool:
+    global _warned
+    if (root / "annotations" / "instances_train.json").is_file():
+        return True
+    if not _warned:
+        print(f"[sim] UODD not found at {root} (set HVIO_SHARED_DATA): animals keep the procedural texture",
+              file=sys.stderr)
+        _warned = True
+    return False
+
+
+def pick_instances(animals, seed: int) -> list[UoddInstance | None]:
+    """The UODD instance each animal wears (None: procedural), from (seed, animal id) alone."""
+    root = uodd_root()
+    if not _data_present(root):
+        return [None] * len(animals)
+    pool = train_instances(root)
+    out: list[UoddInstance | None] = []
+    for a in animals:
+        cands = pool.get(a.cls, [])
+        rng = np.random.default_rng([seed, 7331, a.id])
+        out.append(cands[int(rng.integers(len(cands)))] if cands else None)
+    return out
+
+
 def animal_appearances(animals, seed: int, floor_albedo_rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
     """Maps for the animals of UODD species: (atlas [n, N, N, 6], index per animal (-1: the
     procedural texture), the UoddInstance each wears or None). Without the data, every animal
     keeps the procedural texture and one line on stderr says why."""
-    global _warned
-    root = uodd_root()
+    worn = pick_instances(animals, seed)
     index = np.full(len(animals), -1, dtype=np.int32)
-    worn: list = [None] * len(animals)
-    if not (root / "annotations" / "instances_train.json").is_file():
-        if not _warned:
-            print(f"[sim] UODD not found at {root} (set HVIO_SHARED_DATA): animals keep the procedural "
-                  "texture", file=sys.stderr)
-            _warned = True
-        return np.zeros((0, MAP_N, MAP_N, 6), np.float32), index, worn
-    pool = train_instances(root)
     maps = []
-    for k, a in enumerate(animals):
-        if a.cls not in UODD_CLASS or not pool[a.cls]:
-            continue
-        rng = np.random.default_rng([seed, 7331, a.id])
-        inst = pool[a.cls][int(rng.integers(len(pool[a.cls])))]
-        maps.append(appearance_map(segment_instance(root, inst), a.cls, floor_albedo_rgb))
-        index[k], worn[k] = len(maps) - 1, inst
+    for k, (a, inst) in enumerate(zip(animals, worn)):
+        if inst is not None:
+            maps.append(appearance_map(segment_instance(uodd_root(), inst), a.cls, floor_albedo_rgb))
+            index[k] = len(maps) - 1
     atlas = np.stack(maps) if maps else np.zeros((0, MAP_N, MAP_N, 6), np.float32)
     return np.ascontiguousarray(atlas, dtype=np.float32), index, worn

@@ -23,6 +23,7 @@ from hybrid_vio.errors import InputError
 from hybrid_vio.io.asl import AslWriter
 from hybrid_vio.sim.animals import Animal, place_animals, write_animals_json
 from hybrid_vio.sim.annotations import CocoWriter
+from hybrid_vio.sim.appearance import pick_instances
 from hybrid_vio.sim.config import SceneConfig
 from hybrid_vio.sim.imu import ImuSeries, sample_offsets_ns, synthesize_imu
 from hybrid_vio.sim.kinematics import build_rig, rig_kinematics, sensor_poses
@@ -216,7 +217,8 @@ def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: flo
         t_render = time.perf_counter() - t1  # rendering and writing the frames
         for k, coco in enumerate(cocos):
             coco.write(w.mav0 / f"cam{k}" / "annotations.json")
-        write_animals_json(w.tmp / "animals.json", world.animals, scene.name, seed)
+        worn = pick_instances(world.animals, seed) if frames else None
+        write_animals_json(w.tmp / "animals.json", world.animals, scene.name, seed, worn)
         summary = {"scene": scene.name, "seed": seed, "duration_s": world.traj.duration_s,
                    "frames": len(cam_ns), "cameras": len(rig.cameras), "imu_samples": len(imu.t_s),
                    "animals": len(world.animals), "imu_noise": imu_noise, "depth_maps": write_depth,
