@@ -1,6 +1,7 @@
 """Rendered frames per second of the simulator (target: >= 10 stereo 640x480 frames/s).
 
     .venv/bin/python bench/bench_sim.py [--scene tank_survey] [--frames 20] [--threads 1] [--workers 2]
+        [--appearance-cost]
 
 Times render_frame (ray casting, shading, water, lamps' backscatter, marine snow, motion blur,
 sensor noise, 8-bit) for consecutive frames of a scene, without PNG writing, in this process;
@@ -27,6 +28,8 @@ def main() -> int:
     ap.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=0, help="also time N rendering processes (0: skip)")
+    ap.add_argument("--appearance-cost", action="store_true",
+                    help="also: the renderer with the UODD animals vs the procedural ones, interleaved")
     args = ap.parse_args()
 
     import torch
@@ -62,6 +65,8 @@ def main() -> int:
     n_s = len(offs[1: args.frames + 1])
     print("CPU ms per frame by stage (all cameras): " +
           ", ".join(f"{k} {v / n_s * 1e3:.1f}" for k, v in stages.items()))
+    if args.appearance_cost:
+        _appearance_cost(world, scene, offs[1: args.frames + 1])
     if args.workers > 1:
         from hybrid_vio.sim.parallel import render_frames
 
@@ -93,6 +98,33 @@ def main() -> int:
               f"(start-up and {warm} warm-up frames {t_first:.1f} s, not counted); "
               f"load {load0:.2f} / {os.getloadavg()[0]:.2f}")
     return 0
+
+
+def _appearance_cost(world, scene, offs) -> None:
+    """CPU of Renderer.render (ray cast + shading + water) with the animals wearing UODD
+    instances and with the procedural animals, frame by frame in turns: a ratio that holds on a
+    loaded machine."""
+    import numpy as np
+
+    from hybrid_vio.sim.kinematics import sensor_poses
+    from hybrid_vio.sim.renderer import Renderer
+
+    T_c_lamps = []
+    for link in world.kin.camera_links:
+        T_c_b = np.linalg.inv(world.kin.T_b(link))
+        T_c_lamps.append([T_c_b @ world.kin.T_b(lk) for lk in world.kin.light_links])
+    procedural = Renderer(scene, list(world.rig.cameras), T_c_lamps, world.seabed, world.animals,
+                          real_appearance=False)
+    acc = {"UODD instances": 0.0, "procedural": 0.0}
+    for off in offs:
+        T = [sensor_poses(world.traj.matrices(np.array([off * 1e-9])), world.kin.T_b(lk))[0]
+             for lk in world.kin.camera_links]
+        for name, r in (("UODD instances", world.renderer), ("procedural", procedural)):
+            t0 = time.process_time()
+            r.render(T)
+            acc[name] += time.process_time() - t0
+    print("ray cast + shading + water, CPU ms per frame: " +
+          ", ".join(f"{k} {v / max(len(offs), 1) * 1e3:.1f}" for k, v in acc.items()))
 
 
 if __name__ == "__main__":
