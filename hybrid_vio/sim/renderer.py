@@ -1,6 +1,8 @@
 """The ray-casting renderer: per-pixel rays through the camera model into the scene — the
 height-field floor (Newton steps on h with its exact gradient), tank walls and the water
-surface as planes, animals as analytic ellipsoids with procedural texture — shaded with the
+surface as planes, animals as the height fields of real UODD instances (silhouette, relief and
+albedo cut from the training images, hybrid_vio.sim.appearance) or, without the data and for
+starfish, analytic ellipsoids with procedural texture — shaded with the
 ambient light and the vehicle's lamps and seen through the water (method.md M7 with the lamps'
 backscatter, see hybrid_vio.sim.water). The per-pixel work is the C++ kernel
 ``hybrid_vio.sim._native.Raycaster`` (sim_cpp/src/raycast.cpp); this module prepares its
@@ -20,6 +22,7 @@ import torch
 
 from hybrid_vio.data.rig import CameraModel
 from hybrid_vio.sim.animals import CLASS_ID, CLASSES, Animal
+from hybrid_vio.sim.appearance import animal_appearances
 from hybrid_vio.sim.camera import pixel_rays, project
 from hybrid_vio.sim.config import LightsConfig, SceneConfig, WaterConfig
 from hybrid_vio.sim.kernels import native as _native
@@ -66,7 +69,9 @@ def _hwc(m: torch.Tensor) -> np.ndarray:
 
 class Renderer:
     def __init__(self, scene: SceneConfig, cameras: list[CameraModel], T_c_lamps: list[list[np.ndarray]],
-                 seabed: Seabed, animals: list[Animal]) -> None:
+                 seabed: Seabed, animals: list[Animal], appearance_seed: int = 0, real_appearance: bool = True) -> None:
+        """``real_appearance``: the animals of UODD species wear real instances picked with
+        ``appearance_seed`` (hybrid_vio.sim.appearance); False keeps the procedural texture."""
         self.scene = scene
         self.water: WaterConfig = scene.water
         self.lights: LightsConfig = scene.lights
@@ -105,6 +110,14 @@ class Renderer:
                                        *a.tone_b] for a in animals], dtype=np.float32).reshape(-1, 21)
         self._centres = np.array([a.T_w_a[:3, 3] for a in animals]).reshape(-1, 3)
         self._radii = np.array([a.bounding_radius_m for a in animals])
+        self._appearance_index = np.full(len(animals), -1, dtype=np.int32)  # -1: procedural texture
+        self.appearance_instances: list = [None] * len(animals)  # the UODD instance each animal wears
+        if real_appearance and animals:
+            floor_rgb = seabed.albedo[0][0].reshape(3, -1).mean(1).numpy().astype(np.float64)
+            atlas, self._appearance_index, self.appearance_instances = animal_appearances(
+                animals, appearance_seed, floor_rgb)
+            if len(atlas):
+                self.kernel.set_appearances(atlas)
         self.ambient_on = 1.0
         self.lamps_on = 1.0
 
@@ -132,16 +145,25 @@ class Renderer:
                     continue
                 a = self.animals[i]
                 rows.append(int(i))
-                rects.append((CLASS_ID[a.cls], a.id, r0, r1, c0, c1))
-        return self._animal_rows[rows], np.array(rects, dtype=np.int32).reshape(-1, 6)
+                rects.append((CLASS_ID[a.cls], a.id, r0, r1, c0, c1, int(self._appearance_index[i])))
+        return self._animal_rows[rows], np.array(rects, dtype=np.int32).reshape(-1, 7)
 
-    def render(self, T_w_cams: list[np.ndarray]) -> list[RenderOut]:
+    def render(self, T_w_cams: list[np.ndarray], true_radiance: bool = False) -> list[RenderOut]:
+        """One RenderOut per camera at the poses ``T_w_cams`` (world from camera, [4, 4]).
+
+        ``true_radiance=True``: the radiance J of method.md M7, the scene as the camera would
+        see it in clear water under the same light: the same ambient light and lamps reach each
+        surface as in the water (the lamp-to-surface leg keeps its attenuation, as the light
+        that arrives does), but the line of sight has no attenuation, no veil and no lamp
+        backscatter; open water is black. Depth and instance ids are the same as without it.
+        This is the target a reconstruction scores its radiance-corrected views against.
+        """
         outs = []
         for cs, T_w_c in zip(self.cams, T_w_cams):
             af, ai = self._animals_in_view(cs.cam, T_w_c)
             rad, depth, inst = self.kernel.render(
                 camera=cs.index, R_w_c=np.ascontiguousarray(T_w_c[:3, :3], dtype=np.float32),
                 o_w=T_w_c[:3, 3].astype(np.float32), ambient_on=self.ambient_on, lamps_on=self.lamps_on,
-                animals_f=af, animals_i=ai)
+                animals_f=af, animals_i=ai, true_radiance=true_radiance)
             outs.append(RenderOut(rad, depth, inst))
         return outs
