@@ -35,21 +35,17 @@ SPECIES = ("sea_cucumber", "sea_urchin", "scallop")
 def render_set(scene_name: str, seed: int, frames: int, every_s: float, out: Path, procedural: bool):
     """PNG frames of cam0 and their COCO annotations (detector species only); returns the
     json's path and the world."""
+    import dataclasses
+
     from hybrid_vio.sim.annotations import CocoWriter
     from hybrid_vio.sim.config import load_scene
-    from hybrid_vio.sim.renderer import Renderer
     from hybrid_vio.sim.simulate import build_world, render_frame
 
     scene = load_scene(scene_name)
+    look = "procedural" if procedural else "uodd"
+    scene = dataclasses.replace(scene, animals=dataclasses.replace(scene.animals, appearance=look))
     duration = 1.0 + frames * every_s + 1.0
     world = build_world(scene, seed, duration)
-    if procedural:  # the same world, the animals in their procedural texture
-        T_c_lamps = []
-        for link in world.kin.camera_links:
-            T_c_b = np.linalg.inv(world.kin.T_b(link))
-            T_c_lamps.append([T_c_b @ world.kin.T_b(lk) for lk in world.kin.light_links])
-        world.renderer = Renderer(scene, list(world.rig.cameras), T_c_lamps, world.seabed, world.animals,
-                                  real_appearance=False)
     cam = world.rig.cameras[0]
     coco = CocoWriter(cam)
     out.mkdir(parents=True, exist_ok=True)

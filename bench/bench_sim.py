@@ -38,6 +38,10 @@ def main() -> int:
     from hybrid_vio.sim.simulate import build_world, camera_offsets_ns, render_frame
 
     scene = load_scene(args.scene)
+    if args.appearance_cost:  # the world's renderer wears the UODD instances, compared below
+        import dataclasses
+
+        scene = dataclasses.replace(scene, animals=dataclasses.replace(scene.animals, appearance="uodd"))
     t0 = time.perf_counter()
     world = build_world(scene, args.seed, 60.0)
     torch.set_num_threads(args.threads)

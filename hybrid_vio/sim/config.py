@@ -136,10 +136,15 @@ class SeabedConfig:
 class AnimalsConfig:
     counts: dict[str, int]  # class name -> number of animals
     clustered: bool = True  # ranch-like patches rather than uniform
+    # procedural | uodd (real UODD instances, hybrid_vio.sim.appearance): procedural by default
+    # because the shipped detector finds it better (docs/simulator.md)
+    appearance: str = "procedural"
 
     def validate(self) -> None:
         from hybrid_vio.sim.animals import CLASSES
 
+        if self.appearance not in ("procedural", "uodd"):
+            raise ValueError(f"appearance '{self.appearance}' must be procedural or uodd")
         for k, v in self.counts.items():
             if k not in CLASSES:
                 raise ValueError(f"counts: unknown class '{k}' (known: {', '.join(CLASSES)})")

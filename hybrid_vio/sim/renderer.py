@@ -69,7 +69,7 @@ def _hwc(m: torch.Tensor) -> np.ndarray:
 
 class Renderer:
     def __init__(self, scene: SceneConfig, cameras: list[CameraModel], T_c_lamps: list[list[np.ndarray]],
-                 seabed: Seabed, animals: list[Animal], appearance_seed: int = 0, real_appearance: bool = True) -> None:
+                 seabed: Seabed, animals: list[Animal], appearance_seed: int = 0, real_appearance: bool = False) -> None:
         """``real_appearance``: the animals of UODD species wear real instances picked with
         ``appearance_seed`` (hybrid_vio.sim.appearance); False keeps the procedural texture."""
         self.scene = scene

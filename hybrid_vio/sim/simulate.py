@@ -93,7 +93,8 @@ def build_world(scene: SceneConfig, seed: int, duration_s: float, render: bool =
     for link in kin.camera_links:
         T_c_b = np.linalg.inv(kin.T_b(link))
         T_c_lamps.append([T_c_b @ kin.T_b(l) for l in kin.light_links])
-    renderer = Renderer(scene, list(rig.cameras), T_c_lamps, seabed, animals, appearance_seed=seed) if render else None
+    renderer = (Renderer(scene, list(rig.cameras), T_c_lamps, seabed, animals, appearance_seed=seed,
+                         real_appearance=scene.animals.appearance == "uodd") if render else None)
     snow = MarineSnow(scene.water.snow_per_m3, seed)
     return World(scene, seed, rig, kin, seabed, animals, traj, renderer, snow)
 
