@@ -42,5 +42,6 @@ void bindInference(py::module_& m);
 void bindPipeline(py::module_& m);
 void bindFrontend(py::module_& m);
 void bindPerception(py::module_& m);
+void bindSplat(py::module_& m);
 
 }  // namespace hvio::python

@@ -83,4 +83,5 @@ PYBIND11_MODULE(_runtime, m) {
   hvio::python::bindPipeline(m);
   hvio::python::bindFrontend(m);
   hvio::python::bindPerception(m);
+  hvio::python::bindSplat(m);  // Gaussian splatting (reconstruction, issue 22)
 }

@@ -1,0 +1,151 @@
+"""Fitting Gaussians to posed images: M10 loss (torch, on the C++ render), Adam, and the 3DGS
+paper's adaptive density control (clone small / split large Gaussians with large screen-space
+gradients, prune transparent or huge ones), with budgets scaled to a CPU."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from hybrid_vio.splat import native
+from hybrid_vio.splat.camera import PinholeCamera
+from hybrid_vio.splat.loss import loss_m10
+from hybrid_vio.splat.native import PARAM_KEYS
+
+C0 = 0.28209479177387814  # the degree-0 spherical harmonic: PLY f_dc = (rgb - 0.5) / C0
+
+
+@dataclass
+class View:
+    name: str
+    cam: PinholeCamera
+    target: np.ndarray  # [H, W, 3] linear radiance
+    mask: np.ndarray | None = None  # [H, W] bool: pixels that count in the loss
+
+
+@dataclass
+class TrainConfig:
+    iters: int = 1500
+    lr_means: float = 1.6e-4  # x scene extent, decays exponentially to 1 % (3DGS)
+    lr_log_scales: float = 0.005
+    lr_quats: float = 0.001
+    lr_opacity_logits: float = 0.05
+    lr_colours: float = 0.01
+    densify_from: int = 100
+    densify_until_frac: float = 0.6
+    densify_every: int = 100
+    grad_threshold_px: float = 0.0002  # mean |dL/d mean2d| (pixels) that triggers clone/split
+    percent_dense: float = 0.01  # of the extent: larger Gaussians split, smaller clone
+    max_gaussians: int = 30000
+    min_opacity: float = 0.005
+    background: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    threads: int = 0
+    seed: int = 0
+    time_budget_s: float = 1e9
+
+
+def init_gaussians(points: np.ndarray, colours: np.ndarray, scale_m: np.ndarray) -> dict:
+    """Isotropic Gaussians at points [N, 3] with colours [N, 3] and radii [N] (metres)."""
+    n = len(points)
+    return {
+        "means": np.asarray(points, np.float64).copy(),
+        "log_scales": np.repeat(np.log(np.maximum(scale_m, 1e-4))[:, None], 3, 1),
+        "quats": np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
+        "opacity_logits": np.full(n, np.log(0.1 / 0.9)),
+        "colours": np.clip(np.asarray(colours, np.float64), 0, 1).copy(),
+    }
+
+
+class Adam:
+    def __init__(self, lrs: dict, b1: float = 0.9, b2: float = 0.999, eps: float = 1e-15) -> None:
+        self.lrs, self.b1, self.b2, self.eps = dict(lrs), b1, b2, eps
+        self.m: dict = {}
+        self.v: dict = {}
+        self.t = 0
+
+    def step(self, p: dict, g: dict) -> None:
+        self.t += 1
+        for k in PARAM_KEYS:
+            m = self.m.setdefault(k, np.zeros_like(p[k]))
+            v = self.v.setdefault(k, np.zeros_like(p[k]))
+            m *= self.b1
+            m += (1 - self.b1) * g[k]
+            v *= self.b2
+            v += (1 - self.b2) * g[k] ** 2
+            mh = m / (1 - self.b1**self.t)
+            vh = v / (1 - self.b2**self.t)
+            p[k] -= self.lrs[k] * mh / (np.sqrt(vh) + self.eps)
+
+    def select(self, keep: np.ndarray, extra: dict | None = None) -> None:
+        """Rows ``keep`` survive; ``extra`` rows (new Gaussians) join with zero moments."""
+        for st in (self.m, self.v):
+            for k in list(st):
+                rows = st[k][keep]
+                if extra is not None:
+                    rows = np.concatenate([rows, np.zeros((len(extra[k]),) + rows.shape[1:])])
+                st[k] = rows
+
+
+def step_loss(p: dict, view: View, cfg: TrainConfig) -> tuple[float, dict]:
+    """One view: render (C++), M10 loss and its image gradient (torch), backward (C++)."""
+    img, state = native.render(p, view.cam, cfg.background, cfg.threads)
+    x = torch.from_numpy(img).requires_grad_(True)
+    mask = None if view.mask is None else torch.from_numpy(view.mask)
+    loss = loss_m10(x, torch.from_numpy(view.target), mask)
+    loss.backward()
+    grads = native.backward(state, x.grad.numpy())
+    grads["radius"] = np.asarray(state.radius)
+    return float(loss), grads
+
+
+def _lrs(cfg: TrainConfig, extent_m: float, frac: float) -> dict:
+    decay = 0.01**frac  # positions: exponential decay to 1 % over the run (3DGS)
+    return {
+        "means": cfg.lr_means * extent_m * decay,
+        "log_scales": cfg.lr_log_scales,
+        "quats": cfg.lr_quats,
+        "opacity_logits": cfg.lr_opacity_logits,
+        "colours": cfg.lr_colours,
+    }
+
+
+def fit(p: dict, views: list[View], extent_m: float, cfg: TrainConfig, log=None) -> tuple[dict, dict]:
+    """Trains ``p`` on ``views``; returns (parameters, stats: iterations, seconds, losses)."""
+    from hybrid_vio.splat.densify import densify_and_prune
+
+    if not views:
+        raise ValueError("splat fit: no training views")
+    rng = np.random.default_rng(cfg.seed)
+    adam = Adam(_lrs(cfg, extent_m, 0.0))
+    n = len(p["means"])
+    grad_sum, grad_count = np.zeros(n), np.zeros(n)
+    losses = []
+    t0 = time.perf_counter()
+    until = int(cfg.densify_until_frac * cfg.iters)
+    it = 0
+    for it in range(1, cfg.iters + 1):
+        view = views[rng.integers(len(views))]
+        loss, g = step_loss(p, view, cfg)
+        adam.lrs = _lrs(cfg, extent_m, it / cfg.iters)
+        adam.step(p, g)
+        p["quats"] /= np.linalg.norm(p["quats"], axis=1, keepdims=True)  # keep the unit quaternion (M9)
+        seen = g["radius"] > 0
+        grad_sum[seen] += np.linalg.norm(g["mean2d"][seen], axis=1)
+        grad_count[seen] += 1
+        losses.append(loss)
+        if cfg.densify_from <= it <= until and it % cfg.densify_every == 0:
+            p = densify_and_prune(p, grad_sum, grad_count, extent_m, cfg, rng, adam)
+            grad_sum, grad_count = np.zeros(len(p["means"])), np.zeros(len(p["means"]))
+        if log is not None and it % 100 == 0:
+            log(f"iter {it}: loss {np.mean(losses[-100:]):.4f}, {len(p['means'])} Gaussians, {time.perf_counter() - t0:.1f} s")
+        if time.perf_counter() - t0 > cfg.time_budget_s:
+            break
+    return p, {
+        "iterations": it,
+        "train_s": time.perf_counter() - t0,
+        "final_loss": float(np.mean(losses[-50:])),
+        "gaussians": int(len(p["means"])),
+    }
