@@ -37,9 +37,12 @@ class TrainConfig:
     densify_from: int = 100
     densify_until_frac: float = 0.6
     densify_every: int = 100
-    grad_threshold_px: float = 0.0002  # mean |dL/d mean2d| (pixels) that triggers clone/split
+    # mean |dL/d mean2d| (per pixel) that triggers clone/split: the paper's 0.0002 in NDC units
+    # for 800 px images and a loss averaged over 640k pixels, rescaled to ~100 px crops of ~5k
+    # masked pixels (x 2/800 for NDC -> px, x 128 for the fewer pixels)
+    grad_threshold_px: float = 6e-5
     percent_dense: float = 0.01  # of the extent: larger Gaussians split, smaller clone
-    max_gaussians: int = 30000
+    max_gaussians: int = 12000
     min_opacity: float = 0.005
     background: tuple[float, float, float] = (0.0, 0.0, 0.0)
     threads: int = 0
@@ -92,13 +95,15 @@ class Adam:
 def step_loss(p: dict, view: View, cfg: TrainConfig) -> tuple[float, dict]:
     """One view: render (C++), M10 loss and its image gradient (torch), backward (C++)."""
     img, state = native.render(p, view.cam, cfg.background, cfg.threads)
-    x = torch.from_numpy(img).requires_grad_(True)
+    # float32 for the loss: its image gradient needs no more, and float32 convolutions are
+    # several times faster on the CPU
+    x = torch.from_numpy(img.astype(np.float32)).requires_grad_(True)
     mask = None if view.mask is None else torch.from_numpy(view.mask)
-    loss = loss_m10(x, torch.from_numpy(view.target), mask)
+    loss = loss_m10(x, torch.from_numpy(view.target.astype(np.float32)), mask)
     loss.backward()
-    grads = native.backward(state, x.grad.numpy())
+    grads = native.backward(state, x.grad.numpy().astype(np.float64))
     grads["radius"] = np.asarray(state.radius)
-    return float(loss), grads
+    return float(loss.detach()), grads
 
 
 def _lrs(cfg: TrainConfig, extent_m: float, frac: float) -> dict:
@@ -118,6 +123,7 @@ def fit(p: dict, views: list[View], extent_m: float, cfg: TrainConfig, log=None)
 
     if not views:
         raise ValueError("splat fit: no training views")
+    torch.set_num_threads(1)  # small convolutions: threads cost more than they give on a shared CPU
     rng = np.random.default_rng(cfg.seed)
     adam = Adam(_lrs(cfg, extent_m, 0.0))
     n = len(p["means"])

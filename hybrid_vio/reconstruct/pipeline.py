@@ -1,0 +1,206 @@
+"""`hvio reconstruct`: views of one specimen -> trained Gaussians -> PLY, morphometrics,
+held-out renders and metrics."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hybrid_vio.errors import InputError
+from hybrid_vio.medium.model import ChannelFit
+from hybrid_vio.reconstruct.views import CropView, SpecimenBox, animal_box, clear_water_world, crop_rect, make_view, undistort_maps
+
+
+@dataclass
+class ViewSet:
+    train: list[CropView]
+    heldout: list[CropView]
+    box: SpecimenBox
+    animal: dict | None
+    scene: str
+
+
+def _world(seq_dir: Path):
+    from hybrid_vio.sim.config import load_scene
+    from hybrid_vio.sim.simulate import build_world, scaled_scene
+
+    sim = json.loads((seq_dir / "sim.json").read_text())
+    scene = load_scene(sim["scene"])
+    from hybrid_vio.io.asl import AslSequence
+
+    seq = AslSequence(seq_dir)
+    scale = seq.rig.cameras[0].width / scene.rig.cameras[0].width
+    scene = scaled_scene(scene, round(scale, 6))
+    return seq, scene, build_world(scene, int(sim["seed"]), float(sim["duration_s"]))
+
+
+def collect_views(
+    seq_dir: Path, animal_id: int, medium: list[ChannelFit] | None, max_views: int = 24, holdout_every: int = 4, min_px: int = 40, log=print
+) -> ViewSet:
+    """Keyframes of both cameras that see the whole box (>= ``min_px`` wide), evenly thinned to
+    ``max_views``; every ``holdout_every``-th is held out (with its clear-water radiance)."""
+    from hybrid_vio.medium.samples import _read_png
+    from hybrid_vio.sim.camera import pixel_rays
+    from hybrid_vio.sim.sensor import vignette
+
+    seq, scene, world = _world(seq_dir)
+    box, animal = animal_box(seq_dir, animal_id)
+    clear = clear_water_world(world)
+    cands = []
+    for k, cam in enumerate(seq.rig.cameras):
+        T_b_c = world.kin.T_b(world.kin.camera_links[k])
+        for t_ns, path in seq.camera_index(k):
+            T_w_c = world.traj.matrices(np.array([(t_ns - scene.t0_ns) * 1e-9]))[0] @ T_b_c
+            rect = crop_rect(box, cam, T_w_c)
+            if rect is not None and min(rect[2], rect[3]) >= min_px:
+                cands.append((k, t_ns, path, T_w_c, rect))
+    if len(cands) < 4:
+        raise InputError(f"{seq_dir}: animal {animal_id} is wholly in view (>= {min_px} px) in {len(cands)} frames, need >= 4")
+    picks = [cands[i] for i in np.unique(np.linspace(0, len(cands) - 1, min(max_views, len(cands))).round().astype(int))]
+    maps = [undistort_maps(c) for c in seq.rig.cameras]
+    vigs = [vignette(c, np.linalg.norm(pixel_rays(c), axis=-1).reshape(-1), scene.render.vignetting) for c in seq.rig.cameras]
+    train, held = [], []
+    for j, (k, t_ns, path, T_w_c, rect) in enumerate(picks):
+        cam = seq.rig.cameras[k]
+        raw = _read_png(path).astype(np.float64) / 255.0
+        lin = raw**scene.render.gamma / (scene.render.gain * vigs[k][..., None])
+        z = seq.depth(k, t_ns)
+        is_held = j % holdout_every == holdout_every // 2
+        truth = None
+        if is_held:
+            Ts = [world.traj.matrices(np.array([(t_ns - scene.t0_ns) * 1e-9]))[0] @ world.kin.T_b(l) for l in world.kin.camera_links]
+            truth = clear.render(Ts)[k].radiance.transpose(1, 2, 0)
+        v = make_view(f"cam{k}_{t_ns}", cam, T_w_c, rect, lin, z, truth, maps[k], medium)
+        (held if is_held else train).append(v)
+    log(f"{len(train)} training and {len(held)} held-out views of animal {animal_id} ({animal['class']})")
+    return ViewSet(train, held, box, animal, scene.name)
+
+
+def init_from_views(views: list[CropView], box: SpecimenBox, n_max: int, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Back-projected pixels of the training crops inside the (padded) box: positions, the
+    corrected colours, radii (the pixel footprint at that distance)."""
+    pts, cols, rad = [], [], []
+    for v in views:
+        ok = np.isfinite(v.points_w).all(1) & box.contains(np.nan_to_num(v.points_w), pad=1.3)
+        pts.append(v.points_w[ok])
+        cols.append(v.corrected.reshape(-1, 3)[ok])
+        rad.append((v.dist_m.reshape(-1)[ok] / v.cam.fx) * 1.5)
+    P, C, R = np.concatenate(pts), np.concatenate(cols), np.concatenate(rad)
+    if len(P) < 50:
+        raise InputError(f"{len(P)} depth points inside the box, need >= 50")
+    sel = rng.choice(len(P), min(n_max, len(P)), replace=False)
+    return P[sel], C[sel], R[sel]
+
+
+def psnr_ssim(render: np.ndarray, target: np.ndarray) -> tuple[float, float]:
+    """On the 8-bit PNGs as written (gamma-encoded, the same white point)."""
+    import torch
+
+    from hybrid_vio.splat.loss import ssim_map
+
+    a, b = render.astype(np.float64) / 255, target.astype(np.float64) / 255
+    mse = float(np.mean((a - b) ** 2))
+    ta = torch.from_numpy(a).permute(2, 0, 1)[None]
+    tb = torch.from_numpy(b).permute(2, 0, 1)[None]
+    return (10 * np.log10(1 / max(mse, 1e-12)), float(ssim_map(ta, tb).mean()))
+
+
+def to_png(lin: np.ndarray, white: float) -> np.ndarray:
+    return (np.clip(lin / white, 0, 1) ** (1 / 2.2) * 255 + 0.5).astype(np.uint8)
+
+
+def write_png(path: Path, rgb8: np.ndarray) -> None:
+    from hybrid_vio.io.atomic import write_bytes_atomic
+
+    ok, buf = cv2.imencode(".png", rgb8[..., ::-1])
+    write_bytes_atomic(path, buf.tobytes())
+
+
+def now() -> float:
+    return time.perf_counter()
+
+
+def view_mask(v: CropView, box: SpecimenBox, pad: float = 1.3) -> np.ndarray:
+    """Pixels whose depth point lies in the padded box: the specimen and the floor around it
+    (what the Gaussians are initialised on and judged on)."""
+    ok = np.isfinite(v.points_w).all(1) & box.contains(np.nan_to_num(v.points_w), pad=pad)
+    return ok.reshape(v.dist_m.shape)
+
+
+def evaluate(p: dict, vs: ViewSet, out: Path) -> list[dict]:
+    """Held-out renders beside the true radiance (PNGs), PSNR/SSIM from those PNGs over the mask."""
+    from hybrid_vio.splat import native
+
+    (out / "heldout").mkdir(parents=True, exist_ok=True)
+    rows = []
+    for v in vs.heldout:
+        img, _ = native.render(p, v.cam)
+        m = view_mask(v, vs.box)
+        white = float(np.percentile(v.truth[m], 99.5))
+        r8, t8 = to_png(img, white), to_png(v.truth, white)
+        r8[~m], t8[~m] = 0, 0
+        write_png(out / "heldout" / f"{v.name}_render.png", r8)
+        write_png(out / "heldout" / f"{v.name}_target.png", t8)
+        write_png(out / "heldout" / f"{v.name}_input.png", np.where(m[..., None], to_png(v.observed_lin, white), 0))
+        a = r8[m].astype(np.float64) / 255
+        b = t8[m].astype(np.float64) / 255
+        psnr = 10 * np.log10(1 / max(float(np.mean((a - b) ** 2)), 1e-12))
+        _, ssim = psnr_ssim(r8, t8)
+        rows.append({"view": v.name, "psnr_db": float(psnr), "ssim_crop": ssim, "mask_px": int(m.sum())})
+    return rows
+
+
+def reconstruct(
+    seq_dir: Path, animal_id: int, medium: list[ChannelFit] | None, out: Path, cfg, n_init: int = 3000, max_views: int = 24, log=print
+) -> dict:
+    from hybrid_vio.reconstruct.morpho import measure
+    from hybrid_vio.reconstruct.ply import write_gaussian_ply, write_point_cloud_ply
+    from hybrid_vio.splat.train import View, fit, init_gaussians
+
+    t_start = now()
+    vs = collect_views(seq_dir, animal_id, medium, max_views=max_views, log=log)
+    rng = np.random.default_rng(cfg.seed)
+    P, C, R = init_from_views(vs.train, vs.box, n_init, rng)
+    p = init_gaussians(P, C, R)
+    views = [View(v.name, v.cam, v.corrected, view_mask(v, vs.box)) for v in vs.train]
+    extent = float(2 * np.linalg.norm(vs.box.half_m))
+    p, stats = fit(p, views, extent, cfg, log)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = evaluate(p, vs, out)
+    write_gaussian_ply(out / "specimen.ply", p)
+    op = 1 / (1 + np.exp(-p["opacity_logits"]))
+    solid = (op > 0.5) & vs.box.contains(p["means"])
+    write_point_cloud_ply(out / "points.ply", p["means"][solid], p["colours"][solid])
+    morph = measure(p["means"][solid])
+    if vs.animal is not None:  # evaluation against the simulator's dimensions
+        size = vs.animal["size_m"]
+        truth = {
+            "length_m": size["length"],
+            "width_m": size["width"],
+            "height_m": size["height"],
+            "volume_m3": 4 / 3 * np.pi * size["length"] * size["width"] * size["height"] / 8,
+        }
+        morph["truth"] = truth
+        morph["rel_error"] = {k: morph[k] / truth[k] - 1 for k in truth}
+    (out / "morphometrics.json").write_text(json.dumps(morph, indent=1) + "\n")
+    metrics = {
+        "animal": animal_id,
+        "class": vs.animal["class"] if vs.animal else None,
+        "scene": vs.scene,
+        "corrected": medium is not None,
+        "train_views": len(vs.train),
+        "heldout_views": len(vs.heldout),
+        "heldout": rows,
+        "psnr_db_mean": float(np.mean([r["psnr_db"] for r in rows])),
+        "ssim_mean": float(np.mean([r["ssim_crop"] for r in rows])),
+        **stats,
+        "total_s": now() - t_start,
+        "poses": "ground truth of the simulated sequence",
+    }
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
+    return metrics
