@@ -80,12 +80,13 @@ def fit_channel(model: str, y: np.ndarray, d: np.ndarray, weights: np.ndarray | 
     if best is None or not np.isfinite(best[0]):
         raise RuntimeFailure(f"medium fit ({model}): no start converged")
     x = best[1]
-    res = np.array(ca.Function("r", [p], [r])(x)).ravel()
-    jac = np.array(ca.Function("j", [p], [ca.jacobian(r, p)])(x))
-    dof = max(w.sum() - len(names), 1.0)
-    s2 = float(res @ res) / dof
-    # Gauss-Newton covariance s^2 (J^T J)^-1; pixels are not independent (texture, shared
-    # surfaces), so this is a lower bound on the true spread
+    # Gauss-Newton covariance s^2 (J^T J)^-1 with the samples (bins when binned) as the
+    # observations and s^2 their residual variance: the misfit of the model (texture, lamps)
+    # dominates the pixel noise, and pixels of a bin are not independent
+    r_u = predict(model, p, ca.DM(d), ca) - ca.DM(y)
+    res = np.array(ca.Function("r", [p], [r_u])(x)).ravel()
+    jac = np.array(ca.Function("j", [p], [ca.jacobian(r_u, p)])(x))
+    s2 = float(res @ res) / max(len(y) - len(names), 1)
     cov = s2 * np.linalg.pinv(jac.T @ jac)
     sig = np.sqrt(np.clip(np.diag(cov), 0, None))
     rms = float(np.sqrt(np.average((predict(model, x, d) - y) ** 2, weights=w)))
