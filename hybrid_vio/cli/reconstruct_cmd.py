@@ -22,18 +22,26 @@ def register(sub) -> None:
     p.add_argument("--time-budget", type=float_in(1, None), default=110.0, help="stop training after this many s")
     p.add_argument("--views", type=int_in(4, 200), default=24, help="keyframes used (a quarter held out)")
     p.add_argument("--threads", type=int_in(0, 64), default=0, help="rasteriser threads (0: all cores)")
+    p.add_argument(
+        "--oracle-target",
+        action="store_true",
+        help="evaluation only: train on the simulator's clear-water radiance (the splats' upper bound)",
+    )
     p.set_defaults(handler=run)
 
 
 def run(args) -> int:
     import json
 
+    from hybrid_vio.errors import UsageError
     from hybrid_vio.medium.report import load_medium
     from hybrid_vio.reconstruct.pipeline import reconstruct
     from hybrid_vio.splat.train import TrainConfig
 
+    if args.oracle_target and args.medium:
+        raise UsageError("--oracle-target trains on the true radiance: --medium has nothing to correct")
     medium = load_medium(args.medium) if args.medium else None
     cfg = TrainConfig(iters=args.iters, time_budget_s=args.time_budget, threads=args.threads)
-    m = reconstruct(Path(args.seq), args.animal, medium, Path(args.out), cfg, max_views=args.views)
+    m = reconstruct(Path(args.seq), args.animal, medium, Path(args.out), cfg, max_views=args.views, oracle_target=args.oracle_target)
     print(json.dumps({k: m[k] for k in ("psnr_db_mean", "ssim_mean", "train_s", "gaussians", "iterations")}, indent=1))
     return 0

@@ -40,10 +40,18 @@ def _world(seq_dir: Path):
 
 
 def collect_views(
-    seq_dir: Path, animal_id: int, medium: list[ChannelFit] | None, max_views: int = 24, holdout_every: int = 4, min_px: int = 40, log=print
+    seq_dir: Path,
+    animal_id: int,
+    medium: list[ChannelFit] | None,
+    max_views: int = 24,
+    holdout_every: int = 4,
+    min_px: int = 40,
+    truth_for_all: bool = False,
+    log=print,
 ) -> ViewSet:
     """Keyframes of both cameras that see the whole box (>= ``min_px`` wide), evenly thinned to
-    ``max_views``; every ``holdout_every``-th is held out (with its clear-water radiance)."""
+    ``max_views``; every ``holdout_every``-th is held out (with its clear-water radiance;
+    ``truth_for_all``: every view gets it, for the oracle-target check)."""
     from hybrid_vio.medium.samples import _read_png
     from hybrid_vio.sim.camera import pixel_rays
     from hybrid_vio.sim.sensor import vignette
@@ -72,7 +80,7 @@ def collect_views(
         z = seq.depth(k, t_ns)
         is_held = j % holdout_every == holdout_every // 2
         truth = None
-        if is_held:
+        if is_held or truth_for_all:
             Ts = [world.traj.matrices(np.array([(t_ns - scene.t0_ns) * 1e-9]))[0] @ world.kin.T_b(l) for l in world.kin.camera_links]
             truth = clear.render(Ts)[k].radiance.transpose(1, 2, 0)
         v = make_view(f"cam{k}_{t_ns}", cam, T_w_c, rect, lin, z, truth, maps[k], medium)
@@ -156,14 +164,27 @@ def evaluate(p: dict, vs: ViewSet, out: Path) -> list[dict]:
 
 
 def reconstruct(
-    seq_dir: Path, animal_id: int, medium: list[ChannelFit] | None, out: Path, cfg, n_init: int = 3000, max_views: int = 24, log=print
+    seq_dir: Path,
+    animal_id: int,
+    medium: list[ChannelFit] | None,
+    out: Path,
+    cfg,
+    n_init: int = 3000,
+    max_views: int = 24,
+    oracle_target: bool = False,
+    log=print,
 ) -> dict:
+    """``oracle_target``: train on the clear-water radiance itself (an upper bound of what the
+    Gaussians can do, separate from the medium's correction; evaluation only)."""
     from hybrid_vio.reconstruct.morpho import measure
     from hybrid_vio.reconstruct.ply import write_gaussian_ply, write_point_cloud_ply
     from hybrid_vio.splat.train import View, fit, init_gaussians
 
     t_start = now()
-    vs = collect_views(seq_dir, animal_id, medium, max_views=max_views, log=log)
+    vs = collect_views(seq_dir, animal_id, medium, max_views=max_views, truth_for_all=oracle_target, log=log)
+    if oracle_target:
+        for v in vs.train:
+            v.corrected = v.truth
     rng = np.random.default_rng(cfg.seed)
     P, C, R = init_from_views(vs.train, vs.box, n_init, rng)
     p = init_gaussians(P, C, R)
