@@ -197,8 +197,11 @@ def reconstruct(
     op = 1 / (1 + np.exp(-p["opacity_logits"]))
     solid = (op > 0.5) & vs.box.contains(p["means"])
     write_point_cloud_ply(out / "points.ply", p["means"][solid], p["colours"][solid])
-    morph = measure(p["means"][solid])
-    if vs.animal is not None:  # evaluation against the simulator's dimensions
+    try:
+        morph = measure(p["means"][solid])
+    except InputError as exc:  # the other outputs stay useful: say why there are no measures
+        morph = {"error": str(exc)}
+    if vs.animal is not None and "error" not in morph:  # evaluation against the simulator's dimensions
         size = vs.animal["size_m"]
         truth = {
             "length_m": size["length"],
