@@ -3,11 +3,20 @@
 observations, exactly as the pipeline calls it.
 
   .venv/bin/python bench/bench_reliability.py [--model models/reliability/reliability.onnx]
+
+With --table it instead prints the per-seed ATE table of docs/reliability.md from the runs.json
+of one or more bench/bench_estimator.py work folders (a learned model measured in its own
+folder is labelled by --labels):
+
+  .venv/bin/python bench/bench_reliability.py --table runs/bench_estimator/report/runs.json \
+      runs/bench_learned/report/runs.json --labels "" v2
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import statistics
 import sys
 import time
@@ -19,12 +28,44 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 
+def ate_rows(paths: list[Path], labels: list[str]) -> dict[tuple[str, str], dict[int, float]]:
+    """{(scene, variant[@label]): {seed: ATE %}} from bench_estimator runs.json files."""
+    out: dict[tuple[str, str], dict[int, float]] = {}
+    for path, label in zip(paths, labels + [""] * (len(paths) - len(labels))):
+        for r in json.loads(Path(path).read_text()):
+            name = r["variant"] + (f"@{label}" if label else "")
+            out.setdefault((r["scene"], name), {})[int(r["seed"])] = float(r.get("ate_percent", math.nan))
+    return out
+
+
+def table_lines(rows: dict[tuple[str, str], dict[int, float]]) -> list[str]:
+    """Per scene and variant: ATE % per seed, mean, worst, and the mean against hand-made's."""
+    seeds = sorted({s for v in rows.values() for s in v})
+    lines = ["| scene | variant | " + " | ".join(f"seed {s}" for s in seeds) + " | mean | worst | mean vs hand-made |",
+             "|---|---|" + "---|" * (len(seeds) + 3)]
+    for scene, variant in sorted(rows, key=lambda k: (k[0], k[1] != "handmade", k[1])):
+        ate = rows[(scene, variant)]
+        vals = [ate.get(s, math.nan) for s in seeds]
+        mean = statistics.mean(vals) if vals else math.nan
+        base = rows.get((scene, "handmade"), {})
+        base_mean = statistics.mean([base.get(s, math.nan) for s in seeds]) if base else math.nan
+        change = f"{100 * (mean / base_mean - 1):+.0f} %" if variant != "handmade" and base_mean == base_mean else ""
+        lines.append(f"| {scene} | {variant} | " + " | ".join(f"{v:.3f}" for v in vals) +
+                     f" | {mean:.3f} | {max(vals):.3f} | {change} |")
+    return lines
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", type=Path, default=REPO / "models" / "reliability" / "reliability.onnx")
     ap.add_argument("--features", type=int, nargs="+", default=[50, 200, 400])
     ap.add_argument("--frames", type=int, default=2000)
+    ap.add_argument("--table", type=Path, nargs="+", help="bench_estimator runs.json files: print the ATE table")
+    ap.add_argument("--labels", nargs="+", default=[], help="a label per --table file (appended to its variants)")
     a = ap.parse_args()
+    if a.table:
+        print("\n".join(table_lines(ate_rows(a.table, a.labels))))
+        return 0
 
     from hybrid_vio.runtime import native
     from reliability_net.model import EVIDENCE_FEATURES

@@ -10,12 +10,27 @@ Gaussian factor with sigma_px / sqrt(w) needs to be the error's own sigma. Stude
 Gaussian because the errors have a heavy tail (a KLT track that slides along an edge, marine
 snow): a Gaussian fit would let those few inflate sigma for every similar-looking feature,
 while the estimator's Huber loss already caps their pull.
+
+The observations stream through a torchrl replay buffer (``ObservationReplay``: a
+TensorDictReplayBuffer on LazyMemmapStorage or LazyTensorStorage with a PrioritizedSampler):
+every collection round extends it, and minibatches are drawn with probability proportional to
+(1 + |e| / 1 px)^alpha, so the large-error tail is seen more often; the sampler's importance
+weights undo that bias in the loss (beta = 1), so the fit is still the NLL of the data.
+
+The weight's scale (``calibrate_weight_scale``): the net's sigma is an absolute pixel scale,
+but the estimator's configs were tuned with the hand-made weight's magnitudes (median 0.1-0.5,
+the visual factors' sigma 1.4-3 x pixel_sigma_px, which also absorbs that the errors of one
+track are correlated over frames and the smoother treats them as independent). sigma_ref is
+therefore set so that the typical observation of each scene gets the hand-made weight's typical
+value; the learned weight then changes the relative trust between observations and frames, not
+the balance of vision against the IMU and pressure factors.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -35,13 +50,58 @@ class TrainOptions:
     lr: float = 3e-3
     weight_decay: float = 1e-4
     seed: int = 0
+    priority_alpha: float = 0.5  # replay sampling ~ (1 + |e| / 1 px)^alpha; 0 = uniform
+    replay_capacity: int = 4_000_000  # observations the replay buffer holds (the oldest are overwritten)
+    scale_to_handmade: bool = True  # sigma_ref from the hand-made weight's typical value (calibrate_weight_scale)
 
 
-def student_t_nll(log_var: torch.Tensor, err2_px2: torch.Tensor, n_axes: torch.Tensor, nu: float) -> torch.Tensor:
-    """Mean NLL (constants dropped); err2_px2 is |e|^2 / d, so |e|^2 = d err2."""
+def student_t_nll(log_var: torch.Tensor, err2_px2: torch.Tensor, n_axes: torch.Tensor, nu: float,
+                  weight: torch.Tensor | None = None) -> torch.Tensor:
+    """Mean NLL (constants dropped; weighted mean with importance weights); err2_px2 is
+    |e|^2 / d, so |e|^2 = d err2."""
     d = n_axes.to(log_var.dtype)
     sq = d * err2_px2
-    return (0.5 * d * log_var + 0.5 * (nu + d) * torch.log1p(sq / (nu * torch.exp(log_var)))).mean()
+    nll = 0.5 * d * log_var + 0.5 * (nu + d) * torch.log1p(sq / (nu * torch.exp(log_var)))
+    return nll.mean() if weight is None else (weight * nll).sum() / weight.sum()
+
+
+class ObservationReplay:
+    """The training observations of every round, in a torchrl TensorDictReplayBuffer with a
+    prioritized sampler (priority 1 + |e| / 1 px, so the large-error tail is drawn more often).
+    ``scratch_dir``: memory-mapped storage there (runs beyond RAM); None: in memory."""
+
+    def __init__(self, capacity: int, alpha: float, batch_size: int, seed: int, scratch_dir: Path | None = None):
+        from torchrl.data import LazyMemmapStorage, LazyTensorStorage, PrioritizedSampler, TensorDictReplayBuffer
+
+        if capacity < 1 or batch_size < 1 or alpha < 0:
+            raise ValueError(f"replay: capacity {capacity}, batch_size {batch_size} must be >= 1, alpha {alpha} >= 0")
+        storage = (LazyTensorStorage(capacity) if scratch_dir is None
+                   else LazyMemmapStorage(capacity, scratch_dir=str(scratch_dir), existsok=True))
+        self.buffer = TensorDictReplayBuffer(
+            storage=storage, sampler=PrioritizedSampler(capacity, alpha=alpha, beta=1.0), priority_key="priority",
+            batch_size=batch_size, generator=torch.Generator().manual_seed(seed))
+
+    def __len__(self) -> int:
+        return len(self.buffer)
+
+    def add(self, obs: Observations) -> None:
+        from tensordict import TensorDict
+
+        x, e2, d = _tensors(obs)
+        self.buffer.extend(TensorDict({"evidence": x, "err2_px2": e2, "n_axes": d, "priority": 1.0 + torch.sqrt(e2)},
+                                      batch_size=[len(obs)]))
+
+    def evidence(self) -> torch.Tensor:
+        """Every stored observation's evidence (for the normalisation statistics)."""
+        return self.buffer.storage[: len(self)]["evidence"]
+
+    def median_err2(self) -> float:
+        return float(self.buffer.storage[: len(self)]["err2_px2"].median())
+
+    def sample(self):
+        """A minibatch: evidence, err2_px2, n_axes and the importance weight."""
+        b = self.buffer.sample()
+        return b["evidence"], b["err2_px2"], b["n_axes"], b["priority_weight"].to(torch.float32)
 
 
 def _tensors(obs: Observations) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -55,41 +115,65 @@ def evaluate_nll(model: ReliabilityNet, obs: Observations, nu: float) -> float:
         return float(student_t_nll(model.log_variance(x)[:, 0], e2, d, nu))
 
 
-def fit(train: Observations, val: Observations | None, o: TrainOptions, progress=None) -> tuple[ReliabilityNet, list]:
-    """Trains a fresh net (seeded: the same data and options give the same weights on one
-    machine). Returns the net and per-epoch {epoch, train_nll, val_nll}."""
+def fit(train: Observations | ObservationReplay, val: Observations | None, o: TrainOptions,
+        progress=None) -> tuple[ReliabilityNet, list]:
+    """Trains a fresh net on the replay buffer's observations (Observations are put in a fresh
+    in-memory one); an epoch is len / batch_size minibatches. Seeded: the same data and options
+    give the same weights on one machine. Returns the net and per-epoch {epoch, train_nll, val_nll}."""
     torch.manual_seed(o.seed)
-    gen = torch.Generator().manual_seed(o.seed)
+    replay = train
+    if isinstance(train, Observations):
+        replay = ObservationReplay(max(len(train), 1), o.priority_alpha, o.batch_size, o.seed)
+        replay.add(train)
     model = ReliabilityNet(hidden=o.hidden, w_min=o.w_min, sigma_ref_px=o.sigma_ref_px)
-    x, e2, d = _tensors(train)
-    z = model.transform(x)
+    z = model.transform(replay.evidence())
     model.set_normalisation(z.mean(0), z.std(0))
     # Start at the training set's robust scale: the last layer's bias = log of median |e|^2 / d.
     with torch.no_grad():
-        model.mlp[-1].bias.fill_(math.log(max(float(e2.median()), 1e-4)))
+        model.mlp[-1].bias.fill_(math.log(max(replay.median_err2(), 1e-4)))
     opt = torch.optim.AdamW(model.parameters(), lr=o.lr, weight_decay=o.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(o.epochs, 1))
+    steps = max(1, math.ceil(len(replay) / o.batch_size))
     log = []
     for epoch in range(o.epochs):
         model.train()
-        perm = torch.randperm(len(x), generator=gen)
-        total, n = 0.0, 0
-        for i in range(0, len(x), o.batch_size):
-            idx = perm[i:i + o.batch_size]
-            loss = student_t_nll(model.log_variance(x[idx])[:, 0], e2[idx], d[idx], o.nu)
+        total = 0.0
+        for _ in range(steps):
+            x, e2, d, iw = replay.sample()
+            loss = student_t_nll(model.log_variance(x)[:, 0], e2, d, o.nu, iw)
             opt.zero_grad()
             loss.backward()
             opt.step()
-            total += loss.item() * len(idx)
-            n += len(idx)
+            total += loss.item()
         sched.step()
         model.eval()
-        row = {"epoch": epoch + 1, "train_nll": total / max(n, 1),
+        row = {"epoch": epoch + 1, "train_nll": total / steps,
                "val_nll": evaluate_nll(model, val, o.nu) if val is not None and len(val) else None}
         log.append(row)
         if progress is not None:
             progress(row)
     return model.eval(), log
+
+
+def calibrate_weight_scale(model: ReliabilityNet, handmade_runs: list[Observations]) -> float:
+    """Sets sigma_ref so that each run's typical observation gets the hand-made weight's typical
+    value: log sigma_ref^2 = mean over runs of [median log w_handmade + median log sigma^2]
+    (medians, so the clamp at w_min and the tail do not move it). Runs collected with the
+    hand-made weight (round 1). Returns sigma_ref in px."""
+    parts = []
+    for obs in handmade_runs:
+        if len(obs) == 0:
+            continue
+        with torch.no_grad():
+            log_var = model.log_variance(torch.from_numpy(obs.evidence.astype(np.float32)))[:, 0].numpy()
+        parts.append(float(np.median(np.log(np.maximum(obs.weight, 1e-6)))) + float(np.median(log_var)))
+    if not parts:
+        raise ValueError("calibrate_weight_scale: no hand-made observations")
+    log_ref = float(np.mean(parts))
+    with torch.no_grad():
+        model.log_var_ref.fill_(log_ref)
+    model.sigma_ref_px = math.exp(0.5 * log_ref)
+    return model.sigma_ref_px
 
 
 def spearman(a: np.ndarray, b: np.ndarray) -> float:

@@ -12,7 +12,7 @@ from export.reliability import INPUT_NAME, export_reliability_net
 from hybrid_vio.errors import ModelError
 from reliability_net.dataset import Observations, depth_at
 from reliability_net.model import EVIDENCE_FEATURES, ReliabilityNet
-from reliability_net.train import TrainOptions, evaluate_nll, fit, learned_weight, spearman
+from reliability_net.train import ObservationReplay, TrainOptions, calibrate_weight_scale, evaluate_nll, fit, learned_weight, spearman
 
 F = len(EVIDENCE_FEATURES)
 
@@ -63,6 +63,39 @@ def test_weight_is_the_clamped_inverse_variance():
     w = model(x)[:, 0]
     expected = torch.exp(-model.log_variance(x)[:, 0]).clamp(0.1, 1.0)
     assert torch.allclose(w, expected)
+
+
+def test_replay_buffer_draws_the_tail_more_often_and_its_weights_undo_it(tmp_path):
+    obs = synthetic_observations(20000, 12)
+    replay = ObservationReplay(30000, alpha=1.0, batch_size=4096, seed=2, scratch_dir=tmp_path / "replay")
+    replay.add(obs)
+    assert len(replay) == len(obs)
+    drawn, weights = [], []
+    for _ in range(20):
+        _, e2, _, iw = replay.sample()
+        drawn.append(e2)
+        weights.append(iw)
+    e2, iw = torch.cat(drawn).double(), torch.cat(weights).double()
+    e_all = np.sqrt(obs.err2_px2)
+    # Drawn with P ~ 1 + |e|: the mean |e| of the draws is above the data's ...
+    assert float(e2.sqrt().mean()) > 1.3 * e_all.mean()
+    # ... and the importance-weighted mean is the data's again.
+    assert float((iw * e2.sqrt()).sum() / iw.sum()) == pytest.approx(e_all.mean(), rel=0.05)
+
+
+def test_weight_scale_gives_the_typical_observation_the_hand_made_weight():
+    train = synthetic_observations(3000, 13)
+    model, _ = fit(train, None, TrainOptions(epochs=3, batch_size=512, seed=4))
+    runs = []
+    for k, w_typical in enumerate((0.2, 0.3)):
+        o = synthetic_observations(2000, 20 + k)
+        runs.append(Observations(o.evidence, o.err2_px2, o.n_axes, np.full(len(o), w_typical, np.float32),
+                                 o.t_ns, o.track_id))
+    sigma_ref = calibrate_weight_scale(model, runs)
+    assert sigma_ref == pytest.approx(float(torch.exp(0.5 * model.log_var_ref)))
+    medians = [float(np.median(learned_weight(model, o.evidence))) for o in runs]
+    # One scale for all runs: their geometric mean typical weight is the hand-made one's.
+    assert np.sqrt(medians[0] * medians[1]) == pytest.approx(np.sqrt(0.2 * 0.3), rel=0.1)
 
 
 @pytest.fixture(scope="module")
