@@ -4,7 +4,8 @@ Every (scene, seed) job simulates its sequence with depth maps (cached by scene,
 and scale, so a rerun or the next round reuses it), runs the C++ pipeline with
 ``stream.features_csv`` and the round's weight (round 1 the hand-made one, later rounds the
 model the previous round exported: the evidence depends on the weights in use), and keeps the
-observations with their true errors as an .npz beside the run. Jobs run in a local process
+observations with their true errors as an .npz beside the run (features.csv is kept, so that
+another truth window, truth_window_frames, needs no new run). Jobs run in a local process
 pool (each job is itself a child process of `python -m hybrid_vio.cli.main`).
 """
 
@@ -61,29 +62,36 @@ def run_settings(model: Path | None) -> list[str]:
     return [arg for s in sets for arg in ("--set", s)]
 
 
-def collect_one(job: Job, sim_cache: Path, round_dir: Path, model: Path | None) -> Observations:
-    cached = round_dir / "observations" / f"{job.name}.npz"
+def collect_one(job: Job, sim_cache: Path, round_dir: Path, model: Path | None, window_frames: int = 0) -> Observations:
+    # The truth's window is part of the cached file's name (the same run, another error).
+    cached = round_dir / "observations" / (f"{job.name}.npz" if window_frames <= 0 else f"{job.name}_w{window_frames}.npz")
     if cached.exists():
         with np.load(cached) as z:
             return Observations(**{k: z[k] for k in z.files})
     seq = simulate(job, sim_cache)
     run = round_dir / "runs" / job.name
+    if (run / "features.csv").exists():  # kept from a run with another truth window
+        obs = observations_of_run(run, seq, window_frames)
+        _save(cached, obs)
+        return obs
     _cli(["run", "--seq", str(seq), "--config", str(REPO / "configs" / "runtime" / f"{job.scene}.yaml"),
           "--out", str(run), "--overwrite", *run_settings(model)], f"running {job.name}", run / "features.csv")
-    obs = observations_of_run(run, seq)
-    cached.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(cached, **{k: getattr(obs, k) for k in
-                                   ("evidence", "err2_px2", "n_axes", "weight", "t_ns", "track_id")})
-    (run / "features.csv").unlink()  # the .npz keeps what training needs (features.csv is large)
+    obs = observations_of_run(run, seq, window_frames)
+    _save(cached, obs)
     return obs
 
 
+def _save(path: Path, obs: Observations) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, **{k: getattr(obs, k) for k in ("evidence", "err2_px2", "n_axes", "weight", "t_ns", "track_id")})
+
+
 def collect(jobs: list[Job], sim_cache: Path, round_dir: Path, model: Path | None, workers: int,
-            progress=None) -> dict[Job, Observations]:
+            progress=None, window_frames: int = 0) -> dict[Job, Observations]:
     """All jobs' observations, in job order; `progress(job)` after each."""
     out: dict[Job, Observations] = {}
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        futures = {job: pool.submit(collect_one, job, sim_cache, round_dir, model) for job in jobs}
+        futures = {job: pool.submit(collect_one, job, sim_cache, round_dir, model, window_frames) for job in jobs}
         for job, fut in futures.items():
             out[job] = fut.result()
             if progress is not None:

@@ -14,7 +14,9 @@ class ReliabilityTrainConfig:
     scenes: list[str] = field(default_factory=lambda: list(SCENES))
     train_seeds: list[int] = field(default_factory=lambda: [100])  # >= 100: never evaluated
     dev_seeds: list[int] = field(default_factory=lambda: [1])  # validation (the bench's seeds 1-6)
+    dev_scenes: list[str] | None = None  # scenes of the dev runs; None: every training scene
     duration_s: float = 6.0
+    truth_window_frames: int = 0  # 0: error against the track's first ray; N: against the ray N frames earlier
     scale: float = 1.0
     rounds: int = 2  # collect with the current weight, train, export; again with the new one
     workers: int = 2
@@ -23,9 +25,11 @@ class ReliabilityTrainConfig:
     train: TrainOptions = field(default_factory=TrainOptions)
 
     def validate(self) -> None:
-        unknown = [s for s in self.scenes if s not in SCENES]
+        unknown = [s for s in [*self.scenes, *(self.dev_scenes or [])] if s not in SCENES]
         if unknown:
-            raise ValueError(f"scenes: unknown scene {unknown[0]!r} (known: {', '.join(SCENES)})")
+            raise ValueError(f"scenes, dev_scenes: unknown scene {unknown[0]!r} (known: {', '.join(SCENES)})")
+        if self.dev_scenes is not None and not self.dev_scenes:
+            raise ValueError("dev_scenes: empty (leave it out for every training scene)")
         low = [s for s in self.train_seeds if s < 100]
         if low:
             raise ValueError(f"train_seeds: seed {low[0]} < 100 (seeds below 100 are evaluation seeds)")
@@ -33,5 +37,7 @@ class ReliabilityTrainConfig:
             raise ValueError("dev_seeds: overlaps train_seeds")
         if self.rounds < 1:
             raise ValueError(f"rounds: {self.rounds} < 1")
+        if self.truth_window_frames < 0:
+            raise ValueError(f"truth_window_frames: {self.truth_window_frames} < 0")
         if not self.duration_s > 0 or not self.scale > 0:
             raise ValueError("duration_s, scale: must be positive")

@@ -126,8 +126,28 @@ def _reprojection_px(T_w_c: np.ndarray, p_w: np.ndarray, xn: np.ndarray, fx: flo
     return (xn - proj) * np.array([fx, fy])
 
 
-def observations_of_run(run_dir: Path, seq_root: Path) -> Observations:
-    """The observations of one run (its features.csv) against its simulated sequence's truth."""
+def reference_rows(ids: np.ndarray, t_ns: np.ndarray, window_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per observation the row whose ray defines its true point: the track's first observation
+    (window_frames 0), else the track's observation window_frames earlier (the first while the
+    track is younger). Returns (reference row per row, mask of first observations)."""
+    order = np.lexsort((t_ns, ids))
+    new_track = np.ones(len(ids), bool)
+    new_track[1:] = ids[order[1:]] != ids[order[:-1]]
+    start = np.maximum.accumulate(np.where(new_track, np.arange(len(ids)), 0))
+    pos = np.arange(len(ids)) - start
+    back = pos if window_frames <= 0 else np.minimum(pos, window_frames)
+    ref = np.empty(len(ids), dtype=np.int64)
+    ref[order] = order[np.arange(len(ids)) - back]
+    first = np.zeros(len(ids), bool)
+    first[order[new_track]] = True
+    return ref, first
+
+
+def observations_of_run(run_dir: Path, seq_root: Path, window_frames: int = 0) -> Observations:
+    """The observations of one run (its features.csv) against its simulated sequence's truth.
+    window_frames 0: the true point is the track's first ray's (the error is the drift since the
+    track was born); N > 0: the ray of the observation N frames earlier (the drift over a window
+    like the smoother's, which does not grow without bound with the track's age)."""
     from hybrid_vio.io.asl import AslSequence
 
     cols = read_features_csv(Path(run_dir) / "features.csv")
@@ -139,14 +159,15 @@ def observations_of_run(run_dir: Path, seq_root: Path) -> Observations:
     T_w_b = poses_at(gt, cols["t_ns"])
     T_w_c0 = T_w_b @ cams[0].T_b_c
     ids = cols["track_id"].astype(np.int64)
-    order = np.lexsort((cols["t_ns"], ids))
-    first_mask = np.ones(len(ids), bool)
-    first_mask[order[1:]] = ids[order[1:]] != ids[order[:-1]]
-    first = np.flatnonzero(first_mask)
-    first = first[np.argsort(cols["t_ns"][first], kind="stable")]
-    points = _points_of_tracks(cols, first, seq, T_w_c0)
-    point_of = dict(zip(ids[first].tolist(), range(len(first))))
-    p_w = points[[point_of[i] for i in ids.tolist()]]
+    ref, first_mask = reference_rows(ids, cols["t_ns"], window_frames)
+    refs = np.unique(ref[~first_mask])
+    refs = refs[np.argsort(cols["t_ns"][refs], kind="stable")]
+    points = _points_of_tracks(cols, refs, seq, T_w_c0)
+    p_w = np.full((len(ids), 3), np.nan)
+    slot = np.full(len(ids), -1, dtype=np.int64)
+    slot[refs] = np.arange(len(refs))
+    has = ~first_mask
+    p_w[has] = points[slot[ref[has]]]
     e0 = _reprojection_px(T_w_c0, p_w, np.stack([cols["xn0_x"], cols["xn0_y"]], 1), cams[0].fx, cams[0].fy)
     sq = np.sum(e0 ** 2, axis=1)
     n_axes = np.full(len(ids), 2, dtype=np.int64)

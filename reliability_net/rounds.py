@@ -36,8 +36,8 @@ from reliability_net.train import (
 )
 
 
-def _jobs(cfg: ReliabilityTrainConfig, seeds: list[int]) -> list[Job]:
-    return [Job(scene, seed, cfg.duration_s, cfg.scale) for scene in cfg.scenes for seed in seeds]
+def _jobs(cfg: ReliabilityTrainConfig, scenes: list[str], seeds: list[int]) -> list[Job]:
+    return [Job(scene, seed, cfg.duration_s, cfg.scale) for scene in scenes for seed in seeds]
 
 
 def dev_metrics(model: ReliabilityNet, dev: dict[Job, Observations], handmade: dict[Job, Observations],
@@ -82,9 +82,10 @@ def train_rounds(cfg: ReliabilityTrainConfig, out: Path, resume: bool, say=print
 
     out.mkdir(parents=True, exist_ok=True)
     sim_cache = Path(cfg.sim_cache).resolve()
-    train_jobs, dev_jobs = _jobs(cfg, cfg.train_seeds), _jobs(cfg, cfg.dev_seeds)
+    train_jobs, dev_jobs = _jobs(cfg, cfg.scenes, cfg.train_seeds), _jobs(cfg, cfg.dev_scenes or cfg.scenes, cfg.dev_seeds)
     trained_on = {"simulator": "hybrid_vio.sim", "scenes": cfg.scenes, "train_seeds": cfg.train_seeds,
-                  "duration_s": cfg.duration_s, "scale": cfg.scale, "rounds": cfg.rounds}
+                  "duration_s": cfg.duration_s, "scale": cfg.scale, "rounds": cfg.rounds,
+                  "truth_window_frames": cfg.truth_window_frames}
     o = cfg.train
     scale = "handmade" if o.scale_to_handmade else "fixed"
     shutil.rmtree(out / "replay", ignore_errors=True)  # rebuilt from the rounds' cached observations
@@ -97,8 +98,8 @@ def train_rounds(cfg: ReliabilityTrainConfig, out: Path, resume: bool, say=print
         rdir = out / f"round_{r}"
         weight = "hand-made" if model_path is None else str(model_path)
         say(f"[train] round {r}: collecting {len(train_jobs)} training + {len(dev_jobs)} dev runs with {weight}")
-        tr = collect(train_jobs, sim_cache, rdir, model_path, cfg.workers, progress)
-        dev = collect(dev_jobs, sim_cache, rdir, model_path, cfg.workers, progress)
+        tr = collect(train_jobs, sim_cache, rdir, model_path, cfg.workers, progress, cfg.truth_window_frames)
+        dev = collect(dev_jobs, sim_cache, rdir, model_path, cfg.workers, progress, cfg.truth_window_frames)
         if r == 1:
             handmade_dev, handmade_train = dev, list(tr.values())
         added = Observations.concatenate(list(tr.values()))

@@ -10,7 +10,7 @@ import torch
 from export.contract import ModelContract, TensorSpec, attach_contract, read_contract
 from export.reliability import INPUT_NAME, export_reliability_net
 from hybrid_vio.errors import ModelError
-from reliability_net.dataset import Observations, depth_at
+from reliability_net.dataset import Observations, depth_at, reference_rows
 from reliability_net.model import EVIDENCE_FEATURES, ReliabilityNet
 from reliability_net.train import ObservationReplay, TrainOptions, calibrate_weight_scale, evaluate_nll, fit, learned_weight, spearman
 
@@ -177,6 +177,17 @@ def test_run_with_a_mismatched_model_exits_4(trained_onnx, euroc_micro, repo_roo
                  "--set", f"inference.reliability_model={bad}"])
     assert code == 4
     assert "extra.evidence_features" in capsys.readouterr().err
+
+
+def test_reference_rows_first_ray_or_a_window_back():
+    # Two tracks interleaved in time (rows in time order, as features.csv): 7 at t 0..4, 9 at t 1..3.
+    ids = np.array([7, 7, 9, 7, 9, 7, 9, 7])
+    t = np.array([0, 1, 1, 2, 2, 3, 3, 4])
+    ref, first = reference_rows(ids, t, 0)
+    assert first.tolist() == [True, False, True, False, False, False, False, False]
+    assert ref.tolist() == [0, 0, 2, 0, 2, 0, 2, 0]
+    ref, _ = reference_rows(ids, t, 2)  # two frames back, the first while the track is younger
+    assert ref.tolist() == [0, 0, 2, 0, 2, 1, 2, 3]
 
 
 def test_depth_lookup_refuses_edges_and_holes():

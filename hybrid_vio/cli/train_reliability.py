@@ -27,7 +27,7 @@ def run_train_reliability(args) -> int:
 
     cfg = load_config(args.config, ReliabilityTrainConfig)
     check_writable(args.out, folder=True)
-    n_jobs = cfg.rounds * len(cfg.scenes) * (len(cfg.train_seeds) + len(cfg.dev_seeds))
+    n_jobs = cfg.rounds * (len(cfg.scenes) * len(cfg.train_seeds) + len(cfg.dev_scenes or cfg.scenes) * len(cfg.dev_seeds))
     bar = None if args.no_progress else tqdm(total=n_jobs, desc="runs", unit="run")
     say = tqdm.write if bar is not None else (lambda m: print(m, flush=True))
     try:
