@@ -39,19 +39,21 @@ def ate_rows(paths: list[Path], labels: list[str]) -> dict[tuple[str, str], dict
 
 
 def table_lines(rows: dict[tuple[str, str], dict[int, float]]) -> list[str]:
-    """Per scene and variant: ATE % per seed, mean, worst, and the mean against hand-made's."""
+    """Per scene and variant: ATE % per seed, mean, worst, and the mean against hand-made's
+    (over the seeds the scene has; '-' where a variant lacks one)."""
     seeds = sorted({s for v in rows.values() for s in v})
     lines = ["| scene | variant | " + " | ".join(f"seed {s}" for s in seeds) + " | mean | worst | mean vs hand-made |",
              "|---|---|" + "---|" * (len(seeds) + 3)]
     for scene, variant in sorted(rows, key=lambda k: (k[0], k[1] != "handmade", k[1])):
         ate = rows[(scene, variant)]
-        vals = [ate.get(s, math.nan) for s in seeds]
+        own = [s for s in seeds if s in ate]
+        vals = [ate[s] for s in own]
         mean = statistics.mean(vals) if vals else math.nan
         base = rows.get((scene, "handmade"), {})
-        base_mean = statistics.mean([base.get(s, math.nan) for s in seeds]) if base else math.nan
+        base_mean = statistics.mean([base.get(s, math.nan) for s in own]) if base else math.nan
         change = f"{100 * (mean / base_mean - 1):+.0f} %" if variant != "handmade" and base_mean == base_mean else ""
-        lines.append(f"| {scene} | {variant} | " + " | ".join(f"{v:.3f}" for v in vals) +
-                     f" | {mean:.3f} | {max(vals):.3f} | {change} |")
+        cells = " | ".join(f"{ate[s]:.3f}" if s in ate else "-" for s in seeds)
+        lines.append(f"| {scene} | {variant} | {cells} | {mean:.3f} | {max(vals, default=math.nan):.3f} | {change} |")
     return lines
 
 
