@@ -78,6 +78,9 @@ set(HVIO_DEFAULT_RELIABILITY_MODEL "${CMAKE_CURRENT_SOURCE_DIR}/../models/reliab
     "reliability_net model estimator.weight_mode learned loads when neither the config nor HVIO_RELIABILITY_MODEL names one")
 target_compile_definitions(hvio_runtime PRIVATE HVIO_DEFAULT_ORT_LIBRARY="${HVIO_DEFAULT_ORT_LIBRARY}"
                                                 HVIO_DEFAULT_RELIABILITY_MODEL="${HVIO_DEFAULT_RELIABILITY_MODEL}")
+# census.model empty: the shipped detector (docs/census.md).
+target_compile_definitions(hvio_runtime PRIVATE
+  HVIO_DEFAULT_DETECTOR_MODEL="${CMAKE_CURRENT_SOURCE_DIR}/../models/detector/uodd_detector.onnx")
 target_compile_options(hvio_runtime PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
 add_executable(hvio-run apps/hvio_run.cpp)

@@ -28,3 +28,7 @@ estimator:                    # mono: short tracks, scale held by weak landmark 
   min_track_observations: 3
   landmark_prior_sigma_m: 10.0  # a 1-m prior holds the scale of the moment each landmark was triangulated
   depth_sigma_m: 0.006        # the sensor's 60 Pa (configs/bench/harbor_turbid.yaml)
+census:                       # biological census (docs/census.md): the shipped detector on keyframes
+  enabled: true
+  min_keyframe_interval_s: 0.3  # bounds the detector's CPU beside the pipeline
+  max_depth_m: 3.0            # animals farther than this are too small to classify

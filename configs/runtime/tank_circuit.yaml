@@ -16,3 +16,7 @@ frontend:
     tracked_forward_only: true
 loop:
   enabled: true
+census:                       # biological census (docs/census.md): the shipped detector on keyframes
+  enabled: true
+  min_keyframe_interval_s: 0.3  # bounds the detector's CPU beside the pipeline
+  max_depth_m: 3.0            # animals farther than this are too small to classify

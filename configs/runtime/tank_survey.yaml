@@ -13,3 +13,7 @@ frontend:
     max_flow_deviation_px: 1.0  # vs the median flow of the nearest tracks (snow, locked tracks)
   stereo:
     tracked_forward_only: true  # tracks that kept a stereo depth skip the backward check
+census:                       # biological census (docs/census.md): the shipped detector on keyframes
+  enabled: true
+  min_keyframe_interval_s: 0.3  # bounds the detector's CPU beside the pipeline
+  max_depth_m: 3.0            # animals farther than this are too small to classify

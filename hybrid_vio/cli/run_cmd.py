@@ -31,6 +31,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="run folder to write")
     p.add_argument("--overwrite", action="store_true", help="replace --out if it exists and is not empty")
     p.add_argument("--no-mcap", action="store_true", help="skip run.mcap (poses, landmarks, images for Foxglove)")
+    p.add_argument("--oracle-boxes", action="store_true",
+                   help="census on the simulator's true boxes (the sequence's mav0/cam0/annotations.json) instead "
+                        "of the detector: separates detector errors from mapping errors (docs/census.md)")
     add_progress_args(p)
     p.set_defaults(handler=run)
 
@@ -137,6 +140,10 @@ def run_pipeline(args, kind: str, out: str, overwrite: bool, mcap: bool, reporte
         if (Path(folder.path) / "run.json").exists():
             folder.commit()
         raise
+    if (Path(folder.path) / "census.json").exists():  # docs/census.md
+        from hybrid_vio.census.density_map import write_density_map
+
+        write_density_map(folder.path)
     if mcap and (Path(folder.path) / "trajectory.tum").exists():
         from hybrid_vio.io.run_mcap import write_run_mcap
 
@@ -195,6 +202,10 @@ class _FrameWatcher:
 
 
 def run(args) -> int:
+    if getattr(args, "oracle_boxes", False):
+        from hybrid_vio.census.oracle import oracle_overrides
+
+        args.overrides = [*args.overrides, *oracle_overrides(Path(args.seq))]
     kind = check_inputs(args)
     summary = run_pipeline(args, kind, args.out, args.overwrite, not args.no_mcap, Reporter.from_args(args))
     return _report(args.out, summary)

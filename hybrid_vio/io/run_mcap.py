@@ -61,6 +61,9 @@ def write_run_mcap(run_dir: str | Path, sequence_dir: str | Path | None = None, 
                 img = EncodedImage((cam / "data" / name.strip()).read_bytes(), "png", str(cam / name))
                 _, msg = codec.image(img, int(stamp), "cam0", k)
                 w.write_raw("/hvio/cam0/image/compressed", COMPRESSED, codec.encode(msg, COMPRESSED), int(stamp))
+        from hybrid_vio.census.mcap_markers import write_animal_markers
+
+        write_animal_markers(w, run_dir, t_end)  # /hvio/animals, when the run has a census (docs/census.md)
         info = (run_dir / "run.json").read_text() if (run_dir / "run.json").exists() else "{}"
         w.write_raw("/hvio/run_json", STRING, codec.encode(codec.string(info), STRING), t_end)
         w.add_metadata("hvio_run", {"run_dir": str(run_dir), "status": json.loads(info).get("status", "")})

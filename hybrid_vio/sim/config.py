@@ -155,7 +155,7 @@ class TrajectoryConfig:
     lane_spacing_m: float
     margin_m: float  # distance of the survey from the region border
     revisit: bool = True  # return to the start and re-fly part of lane 1 (loop closure)
-    pattern: str = "lawnmower"  # lawnmower | circuit (laps of the lanes' outline: the start again each lap)
+    pattern: str = "lawnmower"  # lawnmower | circuit (laps of the lanes' outline) | crosshatch (lanes, then across them)
     laps: int = 3  # circuit: laps flown (the pattern then repeats back and forth)
     fast_yaw_deg: float = 0.0  # amplitude of agile yaw swings (0: none)
     fast_yaw_period_s: float = 3.0
@@ -169,8 +169,8 @@ class TrajectoryConfig:
             raise ValueError(f"speed_mps {self.speed_mps} is outside 0.05..3 m/s")
         if self.lanes < 1 or self.lane_spacing_m <= 0 or self.altitude_m <= 0.2:
             raise ValueError("lanes >= 1, lane_spacing_m > 0 and altitude_m > 0.2 required")
-        if self.pattern not in ("lawnmower", "circuit"):
-            raise ValueError(f"pattern '{self.pattern}' must be one of lawnmower | circuit")
+        if self.pattern not in ("lawnmower", "circuit", "crosshatch"):
+            raise ValueError(f"pattern '{self.pattern}' must be one of lawnmower | circuit | crosshatch")
         if self.pattern == "circuit" and (self.lanes < 2 or self.laps < 1):
             raise ValueError("a circuit needs lanes >= 2 (its outline) and laps >= 1")
 

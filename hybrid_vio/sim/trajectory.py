@@ -82,7 +82,8 @@ class SmoothTrajectory:
 def survey_polyline(traj: TrajectoryConfig, seabed: SeabedConfig) -> np.ndarray:
     """Waypoints [M, 2] of the lawn-mower (lanes along x), then the revisit of lane 1; or, for
     pattern circuit, laps around the outline of the lanes (first lane out, last lane back), so
-    the start is passed again, with the same heading, once a lap."""
+    the start is passed again, with the same heading, once a lap; or, for crosshatch, the lanes
+    and then lanes across them."""
     sx, sy = seabed.size_m
     m = traj.margin_m
     x0, x1 = m, sx - m
@@ -92,6 +93,8 @@ def survey_polyline(traj: TrajectoryConfig, seabed: SeabedConfig) -> np.ndarray:
     if traj.pattern == "circuit":
         lap = [(x0, ys[0]), (x1, ys[0]), (x1, ys[-1]), (x0, ys[-1])]
         return np.asarray(lap * traj.laps + [(x0, ys[0]), (0.5 * (x0 + x1), ys[0])], dtype=np.float64)
+    if traj.pattern == "crosshatch":
+        return _crosshatch(x0, x1, ys, traj.lane_spacing_m)
     pts = []
     for k, y in enumerate(ys):
         a, b = (x0, x1) if k % 2 == 0 else (x1, x0)
@@ -99,6 +102,24 @@ def survey_polyline(traj: TrajectoryConfig, seabed: SeabedConfig) -> np.ndarray:
     if traj.revisit:
         # back to the start across the rows, then re-fly the first half of lane 1: a loop closure
         pts += [(x0 + 0.1 * (x1 - x0), ys[0] + 0.5 * (ys[-1] - ys[0])), (x0, ys[0]), (0.5 * (x0 + x1), ys[0])]
+    return np.asarray(pts, dtype=np.float64)
+
+
+def _crosshatch(x0: float, x1: float, ys: np.ndarray, spacing_m: float) -> np.ndarray:
+    """The lawn-mower's lanes along x, then lanes along y across all of them (every lane_spacing_m
+    of x, each half a spacing beyond the first and last lane): the floor seen again from headings
+    90 degrees off (the census's revisits, docs/census.md)."""
+    pts = []
+    for k, y in enumerate(ys):
+        a, b = (x0, x1) if k % 2 == 0 else (x1, x0)
+        pts += [(a, y), (b, y)]
+    n_cross = max(1, int(np.floor((x1 - x0) / spacing_m)))
+    step = (np.arange(n_cross) + 0.5) * (x1 - x0) / n_cross
+    xs = x1 - step if len(ys) % 2 == 1 else x0 + step  # from where the last lane ended, back along it
+    ends = (ys[-1] + 0.5 * spacing_m, ys[0] - 0.5 * spacing_m)  # the last lane is the top one
+    for k, x in enumerate(xs):
+        a, b = ends if k % 2 == 0 else ends[::-1]
+        pts += [(x, a), (x, b)]
     return np.asarray(pts, dtype=np.float64)
 
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "hvio/backend/estimator_options.h"
+#include "hvio/census/census_options.h"
 #include "hvio/backend/imu_preintegration.h"
 #include "hvio/core/option_table.h"
 #include "hvio/frontend/frontend_options.h"
@@ -41,6 +42,7 @@ struct RuntimeOptions {
   backend::EstimatorOptions estimator;
   inference::OnnxRuntimeOptions inference;
   loop::LoopOptions loop;  ///< loop closure (docs/loop_closure.md)
+  census::CensusOptions census;  ///< biological census (docs/census.md)
 
   /// Resolves `path` onto the built-in defaults: a file may say `base: other.yaml` (relative to
   /// itself) and list only what differs. Then each override "section.key=value" in order

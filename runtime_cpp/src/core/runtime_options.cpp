@@ -77,6 +77,7 @@ const Table<RuntimeOptions>& RuntimeOptions::table() {
     append(t, nest("estimator", &R::estimator, backend::EstimatorOptions::table()));
     append(t, nest("inference", &R::inference, inferenceRows()));
     append(t, nest("loop", &R::loop, loop::LoopOptions::table()));
+    append(t, nest("census", &R::census, census::CensusOptions::table()));
     return t;
   }();
   return rows;

@@ -76,6 +76,7 @@ struct Pipeline::Impl {
   std::unique_ptr<frontend::Frontend> fe;
   std::unique_ptr<backend::VioEstimator> est;
   std::unique_ptr<loop::LoopCloser> loop_closer;  // loop.enabled, stereo: one per segment
+  std::unique_ptr<census::CensusRunner> census;    // census.enabled: one per segment (docs/census.md)
   GyroRotation gyro;
   std::optional<frontend::LearnedWeight> learned_weight;  // estimator.weight_mode learned
   int segment_index = -1;
@@ -228,6 +229,7 @@ struct Pipeline::Impl {
     r.reinitialisations = est->reinitCount();
     if (loop_closer) r.loop = loop_closer->finish();
     loop_closer.reset();
+    finishCensus(r);
     out.segments.push_back(std::move(r));
     est.reset();
   }
@@ -241,6 +243,10 @@ struct Pipeline::Impl {
     if (rig.right) geometry.cameras.push_back(geometryOf(*rig.right));
     est = std::make_unique<backend::VioEstimator>(options.estimator, options.imu, geometry);
     startLoopCloser();
+    if (options.census.enabled) {
+      census = std::make_unique<census::CensusRunner>(options.census, left_model, right_model ? &*right_model : nullptr,
+                                                      options.inference);
+    }
     gyro = GyroRotation();
     last_state.reset();
     // IMU and pressure from before a jump belong to the old clock.
@@ -260,6 +266,26 @@ struct Pipeline::Impl {
       return;
     }
     loop_closer = std::make_unique<loop::LoopCloser>(options.loop, loop::StereoRig{left_model, *right_model});
+  }
+
+  // --- census (docs/census.md): keyframes in, animals moved by the loop's corrections (M6) out
+  void offerCensus(const backend::EstimatorState& state, const cv::Mat& left, const FrameFeatures& features) {
+    if (!census || !state.initialised || !state.is_keyframe) return;
+    std::vector<Eigen::Vector3d> landmarks_w;
+    for (const auto& l : est->landmarks()) landmarks_w.push_back(l.p_w);
+    census->addKeyframe(state.t_ns, state.T_w_b, left, features.obs, std::move(landmarks_w));  // never blocks
+  }
+
+  void finishCensus(SegmentResult& r) {
+    if (!census) return;
+    census::Corrections corrections;
+    if (r.loop) {
+      for (const auto& n : r.loop->nodes)
+        corrections.nodes.emplace_back(n.t_ns, n.T_w_b_optimised * n.T_w_b_odom.inverse());
+    }
+    r.census = census->finish(corrections);
+    r.census_json = census::censusSummaryJson(*r.census, options.census);
+    census.reset();
   }
 
   // --- one frame -------------------------------------------------------------------------
@@ -350,6 +376,7 @@ struct Pipeline::Impl {
     if (loop_closer && state.initialised && state.is_keyframe && !job.right.empty()) {
       loop_closer->addKeyframe(t, state.T_w_b, job.left, job.right);  // never blocks
     }
+    offerCensus(state, job.left, fr.features);
     sink->onTiming({t, fe_ms, be_ms, fe_ms + be_ms, fe_cpu_ms, be_cpu_ms});
     out.frame_cpu_ms.push_back(fe_cpu_ms + be_cpu_ms);
     out.frontend_ms.push_back(fe_ms);

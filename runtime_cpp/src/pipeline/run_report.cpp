@@ -11,6 +11,7 @@
 #include "hvio/commands.h"
 #include "hvio/core/errors.h"
 #include "hvio/frontend/reliability_weight.h"
+#include "hvio/pipeline/census_report.h"
 #include "hvio/pipeline/loop_report.h"
 
 namespace hvio::pipeline {
@@ -219,6 +220,7 @@ nlohmann::json RunReport::runJson(const PipelineSummary& s, const RunContext& c,
   }
   info["warnings"] = s.warnings;
   info["loop"] = loopJson(s);
+  info["census"] = censusRunJson(s);
   info["timing"] = timingJson(s, c, rss);
   return info;
 }
@@ -246,6 +248,7 @@ nlohmann::json RunReport::close(const PipelineSummary& summary, const RunContext
       << ply_rows.str();
   writeFileAtomically(dir_ + "/landmarks.ply", ply.str());
   writeLoopFiles(dir_, summary);
+  writeCensusFiles(dir_, summary);
   trajectory_.close();
   timing_.close();
   const bool has_features = features_.is_open();

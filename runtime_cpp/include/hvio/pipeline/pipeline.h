@@ -24,6 +24,7 @@
 #include <opencv2/core.hpp>
 
 #include "hvio/backend/vio_estimator.h"
+#include "hvio/census/census_runner.h"
 #include "hvio/frontend/camera_model.h"
 #include "hvio/loop/loop_closer.h"
 #include "hvio/runtime_options.h"
@@ -87,6 +88,8 @@ struct SegmentResult {
   std::optional<backend::ExtrinsicEstimate> extrinsic;
   int reinitialisations = 0;
   std::optional<loop::LoopResult> loop;  ///< loop.enabled on a stereo rig
+  std::optional<census::CensusResult> census;  ///< census.enabled (docs/census.md)
+  nlohmann::json census_json;                  ///< census.json of the segment
 };
 
 struct PipelineCounts {

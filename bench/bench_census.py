@@ -1,0 +1,142 @@
+"""The biological census on the simulator's scenes (issue 21, docs/census.md).
+
+For every scene and seed it simulates a sequence (cached in --sim-cache), then runs the pipeline
+(`hvio run`, this tree's runtime, the scene's runtime config with census on) in up to four ways
+and scores each with `hvio eval census` against the animals the camera saw:
+
+  detector   the shipped detector on keyframes
+  oracle     the simulator's true boxes (--oracle-boxes): mapping errors only
+  oracle-M6off   the same with census.deform_on_loop=false: the double counts M6 removes
+  off        census.enabled=false: the baseline of the CPU overhead
+
+and prints one row per run: per species true / counted / double counts / misses / false
+positives, count error %, position RMSE, density-centre offset; the census thread's CPU seconds
+against the pipeline thread's (overhead = census CPU / pipeline CPU of the census-off run) and
+resident memory per minute.
+
+  .venv/bin/python bench/bench_census.py --scenes tank_survey tank_revisit --seeds 1 2 3 --duration 40
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+MODES = {
+    "detector": [],
+    "oracle": ["--oracle-boxes"],
+    "oracle-M6off": ["--oracle-boxes", "--set", "census.deform_on_loop=false"],
+    "off": ["--set", "census.enabled=false"],
+}
+
+
+def simulate(scene: str, seed: int, duration: float, scale: float, out: Path) -> None:
+    if (out / "animals.json").exists():
+        return
+    cmd = [
+        sys.executable,
+        "-m",
+        "hybrid_vio.cli.main",
+        "simulate",
+        "--scene",
+        scene,
+        "--seed",
+        str(seed),
+        "--duration",
+        str(duration),
+        "--scale",
+        str(scale),
+        "--no-depth",
+        "--out",
+        str(out),
+        "--overwrite",
+    ]
+    print("[bench] simulating:", " ".join(cmd[3:]), flush=True)
+    subprocess.run(cmd, check=True, cwd=REPO, stdout=subprocess.DEVNULL)
+
+
+def run_one(seq: Path, config: Path, out: Path, extra: list[str], reuse: bool) -> dict:
+    if not (reuse and (out / "run.json").exists()):
+        cmd = [
+            sys.executable,
+            "-m",
+            "hybrid_vio.cli.main",
+            "run",
+            "--seq",
+            str(seq),
+            "--config",
+            str(config),
+            "--out",
+            str(out),
+            "--overwrite",
+            "--no-mcap",
+            *extra,
+        ]
+        p = subprocess.run(cmd, cwd=REPO, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if not (out / "run.json").exists():
+            raise SystemExit(f"[bench] run failed: {' '.join(cmd)}\n{p.stderr[-2000:]}")
+    return json.loads((out / "run.json").read_text())
+
+
+def row(scene: str, seed: int, mode: str, info: dict, rep: dict | None, off_cpu_s: float | None) -> str:
+    t = info["timing"]
+    census_cpu = info.get("census", {}).get("thread_cpu_s", 0.0)
+    base = off_cpu_s if off_cpu_s else t["pipeline_cpu_s"]
+    over = f"{100 * (census_cpu + t['pipeline_cpu_s'] - base) / base:.1f}" if off_cpu_s else "-"
+    rss = "/".join(f"{v:.0f}" for v in t.get("rss_mb_per_minute", []))
+    if rep is None:
+        return f"| {scene} | {seed} | {mode} | - | - | - | - | - | - | {t['pipeline_cpu_s']:.1f} | 0 | - | {rss} |"
+    sp = " ".join(
+        f"{n[:3]} {s['true']}/{s['counted']}/{s['double_counts']}/{s['misses']}/{s['false_positives']}" for n, s in rep["species"].items()
+    )
+    errs = " ".join(f"{s['count_error_pct']:+.0f}" if s["count_error_pct"] is not None else "-" for s in rep["species"].values())
+    rmse = f"{rep['position_rmse_m']:.3f}" if rep["position_rmse_m"] is not None else "-"
+    off = f"{rep['density_centre_offset_m']:.2f}" if rep["density_centre_offset_m"] is not None else "-"
+    return (
+        f"| {scene} | {seed} | {mode} | {sp} | {errs} | {rep['double_counts']} | {rmse} | {off} | "
+        f"{info['loop'].get('accepted', 0)} | {t['pipeline_cpu_s']:.1f} | {census_cpu:.1f} | {over} | {rss} |"
+    )
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenes", nargs="+", default=["tank_survey", "tank_revisit"])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3, 4, 5, 6, 51, 52, 53])
+    ap.add_argument("--duration", type=float, default=40.0)
+    ap.add_argument("--scale", type=float, default=1.0, help="simulator image scale (0.5: a quarter of the pixels)")
+    ap.add_argument("--modes", nargs="+", choices=tuple(MODES), default=list(MODES))
+    ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_census")
+    ap.add_argument("--sim-cache", type=Path, default=None, help="folder of sequences <scene>_s<seed>_<duration>s")
+    ap.add_argument("--reuse", action="store_true", help="keep runs of --work that finished")
+    a = ap.parse_args()
+
+    from hybrid_vio.census.evaluate import evaluate_census
+
+    print("species: true/counted/double/misses/false+ (cuc = sea_cucumber, sea = sea_urchin, sca = scallop)")
+    print(
+        "| scene | seed | census | per species t/c/d/m/f | count error % | double counts | position RMSE m "
+        "| density-centre offset m | loops | pipeline CPU s | census CPU s | overhead % | RSS MB per minute |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for scene in a.scenes:
+        for seed in a.seeds:
+            name = f"{scene}_s{seed}_{a.duration:g}s" + (f"_x{a.scale:g}" if a.scale != 1 else "")
+            seq = (a.sim_cache or a.work / "sequences") / name
+            simulate(scene, seed, a.duration, a.scale, seq)
+            config = REPO / "configs" / "runtime" / f"{scene}.yaml"
+            infos = {m: run_one(seq, config, a.work / "runs" / f"{name}_{m}", MODES[m], a.reuse) for m in a.modes}
+            off_cpu = infos["off"]["timing"]["pipeline_cpu_s"] if "off" in infos else None
+            for m, info in infos.items():
+                rep = None if m == "off" else evaluate_census(a.work / "runs" / f"{name}_{m}", seq)
+                print(row(scene, seed, m, info, rep, off_cpu), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

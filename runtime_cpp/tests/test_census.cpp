@@ -1,0 +1,194 @@
+// The census's map (docs/census.md): back-projection by stereo points, landmarks or the seabed
+// plane; one animal from a track over frames; two close animals seen together stay two; and
+// method.md (M6): a second pass with odometry drift merges onto the first only when the animals
+// move with their keyframes' loop corrections (with deform_on_loop off the double counts appear).
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "hvio/census/census_map.h"
+#include "hvio/census/census_runner.h"
+#include "hvio/core/errors.h"
+
+using namespace hvio;
+using namespace hvio::census;
+
+namespace {
+
+constexpr double kAltitudeM = 0.8;
+constexpr double kFx = 460.0;
+
+// A down-looking camera (x right, y down = world -y, z forward = world -z) on a level body.
+frontend::CameraModel camera() {
+  frontend::CameraCalibration c;
+  c.width = 640;
+  c.height = 480;
+  c.fx = c.fy = kFx;
+  c.cx = 319.5;
+  c.cy = 239.5;
+  c.T_b_c = Eigen::Matrix4d::Identity();
+  c.T_b_c(1, 1) = -1;
+  c.T_b_c(2, 2) = -1;
+  return frontend::CameraModel(c);
+}
+
+gtsam::Pose3 bodyAt(double x, double y) { return gtsam::Pose3(gtsam::Rot3(), gtsam::Point3(x, y, kAltitudeM)); }
+
+// The box a perfect detector draws around an animal of `size_m` on the floor at p_w.
+CensusBox boxOf(const frontend::CameraModel& cam, const gtsam::Pose3& T_w_b, const Eigen::Vector3d& p_w, double size_m,
+                int class_id = 0) {
+  const gtsam::Pose3 T_w_c = T_w_b * gtsam::Pose3(cam.calibration().T_b_c);
+  cv::Point2d uv;
+  EXPECT_TRUE(cam.project(T_w_c.inverse().transformFrom(gtsam::Point3(p_w)), &uv));
+  const float h = static_cast<float>(0.5 * size_m * kFx / kAltitudeM);
+  return {class_id, 0.9f, {float(uv.x) - h, float(uv.y) - h, float(uv.x) + h, float(uv.y) + h}};
+}
+
+// A frame over a floor at z = 0: stereo points on a grid of the floor (exact), landmarks likewise.
+CensusFrame frameAt(const frontend::CameraModel& cam, TimeNs t_ns, const gtsam::Pose3& T_w_b, bool stereo,
+                    bool landmarks) {
+  CensusFrame f;
+  f.t_ns = t_ns;
+  f.T_w_b = T_w_b;
+  const gtsam::Pose3 T_c_w = (T_w_b * gtsam::Pose3(cam.calibration().T_b_c)).inverse();
+  for (double dx = -0.6; dx <= 0.6; dx += 0.02) {
+    for (double dy = -0.45; dy <= 0.45; dy += 0.02) {
+      const Eigen::Vector3d p_w(T_w_b.x() + dx, T_w_b.y() + dy, 0.0);
+      const Eigen::Vector3d p_c = T_c_w.transformFrom(gtsam::Point3(p_w));
+      cv::Point2d uv;
+      if (!cam.project(p_c, &uv)) continue;
+      if (stereo) f.stereo.push_back({cv::Point2f(float(uv.x), float(uv.y)), p_c});
+      if (landmarks && std::fmod(std::abs(dx) + 1e-9, 0.1) < 0.02) f.landmarks_w.push_back(p_w);
+    }
+  }
+  return f;
+}
+
+CensusOptions censusOptions() {
+  CensusOptions o;
+  o.enabled = true;
+  o.min_observations = 2;
+  return o;
+}
+
+// Two passes along x over the same animals; the second pass's odometry has drifted by `drift`
+// (its poses and what it sees are all shifted), which the loop correction of its keyframes undoes.
+std::vector<Animal> twoPasses(bool deform, const Eigen::Vector3d& drift, int* n_tracks = nullptr) {
+  const frontend::CameraModel cam = camera();
+  CensusOptions o = censusOptions();
+  o.deform_on_loop = deform;
+  CensusMap map(o, cam);
+  const std::vector<Eigen::Vector3d> animals = {{1.0, 0.1, 0}, {1.6, -0.2, 0}, {2.2, 0.15, 0}, {2.8, -0.1, 0}};
+  Corrections corrections;
+  TimeNs t = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    const Eigen::Vector3d d = pass == 0 ? Eigen::Vector3d::Zero() : drift;
+    corrections.nodes.emplace_back(t, gtsam::Pose3(gtsam::Rot3(), gtsam::Point3(-d)));
+    for (double x = 0.6; x <= 3.2; x += 0.1, t += 250'000'000) {
+      const gtsam::Pose3 truth = bodyAt(x, 0.0);
+      const gtsam::Pose3 odom(gtsam::Rot3(), truth.translation() + d);
+      std::vector<CensusBox> boxes;
+      for (const auto& a : animals) {
+        const CensusBox b = boxOf(cam, truth, a, 0.1);  // the image is of the true scene
+        if (b.box_px[0] > 10 && b.box_px[2] < 630 && b.box_px[1] > 10 && b.box_px[3] < 470) boxes.push_back(b);
+      }
+      CensusFrame f = frameAt(cam, t, truth, true, true);
+      f.T_w_b = odom;  // seen from where odometry thinks the camera is
+      for (auto& l : f.landmarks_w) l += d;
+      map.addFrame(f, boxes);
+    }
+    t += 20'000'000'000;  // a later pass: the tracks of the first have ended
+  }
+  if (n_tracks) *n_tracks = static_cast<int>(map.tracks().size());
+  return map.animals(corrections);
+}
+
+}  // namespace
+
+TEST(Census, BackProjectsByStereoThenLandmarksThenThePlane) {
+  const frontend::CameraModel cam = camera();
+  const CensusMap map(censusOptions(), cam);
+  const gtsam::Pose3 T = bodyAt(2.0, 1.0);
+  const Eigen::Vector3d p(2.1, 0.9, 0.0);
+  const CensusBox box = boxOf(cam, T, p, 0.1);
+  Observation ob;
+  ASSERT_TRUE(map.backProject(frameAt(cam, 0, T, true, true), box, &ob));
+  EXPECT_EQ(ob.method, DepthMethod::kStereo);
+  EXPECT_LT((ob.p_w - p).norm(), 0.005);
+  EXPECT_NEAR(ob.length_m, 0.1, 0.005);
+  ASSERT_TRUE(map.backProject(frameAt(cam, 0, T, false, true), box, &ob));
+  EXPECT_EQ(ob.method, DepthMethod::kLandmarks);
+  EXPECT_LT((ob.p_w - p).norm(), 0.005);
+  CensusFrame sparse = frameAt(cam, 0, T, false, true);
+  sparse.landmarks_w.erase(std::remove_if(sparse.landmarks_w.begin(), sparse.landmarks_w.end(),
+                                          [&](const Eigen::Vector3d& l) { return (l - p).norm() < 0.2; }),
+                           sparse.landmarks_w.end());  // none inside the box: the floor's plane
+  ASSERT_TRUE(map.backProject(sparse, box, &ob));
+  EXPECT_EQ(ob.method, DepthMethod::kPlane);
+  EXPECT_LT((ob.p_w - p).norm(), 0.005);
+  EXPECT_FALSE(map.backProject(frameAt(cam, 0, T, false, false), box, &ob));  // no depth at all
+}
+
+TEST(Census, OneAnimalFromATrackOverFrames) {
+  const frontend::CameraModel cam = camera();
+  CensusMap map(censusOptions(), cam);
+  const Eigen::Vector3d p(1.5, 0.0, 0.0);
+  TimeNs t = 0;
+  for (double x = 1.2; x <= 1.8; x += 0.05, t += 100'000'000) {
+    map.addFrame(frameAt(cam, t, bodyAt(x, 0.05), true, false), {boxOf(cam, bodyAt(x, 0.05), p, 0.12)});
+  }
+  const auto animals = map.animals({});
+  ASSERT_EQ(animals.size(), 1u);
+  EXPECT_EQ(map.tracks().size(), 1u);
+  EXPECT_EQ(animals[0].observations, 13);
+  EXPECT_LT((animals[0].p_w - p).norm(), 0.005);
+  EXPECT_EQ(animals[0].depth_method, DepthMethod::kStereo);
+}
+
+TEST(Census, TwoCloseAnimalsSeenTogetherStayTwo) {
+  const frontend::CameraModel cam = camera();
+  CensusMap map(censusOptions(), cam);
+  const Eigen::Vector3d a(1.5, 0.0, 0.0), b(1.5, 0.09, 0.0);  // 9 cm apart, 6-cm animals
+  TimeNs t = 0;
+  for (double x = 1.3; x <= 1.7; x += 0.05, t += 100'000'000) {
+    const gtsam::Pose3 T = bodyAt(x, 0.0);
+    map.addFrame(frameAt(cam, t, T, true, false), {boxOf(cam, T, a, 0.06), boxOf(cam, T, b, 0.06)});
+  }
+  EXPECT_EQ(map.animals({}).size(), 2u);
+}
+
+// method.md (M6): fails when the deformation is removed (CensusMap::deform returning p unchanged).
+TEST(Census, LoopCorrectionMergesTheSecondPassM6) {
+  const Eigen::Vector3d drift(0.3, -0.12, 0.0);
+  int tracks = 0;
+  const auto with_m6 = twoPasses(true, drift, &tracks);
+  EXPECT_EQ(tracks, 8);  // each pass tracks each animal once
+  EXPECT_EQ(with_m6.size(), 4u);
+  for (const auto& a : with_m6) EXPECT_GT(a.observations, 6);
+  const auto without = twoPasses(false, drift);
+  EXPECT_EQ(without.size(), 8u) << "without M6 the revisit counts every animal twice";
+}
+
+TEST(Census, DeformMovesAPointWithItsKeyframes) {
+  const frontend::CameraModel cam = camera();
+  CensusMap map(censusOptions(), cam);
+  map.addFrame(frameAt(cam, 0, bodyAt(0, 0), true, false), {});
+  map.addFrame(frameAt(cam, 10, bodyAt(1, 0), true, false), {});
+  Corrections c;
+  c.nodes = {{0, gtsam::Pose3(gtsam::Rot3(), gtsam::Point3(0.1, 0, 0))},
+             {10, gtsam::Pose3(gtsam::Rot3(), gtsam::Point3(0.3, 0, 0))}};
+  const Eigen::Vector3d p(0.5, 0, 0);  // equidistant: the mean of the two corrections
+  EXPECT_NEAR(map.deform(p, {0, 1}, c).x(), 0.7, 1e-9);
+  EXPECT_NEAR(map.deform(p, {1}, c).x(), 0.8, 1e-9);
+}
+
+TEST(Census, OracleBoxesNameTheBrokenField) {
+  const std::string path = ::testing::TempDir() + "/census_bad_coco.json";
+  { std::ofstream(path) << R"({"images": [{"id": 0, "file_name": "1.png"}], "annotations": [], "categories": []})"; }
+  try {
+    OracleBoxes boxes(path, 0.0);
+    FAIL() << "a COCO image without timestamp_ns was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("timestamp_ns"), std::string::npos) << e.what();
+  }
+}
