@@ -46,7 +46,7 @@ def test_survey_writes_the_report_and_its_files(survey_dir):
     for name in ("report.html", "report.md", "survey.json", "run/run.json", "run/trajectory.tum",
                  "figures/trajectory.png", "figures/accuracy.png", "figures/detections/detections.csv"):
         assert (survey_dir / name).is_file(), name
-    assert not (survey_dir / "census.csv").exists()  # no census in this build: no file that looks like one
+    assert (survey_dir / "census.csv").read_text().startswith("species,count,coverage_area_m2,density_per_m2")
     html = (survey_dir / "report.html").read_text()
     for sid in SECTIONS:
         assert f'<section id="{sid}"' in html, sid
@@ -93,11 +93,11 @@ def test_detection_counts_agree_with_the_csv_and_the_keyframes(survey_dir):
 def test_stages_not_in_this_build_are_said_not_run(survey_dir):
     html = (survey_dir / "report.html").read_text()
     md = (survey_dir / "report.md").read_text()
-    for what in ("census", "loop closure", "specimen reconstruction"):
+    for what in ("loop closure", "specimen reconstruction"):
         assert f"<strong>{what}: not run.</strong>" in html
         assert f"**{what}: not run.**" in md
     census = html[html.index('<section id="census"'):html.index('<section id="detections"')]
-    assert "issue #21" in census and "<table" not in census  # words, no table of numbers
+    assert 'id="census-table"' in census and "Table 2" in census  # the census ran (tank_survey config)
     assert "--reconstruct 2 was asked" in html
     assert "not a census" in html
 

@@ -127,7 +127,7 @@ class SurveyReport:
     trajectory: Figure | NotRun
     accuracy: AccuracyResult | NotRun
     detections: DetectionResult | NotRun
-    census: NotRun  # issue #21: per-species table (Table 2), density map, sub-region grid
+    census: object  # report/census.py CensusResult, or NotRun (issue #21: Table 2, density map, grid)
     loops: NotRun  # issue #19: loops accepted / refused
     specimens: NotRun  # issue #22: renders and morphometrics of the N best-seen animals
     files: tuple[tuple[str, str], ...] = field(default=())  # (file, what it holds), relative to the report

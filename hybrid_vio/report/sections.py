@@ -86,11 +86,23 @@ def section_loops(loops: NotRun) -> Section:
     return Section("loops", "Loop closure", (NotRunNote("loop closure", loops.reason),), "not run")
 
 
-def section_census(census: NotRun) -> Section:
+def section_census(census) -> Section:
     """The paper's Table 2 (count, coverage area, density, density centre per species), the
-    density map and the sub-region grid: from the census (#21) once it exists."""
-    return Section("census", "Census (Table 2, density map, sub-regions)",
-                   (NotRunNote("census", census.reason),), "not run")
+    density map and the densest sub-regions (report/census.py, docs/census.md)."""
+    if isinstance(census, NotRun):
+        return Section("census", "Census (Table 2, density map, sub-regions)",
+                       (NotRunNote("census", census.reason),), "not run")
+    rows = tuple((r.species, str(r.count), _f(r.coverage_area_m2, 1), _f(r.density_per_m2, 3),
+                  f"({r.centre_xy_m[0]:.2f}, {r.centre_xy_m[1]:.2f})" if r.centre_xy_m else "-") for r in census.rows)
+    blocks = [Table(("species", "count", "coverage area m²", "density ind/m²", "density centre x, y m"), rows,
+                    table_id="census-table", caption=f"Table 2: the census ({census.source}; positions in the frame "
+                                                     f"of {census.world_frame}); {census.csv_file}")]
+    if census.figure:
+        blocks.append(Image(census.figure))
+    cells = tuple((f"({x:.1f}, {y:.1f})", _f(a, 2), str(n), _f(d, 3)) for x, y, a, n, d in census.densest_cells)
+    blocks.append(Table(("cell corner x, y m", "covered m²", "animals", "density ind/m²"), cells,
+                        table_id="census-grid", caption=f"the densest sub-regions of {census.grid_cell_m:g} m"))
+    return Section("census", "Census (Table 2, density map, sub-regions)", tuple(blocks))
 
 
 def detection_table(d: DetectionResult) -> Table:

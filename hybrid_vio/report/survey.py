@@ -22,11 +22,6 @@ from hybrid_vio.report.results import DetectionResult, Figure, NotRun, SurveyMet
 SURVEY_MARKER = "survey.json"  # marks a folder as an earlier survey output (replaced without --overwrite)
 RUN_DIR = "run"
 FIG_DIR = "figures"
-CENSUS_NOT_BUILT = NotRun(
-    "not part of this build yet (issue #21). The per-species table of the paper (count, coverage area, "
-    "density, density centre), the density map and the sub-region grid need the census stage; no number is shown "
-    "in their place. census.csv is not written. The detections section counts detections per keyframe, which "
-    "is not a count of animals.")
 LOOPS_NOT_BUILT = NotRun("not part of this build yet (issue #19): the run looks for no loops, so none was "
                          "accepted or refused.")
 
@@ -149,6 +144,9 @@ def run_survey(args, kind: str, out: Path, options: SurveyOptions, reporter, com
                                                                      "translation error over time (right)."))
     reporter.write("[survey] 3/4 species detector on the keyframes")
     detections = _detections(args, kind, seq, out, options, reporter)
+    from hybrid_vio.report.census import census_stage  # issue 21 (docs/census.md)
+
+    census = census_stage(out / RUN_DIR, out)
     reporter.write("[survey] 4/4 figures and report")
     trajectory = _trajectory_figure(est, ev, detections, out)
     meta = SurveyMeta(sequence=str(args.seq), source_format=kind, config=str(args.config), run_folder=RUN_DIR,
@@ -156,11 +154,11 @@ def run_survey(args, kind: str, out: Path, options: SurveyOptions, reporter, com
                       created_utc=time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime()))
     reporter.detail(f"[survey] stages took {time.perf_counter() - t0:.1f} s")
     return SurveyReport(meta=meta, health=health, trajectory=trajectory, accuracy=accuracy, detections=detections,
-                        census=CENSUS_NOT_BUILT, loops=LOOPS_NOT_BUILT,
-                        specimens=specimens_not_built(options.reconstruct), files=_files(out, detections))
+                        census=census, loops=LOOPS_NOT_BUILT,
+                        specimens=specimens_not_built(options.reconstruct), files=_files(out, detections, census))
 
 
-def _files(out: Path, detections) -> tuple[tuple[str, str], ...]:
+def _files(out: Path, detections, census=None) -> tuple[tuple[str, str], ...]:
     rows = [("report.html", "this report, one self-contained file"),
             ("report.md", "the same report as Markdown (figures beside it)"),
             (SURVEY_MARKER, "every number of the report, for scripts"),
@@ -169,7 +167,10 @@ def _files(out: Path, detections) -> tuple[tuple[str, str], ...]:
             (f"{FIG_DIR}/", "the figures of the report as PNG")]
     if isinstance(detections, DetectionResult):
         rows.append((detections.csv_file, "detections per keyframe and species (not a census)"))
-    rows.append(("census.csv", "not written: the census is not part of this build yet (issue #21)"))
+    if census is not None and not isinstance(census, NotRun):
+        rows.append(("census.csv", "the census per species: count, coverage area, density, density centre"))
+    else:
+        rows.append(("census.csv", "not written: the run made no census (census.enabled)"))
     return tuple(rows)
 
 

@@ -134,7 +134,8 @@ TEST(Census, OneAnimalFromATrackOverFrames) {
   CensusMap map(censusOptions(), cam);
   const Eigen::Vector3d p(1.5, 0.0, 0.0);
   TimeNs t = 0;
-  for (double x = 1.2; x <= 1.8; x += 0.05, t += 100'000'000) {
+  for (int i = 0; i <= 12; ++i, t += 100'000'000) {
+    const double x = 1.2 + 0.05 * i;
     map.addFrame(frameAt(cam, t, bodyAt(x, 0.05), true, false), {boxOf(cam, bodyAt(x, 0.05), p, 0.12)});
   }
   const auto animals = map.animals({});

@@ -115,10 +115,13 @@ CensusRunner::~CensusRunner() {
   if (thread_.joinable()) thread_.join();
 }
 
+bool CensusRunner::due(TimeNs t_ns) const {
+  return !finished_ && (!last_offered_t_ || nsToSeconds(t_ns - *last_offered_t_) >= o_.min_keyframe_interval_s);
+}
+
 bool CensusRunner::addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv::Mat& left,
                                const std::vector<FeatureObs>& obs, std::vector<Eigen::Vector3d> landmarks_w) {
-  if (finished_) return false;
-  if (last_offered_t_ && nsToSeconds(t_ns - *last_offered_t_) < o_.min_keyframe_interval_s) return false;
+  if (!due(t_ns)) return false;
   last_offered_t_ = t_ns;
   ++offered_;
   Input in;

@@ -270,7 +270,7 @@ struct Pipeline::Impl {
 
   // --- census (docs/census.md): keyframes in, animals moved by the loop's corrections (M6) out
   void offerCensus(const backend::EstimatorState& state, const cv::Mat& left, const FrameFeatures& features) {
-    if (!census || !state.initialised || !state.is_keyframe) return;
+    if (!census || !state.initialised || !state.is_keyframe || !census->due(state.t_ns)) return;
     std::vector<Eigen::Vector3d> landmarks_w;
     for (const auto& l : est->landmarks()) landmarks_w.push_back(l.p_w);
     census->addKeyframe(state.t_ns, state.T_w_b, left, features.obs, std::move(landmarks_w));  // never blocks

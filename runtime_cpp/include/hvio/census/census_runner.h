@@ -65,6 +65,9 @@ class CensusRunner {
   CensusRunner(const CensusRunner&) = delete;
   CensusRunner& operator=(const CensusRunner&) = delete;
 
+  /// Whether a keyframe at t_ns would be looked at (min_keyframe_interval_s): the caller skips
+  /// gathering the map's landmarks for one that would not.
+  bool due(TimeNs t_ns) const;
   /// A keyframe: its live pose, left image (grey or BGR), its observations (stereo matches with
   /// has_right) and the map's landmarks. Never blocks; false when skipped.
   bool addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv::Mat& left, const std::vector<FeatureObs>& obs,
