@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "hvio/backend/estimator_options.h"
-#include "hvio/census/census_options.h"
 #include "hvio/backend/imu_preintegration.h"
+#include "hvio/census/census_options.h"
 #include "hvio/core/option_table.h"
 #include "hvio/frontend/frontend_options.h"
 #include "hvio/inference/onnx_model.h"
@@ -41,7 +41,7 @@ struct RuntimeOptions {
   frontend::FrontendOptions frontend;
   backend::EstimatorOptions estimator;
   inference::OnnxRuntimeOptions inference;
-  loop::LoopOptions loop;  ///< loop closure (docs/loop_closure.md)
+  loop::LoopOptions loop;        ///< loop closure (docs/loop_closure.md)
   census::CensusOptions census;  ///< biological census (docs/census.md)
 
   /// Resolves `path` onto the built-in defaults: a file may say `base: other.yaml` (relative to

@@ -76,7 +76,7 @@ struct Pipeline::Impl {
   std::unique_ptr<frontend::Frontend> fe;
   std::unique_ptr<backend::VioEstimator> est;
   std::unique_ptr<loop::LoopCloser> loop_closer;  // loop.enabled, stereo: one per segment
-  std::unique_ptr<census::CensusRunner> census;    // census.enabled: one per segment (docs/census.md)
+  std::unique_ptr<census::CensusRunner> census;   // census.enabled: one per segment (docs/census.md)
   GyroRotation gyro;
   std::optional<frontend::LearnedWeight> learned_weight;  // estimator.weight_mode learned
   int segment_index = -1;

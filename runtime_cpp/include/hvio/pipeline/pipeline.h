@@ -87,7 +87,7 @@ struct SegmentResult {
   std::vector<backend::LandmarkEstimate> landmarks;
   std::optional<backend::ExtrinsicEstimate> extrinsic;
   int reinitialisations = 0;
-  std::optional<loop::LoopResult> loop;  ///< loop.enabled on a stereo rig
+  std::optional<loop::LoopResult> loop;        ///< loop.enabled on a stereo rig
   std::optional<census::CensusResult> census;  ///< census.enabled (docs/census.md)
   nlohmann::json census_json;                  ///< census.json of the segment
 };
