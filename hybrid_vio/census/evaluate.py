@@ -2,8 +2,9 @@
 
 Truth is the animals the camera actually saw: those with a box in cam0's annotations
 (``mav0/cam0/annotations.json``, instance_id = the animal's id in animals.json) during the run,
-at least ``min_frames`` times with a box the census itself would use (side >= census.min_box_px,
-clear of the border by census.border_px, from the run's config echo). The run's world is aligned
+with a box the census itself would use (side >= census.min_box_px, clear of the border by
+census.border_px, nearer than census.max_depth_m; the run's config echo) in frames spanning at
+least ``min_span_s``. The run's world is aligned
 to the truth through its trajectory (the one census.json names, SE3 Umeyama on matched poses).
 Counted and true animals of a species are matched one to one (Hungarian on distance within
 ``match_radius_m``); a counted animal left over within the radius of a matched true one is a
@@ -23,7 +24,7 @@ from hybrid_vio.census.run_files import read_animals_csv, read_census_json
 from hybrid_vio.errors import InputError
 
 DEFAULT_MATCH_RADIUS_M = 0.3
-DEFAULT_MIN_FRAMES = 2
+DEFAULT_MIN_SPAN_S = 0.6  # two census frames at the shipped min_keyframe_interval_s
 KDE_STEP_M = 0.05
 
 
@@ -34,41 +35,70 @@ class TrueAnimals:
     p_w: np.ndarray  # [N, 3] m, the simulator's world
 
 
-def _annotations(seq: Path) -> tuple[dict, int]:
+def _annotations(seq: Path):
     from hybrid_vio.io.asl import camera_from_sensor_yaml
 
     path = seq / "mav0" / "cam0" / "annotations.json"
     if not path.is_file():
         raise InputError(f"{path}: no annotations (a sequence made by hvio simulate has them)")
-    cam = camera_from_sensor_yaml(seq / "mav0" / "cam0" / "sensor.yaml", "cam0")
-    return json.loads(path.read_text()), int(cam.time_offset_ns)
+    return json.loads(path.read_text()), camera_from_sensor_yaml(seq / "mav0" / "cam0" / "sensor.yaml", "cam0")
 
 
-def seen_animals(
-    seq: str | Path, t_from_ns: int, t_to_ns: int, min_box_px: float, border_px: float, min_frames: int = DEFAULT_MIN_FRAMES
-) -> TrueAnimals:
-    """The animals of animals.json seen in cam0 between the two pipeline stamps (see the module doc)."""
+def _camera_depths(seq: Path, cam, t_ns: np.ndarray, p_w: np.ndarray) -> np.ndarray:
+    """Depth (camera z) of points p_w [N, 3] from cam0 at the true poses of stamps t_ns [N]."""
+    from scipy.spatial.transform import Rotation
+
+    from hybrid_vio.io.trajectory_formats import asl_groundtruth_csv, read_euroc_csv
+
+    gt = read_euroc_csv(asl_groundtruth_csv(seq))
+    i = np.clip(np.searchsorted(gt.t_ns, t_ns), 0, len(gt.t_ns) - 1)
+    R_w_b = Rotation.from_quat(gt.q_w_xyzw[i]).as_matrix()
+    T_b_c = np.asarray(cam.T_b_c, dtype=np.float64)
+    R_w_c = R_w_b @ T_b_c[:3, :3]
+    c_w = gt.p_w[i] + np.einsum("nij,j->ni", R_w_b, T_b_c[:3, 3])
+    return np.einsum("nji,nj->ni", R_w_c, p_w - c_w)[:, 2]
+
+
+def seen_animals(seq: str | Path, t_from_ns: int, t_to_ns: int, cfg: dict, min_span_s: float = DEFAULT_MIN_SPAN_S) -> TrueAnimals:
+    """The animals of animals.json seen in cam0 between the two pipeline stamps: a box the census
+    could use (side >= cfg min_box_px, clear of the border by border_px, nearer than max_depth_m)
+    in frames spanning at least ``min_span_s``."""
     seq = Path(seq)
     apath = seq / "animals.json"
     if not apath.is_file():
         raise InputError(f"{apath}: no animals.json (--gt must be a sequence made by hvio simulate)")
     animals = {int(a["id"]): a for a in json.loads(apath.read_text())["animals"]}
-    coco, offset_ns = _annotations(seq)
-    w = {im["id"]: (int(im["timestamp_ns"]) + offset_ns, im["width"], im["height"]) for im in coco["images"]}
-    frames: dict[int, int] = {}
+    coco, cam = _annotations(seq)
+    w = {im["id"]: (int(im["timestamp_ns"]) + int(cam.time_offset_ns), im["width"], im["height"]) for im in coco["images"]}
+    rows = []
     for a in coco["annotations"]:
         t, width, height = w[a["image_id"]]
         x, y, bw, bh = a["bbox"]
-        if not (t_from_ns <= t <= t_to_ns) or min(bw, bh) < min_box_px:
-            continue
-        if x < border_px or y < border_px or x + bw > width - border_px or y + bh > height - border_px:
-            continue
-        frames[int(a["instance_id"])] = frames.get(int(a["instance_id"]), 0) + 1
-    ids = np.array(sorted(i for i, n in frames.items() if n >= min_frames), dtype=np.int64)
+        b = cfg["border_px"]
+        if (
+            t_from_ns <= t <= t_to_ns
+            and min(bw, bh) >= cfg["min_box_px"]
+            and x >= b
+            and y >= b
+            and x + bw <= width - b
+            and y + bh <= height - b
+        ):
+            rows.append((int(a["instance_id"]), t))
+    if not rows:
+        return TrueAnimals(np.zeros(0, np.int64), np.zeros(0, dtype=str), np.zeros((0, 3)))
+    ids, ts = np.array(rows, dtype=np.int64).T
+    depth = _camera_depths(seq, cam, ts, np.array([animals[i]["p_w_m"] for i in ids], dtype=np.float64))
+    near = depth <= cfg["max_depth_m"]
+    seen = []
+    for i in np.unique(ids[near]):
+        t_i = ts[near & (ids == i)]
+        if (t_i.max() - t_i.min()) * 1e-9 >= min_span_s:
+            seen.append(int(i))
+    seen = np.array(seen, dtype=np.int64)
     return TrueAnimals(
-        ids,
-        np.array([animals[i]["class"] for i in ids], dtype=str),
-        np.array([animals[i]["p_w_m"] for i in ids], dtype=np.float64).reshape(-1, 3),
+        seen,
+        np.array([animals[i]["class"] for i in seen], dtype=str),
+        np.array([animals[i]["p_w_m"] for i in seen], dtype=np.float64).reshape(-1, 3),
     )
 
 
@@ -130,7 +160,7 @@ def _census_config(run: Path) -> dict:
 
 
 def evaluate_census(
-    run: str | Path, seq: str | Path, match_radius_m: float = DEFAULT_MATCH_RADIUS_M, min_frames: int = DEFAULT_MIN_FRAMES
+    run: str | Path, seq: str | Path, match_radius_m: float = DEFAULT_MATCH_RADIUS_M, min_span_s: float = DEFAULT_MIN_SPAN_S
 ) -> dict:
     """The report of the module doc: per species true / counted / matched / double_counts /
     misses / false_positives / count_error_pct, position_rmse_m, density_centre_offset_m."""
@@ -139,7 +169,7 @@ def evaluate_census(
     census = read_census_json(run / "census.json")
     counted = read_animals_csv(run / "animals.csv")
     al, est = run_alignment(run, census, seq)
-    truth = seen_animals(seq, int(est.t_ns[0]), int(est.t_ns[-1]), cfg["min_box_px"], cfg["border_px"], min_frames)
+    truth = seen_animals(seq, int(est.t_ns[0]), int(est.t_ns[-1]), cfg, min_span_s)
     p_counted = al.apply(counted.p_w, np.eye(3))[0] if len(counted) else counted.p_w
     names = sorted(set(truth.species.tolist()) | set(counted.species.tolist()))
     species, errors = {}, []
@@ -169,7 +199,7 @@ def evaluate_census(
         "source": census.get("source", ""),
         "world_frame": census["world_frame"],
         "match_radius_m": match_radius_m,
-        "min_frames": min_frames,
+        "min_span_s": min_span_s,
         "species": species,
         "true": int(len(truth.ids)),
         "counted": int(len(counted)),

@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import json
 
-from hybrid_vio.cli.args import float_in, int_in, path_arg, refuse_own_input
+from hybrid_vio.cli.args import float_in, path_arg, refuse_own_input
 
 
 def register_eval(kinds) -> None:
-    from hybrid_vio.census.evaluate import DEFAULT_MATCH_RADIUS_M, DEFAULT_MIN_FRAMES
+    from hybrid_vio.census.evaluate import DEFAULT_MATCH_RADIUS_M, DEFAULT_MIN_SPAN_S
 
     p = kinds.add_parser(
         "census", help="per species counts, double counts, misses and position error of a run's census against the simulator's true animals"
@@ -31,10 +31,10 @@ def register_eval(kinds) -> None:
         help=f"a counted animal matches a true one within this, m (default {DEFAULT_MATCH_RADIUS_M})",
     )
     p.add_argument(
-        "--min-frames",
-        type=int_in(1),
-        default=DEFAULT_MIN_FRAMES,
-        help=f"a true animal was seen when boxed in this many frames (default {DEFAULT_MIN_FRAMES})",
+        "--min-span",
+        type=float_in(0.0, unit=" s"),
+        default=DEFAULT_MIN_SPAN_S,
+        help=f"a true animal was seen when boxed over at least this long, s (default {DEFAULT_MIN_SPAN_S})",
     )
     p.set_defaults(handler=run_eval_census)
 
@@ -47,7 +47,7 @@ def run_eval_census(args) -> int:
     refuse_own_input("--json", args.json, {"--run": args.run, "--gt": args.gt})
     if args.json:
         check_writable(args.json)
-    report = evaluate_census(args.run, args.gt, args.match_radius, args.min_frames)
+    report = evaluate_census(args.run, args.gt, args.match_radius, args.min_span)
     if args.oracle_boxes and not report["source"].startswith("oracle"):
         raise InputError(
             f"{args.run}: --oracle-boxes, but its census ran on '{report['source']}' (make the run with hvio run --oracle-boxes)"

@@ -37,9 +37,11 @@ double iou(const std::array<float, 4>& a, const std::array<float, 4>& b) {
   return uni > 0 ? inter / uni : 0.0;
 }
 
+// `extra_sigma_m`: what the covariances leave out (map error, the point's wander over a long
+// animal as the view changes), added to both.
 double mahalanobis2(const Eigen::Vector3d& a, const Eigen::Matrix3d& Sa, const Eigen::Vector3d& b,
-                    const Eigen::Matrix3d& Sb, double map_sigma_m) {
-  const Eigen::Matrix3d S = Sa + Sb + 2 * map_sigma_m * map_sigma_m * Eigen::Matrix3d::Identity();
+                    const Eigen::Matrix3d& Sb, double extra_sigma_m) {
+  const Eigen::Matrix3d S = Sa + Sb + 2 * extra_sigma_m * extra_sigma_m * Eigen::Matrix3d::Identity();
   const Eigen::Vector3d d = a - b;
   return d.dot(S.ldlt().solve(d));
 }
@@ -230,8 +232,8 @@ void CensusMap::associate(int frame, const gtsam::Pose3& T_w_c, std::vector<std:
     for (int j = 0; j < static_cast<int>(dets.size()); ++j) {
       if (dets[j].first.class_id != tracks_[k].class_id) continue;
       const double v = iou(pred, dets[j].first.box_px);
-      const double d2 =
-          mahalanobis2(tracks_[k].p_w, tracks_[k].cov_w, dets[j].second.p_w, dets[j].second.cov_w, o_.map_sigma_m);
+      const double extra = std::hypot(o_.map_sigma_m, o_.length_sigma_frac * dets[j].second.length_m);
+      const double d2 = mahalanobis2(tracks_[k].p_w, tracks_[k].cov_w, dets[j].second.p_w, dets[j].second.cov_w, extra);
       if (v >= o_.track_min_iou && d2 <= o_.merge_chi2) pairs.push_back({v, k, j});
     }
   }
@@ -349,6 +351,9 @@ std::vector<Animal> CensusMap::animals(const Corrections& corrections) const {
     for (const auto& o : t.obs) a.frames.push_back(o.frame);
     a.p_w = o_.deform_on_loop ? deform(t.p_w, a.frames, corrections) : t.p_w;
     a.cov_w = t.cov_w;
+    std::vector<double> lengths;
+    for (const auto& o : t.obs) lengths.push_back(o.length_m);
+    a.length_m = median(lengths);
     a.id = t.id;  // the track, until renumbered
     clusters.push_back(std::move(a));
   }
@@ -363,8 +368,9 @@ std::vector<Animal> CensusMap::animals(const Corrections& corrections) const {
       for (size_t j = i + 1; j < clusters.size(); ++j) {
         if (!alive[j] || clusters[i].class_id != clusters[j].class_id) continue;
         if ((clusters[i].p_w - clusters[j].p_w).norm() > o_.merge_max_distance_m) continue;
-        const double d2 =
-            mahalanobis2(clusters[i].p_w, clusters[i].cov_w, clusters[j].p_w, clusters[j].cov_w, o_.map_sigma_m);
+        const double extra =
+            std::hypot(o_.map_sigma_m, o_.length_sigma_frac * 0.5 * (clusters[i].length_m + clusters[j].length_m));
+        const double d2 = mahalanobis2(clusters[i].p_w, clusters[i].cov_w, clusters[j].p_w, clusters[j].cov_w, extra);
         if (d2 < best && disjoint(clusters[i].frames, clusters[j].frames)) {
           best = d2;
           bi = static_cast<int>(i);
@@ -374,6 +380,7 @@ std::vector<Animal> CensusMap::animals(const Corrections& corrections) const {
     }
     if (bi < 0) break;
     fuse(clusters[bi].p_w, clusters[bi].cov_w, clusters[bj].p_w, clusters[bj].cov_w);
+    clusters[bi].length_m = 0.5 * (clusters[bi].length_m + clusters[bj].length_m);
     clusters[bi].frames.insert(clusters[bi].frames.end(), clusters[bj].frames.begin(), clusters[bj].frames.end());
     members[bi].insert(members[bi].end(), members[bj].begin(), members[bj].end());
     alive[bj] = false;

@@ -26,6 +26,7 @@ const options::Table<CensusOptions>& CensusOptions::table() {
       number("merge_chi2", &C::merge_chi2, Bounds::positive(), "3D merging: Mahalanobis gate (chi-square, 3 dof; 11.34 = 99 %)"),
       number("merge_max_distance_m", &C::merge_max_distance_m, Bounds::positive(), "3D merging: never farther apart than this, m"),
       number("map_sigma_m", &C::map_sigma_m, Bounds::atLeast(0), "3D merging: map error added to both covariances, m"),
+      number("length_sigma_frac", &C::length_sigma_frac, Bounds::atLeast(0), "3D merging: and this x the animal's length (the point wanders along a long body)"),
       flag("deform_on_loop", &C::deform_on_loop, "method.md (M6): animals move with their keyframes when loop closure corrects them"),
       number("deform_sigma_m", &C::deform_sigma_m, Bounds::positive(), "M6 weights: Gaussian in keyframe-animal distance, m"),
       number("min_observations", &C::min_observations, Bounds::atLeast(1), "animals seen in fewer census frames are not counted"),

@@ -31,7 +31,8 @@ struct CensusOptions {
   // 3D merging.
   double merge_chi2 = 11.34;           ///< Mahalanobis gate (chi-square, 3 dof, 99 %)
   double merge_max_distance_m = 0.25;  ///< and never farther apart than this
-  double map_sigma_m = 0.02;           ///< added to both covariances when merging (map error)
+  double map_sigma_m = 0.03;           ///< added to both covariances when merging (map error)
+  double length_sigma_frac = 0.25;     ///< ... and this x the animal's length (its point wanders along a long body)
   bool deform_on_loop = true;          ///< method.md (M6): animals move with their keyframes on loop closure
   double deform_sigma_m = 1.0;         ///< M6 weights: Gaussian in keyframe-animal distance
   int min_observations = 2;            ///< animals seen fewer times are not counted
