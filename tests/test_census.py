@@ -52,9 +52,10 @@ def test_crosshatch_crosses_its_lanes_at_right_angles():
     along_x = np.abs(seg[:, 1]) < 1e-9
     along_y = np.abs(seg[:, 0]) < 1e-9
     assert along_x.sum() >= 3 and along_y.sum() >= 2
-    first_cross = int(np.flatnonzero(along_y & (np.arange(len(seg)) > np.flatnonzero(along_x)[-1]))[0])
+    lanes = np.flatnonzero(along_x)[: scene.trajectory.lanes]  # the lawn-mower's lanes come first
+    first_cross = int(np.flatnonzero(along_y & (np.arange(len(seg)) > lanes[-1]))[0])
     x_cross = poly[first_cross, 0]
-    ys = poly[:-1][along_x, 1]
+    ys = poly[lanes, 1]
     lo, hi = sorted(poly[first_cross : first_cross + 2, 1])
     assert poly[:, 0].min() < x_cross < poly[:, 0].max()
     assert lo < ys.min() and hi > ys.max(), "a cross lane spans every lane"

@@ -5,7 +5,8 @@ Truth is the animals the camera actually saw: those with a box in cam0's annotat
 with a box the census itself would use (side >= census.min_box_px, clear of the border by
 census.border_px, nearer than census.max_depth_m; the run's config echo) in frames spanning at
 least ``min_span_s``. The run's world is aligned
-to the truth through its trajectory (the one census.json names, SE3 Umeyama on matched poses).
+to the truth through its trajectory (the one census.json names; position + yaw on matched poses,
+the 4 DoF a VIO cannot observe: SE3 leaves the roll about a straight lane free).
 Counted and true animals of a species are matched one to one (Hungarian on distance within
 ``match_radius_m``); a counted animal left over within the radius of a matched true one is a
 double count, any other left over a false positive; true ones left over are misses.
@@ -103,7 +104,7 @@ def seen_animals(seq: str | Path, t_from_ns: int, t_to_ns: int, cfg: dict, min_s
 
 
 def run_alignment(run: Path, census: dict, seq: Path):
-    """The SE3 alignment of the run's world (census.json's world_frame) onto the truth's."""
+    """The position + yaw alignment of the run's world (census.json's world_frame) onto the truth's."""
     from hybrid_vio.eval.alignment import align
     from hybrid_vio.eval.association import associate
     from hybrid_vio.io.trajectory_formats import asl_groundtruth_csv, read_euroc_csv, read_tum
@@ -111,7 +112,7 @@ def run_alignment(run: Path, census: dict, seq: Path):
     est = read_tum(run / census["world_frame"])
     gt = read_euroc_csv(asl_groundtruth_csv(seq))
     pairs = associate(gt, est)
-    return align(pairs.p_est, pairs.p_gt, "se3"), est
+    return align(pairs.p_est, pairs.p_gt, "posyaw"), est  # gravity is observed: 4 DoF (a straight lane leaves SE3 roll free)
 
 
 def density_centre(xy: np.ndarray, sigma_m: float, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
