@@ -154,7 +154,8 @@ def test_report_renders_in_headless_chromium(survey_dir, tmp_path):
     total = int(re.search(r'data-images-total="(\d+)"', dom).group(1))
     loaded = int(re.search(r'data-images-loaded="(\d+)"', dom).group(1))
     info = json.loads((survey_dir / "survey.json").read_text())
-    assert total == loaded == 2 + len(info["detections"]["examples"])  # trajectory, accuracy, examples
+    census_map = 1 if (info["census"] or {}).get("figure") else 0  # docs/census.md: the density map
+    assert total == loaded == 2 + len(info["detections"]["examples"]) + census_map  # trajectory, accuracy, examples
     table = re.search(r'<table id="detections-table">.*?</table>', dom, re.S).group(0)
     for species, n in zip(info["detections"]["species"], info["detections"]["detections_per_species"]):
         assert re.search(rf"<td>{species}</td><td>{n}</td>", table), (species, n)

@@ -140,7 +140,7 @@ def run_pipeline(args, kind: str, out: str, overwrite: bool, mcap: bool, reporte
         if (Path(folder.path) / "run.json").exists():
             folder.commit()
         raise
-    if (Path(folder.path) / "census.json").exists():  # docs/census.md
+    if (Path(folder.path) / "census.json").exists() and summary.get("status") != "failed":  # docs/census.md
         from hybrid_vio.census.density_map import write_density_map
 
         write_density_map(folder.path)
