@@ -46,7 +46,7 @@ def test_survey_writes_the_report_and_its_files(survey_dir):
     for name in ("report.html", "report.md", "survey.json", "run/run.json", "run/trajectory.tum",
                  "figures/trajectory.png", "figures/accuracy.png", "figures/detections/detections.csv"):
         assert (survey_dir / name).is_file(), name
-    assert not (survey_dir / "census.csv").exists()  # no census in this build: no file that looks like one
+    assert (survey_dir / "census.csv").read_text().startswith("species,count,coverage_area_m2,density_per_m2")
     html = (survey_dir / "report.html").read_text()
     for sid in SECTIONS:
         assert f'<section id="{sid}"' in html, sid
@@ -93,11 +93,11 @@ def test_detection_counts_agree_with_the_csv_and_the_keyframes(survey_dir):
 def test_stages_not_in_this_build_are_said_not_run(survey_dir):
     html = (survey_dir / "report.html").read_text()
     md = (survey_dir / "report.md").read_text()
-    for what in ("census", "loop closure", "specimen reconstruction"):
+    for what in ("loop closure", "specimen reconstruction"):
         assert f"<strong>{what}: not run.</strong>" in html
         assert f"**{what}: not run.**" in md
     census = html[html.index('<section id="census"'):html.index('<section id="detections"')]
-    assert "issue #21" in census and "<table" not in census  # words, no table of numbers
+    assert 'id="census-table"' in census and "Table 2" in census  # the census ran (tank_survey config)
     assert "--reconstruct 2 was asked" in html
     assert "not a census" in html
 
@@ -154,7 +154,8 @@ def test_report_renders_in_headless_chromium(survey_dir, tmp_path):
     total = int(re.search(r'data-images-total="(\d+)"', dom).group(1))
     loaded = int(re.search(r'data-images-loaded="(\d+)"', dom).group(1))
     info = json.loads((survey_dir / "survey.json").read_text())
-    assert total == loaded == 2 + len(info["detections"]["examples"])  # trajectory, accuracy, examples
+    census_map = 1 if (info["census"] or {}).get("figure") else 0  # docs/census.md: the density map
+    assert total == loaded == 2 + len(info["detections"]["examples"]) + census_map  # trajectory, accuracy, examples
     table = re.search(r'<table id="detections-table">.*?</table>', dom, re.S).group(0)
     for species, n in zip(info["detections"]["species"], info["detections"]["detections_per_species"]):
         assert re.search(rf"<td>{species}</td><td>{n}</td>", table), (species, n)
