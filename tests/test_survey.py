@@ -34,7 +34,7 @@ def survey_dir(tiny_seq, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("survey_out") / "report"
     config = Path(__file__).resolve().parents[1] / "configs" / "runtime" / "tank_survey.yaml"
     assert main(["survey", "--seq", str(tiny_seq), "--config", str(config), "--out", str(out), "--no-mcap",
-                 "--reconstruct", "2", "-q"]) == 0
+                 "--reconstruct", "1", "--reconstruct-budget-s", "3", "-q"]) == 0
     return out
 
 
@@ -90,15 +90,18 @@ def test_detection_counts_agree_with_the_csv_and_the_keyframes(survey_dir):
         assert (survey_dir / e["image"]["file"]).is_file()
 
 
-def test_stages_not_in_this_build_are_said_not_run(survey_dir):
+def test_stages_say_whether_they_ran(survey_dir):
     html = (survey_dir / "report.html").read_text()
     md = (survey_dir / "report.md").read_text()
-    for what in ("loop closure", "specimen reconstruction"):
-        assert f"<strong>{what}: not run.</strong>" in html
-        assert f"**{what}: not run.**" in md
+    assert "<strong>loop closure: not run.</strong>" in html and "loop.enabled" in html  # off in tank_survey
+    assert "**loop closure: not run.**" in md
     census = html[html.index('<section id="census"'):html.index('<section id="detections"')]
     assert 'id="census-table"' in census and "Table 2" in census  # the census ran (tank_survey config)
-    assert "--reconstruct 2 was asked" in html
+    specimens = html[html.index('<section id="specimens"'):html.index('<section id="files"')]
+    assert 'id="specimens-table"' in specimens  # --reconstruct 1: the census animal seen most often
+    rows = json.loads((survey_dir / "survey.json").read_text())["specimens"]["rows"]
+    assert len(rows) == 1 and rows[0]["observations"] > 0
+    assert rows[0]["psnr_db"] is not None or rows[0]["note"]  # rebuilt, or the reason why not
     assert "not a census" in html
 
 

@@ -4,9 +4,10 @@
 
 Runs the pipeline (the same run as ``hvio run``, into DIR/run), scores it against the
 recording's ground truth where there is one (as ``hvio eval traj``), runs the shipped species
-detector on the keyframes, and writes DIR/report.html (self-contained: inline CSS, images
-embedded), DIR/report.md and DIR/survey.json. Stages not in this build (census, loop
-closure, reconstruction) are marked as not run in the report. DIR is built under a temporary
+detector on the keyframes, reports the census and the loops the run made, rebuilds the N
+animals seen most often (--reconstruct N), and writes DIR/report.html (self-contained: inline
+CSS, images embedded), DIR/report.md and DIR/survey.json. A stage that did not run is marked
+so in the report, with the reason. DIR is built under a temporary
 name and appears whole, or not at all. Exit code 5 when the run's status is 'failed' (the
 report is still written: it says why). See docs/survey.md.
 """
@@ -17,7 +18,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from hybrid_vio.cli.args import int_in, path_arg, refuse_own_input
+from hybrid_vio.cli.args import float_in, int_in, path_arg, refuse_own_input
 from hybrid_vio.progress import Reporter, add_progress_args
 
 ORDER = 25
@@ -34,7 +35,9 @@ def register(sub) -> None:
                         "refused without --overwrite")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty DIR that is not a survey output")
     p.add_argument("--reconstruct", type=int_in(0), default=0, metavar="N",
-                   help="rebuild the N best-seen specimens (issue #22: not in this build; the report says so)")
+                   help="rebuild the N animals the census saw most often as 3D Gaussians (simulated sequences)")
+    p.add_argument("--reconstruct-budget-s", type=float_in(1, None), default=110.0, metavar="S",
+                   help="training time per specimen (default 110 s)")
     p.add_argument("--no-detect", action="store_true", help="skip the species detector")
     p.add_argument("--no-mcap", action="store_true", help="skip DIR/run/run.mcap")
     add_progress_args(p)
@@ -54,10 +57,8 @@ def survey(args, reporter: Reporter, command: str):
     kind = check_inputs(args)  # the config and the recording, before any work
     check_replaceable(out, args.overwrite, SURVEY_MARKER)
     check_writable(out, folder=True)
-    if args.reconstruct:
-        print(f"hvio survey: warning: --reconstruct {args.reconstruct}: the reconstruction (issue #22) is not in "
-              "this build; the report says so", file=sys.stderr)
-    options = SurveyOptions(reconstruct=args.reconstruct, detect=not args.no_detect, mcap=not args.no_mcap)
+    options = SurveyOptions(reconstruct=args.reconstruct, reconstruct_budget_s=args.reconstruct_budget_s,
+                            detect=not args.no_detect, mcap=not args.no_mcap)
     with staged_folder(out, overwrite=args.overwrite, owned_marker=SURVEY_MARKER) as tmp:
         report = run_survey(args, kind, tmp, options, reporter, command)
         write_report(report, tmp)
@@ -83,8 +84,10 @@ def command_line(args) -> str:
     the command also runs in process, from ``hvio demo`` and the tests)."""
     parts = ["hvio", "survey", "--seq", str(args.seq), "--config", str(args.config), "--out", str(args.out)]
     parts += [x for o in args.overrides for x in ("--set", o)]
-    for flag in ("kind", "topic_map", "rig", "max_duration_s", "reconstruct"):
+    for flag in ("kind", "topic_map", "rig", "max_duration_s", "reconstruct", "reconstruct_budget_s"):
         value = getattr(args, flag, None)
+        if flag == "reconstruct_budget_s" and not getattr(args, "reconstruct", 0):
+            continue
         if value:
             parts += [f"--{flag.replace('_', '-')}", str(value)]
     if args.calib:

@@ -78,6 +78,8 @@ def collect_views(
         raw = _read_png(path).astype(np.float64) / 255.0
         lin = raw**scene.render.gamma / (scene.render.gain * vigs[k][..., None])
         z = seq.depth(k, t_ns)
+        if z is None:  # the points inside the box come from the depth maps
+            raise InputError(f"{seq_dir}: no depth map of cam{k} at {t_ns} (simulate without --no-depth)")
         is_held = j % holdout_every == holdout_every // 2
         truth = None
         if is_held or truth_for_all:

@@ -128,6 +128,6 @@ class SurveyReport:
     accuracy: AccuracyResult | NotRun
     detections: DetectionResult | NotRun
     census: object  # report/census.py CensusResult, or NotRun (issue #21: Table 2, density map, grid)
-    loops: NotRun  # issue #19: loops accepted / refused
-    specimens: NotRun  # issue #22: renders and morphometrics of the N best-seen animals
+    loops: object  # report/loops.py LoopResult, or NotRun (loop.enabled off)
+    specimens: object  # report/specimens.py SpecimensResult, or NotRun
     files: tuple[tuple[str, str], ...] = field(default=())  # (file, what it holds), relative to the report

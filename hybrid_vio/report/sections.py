@@ -82,8 +82,14 @@ def section_health(h: HealthResult) -> Section:
     return Section("health", "Run health", tuple(blocks), status=h.status)
 
 
-def section_loops(loops: NotRun) -> Section:
-    return Section("loops", "Loop closure", (NotRunNote("loop closure", loops.reason),), "not run")
+def section_loops(loops) -> Section:
+    """Loop closure's counts from run.json (report/loops.py, docs/loop_closure.md)."""
+    if isinstance(loops, NotRun):
+        return Section("loops", "Loop closure", (NotRunNote("loop closure", loops.reason),), "not run")
+    rows = tuple((k.replace("_", " "), str(v)) for k, v in loops.counts)
+    rows += (("thread CPU", f"{loops.thread_cpu_s:.2f} s over {loops.segments} segment(s)"),
+             ("corrected trajectory", "trajectory_optimised.tum" if loops.corrected_trajectory else "not written"))
+    return Section("loops", "Loop closure", (Table((), rows, table_id="loops-table"),))
 
 
 def section_census(census) -> Section:
@@ -146,9 +152,33 @@ def section_detections(d: DetectionResult | NotRun) -> Section:
     return Section("detections", "Species detections", tuple(blocks))
 
 
-def section_specimens(specimens: NotRun) -> Section:
-    return Section("specimens", "Specimens (renders and morphometrics)",
-                   (NotRunNote("specimen reconstruction", specimens.reason),), "not run")
+def _morph_cell(value: float, rel: float | None, unit: str) -> str:
+    scale = 1e6 if unit == "cm³" else 100.0
+    text = f"{value * scale:.1f} {unit}"
+    return text + (f" ({rel * 100:+.0f} %)" if rel is not None else "")
+
+
+def section_specimens(specimens) -> Section:
+    """Each rebuilt animal: held-out PSNR and morphometrics, errors against the simulator's size."""
+    title = "Specimens (renders and morphometrics)"
+    if isinstance(specimens, NotRun):
+        return Section("specimens", title, (NotRunNote("specimen reconstruction", specimens.reason),), "not run")
+    units = {"length_m": "cm", "width_m": "cm", "height_m": "cm", "volume_m3": "cm³"}
+    rows = []
+    for r in specimens.rows:
+        m = {k: _morph_cell(v, e, units[k]) for k, v, e in r.morph}
+        rows.append((str(r.census_id), r.species, str(r.observations), "-" if r.true_id is None else str(r.true_id),
+                     "-" if r.psnr_db is None else f"{r.psnr_db:.1f}",
+                     *(m.get(k, "-") for k in units), r.note or "-"))
+    blocks = [Para(f"The animals the census saw most often, each trained for at most {specimens.train_budget_s:.0f} s "
+                   "on the simulator's poses and depth, without radiance correction (docs/reconstruction.md). "
+                   "In brackets: the error against the simulator's true size."),
+              Table(("census id", "species", "observations", "true id", "held-out PSNR dB", "length", "width", "height",
+                     "volume", "note"), tuple(rows), table_id="specimens-table")]
+    figs = tuple(r.render for r in specimens.rows if r.render is not None)
+    if figs:
+        blocks.append(Gallery(figs))
+    return Section("specimens", title, tuple(blocks))
 
 
 def section_files(files: tuple[tuple[str, str], ...]) -> Section:

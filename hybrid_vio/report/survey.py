@@ -22,21 +22,14 @@ from hybrid_vio.report.results import DetectionResult, Figure, NotRun, SurveyMet
 SURVEY_MARKER = "survey.json"  # marks a folder as an earlier survey output (replaced without --overwrite)
 RUN_DIR = "run"
 FIG_DIR = "figures"
-LOOPS_NOT_BUILT = NotRun("not part of this build yet (issue #19): the run looks for no loops, so none was "
-                         "accepted or refused.")
-
 
 @dataclass(frozen=True)
 class SurveyOptions:
     reconstruct: int = 0  # the N best-seen specimens to rebuild (#22)
+    reconstruct_budget_s: float = 110.0  # training time per specimen
     detect: bool = True
     mcap: bool = True
     detector_model: Path | None = None  # None: the shipped models/detector/uodd_detector.onnx
-
-
-def specimens_not_built(n: int) -> NotRun:
-    asked = f" --reconstruct {n} was asked and cannot be honoured in this build." if n else ""
-    return NotRun("not part of this build yet (issue #22): no render or morphometrics of single animals." + asked)
 
 
 def _evaluate(seq, est, reporter):
@@ -147,6 +140,12 @@ def run_survey(args, kind: str, out: Path, options: SurveyOptions, reporter, com
     from hybrid_vio.report.census import census_stage  # issue 21 (docs/census.md)
 
     census = census_stage(out / RUN_DIR, out)
+    from hybrid_vio.report.loops import loops_stage
+    from hybrid_vio.report.specimens import specimens_stage
+
+    loops = loops_stage(info, out / RUN_DIR)
+    specimens = specimens_stage(Path(args.seq), out / RUN_DIR, out, options.reconstruct, options.reconstruct_budget_s,
+                                reporter)
     reporter.write("[survey] 4/4 figures and report")
     trajectory = _trajectory_figure(est, ev, detections, out)
     meta = SurveyMeta(sequence=str(args.seq), source_format=kind, config=str(args.config), run_folder=RUN_DIR,
@@ -154,8 +153,7 @@ def run_survey(args, kind: str, out: Path, options: SurveyOptions, reporter, com
                       created_utc=time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime()))
     reporter.detail(f"[survey] stages took {time.perf_counter() - t0:.1f} s")
     return SurveyReport(meta=meta, health=health, trajectory=trajectory, accuracy=accuracy, detections=detections,
-                        census=census, loops=LOOPS_NOT_BUILT,
-                        specimens=specimens_not_built(options.reconstruct), files=_files(out, detections, census))
+                        census=census, loops=loops, specimens=specimens, files=_files(out, detections, census))
 
 
 def _files(out: Path, detections, census=None) -> tuple[tuple[str, str], ...]:

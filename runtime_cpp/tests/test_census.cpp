@@ -193,3 +193,27 @@ TEST(Census, OracleBoxesNameTheBrokenField) {
     EXPECT_NE(std::string(e.what()).find("timestamp_ns"), std::string::npos) << e.what();
   }
 }
+
+// The detector learnt the species in colour and the pipeline decodes grey: a keyframe's colour
+// decoder is used when it gives the frame in colour, and the grey frame serves when it fails.
+TEST(Census, DetectorSeesKeyframesInColourWhenTheSourceHasIt) {
+  CensusOptions o;
+  o.enabled = true;
+  o.model = std::string(HVIO_SOURCE_DIR) + "/../models/detector/uodd_detector.onnx";
+  const frontend::CameraModel cam = camera();
+  CensusRunner runner(o, cam, nullptr, inference::OnnxRuntimeOptions{});
+  const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(90));
+  int decoded = 0;
+  const ColourDecoder colour = [&] {
+    ++decoded;
+    return cv::Mat(480, 640, CV_8UC3, cv::Scalar(40, 120, 90));
+  };
+  const ColourDecoder broken = []() -> cv::Mat { throw InputError("frame.png: image cannot be decoded in colour"); };
+  ASSERT_TRUE(runner.addKeyframe(1000, bodyAt(0, 0), grey, {}, {}, colour));
+  ASSERT_TRUE(runner.addKeyframe(2000, bodyAt(0.1, 0), grey, {}, {}, broken));
+  ASSERT_TRUE(runner.addKeyframe(3000, bodyAt(0.2, 0), grey, {}, {}));
+  const CensusResult r = runner.finish({});
+  EXPECT_EQ(decoded, 1);
+  EXPECT_EQ(r.colour_frames, 1);
+  EXPECT_EQ(r.keyframes_offered, 3);
+}

@@ -141,6 +141,7 @@ nlohmann::json censusSummaryJson(const CensusResult& r, const CensusOptions& o) 
            {{"census_frames", r.counts.frames},
             {"keyframes_offered", r.keyframes_offered},
             {"keyframes_skipped", r.keyframes_skipped},
+            {"colour_frames", r.colour_frames},
             {"boxes", r.counts.boxes},
             {"boxes_used", r.counts.boxes_used},
             {"tracks", r.counts.tracks},

@@ -120,7 +120,8 @@ bool CensusRunner::due(TimeNs t_ns) const {
 }
 
 bool CensusRunner::addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv::Mat& left,
-                               const std::vector<FeatureObs>& obs, std::vector<Eigen::Vector3d> landmarks_w) {
+                               const std::vector<FeatureObs>& obs, std::vector<Eigen::Vector3d> landmarks_w,
+                               ColourDecoder colour) {
   if (!due(t_ns)) return false;
   last_offered_t_ = t_ns;
   ++offered_;
@@ -134,7 +135,10 @@ bool CensusRunner::addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv:
       if (const auto p = stereoPoint(o, *T_c0_c1_)) in.frame.stereo.push_back({o.uv0, *p});
     }
   }
-  if (!oracle_) in.left = left.clone();  // a source may reuse its pixels
+  if (!oracle_) {
+    in.left = left.clone();  // a source may reuse its pixels
+    in.colour = std::move(colour);
+  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (queue_.size() >= static_cast<size_t>(o_.queue_capacity)) {
@@ -164,17 +168,29 @@ void CensusRunner::run() {
   thread_cpu_s_ = (threadCpuMs() - cpu0_ms) * 1e-3;
 }
 
+cv::Mat CensusRunner::colourOf(const Input& in) {
+  if (in.colour) {
+    try {
+      cv::Mat bgr = in.colour();
+      if (bgr.channels() == 3 && bgr.size() == in.left.size()) {
+        ++colour_frames_;
+        return bgr;
+      }
+    } catch (const InputError&) {  // the grey frame the pipeline decoded still serves
+    }
+  }
+  if (in.left.channels() == 3) return in.left;
+  cv::Mat bgr;
+  cv::cvtColor(in.left, bgr, cv::COLOR_GRAY2BGR);  // a grey camera, or no colour source
+  return bgr;
+}
+
 void CensusRunner::process(Input& in) {
   std::vector<CensusBox> boxes;
   if (oracle_) {
     boxes = oracle_->at(in.frame.t_ns);
   } else {
-    cv::Mat bgr;
-    if (in.left.channels() == 1) {
-      cv::cvtColor(in.left, bgr, cv::COLOR_GRAY2BGR);  // the pipeline decodes grey: see docs/census.md
-    } else {
-      bgr = in.left;
-    }
+    cv::Mat bgr = colourOf(in);
     const double t0 = threadCpuMs();
     for (const auto& d : detector_->detect(bgr, in.frame.t_ns)) boxes.push_back({d.class_id, d.score, d.box_px});
     detector_cpu_s_ += (threadCpuMs() - t0) * 1e-3;
@@ -211,6 +227,7 @@ CensusResult CensusRunner::finish(const Corrections& corrections) {
   out.counts = map_.counts();
   out.keyframes_offered = offered_;
   out.keyframes_skipped = skipped_;
+  out.colour_frames = colour_frames_;
   out.max_queue = max_queue_;
   out.thread_cpu_s = thread_cpu_s_;
   out.detector_cpu_s = detector_cpu_s_;

@@ -39,6 +39,7 @@ struct FrameJob {
   TimeNs t_ns = 0;
   cv::Mat left, right;  // right empty: mono, or a stereo pair whose right image is missing
   std::string error;
+  census::ColourDecoder left_colour;  // the left image in colour, decoded only if the census looks
 };
 
 }  // namespace
@@ -146,19 +147,19 @@ struct Pipeline::Impl {
     flushPendingLeft(s.t_ns);
   }
 
-  void feedImage(TimeNs t, int cam, const cv::Mat& image, const std::string& error) {
+  void feedImage(TimeNs t, int cam, const cv::Mat& image, const std::string& error, census::ColourDecoder colour) {
     if (cam < 0 || cam > 1 || (cam == 1 && !rig.right)) {
       throw InputError("image of camera " + std::to_string(cam) + " for a rig of " + std::to_string(rig.right ? 2 : 1) +
                        " camera(s)");
     }
     if (!stampIncreases(last_image_t[cam], t, cam == 0 ? "cam0" : "cam1")) return;
     if (!rig.right) {
-      queueFrame({t, image, {}, error});
+      queueFrame({t, image, {}, error, std::move(colour)});
       return;
     }
     if (cam == 0) {
       flushPendingLeft(t);
-      pending_left = FrameJob{t, image, {}, error};
+      pending_left = FrameJob{t, image, {}, error, std::move(colour)};
       return;
     }
     if (pending_left && pending_left->t_ns == t) {
@@ -269,11 +270,12 @@ struct Pipeline::Impl {
   }
 
   // --- census (docs/census.md): keyframes in, animals moved by the loop's corrections (M6) out
-  void offerCensus(const backend::EstimatorState& state, const cv::Mat& left, const FrameFeatures& features) {
+  void offerCensus(const backend::EstimatorState& state, const FrameJob& job, const FrameFeatures& features) {
     if (!census || !state.initialised || !state.is_keyframe || !census->due(state.t_ns)) return;
     std::vector<Eigen::Vector3d> landmarks_w;
     for (const auto& l : est->landmarks()) landmarks_w.push_back(l.p_w);
-    census->addKeyframe(state.t_ns, state.T_w_b, left, features.obs, std::move(landmarks_w));  // never blocks
+    census->addKeyframe(state.t_ns, state.T_w_b, job.left, features.obs, std::move(landmarks_w),
+                        job.left_colour);  // never blocks
   }
 
   void finishCensus(SegmentResult& r) {
@@ -376,7 +378,7 @@ struct Pipeline::Impl {
     if (loop_closer && state.initialised && state.is_keyframe && !job.right.empty()) {
       loop_closer->addKeyframe(t, state.T_w_b, job.left, job.right);  // never blocks
     }
-    offerCensus(state, job.left, fr.features);
+    offerCensus(state, job, fr.features);
     sink->onTiming({t, fe_ms, be_ms, fe_ms + be_ms, fe_cpu_ms, be_cpu_ms});
     out.frame_cpu_ms.push_back(fe_cpu_ms + be_cpu_ms);
     out.frontend_ms.push_back(fe_ms);
@@ -425,8 +427,9 @@ Pipeline::~Pipeline() = default;
 
 void Pipeline::feedImu(const ImuSample& s) { impl_->feedImu(s); }
 void Pipeline::feedPressure(const PressureSample& s) { impl_->feedPressure(s); }
-void Pipeline::feedImage(TimeNs t, int cam, const cv::Mat& image, const std::string& error) {
-  impl_->feedImage(t, cam, image, error);
+void Pipeline::feedImage(TimeNs t, int cam, const cv::Mat& image, const std::string& error,
+                         census::ColourDecoder colour) {
+  impl_->feedImage(t, cam, image, error, std::move(colour));
 }
 void Pipeline::finish() { impl_->finish(); }
 const PipelineSummary& Pipeline::summary() const { return impl_->out; }

@@ -2,6 +2,7 @@
 
 #include <fstream>
 #include <iterator>
+#include <memory>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -15,6 +16,15 @@ namespace hvio::pipeline {
 namespace {
 // Messages decoded ahead of the pipeline: ~6 frames of IMU + stereo pairs (images ~0.3-1 MB).
 constexpr size_t kDecodedAhead = 64;
+// The image's encoded bytes: its own, or the file's read into `storage`.
+const std::vector<std::uint8_t>* encodedBytes(const ImageData& image, std::vector<std::uint8_t>* storage) {
+  if (image.path.empty()) return &image.encoded;
+  std::ifstream in(image.path, std::ios::binary);
+  if (!in) throw InputError(image.path + ": image cannot be read");
+  storage->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return storage;
+}
+
 }  // namespace
 
 TimeNs stampOf(const Message& m) {
@@ -33,18 +43,21 @@ cv::Mat decodeGrey(const ImageData& image) {
     return out;
   }
   std::vector<std::uint8_t> bytes;
-  const std::vector<std::uint8_t>* data = &image.encoded;
-  if (!image.path.empty()) {
-    std::ifstream in(image.path, std::ios::binary);
-    if (!in) throw InputError(image.path + ": image cannot be read");
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    data = &bytes;
-  }
+  const std::vector<std::uint8_t>* data = encodedBytes(image, &bytes);
   if (data->empty()) throw InputError(image.source + ": image is empty (0 bytes)");
   if (auto grey = io::decodePngGrey(data->data(), data->size(), image.source)) return *grey;
   out = cv::imdecode(*data, cv::IMREAD_GRAYSCALE);
   if (out.empty())
     throw InputError(image.source + ": image cannot be decoded (" + std::to_string(data->size()) + " bytes)");
+  return out;
+}
+
+cv::Mat decodeColour(const ImageData& image) {
+  if (!image.pixels.empty()) return image.pixels;
+  std::vector<std::uint8_t> bytes;
+  const std::vector<std::uint8_t>* data = encodedBytes(image, &bytes);
+  cv::Mat out = data->empty() ? cv::Mat() : cv::imdecode(*data, cv::IMREAD_COLOR);
+  if (out.empty()) throw InputError(image.source + ": image cannot be decoded in colour");
   return out;
 }
 
@@ -115,8 +128,13 @@ void StreamRunner::pipelineLoop() {
       } else if (const auto* p = std::get_if<PressureSample>(&d.message)) {
         pipeline_.feedPressure(*p);
       } else {
-        const auto& img = std::get<ImageMessage>(d.message);
-        pipeline_.feedImage(img.t_ns, img.cam_id, d.image, d.error);
+        auto& img = std::get<ImageMessage>(d.message);
+        census::ColourDecoder colour;
+        if (img.cam_id == 0 && d.error.empty()) {  // decoded again only for a census keyframe
+          auto source = std::make_shared<const ImageData>(std::move(img.image));
+          colour = [source] { return decodeColour(*source); };
+        }
+        pipeline_.feedImage(img.t_ns, img.cam_id, d.image, d.error, std::move(colour));
       }
     }
     if (!cancelled_) pipeline_.finish();

@@ -7,6 +7,7 @@
 
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -49,11 +50,15 @@ struct CensusResult {
   std::vector<std::pair<TimeNs, gtsam::Pose3>> frames_w_b;  ///< census frames' poses, map frame
   CensusCounts counts;
   int keyframes_offered = 0, keyframes_skipped = 0;
+  int colour_frames = 0;  ///< frames the detector saw in colour (the rest: grey as three channels)
   size_t max_queue = 0;
   double thread_cpu_s = 0, detector_cpu_s = 0;
   std::string source;     ///< "detector <model>" or "oracle <file>"
   bool deformed = false;  ///< loop corrections applied (M6)
 };
+
+/// Decodes a keyframe's image in colour (BGR) on demand; throws InputError when it cannot.
+using ColourDecoder = std::function<cv::Mat()>;
 
 class CensusRunner {
  public:
@@ -69,9 +74,11 @@ class CensusRunner {
   /// gathering the map's landmarks for one that would not.
   bool due(TimeNs t_ns) const;
   /// A keyframe: its live pose, left image (grey or BGR), its observations (stereo matches with
-  /// has_right) and the map's landmarks. Never blocks; false when skipped.
+  /// has_right) and the map's landmarks. `colour`, when set, decodes the left image in colour
+  /// (BGR) in the census thread: the detector learnt the species in colour, the pipeline
+  /// decodes grey. Never blocks; false when skipped.
   bool addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv::Mat& left, const std::vector<FeatureObs>& obs,
-                   std::vector<Eigen::Vector3d> landmarks_w);
+                   std::vector<Eigen::Vector3d> landmarks_w, ColourDecoder colour = {});
   /// Waits for the queue to drain; the animals moved by `corrections` (M6, when deform_on_loop) and merged.
   CensusResult finish(const Corrections& corrections);
 
@@ -79,9 +86,11 @@ class CensusRunner {
   struct Input {
     CensusFrame frame;
     cv::Mat left;
+    ColourDecoder colour;
   };
   void run();
   void process(Input& in);
+  cv::Mat colourOf(const Input& in);
 
   CensusOptions o_;
   frontend::CameraModel left_;
@@ -91,7 +100,7 @@ class CensusRunner {
   std::vector<std::string> class_names_;
   CensusMap map_;
   std::optional<TimeNs> last_offered_t_;
-  int offered_ = 0, skipped_ = 0;
+  int offered_ = 0, skipped_ = 0, colour_frames_ = 0;
   bool finished_ = false;
   mutable std::mutex mutex_;
   std::condition_variable cv_;

@@ -127,7 +127,9 @@ class Pipeline {
   void feedPressure(const PressureSample& sample);
   /// A decoded 8-bit image of camera cam_id (0 left, 1 right); `error` non-empty: the image
   /// could not be decoded (the frame is counted as bad, the run goes on).
-  void feedImage(TimeNs t_ns, int cam_id, const cv::Mat& image, const std::string& error = "");
+  /// `colour`: decodes the same image in colour, for the census's detector (left camera only).
+  void feedImage(TimeNs t_ns, int cam_id, const cv::Mat& image, const std::string& error = "",
+                 census::ColourDecoder colour = {});
   /// The end of the streams: frames still waiting are run or counted, the estimator finishes.
   void finish();
 

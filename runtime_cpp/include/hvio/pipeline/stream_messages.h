@@ -36,6 +36,8 @@ using Message = std::variant<ImuSample, PressureSample, ImageMessage>;
 /// Decodes to 8-bit grey (IMREAD_GRAYSCALE for files and bytes, so a PNG gives the same pixels
 /// whichever way it arrived). Throws InputError naming the source when it cannot.
 cv::Mat decodeGrey(const ImageData& image);
+/// The same image in colour (BGR; a grey image stays grey), for the census's detector.
+cv::Mat decodeColour(const ImageData& image);
 
 /// Stamp of any message.
 TimeNs stampOf(const Message& m);
