@@ -169,6 +169,9 @@ def _files(out: Path, detections, census=None) -> tuple[tuple[str, str], ...]:
         rows.append(("census.csv", "the census per species: count, coverage area, density, density centre"))
     else:
         rows.append(("census.csv", "not written: the run made no census (census.enabled)"))
+    if (out / "specimens").is_dir():
+        rows.append(("specimens/", "per rebuilt animal: specimen.ply (3DGS layout), points.ply, morphometrics.json, "
+                                   "metrics.json, held-out renders beside their targets"))
     return tuple(rows)
 
 
