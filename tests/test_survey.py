@@ -231,3 +231,14 @@ def test_a_failed_run_still_gets_its_report_and_exits_5(tiny_seq, tmp_path, repo
     assert "never initialised" in html and 'data-status="failed"' in html
     for what in ("ground-truth evaluation", "trajectory plot", "detector"):
         assert f"<strong>{what}: not run.</strong>" in html, what
+
+
+def test_census_errors_are_those_of_hvio_eval_census(survey_dir, tiny_seq, tmp_path):
+    info = json.loads((survey_dir / "survey.json").read_text())
+    out = tmp_path / "census_eval.json"
+    assert main(["eval", "census", "--run", str(survey_dir / "run"), "--gt", str(tiny_seq), "--json", str(out)]) == 0
+    ev = json.loads(out.read_text())
+    truth = info["census"]["truth"]
+    assert truth is not None and truth["species"] == ev["species"]
+    assert truth["position_rmse_m"] == ev["position_rmse_m"]
+    assert 'id="census-truth"' in (survey_dir / "report.html").read_text()

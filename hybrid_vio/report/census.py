@@ -33,6 +33,20 @@ class CensusResult:
     densest_cells: tuple[tuple[float, float, float, int, float], ...]  # (x0, y0, covered m2, count, density)
     csv_file: str = "census.csv"
     figure: Figure | None = None
+    truth: dict | None = None  # `hvio eval census`'s JSON where the recording has the true animals
+
+
+def _truth(run_dir: Path, seq: Path | None) -> dict | None:
+    """`hvio eval census` on the run, where the recording is a simulated one (animals.json)."""
+    if seq is None or not (seq / "animals.json").is_file() or not (run_dir / "animals.csv").is_file():
+        return None
+    from hybrid_vio.census.evaluate import evaluate_census
+    from hybrid_vio.errors import InputError
+
+    try:
+        return evaluate_census(run_dir, seq)
+    except InputError:  # e.g. too few poses to align: the census stands without its score
+        return None
 
 
 def _row(name: str, s: dict) -> CensusRow:
@@ -41,7 +55,7 @@ def _row(name: str, s: dict) -> CensusRow:
                      (float(c["xy_m"][0]), float(c["xy_m"][1])) if c else None)
 
 
-def census_stage(run_dir: Path, out: Path) -> CensusResult | NotRun:
+def census_stage(run_dir: Path, out: Path, seq: Path | None = None) -> CensusResult | NotRun:
     """The census of the run folder, census.csv written into ``out``; NotRun when there is none."""
     from hybrid_vio.census.run_files import read_census_json
     from hybrid_vio.io.atomic import write_text_atomic
@@ -65,4 +79,4 @@ def census_stage(run_dir: Path, out: Path) -> CensusResult | NotRun:
         fig = Figure(str(png.relative_to(out)), "Trajectory, counted animals by species, density contours and "
                                                 "the centre of maximum density (census.json world frame).")
     return CensusResult(doc.get("source", ""), doc["world_frame"], tuple(rows), float(doc["grid"]["cell_m"]),
-                        densest, figure=fig)
+                        densest, figure=fig, truth=_truth(run_dir, seq))

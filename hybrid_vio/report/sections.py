@@ -108,7 +108,22 @@ def section_census(census) -> Section:
     cells = tuple((f"({x:.1f}, {y:.1f})", _f(a, 2), str(n), _f(d, 3)) for x, y, a, n, d in census.densest_cells)
     blocks.append(Table(("cell corner x, y m", "covered m²", "animals", "density ind/m²"), cells,
                         table_id="census-grid", caption=f"the densest sub-regions of {census.grid_cell_m:g} m"))
+    if census.truth is not None:
+        blocks.append(census_truth_table(census.truth))
     return Section("census", "Census (Table 2, density map, sub-regions)", tuple(blocks))
+
+
+def census_truth_table(t: dict) -> Table:
+    """`hvio eval census` against the recording's true animals (those the camera saw)."""
+    rows = tuple((name, str(s["true"]), str(s["counted"]), str(s["matched"]), str(s["double_counts"]),
+                  str(s["misses"]), str(s["false_positives"]),
+                  "-" if s["count_error_pct"] is None else f"{s['count_error_pct']:+.1f}") for name, s in t["species"].items())
+    rmse = "-" if t["position_rmse_m"] is None else f"{t['position_rmse_m']:.3f} m"
+    off = "-" if t["density_centre_offset_m"] is None else f"{t['density_centre_offset_m']:.2f} m"
+    return Table(("species", "true", "counted", "matched", "double counts", "misses", "false positives", "count error %"),
+                 rows, table_id="census-truth",
+                 caption=f"against the recording's true animals (hvio eval census): position RMSE {rmse}, "
+                         f"density-centre offset {off}")
 
 
 def detection_table(d: DetectionResult) -> Table:

@@ -139,7 +139,7 @@ def run_survey(args, kind: str, out: Path, options: SurveyOptions, reporter, com
     detections = _detections(args, kind, seq, out, options, reporter)
     from hybrid_vio.report.census import census_stage  # issue 21 (docs/census.md)
 
-    census = census_stage(out / RUN_DIR, out)
+    census = census_stage(out / RUN_DIR, out, Path(args.seq) if kind == "asl" else None)
     from hybrid_vio.report.loops import loops_stage
     from hybrid_vio.report.specimens import specimens_stage
 
