@@ -17,6 +17,9 @@ class ReliabilityTrainConfig:
     dev_scenes: list[str] | None = None  # scenes of the dev runs; None: every training scene
     duration_s: float = 6.0
     truth_window_frames: int = 0  # 0: error against the track's first ray; N: against the ray N frames earlier
+    # Copies of each training observation of a scene in the replay buffer (default 1): a scene
+    # with few observations (mono harbor_turbid) is otherwise a small share of every minibatch.
+    scene_repeats: dict[str, int] = field(default_factory=dict)
     scale: float = 1.0
     rounds: int = 2  # collect with the current weight, train, export; again with the new one
     workers: int = 2
@@ -28,6 +31,10 @@ class ReliabilityTrainConfig:
         unknown = [s for s in [*self.scenes, *(self.dev_scenes or [])] if s not in SCENES]
         if unknown:
             raise ValueError(f"scenes, dev_scenes: unknown scene {unknown[0]!r} (known: {', '.join(SCENES)})")
+        bad = {k: v for k, v in self.scene_repeats.items() if k not in self.scenes or v < 1}
+        if bad:
+            k, v = next(iter(bad.items()))
+            raise ValueError(f"scene_repeats: {k!r}: {v} (needs a training scene and a count >= 1)")
         if self.dev_scenes is not None and not self.dev_scenes:
             raise ValueError("dev_scenes: empty (leave it out for every training scene)")
         low = [s for s in self.train_seeds if s < 100]

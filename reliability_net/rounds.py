@@ -85,7 +85,7 @@ def train_rounds(cfg: ReliabilityTrainConfig, out: Path, resume: bool, say=print
     train_jobs, dev_jobs = _jobs(cfg, cfg.scenes, cfg.train_seeds), _jobs(cfg, cfg.dev_scenes or cfg.scenes, cfg.dev_seeds)
     trained_on = {"simulator": "hybrid_vio.sim", "scenes": cfg.scenes, "train_seeds": cfg.train_seeds,
                   "duration_s": cfg.duration_s, "scale": cfg.scale, "rounds": cfg.rounds,
-                  "truth_window_frames": cfg.truth_window_frames}
+                  "truth_window_frames": cfg.truth_window_frames, "scene_repeats": cfg.scene_repeats}
     o = cfg.train
     scale = "handmade" if o.scale_to_handmade else "fixed"
     shutil.rmtree(out / "replay", ignore_errors=True)  # rebuilt from the rounds' cached observations
@@ -104,7 +104,9 @@ def train_rounds(cfg: ReliabilityTrainConfig, out: Path, resume: bool, say=print
             handmade_dev, handmade_train = dev, list(tr.values())
         added = Observations.concatenate(list(tr.values()))
         seen.append(added)
-        replay.add(added)
+        for job, obs in tr.items():
+            for _ in range(cfg.scene_repeats.get(job.scene, 1)):
+                replay.add(obs)
         dev_obs = Observations.concatenate(list(dev.values()))
         say(f"[train] round {r}: {len(added)} observations added, {len(replay)} in the replay buffer; dev {len(dev_obs)}")
         model = _train_round(cfg, rdir, replay, dev_obs, handmade_train, resume, say)

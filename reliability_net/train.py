@@ -61,7 +61,9 @@ def student_t_nll(log_var: torch.Tensor, err2_px2: torch.Tensor, n_axes: torch.T
     |e|^2 / d, so |e|^2 = d err2."""
     d = n_axes.to(log_var.dtype)
     sq = d * err2_px2
-    nll = 0.5 * d * log_var + 0.5 * (nu + d) * torch.log1p(sq / (nu * torch.exp(log_var)))
+    # log1p(sq / (nu sigma^2)) as a softplus of logs: exp(log_var) overflows float32 (inf * 0 = NaN
+    # in the gradient) where a rare, far-out evidence value drives log_var past 88.
+    nll = 0.5 * d * log_var + 0.5 * (nu + d) * torch.nn.functional.softplus(torch.log(sq.clamp_min(1e-12) / nu) - log_var)
     return nll.mean() if weight is None else (weight * nll).sum() / weight.sum()
 
 

@@ -9,7 +9,7 @@ import torch
 
 from export.contract import ModelContract, TensorSpec, attach_contract, read_contract
 from export.reliability import INPUT_NAME, export_reliability_net
-from hybrid_vio.errors import ModelError
+from hybrid_vio.errors import ConfigError, ModelError
 from reliability_net.dataset import Observations, depth_at, reference_rows
 from reliability_net.model import EVIDENCE_FEATURES, ReliabilityNet
 from reliability_net.train import ObservationReplay, TrainOptions, calibrate_weight_scale, evaluate_nll, fit, learned_weight, spearman
@@ -218,3 +218,17 @@ def test_export_cli_rescales_sigma_ref(trained_onnx, tmp_path):
     np.testing.assert_allclose(w_two[free, 0], 4.0 * w_one[free], rtol=1e-5)
     assert main(["export", "reliability", "--checkpoint", str(ckpt), "--sigma-ref-px", "-1",
                  "--out", str(tmp_path / "bad.onnx")]) == 1
+
+
+def test_train_config_refuses_a_bad_scene_repeat(tmp_path):
+    from hybrid_vio.config import load_config
+    from reliability_net.config import ReliabilityTrainConfig
+
+    good = tmp_path / "good.yaml"
+    good.write_text("scenes: [harbor_turbid, blackout]\nscene_repeats: {harbor_turbid: 4}\n")
+    assert load_config(good, ReliabilityTrainConfig).scene_repeats == {"harbor_turbid": 4}
+    for bad in ("{tank_survey: 2}", "{harbor_turbid: 0}"):  # not a training scene; no copy
+        path = tmp_path / "bad.yaml"
+        path.write_text(f"scenes: [harbor_turbid, blackout]\nscene_repeats: {bad}\n")
+        with pytest.raises(ConfigError, match="scene_repeats"):
+            load_config(path, ReliabilityTrainConfig)
