@@ -184,7 +184,7 @@ def write_report(report: SurveyReport, out: Path) -> None:
     sections = all_sections(report)
     title = f"Survey report: {'/'.join(Path(report.meta.sequence).parts[-3:])}"
     subtitle = (f"hvio survey, {report.meta.created_utc} UTC; run status {report.health.status}; "
-                "stages not in this build are marked 'not run'")
+                "a stage that did not run is marked 'not run', with why")
     write_text_atomic(out / "report.html", page_html(title, subtitle, sections, out))
     write_text_atomic(out / "report.md", page_md(title, subtitle, sections))
     write_text_atomic(out / SURVEY_MARKER, json.dumps(dataclasses.asdict(report), indent=1, default=str) + "\n")
