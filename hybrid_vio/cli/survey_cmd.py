@@ -66,12 +66,18 @@ def survey(args, reporter: Reporter, command: str):
 
 
 def print_summary(report, out: Path) -> None:
-    """The overview and the detection table in the terminal, and where the report is."""
-    from hybrid_vio.report.blocks import table_text
-    from hybrid_vio.report.results import DetectionResult
-    from hybrid_vio.report.sections import detection_table, section_overview
+    """The overview, the census (Table 2, and its errors where the truth exists) and the
+    detection table in the terminal, and where the report is."""
+    from hybrid_vio.report.blocks import Table, table_text
+    from hybrid_vio.report.results import DetectionResult, NotRun
+    from hybrid_vio.report.sections import detection_table, section_census, section_overview
 
     print(table_text(section_overview(report).blocks[0]))
+    if not isinstance(report.census, NotRun):
+        for b in section_census(report.census).blocks:
+            if isinstance(b, Table) and b.table_id in ("census-table", "census-truth"):
+                print()
+                print(table_text(b) + (f"\n({b.caption})" if b.caption else ""))
     if isinstance(report.detections, DetectionResult):
         print()
         print(table_text(detection_table(report.detections)))
