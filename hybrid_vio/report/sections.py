@@ -32,6 +32,11 @@ def section_overview(r: SurveyReport) -> Section:
         d = r.detections
         found = ", ".join(f"{s} {n}" for s, n in zip(d.species, d.detections_per_species))
         rows.append(("detections", f"{found} on {d.frames_examined} keyframes (detections, not animals)"))
+    if not isinstance(r.census, NotRun):
+        per = [row for row in r.census.rows if row.species != "all"]
+        total = sum(row.count for row in per)
+        rows.append(("census", f"{total} animals: " + ", ".join(f"{row.species} {row.count}" for row in per)
+                     + " (Table 2 below)"))
     missing = [name for name, v in (("ground-truth evaluation", r.accuracy), ("detections", r.detections),
                                     ("census", r.census), ("loop closure", r.loops),
                                     ("specimen reconstruction", r.specimens)) if isinstance(v, NotRun)]
