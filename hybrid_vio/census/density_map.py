@@ -8,20 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hybrid_vio.census.evaluate import KDE_STEP_M
+from hybrid_vio.census.evaluate import kernel_density
 from hybrid_vio.census.run_files import read_animals_csv, read_census_json
 
 MARKERS = {"sea_cucumber": ("s", "tab:brown"), "sea_urchin": ("o", "black"), "scallop": ("^", "tab:orange"), "starfish": ("*", "tab:red")}
-
-
-def _kde(xy: np.ndarray, sigma_m: float, lo: np.ndarray, hi: np.ndarray):
-    gx = np.arange(lo[0], hi[0] + KDE_STEP_M, KDE_STEP_M)
-    gy = np.arange(lo[1], hi[1] + KDE_STEP_M, KDE_STEP_M)
-    X, Y = np.meshgrid(gx, gy)
-    d = np.zeros_like(X)
-    for p in xy:
-        d += np.exp(-0.5 * ((X - p[0]) ** 2 + (Y - p[1]) ** 2) / sigma_m**2)
-    return X, Y, d / (2 * np.pi * sigma_m**2)  # animals per m^2
 
 
 def write_density_map(run_dir: str | Path, out: str | Path | None = None) -> Path:
@@ -43,7 +33,7 @@ def write_density_map(run_dir: str | Path, out: str | Path | None = None) -> Pat
     lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
     fig, ax = plt.subplots(figsize=(max(6.0, min(16.0, 0.6 * (hi[0] - lo[0]) + 2)), 6.0))
     if len(animals):
-        X, Y, d = _kde(animals.p_w[:, :2], sigma, lo, hi)
+        X, Y, d = kernel_density(animals.p_w[:, :2], sigma, lo, hi)
         cs = ax.contourf(X, Y, d, levels=8, cmap="Greens", alpha=0.6)
         fig.colorbar(cs, ax=ax, label="density, animals / m$^2$")
     ax.plot(traj.p_w[:, 0], traj.p_w[:, 1], "-", color="tab:blue", lw=0.8, label="trajectory")

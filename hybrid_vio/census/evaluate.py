@@ -115,16 +115,22 @@ def run_alignment(run: Path, census: dict, seq: Path):
     return align(pairs.p_est, pairs.p_gt, "posyaw"), est  # gravity is observed: 4 DoF (a straight lane leaves SE3 roll free)
 
 
-def density_centre(xy: np.ndarray, sigma_m: float, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
-    """Maximum of a Gaussian kernel density of points xy [N, 2] on a KDE_STEP_M grid over [lo, hi]."""
-    if len(xy) == 0:
-        return None
+def kernel_density(xy: np.ndarray, sigma_m: float, lo: np.ndarray, hi: np.ndarray):
+    """Gaussian kernel density (animals per m^2) of points xy [N, 2] on a KDE_STEP_M grid over [lo, hi]."""
     gx = np.arange(lo[0], hi[0] + KDE_STEP_M, KDE_STEP_M)
     gy = np.arange(lo[1], hi[1] + KDE_STEP_M, KDE_STEP_M)
     X, Y = np.meshgrid(gx, gy)
     d = np.zeros_like(X)
     for p in xy:
         d += np.exp(-0.5 * ((X - p[0]) ** 2 + (Y - p[1]) ** 2) / sigma_m**2)
+    return X, Y, d / (2 * np.pi * sigma_m**2)
+
+
+def density_centre(xy: np.ndarray, sigma_m: float, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """Maximum of :func:`kernel_density`."""
+    if len(xy) == 0:
+        return None
+    X, Y, d = kernel_density(xy, sigma_m, lo, hi)
     k = np.unravel_index(np.argmax(d), d.shape)
     return np.array([X[k], Y[k]])
 

@@ -13,22 +13,12 @@ SPLIT_SHRINK = 1.6
 
 
 def _rot_np(q: np.ndarray) -> np.ndarray:
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    return np.stack(
-        [
-            1 - 2 * (y * y + z * z),
-            2 * (x * y - w * z),
-            2 * (x * z + w * y),
-            2 * (x * y + w * z),
-            1 - 2 * (x * x + z * z),
-            2 * (y * z - w * x),
-            2 * (x * z - w * y),
-            2 * (y * z + w * x),
-            1 - 2 * (x * x + y * y),
-        ],
-        1,
-    ).reshape(-1, 3, 3)
+    """[N, 4] wxyz -> [N, 3, 3], the torch twin's rule (float64 kept)."""
+    import torch
+
+    from hybrid_vio.splat.torch_ref import quat_to_rot
+
+    return quat_to_rot(torch.from_numpy(np.ascontiguousarray(q, dtype=np.float64))).numpy()
 
 
 def densify_and_prune(p: dict, grad_sum: np.ndarray, grad_count: np.ndarray, extent_m: float, cfg, rng: np.random.Generator, adam) -> dict:
