@@ -12,7 +12,7 @@ import typing
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from hybrid_vio.cli.main import main
@@ -271,6 +271,7 @@ def test_fuzzed_configs_load_or_fail_with_a_config_error(data):
 @_FUZZ
 @given(key=st.one_of(st.sampled_from([r["key"] for r in _TABLE]), st.text(max_size=30)),
        value=st.one_of(st.sampled_from(_BAD_VALUES), st.text(max_size=20)))
+@example(key="name", value='"\\\x80')  # a cut escape: yaml-cpp quotes half a UTF-8 character
 def test_fuzzed_overrides_resolve_or_fail_naming_the_set(key, value):
     assignment = f"{key}={value}"
     try:

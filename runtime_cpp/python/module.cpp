@@ -1,6 +1,8 @@
 // hybrid_vio._runtime: the C++ runtime in the Python process. Thin: every function calls the
 // same library code as hvio-run; C++ errors become hybrid_vio.errors exceptions.
 // One bind_<domain>.cpp per domain registers its functions (python/bindings.h).
+#include <cstring>
+
 #include "bindings.h"
 
 #include "hvio/commands.h"
@@ -23,6 +25,18 @@ hvio::RuntimeOptions optionsFrom(const std::string& config_path) {
 using hvio::python::optionsFrom;
 using hvio::python::toPython;
 
+namespace {
+
+// A message may quote user bytes that are not UTF-8 (a cut escape in a --set value): decode with
+// backslash escapes so the Python error still carries the message instead of a UnicodeDecodeError.
+void setError(PyObject* type, const char* what) {
+  PyObject* text = PyUnicode_DecodeUTF8(what, static_cast<Py_ssize_t>(std::strlen(what)), "backslashreplace");
+  PyErr_SetObject(type, text);
+  Py_XDECREF(text);
+}
+
+}  // namespace
+
 PYBIND11_MODULE(_runtime, m) {
   m.doc() = "hybrid_vio C++ runtime (estimator, inference) called in process";
 
@@ -36,13 +50,13 @@ PYBIND11_MODULE(_runtime, m) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const hvio::InputError& e) {
-      PyErr_SetString(input_error.ptr(), e.what());
+      setError(input_error.ptr(), e.what());
     } catch (const hvio::ConfigError& e) {
-      PyErr_SetString(config_error.ptr(), e.what());
+      setError(config_error.ptr(), e.what());
     } catch (const hvio::ModelError& e) {
-      PyErr_SetString(model_error.ptr(), e.what());
+      setError(model_error.ptr(), e.what());
     } catch (const hvio::Error& e) {
-      PyErr_SetString(runtime_failure.ptr(), e.what());
+      setError(runtime_failure.ptr(), e.what());
     }
   });
 
