@@ -80,7 +80,9 @@ target_compile_definitions(hvio_runtime PRIVATE HVIO_DEFAULT_ORT_LIBRARY="${HVIO
                                                 HVIO_DEFAULT_RELIABILITY_MODEL="${HVIO_DEFAULT_RELIABILITY_MODEL}")
 # census.model empty: the shipped detector (docs/census.md).
 target_compile_definitions(hvio_runtime PRIVATE
-  HVIO_DEFAULT_DETECTOR_MODEL="${CMAKE_CURRENT_SOURCE_DIR}/../models/detector/uodd_detector.onnx")
+  HVIO_DEFAULT_DETECTOR_MODEL="${CMAKE_CURRENT_SOURCE_DIR}/../models/detector/uodd_detector.onnx"
+  # loop.vocabulary empty: the shipped bag-of-words vocabulary (docs/loop_closure.md).
+  HVIO_DEFAULT_VOCABULARY="${CMAKE_CURRENT_SOURCE_DIR}/../models/vocabulary/orb_k10_l4.bow")
 target_compile_options(hvio_runtime PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
 add_executable(hvio-run apps/hvio_run.cpp)

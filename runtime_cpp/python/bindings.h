@@ -43,5 +43,6 @@ void bindPipeline(py::module_& m);
 void bindFrontend(py::module_& m);
 void bindPerception(py::module_& m);
 void bindSplat(py::module_& m);
+void bindLoop(py::module_& m);
 
 }  // namespace hvio::python

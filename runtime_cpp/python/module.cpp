@@ -98,4 +98,5 @@ PYBIND11_MODULE(_runtime, m) {
   hvio::python::bindFrontend(m);
   hvio::python::bindPerception(m);
   hvio::python::bindSplat(m);  // Gaussian splatting (reconstruction, issue 22)
+  hvio::python::bindLoop(m);   // place recognition's vocabulary (loop closure, issue 19)
 }

@@ -1,17 +1,24 @@
 // Loop closure (docs/loop_closure.md): verification of a true revisit and refusal of a
-// repetitive-texture match, the pose graph correcting a synthetic drift, and the loop thread's
-// queue (never blocking the caller, shutting down cleanly).
+// repetitive-texture match, the pose graph correcting a synthetic drift, the loop thread's
+// queue (never blocking the caller, shutting down cleanly), and place recognition by bag of
+// words (the vocabulary's scores, its file, a revisit found beyond the odometry radius).
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 
 #include <opencv2/imgproc.hpp>
 
+#include "hvio/core/errors.h"
 #include "hvio/loop/keyframe_features.h"
 #include "hvio/loop/loop_closer.h"
 #include "hvio/loop/loop_verifier.h"
 #include "hvio/loop/pose_graph.h"
+#include "hvio/loop/vocabulary.h"
 
 using namespace hvio;
 using namespace hvio::loop;
@@ -204,4 +211,142 @@ TEST(LoopCloser, NeverBlocksTheCallerAndStopsCleanly) {
     LoopCloser stopped(o, rig());  // destroyed with work queued and no finish(): joins promptly
     for (int i = 0; i < 5; ++i) stopped.addKeyframe(secondsToNs(i), downLooking(0.2 * i, 0, 0), left, right);
   }
+}
+
+namespace {
+
+// Shells and stones (ellipses of random grey, 1-5 cm) on a blurred ground: corners a vocabulary
+// can tell apart, as on a seabed; the noise floor above is alike everywhere at ORB's scale.
+cv::Mat stonyFloor(unsigned seed) {
+  cv::RNG rng(seed);
+  cv::Mat img(kFloorPx, kFloorPx, CV_32F);
+  rng.fill(img, cv::RNG::NORMAL, 0.5, 0.15);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 3.0);
+  for (int i = 0; i < kFloorPx * kFloorPx / 4000; ++i) {
+    const cv::Point c(rng.uniform(0, kFloorPx), rng.uniform(0, kFloorPx));
+    const int r = rng.uniform(4, 25);
+    const cv::Size axes(r, std::max(1, static_cast<int>(r * rng.uniform(0.3, 1.0))));
+    cv::ellipse(img, c, axes, rng.uniform(0.0, 180.0), 0, 360, cv::Scalar(rng.uniform(0.0, 1.0)), -1);
+  }
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 1.0);
+  cv::Mat noise(kFloorPx, kFloorPx, CV_32F);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 0.03);
+  img += noise;
+  cv::Mat out;
+  img.convertTo(out, CV_8U, 255.0);
+  return out;
+}
+
+cv::Mat leftView(const cv::Mat& floor, double x, double y, double yaw) {
+  return render(floor, downLooking(x, y, yaw), camera(0));
+}
+
+// A small vocabulary trained on views of a floor that no test image shows (seed 99).
+Vocabulary trainingFloorVocabulary() {
+  const cv::Mat floor = stonyFloor(99);
+  std::vector<cv::Mat> descriptors;
+  for (int i = 0; i < 24; ++i)
+    descriptors.push_back(orbDescriptors(leftView(floor, -1.6 + 0.13 * i, 0.8 * std::sin(i), 0.3 * i), 600));
+  return Vocabulary::train(descriptors, VocabularyParams{10, 4, 12, 7});
+}
+
+}  // namespace
+
+TEST(Vocabulary, SamePlaceScoresAboveOtherPlacesOfTheSameFloor) {
+  const Vocabulary v = trainingFloorVocabulary();
+  EXPECT_GT(v.words(), 1000);
+  const cv::Mat floor = stonyFloor(11);
+  BowDatabase db(v.words());
+  // Nine places whose 1.6 x 1.2 m footprints do not overlap.
+  for (int i = 0; i < 9; ++i)
+    db.add(v.transform(orbDescriptors(leftView(floor, 1.6 * (i % 3 - 1), 1.2 * (i / 3 - 1), 0), 600)));
+  // The centre place again, 4 cm and 10 degrees off: it must rank first, well above the rest.
+  const BowVector q = v.transform(orbDescriptors(leftView(floor, 0.04, 0.03, 0.17), 600));
+  const std::vector<double> s = db.scores(q);
+  const size_t best = static_cast<size_t>(std::max_element(s.begin(), s.end()) - s.begin());
+  EXPECT_EQ(best, 4u);
+  double second = 0;
+  for (size_t i = 0; i < s.size(); ++i)
+    if (i != 4) second = std::max(second, s[i]);
+  EXPECT_GT(s[4], 1.3 * second) << "same place " << s[4] << ", best other " << second;
+  EXPECT_NEAR(s[4], bowScore(q, v.transform(orbDescriptors(leftView(floor, 0, 0, 0), 600))), 1e-6);
+  EXPECT_NEAR(bowScore(q, q), 1.0, 1e-5);
+}
+
+TEST(Vocabulary, FileRoundTripsAndCorruptionIsRefusedNamingTheField) {
+  const Vocabulary v = trainingFloorVocabulary();
+  const std::string path = (std::filesystem::temp_directory_path() / "hvio_test_vocabulary.bow").string();
+  v.save(path);
+  const Vocabulary back = Vocabulary::load(path);
+  const cv::Mat d = orbDescriptors(leftView(stonyFloor(11), 0, 0, 0), 600);
+  EXPECT_EQ(back.transform(d), v.transform(d));
+  std::string bytes;
+  {
+    std::ifstream f(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  }
+  auto refused = [&](const std::string& corrupt) -> std::string {
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << corrupt;
+    try {
+      Vocabulary::load(path);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  std::string children = bytes;
+  const std::int32_t far = 1 << 30;
+  std::memcpy(children.data() + 28, &far, 4);  // the root's first child
+  EXPECT_NE(refused(children).find("node 0 children"), std::string::npos) << refused(children);
+  EXPECT_NE(refused(bytes.substr(0, bytes.size() - 3)).find("'size'"), std::string::npos);
+  EXPECT_NE(refused("not a vocabulary at all").find("'magic'"), std::string::npos);
+  std::remove(path.c_str());
+  EXPECT_THROW(Vocabulary::load(path), InputError);
+}
+
+// A square circuit flown again; odometry drifts 0.5 m by the second lap, outside a 0.2-m search
+// radius: the radius search has no candidate, the bag of words finds and closes the loop.
+TEST(LoopCloser, BagOfWordsFindsARevisitBeyondTheOdometryRadius) {
+  const cv::Mat floor = stonyFloor(11);
+  auto vocabulary = std::make_shared<const Vocabulary>(trainingFloorVocabulary());
+  auto fly = [&](PlaceRecognition how) {
+    LoopOptions o;
+    o.place_recognition = how;
+    o.search_radius_m = 0.2;
+    o.search_drift_fraction = 0;
+    o.gate_translation_fraction = 0.1;
+    o.min_node_interval_s = 0.5;
+    o.odometry_sigma_fraction = 0.06;  // this synthetic odometry's drift: 0.5 m in 8 m
+    LoopCloser closer(o, rig(), vocabulary);
+    const gtsam::Pose3 T_b_c1(gtsam::Rot3(), gtsam::Point3(kBaselineM, 0, 0));
+    for (int i = 0; i < 46; ++i) {  // 40 nodes a lap, 0.2 m apart on a 2 x 2 m square
+      const int k = i % 40, side = k / 10;
+      const double s = -1.0 + 0.2 * (k % 10);
+      const double x = side == 0 ? s : side == 1 ? 1.0 : side == 2 ? -s : -1.0;
+      const double y = side == 0 ? -1.0 : side == 1 ? s : side == 2 ? 1.0 : -s;
+      const gtsam::Pose3 truth = downLooking(x, y, 0);
+      const gtsam::Pose3 odom = downLooking(x, y + 0.5 * i / 40.0, 0);  // drift across the first lane
+      closer.noteFrame(secondsToNs(i), odom);
+      closer.addKeyframe(secondsToNs(i), odom, render(floor, truth, camera(0)),
+                         render(floor, truth * T_b_c1, camera(kBaselineM)));
+    }
+    return closer.finish();
+  };
+  const LoopResult radius = fly(PlaceRecognition::Radius);
+  const LoopResult bow = fly(PlaceRecognition::Bow);
+  EXPECT_EQ(radius.counts.candidates, 0);
+  EXPECT_EQ(radius.counts.accepted, 0);
+  EXPECT_GE(bow.counts.accepted, 2) << "queries " << bow.counts.queries << ", candidates " << bow.counts.candidates
+                                    << ", verified " << bow.counts.verified;
+  // The accepted loops measure the drift: the corrected last node is back near the truth.
+  const gtsam::Pose3 last = bow.nodes.back().T_w_b_optimised;
+  EXPECT_LT((last.translation() - downLooking(-1.0 + 0.2 * 5, -1.0, 0).translation()).norm(), 0.1);
+}
+
+TEST(LoopCloser, BagOfWordsWithoutAVocabularyIsAConfigError) {
+  LoopOptions o;
+  o.place_recognition = PlaceRecognition::Bow;
+  EXPECT_THROW(LoopCloser(o, rig()), ConfigError);
+  o.vocabulary = "/nonexistent/vocabulary.bow";
+  EXPECT_THROW(loadVocabulary(o), InputError);
 }

@@ -18,9 +18,13 @@ struct OrbImage {
   std::vector<bool> ok;
 };
 
+cv::Ptr<cv::ORB> makeOrb(int n_features) {
+  return cv::ORB::create(n_features, 1.2f, 6, 19, 0, 2, cv::ORB::HARRIS_SCORE, 31, 12);
+}
+
 OrbImage detectOrb(const cv::Mat& image, const frontend::CameraModel& model, int n_features) {
   OrbImage out;
-  cv::Ptr<cv::ORB> orb = cv::ORB::create(n_features, 1.2f, 6, 19, 0, 2, cv::ORB::HARRIS_SCORE, 31, 12);
+  cv::Ptr<cv::ORB> orb = makeOrb(n_features);
   orb->detectAndCompute(image, cv::noArray(), out.keypoints, out.descriptors);
   out.xn.resize(out.keypoints.size());
   out.ok.resize(out.keypoints.size());
@@ -95,6 +99,13 @@ KeyframeFeatures extractKeyframeFeatures(TimeNs t_ns, const cv::Mat& left, const
     ++kf.n_points;
   }
   return kf;
+}
+
+cv::Mat orbDescriptors(const cv::Mat& grey, int n_features) {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+  makeOrb(n_features)->detectAndCompute(grey, cv::noArray(), keypoints, descriptors);
+  return descriptors;
 }
 
 std::vector<std::pair<int, int>> matchToPoints(const KeyframeFeatures& query, const KeyframeFeatures& match) {

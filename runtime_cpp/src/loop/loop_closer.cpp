@@ -3,7 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "hvio/core/errors.h"
 #include "hvio/core/thread_clock.h"
+
+#ifndef HVIO_DEFAULT_VOCABULARY
+#define HVIO_DEFAULT_VOCABULARY "models/vocabulary/orb_k10_l4.bow"
+#endif
 
 namespace hvio::loop {
 
@@ -40,8 +45,21 @@ nlohmann::json LoopResult::toJson() const {
   return j;
 }
 
-LoopCloser::LoopCloser(const LoopOptions& options, const StereoRig& rig)
-    : o_(options), rig_(rig), graph_(options), thread_([this] { run(); }) {}
+std::shared_ptr<const Vocabulary> loadVocabulary(const LoopOptions& options) {
+  const std::string path = options.vocabulary.empty() ? HVIO_DEFAULT_VOCABULARY : options.vocabulary;
+  return std::make_shared<const Vocabulary>(Vocabulary::load(path));
+}
+
+LoopCloser::LoopCloser(const LoopOptions& options, const StereoRig& rig, std::shared_ptr<const Vocabulary> vocabulary)
+    : o_(options),
+      rig_(rig),
+      graph_(options),
+      vocabulary_(std::move(vocabulary)),
+      bow_database_(vocabulary_ ? vocabulary_->words() : 0) {
+  if (o_.place_recognition == PlaceRecognition::Bow && (!vocabulary_ || vocabulary_->empty()))
+    throw ConfigError("loop.place_recognition bow needs a vocabulary (loop.vocabulary)");
+  thread_ = std::thread([this] { run(); });
+}
 
 LoopCloser::~LoopCloser() {
   {
@@ -111,7 +129,9 @@ void LoopCloser::process(Input& in) {
   ++counts_.nodes;
   if (in.left.empty()) return;
   KeyframeFeatures features = extractKeyframeFeatures(in.t_ns, in.left, in.right, rig_, o_);
-  if (const std::optional<LoopRecord> best = query(node, features)) {
+  const bool bow = o_.place_recognition == PlaceRecognition::Bow;
+  const BowVector words = bow ? vocabulary_->transform(features.descriptors) : BowVector{};
+  if (const std::optional<LoopRecord> best = query(node, features, words)) {
     records_.push_back(*best);
     const auto match = std::find_if(database_.begin(), database_.end(),
                                     [&](const Entry& e) { return e.features.t_ns == best->t_match_ns; });
@@ -119,21 +139,48 @@ void LoopCloser::process(Input& in) {
   } else if (!streak_.empty() && node - streak_.back().query_node > kStreakGapNodes) {
     breakStreak();
   }
-  if (features.n_points > 0) database_.push_back({node, path_total_m_.back(), std::move(features)});
+  if (features.n_points == 0) return;
+  database_.push_back({node, path_total_m_.back(), std::move(features)});
+  if (bow) bow_database_.add(words);
 }
 
-// The best verified candidate of the database for the query, if any reached PnP.
-std::optional<LoopRecord> LoopCloser::query(int node, const KeyframeFeatures& q) {
-  ++counts_.queries;
+// Database nodes old enough, within the drift radius of the query's odometry position, nearest first.
+LoopCloser::Candidates LoopCloser::nearInOdometry(int node, const KeyframeFeatures& q) const {
   const gtsam::Pose3& T_w_q = graph_.odometry(node);
   const double path_q = path_total_m_[node];
-  std::vector<std::pair<double, const Entry*>> near;
+  Candidates near;
   for (const Entry& e : database_) {
     if (nsToSeconds(q.t_ns - e.features.t_ns) < o_.min_age_s) continue;
     const double d = (graph_.odometry(e.node).translation() - T_w_q.translation()).norm();
     if (d <= o_.search_radius_m + o_.search_drift_fraction * (path_q - e.path_total_m)) near.emplace_back(d, &e);
   }
   std::sort(near.begin(), near.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  return near;
+}
+
+// Database nodes old enough whose bag of words scores at least bow_min_ratio x the query's
+// score against the newest node (DBoW2's normalisation: what "similar" means in this place),
+// anywhere in the map, most similar first.
+LoopCloser::Candidates LoopCloser::similarInAppearance(const KeyframeFeatures& q, const BowVector& bow) const {
+  Candidates similar;
+  if (database_.empty()) return similar;
+  const std::vector<double> s = bow_database_.scores(bow);
+  const double reference = s.back();  // the previous searchable node: seconds ago, the same place
+  for (size_t i = 0; i < database_.size(); ++i) {
+    if (nsToSeconds(q.t_ns - database_[i].features.t_ns) < o_.min_age_s) continue;
+    if (s[i] > 0 && s[i] >= o_.bow_min_ratio * reference) similar.emplace_back(-s[i], &database_[i]);
+  }
+  std::sort(similar.begin(), similar.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  return similar;
+}
+
+// The best verified candidate of the database for the query, if any reached PnP.
+std::optional<LoopRecord> LoopCloser::query(int node, const KeyframeFeatures& q, const BowVector& bow) {
+  ++counts_.queries;
+  const gtsam::Pose3& T_w_q = graph_.odometry(node);
+  const double path_q = path_total_m_[node];
+  Candidates near =
+      o_.place_recognition == PlaceRecognition::Bow ? similarInAppearance(q, bow) : nearInOdometry(node, q);
   if (near.size() > kMaxScored) near.resize(kMaxScored);
   // Appearance score: the fraction of the query's corners with a ratio-test match to the candidate's points.
   std::vector<std::tuple<double, const Entry*, std::vector<std::pair<int, int>>>> scored;

@@ -76,8 +76,9 @@ struct Pipeline::Impl {
   // The current segment's estimator and front-end (rebuilt by startSegment).
   std::unique_ptr<frontend::Frontend> fe;
   std::unique_ptr<backend::VioEstimator> est;
-  std::unique_ptr<loop::LoopCloser> loop_closer;  // loop.enabled, stereo: one per segment
-  std::unique_ptr<census::CensusRunner> census;   // census.enabled: one per segment (docs/census.md)
+  std::unique_ptr<loop::LoopCloser> loop_closer;       // loop.enabled, stereo: one per segment
+  std::shared_ptr<const loop::Vocabulary> vocabulary;  // loop.place_recognition bow: read once
+  std::unique_ptr<census::CensusRunner> census;        // census.enabled: one per segment (docs/census.md)
   GyroRotation gyro;
   std::optional<frontend::LearnedWeight> learned_weight;  // estimator.weight_mode learned
   int segment_index = -1;
@@ -266,7 +267,10 @@ struct Pipeline::Impl {
       out.loop_note = "loop closure needs a stereo rig; not run on this mono one";
       return;
     }
-    loop_closer = std::make_unique<loop::LoopCloser>(options.loop, loop::StereoRig{left_model, *right_model});
+    if (options.loop.place_recognition == loop::PlaceRecognition::Bow && !vocabulary)
+      vocabulary = loop::loadVocabulary(options.loop);
+    loop_closer =
+        std::make_unique<loop::LoopCloser>(options.loop, loop::StereoRig{left_model, *right_model}, vocabulary);
   }
 
   // --- census (docs/census.md): keyframes in, animals moved by the loop's corrections (M6) out

@@ -35,6 +35,10 @@ struct StereoRig {
 KeyframeFeatures extractKeyframeFeatures(TimeNs t_ns, const cv::Mat& left, const cv::Mat& right, const StereoRig& rig,
                                          const LoopOptions& options);
 
+/// The database's ORB (same parameters) on a grey image: one 32-byte row per corner. For
+/// training the vocabulary on images of any camera.
+cv::Mat orbDescriptors(const cv::Mat& grey, int n_features);
+
 /// Indices (query i, match j) of ratio-test matches (best < 0.8 x second best, Hamming <= 64)
 /// from the query's corners to the match's corners that have a stereo point.
 std::vector<std::pair<int, int>> matchToPoints(const KeyframeFeatures& query, const KeyframeFeatures& match);

@@ -27,8 +27,12 @@
 #include "hvio/loop/loop_options.h"
 #include "hvio/loop/loop_verifier.h"
 #include "hvio/loop/pose_graph.h"
+#include "hvio/loop/vocabulary.h"
 
 namespace hvio::loop {
+
+/// The vocabulary of options.vocabulary (empty: the shipped one). InputError if it cannot be read.
+std::shared_ptr<const Vocabulary> loadVocabulary(const LoopOptions& options);
 
 /// One verified candidate (a row of loops.csv).
 struct LoopRecord {
@@ -62,8 +66,9 @@ struct LoopResult {
 
 class LoopCloser {
  public:
-  /// `rig.right` is what makes stereo points; T_b_c0 is the left camera's mount.
-  LoopCloser(const LoopOptions& options, const StereoRig& rig);
+  /// `rig.right` is what makes stereo points; T_b_c0 is the left camera's mount. `vocabulary`:
+  /// required when options.place_recognition is bow (loadVocabulary), else unused.
+  LoopCloser(const LoopOptions& options, const StereoRig& rig, std::shared_ptr<const Vocabulary> vocabulary = nullptr);
   ~LoopCloser();  ///< stops the thread (what is queued is dropped)
   LoopCloser(const LoopCloser&) = delete;
   LoopCloser& operator=(const LoopCloser&) = delete;
@@ -90,9 +95,12 @@ class LoopCloser {
     double path_total_m;
     KeyframeFeatures features;
   };
+  using Candidates = std::vector<std::pair<double, const Entry*>>;  // (rank key, entry), best first
   void run();
   void process(Input& in);
-  std::optional<LoopRecord> query(int node, const KeyframeFeatures& q);
+  std::optional<LoopRecord> query(int node, const KeyframeFeatures& q, const BowVector& bow);
+  Candidates nearInOdometry(int node, const KeyframeFeatures& q) const;
+  Candidates similarInAppearance(const KeyframeFeatures& q, const BowVector& bow) const;
   void consider(const LoopRecord& candidate, int node, int match_node);
   void breakStreak();
   void acceptLoop(int query_node, int match_node, const gtsam::Pose3& T_query_match);
@@ -117,6 +125,8 @@ class LoopCloser {
   LoopCounts counts_;
   PoseGraph graph_;
   std::vector<Entry> database_;
+  std::shared_ptr<const Vocabulary> vocabulary_;
+  BowDatabase bow_database_;          // bow: entry i of database_ is image i
   std::vector<double> path_total_m_;  // per node
   std::vector<LoopRecord> records_;
   struct Pending {

@@ -3,9 +3,15 @@
 // each key is a row of table() (loop_options.cpp).
 #pragma once
 
+#include <string>
+
 #include "hvio/core/option_table.h"
 
 namespace hvio::loop {
+
+/// How loop candidates are found: near the query's odometry position (within the drift radius),
+/// or by appearance anywhere in the database (bag of words, vocabulary.h).
+enum class PlaceRecognition { Radius, Bow };
 
 struct LoopOptions {
   bool enabled = false;  ///< off by default: it needs a stereo rig, and a revisit to help
@@ -16,6 +22,9 @@ struct LoopOptions {
   double max_depth_m = 8.0;             ///< stereo points farther than this are not kept
   double stereo_max_residual_px = 1.5;  ///< left-right reprojection residual of a stereo point
   // Candidate search.
+  PlaceRecognition place_recognition = PlaceRecognition::Radius;
+  std::string vocabulary;               ///< bow: the vocabulary file; empty: the shipped one
+  double bow_min_ratio = 0.3;           ///< bow: score / the score against the previous node
   double min_age_s = 15.0;              ///< a candidate is at least this much older than the query
   double search_radius_m = 1.0;         ///< candidates within this + search_drift_fraction x path
   double search_drift_fraction = 0.03;  ///< ... of the path flown between them (odometry drift)

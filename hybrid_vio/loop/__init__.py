@@ -1,0 +1,1 @@
+"""Loop closure's Python side: the place-recognition vocabulary (training, provenance)."""
