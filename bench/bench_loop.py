@@ -11,10 +11,16 @@ prints, per run:
                 pose is off the ground truth's by more than 0.3 m or 5 deg (issue 19)
   refused       candidates refused, by reason (run.json), and of the loops.csv rows refused how
                 many were truly false / truly true against the ground truth
+  recall        revisits (runs of pose-graph nodes whose true position is within 0.5 m of a true
+                position at least min_age_s older, any heading: a downward camera sees the same
+                floor) with at least one accepted loop, of all revisits
   loop CPU      the loop thread's CPU seconds, and per second of sequence, beside the pipeline
                 thread's
 
+--variants runs each sequence once per place recognition (loop.place_recognition).
+
   .venv/bin/python bench/bench_loop.py --scenes tank_circuit --seeds 1 2 3 --duration 100
+  .venv/bin/python bench/bench_loop.py --scenes tank_revisit --seeds 1 --duration 60 --scale 0.5 --variants radius bow
 """
 
 from __future__ import annotations
@@ -33,11 +39,14 @@ sys.path.insert(0, str(REPO))
 FALSE_LOOP_M, FALSE_LOOP_DEG = 0.3, 5.0  # issue 19's definition of a false loop
 
 
-def simulate(scene: str, seed: int, duration: float, out: Path) -> None:
+REVISIT_M = 0.5  # a revisit: the camera's footprint (about 1 m at the tanks' altitude) half over an old one
+
+
+def simulate(scene: str, seed: int, duration: float, out: Path, scale: float = 1.0) -> None:
     if (out / "mav0" / "state_groundtruth_estimate0" / "data.csv").exists():
         return
     cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "simulate", "--scene", scene, "--seed", str(seed),
-           "--duration", str(duration), "--no-depth", "--out", str(out), "--overwrite"]
+           "--duration", str(duration), "--no-depth", "--out", str(out), "--overwrite", "--scale", str(scale)]
     print("[bench] simulating:", " ".join(cmd[3:]), flush=True)
     subprocess.run(cmd, check=True, cwd=REPO)
 
@@ -76,17 +85,43 @@ def loop_errors(gt, loops_csv: Path) -> list[dict]:
         T[:3, 3] = [float(x) for x in c[2:5]]
         truth = np.linalg.inv(gt_pose(gt, int(c[0]))) @ gt_pose(gt, int(c[1]))
         E = np.linalg.inv(truth) @ T
-        rows.append({"accepted": c[11] == "1", "reason": c[12], "inliers": int(c[9]),
+        rows.append({"t_query_ns": int(c[0]), "accepted": c[11] == "1", "reason": c[12], "inliers": int(c[9]),
                      "err_m": float(np.linalg.norm(E[:3, 3])),
                      "err_deg": float(np.degrees(Rotation.from_matrix(E[:3, :3]).magnitude()))})
     return rows
+
+
+def revisit_recall(gt, nodes_tum: Path, loops: list[dict], min_age_s: float) -> tuple[int, int]:
+    """(revisits with an accepted loop, revisits): a revisit is a run of consecutive nodes whose
+    true position is within REVISIT_M of a true position at least min_age_s older."""
+    t_nodes = [int(round(float(line.split()[0]) * 1e9)) for line in nodes_tum.read_text().splitlines()
+               if line.strip() and not line.startswith("#")] if nodes_tum.exists() else []
+    revisiting = []
+    for t in t_nodes:
+        i = int(np.clip(np.searchsorted(gt.t_ns, t), 0, len(gt.t_ns) - 1))
+        old = gt.t_ns <= t - int(min_age_s * 1e9)
+        revisiting.append(bool(np.any(np.linalg.norm(gt.p_w[old] - gt.p_w[i], axis=1) <= REVISIT_M)))
+    accepted_t = [r["t_query_ns"] for r in loops if r["accepted"]]
+    episodes, found = 0, 0
+    k = 0
+    while k < len(t_nodes):
+        if not revisiting[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < len(t_nodes) and revisiting[j + 1]:
+            j += 1
+        episodes += 1
+        found += any(t_nodes[k] <= t <= t_nodes[j] for t in accepted_t)
+        k = j + 1
+    return found, episodes
 
 
 def run_one(seq: Path, config: Path, out: Path, reuse: bool) -> dict:
     if reuse and (out / "run.json").exists():
         return json.loads((out / "run.json").read_text())
     cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "run", "--seq", str(seq), "--config", str(config),
-           "--out", str(out), "--overwrite", "--set", "loop.enabled=true"]
+           "--out", str(out), "--overwrite", "--no-mcap", "--set", "loop.enabled=true", "--set", "census.enabled=false"]
     subprocess.run(cmd, cwd=REPO, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     return json.loads((out / "run.json").read_text())
 
@@ -96,49 +131,64 @@ def main() -> int:
     ap.add_argument("--scenes", nargs="+", default=["tank_circuit"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     ap.add_argument("--duration", type=float, default=100.0)
+    ap.add_argument("--scale", type=float, default=1.0, help="image scale of the simulation (hvio simulate --scale)")
+    ap.add_argument("--variants", nargs="+", choices=["radius", "bow"], default=["radius"],
+                    help="loop.place_recognition of each run")
     ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_loop")
-    ap.add_argument("--sim-cache", type=Path, default=None, help="folder of sequences <scene>_s<seed>_<duration>s")
+    ap.add_argument("--sim-cache", type=Path, default=None,
+                    help="folder of sequences <scene>_s<seed>_<duration>s[_x<scale>]")
     ap.add_argument("--reuse", action="store_true", help="keep runs of --work that finished")
     ap.add_argument("--set", action="append", default=[], help="extra loop.* overrides for the run")
     a = ap.parse_args()
 
+    print("| scene | seed | variant | ATE % live | ATE % loop | accepted | true | false | worst accepted err m / deg "
+          "| refused (by reason) | refused rows false / true | recall | loop CPU s | loop CPU / s of sequence "
+          "| pipeline CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for scene in a.scenes:
+        for seed in a.seeds:
+            for variant in a.variants:
+                print(bench_row(a, scene, seed, variant), flush=True)
+    return 0
+
+
+def run_config(a, scene: str, name: str, variant: str) -> Path:
+    """The scene's runtime config with the variant and --set overrides as an overlay."""
+    sets = [*a.set, f"loop.place_recognition={variant}"]
+    config = a.work / f"{name}_{variant}.yaml"
+    config.parent.mkdir(parents=True, exist_ok=True)
+    body = [f"base: {REPO / 'configs' / 'runtime' / f'{scene}.yaml'}", "loop:"]
+    body += [f"  {kv.split('=', 1)[0].removeprefix('loop.')}: {kv.split('=', 1)[1]}" for kv in sets]
+    config.write_text("\n".join(body) + "\n")
+    return config
+
+
+def bench_row(a, scene: str, seed: int, variant: str) -> str:
     from hybrid_vio.eval.suite import find_groundtruth
     from hybrid_vio.io.trajectory_formats import read_trajectory
 
-    print("| scene | seed | ATE % live | ATE % loop | accepted | true | false | worst accepted err m / deg "
-          "| refused (by reason) | refused rows false / true | loop CPU s | loop CPU / s of sequence | pipeline CPU s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for scene in a.scenes:
-        for seed in a.seeds:
-            name = f"{scene}_s{seed}_{a.duration:g}s"
-            seq = (a.sim_cache or a.work / "sequences") / name
-            simulate(scene, seed, a.duration, seq)
-            config = REPO / "configs" / "runtime" / f"{scene}.yaml"
-            if a.set:
-                config = a.work / f"{name}.yaml"
-                config.parent.mkdir(parents=True, exist_ok=True)
-                body = [f"base: {REPO / 'configs' / 'runtime' / f'{scene}.yaml'}", "loop:"]
-                body += [f"  {kv.split('=', 1)[0].removeprefix('loop.')}: {kv.split('=', 1)[1]}" for kv in a.set]
-                config.write_text("\n".join(body) + "\n")
-            out = a.work / "runs" / name
-            info = run_one(seq, config, out, a.reuse)
-            gt = read_trajectory(find_groundtruth(seq.parent, name))
-            live = ate_percent(gt, out, "trajectory.tum")
-            loop = ate_percent(gt, out, "trajectory_optimised.tum")
-            rows = loop_errors(gt, out / "loops.csv")
-            acc = [r for r in rows if r["accepted"]]
-            false = [r for r in acc if r["err_m"] > FALSE_LOOP_M or r["err_deg"] > FALSE_LOOP_DEG]
-            bad = lambda r: r["err_m"] > FALSE_LOOP_M or r["err_deg"] > FALSE_LOOP_DEG  # noqa: E731
-            refused = [r for r in rows if not r["accepted"]]
-            n_bad = sum(bad(r) for r in refused)
-            worst = (f"{max(r['err_m'] for r in acc):.3f} / {max(r['err_deg'] for r in acc):.2f}" if acc else "-")
-            seg = info["loop"]["segments"][0] if info["loop"].get("segments") else {}
-            seq_s = info["timing"]["sequence_s"]
-            cpu = info["loop"].get("thread_cpu_s", 0.0)
-            print(f"| {scene} | {seed} | {live:.3f} | {loop:.3f} | {len(acc)} | {len(acc) - len(false)} | "
-                  f"{len(false)} | {worst} | {json.dumps(seg.get('refused', {}))} | {n_bad} / {len(refused) - n_bad} | {cpu:.1f} | "
-                  f"{cpu / seq_s if seq_s else 0:.3f} | {info['timing']['pipeline_cpu_s']:.1f} |", flush=True)
-    return 0
+    name = f"{scene}_s{seed}_{a.duration:g}s" + (f"_x{a.scale:g}" if a.scale != 1.0 else "")
+    seq = (a.sim_cache or a.work / "sequences") / name
+    simulate(scene, seed, a.duration, seq, a.scale)
+    out = a.work / "runs" / f"{name}_{variant}"
+    info = run_one(seq, run_config(a, scene, name, variant), out, a.reuse)
+    gt = read_trajectory(find_groundtruth(seq.parent, name))
+    live = ate_percent(gt, out, "trajectory.tum")
+    loop = ate_percent(gt, out, "trajectory_optimised.tum")
+    rows = loop_errors(gt, out / "loops.csv")
+    bad = lambda r: r["err_m"] > FALSE_LOOP_M or r["err_deg"] > FALSE_LOOP_DEG  # noqa: E731
+    acc = [r for r in rows if r["accepted"]]
+    false = [r for r in acc if bad(r)]
+    refused = [r for r in rows if not r["accepted"]]
+    n_bad = sum(bad(r) for r in refused)
+    worst = f"{max(r['err_m'] for r in acc):.3f} / {max(r['err_deg'] for r in acc):.2f}" if acc else "-"
+    found, revisits = revisit_recall(gt, out / "keyframes_optimised.tum", rows, info["config"]["loop"]["min_age_s"])
+    seg = info["loop"]["segments"][0] if info["loop"].get("segments") else {}
+    seq_s = info["timing"]["sequence_s"]
+    cpu = info["loop"].get("thread_cpu_s", 0.0)
+    return (f"| {scene} | {seed} | {variant} | {live:.3f} | {loop:.3f} | {len(acc)} | {len(acc) - len(false)} | "
+            f"{len(false)} | {worst} | {json.dumps(seg.get('refused', {}))} | {n_bad} / {len(refused) - n_bad} | "
+            f"{found} / {revisits} | {cpu:.1f} | {cpu / seq_s if seq_s else 0:.3f} | {info['timing']['pipeline_cpu_s']:.1f} |")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """Loop closure end to end (issue 19, docs/loop_closure.md): on a short simulated circuit that
 comes back to its start, the loop thread accepts loops that agree with the ground truth and the
-loop-closed trajectory (trajectory_optimised.tum) beats the live, open-loop one."""
+loop-closed trajectory (trajectory_optimised.tum) beats the live, open-loop one, with candidates
+found near the odometry position and by the shipped bag-of-words vocabulary alike."""
 
 from __future__ import annotations
 
@@ -40,7 +41,8 @@ def _ate(gt, path) -> float:
 
 
 @pytest.mark.slow
-def test_loop_closed_trajectory_beats_the_open_loop_one(circuit, tmp_path, repo_root):
+@pytest.mark.parametrize("place_recognition", ["radius", "bow"])
+def test_loop_closed_trajectory_beats_the_open_loop_one(circuit, tmp_path, repo_root, place_recognition):
     import sys
 
     sys.path.insert(0, str(repo_root / "bench"))
@@ -50,7 +52,7 @@ def test_loop_closed_trajectory_beats_the_open_loop_one(circuit, tmp_path, repo_
 
     out = tmp_path / "run"
     code = main(["run", "--seq", str(circuit), "--config", str(repo_root / "configs/runtime/tank_circuit.yaml"),
-                 "--out", str(out), "--no-mcap"])
+                 "--out", str(out), "--no-mcap", "--set", f"loop.place_recognition={place_recognition}"])
     assert code == 0
     info = json.loads((out / "run.json").read_text())
     assert info["loop"]["enabled"] and info["loop"]["accepted"] >= 1, info["loop"]
@@ -59,6 +61,6 @@ def test_loop_closed_trajectory_beats_the_open_loop_one(circuit, tmp_path, repo_
     accepted = [r for r in loop_errors(gt, out / "loops.csv") if r["accepted"]]
     assert accepted and max(r["err_m"] for r in accepted) < 0.3 and max(r["err_deg"] for r in accepted) < 5.0
     live, closed = _ate(gt, out / "trajectory.tum"), _ate(gt, out / "trajectory_optimised.tum")
-    print(f"ATE live {live * 1e3:.1f} mm, loop-closed {closed * 1e3:.1f} mm, {len(accepted)} loops accepted")
+    print(f"{place_recognition}: ATE live {live * 1e3:.1f} mm, loop-closed {closed * 1e3:.1f} mm, {len(accepted)} loops accepted")
     assert closed < live
     assert np.isfinite(closed)

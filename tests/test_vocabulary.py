@@ -87,3 +87,14 @@ def test_a_damaged_vocabulary_is_refused_naming_the_field(trained, tmp_path, cap
         native.describe_vocabulary(str(cut))
     assert main(["train", "vocabulary", "--images", str(tmp_path / "none"), "--out", str(tmp_path / "v.bow")]) != 0
     assert "no such image or folder" in capsys.readouterr().err
+
+
+def test_the_shipped_vocabulary_is_the_one_its_provenance_describes(repo_root):
+    from hybrid_vio.runtime import native
+
+    shipped = repo_root / "models" / "vocabulary" / "orb_k10_l4.bow"
+    prov = json.loads((repo_root / "models" / "vocabulary" / "orb_k10_l4.bow.json").read_text())
+    assert prov["sha256"] == hashlib.sha256(shipped.read_bytes()).hexdigest()
+    described = native.describe_vocabulary(str(shipped))
+    assert described == {k: v for k, v in prov["vocabulary"].items() if k != "descriptors"}
+    assert described["words"] == 10_000 and described["training_images"] > 1000

@@ -4,7 +4,7 @@
 #   lib/                    every shared library hvio-run needs (DT_NEEDED closure, found in the
 #                           cross GTSAM, the arm64 sysroot, the ONNX Runtime aarch64 wheel),
 #                           except glibc's own, which the vehicle's OS provides (GLIBC_MIN)
-#   models/, configs/       the shipped ONNX models and the runtime configs
+#   models/, configs/       the shipped ONNX models, the loop vocabulary and the runtime configs
 #   README.md, MANIFEST.txt docs/deploy_jetson.md; every file with size and sha256
 # Prints the tarball's path on stdout, its size and contents on stderr.
 source "$(dirname "${BASH_SOURCE[0]}")/../setup/common.sh"
@@ -44,7 +44,7 @@ for f in "$STAGE"/lib/*; do
   fi
 done
 mkdir -p "$STAGE/models" "$STAGE/configs"
-find models -name '*.onnx' -o -name 'MODEL_CARD.md' | while read -r m; do
+find models -name '*.onnx' -o -name 'MODEL_CARD.md' -o -name '*.bow' -o -name '*.bow.json' | while read -r m; do
   mkdir -p "$STAGE/$(dirname "$m")"; cp "$m" "$STAGE/$m"
 done
 cp -r configs/runtime "$STAGE/configs/"

@@ -18,6 +18,8 @@ namespace {
 constexpr int kStreakGapNodes = 4;
 // Candidates nearest to the query's odometry position that are scored (bounds the search).
 constexpr size_t kMaxScored = 20;
+// Bag of words ranks by appearance already: only its best few get the descriptor matching.
+constexpr size_t kMaxScoredBow = 6;
 
 nlohmann::json poseJson(const gtsam::Pose3& T) {
   const gtsam::Quaternion q = T.rotation().toQuaternion();
