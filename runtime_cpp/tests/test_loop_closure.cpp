@@ -16,6 +16,7 @@
 #include "hvio/core/errors.h"
 #include "hvio/loop/keyframe_features.h"
 #include "hvio/loop/loop_closer.h"
+#include "hvio/loop/loop_consistency.h"
 #include "hvio/loop/loop_verifier.h"
 #include "hvio/loop/pose_graph.h"
 #include "hvio/loop/vocabulary.h"
@@ -349,4 +350,45 @@ TEST(LoopCloser, BagOfWordsWithoutAVocabularyIsAConfigError) {
   EXPECT_THROW(LoopCloser(o, rig()), ConfigError);
   o.vocabulary = "/nonexistent/vocabulary.bow";
   EXPECT_THROW(loadVocabulary(o), InputError);
+}
+
+namespace {
+
+// Loops offered to the consistency check: a false one (a look-alike place 0.8 m off) alone, then
+// three true ones agreeing on the drift within 2 cm, then a false one inside a true streak.
+std::vector<LoopConsistency::Decision> offerInjectedLoops(int consistent_detections) {
+  LoopConsistency check(consistent_detections, 0.05);
+  std::vector<LoopConsistency::Decision> all;
+  auto take = [&](const std::vector<LoopConsistency::Decision>& d) { all.insert(all.end(), d.begin(), d.end()); };
+  const Eigen::Vector3d drift(0.30, -0.10, 0.0), look_alike(0.8, 0.0, 0.0);
+  take(check.offer(0, 10, 2, drift + look_alike));
+  for (int n = 11; n <= 16; ++n) take(check.noLoopAt(n));
+  take(check.offer(1, 17, 3, drift));
+  take(check.offer(2, 18, 4, drift + Eigen::Vector3d(0.01, 0, 0)));
+  take(check.offer(3, 19, 5, drift + Eigen::Vector3d(0, 0.02, 0)));
+  for (int n = 20; n <= 30; ++n) take(check.noLoopAt(n));
+  take(check.offer(4, 31, 8, drift));
+  take(check.offer(5, 32, 9, drift - look_alike));
+  take(check.offer(6, 33, 10, drift + Eigen::Vector3d(0.0, 0.01, 0)));
+  take(check.offer(7, 34, 11, drift));
+  take(check.finish());
+  return all;
+}
+
+}  // namespace
+
+// Step 5 (docs/loop_closure.md): false loops that passed the gates, injected among true ones, are
+// refused; the true streaks are accepted. With the check off (one detection suffices) the same
+// false loops are accepted: this is the test that fails when the check is removed.
+TEST(LoopConsistency, FalseLoopsInjectedAmongTrueOnesAreRefused) {
+  std::map<size_t, bool> with_check, without;
+  for (const auto& d : offerInjectedLoops(2)) with_check[d.record] = d.accepted;
+  for (const auto& d : offerInjectedLoops(1)) without[d.record] = d.accepted;
+  ASSERT_EQ(with_check.size(), 8u);  // every loop decided exactly once
+  EXPECT_FALSE(with_check[0]);
+  EXPECT_FALSE(with_check[5]);
+  for (size_t r : {1, 2, 3, 6, 7}) EXPECT_TRUE(with_check[r]) << "true loop " << r;
+  EXPECT_FALSE(with_check[4]);  // its streak was broken by the false loop 5 before confirmation
+  EXPECT_TRUE(without[0]);
+  EXPECT_TRUE(without[5]);
 }

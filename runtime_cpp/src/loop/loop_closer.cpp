@@ -138,8 +138,8 @@ void LoopCloser::process(Input& in) {
     const auto match = std::find_if(database_.begin(), database_.end(),
                                     [&](const Entry& e) { return e.features.t_ns == best->t_match_ns; });
     consider(*best, node, match->node);
-  } else if (!streak_.empty() && node - streak_.back().query_node > kStreakGapNodes) {
-    breakStreak();
+  } else {
+    apply(consistency_.noLoopAt(node));
   }
   if (features.n_points == 0) return;
   database_.push_back({node, path_total_m_.back(), std::move(features)});
@@ -209,34 +209,28 @@ std::optional<LoopRecord> LoopCloser::query(int node, const KeyframeFeatures& q,
   return best;
 }
 
-// Streaks of consecutive, mutually consistent loops: accepted once consistent_detections long.
+// A loop that passed the gates waits for consistent followers (loop_consistency.h).
 void LoopCloser::consider(const LoopRecord& r, int node, int match_node) {
   if (!r.accepted) return;
   const gtsam::Pose3 T_w_m_loop = graph_.odometry(node) * r.T_query_match;
   const gtsam::Vector3 offset = T_w_m_loop.translation() - graph_.odometry(match_node).translation();
-  const bool fits = !streak_.empty() && node - streak_.back().query_node <= kStreakGapNodes &&
-                    (offset - streak_.back().offset_w).norm() <= o_.consistency_m;
-  if (!fits) breakStreak();
   records_.back().accepted = false;
   records_.back().reason = "waiting";
-  streak_.push_back({records_.size() - 1, node, match_node, offset});
-  if (static_cast<int>(streak_.size()) < o_.consistent_detections) return;
-  for (Pending& p : streak_) {
-    if (records_[p.record].reason != "waiting") continue;
-    records_[p.record].accepted = true;
-    records_[p.record].reason.clear();
-    acceptLoop(p.query_node, p.match_node, records_[p.record].T_query_match);
-  }
+  apply(consistency_.offer(records_.size() - 1, node, match_node, offset));
 }
 
-// Loops of the streak still waiting for confirmation are refused: they found no consistent follower.
-void LoopCloser::breakStreak() {
-  for (const Pending& p : streak_) {
-    if (records_[p.record].reason != "waiting") continue;
-    records_[p.record].reason = "consistency";
-    ++counts_.refused["consistency"];
+void LoopCloser::apply(const std::vector<LoopConsistency::Decision>& decisions) {
+  for (const LoopConsistency::Decision& d : decisions) {
+    LoopRecord& record = records_[d.record];
+    if (d.accepted) {
+      record.accepted = true;
+      record.reason.clear();
+      acceptLoop(d.query_node, d.match_node, record.T_query_match);
+    } else {
+      record.reason = "consistency";
+      ++counts_.refused["consistency"];
+    }
   }
-  streak_.clear();
 }
 
 void LoopCloser::acceptLoop(int query_node, int match_node, const gtsam::Pose3& T_query_match) {
@@ -259,7 +253,7 @@ LoopResult LoopCloser::finish() {
   }
   cv_.notify_all();
   if (thread_.joinable()) thread_.join();
-  breakStreak();  // a streak still waiting at the end was never confirmed
+  apply(consistency_.finish());  // a streak still waiting at the end was never confirmed
   out.counts = counts_;
   out.counts.nodes_without_images = nodes_without_images_;
   out.counts.max_queue = max_queue_;

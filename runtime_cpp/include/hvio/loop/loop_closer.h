@@ -24,6 +24,7 @@
 #include <opencv2/core.hpp>
 
 #include "hvio/loop/keyframe_features.h"
+#include "hvio/loop/loop_consistency.h"
 #include "hvio/loop/loop_options.h"
 #include "hvio/loop/loop_verifier.h"
 #include "hvio/loop/pose_graph.h"
@@ -102,7 +103,7 @@ class LoopCloser {
   Candidates nearInOdometry(int node, const KeyframeFeatures& q) const;
   Candidates similarInAppearance(const KeyframeFeatures& q, const BowVector& bow) const;
   void consider(const LoopRecord& candidate, int node, int match_node);
-  void breakStreak();
+  void apply(const std::vector<LoopConsistency::Decision>& decisions);
   void acceptLoop(int query_node, int match_node, const gtsam::Pose3& T_query_match);
 
   LoopOptions o_;
@@ -129,12 +130,7 @@ class LoopCloser {
   BowDatabase bow_database_;          // bow: entry i of database_ is image i
   std::vector<double> path_total_m_;  // per node
   std::vector<LoopRecord> records_;
-  struct Pending {
-    size_t record;
-    int query_node, match_node;
-    gtsam::Vector3 offset_w;  // where the loop puts the match minus where odometry has it
-  };
-  std::vector<Pending> streak_;
+  LoopConsistency consistency_{o_.consistent_detections, o_.consistency_m};
   std::thread thread_;
 };
 
