@@ -11,10 +11,13 @@ and scores each with `hvio eval census` against the animals the camera saw:
 
 and prints one row per run: per species true / counted / double counts / misses / false
 positives, count error %, position RMSE, density-centre offset; the census thread's CPU seconds
-against the pipeline thread's (overhead = census CPU / pipeline CPU of the census-off run) and
-resident memory per minute.
+against the pipeline thread's (overhead = the census run's pipeline + census CPU over the
+census-off run's pipeline CPU; share = the census thread's part of the run's thread CPU:
+pipeline, image decoding, loop closure and census) and resident memory per minute of sequence
+time (run.json `timing.rss_mb_per_minute`).
 
   .venv/bin/python bench/bench_census.py --scenes tank_survey tank_revisit --seeds 1 2 3 --duration 40
+  .venv/bin/python bench/bench_census.py --scenes tank_survey --seeds 1 --duration 600 --scale 0.5 --modes oracle detector off
 """
 
 from __future__ import annotations
@@ -84,14 +87,23 @@ def run_one(seq: Path, config: Path, out: Path, extra: list[str], reuse: bool) -
     return json.loads((out / "run.json").read_text())
 
 
+def census_share_pct(info: dict) -> float:
+    """The census thread's CPU over all the run's threads' (pipeline, decoding, loop, census)."""
+    t = info["timing"]
+    census_cpu = info.get("census", {}).get("thread_cpu_s", 0.0)
+    total = t["pipeline_cpu_s"] + t.get("decode_cpu_s", 0.0) + info.get("loop", {}).get("thread_cpu_s", 0.0) + census_cpu
+    return 100 * census_cpu / total if total > 0 else 0.0
+
+
 def row(scene: str, seed: int, mode: str, info: dict, rep: dict | None, off_cpu_s: float | None) -> str:
     t = info["timing"]
     census_cpu = info.get("census", {}).get("thread_cpu_s", 0.0)
     base = off_cpu_s if off_cpu_s else t["pipeline_cpu_s"]
     over = f"{100 * (census_cpu + t['pipeline_cpu_s'] - base) / base:.1f}" if off_cpu_s else "-"
     rss = "/".join(f"{v:.0f}" for v in t.get("rss_mb_per_minute", []))
+    cpu = f"{t['pipeline_cpu_s']:.1f} | {census_cpu:.1f} | {census_share_pct(info):.1f} | {over}"
     if rep is None:
-        return f"| {scene} | {seed} | {mode} | - | - | - | - | - | - | {t['pipeline_cpu_s']:.1f} | 0 | - | {rss} |"
+        return f"| {scene} | {seed} | {mode} | - | - | - | - | - | - | {cpu} | {rss} |"
     sp = " ".join(
         f"{n[:3]} {s['true']}/{s['counted']}/{s['double_counts']}/{s['misses']}/{s['false_positives']}" for n, s in rep["species"].items()
     )
@@ -100,7 +112,7 @@ def row(scene: str, seed: int, mode: str, info: dict, rep: dict | None, off_cpu_
     off = f"{rep['density_centre_offset_m']:.2f}" if rep["density_centre_offset_m"] is not None else "-"
     return (
         f"| {scene} | {seed} | {mode} | {sp} | {errs} | {rep['double_counts']} | {rmse} | {off} | "
-        f"{info['loop'].get('accepted', 0)} | {t['pipeline_cpu_s']:.1f} | {census_cpu:.1f} | {over} | {rss} |"
+        f"{info.get('loop', {}).get('accepted', 0)} | {cpu} | {rss} |"
     )
 
 
@@ -121,9 +133,10 @@ def main() -> int:
     print("species: true/counted/double/misses/false+ (cuc = sea_cucumber, sea = sea_urchin, sca = scallop)")
     print(
         "| scene | seed | census | per species t/c/d/m/f | count error % | double counts | position RMSE m "
-        "| density-centre offset m | loops | pipeline CPU s | census CPU s | overhead % | RSS MB per minute |"
+        "| density-centre offset m | loops | pipeline CPU s | census CPU s | census share % | overhead % "
+        "| RSS MB per minute |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for scene in a.scenes:
         for seed in a.seeds:
             name = f"{scene}_s{seed}_{a.duration:g}s" + (f"_x{a.scale:g}" if a.scale != 1 else "")

@@ -150,7 +150,15 @@ nlohmann::json censusSummaryJson(const CensusResult& r, const CensusOptions& o) 
             {"skipped_border", r.counts.skipped_border},
             {"skipped_no_depth", r.counts.skipped_no_depth},
             {"depth_methods", methods},
-            {"max_queue", r.max_queue}}},
+            {"max_queue", r.max_queue},
+            {"merge_passes", r.counts.merges},
+            {"m6_moves", r.counts.placements}}},
+          {"storage",
+           {{"active_tracks", r.storage.active_tracks},
+            {"clusters", r.storage.clusters},
+            {"cluster_members", r.storage.members},
+            {"anchors", r.storage.anchors},
+            {"footprints", r.storage.footprints}}},
           {"thread_cpu_s", r.thread_cpu_s},
           {"detector_cpu_s", r.detector_cpu_s}};
 }

@@ -85,7 +85,10 @@ std::vector<CensusBox> OracleBoxes::at(TimeNs t_ns) const {
 
 CensusRunner::CensusRunner(const CensusOptions& options, const frontend::CameraModel& left,
                            const frontend::CameraModel* right, const inference::OnnxRuntimeOptions& runtime)
-    : o_(options), left_(left), map_(options, left) {
+    : o_(options),
+      left_(left),
+      map_(options, left),
+      queue_(static_cast<size_t>(options.queue_capacity), [this](Input& in) { process(in); }) {
   if (right) {
     const Eigen::Matrix4d T = left.calibration().T_b_c.inverse() * right->calibration().T_b_c;
     Eigen::Isometry3d iso;
@@ -102,18 +105,9 @@ CensusRunner::CensusRunner(const CensusOptions& options, const frontend::CameraM
     detector_ = std::make_unique<perception::Detector>(detectorModelPath(o_.model), d);
     class_names_ = detector_->contract().class_names;
   }
-  thread_ = std::thread([this] { run(); });
 }
 
-CensusRunner::~CensusRunner() {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    stop_ = true;
-    queue_.clear();
-  }
-  cv_.notify_all();
-  if (thread_.joinable()) thread_.join();
-}
+CensusRunner::~CensusRunner() { queue_.stop(); }
 
 bool CensusRunner::due(TimeNs t_ns) const {
   return !finished_ && (!last_offered_t_ || nsToSeconds(t_ns - *last_offered_t_) >= o_.min_keyframe_interval_s);
@@ -125,6 +119,10 @@ bool CensusRunner::addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv:
   if (!due(t_ns)) return false;
   last_offered_t_ = t_ns;
   ++offered_;
+  if (!queue_.hasRoom()) {
+    ++skipped_;  // the census thread is behind: this keyframe is not looked at
+    return false;
+  }
   Input in;
   in.frame.t_ns = t_ns;
   in.frame.T_w_b = T_w_b;
@@ -139,33 +137,19 @@ bool CensusRunner::addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv:
     in.left = left.clone();  // a source may reuse its pixels
     in.colour = std::move(colour);
   }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (queue_.size() >= static_cast<size_t>(o_.queue_capacity)) {
-      ++skipped_;  // the census thread is behind: this keyframe is not looked at
-      return false;
-    }
-    queue_.push_back(std::move(in));
-    max_queue_ = std::max(max_queue_, queue_.size());
-  }
-  cv_.notify_all();
-  return true;
+  return queue_.push(std::move(in));
 }
 
-void CensusRunner::run() {
-  const double cpu0_ms = threadCpuMs();
-  for (;;) {
-    Input in;
-    {
-      std::unique_lock<std::mutex> lock(mutex_);
-      cv_.wait(lock, [&] { return stop_ || closing_ || !queue_.empty(); });
-      if (stop_ || queue_.empty()) break;
-      in = std::move(queue_.front());
-      queue_.pop_front();
-    }
-    process(in);
-  }
-  thread_cpu_s_ = (threadCpuMs() - cpu0_ms) * 1e-3;
+void CensusRunner::loopCorrected(Corrections corrections) {
+  if (finished_) return;
+  Input in;
+  in.corrections = std::move(corrections);
+  queue_.pushUncounted(std::move(in));
+}
+
+std::vector<int> CensusRunner::liveCounts() const {
+  std::lock_guard<std::mutex> lock(live_mutex_);
+  return live_counts_;
 }
 
 cv::Mat CensusRunner::colourOf(const Input& in) {
@@ -186,50 +170,53 @@ cv::Mat CensusRunner::colourOf(const Input& in) {
 }
 
 void CensusRunner::process(Input& in) {
-  std::vector<CensusBox> boxes;
-  if (oracle_) {
-    boxes = oracle_->at(in.frame.t_ns);
+  if (in.corrections) {
+    map_.setCorrections(o_.deform_on_loop ? *in.corrections : Corrections{});
   } else {
-    cv::Mat bgr = colourOf(in);
-    const double t0 = threadCpuMs();
-    for (const auto& d : detector_->detect(bgr, in.frame.t_ns)) boxes.push_back({d.class_id, d.score, d.box_px});
-    detector_cpu_s_ += (threadCpuMs() - t0) * 1e-3;
+    std::vector<CensusBox> boxes;
+    if (oracle_) {
+      boxes = oracle_->at(in.frame.t_ns);
+    } else {
+      cv::Mat bgr = colourOf(in);
+      const double t0 = threadCpuMs();
+      for (const auto& d : detector_->detect(bgr, in.frame.t_ns)) boxes.push_back({d.class_id, d.score, d.box_px});
+      detector_cpu_s_ += (threadCpuMs() - t0) * 1e-3;
+    }
+    map_.addFrame(in.frame, boxes);
   }
-  map_.addFrame(in.frame, boxes);
+  std::vector<int> live(class_names_.size(), 0);
+  for (const Animal& a : map_.animals())
+    if (a.class_id >= 0 && a.class_id < static_cast<int>(live.size())) ++live[a.class_id];
+  std::lock_guard<std::mutex> lock(live_mutex_);
+  live_counts_ = std::move(live);
 }
 
 CensusResult CensusRunner::finish(const Corrections& corrections) {
   CensusResult out;
   if (finished_) return out;
   finished_ = true;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    closing_ = true;
-  }
-  cv_.notify_all();
-  if (thread_.joinable()) thread_.join();
+  queue_.close();
   out.class_names = class_names_;
   out.deformed = o_.deform_on_loop && !corrections.nodes.empty();
   const Corrections applied = o_.deform_on_loop ? corrections : Corrections{};
-  out.animals = map_.animals(applied);
+  out.animals = map_.finish(applied);
   // Footprints and frames into the map frame by their frame's correction (the trajectory's rule).
-  for (size_t k = 0; k < map_.frames().size(); ++k) {
-    const auto& f = map_.frames()[k];
+  for (const Footprint& f : map_.footprints()) {
     const gtsam::Pose3 C = applied.at(f.t_ns);
-    out.frames_w_b.emplace_back(f.t_ns, C * f.T_w_b);
     std::vector<Eigen::Vector2d> poly;
-    for (const auto& p : map_.footprints()[k]) {
-      const gtsam::Point3 q = C.transformFrom(gtsam::Point3(p.x(), p.y(), f.T_w_b.z()));
+    for (const auto& p : f.xy_m) {
+      const gtsam::Point3 q = C.transformFrom(gtsam::Point3(p.x(), p.y(), f.z_m));
       poly.emplace_back(q.x(), q.y());
     }
     out.footprints_w.push_back(std::move(poly));
   }
   out.counts = map_.counts();
+  out.storage = map_.storage();
   out.keyframes_offered = offered_;
-  out.keyframes_skipped = skipped_;
+  out.keyframes_skipped = skipped_ + queue_.refused();
   out.colour_frames = colour_frames_;
-  out.max_queue = max_queue_;
-  out.thread_cpu_s = thread_cpu_s_;
+  out.max_queue = queue_.maxQueued();
+  out.thread_cpu_s = queue_.threadCpuS();
   out.detector_cpu_s = detector_cpu_s_;
   out.source = oracle_ ? "oracle " + o_.oracle_boxes : "detector " + detectorModelPath(o_.model);
   return out;

@@ -41,17 +41,12 @@ nlohmann::json LoopResult::toJson() const {
 }
 
 LoopCloser::LoopCloser(const LoopOptions& options, const StereoRig& rig)
-    : o_(options), rig_(rig), graph_(options), thread_([this] { run(); }) {}
+    : o_(options),
+      rig_(rig),
+      graph_(options),
+      queue_(static_cast<size_t>(options.queue_capacity), [this](Input& in) { process(in); }) {}
 
-LoopCloser::~LoopCloser() {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    stop_ = true;
-    queue_.clear();
-  }
-  cv_.notify_all();
-  if (thread_.joinable()) thread_.join();
-}
+LoopCloser::~LoopCloser() { queue_.stop(); }
 
 void LoopCloser::noteFrame(TimeNs t_ns, const gtsam::Pose3& T_w_b) {
   if (!frames_.empty()) path_since_node_m_ += (T_w_b.translation() - frames_.back().second.translation()).norm();
@@ -67,19 +62,14 @@ bool LoopCloser::addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv::M
   Input in{t_ns, T_w_b, last_node_t_ ? path_since_node_m_ : 0.0, cv::Mat(), cv::Mat()};
   last_node_t_ = t_ns;
   path_since_node_m_ = 0;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (queued_with_images_ >= static_cast<size_t>(o_.queue_capacity)) {
-      ++nodes_without_images_;  // the loop thread is behind: the node joins the graph, unsearchable
-    } else {
-      ++queued_with_images_;
-      in.left = left.clone();
-      in.right = right.clone();
-    }
-    queue_.push_back(std::move(in));
-    max_queue_ = std::max(max_queue_, queue_.size());
+  if (!queue_.hasRoom()) {    // only the loop thread empties the queue meanwhile
+    ++nodes_without_images_;  // the loop thread is behind: the node joins the graph, unsearchable
+    queue_.pushUncounted(std::move(in));
+    return true;
   }
-  cv_.notify_all();
+  in.left = left.clone();
+  in.right = right.clone();
+  queue_.push(std::move(in));
   return true;
 }
 
@@ -88,21 +78,14 @@ gtsam::Pose3 LoopCloser::mapFromOdom() const {
   return map_from_odom_;
 }
 
-void LoopCloser::run() {
-  const double cpu0_ms = threadCpuMs();
-  for (;;) {
-    Input in;
-    {
-      std::unique_lock<std::mutex> lock(mutex_);
-      cv_.wait(lock, [&] { return stop_ || closing_ || !queue_.empty(); });
-      if (stop_ || queue_.empty()) break;
-      in = std::move(queue_.front());
-      queue_.pop_front();
-      if (!in.left.empty()) --queued_with_images_;
-    }
-    process(in);
-  }
-  counts_.thread_cpu_s = (threadCpuMs() - cpu0_ms) * 1e-3;
+int LoopCloser::acceptedLoops() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return accepted_loops_;
+}
+
+std::vector<std::pair<TimeNs, gtsam::Pose3>> LoopCloser::nodeCorrections() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return node_corrections_;
 }
 
 void LoopCloser::process(Input& in) {
@@ -196,24 +179,24 @@ void LoopCloser::acceptLoop(int query_node, int match_node, const gtsam::Pose3& 
   ++counts_.optimisations;
   if (!graph_.optimise()) ++counts_.failed_optimisations;
   const gtsam::Pose3 correction = graph_.correction(graph_.size() - 1);
+  std::vector<std::pair<TimeNs, gtsam::Pose3>> nodes;  // for the census's M6 (docs/census.md)
+  for (int i = 0; i < graph_.size(); ++i) nodes.emplace_back(graph_.stamp(i), graph_.correction(i));
   std::lock_guard<std::mutex> lock(mutex_);
   map_from_odom_ = correction;
+  ++accepted_loops_;
+  node_corrections_ = std::move(nodes);
 }
 
 LoopResult LoopCloser::finish() {
   LoopResult out;
   if (finished_) return out;
   finished_ = true;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    closing_ = true;
-  }
-  cv_.notify_all();
-  if (thread_.joinable()) thread_.join();
+  queue_.close();
   breakStreak();  // a streak still waiting at the end was never confirmed
   out.counts = counts_;
   out.counts.nodes_without_images = nodes_without_images_;
-  out.counts.max_queue = max_queue_;
+  out.counts.max_queue = queue_.maxQueued();
+  out.counts.thread_cpu_s = queue_.threadCpuS();
   out.loops = records_;
   for (int i = 0; i < graph_.size(); ++i)
     out.nodes.push_back({graph_.stamp(i), graph_.odometry(i), graph_.estimate(i)});

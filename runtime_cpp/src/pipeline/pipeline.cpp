@@ -78,6 +78,7 @@ struct Pipeline::Impl {
   std::unique_ptr<backend::VioEstimator> est;
   std::unique_ptr<loop::LoopCloser> loop_closer;  // loop.enabled, stereo: one per segment
   std::unique_ptr<census::CensusRunner> census;   // census.enabled: one per segment (docs/census.md)
+  int census_loops_seen = 0;                       // the loop closer's accepted loops the census has moved by
   GyroRotation gyro;
   std::optional<frontend::LearnedWeight> learned_weight;  // estimator.weight_mode learned
   int segment_index = -1;
@@ -247,6 +248,7 @@ struct Pipeline::Impl {
     if (options.census.enabled) {
       census = std::make_unique<census::CensusRunner>(options.census, left_model, right_model ? &*right_model : nullptr,
                                                       options.inference);
+      census_loops_seen = 0;
     }
     gyro = GyroRotation();
     last_state.reset();
@@ -271,6 +273,10 @@ struct Pipeline::Impl {
 
   // --- census (docs/census.md): keyframes in, animals moved by the loop's corrections (M6) out
   void offerCensus(const backend::EstimatorState& state, const FrameJob& job, const FrameFeatures& features) {
+    if (census && loop_closer && loop_closer->acceptedLoops() != census_loops_seen) {
+      census_loops_seen = loop_closer->acceptedLoops();  // a loop was accepted: the animals move (M6) now
+      census->loopCorrected({loop_closer->nodeCorrections()});
+    }
     if (!census || !state.initialised || !state.is_keyframe || !census->due(state.t_ns)) return;
     std::vector<Eigen::Vector3d> landmarks_w;
     for (const auto& l : est->landmarks()) landmarks_w.push_back(l.p_w);

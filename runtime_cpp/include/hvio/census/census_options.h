@@ -36,6 +36,10 @@ struct CensusOptions {
   bool deform_on_loop = true;          ///< method.md (M6): animals move with their keyframes on loop closure
   double deform_sigma_m = 1.0;         ///< M6 weights: Gaussian in keyframe-animal distance
   int min_observations = 2;            ///< animals seen fewer times are not counted
+  // Bounded storage and the live census.
+  double merge_interval_s = 2.0;  ///< ended tracks are merged this often (census time), and after each loop
+  int max_track_samples = 32;     ///< per track: lengths and M6 anchors kept (a thinned sample beyond)
+  int max_cluster_members = 8;  ///< per animal: merged tracks kept apart for M6 (beyond, the two closest in time fold)
   // Density.
   double grid_cell_m = 1.0;       ///< density sub-region size
   double coverage_cell_m = 0.25;  ///< coverage raster cell: seabed seen by the census frames

@@ -2,18 +2,17 @@
 // keyframe (pose, left image, its stereo matches, the map's landmarks) to the census thread
 // through a queue that never blocks: when queue_capacity keyframes are waiting, the next one
 // is skipped and counted. The census thread runs the detector (or looks the frame up in the
-// simulator's annotations, census.oracle_boxes) and feeds the CensusMap (census_map.h).
+// simulator's annotations, census.oracle_boxes) and feeds the CensusMap (census_map.h), which
+// merges as it goes; a loop correction (loopCorrected) goes through the same queue, never skipped,
+// and moves the mapped animals (M6) in the census thread.
 #pragma once
 
-#include <condition_variable>
-#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -21,6 +20,7 @@
 
 #include "hvio/census/census_map.h"
 #include "hvio/core/features.h"
+#include "hvio/core/worker_queue.h"
 #include "hvio/inference/onnx_model.h"
 
 namespace hvio::perception {
@@ -45,10 +45,10 @@ class OracleBoxes {
 
 struct CensusResult {
   std::vector<std::string> class_names;
-  std::vector<Animal> animals;                              ///< in the map frame (M6 applied)
-  std::vector<std::vector<Eigen::Vector2d>> footprints_w;   ///< census frames' seabed footprints, map frame
-  std::vector<std::pair<TimeNs, gtsam::Pose3>> frames_w_b;  ///< census frames' poses, map frame
+  std::vector<Animal> animals;                             ///< in the map frame (M6 applied)
+  std::vector<std::vector<Eigen::Vector2d>> footprints_w;  ///< census frames' seabed footprints, map frame
   CensusCounts counts;
+  CensusStorage storage;  ///< what the map held at the end (bounded: docs/census.md)
   int keyframes_offered = 0, keyframes_skipped = 0;
   int colour_frames = 0;  ///< frames the detector saw in colour (the rest: grey as three channels)
   size_t max_queue = 0;
@@ -79,6 +79,11 @@ class CensusRunner {
   /// decodes grey. Never blocks; false when skipped.
   bool addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv::Mat& left, const std::vector<FeatureObs>& obs,
                    std::vector<Eigen::Vector3d> landmarks_w, ColourDecoder colour = {});
+  /// A loop was accepted: the corrections of every pose-graph node so far. Queued (never
+  /// skipped, never blocks); the census thread moves the animals (M6) and merges again.
+  void loopCorrected(Corrections corrections);
+  /// The animals counted so far, thread-safe (updated after each census frame).
+  std::vector<int> liveCounts() const;
   /// Waits for the queue to drain; the animals moved by `corrections` (M6, when deform_on_loop) and merged.
   CensusResult finish(const Corrections& corrections);
 
@@ -87,8 +92,8 @@ class CensusRunner {
     CensusFrame frame;
     cv::Mat left;
     ColourDecoder colour;
+    std::optional<Corrections> corrections;  // set: a loop correction, not a frame
   };
-  void run();
   void process(Input& in);
   cv::Mat colourOf(const Input& in);
 
@@ -102,13 +107,10 @@ class CensusRunner {
   std::optional<TimeNs> last_offered_t_;
   int offered_ = 0, skipped_ = 0, colour_frames_ = 0;
   bool finished_ = false;
-  mutable std::mutex mutex_;
-  std::condition_variable cv_;
-  std::deque<Input> queue_;
-  size_t max_queue_ = 0;
-  bool closing_ = false, stop_ = false;
-  double thread_cpu_s_ = 0, detector_cpu_s_ = 0;
-  std::thread thread_;
+  double detector_cpu_s_ = 0;
+  mutable std::mutex live_mutex_;
+  std::vector<int> live_counts_;
+  WorkerQueue<Input> queue_;  // last: its thread works on the members above
 };
 
 /// run.json's `census` and the files of the run folder: animals.csv, census.json (per species:

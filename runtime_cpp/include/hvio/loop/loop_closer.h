@@ -9,20 +9,18 @@
 // The correction is T_map_odom; the smoother's window is never edited.
 #pragma once
 
-#include <condition_variable>
-#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <gtsam/geometry/Pose3.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "hvio/core/worker_queue.h"
 #include "hvio/loop/keyframe_features.h"
 #include "hvio/loop/loop_options.h"
 #include "hvio/loop/loop_verifier.h"
@@ -75,6 +73,9 @@ class LoopCloser {
   bool addKeyframe(TimeNs t_ns, const gtsam::Pose3& T_w_b, const cv::Mat& left, const cv::Mat& right);
   /// The latest correction T_map_odom (identity until a loop is accepted). Thread-safe.
   gtsam::Pose3 mapFromOdom() const;
+  /// Loops accepted so far and, after the latest, each node's (time, T_map_odom). Thread-safe.
+  int acceptedLoops() const;
+  std::vector<std::pair<TimeNs, gtsam::Pose3>> nodeCorrections() const;
   /// Waits for the queue to drain, solves the graph once more and returns everything.
   LoopResult finish();
 
@@ -90,7 +91,6 @@ class LoopCloser {
     double path_total_m;
     KeyframeFeatures features;
   };
-  void run();
   void process(Input& in);
   std::optional<LoopRecord> query(int node, const KeyframeFeatures& q);
   void consider(const LoopRecord& candidate, int node, int match_node);
@@ -104,15 +104,12 @@ class LoopCloser {
   double path_since_node_m_ = 0;
   std::optional<TimeNs> last_node_t_;
   bool finished_ = false;
+  int nodes_without_images_ = 0;
   // Shared.
   mutable std::mutex mutex_;
-  std::condition_variable cv_;
-  std::deque<Input> queue_;
-  size_t queued_with_images_ = 0;
-  bool closing_ = false, stop_ = false;
   gtsam::Pose3 map_from_odom_;
-  int nodes_without_images_ = 0;  // caller side, under mutex_
-  size_t max_queue_ = 0;
+  int accepted_loops_ = 0;
+  std::vector<std::pair<TimeNs, gtsam::Pose3>> node_corrections_;
   // Loop thread side.
   LoopCounts counts_;
   PoseGraph graph_;
@@ -125,7 +122,7 @@ class LoopCloser {
     gtsam::Vector3 offset_w;  // where the loop puts the match minus where odometry has it
   };
   std::vector<Pending> streak_;
-  std::thread thread_;
+  WorkerQueue<Input> queue_;  // last: its thread works on the members above
 };
 
 }  // namespace hvio::loop
