@@ -87,6 +87,9 @@ def run_one(seq: Path, config: Path, out: Path, extra: list[str], reuse: bool) -
     return json.loads((out / "run.json").read_text())
 
 
+SHORT = {"sea_cucumber": "cuc", "sea_urchin": "urc", "scallop": "sca"}
+
+
 def census_share_pct(info: dict) -> float:
     """The census thread's CPU over all the run's threads' (pipeline, decoding, loop, census)."""
     t = info["timing"]
@@ -105,7 +108,8 @@ def row(scene: str, seed: int, mode: str, info: dict, rep: dict | None, off_cpu_
     if rep is None:
         return f"| {scene} | {seed} | {mode} | - | - | - | - | - | - | {cpu} | {rss} |"
     sp = " ".join(
-        f"{n[:3]} {s['true']}/{s['counted']}/{s['double_counts']}/{s['misses']}/{s['false_positives']}" for n, s in rep["species"].items()
+        f"{SHORT.get(n, n[:3])} " + "/".join(str(s[k]) for k in ("true", "counted", "double_counts", "misses", "false_positives"))
+        for n, s in rep["species"].items()
     )
     errs = " ".join(f"{s['count_error_pct']:+.0f}" if s["count_error_pct"] is not None else "-" for s in rep["species"].values())
     rmse = f"{rep['position_rmse_m']:.3f}" if rep["position_rmse_m"] is not None else "-"
@@ -130,7 +134,7 @@ def main() -> int:
 
     from hybrid_vio.census.evaluate import evaluate_census
 
-    print("species: true/counted/double/misses/false+ (cuc = sea_cucumber, sea = sea_urchin, sca = scallop)")
+    print("species: true/counted/double/misses/false+ (cuc = sea_cucumber, urc = sea_urchin, sca = scallop)")
     print(
         "| scene | seed | census | per species t/c/d/m/f | count error % | double counts | position RMSE m "
         "| density-centre offset m | loops | pipeline CPU s | census CPU s | census share % | overhead % "

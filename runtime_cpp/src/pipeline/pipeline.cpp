@@ -78,7 +78,7 @@ struct Pipeline::Impl {
   std::unique_ptr<backend::VioEstimator> est;
   std::unique_ptr<loop::LoopCloser> loop_closer;  // loop.enabled, stereo: one per segment
   std::unique_ptr<census::CensusRunner> census;   // census.enabled: one per segment (docs/census.md)
-  int census_loops_seen = 0;                       // the loop closer's accepted loops the census has moved by
+  int census_loops_seen = 0;                      // the loop closer's accepted loops the census has moved by
   GyroRotation gyro;
   std::optional<frontend::LearnedWeight> learned_weight;  // estimator.weight_mode learned
   int segment_index = -1;
