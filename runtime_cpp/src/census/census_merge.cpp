@@ -156,6 +156,8 @@ void CensusMap::setCorrections(const Corrections& corrections) {
 
 std::vector<Animal> CensusMap::finish(const Corrections& corrections) {
   endTracks(0, true);
+  merge();
+  counts_.animals_live_at_end = static_cast<int>(animals().size());  // by the loops accepted during the run
   setCorrections(corrections);
   return animals();
 }

@@ -154,6 +154,7 @@ struct CensusCounts {
   int frames = 0, boxes = 0, boxes_used = 0, tracks = 0;
   int skipped_small = 0, skipped_border = 0, skipped_no_depth = 0, skipped_score = 0;
   int merges = 0, placements = 0;  ///< merge passes run, M6 re-placements (one per loop correction)
+  int animals_live_at_end = 0;     ///< the live count at the end, before the final solve's corrections
   std::map<std::string, int> depth_methods;
 };
 
