@@ -24,9 +24,12 @@ def main() -> None:
     a = ap.parse_args()
     frames = sequence_frames(Path(a.seq), a.frames)
     truth = truth_of(frames)
-    if a.write_truth:
+    if a.write_truth:  # with the water's scatter albedo: the lamps' backscatter is taken off too
+        from hybrid_vio.sim.config import load_scene
+
+        albedo = load_scene(frames.info["scene"]).water.scatter_albedo
         fits = [
-            {"params": {"J": 0.0, "beta_per_m": b, "B": B}, "sigma": {}, "rms": 0.0, "n": 0}
+            {"params": {"J": 0.0, "beta_per_m": b, "B": B, "lamp_scatter": albedo}, "sigma": {}, "rms": 0.0, "n": 0}
             for b, B in zip(truth["beta_per_m"], truth["B"])
         ]
         doc = {"model": "m7", "source": f"truth of {frames.info['scene']} (oracle)", "fits": fits}

@@ -27,6 +27,11 @@ def register(sub) -> None:
         action="store_true",
         help="evaluation only: train on the simulator's clear-water radiance (the splats' upper bound)",
     )
+    p.add_argument(
+        "--no-lamp-shading",
+        action="store_true",
+        help="one colour per Gaussian (default: a part lit by the vehicle's lamps, predicted per view)",
+    )
     p.set_defaults(handler=run)
 
 
@@ -42,6 +47,15 @@ def run(args) -> int:
         raise UsageError("--oracle-target trains on the true radiance: --medium has nothing to correct")
     medium = load_medium(args.medium) if args.medium else None
     cfg = TrainConfig(iters=args.iters, time_budget_s=args.time_budget, threads=args.threads)
-    m = reconstruct(Path(args.seq), args.animal, medium, Path(args.out), cfg, max_views=args.views, oracle_target=args.oracle_target)
+    m = reconstruct(
+        Path(args.seq),
+        args.animal,
+        medium,
+        Path(args.out),
+        cfg,
+        max_views=args.views,
+        oracle_target=args.oracle_target,
+        lamp_shading=not args.no_lamp_shading,
+    )
     print(json.dumps({k: m[k] for k in ("psnr_db_mean", "ssim_mean", "train_s", "gaussians", "iterations")}, indent=1))
     return 0

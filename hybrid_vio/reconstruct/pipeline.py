@@ -12,8 +12,9 @@ import cv2
 import numpy as np
 
 from hybrid_vio.errors import InputError
+from hybrid_vio.medium.lamps import LampRig, lamp_irradiance, lamp_rigs
 from hybrid_vio.medium.model import ChannelFit
-from hybrid_vio.reconstruct.views import CropView, SpecimenBox, animal_box, clear_water_world, crop_rect, make_view, undistort_maps
+from hybrid_vio.reconstruct.views import CropView, SpecimenBox, animal_box, crop_rect, make_view, undistort_maps
 
 
 @dataclass
@@ -23,6 +24,9 @@ class ViewSet:
     box: SpecimenBox
     animal: dict | None
     scene: str
+    lamps: list[LampRig]  # per camera (empty: the scene has no lamps)
+    cam_of: dict[str, int]  # view name -> camera index
+    true_dims: dict | None = None  # the simulator's shape of the animal (reconstruct.truth)
 
 
 def _world(seq_dir: Path):
@@ -55,10 +59,11 @@ def collect_views(
     from hybrid_vio.medium.samples import _read_png
     from hybrid_vio.sim.camera import pixel_rays
     from hybrid_vio.sim.sensor import vignette
+    from hybrid_vio.sim.truth import true_radiance_images
 
     seq, scene, world = _world(seq_dir)
     box, animal = animal_box(seq_dir, animal_id)
-    clear = clear_water_world(world)
+    rigs = lamp_rigs(world) if world.kin.light_links and scene.lights.intensity > 0 else []
     cands = []
     for k, cam in enumerate(seq.rig.cameras):
         T_b_c = world.kin.T_b(world.kin.camera_links[k])
@@ -82,29 +87,48 @@ def collect_views(
             raise InputError(f"{seq_dir}: no depth map of cam{k} at {t_ns} (simulate without --no-depth)")
         is_held = j % holdout_every == holdout_every // 2
         truth = None
-        if is_held or truth_for_all:
-            Ts = [world.traj.matrices(np.array([(t_ns - scene.t0_ns) * 1e-9]))[0] @ world.kin.T_b(l) for l in world.kin.camera_links]
-            truth = clear.render(Ts)[k].radiance.transpose(1, 2, 0)
-        v = make_view(f"cam{k}_{t_ns}", cam, T_w_c, rect, lin, z, truth, maps[k], medium)
+        if is_held or truth_for_all:  # the simulator's true radiance J of this frame (M7)
+            truth = true_radiance_images(world, (t_ns - scene.t0_ns) * 1e-9, linear=True)[k].transpose(1, 2, 0)
+        v = make_view(f"cam{k}_{t_ns}", cam, T_w_c, rect, lin, z, truth, maps[k], medium, rigs[k] if rigs else None)
         (held if is_held else train).append(v)
     log(f"{len(train)} training and {len(held)} held-out views of animal {animal_id} ({animal['class']})")
-    return ViewSet(train, held, box, animal, scene.name)
+    from hybrid_vio.reconstruct.truth import true_dimensions
+
+    return ViewSet(train, held, box, animal, scene.name, rigs, {f"cam{k}_{t}": k for k, t, *_ in picks}, true_dimensions(world, animal_id))
 
 
-def init_from_views(views: list[CropView], box: SpecimenBox, n_max: int, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def lamp_fn(vs: ViewSet, v: CropView, beta_per_m):
+    """The lamps' irradiance at Gaussians seen from ``v`` (None without lamps)."""
+    if not vs.lamps:
+        return None
+    rig = vs.lamps[vs.cam_of[v.name]]
+    R_cw, t_cw = v.cam.R_cw, v.cam.t_cw
+
+    def fn(means_w: np.ndarray, normals_w: np.ndarray) -> np.ndarray:
+        return lamp_irradiance(rig, means_w @ R_cw.T + t_cw, normals_w @ R_cw.T, beta_per_m)
+
+    return fn
+
+
+def init_from_views(views: list[CropView], box: SpecimenBox, n_max: int, rng, fns=None) -> dict:
     """Back-projected pixels of the training crops inside the (padded) box: positions, the
-    corrected colours, radii (the pixel footprint at that distance)."""
-    pts, cols, rad = [], [], []
-    for v in views:
-        ok = np.isfinite(v.points_w).all(1) & box.contains(np.nan_to_num(v.points_w), pad=1.3)
-        pts.append(v.points_w[ok])
-        cols.append(v.corrected.reshape(-1, 3)[ok])
-        rad.append((v.dist_m.reshape(-1)[ok] / v.cam.fx) * 1.5)
-    P, C, R = np.concatenate(pts), np.concatenate(cols), np.concatenate(rad)
-    if len(P) < 50:
-        raise InputError(f"{len(P)} depth points inside the box, need >= 50")
-    sel = rng.choice(len(P), min(n_max, len(P)), replace=False)
-    return P[sel], C[sel], R[sel]
+    corrected colours, radii (the pixel footprint at that distance), normals and (``fns``: the
+    views' lamp functions) the lamps' irradiance there."""
+    rows = {"P": [], "C": [], "R": [], "N": [], "E": []}
+    for j, v in enumerate(views):
+        ok = np.isfinite(v.points_w).all(1) & np.isfinite(v.normals_w).all(1)
+        ok &= box.contains(np.nan_to_num(v.points_w), pad=1.3)
+        rows["P"].append(v.points_w[ok])
+        rows["C"].append(v.corrected.reshape(-1, 3)[ok])
+        rows["R"].append((v.dist_m.reshape(-1)[ok] / v.cam.fx) * 1.5)
+        rows["N"].append(v.normals_w[ok])
+        if fns is not None and fns[j] is not None:
+            rows["E"].append(fns[j](v.points_w[ok], v.normals_w[ok]))
+    out = {k: np.concatenate(r) for k, r in rows.items() if r}
+    if len(out["P"]) < 50:
+        raise InputError(f"{len(out['P'])} depth points inside the box, need >= 50")
+    sel = rng.choice(len(out["P"]), min(n_max, len(out["P"])), replace=False)
+    return {k: r[sel] for k, r in out.items()}
 
 
 def psnr_ssim(render: np.ndarray, target: np.ndarray) -> tuple[float, float]:
@@ -142,14 +166,16 @@ def view_mask(v: CropView, box: SpecimenBox, pad: float = 1.3) -> np.ndarray:
     return ok.reshape(v.dist_m.shape)
 
 
-def evaluate(p: dict, vs: ViewSet, out: Path) -> list[dict]:
+def evaluate(p: dict, vs: ViewSet, out: Path, beta_per_m) -> list[dict]:
     """Held-out renders beside the true radiance (PNGs), PSNR/SSIM from those PNGs over the mask."""
     from hybrid_vio.splat import native
+    from hybrid_vio.splat.train import View, view_colours
 
     (out / "heldout").mkdir(parents=True, exist_ok=True)
     rows = []
     for v in vs.heldout:
-        img, _ = native.render(p, v.cam)
+        colours, _ = view_colours(p, View(v.name, v.cam, v.truth, None, lamp_fn(vs, v, beta_per_m)))
+        img, _ = native.render({**p, "colours": colours}, v.cam)
         m = view_mask(v, vs.box)
         white = float(np.percentile(v.truth[m], 99.5))
         r8, t8 = to_png(img, white), to_png(v.truth, white)
@@ -165,6 +191,20 @@ def evaluate(p: dict, vs: ViewSet, out: Path) -> list[dict]:
     return rows
 
 
+def _truth_table(t: dict) -> dict:
+    """The measures' true values: size_m's axes and its ellipsoid's volume (what length_m ..
+    volume_m3 estimate), the surface's top and volume above the floor (the visible ones)."""
+    s = t["size_m"]
+    return {
+        "length_m": s["length"],
+        "width_m": s["width"],
+        "height_m": s["height"],
+        "volume_m3": np.pi / 6 * s["length"] * s["width"] * s["height"],
+        "visible_height_m": t["height_m"],
+        "visible_volume_m3": t["volume_m3"],
+    }
+
+
 def reconstruct(
     seq_dir: Path,
     animal_id: int,
@@ -174,10 +214,13 @@ def reconstruct(
     n_init: int = 3000,
     max_views: int = 24,
     oracle_target: bool = False,
+    lamp_shading: bool = True,
     log=print,
 ) -> dict:
-    """``oracle_target``: train on the clear-water radiance itself (an upper bound of what the
-    Gaussians can do, separate from the medium's correction; evaluation only)."""
+    """``oracle_target``: train on the true radiance itself (an upper bound of what the
+    Gaussians can do, separate from the medium's correction; evaluation only).
+    ``lamp_shading``: the Gaussians' colour has a part lit by the vehicle's lamps (known from
+    the rig's calibration), predicted per view; False: one colour per Gaussian."""
     from hybrid_vio.reconstruct.morpho import measure
     from hybrid_vio.reconstruct.ply import write_gaussian_ply, write_point_cloud_ply
     from hybrid_vio.splat.train import View, fit, init_gaussians
@@ -188,37 +231,38 @@ def reconstruct(
         for v in vs.train:
             v.corrected = v.truth
     rng = np.random.default_rng(cfg.seed)
-    P, C, R = init_from_views(vs.train, vs.box, n_init, rng)
-    p = init_gaussians(P, C, R)
-    views = [View(v.name, v.cam, v.corrected, view_mask(v, vs.box)) for v in vs.train]
+    # the lamp-to-surface leg's attenuation: the medium's beta (none known: clear water)
+    beta = [f.beta_per_m for f in medium] if medium is not None else [0.0, 0.0, 0.0]
+    if not lamp_shading:
+        vs.lamps = []
+    fns = [lamp_fn(vs, v, beta) for v in vs.train]
+    init = init_from_views(vs.train, vs.box, n_init, rng, fns)
+    p = init_gaussians(init["P"], init["C"], init["R"], init["N"], init.get("E"))
+    views = [View(v.name, v.cam, v.corrected, view_mask(v, vs.box), f) for v, f in zip(vs.train, fns)]
     extent = float(2 * np.linalg.norm(vs.box.half_m))
     p, stats = fit(p, views, extent, cfg, log)
     out.mkdir(parents=True, exist_ok=True)
-    rows = evaluate(p, vs, out)
+    rows = evaluate(p, vs, out, beta)
+    if "lamp_colours" in p:  # the files carry the colour under the lamps' median irradiance at init
+        p = {**p, "colours": p["colours"] + p["lamp_colours"] * np.median(init["E"], axis=0)}
     write_gaussian_ply(out / "specimen.ply", p)
     op = 1 / (1 + np.exp(-p["opacity_logits"]))
     solid = (op > 0.5) & vs.box.contains(p["means"])
     write_point_cloud_ply(out / "points.ply", p["means"][solid], p["colours"][solid])
     try:
-        morph = measure(p["means"][solid])
+        morph = measure(p, vs.box)
     except InputError as exc:  # the other outputs stay useful: say why there are no measures
         morph = {"error": str(exc)}
-    if vs.animal is not None and "error" not in morph:  # evaluation against the simulator's dimensions
-        size = vs.animal["size_m"]
-        truth = {
-            "length_m": size["length"],
-            "width_m": size["width"],
-            "height_m": size["height"],
-            "volume_m3": 4 / 3 * np.pi * size["length"] * size["width"] * size["height"] / 8,
-        }
-        morph["truth"] = truth
-        morph["rel_error"] = {k: morph[k] / truth[k] - 1 for k in truth}
+    if vs.true_dims is not None and "error" not in morph:  # evaluation against the simulator's animal
+        morph["truth"] = truth = _truth_table(vs.true_dims)
+        morph["rel_error"] = {k: morph[k] / truth[k] - 1 for k in truth if k in morph}
     (out / "morphometrics.json").write_text(json.dumps(morph, indent=1) + "\n")
     metrics = {
         "animal": animal_id,
         "class": vs.animal["class"] if vs.animal else None,
         "scene": vs.scene,
         "corrected": medium is not None,
+        "lamp_shading": bool(vs.lamps),
         "train_views": len(vs.train),
         "heldout_views": len(vs.heldout),
         "heldout": rows,

@@ -3,19 +3,20 @@ radiance-corrected (M8), with their camera, line-of-sight distances and (in simu
 true radiance the simulator renders in clear water.
 
 Poses: the simulated sequence's ground truth (the world the simulator rebuilds from sim.json's
-scene and seed); an estimated run's poses are not wired in yet (docs/reconstruction.md).
+scene and seed) or an estimated run's trajectory (hybrid_vio.reconstruct.poses).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from hybrid_vio.errors import InputError
+from hybrid_vio.medium.lamps import LampRig, lamp_backscatter
 from hybrid_vio.medium.model import ChannelFit, restore
 from hybrid_vio.splat.camera import PinholeCamera
 
@@ -44,8 +45,10 @@ class CropView:
     observed_lin: np.ndarray  # [h, w, 3] linear, as the sensor saw it (after gain/vignette)
     dist_m: np.ndarray  # [h, w] line-of-sight distance, NaN = none
     corrected: np.ndarray  # [h, w, 3] M8-restored radiance (= observed without a medium)
-    truth: np.ndarray | None  # [h, w, 3] clear-water radiance (simulation only)
+    truth: np.ndarray | None  # [h, w, 3] true radiance J of the simulator (simulation only)
     points_w: np.ndarray  # [h*w, 3] back-projected pixels (NaN where no depth)
+    normals_w: np.ndarray  # [h*w, 3] unit surface normals from the depth (facing the camera)
+    T_w_c: np.ndarray  # [4, 4] the camera's pose (world from camera)
 
 
 def animal_box(seq_dir: Path, animal_id: int, margin: float = 1.6) -> tuple[SpecimenBox, dict]:
@@ -62,20 +65,6 @@ def animal_box(seq_dir: Path, animal_id: int, margin: float = 1.6) -> tuple[Spec
     T = np.asarray(a["T_w_animal"], dtype=np.float64)
     half = np.asarray(a["extent_m"], dtype=np.float64) / 2 * margin
     return SpecimenBox(T[:3, 3].copy(), T[:3, :3].copy(), half), a
-
-
-def clear_water_world(world):
-    """A renderer of the same scene with no attenuation and no veil (true radiance), built
-    beside the simulator's own (hybrid_vio.sim is not modified)."""
-    from hybrid_vio.sim.renderer import Renderer
-
-    water = replace(world.scene.water, beta_per_m=(0.0, 0.0, 0.0), veil_rgb=(0.0, 0.0, 0.0))
-    scene = replace(world.scene, water=water)
-    T_c_lamps = []
-    for link in world.kin.camera_links:
-        T_c_b = np.linalg.inv(world.kin.T_b(link))
-        T_c_lamps.append([T_c_b @ world.kin.T_b(lamp) for lamp in world.kin.light_links])
-    return Renderer(scene, list(world.rig.cameras), T_c_lamps, world.seabed, world.animals)
 
 
 def crop_rect(box: SpecimenBox, cam, T_w_c: np.ndarray, pad_px: int = 8) -> tuple[int, int, int, int] | None:
@@ -103,7 +92,33 @@ def undistort_maps(cam) -> tuple[np.ndarray, np.ndarray]:
     return (uv[:, 0].reshape(u.shape).astype(np.float32), uv[:, 1].reshape(u.shape).astype(np.float32))
 
 
-def make_view(name, cam, T_w_c, rect, lin_full, z_full, truth_full, maps, medium: list[ChannelFit] | None) -> CropView:
+def depth_normals(points_w: np.ndarray, shape: tuple[int, int], o_w: np.ndarray) -> np.ndarray:
+    """[h*w, 3] unit normals of the back-projected depth grid (central differences), turned to
+    face the camera centre ``o_w``; NaN where a neighbour has no depth."""
+    P = points_w.reshape(*shape, 3)
+    du = np.gradient(P, axis=1)
+    dv = np.gradient(P, axis=0)
+    n = np.cross(du, dv).reshape(-1, 3)
+    n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-300
+    flip = ((o_w - points_w) * n).sum(1) < 0
+    n[flip] *= -1
+    return n
+
+
+def correct(lin: np.ndarray, dist: np.ndarray, rays: np.ndarray, medium: list[ChannelFit] | None, lamps: LampRig | None) -> np.ndarray:
+    """M8, after the lamps' backscatter is taken off where the medium gives a scatter albedo
+    (``lamp_scatter``) and the lamps are known."""
+    if medium is None:
+        return lin
+    if lamps is not None and "lamp_scatter" in medium[0].params:
+        beta = [f.beta_per_m for f in medium]
+        lin = lin - np.nan_to_num(lamp_backscatter(lamps, rays, dist, beta, medium[0].params["lamp_scatter"]))
+    return restore(lin, dist, medium)
+
+
+def make_view(
+    name, cam, T_w_c, rect, lin_full, z_full, truth_full, maps, medium: list[ChannelFit] | None, lamps: LampRig | None = None
+) -> CropView:
     """Undistorts (pinhole with the same K), crops to ``rect``, corrects and back-projects."""
     x0, y0, w, h = rect
     mx, my = maps[0][y0 : y0 + h, x0 : x0 + w], maps[1][y0 : y0 + h, x0 : x0 + w]
@@ -119,6 +134,7 @@ def make_view(name, cam, T_w_c, rect, lin_full, z_full, truth_full, maps, medium
     dist = z * np.linalg.norm(rays, axis=-1)
     p_c = (rays * z[..., None]).reshape(-1, 3)
     points_w = p_c @ T_w_c[:3, :3].T + T_w_c[:3, 3]
-    corrected = lin if medium is None else restore(lin, dist, medium)
+    corrected = correct(lin, dist, rays, medium, lamps)
     corrected = np.where(np.isfinite(corrected), corrected, lin)
-    return CropView(name, pin, lin, dist, np.clip(corrected, 0, None), truth, points_w)
+    normals_w = depth_normals(points_w, (h, w), T_w_c[:3, 3])
+    return CropView(name, pin, lin, dist, np.clip(corrected, 0, None), truth, points_w, normals_w, T_w_c)

@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybrid_vio.splat.native import PARAM_KEYS
-
 SPLIT_SHRINK = 1.6
 
 
@@ -35,7 +33,8 @@ def densify_and_prune(p: dict, grad_sum: np.ndarray, grad_count: np.ndarray, ext
         hot[hot_idx] = True
     clone = hot & ~big
     split = hot & big
-    new = {k: [p[k][clone]] for k in PARAM_KEYS}
+    keys = list(p)  # the rasteriser's parameters and any per-Gaussian extras (lamp colours, normals)
+    new = {k: [p[k][clone]] for k in keys}
     if split.any():
         s = np.exp(p["log_scales"][split])
         R = _rot_np(p["quats"][split])
@@ -43,11 +42,12 @@ def densify_and_prune(p: dict, grad_sum: np.ndarray, grad_count: np.ndarray, ext
             offs = np.einsum("nij,nj->ni", R, rng.normal(size=s.shape) * s)
             new["means"].append(p["means"][split] + offs)
             new["log_scales"].append(p["log_scales"][split] - np.log(SPLIT_SHRINK))
-            for k in ("quats", "opacity_logits", "colours"):
-                new[k].append(p[k][split])
+            for k in keys:
+                if k not in ("means", "log_scales"):
+                    new[k].append(p[k][split])
     extra = {k: np.concatenate(v) for k, v in new.items()}
     opacity = 1 / (1 + np.exp(-p["opacity_logits"]))
     keep = ~split & (opacity >= cfg.min_opacity) & (np.exp(p["log_scales"]).max(1) <= 0.1 * extent_m)
-    out = {k: np.concatenate([p[k][keep], extra[k]]) for k in PARAM_KEYS}
+    out = {k: np.concatenate([p[k][keep], extra[k]]) for k in keys}
     adam.select(keep, extra)
     return out

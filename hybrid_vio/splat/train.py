@@ -5,6 +5,7 @@ gradients, prune transparent or huge ones), with budgets scaled to a CPU."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,7 +14,6 @@ import torch
 from hybrid_vio.splat import native
 from hybrid_vio.splat.camera import PinholeCamera
 from hybrid_vio.splat.loss import loss_m10
-from hybrid_vio.splat.native import PARAM_KEYS
 
 C0 = 0.28209479177387814  # the degree-0 spherical harmonic: PLY f_dc = (rgb - 0.5) / C0
 
@@ -24,6 +24,9 @@ class View:
     cam: PinholeCamera
     target: np.ndarray  # [H, W, 3] linear radiance
     mask: np.ndarray | None = None  # [H, W] bool: pixels that count in the loss
+    # the vehicle's lamps in this view: (means_w [N, 3], normals_w [N, 3]) -> irradiance [N, 3];
+    # None: the light does not move with the camera (colours alone)
+    lamp_fn: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
 
 
 @dataclass
@@ -34,6 +37,7 @@ class TrainConfig:
     lr_quats: float = 0.001
     lr_opacity_logits: float = 0.05
     lr_colours: float = 0.01
+    lr_lamp_colours: float = 0.01
     densify_from: int = 100
     densify_until_frac: float = 0.6
     densify_every: int = 100
@@ -50,16 +54,42 @@ class TrainConfig:
     time_budget_s: float = 1e9
 
 
-def init_gaussians(points: np.ndarray, colours: np.ndarray, scale_m: np.ndarray) -> dict:
-    """Isotropic Gaussians at points [N, 3] with colours [N, 3] and radii [N] (metres)."""
+def init_gaussians(
+    points: np.ndarray,
+    colours: np.ndarray,
+    scale_m: np.ndarray,
+    normals: np.ndarray | None = None,
+    lamp_irradiance: np.ndarray | None = None,
+) -> dict:
+    """Isotropic Gaussians at points [N, 3] with colours [N, 3] and radii [N] (metres).
+
+    With ``normals`` [N, 3] and the lamps' ``lamp_irradiance`` [N, 3] in the view each point
+    came from, the colour is split in two: ``colours`` (what the light fixed to the scene gives)
+    and ``lamp_colours`` (the albedo the lamps' irradiance multiplies), half of it each at init;
+    a view then sees ``colours + lamp_colours * E_lamps(view)`` (:func:`view_colours`)."""
     n = len(points)
-    return {
+    c = np.clip(np.asarray(colours, np.float64), 0, 1)
+    p = {
         "means": np.asarray(points, np.float64).copy(),
         "log_scales": np.repeat(np.log(np.maximum(scale_m, 1e-4))[:, None], 3, 1),
         "quats": np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
         "opacity_logits": np.full(n, np.log(0.1 / 0.9)),
-        "colours": np.clip(np.asarray(colours, np.float64), 0, 1).copy(),
+        "colours": c.copy(),
     }
+    if normals is not None and lamp_irradiance is not None:
+        p["colours"] = 0.5 * c
+        p["lamp_colours"] = np.clip(0.5 * c / np.maximum(lamp_irradiance, 0.05), 0, 4)
+        p["normals"] = np.asarray(normals, np.float64).copy()  # fixed: from the depth maps
+    return p
+
+
+def view_colours(p: dict, view: View) -> tuple[np.ndarray, np.ndarray | None]:
+    """The Gaussians' colours as ``view`` sees them, and the lamps' irradiance used (or None).
+    The irradiance is held constant in the gradient (its dependence on the means is ignored)."""
+    if view.lamp_fn is None or "lamp_colours" not in p:
+        return p["colours"], None
+    e = view.lamp_fn(p["means"], p["normals"])
+    return p["colours"] + p["lamp_colours"] * e, e
 
 
 class Adam:
@@ -71,7 +101,9 @@ class Adam:
 
     def step(self, p: dict, g: dict) -> None:
         self.t += 1
-        for k in PARAM_KEYS:
+        for k in self.lrs:
+            if k not in p:
+                continue
             m = self.m.setdefault(k, np.zeros_like(p[k]))
             v = self.v.setdefault(k, np.zeros_like(p[k]))
             m *= self.b1
@@ -94,7 +126,8 @@ class Adam:
 
 def step_loss(p: dict, view: View, cfg: TrainConfig) -> tuple[float, dict]:
     """One view: render (C++), M10 loss and its image gradient (torch), backward (C++)."""
-    img, state = native.render(p, view.cam, cfg.background, cfg.threads)
+    colours, e = view_colours(p, view)
+    img, state = native.render({**p, "colours": colours}, view.cam, cfg.background, cfg.threads)
     # float32 for the loss: its image gradient needs no more, and float32 convolutions are
     # several times faster on the CPU
     x = torch.from_numpy(img.astype(np.float32)).requires_grad_(True)
@@ -102,6 +135,8 @@ def step_loss(p: dict, view: View, cfg: TrainConfig) -> tuple[float, dict]:
     loss = loss_m10(x, torch.from_numpy(view.target.astype(np.float32)), mask)
     loss.backward()
     grads = native.backward(state, x.grad.numpy().astype(np.float64))
+    if e is not None:
+        grads["lamp_colours"] = grads["colours"] * e
     grads["radius"] = np.asarray(state.radius)
     return float(loss.detach()), grads
 
@@ -114,6 +149,7 @@ def _lrs(cfg: TrainConfig, extent_m: float, frac: float) -> dict:
         "quats": cfg.lr_quats,
         "opacity_logits": cfg.lr_opacity_logits,
         "colours": cfg.lr_colours,
+        "lamp_colours": cfg.lr_lamp_colours,
     }
 
 
@@ -138,6 +174,8 @@ def fit(p: dict, views: list[View], extent_m: float, cfg: TrainConfig, log=None)
         adam.lrs = _lrs(cfg, extent_m, it / cfg.iters)
         adam.step(p, g)
         p["quats"] /= np.linalg.norm(p["quats"], axis=1, keepdims=True)  # keep the unit quaternion (M9)
+        if "lamp_colours" in p:  # an albedo: no negative light
+            np.maximum(p["lamp_colours"], 0.0, out=p["lamp_colours"])
         seen = g["radius"] > 0
         grad_sum[seen] += np.linalg.norm(g["mean2d"][seen], axis=1)
         grad_count[seen] += 1
