@@ -13,7 +13,17 @@ ORDER = 61
 def register(sub) -> None:
     p = sub.add_parser("reconstruct", help="reconstruct one animal as 3D Gaussians; measure it")
     p.add_argument("--seq", required=True, help="simulated ASL sequence (depth maps, animals.json, sim.json)")
-    p.add_argument("--animal", type=int_in(0, None), required=True, help="animal id (the sequence's animals.json)")
+    p.add_argument(
+        "--animal",
+        type=int_in(0, None),
+        required=True,
+        help="animal id: the sequence's animals.json, or with --run the census's animals.csv",
+    )
+    p.add_argument(
+        "--run",
+        help="an estimated run (hvio-run's folder): poses from its trajectory, the animal's box from its census; "
+        "omitted: the simulator's poses and annotation",
+    )
     p.add_argument(
         "--medium", help="medium.json of `hvio medium fit` for the radiance correction (M8); omitted: the images are used as they are"
     )
@@ -56,6 +66,7 @@ def run(args) -> int:
         max_views=args.views,
         oracle_target=args.oracle_target,
         lamp_shading=not args.no_lamp_shading,
+        run_dir=Path(args.run) if args.run else None,
     )
     print(json.dumps({k: m[k] for k in ("psnr_db_mean", "ssim_mean", "train_s", "gaussians", "iterations")}, indent=1))
     return 0

@@ -27,6 +27,7 @@ class ViewSet:
     lamps: list[LampRig]  # per camera (empty: the scene has no lamps)
     cam_of: dict[str, int]  # view name -> camera index
     true_dims: dict | None = None  # the simulator's shape of the animal (reconstruct.truth)
+    poses: str = ""  # where the poses came from
 
 
 def _world(seq_dir: Path):
@@ -43,6 +44,35 @@ def _world(seq_dir: Path):
     return seq, scene, build_world(scene, int(sim["seed"]), float(sim["duration_s"]))
 
 
+def _pose_source(seq_dir: Path, seq, world, scene, animal_id: int, run_dir: Path | None):
+    """(box, T_w_c(k, t_ns) or None, true animal id or None, a note on the poses): the
+    simulator's truth, or the run's estimate with the census's box (reconstruct.poses)."""
+    if run_dir is None:
+        box, _ = animal_box(seq_dir, animal_id)
+        links = world.kin.camera_links
+
+        def truth_pose(k: int, t_ns: int) -> np.ndarray:
+            return world.traj.matrices(np.array([(t_ns - scene.t0_ns) * 1e-9]))[0] @ world.kin.T_b(links[k])
+
+        return box, truth_pose, animal_id, "ground truth of the simulated sequence"
+    from hybrid_vio.reconstruct.poses import RunPoses, census_box, census_row, match_true_animal, run_trajectory
+
+    traj, name = run_trajectory(run_dir)
+    row = census_row(run_dir, animal_id)
+    poses = RunPoses(traj)
+    T_b_cs = [c.T_b_c for c in seq.rig.cameras]  # the rig's calibration
+
+    def run_pose(k: int, t_ns: int) -> np.ndarray | None:
+        T = poses.T_w_b(t_ns)
+        return None if T is None else T @ T_b_cs[k]
+
+    true_id, dist = match_true_animal(run_dir, name, seq_dir, row) if (seq_dir / "animals.json").is_file() else (None, None)
+    note = f"{run_dir / name}; box of census animal {animal_id} ({row['species']}, {row['length_m']:.3f} m)"
+    if true_id is not None:
+        note += f", the true animal {true_id} {dist * 100:.1f} cm from it after alignment"
+    return census_box(row), run_pose, true_id, note
+
+
 def collect_views(
     seq_dir: Path,
     animal_id: int,
@@ -51,25 +81,32 @@ def collect_views(
     holdout_every: int = 4,
     min_px: int = 40,
     truth_for_all: bool = False,
+    run_dir: Path | None = None,
     log=print,
 ) -> ViewSet:
     """Keyframes of both cameras that see the whole box (>= ``min_px`` wide), evenly thinned to
-    ``max_views``; every ``holdout_every``-th is held out (with its clear-water radiance;
-    ``truth_for_all``: every view gets it, for the oracle-target check)."""
+    ``max_views``; every ``holdout_every``-th is held out (with its true radiance;
+    ``truth_for_all``: every view gets it, for the oracle-target check). ``run_dir``: poses
+    and box from that run, ``animal_id`` is then the census's id (animals.csv)."""
     from hybrid_vio.medium.samples import _read_png
+    from hybrid_vio.reconstruct.truth import true_dimensions
     from hybrid_vio.sim.camera import pixel_rays
     from hybrid_vio.sim.sensor import vignette
     from hybrid_vio.sim.truth import true_radiance_images
 
     seq, scene, world = _world(seq_dir)
-    box, animal = animal_box(seq_dir, animal_id)
+    box, pose, true_id, note = _pose_source(seq_dir, seq, world, scene, animal_id, run_dir)
+    animal = (
+        next(a for a in json.loads((seq_dir / "animals.json").read_text())["animals"] if a["id"] == true_id)
+        if true_id is not None
+        else None
+    )
     rigs = lamp_rigs(world) if world.kin.light_links and scene.lights.intensity > 0 else []
     cands = []
     for k, cam in enumerate(seq.rig.cameras):
-        T_b_c = world.kin.T_b(world.kin.camera_links[k])
         for t_ns, path in seq.camera_index(k):
-            T_w_c = world.traj.matrices(np.array([(t_ns - scene.t0_ns) * 1e-9]))[0] @ T_b_c
-            rect = crop_rect(box, cam, T_w_c)
+            T_w_c = pose(k, t_ns)
+            rect = None if T_w_c is None else crop_rect(box, cam, T_w_c)
             if rect is not None and min(rect[2], rect[3]) >= min_px:
                 cands.append((k, t_ns, path, T_w_c, rect))
     if len(cands) < 4:
@@ -79,7 +116,6 @@ def collect_views(
     vigs = [vignette(c, np.linalg.norm(pixel_rays(c), axis=-1).reshape(-1), scene.render.vignetting) for c in seq.rig.cameras]
     train, held = [], []
     for j, (k, t_ns, path, T_w_c, rect) in enumerate(picks):
-        cam = seq.rig.cameras[k]
         raw = _read_png(path).astype(np.float64) / 255.0
         lin = raw**scene.render.gamma / (scene.render.gain * vigs[k][..., None])
         z = seq.depth(k, t_ns)
@@ -89,12 +125,11 @@ def collect_views(
         truth = None
         if is_held or truth_for_all:  # the simulator's true radiance J of this frame (M7)
             truth = true_radiance_images(world, (t_ns - scene.t0_ns) * 1e-9, linear=True)[k].transpose(1, 2, 0)
-        v = make_view(f"cam{k}_{t_ns}", cam, T_w_c, rect, lin, z, truth, maps[k], medium, rigs[k] if rigs else None)
+        v = make_view(f"cam{k}_{t_ns}", seq.rig.cameras[k], T_w_c, rect, lin, z, truth, maps[k], medium, rigs[k] if rigs else None)
         (held if is_held else train).append(v)
-    log(f"{len(train)} training and {len(held)} held-out views of animal {animal_id} ({animal['class']})")
-    from hybrid_vio.reconstruct.truth import true_dimensions
-
-    return ViewSet(train, held, box, animal, scene.name, rigs, {f"cam{k}_{t}": k for k, t, *_ in picks}, true_dimensions(world, animal_id))
+    log(f"{len(train)} training and {len(held)} held-out views of animal {animal_id} (poses: {note})")
+    dims = true_dimensions(world, true_id) if true_id is not None else None
+    return ViewSet(train, held, box, animal, scene.name, rigs, {f"cam{k}_{t}": k for k, t, *_ in picks}, dims, note)
 
 
 def lamp_fn(vs: ViewSet, v: CropView, beta_per_m):
@@ -215,6 +250,7 @@ def reconstruct(
     max_views: int = 24,
     oracle_target: bool = False,
     lamp_shading: bool = True,
+    run_dir: Path | None = None,
     log=print,
 ) -> dict:
     """``oracle_target``: train on the true radiance itself (an upper bound of what the
@@ -226,7 +262,7 @@ def reconstruct(
     from hybrid_vio.splat.train import View, fit, init_gaussians
 
     t_start = now()
-    vs = collect_views(seq_dir, animal_id, medium, max_views=max_views, truth_for_all=oracle_target, log=log)
+    vs = collect_views(seq_dir, animal_id, medium, max_views=max_views, truth_for_all=oracle_target, run_dir=run_dir, log=log)
     if oracle_target:
         for v in vs.train:
             v.corrected = v.truth
@@ -270,7 +306,8 @@ def reconstruct(
         "ssim_mean": float(np.mean([r["ssim_crop"] for r in rows])),
         **stats,
         "total_s": now() - t_start,
-        "poses": "ground truth of the simulated sequence",
+        "poses": vs.poses,
+        "true_animal": None if vs.animal is None else vs.animal["id"],
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
     return metrics
