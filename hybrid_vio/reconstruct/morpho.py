@@ -9,13 +9,15 @@
    connected part at the box's centre, dilated) and the floor refitted without it, a few
    rounds. Under the animal the floor is the ring's surface carried in.
 3. The animal: cells more than ``outline_frac`` of its top height above the floor (the
-   connected part at the centre, holes filled). Length and width: its extent along its
-   principal axes; visible height: the top (98th percentile) above the floor; visible volume:
-   the height above the floor summed over the footprint.
-4. The shape model of the simulator's ``size_m`` (a full ellipsoid partly buried): with the
-   outline's ellipse (semi-axes a, b from the extents) fixed, the height above the floor inside
-   it is ``z_c + c sqrt(1 - q)`` (linear in z_c, c: least squares over the footprint); height
-   = 2 c (buried part included), volume = 4/3 pi a b c.
+   connected part at the centre, holes filled): its footprint. Its outline: an ellipse fitted
+   to the footprint's edge cells that border seen floor (the floor behind the animal, hidden
+   from the survey's oblique views, leaves no edge there). Length and width: the ellipse's
+   axes; visible height: the top (98th percentile) above the floor; visible volume: the height
+   above the floor summed over the footprint.
+4. The shape model of the simulator's ``size_m`` (a full ellipsoid partly buried): with that
+   ellipse fixed, the height above the floor well inside it (q < INNER_Q) is
+   ``z_c + c sqrt(1 - q)`` (linear in z_c, c: least squares); height = 2 c (buried part
+   included), volume = 4/3 pi a b c.
 """
 
 from __future__ import annotations
@@ -131,7 +133,32 @@ def floor_and_footprint(hm: HeightMap, rounds: int = 4, seed_height_m: float = 0
     return floor, foot
 
 
-def measure(p: dict, box, outline_frac: float = 0.25, res_m: float = 0.0015) -> dict:
+def outline_ellipse(foot: np.ndarray, seen: np.ndarray, hm: HeightMap) -> tuple[np.ndarray, float, float, np.ndarray]:
+    """(centre [2], semi-axes a >= b, axes [2, 2] as columns) of the footprint's outline: an
+    ellipse fitted (cv2.fitEllipse) to the outline cells that border seen floor. Where the floor
+    behind the animal was never seen (no cell covered) the outline is where the views stopped,
+    not the animal's edge, so those cells do not vote. Too few left: the footprint's moments (a
+    filled ellipse's semi-axes are twice its standard deviations)."""
+    import cv2
+    from scipy import ndimage
+
+    edge = foot & ~ndimage.binary_erosion(foot)
+    free = edge & ndimage.binary_erosion(seen, iterations=2, border_value=1)
+    pts = hm.uv_m[free]
+    if len(pts) >= 20:
+        (cu, cv), (d1, d2), ang = cv2.fitEllipse(pts.astype(np.float32))
+        th = np.radians(ang)
+        e1, e2 = np.array([np.cos(th), np.sin(th)]), np.array([-np.sin(th), np.cos(th)])
+        (a, ea), (b, eb) = sorted([(d1 / 2, e1), (d2 / 2, e2)], key=lambda x: -x[0])
+        return np.array([cu, cv]), float(a), float(b), np.c_[ea, eb]
+    uv = hm.uv_m[foot]
+    centre = uv.mean(0)
+    w, vec = np.linalg.eigh(np.cov((uv - centre).T))
+    a, b = 2 * np.sqrt(np.maximum(w[::-1], 0.0))
+    return centre, float(a), float(b), vec[:, ::-1]
+
+
+def measure(p: dict, box, outline_frac: float = 0.12, res_m: float = 0.0015) -> dict:
     """Morphometrics (metres, m^3) of the Gaussians ``p`` in ``box`` and how each was measured."""
     hm = height_map(p, box, res_m)
     floor, seed = floor_and_footprint(hm)
@@ -142,12 +169,8 @@ def measure(p: dict, box, outline_frac: float = 0.25, res_m: float = 0.0015) -> 
     if foot.sum() < 30:
         raise InputError(f"morphometrics: the footprint has {int(foot.sum())} cells, need >= 30")
     uv = hm.uv_m[foot]
-    centre = uv.mean(0)
-    w, vec = np.linalg.eigh(np.cov((uv - centre).T))
-    # a filled ellipse's semi-axes are twice the standard deviations along its principal axes:
-    # all cells vote, where the extremes would follow one stray cell
-    a, b = 2 * np.sqrt(np.maximum(w[::-1], 0.0))
-    t = (uv - centre) @ vec[:, ::-1]
+    centre, a, b, axes = outline_ellipse(foot, np.isfinite(above), hm)
+    t = (uv - centre) @ axes
     q = (t[:, 0] / a) ** 2 + (t[:, 1] / b) ** 2
     h = above[foot]
     inner = q < INNER_Q  # the cap itself, away from the outline's blur and the wall below it
@@ -170,8 +193,8 @@ def measure(p: dict, box, outline_frac: float = 0.25, res_m: float = 0.0015) -> 
             f"{res_m * 1000:.1f} mm cells, alpha-weighted height",
             "floor": "quadratic surface (soft-L1) fitted to the ring around the footprint, 4 rounds",
             "footprint": f"connected cells at the centre more than {outline_frac:.2f} x the top height above the floor",
-            "length_m": "4 x the footprint's standard deviation along its long principal axis (2 a of a filled ellipse)",
-            "width_m": "the same across it (2 b)",
+            "length_m": "long axis of the ellipse fitted to the footprint's edge where it borders seen floor",
+            "width_m": "its short axis",
             "height_m": f"2 c of the ellipsoid z_c + c sqrt(1 - q) fitted where q < {INNER_Q} in the footprint's ellipse "
             "(buried part included, as size_m)",
             "volume_m3": "4/3 pi a b c of that ellipsoid",
