@@ -29,9 +29,9 @@ def row(d: Path) -> str:
 
 
 def main() -> None:
-    print(
-        "| run | held-out PSNR dB, mean (views) | SSIM | iterations | Gaussians | length mm | width mm | height mm | volume cm^3 | visible height mm | visible volume cm^3 |"
-    )
+    cols = ["run", "held-out PSNR dB, mean (views)", "SSIM", "iterations", "Gaussians", "length mm", "width mm", "height mm"]
+    cols += ["volume cm^3", "visible height mm", "visible volume cm^3"]
+    print("| " + " | ".join(cols) + " |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for a in sys.argv[1:]:
         print(row(Path(a)))
