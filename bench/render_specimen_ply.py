@@ -39,7 +39,7 @@ def main() -> None:
     a = ap.parse_args()
     p = read_gaussian_ply(a.ply)
     op = 1 / (1 + np.exp(-p["opacity_logits"]))
-    centre = np.median(p["means"][op > 0.5], axis=0)
+    centre = np.average(p["means"], axis=0, weights=op)  # the splats are mostly translucent after a CPU budget
     f = a.size * 2.0
     tiles = []
     for eye in (centre + [0.0, 0.0, 0.35], centre + [0.25, -0.25, 0.2], centre + [-0.3, 0.0, 0.12]):

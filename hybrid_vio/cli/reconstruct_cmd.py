@@ -35,7 +35,7 @@ def register(sub) -> None:
     p.add_argument(
         "--oracle-target",
         action="store_true",
-        help="evaluation only: train on the simulator's clear-water radiance (the splats' upper bound)",
+        help="evaluation only: train on the simulator's true radiance (the splats' upper bound)",
     )
     p.add_argument(
         "--no-lamp-shading",

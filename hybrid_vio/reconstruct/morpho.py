@@ -158,9 +158,8 @@ def outline_ellipse(foot: np.ndarray, seen: np.ndarray, hm: HeightMap) -> tuple[
     return centre, float(a), float(b), vec[:, ::-1]
 
 
-def measure(p: dict, box, outline_frac: float = 0.12, res_m: float = 0.0015) -> dict:
-    """Morphometrics (metres, m^3) of the Gaussians ``p`` in ``box`` and how each was measured."""
-    hm = height_map(p, box, res_m)
+def animal_footprint(hm: HeightMap, outline_frac: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """(height above the floor [H, W], the footprint [H, W] bool, the top height) (steps 2-3)."""
     floor, seed = floor_and_footprint(hm)
     above = hm.z_m - floor
     top = float(np.nanpercentile(above[seed], 98))
@@ -168,6 +167,13 @@ def measure(p: dict, box, outline_frac: float = 0.12, res_m: float = 0.0015) -> 
     foot &= np.isfinite(above)
     if foot.sum() < 30:
         raise InputError(f"morphometrics: the footprint has {int(foot.sum())} cells, need >= 30")
+    return above, foot, top
+
+
+def measure(p: dict, box, outline_frac: float = 0.12, res_m: float = 0.0015) -> dict:
+    """Morphometrics (metres, m^3) of the Gaussians ``p`` in ``box`` and how each was measured."""
+    hm = height_map(p, box, res_m)
+    above, foot, top = animal_footprint(hm, outline_frac)
     uv = hm.uv_m[foot]
     centre, a, b, axes = outline_ellipse(foot, np.isfinite(above), hm)
     t = (uv - centre) @ axes

@@ -283,7 +283,7 @@ def reconstruct(
         p = {**p, "colours": p["colours"] + p["lamp_colours"] * np.median(init["E"], axis=0)}
     write_gaussian_ply(out / "specimen.ply", p)
     op = 1 / (1 + np.exp(-p["opacity_logits"]))
-    solid = (op > 0.5) & vs.box.contains(p["means"])
+    solid = (op > 0.2) & vs.box.contains(p["means"])  # a CPU budget leaves most splats translucent
     write_point_cloud_ply(out / "points.ply", p["means"][solid], p["colours"][solid])
     try:
         morph = measure(p, vs.box)
