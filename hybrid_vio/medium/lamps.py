@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+STRIDE = 4  # pixels between the backscatter integral's samples
+
 
 @dataclass(frozen=True)
 class LampRig:
@@ -60,6 +62,19 @@ def lamp_irradiance(rig: LampRig, p_c: np.ndarray, n_c: np.ndarray, beta_per_m) 
     return out
 
 
+def _upsample(planes: np.ndarray, H: int, W: int) -> np.ndarray:
+    """[h, w, C] values at pixel centres STRIDE // 2 + STRIDE i -> [H, W, C], bilinear, edges held."""
+    h, w = planes.shape[:2]
+    ys = np.clip((np.arange(H) - STRIDE // 2) / STRIDE, 0, h - 1)
+    xs = np.clip((np.arange(W) - STRIDE // 2) / STRIDE, 0, w - 1)
+    y0, x0 = np.floor(ys).astype(int), np.floor(xs).astype(int)
+    y1, x1 = np.minimum(y0 + 1, h - 1), np.minimum(x0 + 1, w - 1)
+    wy, wx = (ys - y0)[:, None, None], (xs - x0)[None, :, None]
+    top = planes[y0][:, x0] * (1 - wx) + planes[y0][:, x1] * wx
+    bot = planes[y1][:, x0] * (1 - wx) + planes[y1][:, x1] * wx
+    return top * (1 - wy) + bot * wy
+
+
 def lamp_backscatter(rig: LampRig, rays_c: np.ndarray, dist_m: np.ndarray, beta_per_m, scatter_albedo: float) -> np.ndarray:
     """[H, W, 3] backscatter of the lamps into pixels with rays ``rays_c`` [H, W, 3] (z = 1) up
     to the line-of-sight distances ``dist_m`` [H, W] (NaN -> NaN), by the single-scattering
@@ -70,7 +85,12 @@ def lamp_backscatter(rig: LampRig, rays_c: np.ndarray, dist_m: np.ndarray, beta_
     water = WaterConfig(tuple(float(b) for b in beta_per_m), (0.0, 0.0, 0.0), 0.0, (0.0, 0.0, 0.0), 0.0, float(scatter_albedo))
     lights = LightsConfig(rig.intensity, rig.cone_half_angle_deg, tuple(rig.colour_rgb))
     lamps = [Lamp(p, a) for p, a in zip(rig.p_c, rig.axis_c)]
-    table = backscatter_table(rays_c, lamps, water, lights, stride=1)[0].numpy().astype(np.float64)  # [3, N_D, H, W]
+    # the integral is smooth across pixels: on a grid of every STRIDE-th pixel, then bilinear
+    # (as the ray caster does with its 8-pixel grid)
+    coarse = backscatter_table(rays_c, lamps, water, lights, stride=STRIDE)[0].numpy()  # [3, N_D, h, w]
+    H, W = dist_m.shape
+    planes = coarse.reshape(-1, *coarse.shape[2:]).transpose(1, 2, 0)
+    table = _upsample(planes, H, W).transpose(2, 0, 1).reshape(3, N_D, H, W).astype(np.float64)
     # the ray caster's lookup: linear in log distance between the table's nodes
     iz = np.log(np.clip(np.nan_to_num(dist_m, nan=D_MIN_M), D_MIN_M, D_MAX_M) / D_MIN_M) / math.log(D_MAX_M / D_MIN_M) * N_D - 0.5
     iz = np.clip(iz, 0.0, N_D - 1.0)
