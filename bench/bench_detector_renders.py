@@ -2,13 +2,15 @@
 
     .venv/bin/python bench/bench_detector_renders.py [--scenes tank_survey harbor_turbid]
         [--seeds 1 2 3] [--frames 40] [--every-s 0.5] [--procedural] [--out runs/bench/detector_renders]
+        [--models A.onnx B.onnx] [--reuse] [--json F]
 
 For each scene and seed: renders cam0 frames every ``--every-s`` seconds of the survey (from
 1 s on) with the simulator (``render_frame``, the frames ``hvio simulate`` writes), writes
 them as PNGs with their COCO boxes (the simulator's annotations) under
 ``OUT/<scene>_s<seed>/``, then measures the detector with the handler of ``hvio eval
-detector`` (C++ runtime) on that folder. Prints one row per scene and seed: boxes per
-species and mAP@0.5 (all species present, per species). ``--figure``: the real boxes the
+detector`` (C++ runtime) on that folder. Prints one row per model, scene and seed: boxes per
+species and mAP@0.5 (all species present, per species), then each model's mean over the sets.
+``--reuse`` measures the frames a previous call rendered into OUT (the same options). ``--figure``: the real boxes the
 animals wear beside their renders. ``--procedural``: the animals keep the procedural texture
 (the simulator before the UODD appearance), for comparison. Starfish are not a detector
 class: their boxes are left out of the annotations given to the detector.
@@ -29,36 +31,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-SPECIES = ("sea_cucumber", "sea_urchin", "scallop")
-
-
-def render_set(scene_name: str, seed: int, frames: int, every_s: float, out: Path, procedural: bool):
-    """PNG frames of cam0 and their COCO annotations (detector species only); returns the
-    json's path and the world."""
-    import dataclasses
-
-    from hybrid_vio.sim.annotations import CocoWriter
-    from hybrid_vio.sim.config import load_scene
-    from hybrid_vio.sim.simulate import build_world, render_frame
-
-    scene = load_scene(scene_name)
-    look = "procedural" if procedural else "uodd"
-    scene = dataclasses.replace(scene, animals=dataclasses.replace(scene.animals, appearance=look))
-    duration = 1.0 + frames * every_s + 1.0
-    world = build_world(scene, seed, duration)
-    cam = world.rig.cameras[0]
-    coco = CocoWriter(cam)
-    out.mkdir(parents=True, exist_ok=True)
-    for i in range(frames):
-        t_s = 1.0 + i * every_s
-        images, outs = render_frame(world, t_s, i)
-        stamp = int(round(t_s * 1e9))
-        cv2.imwrite(str(out / f"{stamp}.png"), images[0])
-        coco.add_frame(stamp, outs[0].instance, world.animals)
-    coco.annotations = [a for a in coco.annotations if a["category_id"] < len(SPECIES)]
-    path = out / "annotations.json"
-    coco.write(path)
-    return path, world
+from detection_training.renders import SPECIES, TRAIN_MIN_SEED, render_set  # noqa: E402
 
 
 def comparison_figure(world, frames_dir: Path, ann_path: Path, out_png: Path, per_species: int = 3) -> None:
@@ -101,32 +74,51 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--every-s", type=float, default=0.5)
     ap.add_argument("--procedural", action="store_true", help="animals in the procedural texture (before)")
+    ap.add_argument("--models", nargs="+", type=Path, help="detectors to measure (default: the shipped one)")
+    ap.add_argument("--reuse", action="store_true", help="measure frames rendered before in OUT (same options)")
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "bench" / "detector_renders")
     ap.add_argument("--json", type=Path, help="also write the table here")
     ap.add_argument("--figure", type=Path, help="the real boxes beside the renders (first scene and seed) as a PNG")
     args = ap.parse_args()
+    if any(s >= TRAIN_MIN_SEED for s in args.seeds):
+        print(f"warning: seeds >= {TRAIN_MIN_SEED} are the training renders' seeds", file=sys.stderr)
 
-    from hybrid_vio.eval.detector_eval import DEFAULT_MODEL, evaluate_detector
+    from hybrid_vio.eval.detector_eval import DEFAULT_MODEL
 
+    models = args.models or [DEFAULT_MODEL]
     rows = []
-    print(f"{'scene':<14} {'seed':>4} {'boxes c/u/s':>12} {'mAP@0.5':>8} " + " ".join(f"{s:>12}" for s in SPECIES))
+    print(f"{'model':<22} {'scene':<14} {'seed':>4} {'boxes c/u/s':>12} {'mAP@0.5':>8} " + " ".join(f"{s:>12}" for s in SPECIES))
     for scene in args.scenes:
         for seed in args.seeds:
-            t0 = time.perf_counter()
             d = args.out / f"{scene}_s{seed}{'_procedural' if args.procedural else ''}"
-            ann, world = render_set(scene, seed, args.frames, args.every_s, d, args.procedural)
-            if args.figure and not rows:
-                comparison_figure(world, d, ann, args.figure)
-            n = [sum(a["category_id"] == k for a in json.loads(ann.read_text())["annotations"]) for k in range(3)]
-            rep = evaluate_detector(DEFAULT_MODEL, d, ann)
-            per = {s: rep["per_class"].get(s, {}).get("map50") for s in SPECIES}
-            rows.append({"scene": scene, "seed": seed, "boxes": dict(zip(SPECIES, n)), "map50": rep["map50"],
-                         "per_class_map50": per, "seconds": round(time.perf_counter() - t0, 1)})
-            cells = " ".join(f"{v:12.3f}" if v is not None and n[k] else f"{'-':>12}" for k, v in enumerate(per.values()))
-            print(f"{scene:<14} {seed:>4} {'/'.join(map(str, n)):>12} {rep['map50']:8.3f} {cells}", flush=True)
+            ann = d / "annotations.json"
+            if not (args.reuse and ann.is_file()):
+                ann, world = render_set(scene, seed, args.frames, args.every_s, d, args.procedural)
+                if args.figure and not rows:
+                    comparison_figure(world, d, ann, args.figure)
+            rows += [measure(m, scene, seed, d, ann) for m in models]
+    for m in models:  # the mean over scenes and seeds, each set weighing the same
+        mine = [r for r in rows if r["model"] == str(m)]
+        per = {s: float(np.mean([r["per_class_map50"][s] for r in mine if r["boxes"][s]] or [np.nan])) for s in SPECIES}
+        print(f"{m.name:<22} {'mean':<14} {len(mine):>4} {'':>12} {np.mean([r['map50'] for r in mine]):8.3f} "
+              + " ".join(f"{v:12.3f}" for v in per.values()))
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
     return 0
+
+
+def measure(model: Path, scene: str, seed: int, frames: Path, ann: Path) -> dict:
+    """One row: the detector through the C++ runtime (handler of hvio eval detector) on a set."""
+    from hybrid_vio.eval.detector_eval import evaluate_detector
+
+    t0 = time.perf_counter()
+    n = [sum(a["category_id"] == k for a in json.loads(ann.read_text())["annotations"]) for k in range(3)]
+    rep = evaluate_detector(model, frames, ann)
+    per = {s: rep["per_class"].get(s, {}).get("map50") for s in SPECIES}
+    cells = " ".join(f"{v:12.3f}" if v is not None and n[k] else f"{'-':>12}" for k, v in enumerate(per.values()))
+    print(f"{Path(model).name:<22} {scene:<14} {seed:>4} {'/'.join(map(str, n)):>12} {rep['map50']:8.3f} {cells}", flush=True)
+    return {"model": str(model), "scene": scene, "seed": seed, "boxes": dict(zip(SPECIES, n)), "map50": rep["map50"],
+            "per_class_map50": per, "seconds": round(time.perf_counter() - t0, 1)}
 
 
 if __name__ == "__main__":

@@ -15,10 +15,16 @@ class DataConfig:
     cache_dir: str = "~/.cache/hybrid_vio/uodd_cache"  # decoded, letterboxed images; outside the repo
     max_train_images: int = 0  # 0 = all (smoke tests use a handful)
     max_val_images: int = 0
+    # more training sets beside UODD train (simulator renders): folders holding annotations.json
+    # and their images, or folders of such folders; relative paths from the config's folder
+    extra_train: list[str] = field(default_factory=list)
+    extra_repeat: int = 1  # each extra image appears this many times per epoch (oversampling)
 
     def validate(self) -> None:
         if self.max_train_images < 0 or self.max_val_images < 0:
             raise ValueError("data.max_*_images must be >= 0")
+        if self.extra_repeat < 1:
+            raise ValueError(f"data.extra_repeat must be >= 1, got {self.extra_repeat}")
 
 
 @dataclass(frozen=True)
@@ -93,6 +99,9 @@ class DetectorTrainConfig:
     eval_every: int = 2  # epochs between val mAP evaluations (the last epoch is always evaluated)
     max_minutes: float = 0.0  # 0 = no limit (deterministic); else a wall-clock budget: the LR cosine ends with it and training stops there
     model_version: str = "0.1.0"
+    # weights to start a fresh run from: an exported detector (.onnx) or a checkpoint (.pt); a
+    # resumed run reads its own last.pt instead. Relative paths from the config's folder.
+    init_from: str = ""
 
     def validate(self) -> None:
         if not self.class_names:

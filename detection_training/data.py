@@ -169,3 +169,42 @@ def mosaic_sample(cache: LetterboxCache, idx: list[int], rng: np.random.Generato
     b = np.concatenate(all_b) if all_b else np.zeros((0, 4), np.float32)
     l = np.concatenate(all_l) if all_l else np.zeros((0,), np.int64)
     return out, b, l
+
+
+def coco_sets_under(folder: Path) -> list[Path]:
+    """The COCO sets (folders with annotations.json) at or directly below ``folder``."""
+    if (folder / "annotations.json").is_file():
+        return [folder]
+    sets = sorted(p.parent for p in folder.glob("*/annotations.json"))
+    if not sets:
+        raise InputError(f"data.extra_train: {folder} holds no annotations.json (nor do its sub-folders)")
+    return sets
+
+
+class _Rows:
+    """Row access across several image arrays, as one [N, H, W, 3] array would give it."""
+
+    def __init__(self, arrays: list, index: list[tuple[int, int]]) -> None:
+        self.arrays, self.index = arrays, index
+        self.shape = (len(index), *arrays[0].shape[1:])
+
+    def __getitem__(self, i):
+        a, j = self.index[int(i)]
+        return self.arrays[a][j]
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+
+class TrainPool:
+    """Several letterbox caches as one training set; each cache's images repeated ``repeat``
+    times per epoch (renders oversampled beside UODD train)."""
+
+    def __init__(self, caches: list[LetterboxCache], repeats: list[int]) -> None:
+        index = [(a, j) for a, (c, r) in enumerate(zip(caches, repeats)) for _ in range(r) for j in range(len(c))]
+        self.images = _Rows([c.images for c in caches], index)
+        self.boxes = [caches[a].boxes[j] for a, j in index]
+        self.labels = [caches[a].labels[j] for a, j in index]
+
+    def __len__(self) -> int:
+        return len(self.images)

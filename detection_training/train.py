@@ -20,7 +20,7 @@ import torch
 
 from detection_training.augment import UnderwaterAugment
 from detection_training.config import DetectorTrainConfig
-from detection_training.data import LetterboxCache, jitter_sample, mosaic_sample, read_coco
+from detection_training.data import LetterboxCache, TrainPool, coco_sets_under, jitter_sample, mosaic_sample, read_coco
 from detection_training.decode import DecodeParams, decode, grid_points
 from detection_training.loss import DetectionLoss
 from detection_training.model import build_detector, count_parameters, points
@@ -139,13 +139,20 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
     t_start = time.time()
     train_split = read_coco(root / cfg.data.train_annotations, names, cfg.data.max_train_images)
     val_split = read_coco(root / cfg.data.val_annotations, names, cfg.data.max_val_images)
-    train_cache = LetterboxCache(train_split, root / cfg.data.train_images, mc.input_width, mc.input_height, cfg.data.cache_dir, progress)
+    train_cache = _train_pool(cfg, config_dir, LetterboxCache(train_split, root / cfg.data.train_images, mc.input_width,
+                                                              mc.input_height, cfg.data.cache_dir, progress), progress, log_fn)
     val_cache = LetterboxCache(val_split, root / cfg.data.val_images, mc.input_width, mc.input_height, cfg.data.cache_dir, progress)
     val_gt = load_coco_ground_truth(root / cfg.data.val_annotations)
     log_fn(f"data: {len(train_cache)} train / {len(val_cache)} val images cached in {time.time() - t_start:.1f} s")
 
     torch.manual_seed(cfg.seed)
     model = build_detector(mc, len(names))
+    ckpt_path = out / CHECKPOINT
+    if cfg.init_from and not (resume and ckpt_path.exists()):
+        _init_weights(model, _resolve(cfg.init_from, config_dir), train_cache, mc, log_fn)
+        v = evaluate(model, val_cache, val_split, val_gt)  # the start point's figure, for the record
+        (out / "init_val.json").write_text(json.dumps(v, indent=1))
+        log_fn(f"val at init: mAP50 {v['map50']:.3f} " + " ".join(f"{n} {pc['map50'] or 0:.3f}" for n, pc in v["per_class"].items()))
     ema = EMA(model, cfg.optim.ema_decay)
     decay, no_decay = [], []
     for _, p in model.named_parameters():
@@ -160,7 +167,6 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
 
     start_epoch, log, best = 0, [], -1.0
     elapsed_before = 0.0
-    ckpt_path = out / CHECKPOINT
     if resume and ckpt_path.exists():
         try:
             state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
@@ -256,6 +262,43 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
             log_fn(f"stopping: max_minutes {cfg.max_minutes} reached; rerun the same command to resume")
             break
     return summary
+
+
+def _train_pool(cfg: DetectorTrainConfig, config_dir: Path, uodd: LetterboxCache, progress, log_fn):
+    """UODD train alone, or with the extra sets of data.extra_train (oversampled extra_repeat x)."""
+    if not cfg.data.extra_train:
+        return uodd
+    caches, repeats = [uodd], [1]
+    for entry in cfg.data.extra_train:
+        for folder in coco_sets_under(_resolve(entry, config_dir)):
+            split = read_coco(folder / "annotations.json", list(cfg.class_names))
+            caches.append(LetterboxCache(split, folder, cfg.model.input_width, cfg.model.input_height,
+                                         cfg.data.cache_dir, progress))
+            repeats.append(cfg.data.extra_repeat)
+    n_extra = sum(len(c) for c in caches[1:])
+    log_fn(f"data: + {n_extra} images from {len(caches) - 1} extra sets, each shown {cfg.data.extra_repeat}x per epoch")
+    return TrainPool(caches, repeats)
+
+
+def _init_weights(model: torch.nn.Module, path: Path, pool, mc, log_fn, calib_images: int = 64) -> None:
+    """Starts a fresh run from an exported detector (.onnx: fused weights, BatchNorm
+    re-calibrated on the first training images) or from a checkpoint (.pt: its EMA weights)."""
+    if not path.is_file():
+        raise InputError(f"init_from: file {path} not found")
+    if path.suffix == ".onnx":
+        from detection_training.onnx_weights import calibrate_batchnorm, load_onnx_weights
+
+        load_onnx_weights(model, path, (mc.input_height, mc.input_width))
+        step = max(1, len(pool) // calib_images)
+        batch = np.stack([pool.images[i] for i in range(0, len(pool), step)][:calib_images])
+        calibrate_batchnorm(model, normalise(to_input(batch), MEAN, STD))
+    else:
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+            model.load_state_dict(state["ema"] if "ema" in state else state["model"])
+        except Exception as exc:  # torch raises RuntimeError, KeyError, UnpicklingError ...
+            raise ModelError(f"init_from: {path}: not a checkpoint of this model ({type(exc).__name__}: {exc})") from None
+    log_fn(f"initialised from {path}")
 
 
 def _lr(step: int, frac: float, o) -> float:
