@@ -110,3 +110,35 @@ def calibrate_batchnorm(model: nn.Module, images: torch.Tensor) -> None:
         std = torch.sqrt(var + bn.eps)
         bn.weight.copy_(old_scale * std)  # y = (x - mean) / std * w + b == old_scale * x + old_shift
         bn.bias.copy_(old_shift + old_scale * mean)
+
+
+@torch.no_grad()
+def fold_batchnorm(model: nn.Module, input_hw: tuple[int, int]) -> None:
+    """Folds each BatchNorm's eval transform into its convolution, leaving a pass-through
+    BatchNorm: the form ``load_onnx_weights`` gives, eval output unchanged."""
+    for conv, bn in _convs_in_call_order(model, input_hw):
+        if bn is None:
+            continue
+        scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
+        conv.weight.mul_(scale.view(-1, 1, 1, 1))
+        bn.bias.copy_(bn.bias - bn.running_mean * scale)
+        bn.running_mean.zero_()
+        bn.running_var.fill_(1.0 - bn.eps)
+        bn.weight.fill_(1.0)
+
+
+@torch.no_grad()
+def blend_with_onnx(model: nn.Module, path: str | Path, input_hw: tuple[int, int], weight_onnx: float) -> None:
+    """Weight-space blend (WiSE-FT): ``model`` becomes (1 - w) * model + w * the ONNX's weights,
+    both in folded form (the fine-tuned model and the network it was fine-tuned from)."""
+    if not 0.0 <= weight_onnx <= 1.0:
+        raise ModelError(f"blend weight {weight_onnx} must be within 0..1")
+    import copy
+
+    fold_batchnorm(model, input_hw)
+    other = copy.deepcopy(model)
+    load_onnx_weights(other, path, input_hw)
+    theirs = other.state_dict()
+    for k, v in model.state_dict().items():
+        if v.dtype.is_floating_point:
+            v.mul_(1.0 - weight_onnx).add_(theirs[k], alpha=weight_onnx)

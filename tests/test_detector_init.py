@@ -13,7 +13,7 @@ import torch
 from detection_training.config import ModelConfig
 from detection_training.data import LetterboxCache, TrainPool, coco_sets_under
 from detection_training.model import build_detector
-from detection_training.onnx_weights import calibrate_batchnorm, load_onnx_weights
+from detection_training.onnx_weights import blend_with_onnx, calibrate_batchnorm, load_onnx_weights
 from hybrid_vio.errors import InputError, ModelError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -49,6 +49,26 @@ def test_shipped_onnx_weights_reproduce_its_outputs():
     # a fresh model differs: the check above can fail
     with torch.no_grad():
         assert _rel_err(build_detector(SHIPPED_MODEL, 3).eval()(x).numpy(), ref) > 1e-2
+
+
+@pytest.mark.parametrize("weight", [0.0, 1.0, 0.5])
+def test_blend_with_the_start_point(weight):
+    x = torch.rand(1, 3, 256, 320, generator=torch.Generator().manual_seed(2))
+    model = build_detector(SHIPPED_MODEL, 3)
+    torch.manual_seed(3)
+    for bn in (m for m in model.modules() if isinstance(m, torch.nn.BatchNorm2d)):  # real BN statistics
+        bn.running_mean.uniform_(-0.1, 0.1), bn.running_var.uniform_(0.5, 2.0), bn.weight.data.uniform_(0.5, 1.5)
+    with torch.no_grad():
+        own = model.eval()(x).numpy()
+    blend_with_onnx(model, SHIPPED, (256, 320), weight)
+    with torch.no_grad():
+        out = model.eval()(x).numpy()
+    if weight == 0.0:
+        assert _rel_err(out, own) < REL_TOL  # folding BatchNorm keeps the function
+    elif weight == 1.0:
+        assert _rel_err(out, _onnx_out(x)) < REL_TOL
+    else:
+        assert _rel_err(out, own) > 1e-3 and _rel_err(out, _onnx_out(x)) > 1e-3
 
 
 def test_wrong_architecture_is_refused_naming_the_node():

@@ -5,7 +5,7 @@ data:
   root: ../../../shared/data/uodd   # relative to this file: ../shared/data/uodd beside the repo
   cache_dir: ~/.cache/hybrid_vio/uodd_cache
   extra_train: [../../runs/renders/train]
-  extra_repeat: 2
+  extra_repeat: 1
 out_dir: runs/train/detector_v15
 init_from: ../../models/detector/uodd_detector.onnx
 model:
@@ -29,7 +29,7 @@ augment:
   noise_std: 0.03
   mosaic: 0.0
 optim:
-  epochs: 10
+  epochs: 8
   batch_size: 16
   lr: 0.0004
   weight_decay: 0.05
@@ -41,5 +41,5 @@ class_names: [sea_cucumber, sea_urchin, scallop]
 seed: 0
 threads: 1
 eval_every: 2
-max_minutes: 0.0
+max_minutes: 55.0
 model_version: "1.5.0"
