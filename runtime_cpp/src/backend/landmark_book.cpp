@@ -13,6 +13,7 @@ void LandmarkBook::forgetTrack(std::int64_t track) {
   if (it == landmark_of_track_.end()) return;
   track_of_landmark_.erase(it->second);
   views_.erase(it->second);
+  anchors_.erase(it->second);
   landmark_of_track_.erase(it);
 }
 
@@ -40,6 +41,7 @@ void LandmarkBook::pruneMarginalised(const std::function<bool(std::uint64_t id)>
     const auto t = landmark_of_track_.find(it->second);
     if (t != landmark_of_track_.end() && t->second == it->first) landmark_of_track_.erase(t);
     views_.erase(it->first);
+    anchors_.erase(it->first);
     it = track_of_landmark_.erase(it);
   }
 }
@@ -48,7 +50,13 @@ void LandmarkBook::clear() {
   landmark_of_track_.clear();
   track_of_landmark_.clear();
   views_.clear();
+  anchors_.clear();
   pending_.clear();
+}
+
+const LandmarkBook::Anchor* LandmarkBook::anchor(std::uint64_t id) const {
+  const auto it = anchors_.find(id);
+  return it == anchors_.end() ? nullptr : &it->second;
 }
 
 int LandmarkBook::views(std::uint64_t id) const {

@@ -13,8 +13,10 @@
 #include "hvio/backend/depth_factor.h"
 #include "hvio/backend/extrinsic_projection_factor.h"
 #include "hvio/backend/gtsam_compat.h"
+#include "hvio/backend/inverse_depth_factor.h"
 #include "hvio/backend/landmark_book.h"
 #include "hvio/backend/mono_alignment.h"
+#include "hvio/backend/smart_landmarks.h"
 #include "hvio/backend/start_priors.h"
 #include "hvio/backend/triangulation.h"
 #include "hvio/core/errors.h"
@@ -59,6 +61,7 @@ constexpr double kMaxExtrinsicTranslationM = 0.2;
 constexpr double kMinPointDepthM = 1e-3;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+using gtsam::symbol_shorthand::I;  // I(j): inverse depth of mono landmark j (mono_landmarks: inverse_depth)
 using gtsam::symbol_shorthand::Z;  // Z(k): the surface height (world z of depth zero) at keyframe k
 
 // One smoother update: new factors, initial values and timestamps of the new variables.
@@ -66,6 +69,8 @@ struct GraphUpdate {
   gtsam::NonlinearFactorGraph graph;
   gtsam::Values values;
   gtsam::FixedLagSmoother::KeyTimestampMap stamps;
+  gtsam::FactorIndices remove;                                    // smart factors replaced by a copy with one more view
+  std::vector<std::pair<std::size_t, std::int64_t>> smart_added;  // graph position, track of each new smart factor
 };
 
 }  // namespace
@@ -116,6 +121,7 @@ struct VioEstimator::Impl {
   std::optional<TimeNs> first_start_try_ns;  // the first frame a stereo start could have used
 
   LandmarkBook book;
+  std::optional<SmartLandmarks> smart;  // mono_landmarks: smart (mono rigs)
   // A weak prior at the first triangulation (estimator.landmark_prior_sigma_m): it sits at the
   // triangulated world position, which in mono carries the scale of that moment, so mono keeps it
   // weak (docs/estimator.md: what Cholesky and QR take).
@@ -140,6 +146,14 @@ struct VioEstimator::Impl {
     for (const auto& c : rig.cameras) K.emplace_back(new gtsam::Cal3_S2(c.fx, c.fy, 0.0, c.cx, c.cy));
     T_b_c0 = rig.cameras[0].T_b_c;
     for (const auto& c : rig.cameras) T_c0_ci.push_back(T_b_c0.between(c.T_b_c));
+    if (!stereo() && opt.mono_landmarks != MonoLandmarks::Point && opt.estimate_extrinsic) {
+      throw ConfigError(
+          "estimator.mono_landmarks: inverse_depth and smart take the calibrated extrinsic; set estimate_extrinsic: "
+          "false or mono_landmarks: point");
+    }
+    if (!stereo() && opt.mono_landmarks == MonoLandmarks::Smart) {
+      smart.emplace(K[0], T_b_c(0), opt.max_depth_m, opt.max_reprojection_px);
+    }
     landmark_prior = gtsam::noiseModel::Isotropic::Sigma(3, opt.landmark_prior_sigma_m);
     resetSmoother();
   }
@@ -154,12 +168,19 @@ struct VioEstimator::Impl {
     p.relinearizeSkip = std::max(1, opt.relinearize_skip);
     p.findUnusedFactorSlots = true;
     p.factorization = opt.factorization == Factorization::Qr ? gtsam::ISAM2Params::QR : gtsam::ISAM2Params::CHOLESKY;
+    // A smart factor's linearisation moves with every pose it saw (it re-triangulates): iSAM2 must
+    // not reuse a cached one (as GTSAM's ISAM2_SmartFactorStereo_IMU example sets it).
+    if (smart) p.cacheLinearizedFactors = false;
     smoother = std::make_unique<gtsam::IncrementalFixedLagSmoother>(opt.lag_s, p);
     book.clear();
+    if (smart) smart->clear();
     surface_kf = -1;
   }
 
   bool stereo() const { return rig.cameras.size() == 2; }
+  // Mono landmarks as inverse depths in their anchor keyframe (stereo ones are always points).
+  bool inverseDepth() const { return !stereo() && opt.mono_landmarks == MonoLandmarks::InverseDepth; }
+  gtsam::Key landmarkKey(std::uint64_t id) const { return inverseDepth() ? I(id) : L(id); }
 
   gtsam::Pose3 T_b_c(int cam) const { return T_b_c0.compose(T_c0_ci[cam]); }
 
@@ -233,10 +254,13 @@ struct VioEstimator::Impl {
     }
   }
 
+  double clampedWeight(float weight) const {
+    return opt.weight_mode == WeightMode::Uniform ? 1.0
+                                                  : std::max<double>(opt.min_weight, std::min<double>(1.0, weight));
+  }
+
   gtsam::SharedNoiseModel pixelNoise(float weight) const {
-    const double w =
-        opt.weight_mode == WeightMode::Uniform ? 1.0 : std::max<double>(opt.min_weight, std::min<double>(1.0, weight));
-    auto base = gtsam::noiseModel::Isotropic::Sigma(2, opt.pixel_sigma_px / std::sqrt(w));
+    auto base = gtsam::noiseModel::Isotropic::Sigma(2, opt.pixel_sigma_px / std::sqrt(clampedWeight(weight)));
     if (!opt.use_huber) return base;
     return gtsam::noiseModel::Robust::Create(gtsam::noiseModel::mEstimator::Huber::Create(opt.huber_k), base);
   }
@@ -357,6 +381,28 @@ struct VioEstimator::Impl {
     return triangulateTrack(cams, meas, opt.min_depth_m, opt.max_depth_m, opt.max_reprojection_px);
   }
 
+  // The world position of landmark `id` at the values of this update or the linearisation point.
+  gtsam::Point3 landmarkPositionW(std::uint64_t id, const gtsam::Values& fresh, const gtsam::Values& lin) const {
+    const gtsam::Key key = landmarkKey(id);
+    const gtsam::Values& v = fresh.exists(key) ? fresh : lin;
+    if (!inverseDepth()) return v.at<gtsam::Point3>(key);
+    const LandmarkBook::Anchor& a = *book.anchor(id);
+    const gtsam::Values& va = fresh.exists(X(a.kf)) ? fresh : lin;
+    return InverseDepthFactor::pointInWorld(va.at<gtsam::Pose3>(X(a.kf)), T_b_c(0), a.bearing_c, v.at<double>(key));
+  }
+
+  // One left-camera view of landmark `id` from keyframe k: a projection factor on the point, or
+  // an inverse-depth factor from its anchor.
+  void addLandmarkView(std::uint64_t id, int k, const gtsam::Point2& px, float weight, GraphUpdate& g) const {
+    if (!inverseDepth()) {
+      addProjection(0, px, weight, X(k), L(id), g.graph);
+      return;
+    }
+    const LandmarkBook::Anchor& a = *book.anchor(id);
+    g.graph.emplace_shared<InverseDepthFactor>(px, pixelNoise(weight), X(a.kf), X(k), I(id), a.bearing_c, K[0],
+                                               T_b_c(0));
+  }
+
   // An observation of a landmark already in the graph; returns the factors added. Outliers
   // against the IMU prediction (a moving animal, a wrong match, KLT slipping on noise in weak
   // texture) do not enter; Huber handles the rest. Over one keyframe interval the prediction is
@@ -365,16 +411,48 @@ struct VioEstimator::Impl {
                       GraphUpdate& g) {
     const gtsam::Point2 px0 = pixelOf(0, o.xn0);
     if (reprojectionErrorPx(0, T_w_b_pred, p_w, px0) > opt.max_reprojection_px) return 0;
-    const gtsam::Key key = L(id);
-    addProjection(0, px0, o.weight, X(kf), key, g.graph);
+    addLandmarkView(id, kf, px0, o.weight, g);
     int n = 1;
     if (stereo() && o.has_right) {
-      addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), key, g.graph);
+      addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), L(id), g.graph);
       ++n;
     }
-    g.stamps[key] = nsToSeconds(kf_t_ns);
+    // A point stays while it is seen; an inverse depth leaves with its anchor (same stamp), as
+    // its factors need the anchor's pose.
+    if (!inverseDepth()) g.stamps[L(id)] = nsToSeconds(kf_t_ns);
     book.addView(id);
     return n;
+  }
+
+  // A new landmark's variable at the triangulated p_w: a point with the weak world prior, or the
+  // inverse depth along the ray of its oldest view in the window (its anchor). Returns its index.
+  std::uint64_t insertLandmark(std::int64_t track, const gtsam::Point3& p_w,
+                               const std::vector<LandmarkBook::PendingView>& views, const gtsam::Values& lin,
+                               GraphUpdate& g) {
+    const std::uint64_t id = book.addLandmark(track, 1);
+    if (!inverseDepth()) {
+      g.values.insert(L(id), p_w);
+      g.stamps[L(id)] = nsToSeconds(kf_t_ns);
+      // A weak prior keeps a landmark its views barely constrain (nearly parallel rays, views
+      // Huber has all but switched off) from making the system singular (see landmark_prior).
+      g.graph.addPrior(L(id), p_w, landmark_prior);
+      return id;
+    }
+    const LandmarkBook::PendingView& first = views.front();
+    const auto& c = rig.cameras[0];
+    const LandmarkBook::Anchor a{first.kf,
+                                 gtsam::Point3((first.px.x() - c.cx) / c.fx, (first.px.y() - c.cy) / c.fy, 1)};
+    const gtsam::Point3 p_ca = lin.at<gtsam::Pose3>(X(a.kf)).compose(T_b_c(0)).transformTo(p_w);
+    book.setAnchor(id, a);
+    const double rho = 1.0 / p_ca.z();  // triangulateTrack checked the depth in every view
+    g.values.insert(I(id), rho);
+    g.stamps[I(id)] = nsToSeconds(kf_stamps.at(a.kf));
+    // landmark_prior_sigma_m along the ray only (sigma_rho = sigma_depth * rho^2): a landmark
+    // whose views lost their grip on it (no translation since its anchor, a view behind a
+    // camera) would leave Cholesky a zero pivot; across the ray the anchor's view holds it.
+    g.graph.addPrior(I(id), rho, gtsam::noiseModel::Isotropic::Sigma(1, opt.landmark_prior_sigma_m * rho * rho));
+    book.addView(id);
+    return id;
   }
 
   // A track not in the graph: a new landmark from the stereo pair where the right view matched,
@@ -396,22 +474,19 @@ struct VioEstimator::Impl {
       if (!p_w) return 0;
       views.pop_back();  // the current view is added below with the others
     }
-    const std::uint64_t id = book.addLandmark(o.track_id, 1);
-    const gtsam::Key key = L(id);
-    g.values.insert(key, *p_w);
-    g.stamps[key] = nsToSeconds(kf_t_ns);
-    // A weak prior keeps a landmark its views barely constrain (nearly parallel rays, views
-    // Huber has all but switched off) from making the system singular (see landmark_prior).
-    g.graph.addPrior(key, *p_w, landmark_prior);
-    addProjection(0, px0, o.weight, X(kf), key, g.graph);
+    const std::uint64_t id = insertLandmark(o.track_id, *p_w, views, lin, g);
+    const gtsam::Point3 p_est_w = landmarkPositionW(id, g.values, lin);
+    addLandmarkView(id, kf, px0, o.weight, g);
     int n = 1;
     if (stereo_view) {
-      addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), key, g.graph);
+      addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), L(id), g.graph);
       ++n;
     }
+    const LandmarkBook::Anchor* anchor = book.anchor(id);
     for (const auto& q : views) {
-      if (reprojectionErrorPx(0, lin.at<gtsam::Pose3>(X(q.kf)), *p_w, q.px) > opt.max_reprojection_px) continue;
-      addProjection(0, q.px, q.weight, X(q.kf), key, g.graph);
+      if (anchor && q.kf == anchor->kf) continue;  // its ray is the landmark's
+      if (reprojectionErrorPx(0, lin.at<gtsam::Pose3>(X(q.kf)), p_est_w, q.px) > opt.max_reprojection_px) continue;
+      addLandmarkView(id, q.kf, q.px, q.weight, g);
       ++n;
       book.addView(id);
     }
@@ -422,15 +497,22 @@ struct VioEstimator::Impl {
   // The frame's observations as factors on keyframe kf; returns how many.
   int addVisualFactors(const FrameFeatures& ff, const gtsam::Pose3& T_w_b_pred, GraphUpdate& g) {
     const gtsam::Values& lin = smoother->getLinearizationPoint();
-    auto in_graph = [&](std::uint64_t id) { return lin.exists(L(id)) || g.values.exists(L(id)); };
+    auto in_graph = [&](std::uint64_t id) {
+      const gtsam::Key key = landmarkKey(id);
+      if (!lin.exists(key) && !g.values.exists(key)) return false;
+      const LandmarkBook::Anchor* a = book.anchor(id);
+      return !a || lin.exists(X(a->kf));  // an inverse depth needs its anchor (they leave together)
+    };
     int n = 0;
     for (const FeatureObs& o : ff.obs) {
       if (o.track_id < 0) continue;
+      if (smart) {
+        n += observeSmart(o, T_w_b_pred, lin, g);
+        continue;
+      }
       const std::optional<std::uint64_t> id = book.landmarkOf(o.track_id);
       if (id && in_graph(*id)) {
-        const gtsam::Key key = L(*id);
-        const gtsam::Point3 p_w = g.values.exists(key) ? g.values.at<gtsam::Point3>(key) : lin.at<gtsam::Point3>(key);
-        n += observeLandmark(o, *id, p_w, T_w_b_pred, g);
+        n += observeLandmark(o, *id, landmarkPositionW(*id, g.values, lin), T_w_b_pred, g);
         continue;
       }
       if (id) book.forgetTrack(o.track_id);  // its landmark was marginalised: start afresh
@@ -439,8 +521,50 @@ struct VioEstimator::Impl {
     // Tracks the front-end lost before they could be triangulated, and landmarks the smoother
     // has marginalised, leave the book (memory stays flat over long dives).
     book.prunePending(kf, [&](int k) { return lin.exists(X(k)); });
-    if (kf % kLandmarkSweepEveryKeyframes == 0) book.pruneMarginalised(in_graph);
+    if (kf % kLandmarkSweepEveryKeyframes == 0) {
+      book.pruneMarginalised(in_graph);
+      if (smart) smart->prune(smoother->getFactors());
+    }
     return n;
+  }
+
+  // mono_landmarks: smart. A track whose factor the smoother holds gets a copy with this view
+  // (gated against the factor's latest triangulation); a new one collects views as
+  // startLandmark does and enters once they triangulate. Returns the views added.
+  int observeSmart(const FeatureObs& o, const gtsam::Pose3& T_w_b_pred, const gtsam::Values& lin, GraphUpdate& g) {
+    const gtsam::Point2 px0 = pixelOf(0, o.xn0);
+    if (const SmartLandmarks::FactorPtr f = smart->inSmoother(o.track_id, smoother->getFactors())) {
+      const gtsam::TriangulationResult p = f->point();
+      if (p.valid() && reprojectionErrorPx(0, T_w_b_pred, *p, px0) > opt.max_reprojection_px) return 0;
+      std::size_t slot = 0;
+      g.smart_added.emplace_back(g.graph.size(), o.track_id);
+      g.graph.push_back(smart->extend(o.track_id, X(kf), px0, &slot));
+      g.remove.push_back(slot);
+      return 1;
+    }
+    auto& views = book.pending(o.track_id);
+    views.erase(std::remove_if(views.begin(), views.end(),
+                               [&](const LandmarkBook::PendingView& q) { return q.kf == kf || !lin.exists(X(q.kf)); }),
+                views.end());
+    views.push_back({kf, px0, o.weight});
+    if (static_cast<int>(views.size()) < std::max(2, opt.min_track_observations)) return 0;
+    if (!triangulateViews(views, T_w_b_pred, lin)) return 0;  // the gates of startLandmark
+    std::vector<std::pair<gtsam::Key, gtsam::Point2>> keyed;
+    double w_sum = 0;
+    for (const auto& q : views) {
+      keyed.emplace_back(X(q.kf), q.px);
+      w_sum += clampedWeight(q.weight);
+    }
+    book.erasePending(o.track_id);
+    g.smart_added.emplace_back(g.graph.size(), o.track_id);
+    g.graph.push_back(smart->start(o.track_id, keyed, opt.pixel_sigma_px / std::sqrt(w_sum / keyed.size())));
+    return static_cast<int>(keyed.size());
+  }
+
+  // One smoother update; the slots of new smart factors are noted.
+  void updateSmoother(const GraphUpdate& g) {
+    smoother->update(g.graph, g.values, g.stamps, g.remove);
+    if (smart) smart->noteSlots(g.smart_added, smoother->getISAM2Result().newFactorsIndices);
   }
 
   // ------------------------------------------------------------------ checks
@@ -567,7 +691,7 @@ struct VioEstimator::Impl {
     anchor(ff.t_ns, s0, b0, kGaugeSigma, kGaugeSigma, kStartTiltSigmaRad, g);
     const int n_visual = addVisualFactors(ff, s0.pose(), g);
     try {
-      smoother->update(g.graph, g.values, g.stamps);
+      updateSmoother(g);
     } catch (const std::exception& e) {
       event(ff.t_ns, EventKind::kDivergence, std::string("initialisation failed: ") + e.what());
       resetSmoother();
@@ -590,7 +714,7 @@ struct VioEstimator::Impl {
     resetSmoother();
     GraphUpdate g;
     anchor(t, state, bias, pos_sigma, kRestartYawSigmaRad, kRestartTiltSigmaRad, g);
-    smoother->update(g.graph, g.values, g.stamps);
+    updateSmoother(g);
     kf_state = state;
     kf_bias = bias;
     kf_poses[kf] = state.pose();
@@ -700,7 +824,7 @@ struct VioEstimator::Impl {
   std::optional<std::pair<gtsam::NavState, gtsam::imuBias::ConstantBias>> solve(const GraphUpdate& g,
                                                                                 std::string* why) {
     try {
-      smoother->update(g.graph, g.values, g.stamps);
+      updateSmoother(g);
       for (int i = 1; i < opt.solver_iterations; ++i) smoother->update();
       const gtsam::NavState est(smoother->calculateEstimate<gtsam::Pose3>(X(kf)),
                                 smoother->calculateEstimate<gtsam::Vector3>(V(kf)));
@@ -911,10 +1035,16 @@ std::vector<std::pair<TimeNs, gtsam::Pose3>> VioEstimator::keyframePoses() const
 
 std::vector<LandmarkEstimate> VioEstimator::landmarks() const {
   std::vector<LandmarkEstimate> out;
+  if (impl_->smart) {
+    for (const auto& [track, p_w] : impl_->smart->points(impl_->smoother->getFactors())) {
+      out.push_back({track, p_w, static_cast<int>(impl_->smart->views(track))});
+    }
+    return out;
+  }
   const gtsam::Values est = impl_->smoother->calculateEstimate();
   for (const auto& [id, track] : impl_->book.tracks()) {
-    if (!est.exists(L(id))) continue;
-    out.push_back({track, est.at<gtsam::Point3>(L(id)), impl_->book.views(id)});
+    if (!est.exists(impl_->landmarkKey(id))) continue;
+    out.push_back({track, impl_->landmarkPositionW(id, est, est), impl_->book.views(id)});
   }
   return out;
 }

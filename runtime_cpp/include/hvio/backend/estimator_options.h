@@ -13,6 +13,10 @@ namespace hvio::backend {
 enum class WeightMode { Uniform, Handmade, Learned };
 /// iSAM2's linear solver.
 enum class Factorization { Cholesky, Qr };
+/// How a mono landmark enters the graph: a 3D point in the world with a weak prior there, its
+/// first view's ray and an inverse depth along it (inverse_depth_factor.h), or no variable at all
+/// (a smart factor per track, smart_landmarks.h).
+enum class MonoLandmarks { Point, InverseDepth, Smart };
 
 struct EstimatorOptions {
   // Fixed-lag smoothing (M5).
@@ -48,6 +52,10 @@ struct EstimatorOptions {
   /// 10 m with factorization qr, as the prior holds the scale the trajectory had at that
   /// moment (test MonoWithPressureKeepsTheScale prints the effect).
   double landmark_prior_sigma_m = 1.0;
+  /// Mono rigs only (stereo landmarks are points): inverse_depth anchors each landmark in its
+  /// first keyframe and needs no world prior, so Cholesky factors the system; smart eliminates
+  /// the landmarks from the window (docs/estimator.md compares the three).
+  MonoLandmarks mono_landmarks = MonoLandmarks::Point;
 
   // Priors and initialisation.
   double init_velocity_sigma_mps = 0.3;  ///< unknown start speed (AUVs move at 0.2-0.6 m/s)

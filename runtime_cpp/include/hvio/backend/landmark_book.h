@@ -4,6 +4,7 @@
 #pragma once
 
 #include <gtsam/geometry/Point2.h>
+#include <gtsam/geometry/Point3.h>
 
 #include <cstdint>
 #include <functional>
@@ -22,6 +23,13 @@ class LandmarkBook {
     float weight;
   };
 
+  /// An inverse-depth landmark's anchor: its first keyframe and the ray seen there (camera
+  /// frame, z = 1).
+  struct Anchor {
+    int kf;
+    gtsam::Point3 bearing_c;
+  };
+
   /// The landmark index of a track, if it has one.
   std::optional<std::uint64_t> landmarkOf(std::int64_t track) const;
   /// Unlinks a track from its landmark (the landmark left the smoother: the track starts afresh).
@@ -30,6 +38,9 @@ class LandmarkBook {
   std::uint64_t addLandmark(std::int64_t track, int n_views);
   /// One more keyframe view of landmark `id`.
   void addView(std::uint64_t id) { ++views_[id]; }
+  void setAnchor(std::uint64_t id, const Anchor& a) { anchors_[id] = a; }
+  /// The anchor of an inverse-depth landmark (nullptr for a point landmark or an unknown id).
+  const Anchor* anchor(std::uint64_t id) const;
 
   /// The views a track has collected while it waits (created empty on first use).
   std::vector<PendingView>& pending(std::int64_t track) { return pending_[track]; }
@@ -50,6 +61,7 @@ class LandmarkBook {
   std::map<std::int64_t, std::uint64_t> landmark_of_track_;
   std::map<std::uint64_t, std::int64_t> track_of_landmark_;
   std::map<std::uint64_t, int> views_;
+  std::map<std::uint64_t, Anchor> anchors_;
   std::map<std::int64_t, std::vector<PendingView>> pending_;
   std::uint64_t next_landmark_ = 0;
 };
