@@ -15,9 +15,8 @@ and, asked for with --variants (mono scenes; stereo configs ignore the key):
   mono_prior_start  estimator.mono_init_window_s: 0 (start from the priors, v = 0)
   mono_aligned_4s   estimator.mono_init_window_s: 4 (visual-inertial alignment over 4 s)
   mono_inverse_depth  estimator.mono_landmarks: inverse_depth, factorization: cholesky (mono
-                    landmarks as inverse depths in their first keyframe, no world prior)
-  mono_smart        estimator.mono_landmarks: smart, factorization: cholesky (no landmark
-                    variables: one smart factor per track, the structureless formulation)
+                    landmarks as inverse depths in their first keyframe, prior along the ray)
+  mono_inverse_depth_qr  the same with factorization: qr
 
   .venv/bin/python bench/bench_estimator.py --scenes tank_survey --seeds 1 2 3 --duration 60
 
@@ -57,11 +56,11 @@ VARIANTS = {
     # visual-inertial alignment over the first 4 s (runtime_cpp/.../mono_alignment.h).
     "mono_prior_start": {"mono_init_window_s": "0.0"},
     "mono_aligned_4s": {"mono_init_window_s": "4.0"},
-    # Mono only: landmarks as inverse depths in their first keyframe, no world prior, Cholesky
-    # (runtime_cpp/.../inverse_depth_factor.h; docs/estimator.md compares it with the points + QR).
+    # Mono scenes: landmarks as inverse depths in their first keyframe, the prior along the ray,
+    # Cholesky or QR (runtime_cpp/.../inverse_depth_factor.h; docs/estimator.md). On a stereo
+    # scene only the factorization would apply.
     "mono_inverse_depth": {"mono_landmarks": "inverse_depth", "factorization": "cholesky"},
-    # Mono only: no landmark variables, one GTSAM smart factor per track (smart_landmarks.h).
-    "mono_smart": {"mono_landmarks": "smart", "factorization": "cholesky"},
+    "mono_inverse_depth_qr": {"mono_landmarks": "inverse_depth", "factorization": "qr"},
 }
 DEFAULT_VARIANTS = ["handmade", "uniform", "no_huber"]
 

@@ -24,7 +24,7 @@ const options::Table<EstimatorOptions>& EstimatorOptions::table() {
       number("max_reprojection_px", &E::max_reprojection_px, Bounds::positive(), "observations further than this from the estimate are dropped"),
       number("min_features", &E::min_features, Bounds::atLeast(0), "fewer tracked features: a visual gap, IMU only"),
       number("landmark_prior_sigma_m", &E::landmark_prior_sigma_m, Bounds::positive(), "prior on a new landmark where it was triangulated, m"),
-      choice("mono_landmarks", &E::mono_landmarks, {{MonoLandmarks::Point, "point"}, {MonoLandmarks::InverseDepth, "inverse_depth"}, {MonoLandmarks::Smart, "smart"}}, "mono landmarks: world points with landmark_prior_sigma_m, inverse depth in the first keyframe (landmark_prior_sigma_m along the ray only), or smart factors (no variable); stereo: points"),
+      choice("mono_landmarks", &E::mono_landmarks, {{MonoLandmarks::Point, "point"}, {MonoLandmarks::InverseDepth, "inverse_depth"}}, "mono landmarks: world points with landmark_prior_sigma_m, or inverse depth in the first keyframe (landmark_prior_sigma_m along the ray only); stereo: points"),
       number("init_velocity_sigma_mps", &E::init_velocity_sigma_mps, Bounds::positive(), "start speed prior, m/s"),
       number("init_accel_bias_sigma", &E::init_accel_bias_sigma, Bounds::positive(), "start accelerometer bias prior, m/s^2"),
       number("init_gyro_bias_sigma", &E::init_gyro_bias_sigma, Bounds::positive(), "start gyroscope bias prior, rad/s"),

@@ -16,7 +16,6 @@
 #include "hvio/backend/inverse_depth_factor.h"
 #include "hvio/backend/landmark_book.h"
 #include "hvio/backend/mono_alignment.h"
-#include "hvio/backend/smart_landmarks.h"
 #include "hvio/backend/start_priors.h"
 #include "hvio/backend/triangulation.h"
 #include "hvio/core/errors.h"
@@ -69,8 +68,6 @@ struct GraphUpdate {
   gtsam::NonlinearFactorGraph graph;
   gtsam::Values values;
   gtsam::FixedLagSmoother::KeyTimestampMap stamps;
-  gtsam::FactorIndices remove;                                    // smart factors replaced by a copy with one more view
-  std::vector<std::pair<std::size_t, std::int64_t>> smart_added;  // graph position, track of each new smart factor
 };
 
 }  // namespace
@@ -121,7 +118,6 @@ struct VioEstimator::Impl {
   std::optional<TimeNs> first_start_try_ns;  // the first frame a stereo start could have used
 
   LandmarkBook book;
-  std::optional<SmartLandmarks> smart;  // mono_landmarks: smart (mono rigs)
   // A weak prior at the first triangulation (estimator.landmark_prior_sigma_m): it sits at the
   // triangulated world position, which in mono carries the scale of that moment, so mono keeps it
   // weak (docs/estimator.md: what Cholesky and QR take).
@@ -146,13 +142,10 @@ struct VioEstimator::Impl {
     for (const auto& c : rig.cameras) K.emplace_back(new gtsam::Cal3_S2(c.fx, c.fy, 0.0, c.cx, c.cy));
     T_b_c0 = rig.cameras[0].T_b_c;
     for (const auto& c : rig.cameras) T_c0_ci.push_back(T_b_c0.between(c.T_b_c));
-    if (!stereo() && opt.mono_landmarks != MonoLandmarks::Point && opt.estimate_extrinsic) {
+    if (inverseDepth() && opt.estimate_extrinsic) {
       throw ConfigError(
-          "estimator.mono_landmarks: inverse_depth and smart take the calibrated extrinsic; set estimate_extrinsic: "
-          "false or mono_landmarks: point");
-    }
-    if (!stereo() && opt.mono_landmarks == MonoLandmarks::Smart) {
-      smart.emplace(K[0], T_b_c(0), opt.max_depth_m, opt.max_reprojection_px);
+          "estimator.mono_landmarks: inverse_depth takes the calibrated extrinsic; set estimate_extrinsic: false or "
+          "mono_landmarks: point");
     }
     landmark_prior = gtsam::noiseModel::Isotropic::Sigma(3, opt.landmark_prior_sigma_m);
     resetSmoother();
@@ -168,12 +161,8 @@ struct VioEstimator::Impl {
     p.relinearizeSkip = std::max(1, opt.relinearize_skip);
     p.findUnusedFactorSlots = true;
     p.factorization = opt.factorization == Factorization::Qr ? gtsam::ISAM2Params::QR : gtsam::ISAM2Params::CHOLESKY;
-    // A smart factor's linearisation moves with every pose it saw (it re-triangulates): iSAM2 must
-    // not reuse a cached one (as GTSAM's ISAM2_SmartFactorStereo_IMU example sets it).
-    if (smart) p.cacheLinearizedFactors = false;
     smoother = std::make_unique<gtsam::IncrementalFixedLagSmoother>(opt.lag_s, p);
     book.clear();
-    if (smart) smart->clear();
     surface_kf = -1;
   }
 
@@ -424,6 +413,12 @@ struct VioEstimator::Impl {
     return n;
   }
 
+  // Whether keyframe k leaves the window within a keyframe interval: an inverse depth anchored
+  // there would be created and marginalised in the same update, which the smoother refuses.
+  bool anchorLeaving(int k) const {
+    return nsToSeconds(kf_t_ns - kf_stamps.at(k)) > opt.lag_s - opt.keyframe_interval_s;
+  }
+
   // A new landmark's variable at the triangulated p_w: a point with the weak world prior, or the
   // inverse depth along the ray of its oldest view in the window (its anchor). Returns its index.
   std::uint64_t insertLandmark(std::int64_t track, const gtsam::Point3& p_w,
@@ -463,7 +458,9 @@ struct VioEstimator::Impl {
     const gtsam::Point2 px0 = pixelOf(0, o.xn0);
     auto& views = book.pending(o.track_id);
     views.erase(std::remove_if(views.begin(), views.end(),
-                               [&](const LandmarkBook::PendingView& q) { return q.kf == kf || !lin.exists(X(q.kf)); }),
+                               [&](const LandmarkBook::PendingView& q) {
+                                 return q.kf == kf || !lin.exists(X(q.kf)) || (inverseDepth() && anchorLeaving(q.kf));
+                               }),
                 views.end());
     const bool stereo_view = stereo() && o.has_right;
     std::optional<gtsam::Point3> p_w = stereo_view ? triangulateStereo(o, T_w_b_pred) : std::nullopt;
@@ -506,10 +503,6 @@ struct VioEstimator::Impl {
     int n = 0;
     for (const FeatureObs& o : ff.obs) {
       if (o.track_id < 0) continue;
-      if (smart) {
-        n += observeSmart(o, T_w_b_pred, lin, g);
-        continue;
-      }
       const std::optional<std::uint64_t> id = book.landmarkOf(o.track_id);
       if (id && in_graph(*id)) {
         n += observeLandmark(o, *id, landmarkPositionW(*id, g.values, lin), T_w_b_pred, g);
@@ -521,50 +514,8 @@ struct VioEstimator::Impl {
     // Tracks the front-end lost before they could be triangulated, and landmarks the smoother
     // has marginalised, leave the book (memory stays flat over long dives).
     book.prunePending(kf, [&](int k) { return lin.exists(X(k)); });
-    if (kf % kLandmarkSweepEveryKeyframes == 0) {
-      book.pruneMarginalised(in_graph);
-      if (smart) smart->prune(smoother->getFactors());
-    }
+    if (kf % kLandmarkSweepEveryKeyframes == 0) book.pruneMarginalised(in_graph);
     return n;
-  }
-
-  // mono_landmarks: smart. A track whose factor the smoother holds gets a copy with this view
-  // (gated against the factor's latest triangulation); a new one collects views as
-  // startLandmark does and enters once they triangulate. Returns the views added.
-  int observeSmart(const FeatureObs& o, const gtsam::Pose3& T_w_b_pred, const gtsam::Values& lin, GraphUpdate& g) {
-    const gtsam::Point2 px0 = pixelOf(0, o.xn0);
-    if (const SmartLandmarks::FactorPtr f = smart->inSmoother(o.track_id, smoother->getFactors())) {
-      const gtsam::TriangulationResult p = f->point();
-      if (p.valid() && reprojectionErrorPx(0, T_w_b_pred, *p, px0) > opt.max_reprojection_px) return 0;
-      std::size_t slot = 0;
-      g.smart_added.emplace_back(g.graph.size(), o.track_id);
-      g.graph.push_back(smart->extend(o.track_id, X(kf), px0, &slot));
-      g.remove.push_back(slot);
-      return 1;
-    }
-    auto& views = book.pending(o.track_id);
-    views.erase(std::remove_if(views.begin(), views.end(),
-                               [&](const LandmarkBook::PendingView& q) { return q.kf == kf || !lin.exists(X(q.kf)); }),
-                views.end());
-    views.push_back({kf, px0, o.weight});
-    if (static_cast<int>(views.size()) < std::max(2, opt.min_track_observations)) return 0;
-    if (!triangulateViews(views, T_w_b_pred, lin)) return 0;  // the gates of startLandmark
-    std::vector<std::pair<gtsam::Key, gtsam::Point2>> keyed;
-    double w_sum = 0;
-    for (const auto& q : views) {
-      keyed.emplace_back(X(q.kf), q.px);
-      w_sum += clampedWeight(q.weight);
-    }
-    book.erasePending(o.track_id);
-    g.smart_added.emplace_back(g.graph.size(), o.track_id);
-    g.graph.push_back(smart->start(o.track_id, keyed, opt.pixel_sigma_px / std::sqrt(w_sum / keyed.size())));
-    return static_cast<int>(keyed.size());
-  }
-
-  // One smoother update; the slots of new smart factors are noted.
-  void updateSmoother(const GraphUpdate& g) {
-    smoother->update(g.graph, g.values, g.stamps, g.remove);
-    if (smart) smart->noteSlots(g.smart_added, smoother->getISAM2Result().newFactorsIndices);
   }
 
   // ------------------------------------------------------------------ checks
@@ -691,7 +642,7 @@ struct VioEstimator::Impl {
     anchor(ff.t_ns, s0, b0, kGaugeSigma, kGaugeSigma, kStartTiltSigmaRad, g);
     const int n_visual = addVisualFactors(ff, s0.pose(), g);
     try {
-      updateSmoother(g);
+      smoother->update(g.graph, g.values, g.stamps);
     } catch (const std::exception& e) {
       event(ff.t_ns, EventKind::kDivergence, std::string("initialisation failed: ") + e.what());
       resetSmoother();
@@ -714,7 +665,7 @@ struct VioEstimator::Impl {
     resetSmoother();
     GraphUpdate g;
     anchor(t, state, bias, pos_sigma, kRestartYawSigmaRad, kRestartTiltSigmaRad, g);
-    updateSmoother(g);
+    smoother->update(g.graph, g.values, g.stamps);
     kf_state = state;
     kf_bias = bias;
     kf_poses[kf] = state.pose();
@@ -824,7 +775,7 @@ struct VioEstimator::Impl {
   std::optional<std::pair<gtsam::NavState, gtsam::imuBias::ConstantBias>> solve(const GraphUpdate& g,
                                                                                 std::string* why) {
     try {
-      updateSmoother(g);
+      smoother->update(g.graph, g.values, g.stamps);
       for (int i = 1; i < opt.solver_iterations; ++i) smoother->update();
       const gtsam::NavState est(smoother->calculateEstimate<gtsam::Pose3>(X(kf)),
                                 smoother->calculateEstimate<gtsam::Vector3>(V(kf)));
@@ -1035,12 +986,6 @@ std::vector<std::pair<TimeNs, gtsam::Pose3>> VioEstimator::keyframePoses() const
 
 std::vector<LandmarkEstimate> VioEstimator::landmarks() const {
   std::vector<LandmarkEstimate> out;
-  if (impl_->smart) {
-    for (const auto& [track, p_w] : impl_->smart->points(impl_->smoother->getFactors())) {
-      out.push_back({track, p_w, static_cast<int>(impl_->smart->views(track))});
-    }
-    return out;
-  }
   const gtsam::Values est = impl_->smoother->calculateEstimate();
   for (const auto& [id, track] : impl_->book.tracks()) {
     if (!est.exists(impl_->landmarkKey(id))) continue;

@@ -13,10 +13,9 @@ namespace hvio::backend {
 enum class WeightMode { Uniform, Handmade, Learned };
 /// iSAM2's linear solver.
 enum class Factorization { Cholesky, Qr };
-/// How a mono landmark enters the graph: a 3D point in the world with a weak prior there, its
-/// first view's ray and an inverse depth along it (inverse_depth_factor.h), or no variable at all
-/// (a smart factor per track, smart_landmarks.h).
-enum class MonoLandmarks { Point, InverseDepth, Smart };
+/// How a mono landmark enters the graph: a 3D point in the world with a weak prior there, or its
+/// first view's ray and an inverse depth along it (inverse_depth_factor.h).
+enum class MonoLandmarks { Point, InverseDepth };
 
 struct EstimatorOptions {
   // Fixed-lag smoothing (M5).
@@ -53,8 +52,8 @@ struct EstimatorOptions {
   /// moment (test MonoWithPressureKeepsTheScale prints the effect).
   double landmark_prior_sigma_m = 1.0;
   /// Mono rigs only (stereo landmarks are points): inverse_depth anchors each landmark in its
-  /// first keyframe and needs no world prior, so Cholesky factors the system; smart eliminates
-  /// the landmarks from the window (docs/estimator.md compares the three).
+  /// first keyframe and needs no world prior, so Cholesky factors the system (docs/estimator.md
+  /// compares them, and GTSAM's smart factors).
   MonoLandmarks mono_landmarks = MonoLandmarks::Point;
 
   // Priors and initialisation.
