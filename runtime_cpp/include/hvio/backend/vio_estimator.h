@@ -5,7 +5,9 @@
 // or more keyframes once there is parallax). We keep explicit points rather than smart
 // factors because the biological map (back-projection of detections, M6 deformation) needs
 // the landmarks themselves, and because an explicit point keeps the reliability weight per
-// observation (a smart factor has one noise model for all its views).
+// observation (a smart factor has one noise model for all its views). Mono with
+// mono_landmarks: inverse_depth: I(j), the inverse depth along the ray of the landmark's view in
+// its anchor keyframe (inverse_depth_factor.h; docs/estimator.md compares the two).
 //
 // Factors: CombinedImuFactor between keyframes (r_B of M2); one reprojection factor per
 // camera observation with noise Robust(Huber(k), Isotropic(2, sigma_px / sqrt(w))) (M2, M3);
