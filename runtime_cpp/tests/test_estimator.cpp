@@ -423,6 +423,32 @@ TEST(VioEstimator, MonoWithPressureKeepsTheScale) {
             << " after 16 s (landmark prior 10 m), " << pinned.distance_ratio << " after 8 s (1 m)\n";
 }
 
+// The same case with mono_landmarks: inverse_depth (landmarks as inverse depths in their first
+// keyframe, the 10-m prior along the ray only): the distance holds with QR (0.98x, max position
+// error 0.39 m; the points: 0.99x, 0.33 m) and with Cholesky (0.99x, 0.40 m), where one
+// indeterminate system at the start (pose x2, 0.4 s in) still costs a re-initialisation.
+TEST(VioEstimator, MonoInverseDepthKeepsTheScale) {
+  Scenario sc;
+  sc.duration_s = 16.0;
+  sc.mono = true;
+  sc.pressure_noise_m = 0.006;
+  auto opt = testOptions();
+  opt.keyframe_interval_s = 0.2;
+  opt.depth_sigma_m = 0.006;
+  opt.landmark_prior_sigma_m = 10.0;
+  opt.mono_landmarks = hvio::backend::MonoLandmarks::InverseDepth;
+  for (const auto f : {hvio::backend::Factorization::Qr, hvio::backend::Factorization::Cholesky}) {
+    opt.factorization = f;
+    const RunResult inv = run(sc, opt);
+    const bool qr = f == hvio::backend::Factorization::Qr;
+    EXPECT_LE(inv.reinits, qr ? 0 : 1);
+    EXPECT_NEAR(inv.distance_ratio, 1.0, 0.05);
+    EXPECT_LT(inv.max_pos_err_m, 0.5);
+    std::cout << "inverse depth (" << (qr ? "QR" : "Cholesky") << "): distance ratio " << inv.distance_ratio
+              << ", max position error " << inv.max_pos_err_m << " m, re-initialisations " << inv.reinits << "\n";
+  }
+}
+
 // The mono start-up alignment on a vehicle already cruising at 0.8 m/s (the prior start assumes
 // 0 +- 0.3) with a gyro bias of 5.4 mrad/s: the window's batch fit finds the speed, the gyro bias
 // and gravity, and the frames it held back are all output.
