@@ -12,7 +12,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -127,11 +127,62 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
 
     ``stop_after_epoch`` > 0 ends this call after that epoch (as an interruption would); the
     same call without it resumes from the checkpoint and continues the same schedule."""
-    from hybrid_vio.eval.detection_metrics import load_coco_ground_truth
-
     torch.set_num_threads(cfg.threads)
     out = Path(cfg.out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    mc = cfg.model
+    data = _load_data(cfg, config_dir, progress, log_fn)
+    torch.manual_seed(cfg.seed)
+    model = build_detector(mc, len(data.names))
+    ckpt_path = out / CHECKPOINT
+    if cfg.init_from and not (resume and ckpt_path.exists()):
+        _init_weights(model, _resolve(cfg.init_from, config_dir), data.train_cache, mc, log_fn)
+        v = evaluate(model, data.val_cache, data.val_split, data.val_gt)  # the start point's figure, for the record
+        (out / "init_val.json").write_text(json.dumps(v, indent=1))
+        log_fn(f"val at init: mAP50 {v['map50']:.3f} " + " ".join(f"{n} {pc['map50'] or 0:.3f}" for n, pc in v["per_class"].items()))
+    run = _Run(cfg, data, model, EMA(model, cfg.optim.ema_decay), _optimizer(model, cfg.optim), progress)
+    start_epoch, log, best = 0, [], -1.0
+    if resume and ckpt_path.exists():
+        start_epoch, best, run.elapsed_before = _restore(run, ckpt_path)
+        log = json.loads((out / "train_log.json").read_text()) if (out / "train_log.json").exists() else []
+        log = [r for r in log if r["epoch"] <= start_epoch]
+        log_fn(f"resumed from {ckpt_path} at epoch {start_epoch}")
+    log_fn(f"model: {count_parameters(model) / 1e6:.2f} M parameters, input {mc.input_width}x{mc.input_height}, "
+           f"{run.iters_per_epoch} iterations/epoch, {cfg.optim.epochs} epochs")
+    summary = log[-1] if log else {}
+    run.t0 = time.time()
+    for epoch in range(start_epoch, cfg.optim.epochs):
+        record = _train_epoch(run, epoch)
+        last = epoch + 1 == cfg.optim.epochs
+        over_time = cfg.max_minutes > 0 and run.elapsed_s() / 60 > cfg.max_minutes
+        if (epoch + 1) % cfg.eval_every == 0 or last or over_time:
+            record["val"] = evaluate(run.ema.model, data.val_cache, data.val_split, data.val_gt)
+        log.append(record)
+        best = _checkpoint(run, epoch, record, best, out)
+        _write_log(log, out)
+        log_fn(_epoch_message(epoch, record, run.elapsed_s()))
+        summary = record
+        if stop_after_epoch and epoch + 1 >= stop_after_epoch and not last:
+            log_fn(f"stopping after epoch {epoch + 1} as asked; rerun to resume")
+            break
+        if over_time and not last:
+            log_fn(f"stopping: max_minutes {cfg.max_minutes} reached; rerun the same command to resume")
+            break
+    return summary
+
+
+@dataclass
+class _Data:
+    names: list
+    train_cache: LetterboxCache
+    val_cache: LetterboxCache
+    val_split: object
+    val_gt: object
+
+
+def _load_data(cfg: DetectorTrainConfig, config_dir: Path, progress, log_fn) -> _Data:
+    from hybrid_vio.eval.detection_metrics import load_coco_ground_truth
+
     root = _resolve(cfg.data.root, config_dir)
     if not root.is_dir():
         raise InputError(f"data.root: folder {root} not found")
@@ -144,124 +195,132 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
     val_cache = LetterboxCache(val_split, root / cfg.data.val_images, mc.input_width, mc.input_height, cfg.data.cache_dir, progress)
     val_gt = load_coco_ground_truth(root / cfg.data.val_annotations)
     log_fn(f"data: {len(train_cache)} train / {len(val_cache)} val images cached in {time.time() - t_start:.1f} s")
+    return _Data(names, train_cache, val_cache, val_split, val_gt)
 
-    torch.manual_seed(cfg.seed)
-    model = build_detector(mc, len(names))
-    ckpt_path = out / CHECKPOINT
-    if cfg.init_from and not (resume and ckpt_path.exists()):
-        _init_weights(model, _resolve(cfg.init_from, config_dir), train_cache, mc, log_fn)
-        v = evaluate(model, val_cache, val_split, val_gt)  # the start point's figure, for the record
-        (out / "init_val.json").write_text(json.dumps(v, indent=1))
-        log_fn(f"val at init: mAP50 {v['map50']:.3f} " + " ".join(f"{n} {pc['map50'] or 0:.3f}" for n, pc in v["per_class"].items()))
-    ema = EMA(model, cfg.optim.ema_decay)
+
+def _optimizer(model, optim) -> torch.optim.Optimizer:
     decay, no_decay = [], []
     for _, p in model.named_parameters():
         (no_decay if p.ndim <= 1 else decay).append(p)
-    opt = torch.optim.AdamW([{"params": decay, "weight_decay": cfg.optim.weight_decay},
-                             {"params": no_decay, "weight_decay": 0.0}], lr=cfg.optim.lr)
-    pts, strides = points(mc.input_height, mc.input_width)
-    criterion = DetectionLoss(pts, strides, mc.level_ranges, len(names), mc.center_radius)
-    augment = UnderwaterAugment(cfg.augment)
-    iters_per_epoch = max(1, len(train_cache) // cfg.optim.batch_size)
-    total_iters = iters_per_epoch * cfg.optim.epochs
+    return torch.optim.AdamW([{"params": decay, "weight_decay": optim.weight_decay},
+                              {"params": no_decay, "weight_decay": 0.0}], lr=optim.lr)
 
-    start_epoch, log, best = 0, [], -1.0
-    elapsed_before = 0.0
-    if resume and ckpt_path.exists():
-        try:
-            state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
-            model.load_state_dict(state["model"])
-            ema.model.load_state_dict(state["ema"])
-            ema.updates = int(state["ema_updates"])
-            opt.load_state_dict(state["optimizer"])
-        except Exception as exc:  # torch raises RuntimeError, KeyError, UnpicklingError ...
-            raise ModelError(f"{ckpt_path}: checkpoint does not match this config ({exc})") from None
-        start_epoch, best = int(state["epoch"]), float(state["best_map50"])
-        elapsed_before = float(state["train_seconds"])
-        log = json.loads((out / "train_log.json").read_text()) if (out / "train_log.json").exists() else []
-        log = [r for r in log if r["epoch"] <= start_epoch]
-        log_fn(f"resumed from {ckpt_path} at epoch {start_epoch}")
-    log_fn(f"model: {count_parameters(model) / 1e6:.2f} M parameters, input {mc.input_width}x{mc.input_height}, "
-           f"{iters_per_epoch} iterations/epoch, {cfg.optim.epochs} epochs")
-    summary = log[-1] if log else {}
-    t0 = time.time()
-    for epoch in range(start_epoch, cfg.optim.epochs):
-        rng = np.random.default_rng(cfg.seed * 1000 + epoch)
-        torch.manual_seed(cfg.seed * 1000 + epoch)
-        model.train()
-        order = rng.permutation(len(train_cache))
-        sums = {"loss": 0.0, "cls": 0.0, "box": 0.0, "ctr": 0.0}
-        it_range = range(iters_per_epoch)
-        bar = progress(it_range, desc=f"epoch {epoch + 1}/{cfg.optim.epochs}", leave=False) if progress else it_range
-        te = time.time()
-        for it in bar:
-            idx = order[it * cfg.optim.batch_size:(it + 1) * cfg.optim.batch_size]
-            imgs, bxs, lbs = [], [], []
-            for i in idx:
-                if rng.random() < cfg.augment.mosaic:
-                    others = rng.integers(0, len(train_cache), 3)
-                    img, b, l = mosaic_sample(train_cache, [int(i), *map(int, others)], rng, cfg.augment)
-                else:
-                    img, b, l = jitter_sample(train_cache.images[i], train_cache.boxes[i], train_cache.labels[i], rng, cfg.augment)
-                imgs.append(img), bxs.append(torch.from_numpy(b)), lbs.append(torch.from_numpy(l))
-            x = normalise(augment(to_input(np.stack(imgs))), MEAN, STD)
-            step = epoch * iters_per_epoch + it
-            # with a wall-clock budget the cosine follows whichever runs out first, iterations or
-            # minutes, so a run cut by the budget still ends annealed (deterministic only without one)
-            frac = step / total_iters
-            if cfg.max_minutes > 0:
-                frac = max(frac, (elapsed_before + time.time() - t0) / (60 * cfg.max_minutes))
-            lr = _lr(step, frac, cfg.optim)
-            for g in opt.param_groups:
-                g["lr"] = lr
-            losses = criterion(model(x), bxs, lbs)
-            opt.zero_grad(set_to_none=True)
-            losses["loss"].backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.optim.grad_clip)
-            opt.step()
-            ema.update(model)
-            for k in sums:
-                sums[k] += float(losses[k].detach()) if torch.is_tensor(losses[k]) else float(losses[k])
-            if cfg.max_minutes > 0 and (elapsed_before + time.time() - t0) > 60 * cfg.max_minutes:
-                break  # budget spent: finish this epoch's bookkeeping and stop
-            if progress:
-                bar.set_postfix(loss=f"{float(losses['loss']):.3f}", lr=f"{lr:.2e}")
-        record = {"epoch": epoch + 1, **{k: v / (it + 1) for k, v in sums.items()}, "iterations": it + 1,
-                  "lr": lr, "epoch_seconds": round(time.time() - te, 1)}
-        last = epoch + 1 == cfg.optim.epochs
-        over_time = cfg.max_minutes > 0 and (elapsed_before + time.time() - t0) / 60 > cfg.max_minutes
-        if (epoch + 1) % cfg.eval_every == 0 or last or over_time:
-            record["val"] = evaluate(ema.model, val_cache, val_split, val_gt)
-        log.append(record)
-        train_seconds = elapsed_before + time.time() - t0
-        state = {"model": model.state_dict(), "ema": ema.model.state_dict(), "ema_updates": ema.updates,
-                 "optimizer": opt.state_dict(), "epoch": epoch + 1, "best_map50": best, "train_seconds": train_seconds,
-                 "config": json.dumps(asdict(cfg))}
-        if "val" in record and record["val"]["map50"] > best:
-            best = record["val"]["map50"]
-            state["best_map50"] = best
-            _save({"model": ema.model.state_dict(), "epoch": epoch + 1, "val": json.dumps(record["val"]),
-                   "config": json.dumps(asdict(cfg))}, out / BEST)
-        _save(state, ckpt_path)
-        tmp = out / "train_log.json.tmp"
-        tmp.write_text(json.dumps(log, indent=1))
-        os.replace(tmp, out / "train_log.json")
-        plot_curves(log, out / "curves.png")
-        msg = (f"epoch {epoch + 1}: loss {record['loss']:.3f} (cls {record['cls']:.3f} box {record['box']:.3f} "
-               f"ctr {record['ctr']:.3f}) {record['epoch_seconds']} s")
-        if "val" in record:
-            v = record["val"]
-            msg += f" | val mAP50 {v['map50']:.3f} mAP50-95 {v['map50_95']:.3f} " + " ".join(
-                f"{n} {pc['map50'] or 0:.3f}" for n, pc in v["per_class"].items())
-        log_fn(msg + f" | {train_seconds / 60:.1f} min total")
-        summary = record
-        if stop_after_epoch and epoch + 1 >= stop_after_epoch and not last:
-            log_fn(f"stopping after epoch {epoch + 1} as asked; rerun to resume")
-            break
-        if over_time and not last:
-            log_fn(f"stopping: max_minutes {cfg.max_minutes} reached; rerun the same command to resume")
-            break
-    return summary
+
+class _Run:
+    """What one training call holds: data, model, EMA, optimiser, loss, augmentation, schedule."""
+
+    def __init__(self, cfg: DetectorTrainConfig, data: _Data, model, ema, opt, progress):
+        mc = cfg.model
+        self.cfg, self.data, self.model, self.ema, self.opt, self.progress = cfg, data, model, ema, opt, progress
+        pts, strides = points(mc.input_height, mc.input_width)
+        self.criterion = DetectionLoss(pts, strides, mc.level_ranges, len(data.names), mc.center_radius)
+        self.augment = UnderwaterAugment(cfg.augment)
+        self.iters_per_epoch = max(1, len(data.train_cache) // cfg.optim.batch_size)
+        self.total_iters = self.iters_per_epoch * cfg.optim.epochs
+        self.elapsed_before = 0.0  # training seconds of earlier calls (resume)
+        self.t0 = time.time()
+
+    def elapsed_s(self) -> float:
+        return self.elapsed_before + time.time() - self.t0
+
+    def budget_spent(self) -> bool:
+        return self.cfg.max_minutes > 0 and self.elapsed_s() > 60 * self.cfg.max_minutes
+
+
+def _restore(run: _Run, ckpt_path: Path) -> tuple[int, float, float]:
+    """Model, EMA and optimiser from the checkpoint; (epoch, best mAP50, training seconds)."""
+    try:
+        state = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        run.model.load_state_dict(state["model"])
+        run.ema.model.load_state_dict(state["ema"])
+        run.ema.updates = int(state["ema_updates"])
+        run.opt.load_state_dict(state["optimizer"])
+    except Exception as exc:  # torch raises RuntimeError, KeyError, UnpicklingError ...
+        raise ModelError(f"{ckpt_path}: checkpoint does not match this config ({exc})") from None
+    return int(state["epoch"]), float(state["best_map50"]), float(state["train_seconds"])
+
+
+def _batch(run: _Run, idx, rng):
+    """One augmented batch: mosaic or jittered samples, then the underwater augmentation."""
+    cache, aug = run.data.train_cache, run.cfg.augment
+    imgs, bxs, lbs = [], [], []
+    for i in idx:
+        if rng.random() < aug.mosaic:
+            others = rng.integers(0, len(cache), 3)
+            img, b, l = mosaic_sample(cache, [int(i), *map(int, others)], rng, aug)
+        else:
+            img, b, l = jitter_sample(cache.images[i], cache.boxes[i], cache.labels[i], rng, aug)
+        imgs.append(img), bxs.append(torch.from_numpy(b)), lbs.append(torch.from_numpy(l))
+    return normalise(run.augment(to_input(np.stack(imgs))), MEAN, STD), bxs, lbs
+
+
+def _train_epoch(run: _Run, epoch: int) -> dict:
+    cfg = run.cfg
+    rng = np.random.default_rng(cfg.seed * 1000 + epoch)
+    torch.manual_seed(cfg.seed * 1000 + epoch)
+    run.model.train()
+    order = rng.permutation(len(run.data.train_cache))
+    sums = {"loss": 0.0, "cls": 0.0, "box": 0.0, "ctr": 0.0}
+    it_range = range(run.iters_per_epoch)
+    bar = run.progress(it_range, desc=f"epoch {epoch + 1}/{cfg.optim.epochs}", leave=False) if run.progress else it_range
+    te = time.time()
+    for it in bar:
+        x, bxs, lbs = _batch(run, order[it * cfg.optim.batch_size:(it + 1) * cfg.optim.batch_size], rng)
+        step = epoch * run.iters_per_epoch + it
+        # with a wall-clock budget the cosine follows whichever runs out first, iterations or
+        # minutes, so a run cut by the budget still ends annealed (deterministic only without one)
+        frac = step / run.total_iters
+        if cfg.max_minutes > 0:
+            frac = max(frac, run.elapsed_s() / (60 * cfg.max_minutes))
+        lr = _lr(step, frac, cfg.optim)
+        for g in run.opt.param_groups:
+            g["lr"] = lr
+        losses = run.criterion(run.model(x), bxs, lbs)
+        run.opt.zero_grad(set_to_none=True)
+        losses["loss"].backward()
+        torch.nn.utils.clip_grad_norm_(run.model.parameters(), cfg.optim.grad_clip)
+        run.opt.step()
+        run.ema.update(run.model)
+        for k in sums:
+            sums[k] += float(losses[k].detach()) if torch.is_tensor(losses[k]) else float(losses[k])
+        if run.budget_spent():
+            break  # budget spent: finish this epoch's bookkeeping and stop
+        if run.progress:
+            bar.set_postfix(loss=f"{float(losses['loss']):.3f}", lr=f"{lr:.2e}")
+    return {"epoch": epoch + 1, **{k: v / (it + 1) for k, v in sums.items()}, "iterations": it + 1,
+            "lr": lr, "epoch_seconds": round(time.time() - te, 1)}
+
+
+def _checkpoint(run: _Run, epoch: int, record: dict, best: float, out: Path) -> float:
+    """Writes last.pt (and best.pt when the EMA's val mAP50 improved); returns the best so far."""
+    cfg = run.cfg
+    state = {"model": run.model.state_dict(), "ema": run.ema.model.state_dict(), "ema_updates": run.ema.updates,
+             "optimizer": run.opt.state_dict(), "epoch": epoch + 1, "best_map50": best,
+             "train_seconds": run.elapsed_s(), "config": json.dumps(asdict(cfg))}
+    if "val" in record and record["val"]["map50"] > best:
+        best = record["val"]["map50"]
+        state["best_map50"] = best
+        _save({"model": run.ema.model.state_dict(), "epoch": epoch + 1, "val": json.dumps(record["val"]),
+               "config": json.dumps(asdict(cfg))}, out / BEST)
+    _save(state, out / CHECKPOINT)
+    return best
+
+
+def _write_log(log: list, out: Path) -> None:
+    tmp = out / "train_log.json.tmp"
+    tmp.write_text(json.dumps(log, indent=1))
+    os.replace(tmp, out / "train_log.json")
+    plot_curves(log, out / "curves.png")
+
+
+def _epoch_message(epoch: int, record: dict, train_seconds: float) -> str:
+    msg = (f"epoch {epoch + 1}: loss {record['loss']:.3f} (cls {record['cls']:.3f} box {record['box']:.3f} "
+           f"ctr {record['ctr']:.3f}) {record['epoch_seconds']} s")
+    if "val" in record:
+        v = record["val"]
+        msg += f" | val mAP50 {v['map50']:.3f} mAP50-95 {v['map50_95']:.3f} " + " ".join(
+            f"{n} {pc['map50'] or 0:.3f}" for n, pc in v["per_class"].items())
+    return msg + f" | {train_seconds / 60:.1f} min total"
 
 
 def _train_pool(cfg: DetectorTrainConfig, config_dir: Path, uodd: LetterboxCache, progress, log_fn):
