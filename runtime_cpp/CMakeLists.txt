@@ -76,13 +76,21 @@ target_link_libraries(hvio_runtime
 target_include_directories(hvio_runtime SYSTEM PRIVATE ${LIBDEFLATE_INCLUDE_DIR})
 set(HVIO_DEFAULT_RELIABILITY_MODEL "${CMAKE_CURRENT_SOURCE_DIR}/../models/reliability/reliability.onnx" CACHE STRING
     "reliability_net model estimator.weight_mode learned loads when neither the config nor HVIO_RELIABILITY_MODEL names one")
-target_compile_definitions(hvio_runtime PRIVATE HVIO_DEFAULT_ORT_LIBRARY="${HVIO_DEFAULT_ORT_LIBRARY}"
-                                                HVIO_DEFAULT_RELIABILITY_MODEL="${HVIO_DEFAULT_RELIABILITY_MODEL}")
+# This tree's paths go to the few files that use them, not to the whole target: a target-wide
+# path changes every object's compile line in each new tree (a clone, a work tree) and so
+# defeats ccache.
+function(hvio_file_definitions file)
+  set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/${file} APPEND PROPERTY COMPILE_DEFINITIONS ${ARGN})
+endfunction()
+hvio_file_definitions(src/inference/onnx_model.cpp HVIO_DEFAULT_ORT_LIBRARY="${HVIO_DEFAULT_ORT_LIBRARY}")
+hvio_file_definitions(src/frontend/reliability_weight.cpp
+                      HVIO_DEFAULT_RELIABILITY_MODEL="${HVIO_DEFAULT_RELIABILITY_MODEL}")
 # census.model empty: the shipped detector (docs/census.md).
-target_compile_definitions(hvio_runtime PRIVATE
-  HVIO_DEFAULT_DETECTOR_MODEL="${CMAKE_CURRENT_SOURCE_DIR}/../models/detector/uodd_detector.onnx"
-  # loop.vocabulary empty: the shipped bag-of-words vocabulary (docs/loop_closure.md).
-  HVIO_DEFAULT_VOCABULARY="${CMAKE_CURRENT_SOURCE_DIR}/../models/vocabulary/orb_k10_l4.bow")
+hvio_file_definitions(src/census/census_runner.cpp
+                      HVIO_DEFAULT_DETECTOR_MODEL="${CMAKE_CURRENT_SOURCE_DIR}/../models/detector/uodd_detector.onnx")
+# loop.vocabulary empty: the shipped bag-of-words vocabulary (docs/loop_closure.md).
+hvio_file_definitions(src/loop/loop_closer.cpp
+                      HVIO_DEFAULT_VOCABULARY="${CMAKE_CURRENT_SOURCE_DIR}/../models/vocabulary/orb_k10_l4.bow")
 target_compile_options(hvio_runtime PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
 add_executable(hvio-run apps/hvio_run.cpp)
@@ -120,8 +128,9 @@ if(HVIO_BUILD_TESTS)
   # factor_jacobians.cpp: the one translation unit that may include GTSAM 4.1's factorTesting.h.
   add_executable(hvio_tests ${HVIO_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/tests/factor_jacobians.cpp)
   target_link_libraries(hvio_tests PRIVATE hvio_runtime GTest::gtest_main)
-  target_compile_definitions(hvio_tests PRIVATE
-    HVIO_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
-    HVIO_TEST_FIXTURES_DIR="${CMAKE_BINARY_DIR}/test_fixtures")
+  foreach(test_file test_config test_onnx_parity test_detector test_frontend_io test_census test_learned_weight)
+    hvio_file_definitions(tests/${test_file}.cpp HVIO_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+                          HVIO_TEST_FIXTURES_DIR="${CMAKE_BINARY_DIR}/test_fixtures")
+  endforeach()
   gtest_discover_tests(hvio_tests DISCOVERY_TIMEOUT 60)
 endif()
