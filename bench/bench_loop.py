@@ -94,8 +94,9 @@ def loop_errors(gt, loops_csv: Path) -> list[dict]:
 def revisit_recall(gt, nodes_tum: Path, loops: list[dict], min_age_s: float) -> tuple[int, int]:
     """(revisits with an accepted loop, revisits): a revisit is a run of consecutive nodes whose
     true position is within REVISIT_M of a true position at least min_age_s older."""
-    t_nodes = [int(round(float(line.split()[0]) * 1e9)) for line in nodes_tum.read_text().splitlines()
-               if line.strip() and not line.startswith("#")] if nodes_tum.exists() else []
+    from hybrid_vio.io.trajectory_formats import read_trajectory
+
+    t_nodes = [int(t) for t in read_trajectory(nodes_tum, "tum").t_ns] if nodes_tum.exists() else []
     revisiting = []
     for t in t_nodes:
         i = int(np.clip(np.searchsorted(gt.t_ns, t), 0, len(gt.t_ns) - 1))

@@ -10,7 +10,6 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
-import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -51,8 +50,10 @@ def source_images(path: Path, max_images: int) -> Source:
     return Source(str(path), len(found), [str(p) for p in used])
 
 
-def train_vocabulary(sources: list[Path], out: Path, params: VocabularyParams, max_per_source: int) -> dict:
-    """Trains the vocabulary on the sources' images; writes ``out`` and ``out`` + ``.json``."""
+def train_vocabulary(sources: list[Path], out: Path, params: VocabularyParams, max_per_source: int,
+                     command: str | None = None) -> dict:
+    """Trains the vocabulary on the sources' images; writes ``out`` and ``out`` + ``.json``
+    (``command``: how it was made, for the provenance)."""
     from hybrid_vio.io.atomic import check_writable, write_text_atomic
     from hybrid_vio.runtime import native
 
@@ -67,7 +68,7 @@ def train_vocabulary(sources: list[Path], out: Path, params: VocabularyParams, m
         "params": asdict(params),
         "vocabulary": described,
         "sources": [{"path": s.path, "images_found": s.found, "images_used": len(s.used)} for s in picked],
-        "command": " ".join(["hvio", *sys.argv[1:]]) if Path(sys.argv[0]).name == "hvio" else None,
+        "command": command,
         "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
     }
     write_text_atomic(provenance_path(out), json.dumps(provenance, indent=1) + "\n")

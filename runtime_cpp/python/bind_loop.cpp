@@ -12,14 +12,17 @@ namespace hvio::python {
 
 namespace {
 
+// The loop database's ORB of one image file, read grey.
+cv::Mat orbOfImage(const std::string& path, int orb_features) {
+  const cv::Mat grey = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (grey.empty()) throw InputError(path + ": not an image OpenCV can read");
+  return loop::orbDescriptors(grey, orb_features);
+}
+
 nlohmann::json trainVocabulary(const std::vector<std::string>& images, const loop::VocabularyParams& params,
                                int orb_features, const std::string& out_path) {
   std::vector<cv::Mat> descriptors;
-  for (const std::string& path : images) {
-    const cv::Mat grey = cv::imread(path, cv::IMREAD_GRAYSCALE);
-    if (grey.empty()) throw InputError(path + ": not an image OpenCV can read");
-    descriptors.push_back(loop::orbDescriptors(grey, orb_features));
-  }
+  for (const std::string& path : images) descriptors.push_back(orbOfImage(path, orb_features));
   const loop::Vocabulary v = loop::Vocabulary::train(descriptors, params);
   v.save(out_path);
   nlohmann::json j = v.describe();
@@ -56,11 +59,7 @@ void bindLoop(py::module_& m) {
       [](const std::string& path, const std::vector<std::string>& images, int orb_features) {
         const loop::Vocabulary v = loop::Vocabulary::load(path);
         std::vector<loop::BowVector> bows;
-        for (const std::string& image : images) {
-          const cv::Mat grey = cv::imread(image, cv::IMREAD_GRAYSCALE);
-          if (grey.empty()) throw InputError(image + ": not an image OpenCV can read");
-          bows.push_back(v.transform(loop::orbDescriptors(grey, orb_features)));
-        }
+        for (const std::string& image : images) bows.push_back(v.transform(orbOfImage(image, orb_features)));
         std::vector<std::vector<double>> s(bows.size(), std::vector<double>(bows.size()));
         for (size_t i = 0; i < bows.size(); ++i)
           for (size_t j = 0; j < bows.size(); ++j) s[i][j] = loop::bowScore(bows[i], bows[j]);

@@ -402,7 +402,10 @@ TEST(VioEstimator, EstimatedExtrinsicMovesTowardsTheTrueMount) {
 // 0.2 or 0.5 px of noise too), if the landmark priors let it. With the stereo configs' 1-m
 // prior on every landmark's world position the scale stays where the start left it (0.63x
 // after 8 s, 0.61x after 16 s).
-TEST(VioEstimator, MonoWithPressureKeepsTheScale) {
+namespace {
+
+// 16 s of mono + IMU + pressure (6 mm) and the estimator options both mono tests start from.
+std::pair<Scenario, hvio::backend::EstimatorOptions> monoPressureCase() {
   Scenario sc;
   sc.duration_s = 16.0;
   sc.mono = true;
@@ -411,6 +414,13 @@ TEST(VioEstimator, MonoWithPressureKeepsTheScale) {
   opt.keyframe_interval_s = 0.2;
   opt.depth_sigma_m = 0.006;
   opt.landmark_prior_sigma_m = 10.0;
+  return {sc, opt};
+}
+
+}  // namespace
+
+TEST(VioEstimator, MonoWithPressureKeepsTheScale) {
+  auto [sc, opt] = monoPressureCase();
   opt.factorization = hvio::backend::Factorization::Qr;
   const RunResult r = run(sc, opt);
   EXPECT_EQ(r.reinits, 0);
@@ -428,14 +438,7 @@ TEST(VioEstimator, MonoWithPressureKeepsTheScale) {
 // error 0.39 m; the points: 0.99x, 0.33 m) and with Cholesky (0.99x, 0.40 m), where one
 // indeterminate system at the start (pose x2, 0.4 s in) still costs a re-initialisation.
 TEST(VioEstimator, MonoInverseDepthKeepsTheScale) {
-  Scenario sc;
-  sc.duration_s = 16.0;
-  sc.mono = true;
-  sc.pressure_noise_m = 0.006;
-  auto opt = testOptions();
-  opt.keyframe_interval_s = 0.2;
-  opt.depth_sigma_m = 0.006;
-  opt.landmark_prior_sigma_m = 10.0;
+  auto [sc, opt] = monoPressureCase();
   opt.mono_landmarks = hvio::backend::MonoLandmarks::InverseDepth;
   for (const auto f : {hvio::backend::Factorization::Qr, hvio::backend::Factorization::Cholesky}) {
     opt.factorization = f;

@@ -16,10 +16,9 @@ namespace {
 
 // A streak of consistent detections is broken when this many nodes pass without one.
 constexpr int kStreakGapNodes = 4;
-// Candidates nearest to the query's odometry position that are scored (bounds the search).
+// Candidates scored by descriptor matching per query, the nearest (radius) or the most similar
+// (bow) first: bounds the search.
 constexpr size_t kMaxScored = 20;
-// Bag of words ranks by appearance already: only its best few get the descriptor matching.
-constexpr size_t kMaxScoredBow = 6;
 
 nlohmann::json poseJson(const gtsam::Pose3& T) {
   const gtsam::Quaternion q = T.rotation().toQuaternion();
