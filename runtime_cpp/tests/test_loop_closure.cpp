@@ -318,6 +318,7 @@ TEST(LoopCloser, BagOfWordsFindsARevisitBeyondTheOdometryRadius) {
     o.gate_translation_fraction = 0.1;
     o.min_node_interval_s = 0.5;
     o.odometry_sigma_fraction = 0.06;  // this synthetic odometry's drift: 0.5 m in 8 m
+    o.queue_capacity = 64;             // every node keeps its images however far the loop thread lags
     LoopCloser closer(o, rig(), vocabulary);
     const gtsam::Pose3 T_b_c1(gtsam::Rot3(), gtsam::Point3(kBaselineM, 0, 0));
     for (int i = 0; i < 46; ++i) {  // 40 nodes a lap, 0.2 m apart on a 2 x 2 m square
@@ -335,6 +336,7 @@ TEST(LoopCloser, BagOfWordsFindsARevisitBeyondTheOdometryRadius) {
   };
   const LoopResult radius = fly(PlaceRecognition::Radius);
   const LoopResult bow = fly(PlaceRecognition::Bow);
+  EXPECT_EQ(bow.counts.nodes_without_images, 0);
   EXPECT_EQ(radius.counts.candidates, 0);
   EXPECT_EQ(radius.counts.accepted, 0);
   EXPECT_GE(bow.counts.accepted, 2) << "queries " << bow.counts.queries << ", candidates " << bow.counts.candidates
