@@ -67,7 +67,7 @@ DEFAULT_VARIANTS = ["handmade", "uniform", "no_huber"]
 
 # Issue 7, acceptance 2: ATE RMSE as % of path length (SE3 alignment).
 TARGET_PERCENT = {"tank_survey": 0.3, "pool_repetitive": 0.5, "harbor_turbid": 1.0, "agile_blur": 2.0,
-                  "blackout": 2.0}
+                  "blackout": 2.0, "harbor_aqualoc": 1.0}
 
 
 def variant_config(scene: str, variant: str, out_dir: Path) -> Path:
@@ -192,7 +192,8 @@ def summary_lines(rows: list[dict]) -> list[str]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenes", nargs="+", default=list(TARGET_PERCENT))
+    # harbor_aqualoc (a real ROV's path from the shared data, a long dive) is asked for by name
+    ap.add_argument("--scenes", nargs="+", default=[s for s in TARGET_PERCENT if s != "harbor_aqualoc"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     ap.add_argument("--duration", type=float, default=60.0, help="seconds per sequence (the scenes' full runs are "
                                                                  "a few minutes: pass e.g. 300 to use them whole)")

@@ -6,6 +6,7 @@ are ConfigErrors naming the file and key). Units in the names; colours are linea
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -160,7 +161,7 @@ class TrajectoryConfig:
     lane_spacing_m: float
     margin_m: float  # distance of the survey from the region border
     revisit: bool = True  # return to the start and re-fly part of lane 1 (loop closure)
-    pattern: str = "lawnmower"  # lawnmower | circuit (laps of the lanes' outline) | crosshatch (lanes, then across them)
+    pattern: str = "lawnmower"  # lawnmower | circuit (laps of the lanes' outline) | crosshatch (lanes, then across them) | recorded
     laps: int = 3  # circuit: laps flown (the pattern then repeats back and forth)
     fast_yaw_deg: float = 0.0  # amplitude of agile yaw swings (0: none)
     fast_yaw_period_s: float = 3.0
@@ -168,14 +169,21 @@ class TrajectoryConfig:
     heave_period_s: float = 4.0
     agile_every_s: float = 30.0  # one agile segment this often
     wobble_deg: float = 1.5  # slow roll/pitch wander of a real vehicle
+    # pattern recorded: a real vehicle's path, relative to the shared data folder (docs/simulator.md)
+    recorded_path: str = ""
+    recorded_frame_rate_hz: float = 0.0  # > 0: first column is a frame index at this rate (AQUALOC); 0: TUM seconds
 
     def validate(self) -> None:
         if not 0.05 <= self.speed_mps <= 3.0:
             raise ValueError(f"speed_mps {self.speed_mps} is outside 0.05..3 m/s")
         if self.lanes < 1 or self.lane_spacing_m <= 0 or self.altitude_m <= 0.2:
             raise ValueError("lanes >= 1, lane_spacing_m > 0 and altitude_m > 0.2 required")
-        if self.pattern not in ("lawnmower", "circuit", "crosshatch"):
-            raise ValueError(f"pattern '{self.pattern}' must be one of lawnmower | circuit | crosshatch")
+        if self.pattern not in ("lawnmower", "circuit", "crosshatch", "recorded"):
+            raise ValueError(f"pattern '{self.pattern}' must be one of lawnmower | circuit | crosshatch | recorded")
+        if (self.pattern == "recorded") != bool(self.recorded_path):
+            raise ValueError("recorded_path is required by pattern recorded and used by no other pattern")
+        if not (math.isfinite(self.recorded_frame_rate_hz) and self.recorded_frame_rate_hz >= 0):
+            raise ValueError(f"recorded_frame_rate_hz {self.recorded_frame_rate_hz} must be >= 0")
         if self.pattern == "circuit" and (self.lanes < 2 or self.laps < 1):
             raise ValueError("a circuit needs lanes >= 2 (its outline) and laps >= 1")
 
@@ -230,8 +238,7 @@ def load_scene(name_or_path: str) -> SceneConfig:
     if path.suffix not in (".yaml", ".yml"):
         path = BENCH_DIR / f"{name_or_path}.yaml"
         if not path.exists():
-            raise InputError(f"unknown scene '{name_or_path}' (known: {', '.join(scene_names())}; "
-                             f"or pass a path to a scene .yaml)")
+            raise InputError(f"unknown scene '{name_or_path}' (known: {', '.join(scene_names())}; or pass a path to a scene .yaml)")
     elif not path.exists():
         raise InputError(f"{path}: scene file not found")
     cfg = load_config(path, SceneConfig)

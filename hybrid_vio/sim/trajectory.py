@@ -9,7 +9,9 @@ derivatives, never from finite differences of sampled poses.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import BSpline
@@ -67,9 +69,14 @@ class SmoothTrajectory:
         t = self._t(t_s)
         roll, pitch, _ = np.moveaxis(self.euler(t), -1, 0)
         dr, dp, dy = np.moveaxis(self.euler_d(t), -1, 0)
-        return np.stack([dr - dy * np.sin(pitch),
-                         dp * np.cos(roll) + dy * np.sin(roll) * np.cos(pitch),
-                         -dp * np.sin(roll) + dy * np.cos(roll) * np.cos(pitch)], axis=-1)
+        return np.stack(
+            [
+                dr - dy * np.sin(pitch),
+                dp * np.cos(roll) + dy * np.sin(roll) * np.cos(pitch),
+                -dp * np.sin(roll) + dy * np.cos(roll) * np.cos(pitch),
+            ],
+            axis=-1,
+        )
 
     def matrices(self, t_s) -> np.ndarray:
         t = self._t(t_s)
@@ -123,6 +130,21 @@ def _crosshatch(x0: float, x1: float, ys: np.ndarray, spacing_m: float) -> np.nd
     return np.asarray(pts, dtype=np.float64)
 
 
+def _planned_lanes(traj: TrajectoryConfig, seabed: SeabedConfig, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The planned pattern's horizontal positions [n, 2] m and yaw [n] rad at CTRL_DT_S."""
+    poly = survey_polyline(traj, seabed)
+    xy, yaw = _resample(poly, traj.speed_mps * CTRL_DT_S)
+    while len(xy) < n:  # repeat the pattern (back and forth) for long dives
+        xy = np.concatenate([xy, xy[::-1]])
+        yaw = np.concatenate([yaw, yaw[::-1] + np.pi])
+    xy, yaw = xy[:n], np.unwrap(yaw[:n])
+    # round the lane-end corners and ease the heading changes, as a vehicle's controller does
+    # (about 0.15 m/s^2 and 0.3 rad/s peak in the turns of a 0.4 m/s survey)
+    xy = gaussian_filter1d(xy, 2.5 / CTRL_DT_S, axis=0, mode="nearest")
+    yaw = gaussian_filter1d(yaw, 2.0 / CTRL_DT_S, mode="nearest")
+    return xy, yaw
+
+
 def _resample(poly: np.ndarray, step_m: float) -> tuple[np.ndarray, np.ndarray]:
     seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
@@ -133,23 +155,96 @@ def _resample(poly: np.ndarray, step_m: float) -> tuple[np.ndarray, np.ndarray]:
     return xy, np.arctan2(d[:, 1], d[:, 0])
 
 
-def make_survey(traj: TrajectoryConfig, seabed: SeabedConfig, duration_s: float, seed: int,
-                floor_z: float = 0.0) -> SmoothTrajectory:
+def shared_data_root() -> Path:
+    """The project's shared data folder: $HVIO_SHARED_DATA, else ../shared/data beside the repository."""
+    base = os.environ.get("HVIO_SHARED_DATA")
+    return Path(base) if base else Path(__file__).resolve().parents[3] / "shared" / "data"
+
+
+def read_recorded_path(traj: TrajectoryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A real vehicle's recorded poses (``recorded_path``): stamps [N] s, positions [N, 3] m and
+    the cameras' optical axes [N, 3], all in the recording's world frame."""
+    from hybrid_vio.io.trajectory_formats import colmap_poses_at_images, read_tum
+
+    path = Path(traj.recorded_path)
+    path = path if path.is_absolute() else shared_data_root() / path
+    if not path.is_file():
+        raise ValueError(f"recorded_path {path} is not a file (HVIO_SHARED_DATA moves the shared data folder)")
+    if traj.recorded_frame_rate_hz > 0:
+        n_frames = 1 + max(
+            (
+                int(float(line.split()[0]))
+                for line in path.read_text().splitlines()
+                if line.strip() and not line.startswith("#") and _leads_with_number(line)
+            ),
+            default=0,
+        )
+        stamps_ns = np.round(np.arange(n_frames) * 1e9 / traj.recorded_frame_rate_hz).astype(np.int64)
+        rec = colmap_poses_at_images(path, stamps_ns, f"{n_frames} frames at {traj.recorded_frame_rate_hz} Hz")
+    else:
+        rec = read_tum(path, frame="c0")
+    if len(rec.t_ns) < 8:
+        raise ValueError(f"recorded_path {path}: {len(rec.t_ns)} poses, at least 8 needed")
+    axes = Rotation.from_quat(rec.q_w_xyzw).apply([0.0, 0.0, 1.0])
+    return (rec.t_ns - rec.t_ns[0]) * 1e-9, rec.p_w, axes
+
+
+def _leads_with_number(line: str) -> bool:
+    try:
+        float(line.split()[0])
+        return True
+    except ValueError:
+        return False
+
+
+def recorded_survey(traj: TrajectoryConfig, seabed: SeabedConfig, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The recorded path placed over the seabed, at CTRL_DT_S: horizontal positions [n, 2] m and
+    heave [n] m (up, about the mean depth). The vertical is the path's flattest axis, pointing
+    away from where the cameras look on average (a survey camera looks down); x is the path's
+    longest extent; the path's centre goes to the seabed's centre. Positions are smoothed over
+    1 s before the spline (a reconstructed path's jitter would otherwise reach the IMU)."""
+    t_s, p, axes = read_recorded_path(traj)
+    centred = p - p.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    up = vt[2] if np.dot(vt[2], axes.mean(axis=0)) < 0 else -vt[2]
+    ex = vt[0] - np.dot(vt[0], up) * up
+    ex /= np.linalg.norm(ex)
+    ey = np.cross(up, ex)
+    local = centred @ np.stack([ex, ey, up], axis=1)
+    extent = np.ptp(local[:, :2], axis=0) + 2 * traj.margin_m
+    if np.any(extent > np.asarray(seabed.size_m)):
+        raise ValueError(
+            f"recorded path spans {np.ptp(local[:, 0]):.1f} x {np.ptp(local[:, 1]):.1f} m: "
+            f"with margin_m {traj.margin_m} it needs a seabed of at least "
+            f"{extent[0]:.1f} x {extent[1]:.1f} m, size_m is {list(seabed.size_m)}"
+        )
+    q = np.arange(0.0, t_s[-1], CTRL_DT_S)
+    res = np.stack([np.interp(q, t_s, local[:, k]) for k in range(3)], axis=1)
+    while len(res) < n:  # repeat the path (back and forth) for long dives
+        res = np.concatenate([res, res[::-1]])
+    res = gaussian_filter1d(res[:n], 1.0 / CTRL_DT_S, axis=0, mode="nearest")
+    xy = res[:, :2] - local[:, :2].min(axis=0) - 0.5 * np.ptp(local[:, :2], axis=0) + 0.5 * np.asarray(seabed.size_m)
+    return xy, res[:, 2]
+
+
+def _heading_along(xy: np.ndarray) -> np.ndarray:
+    """Yaw [n] rad of the direction of travel (a vehicle heads where it goes), unwrapped."""
+    d = np.gradient(xy, axis=0)
+    return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+
+
+def make_survey(traj: TrajectoryConfig, seabed: SeabedConfig, duration_s: float, seed: int, floor_z: float = 0.0) -> SmoothTrajectory:
     """The survey trajectory cut to ``duration_s`` (the pattern repeats if the dive is longer)."""
     rng = np.random.default_rng([seed, 17])
-    poly = survey_polyline(traj, seabed)
-    xy, yaw = _resample(poly, traj.speed_mps * CTRL_DT_S)
     n_needed = int(np.ceil(duration_s / CTRL_DT_S)) + DEGREE + 1
-    while len(xy) < n_needed:  # repeat the pattern (back and forth) for long dives
-        xy = np.concatenate([xy, xy[::-1]])
-        yaw = np.concatenate([yaw, yaw[::-1] + np.pi])
-    xy, yaw = xy[:n_needed], np.unwrap(yaw[:n_needed])
-    # round the lane-end corners and ease the heading changes, as a vehicle's controller does
-    # (about 0.15 m/s^2 and 0.3 rad/s peak in the turns of a 0.4 m/s survey)
-    xy = gaussian_filter1d(xy, 2.5 / CTRL_DT_S, axis=0, mode="nearest")
-    yaw = gaussian_filter1d(yaw, 2.0 / CTRL_DT_S, mode="nearest")
+    if traj.pattern == "recorded":
+        xy, heave = recorded_survey(traj, seabed, n_needed)
+        yaw = gaussian_filter1d(_heading_along(xy), 2.0 / CTRL_DT_S, mode="nearest")
+        z = floor_z + traj.altitude_m + heave
+    else:
+        xy, yaw = _planned_lanes(traj, seabed, n_needed)
+        z = np.full(n_needed, floor_z + traj.altitude_m) + rng.normal(0.0, 0.03, n_needed)
     t = np.arange(n_needed) * CTRL_DT_S
-    z = np.full(n_needed, floor_z + traj.altitude_m) + rng.normal(0.0, 0.03, n_needed)
     wob = np.deg2rad(traj.wobble_deg)
     roll = rng.normal(0.0, wob, n_needed)
     pitch = rng.normal(0.0, wob, n_needed)
@@ -158,8 +253,7 @@ def make_survey(traj: TrajectoryConfig, seabed: SeabedConfig, duration_s: float,
         phase = t % traj.agile_every_s
         start = 0.1 * traj.agile_every_s
         w = (phase >= start) & (phase < start + traj.fast_yaw_period_s)
-        yaw = yaw + np.where(w, np.deg2rad(traj.fast_yaw_deg) *
-                             np.sin(2 * np.pi * (phase - start) / traj.fast_yaw_period_s), 0.0)
+        yaw = yaw + np.where(w, np.deg2rad(traj.fast_yaw_deg) * np.sin(2 * np.pi * (phase - start) / traj.fast_yaw_period_s), 0.0)
         h = (phase >= start) & (phase < start + traj.heave_period_s)
         z = z + np.where(h, traj.heave_m * np.sin(2 * np.pi * (phase - start) / traj.heave_period_s), 0.0)
     # the spline runs over [0, (n - DEGREE) * dt]; starts at rest-ish at the first waypoint
