@@ -39,6 +39,14 @@ def test_package_leaves_out_exactly_what_the_vehicle_root_provides():
     assert left_out - provided <= {"libutil.so.1", "libanl.so.1"}  # in glibc, unused by the runtime
 
 
+def test_package_bundles_the_glibc_a_vehicle_root_holds():
+    """bin/hvio-run.sh starts hvio-run with the packaged glibc instead of the vehicle's: the
+    package must bring every glibc library a vehicle root provides, the loader first."""
+    provided = _bash_list(REPO / "tools/cross/qemu.sh", r"for f in ([^;]*); do")
+    bundled = _bash_list(REPO / "tools/cross/package.sh", r"for f in (ld-linux[^;]*); do")
+    assert bundled == provided and bundled[0] == "ld-linux-aarch64.so.1"
+
+
 def test_toolchain_names_the_compiler_the_setup_installs():
     toolchain = (REPO / "runtime_cpp/cmake/aarch64-linux-gnu.cmake").read_text()
     compiler = re.search(r"set\(CMAKE_CXX_COMPILER (\S+)\)", toolchain).group(1)
@@ -52,11 +60,9 @@ def test_cross_hvio_run_answers_under_qemu():
     env_file = REPO / "build/aarch64/cross.env"
     qemu = shutil.which("qemu-aarch64-static") or shutil.which("qemu-aarch64")
     if not (shutil.which("aarch64-linux-gnu-g++") and qemu and hvio_run.is_file() and env_file.is_file()):
-        pytest.skip("no aarch64 cross build here (cross toolchain, qemu-user or build/aarch64 absent): "
-                    "make cross-aarch64")
+        pytest.skip("no aarch64 cross build here (cross toolchain, qemu-user or build/aarch64 absent): make cross-aarch64")
     sysroot = dict(line.split("=", 1) for line in env_file.read_text().split())["SYSROOT"]
-    out = subprocess.run([qemu, "-L", sysroot, str(hvio_run), "version"], check=True, capture_output=True,
-                         text=True, timeout=120)
+    out = subprocess.run([qemu, "-L", sysroot, str(hvio_run), "version"], check=True, capture_output=True, text=True, timeout=120)
     versions = json.loads(out.stdout)
     assert versions["gtsam"] == "4.1.1" and versions["hvio_runtime"], versions
     # ELF e_machine (offset 18, little-endian): 183 = EM_AARCH64.

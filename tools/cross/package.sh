@@ -4,6 +4,8 @@
 #   lib/                    every shared library hvio-run needs (DT_NEEDED closure, found in the
 #                           cross GTSAM, the arm64 sysroot, the ONNX Runtime aarch64 wheel),
 #                           except glibc's own, which the vehicle's OS provides (GLIBC_MIN)
+#   lib/glibc/, bin/hvio-run.sh  the build's glibc and a launcher that starts hvio-run with it,
+#                           for a vehicle whose glibc is older than GLIBC_MIN (JetPack 5 and 6)
 #   models/, configs/       the shipped ONNX models, the loop vocabulary and the runtime configs
 #   README.md, MANIFEST.txt docs/deploy_jetson.md; every file with size and sha256
 # Prints the tarball's path on stdout, its size and contents on stderr.
@@ -24,6 +26,27 @@ cp "$ORT_AARCH64/$ORT_LIB" "$STAGE/lib/"
 GLIBC_RE='^(ld-linux-aarch64\.so\.1|libc\.so\.6|libm\.so\.6|libpthread\.so\.0|libdl\.so\.2|librt\.so\.1|libresolv\.so\.2|libutil\.so\.1|libanl\.so\.1)$'
 SEARCH=("$GTSAM_PREFIX/lib" "$SYSROOT/usr/lib/aarch64-linux-gnu" "$SYSROOT/lib/aarch64-linux-gnu")
 needed() { aarch64-linux-gnu-readelf -d "$1" | sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p'; }
+# glibc in lib/glibc, outside the RPATH: started by the system's loader, hvio-run keeps the
+# system's glibc (a loader and a libc of different releases cannot be mixed); bin/hvio-run.sh
+# starts it with the packaged loader, which takes lib/glibc first.
+bundle_glibc() {
+  local stage="$1" f
+  mkdir -p "$stage/lib/glibc"
+  for f in ld-linux-aarch64.so.1 libc.so.6 libm.so.6 libpthread.so.0 libdl.so.2 librt.so.1 libresolv.so.2; do
+    cp -L "$SYSROOT/lib/aarch64-linux-gnu/$f" "$stage/lib/glibc/$f"
+  done
+  cat >"$stage/bin/hvio-run.sh" <<'LAUNCHER'
+#!/bin/sh
+# hvio-run with the package's own glibc (lib/glibc), for any aarch64 Linux whose glibc is older
+# than the one bin/hvio-run needs (MANIFEST.txt). HVIO_EXEC_WRAPPER, if set, is put in front
+# of the command (e.g. "qemu-aarch64-static" to try the package on an x86_64 machine).
+pkg="$(cd "$(dirname "$0")/.." && pwd -P)"
+# shellcheck disable=SC2086  # the wrapper is a command with its arguments
+exec ${HVIO_EXEC_WRAPPER:-} "$pkg/lib/glibc/ld-linux-aarch64.so.1" \
+  --library-path "$pkg/lib/glibc:$pkg/lib" --argv0 "$0" "$pkg/bin/hvio-run" "$@"
+LAUNCHER
+  chmod +x "$stage/bin/hvio-run.sh"
+}
 queue=("$STAGE/bin/hvio-run" "$STAGE/lib/$ORT_LIB")
 while ((${#queue[@]})); do
   f="${queue[0]}"; queue=("${queue[@]:1}")
@@ -43,13 +66,14 @@ for f in "$STAGE"/lib/*; do
     log "$(basename "$f") carries an absolute RPATH/RUNPATH"; exit 1
   fi
 done
+bundle_glibc "$STAGE"
 mkdir -p "$STAGE/models" "$STAGE/configs"
 find models -name '*.onnx' -o -name 'MODEL_CARD.md' -o -name '*.bow' -o -name '*.bow.json' | while read -r m; do
   mkdir -p "$STAGE/$(dirname "$m")"; cp "$m" "$STAGE/$m"
 done
 cp -r configs/runtime "$STAGE/configs/"
 cp docs/deploy_jetson.md "$STAGE/README.md"
-GLIBC_MIN="$(for f in "$STAGE"/bin/* "$STAGE"/lib/*; do aarch64-linux-gnu-objdump -T "$f"; done \
+GLIBC_MIN="$(for f in "$STAGE"/bin/hvio-run "$STAGE"/lib/*.so*; do aarch64-linux-gnu-objdump -T "$f"; done \
   | grep -o 'GLIBC_[0-9.]*' | sort -uV | tail -n1)"
 {
   echo "# $NAME: built $(date -u +%Y-%m-%dT%H:%MZ) by tools/cross/package.sh"

@@ -7,6 +7,7 @@
 #                  name every OpenCV module, and OpenCV's CMake config checks that each
 #                  module's file exists, so all module libraries come too, unlinked).
 source "$(dirname "${BASH_SOURCE[0]}")/../setup/common.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/private_apt.sh"
 SUITE=bookworm
 RUNTIME_SEEDS=(libc6-dev libstdc++-12-dev libyaml-cpp0.7 libdeflate0
   libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libopencv-video406
@@ -37,26 +38,8 @@ alternatives() {
 if [[ -f "$SYSROOT/.complete" ]]; then alternatives "$SYSROOT"; echo "$SYSROOT"; exit 0; fi
 APT_DIR="$HVIO_CACHE/build/apt-arm64"
 rm -rf "$SYSROOT" "$APT_DIR"
-mkdir -p "$APT_DIR/lists/partial" "$APT_DIR/archives/partial" "$APT_DIR/etc" "$APT_DIR/debs" "$SYSROOT"
-cat >"$APT_DIR/etc/$SUITE.sources" <<SRC
-Types: deb
-URIs: http://deb.debian.org/debian
-Suites: $SUITE $SUITE-updates
-Components: main
-Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
-
-Types: deb
-URIs: http://deb.debian.org/debian-security
-Suites: $SUITE-security
-Components: main
-Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
-SRC
-: >"$APT_DIR/status"
-APT_OPTS=(-o APT::Architecture=arm64 -o APT::Architectures::=arm64
-  -o Dir::State::Lists="$APT_DIR/lists" -o Dir::State::status="$APT_DIR/status"
-  -o Dir::Etc::SourceList=/dev/null -o Dir::Etc::SourceParts="$APT_DIR/etc"
-  -o Dir::Etc::Preferences=/dev/null -o Dir::Etc::PreferencesParts=/dev/null
-  -o Dir::Cache="$APT_DIR" -o Dir::Cache::Archives="$APT_DIR/archives")
+mkdir -p "$SYSROOT"
+private_apt "$APT_DIR" "$SUITE $SUITE-updates" "$SUITE-security"
 log "arm64 sysroot: package lists ($SUITE, arm64)"
 apt-get "${APT_OPTS[@]}" update -qq >&2
 DEPENDS_OPTS=(--recurse --no-recommends --no-suggests --no-conflicts --no-breaks --no-replaces --no-enhances)
