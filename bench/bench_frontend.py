@@ -265,6 +265,88 @@ class Report:
         return s
 
 
+def _record_frame(rep: Report, r: dict, i: int, birth: dict, prev: dict, t: int) -> None:
+    """The frame's counters, timings and track bookkeeping."""
+    rep.frames += 1
+    rep.warnings += len(r["warnings"])
+    rep.keyframes += bool(r["is_keyframe"])
+    rep.elapsed_ms.append(r["stats"]["elapsed_ms"])
+    rep.cpu_ms.append(r["stats"]["cpu_ms"])
+    rep.noise_sigma.append(r["stats"]["noise_sigma"])
+    for k in ("preprocess_ms", "klt_ms", "ransac_ms", "detect_ms", "stereo_ms", "evidence_ms"):
+        rep.stage_ms.setdefault(k, []).append(r["stats"][k])
+    if i % 20 == 0:
+        rep.load.append(os.getloadavg()[0])
+    ids, uv = r["track_ids"], r["uv0"].astype(np.float64)
+    rep.features_per_frame.append(len(ids))
+    rep.tracked_per_frame.append(int(sum(int(tid) in prev for tid in ids)))
+    for j, tid in enumerate(ids):
+        tid = int(tid)
+        rep.track_life[tid] = rep.track_life.get(tid, 0) + 1
+        if tid not in birth:
+            birth[tid] = (t, uv[j].copy())
+
+
+def _score_steps(rep: Report, truth: Truth, r: dict, prev: dict, prev_t: int | None, t: int) -> None:
+    """Frame-to-frame truth for continued tracks."""
+    ids, uv = r["track_ids"], r["uv0"].astype(np.float64)
+    cont = [j for j, tid in enumerate(ids) if int(tid) in prev]
+    if not cont or prev_t is None:
+        return
+    p_w = truth.lift(prev_t, np.array([prev[int(ids[j])] for j in cont]))
+    uv_true = truth.reproject(p_w, t) if p_w is not None else None
+    if uv_true is None:
+        return
+    e_xy = uv[cont] - uv_true
+    ok = np.isfinite(e_xy).all(axis=1)
+    rep.step_err_xy += e_xy[ok].tolist()
+    rep.step_weight += r["weight"][cont][ok].tolist()
+    rep.step_fb += r["evidence"][cont, 2][ok].tolist()
+    rep.step_evidence += r["evidence"][cont][ok].tolist()
+
+
+def _score_drift(rep: Report, truth: Truth, r: dict, birth: dict, t: int) -> None:
+    """Drift from birth (the stricter measure: the error a landmark would see)."""
+    ids, uv = r["track_ids"], r["uv0"].astype(np.float64)
+    by_birth: dict[int, list[int]] = {}
+    for j, tid in enumerate(ids):
+        tb, _ = birth[int(tid)]
+        if tb != t:
+            by_birth.setdefault(tb, []).append(j)
+    for tb, js in by_birth.items():
+        p_w = truth.lift(tb, np.array([birth[int(ids[j])][1] for j in js]))
+        uv_true = truth.reproject(p_w, t) if p_w is not None else None
+        if uv_true is None:
+            continue
+        e = np.linalg.norm(uv[js] - uv_true, axis=1)
+        for j, ej in zip(js, e):
+            if np.isfinite(ej):
+                rep.drift_err.append(float(ej))
+                rep.drift_weight.append(float(r["weight"][j]))
+                tid = int(ids[j])
+                rep.track_drift[tid] = max(rep.track_drift.get(tid, 0.0), float(ej))
+
+
+def _score_stereo(rep: Report, truth: Truth, r: dict, t: int) -> None:
+    """Stereo: the right pixel of the same world point."""
+    if truth.cam1 is None or not r["has_right"].any():
+        return
+    js = np.flatnonzero(r["has_right"])
+    p_w = truth.lift(t, r["uv0"].astype(np.float64)[js])
+    uv1_true = truth.reproject(p_w, t, cam=1) if p_w is not None else None
+    if uv1_true is not None:
+        e = np.linalg.norm(r["uv1"][js].astype(np.float64) - uv1_true, axis=1)
+        rep.stereo_err += e[np.isfinite(e)].tolist()
+
+
+def _dump_observations(rep: Report, dump: str) -> None:
+    """Per-observation evidence, weight and true error (e.g. to fit the weight), written whole."""
+    tmp = dump + ".tmp.npz"
+    np.savez(tmp, evidence=np.array(rep.step_evidence, np.float32).reshape(-1, 8),
+             weight=np.array(rep.step_weight, np.float32), error_px=rep.step_error_px().astype(np.float32))
+    os.replace(tmp, dump)
+
+
 def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = True, dump: str | None = None,
              stereo_keyframes_only: bool = False) -> dict:
     truth = Truth(seq)
@@ -293,71 +375,15 @@ def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = Tr
                                   stereo_on_keyframes_only=stereo_keyframes_only)
         else:
             r = fe.process_mono(t, img0)
-        rep.frames += 1
-        rep.warnings += len(r["warnings"])
-        rep.keyframes += bool(r["is_keyframe"])
-        rep.elapsed_ms.append(r["stats"]["elapsed_ms"])
-        rep.cpu_ms.append(r["stats"]["cpu_ms"])
-        rep.noise_sigma.append(r["stats"]["noise_sigma"])
-        for k in ("preprocess_ms", "klt_ms", "ransac_ms", "detect_ms", "stereo_ms", "evidence_ms"):
-            rep.stage_ms.setdefault(k, []).append(r["stats"][k])
-        if i % 20 == 0:
-            rep.load.append(os.getloadavg()[0])
-        ids, uv = r["track_ids"], r["uv0"].astype(np.float64)
-        rep.features_per_frame.append(len(ids))
-        rep.tracked_per_frame.append(int(sum(int(tid) in prev for tid in ids)))
-        for j, tid in enumerate(ids):
-            tid = int(tid)
-            rep.track_life[tid] = rep.track_life.get(tid, 0) + 1
-            if tid not in birth:
-                birth[tid] = (t, uv[j].copy())
-        # Frame-to-frame truth for continued tracks.
-        cont = [j for j, tid in enumerate(ids) if int(tid) in prev]
-        if cont and prev_t is not None:
-            uv_prev = np.array([prev[int(ids[j])] for j in cont])
-            p_w = truth.lift(prev_t, uv_prev)
-            if p_w is not None:
-                uv_true = truth.reproject(p_w, t)
-                if uv_true is not None:
-                    e_xy = uv[cont] - uv_true
-                    ok = np.isfinite(e_xy).all(axis=1)
-                    rep.step_err_xy += e_xy[ok].tolist()
-                    rep.step_weight += r["weight"][cont][ok].tolist()
-                    rep.step_fb += r["evidence"][cont, 2][ok].tolist()
-                    rep.step_evidence += r["evidence"][cont][ok].tolist()
-        # Drift from birth (the stricter measure: the error a landmark would see).
-        by_birth: dict[int, list[int]] = {}
-        for j, tid in enumerate(ids):
-            tb, _ = birth[int(tid)]
-            if tb != t:
-                by_birth.setdefault(tb, []).append(j)
-        for tb, js in by_birth.items():
-            p_w = truth.lift(tb, np.array([birth[int(ids[j])][1] for j in js]))
-            uv_true = truth.reproject(p_w, t) if p_w is not None else None
-            if uv_true is None:
-                continue
-            e = np.linalg.norm(uv[js] - uv_true, axis=1)
-            for j, ej in zip(js, e):
-                if np.isfinite(ej):
-                    rep.drift_err.append(float(ej))
-                    rep.drift_weight.append(float(r["weight"][j]))
-                    tid = int(ids[j])
-                    rep.track_drift[tid] = max(rep.track_drift.get(tid, 0.0), float(ej))
-        # Stereo: the right pixel of the same world point.
-        if stereo and truth.cam1 is not None and r["has_right"].any():
-            js = np.flatnonzero(r["has_right"])
-            p_w = truth.lift(t, uv[js])
-            uv1_true = truth.reproject(p_w, t, cam=1) if p_w is not None else None
-            if uv1_true is not None:
-                e = np.linalg.norm(r["uv1"][js].astype(np.float64) - uv1_true, axis=1)
-                rep.stereo_err += e[np.isfinite(e)].tolist()
-        prev = {int(tid): uv[j] for j, tid in enumerate(ids)}
+        _record_frame(rep, r, i, birth, prev, t)
+        _score_steps(rep, truth, r, prev, prev_t, t)
+        _score_drift(rep, truth, r, birth, t)
+        if stereo:
+            _score_stereo(rep, truth, r, t)
+        prev = {int(tid): uv for tid, uv in zip(r["track_ids"], r["uv0"].astype(np.float64))}
         prev_t = t
-    if dump:  # per-observation evidence, weight and true error (e.g. to fit the weight)
-        tmp = dump + ".tmp.npz"
-        np.savez(tmp, evidence=np.array(rep.step_evidence, np.float32).reshape(-1, 8),
-                 weight=np.array(rep.step_weight, np.float32), error_px=rep.step_error_px().astype(np.float32))
-        os.replace(tmp, dump)
+    if dump:
+        _dump_observations(rep, dump)
     s = rep.summary()
     s["sequence"] = str(seq)
     s["resolution"] = f"{left.width}x{left.height}"

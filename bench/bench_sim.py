@@ -72,36 +72,42 @@ def main() -> int:
     if args.appearance_cost:
         _appearance_cost(world, scene, offs[1: args.frames + 1])
     if args.workers > 1:
-        from hybrid_vio.sim.parallel import render_frames
-
-        # the workers build their worlds concurrently (one may finish seconds after the other on a
-        # loaded machine) and a fresh process's first frames touch its textures for the first
-        # time: timing starts once every worker has delivered two frames
-        t_s = camera_offsets_ns(world)[: 8 * args.workers + args.frames] * 1e-9
-        load0 = os.getloadavg()[0]
-        t0 = time.perf_counter()
-        it = render_frames(world, t_s, args.workers)
-        seen: dict[int, int] = {}
-        warm = 0
-        while len(seen) < args.workers or min(seen.values()) < 2:
-            fr = next(it, None)
-            if fr is None:
-                break
-            seen[fr.worker_pid] = seen.get(fr.worker_pid, 0) + 1
-            warm += 1
-        t_first = time.perf_counter() - t0
-        t1 = time.perf_counter()
-        n_got = 0
-        for _ in range(args.frames):
-            if next(it, None) is None:
-                break
-            n_got += 1
-        wall_w = time.perf_counter() - t1
-        it.close()  # shuts the pool down (the frames in flight finish first)
-        print(f"{args.workers} worker processes: {n_got / wall_w:.2f} {kind} frames/s over {n_got} frames "
-              f"(start-up and {warm} warm-up frames {t_first:.1f} s, not counted); "
-              f"load {load0:.2f} / {os.getloadavg()[0]:.2f}")
+        _time_workers(world, kind, args.workers, args.frames)
     return 0
+
+
+def _time_workers(world, kind: str, workers: int, frames: int) -> None:
+    """Frames per second of N rendering processes, after their start-up and warm-up."""
+    from hybrid_vio.sim.parallel import render_frames
+    from hybrid_vio.sim.simulate import camera_offsets_ns
+
+    # the workers build their worlds concurrently (one may finish seconds after the other on a
+    # loaded machine) and a fresh process's first frames touch its textures for the first
+    # time: timing starts once every worker has delivered two frames
+    t_s = camera_offsets_ns(world)[: 8 * workers + frames] * 1e-9
+    load0 = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    it = render_frames(world, t_s, workers)
+    seen: dict[int, int] = {}
+    warm = 0
+    while len(seen) < workers or min(seen.values()) < 2:
+        fr = next(it, None)
+        if fr is None:
+            break
+        seen[fr.worker_pid] = seen.get(fr.worker_pid, 0) + 1
+        warm += 1
+    t_first = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    n_got = 0
+    for _ in range(frames):
+        if next(it, None) is None:
+            break
+        n_got += 1
+    wall_w = time.perf_counter() - t1
+    it.close()  # shuts the pool down (the frames in flight finish first)
+    print(f"{workers} worker processes: {n_got / wall_w:.2f} {kind} frames/s over {n_got} frames "
+          f"(start-up and {warm} warm-up frames {t_first:.1f} s, not counted); "
+          f"load {load0:.2f} / {os.getloadavg()[0]:.2f}")
 
 
 def _appearance_cost(world, scene, offs) -> None:
