@@ -400,8 +400,8 @@ TEST(VioEstimator, EstimatedExtrinsicMovesTowardsTheTrueMount) {
 // 15-cm heave seen by the pressure sensor and the camera brings the scale in within the run
 // (distance 0.90x the truth after 8 s, 0.95x after 12 s, 0.99x after 16 s; 0.99x at 16 s with
 // 0.2 or 0.5 px of noise too), if the landmark priors let it. With the stereo configs' 1-m
-// prior on every landmark's world position the scale stays where the start left it (0.63x
-// after 8 s, 0.61x after 16 s).
+// prior on every landmark's world position the scale stays where the start left it (the
+// test prints the ratio after 8 s; docs/numbers.md).
 namespace {
 
 // 16 s of mono + IMU + pressure (6 mm) and the estimator options both mono tests start from.
