@@ -61,7 +61,7 @@ TEST(RuntimeConfig, ShippedConfigsResolveAndTheirEchoIsAValidConfig) {
     const std::string echo = write(tempDir() / (entry.path().stem().string() + "_echo.yaml"), j.dump(2));
     EXPECT_EQ(resolved(echo), j) << entry.path();
   }
-  EXPECT_EQ(n, 12);  // tank_revisit (docs/census.md) is the 12th
+  EXPECT_EQ(n, 13);  // harbor_aqualoc (docs/simulator.md) is the 13th
 }
 
 TEST(RuntimeConfig, DefaultYamlDiffersFromTheBuiltInsOnlyWhereItSaysSo) {

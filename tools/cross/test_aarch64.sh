@@ -5,7 +5,8 @@
 #   2. hvio-run run on the demo sequence (make demo's: tank_survey, seed 0, short, scale 0.5),
 #      by the x86_64 build and under qemu by the aarch64 build; trajectories compared
 #      (tools/cross/compare_runs.py states the tolerance)
-#   3. hvio-run model-info on the shipped detector and on the reliability net (contract checks)
+#   3. hvio-run model-info on the shipped detector and reliability models and on the test
+#      fixture reliability net (contract checks)
 # Timings go to build/aarch64/test-aarch64.json.
 source "$(dirname "${BASH_SOURCE[0]}")/../setup/common.sh"
 cd "$REPO_ROOT"
@@ -32,7 +33,8 @@ qemu_sysroot "$BUILD/hvio-run" run --seq "$DEMO/sequence" --config "$CONFIG" --o
 t_run=$((SECONDS - t1))
 "$PY" tools/cross/compare_runs.py --seq "$DEMO/sequence" --x86 "$DEMO/run-x86_64/trajectory.tum" \
   --arm "$DEMO/run-aarch64/trajectory.tum" | tee "$DEMO/compare.json" >&2
-for model in "$REPO_ROOT/models/detector/uodd_detector.onnx" "$BUILD/test_fixtures/reliability_net.onnx"; do
+for model in "$REPO_ROOT/models/detector/uodd_detector.onnx" "$REPO_ROOT/models/reliability/reliability.onnx" \
+  "$BUILD/test_fixtures/reliability_net.onnx"; do
   qemu_sysroot "$BUILD/hvio-run" model-info --model "$model" >"$DEMO/model-info-$(basename "$model" .onnx).json"
   log "model-info under qemu: $(basename "$model") ok"
 done
