@@ -57,11 +57,21 @@ def test_shipped_config_view_equals_the_cpp_echo_and_the_echo_is_valid(path, tmp
 
 
 def test_shipped_configs_are_short_overlays_of_default():
+    # an overlay's base is default.yaml or a shipped config that is one (harbor_aqualoc: the
+    # harbour's settings for the harbour's rig on another path), never a copy of its keys
+    bases = {}
     for path in SHIPPED:
         lines = path.read_text().splitlines()
         assert len(lines) <= 40, path
         if path != DEFAULT:
-            assert "base: default.yaml" in lines, path
+            base = [line.split(":", 1)[1].strip() for line in lines if line.startswith("base:")]
+            assert len(base) == 1 and (CONFIGS / base[0]).is_file(), path
+            bases[path.name] = base[0]
+    for name in bases:
+        chain = [name]
+        while chain[-1] != DEFAULT.name:
+            chain.append(bases[chain[-1]])
+            assert len(chain) <= 3, chain
 
 
 def test_python_view_is_the_cpp_table():
