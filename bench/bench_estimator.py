@@ -18,11 +18,17 @@ and, asked for with --variants (mono scenes; stereo configs ignore the key):
                     landmarks as inverse depths in their first keyframe, prior along the ray)
   mono_inverse_depth_qr  the same with factorization: qr
 
+and on any scene:
+
+  map_reuse         estimator.map_reuse: true (the local map re-finds landmarks that left the
+                    fixed-lag window; docs/estimator.md, "Map reuse")
+  map_reuse_loose   the same with map_prior_sigma_scale: 2 (the stored covariance's sigmas doubled)
+
   .venv/bin/python bench/bench_estimator.py --scenes tank_survey --seeds 1 2 3 --duration 60
 
 The whole suite (5 scenes x 3 seeds x 3 variants) is one command; --resume keeps runs that
 already finished (a long suite survives an interruption), --sim-cache reuses sequences
-simulated elsewhere (named <scene>_s<seed>_<duration>s):
+simulated elsewhere (named <scene>_s<seed>_<duration>s[_x<scale>]):
 
   nice -n 10 .venv/bin/python bench/bench_estimator.py --duration 20 --resume
 
@@ -61,6 +67,11 @@ VARIANTS = {
     # scene only the factorization would apply.
     "mono_inverse_depth": {"mono_landmarks": "inverse_depth", "factorization": "cholesky"},
     "mono_inverse_depth_qr": {"mono_landmarks": "inverse_depth", "factorization": "qr"},
+    # Map reuse: landmarks that left the window kept with their covariance and descriptor and
+    # re-found (runtime_cpp/.../local_map.h; docs/estimator.md); "map_reuse_loose" takes their
+    # covariance with doubled sigmas as the prior.
+    "map_reuse": {"map_reuse": "true"},
+    "map_reuse_loose": {"map_reuse": "true", "map_prior_sigma_scale": "2.0"},
 }
 DEFAULT_VARIANTS = ["handmade", "uniform", "no_huber"]
 
@@ -201,7 +212,7 @@ def main() -> int:
     ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_estimator")
     ap.add_argument("--resume", action="store_true", help="keep runs of --work that already finished")
     ap.add_argument("--sim-cache", type=Path, default=None,
-                    help="folder of simulated sequences <scene>_s<seed>_<duration>s, filled and reused")
+                    help="folder of simulated sequences <scene>_s<seed>_<duration>s[_x<scale>], filled and reused")
     a = ap.parse_args()
 
     from hybrid_vio.eval.evaluate import EvalOptions, RpeDelta
@@ -217,7 +228,7 @@ def main() -> int:
             name = f"{scene}_s{seed}"
             seq = seq_root / name
             if a.sim_cache is not None:
-                cached = a.sim_cache / f"{name}_{a.duration:g}s"
+                cached = a.sim_cache / (f"{name}_{a.duration:g}s" + (f"_x{a.scale:g}" if a.scale != 1.0 else ""))
                 simulate(scene, seed, a.duration, a.scale, cached)
                 if not seq.exists():
                     seq.symlink_to(cached.resolve(), target_is_directory=True)

@@ -139,7 +139,8 @@ def main() -> int:
     ap.add_argument("--sim-cache", type=Path, default=None,
                     help="folder of sequences <scene>_s<seed>_<duration>s[_x<scale>]")
     ap.add_argument("--reuse", action="store_true", help="keep runs of --work that finished")
-    ap.add_argument("--set", action="append", default=[], help="extra loop.* overrides for the run")
+    ap.add_argument("--set", action="append", default=[],
+                    help="extra overrides for the run, section.key=value (e.g. estimator.map_reuse=true)")
     a = ap.parse_args()
 
     print("| scene | seed | variant | ATE % live | ATE % loop | accepted | true | false | worst accepted err m / deg "
@@ -154,12 +155,18 @@ def main() -> int:
 
 
 def run_config(a, scene: str, name: str, variant: str) -> Path:
-    """The scene's runtime config with the variant and --set overrides as an overlay."""
-    sets = [*a.set, f"loop.place_recognition={variant}"]
+    """The scene's runtime config with the variant and --set overrides as an overlay (a key
+    without a section is a loop.* key)."""
+    sections: dict[str, list[str]] = {}
+    for kv in [*a.set, f"loop.place_recognition={variant}"]:
+        key, value = kv.split("=", 1)
+        section, leaf = key.split(".", 1) if "." in key else ("loop", key)
+        sections.setdefault(section, []).append(f"  {leaf}: {value}")
     config = a.work / f"{name}_{variant}.yaml"
     config.parent.mkdir(parents=True, exist_ok=True)
-    body = [f"base: {REPO / 'configs' / 'runtime' / f'{scene}.yaml'}", "loop:"]
-    body += [f"  {kv.split('=', 1)[0].removeprefix('loop.')}: {kv.split('=', 1)[1]}" for kv in sets]
+    body = [f"base: {REPO / 'configs' / 'runtime' / f'{scene}.yaml'}"]
+    for section, lines in sections.items():
+        body += [f"{section}:", *lines]
     config.write_text("\n".join(body) + "\n")
     return config
 

@@ -23,9 +23,21 @@ struct Scenario {
   bool mono = false;               ///< the left camera only
   double pressure_noise_m = -1.0;  ///< depth sensor at 15 Hz with this noise; < 0: none
   gtsam::Vector3 gyro_bias_radps = gtsam::Vector3::Zero();  ///< added to every gyro reading
+  /// > 0: laps of a circle of this radius (yaw along the path), which come back over the same
+  /// seabed once a lap (map reuse), instead of the lawn-mower leg.
+  double circle_radius_m = 0.0;
+  /// Features carry a descriptor per landmark with a few bits flipped per view, and a landmark
+  /// back in view after leaving it gets a new track id, as a front-end would re-detect it.
+  bool descriptors = false;
 
   // Lawn-mower-like leg with a gentle turn and heave; yaw follows the direction of travel.
   gtsam::Pose3 pose(double t) const {
+    if (circle_radius_m > 0) {
+      const double a = speed_mps * t / circle_radius_m;
+      return gtsam::Pose3(
+          gtsam::Rot3::Ypr(a, 0.03 * std::sin(0.5 * t), 0.02 * std::cos(0.3 * t)),
+          gtsam::Point3(circle_radius_m * std::sin(a), circle_radius_m * (1 - std::cos(a)), 0.15 * std::sin(0.4 * t)));
+    }
     const double x = speed_mps * t, y = 0.8 * std::sin(0.25 * t), z = 0.15 * std::sin(0.4 * t);
     const double yaw = std::atan2(0.8 * 0.25 * std::cos(0.25 * t), speed_mps);
     const double w = wobble_rad;
@@ -63,7 +75,9 @@ struct Scenario {
 
   std::vector<gtsam::Point3> landmarks(unsigned seed = 1) const {
     std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> ux(-3, speed_mps * duration_s + 6), uy(-5, 5), uz(-0.3, 0.3);
+    const double r = circle_radius_m;  // the circle: its centre is (0, r)
+    std::uniform_real_distribution<double> ux(r > 0 ? -r - 5 : -3, r > 0 ? r + 5 : speed_mps * duration_s + 6),
+        uy(-5, r > 0 ? 2 * r + 5 : 5), uz(-0.3, 0.3);
     std::vector<gtsam::Point3> pts;
     for (int i = 0; i < 2500; ++i) pts.emplace_back(ux(rng), uy(rng), -2.0 + uz(rng));  // seabed 2 m below
     return pts;

@@ -31,6 +31,7 @@ struct RunResult {
   double first_tilt_error_deg = 0;              ///< angle between estimated and true gravity (body frame) there
   double first_gyro_bias_error_radps = 0;       ///< |estimated - true gyro bias| there
   int unwritten_at_end = 0;                     ///< states finish() still had (a start-up window longer than the run)
+  hvio::backend::MapReuseStats map;             ///< estimator.map_reuse: what the local map did
 };
 
 // Faults injected into the scenario (times in s from its start; from < 0: none).
@@ -63,9 +64,39 @@ hvio::ImuSample imuSample(const Scenario& sc, hvio::TimeNs t_ns, double ts, cons
   return s;
 }
 
+// Scenario::descriptors: each landmark's descriptor and, per landmark, the frame it was last seen
+// in and how often it came back into view (its track id changes each time).
+struct Retracking {
+  std::vector<hvio::FeatureDescriptor> descriptor;
+  std::vector<int> last_frame, pass;
+  int frame = 0;
+  std::mt19937 rng{11};
+};
+
+// The landmark's descriptor with 8 of 256 bits flipped (another view of it); a new track id if the
+// landmark was not seen in the frame before.
+void describeView(size_t j, hvio::FeatureObs* o, Retracking* rt) {
+  if (rt->descriptor.empty()) {
+    rt->descriptor.resize(5000);
+    for (auto& d : rt->descriptor)
+      for (auto& byte : d) byte = static_cast<std::uint8_t>(rt->rng() & 0xff);
+    rt->last_frame.assign(5000, -10);
+    rt->pass.assign(5000, 0);
+  }
+  if (rt->last_frame[j] < rt->frame - 1) ++rt->pass[j];
+  rt->last_frame[j] = rt->frame;
+  o->track_id = static_cast<std::int64_t>(j) + 100000LL * rt->pass[j];
+  o->descriptor = rt->descriptor[j];
+  for (int k = 0; k < 8; ++k) {
+    const unsigned bit = rt->rng() % 256;
+    o->descriptor[bit / 8] ^= static_cast<std::uint8_t>(1u << (bit % 8));
+  }
+  o->has_descriptor = true;
+}
+
 // The features of the scenario's landmarks at frame time tf (none in a blackout).
 hvio::FrameFeatures frameFeatures(const Scenario& sc, const std::vector<gtsam::Point3>& lms, hvio::TimeNs t_frame,
-                                  double tf, const Faults& faults, std::mt19937& rng) {
+                                  double tf, const Faults& faults, std::mt19937& rng, Retracking* rt) {
   const auto rig = sc.rig();
   std::normal_distribution<double> px_noise(0.0, sc.pixel_noise_px);
   hvio::FrameFeatures ff;
@@ -85,10 +116,12 @@ hvio::FrameFeatures frameFeatures(const Scenario& sc, const std::vector<gtsam::P
     }
     if (!visible) continue;
     o.track_id = static_cast<std::int64_t>(j);
+    if (sc.descriptors) describeView(j, &o, rt);
     o.has_right = !sc.mono && !(tf >= faults.left_only_from && tf < faults.left_only_to);
     ff.obs.push_back(o);
     if (ff.obs.size() >= 150) break;
   }
+  ++rt->frame;
   return ff;
 }
 
@@ -140,6 +173,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, co
   hvio::backend::VioEstimator est(opt, noise, faults.calibrated_rig ? *faults.calibrated_rig : sc.rig());
   const auto lms = sc.landmarks();
   std::mt19937 rng(5), rng_depth(7);
+  Retracking retracking;
   std::normal_distribution<double> depth_noise(0.0, std::max(0.0, sc.pressure_noise_m));
   const hvio::TimeNs t0 = 1000000000000LL;
   const hvio::TimeNs imu_dt = hvio::secondsToNs(1.0 / sc.imu_rate_hz), pressure_dt = hvio::secondsToNs(1.0 / 15.0);
@@ -163,7 +197,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, co
     }
     const double tf = hvio::nsToSeconds(t_frame - t0);
     if (tf < 0.5) continue;  // frames start once 0.5 s of IMU (moving) is there
-    hvio::FrameFeatures ff = frameFeatures(sc, lms, t_frame, tf, faults, rng);
+    hvio::FrameFeatures ff = frameFeatures(sc, lms, t_frame, tf, faults, rng, &retracking);
     // The front-end votes for a keyframe on every frame only where a test checks the
     // estimator's own spacing (elsewhere keyframes come from keyframe_interval_s: faster).
     ff.is_keyframe = opt.min_keyframe_interval_s > 0.1;
@@ -180,6 +214,7 @@ RunResult run(const Scenario& sc, const hvio::backend::EstimatorOptions& opt, co
   r.unwritten_at_end = static_cast<int>(est.takeDelayedStates().size());
   r.events = est.events();
   r.reinits = est.reinitCount();
+  r.map = est.mapReuseStats();
   if (const auto e = est.extrinsicEstimate()) r.T_b_c0_estimate = e->estimated;
   return r;
 }
@@ -488,4 +523,28 @@ TEST(VioEstimator, MonoAlignmentFindsTheCruisingSpeed) {
             << prior.first_gyro_bias_error_radps << ") rad/s, tilt error " << aligned.first_tilt_error_deg << " ("
             << prior.first_tilt_error_deg << ") deg; distance ratio after 8 s " << aligned.distance_ratio << " ("
             << prior.distance_ratio << ")\n";
+}
+
+// Map reuse on laps of a circle (23.6 s a lap): the second lap sees the first lap's seabed again
+// through new track ids. Without the local map those are new landmarks and the drift of the lap
+// stays; with it they are re-found by descriptor and bring the first lap's estimate back.
+// Removing the re-finding (refindLandmark) leaves both runs equal and fails the test.
+TEST(VioEstimator, MapReuseRefindsLandmarksOnARevisitAndCutsTheDrift) {
+  Scenario sc;
+  sc.circle_radius_m = 1.5;
+  sc.duration_s = 30.0;
+  sc.pixel_noise_px = 1.0;
+  sc.descriptors = true;
+  hvio::backend::EstimatorOptions opt = testOptions();
+  const RunResult off = run(sc, opt);
+  opt.map_reuse = true;
+  const RunResult on = run(sc, opt);
+  std::cout << "revisit, final position error: " << off.final_pos_err_m << " m without map reuse, "
+            << on.final_pos_err_m << " m with it (max " << off.max_pos_err_m << " / " << on.max_pos_err_m
+            << " m); map: " << on.map.archived << " archived, " << on.map.refound << " re-found, " << on.map.rejoined
+            << " rejoined, " << on.map.refused << " refused, " << on.map.entries << " entries\n";
+  EXPECT_EQ(on.reinits, 0);
+  EXPECT_EQ(off.map.refound, 0);
+  EXPECT_GT(on.map.refound, 50);
+  EXPECT_LT(on.final_pos_err_m, 0.7 * off.final_pos_err_m);
 }

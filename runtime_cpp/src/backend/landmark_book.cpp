@@ -25,6 +25,13 @@ std::uint64_t LandmarkBook::addLandmark(std::int64_t track, int n_views) {
   return id;
 }
 
+void LandmarkBook::linkTrack(std::int64_t track, std::uint64_t id) {
+  const auto old = track_of_landmark_.find(id);
+  if (old != track_of_landmark_.end()) landmark_of_track_.erase(old->second);
+  landmark_of_track_[track] = id;
+  track_of_landmark_[id] = track;
+}
+
 void LandmarkBook::prunePending(int current_kf, const std::function<bool(int kf)>& in_window) {
   for (auto it = pending_.begin(); it != pending_.end();) {
     const bool gone = it->second.empty() || (it->second.back().kf != current_kf && !in_window(it->second.back().kf));

@@ -2,6 +2,8 @@
 #include "hvio/core/format.h"
 
 #include <gtsam/geometry/Cal3_S2.h>
+#include <gtsam/inference/Symbol.h>
+#include <gtsam/linear/JacobianFactor.h>
 #include <gtsam/nonlinear/NonlinearFactorGraph.h>
 #include <gtsam/slam/BetweenFactor.h>
 #include <gtsam/slam/PriorFactor.h>
@@ -9,12 +11,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <set>
 
 #include "hvio/backend/depth_factor.h"
 #include "hvio/backend/extrinsic_projection_factor.h"
 #include "hvio/backend/gtsam_compat.h"
 #include "hvio/backend/inverse_depth_factor.h"
 #include "hvio/backend/landmark_book.h"
+#include "hvio/backend/local_map.h"
 #include "hvio/backend/mono_alignment.h"
 #include "hvio/backend/start_priors.h"
 #include "hvio/backend/triangulation.h"
@@ -59,6 +63,14 @@ constexpr double kMaxExtrinsicTranslationM = 0.2;
 // Points closer than this in front of a camera are taken as behind it (their pixel is meaningless).
 constexpr double kMinPointDepthM = 1e-3;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Map reuse: a landmark seen in fewer keyframes than this when it leaves is not kept (its
+// position is one stereo triangulation, as good as a new one).
+constexpr int kMinViewsToMap = 3;
+// Map reuse: a stereo feature's own triangulation must lie within this fraction of its depth
+// (plus 3 sigma of the map's covariance) of the map landmark it matched.
+constexpr double kMapStereoGateFractionOfDepth = 0.05;
+// Map reuse: floor of a stored covariance's variance, m^2 ((1 mm)^2), so no prior is exact.
+constexpr double kMapMinVarianceM2 = 1e-6;
 
 using gtsam::symbol_shorthand::I;  // I(j): inverse depth of mono landmark j (mono_landmarks: inverse_depth)
 using gtsam::symbol_shorthand::Z;  // Z(k): the surface height (world z of depth zero) at keyframe k
@@ -125,6 +137,13 @@ struct VioEstimator::Impl {
   std::map<int, TimeNs> kf_stamps;
   std::map<int, gtsam::Pose3> kf_poses;  // latest known estimate of every keyframe
 
+  // Map reuse (estimator.map_reuse): landmarks that left the window; the descriptors of the
+  // smoother's landmarks that have one; the map entries of the re-found ones; counts.
+  LocalMap local_map;
+  std::map<std::uint64_t, FeatureDescriptor> landmark_descriptor;
+  std::map<std::uint64_t, std::uint64_t> map_entry_of_landmark;
+  MapReuseStats map_stats;
+
   // Mono start-up alignment (mono_init_window_s): the frames of the window, the start it found
   // (used by the first frame of the replay), and the states of the replayed frames before the
   // one addFrame returns (takeDelayedStates).
@@ -134,7 +153,7 @@ struct VioEstimator::Impl {
   std::vector<EstimatorState> delayed;
 
   Impl(const EstimatorOptions& o, const ImuNoiseOptions& n, const RigGeometry& r, const PlausibilityBounds& b)
-      : opt(o), imu_noise(n), rig(r), bounds(b) {
+      : opt(o), imu_noise(n), rig(r), bounds(b), local_map(o.map_capacity) {
     if (rig.cameras.empty() || rig.cameras.size() > 2) {
       throw ConfigError("estimator: the rig needs 1 (mono) or 2 (stereo) cameras, got " +
                         std::to_string(rig.cameras.size()));
@@ -164,12 +183,17 @@ struct VioEstimator::Impl {
     smoother = std::make_unique<gtsam::IncrementalFixedLagSmoother>(opt.lag_s, p);
     book.clear();
     surface_kf = -1;
+    local_map.releaseAll();
+    landmark_descriptor.clear();
+    map_entry_of_landmark.clear();
   }
 
   bool stereo() const { return rig.cameras.size() == 2; }
   // Mono landmarks as inverse depths in their anchor keyframe (stereo ones are always points).
   bool inverseDepth() const { return !stereo() && opt.mono_landmarks == MonoLandmarks::InverseDepth; }
   gtsam::Key landmarkKey(std::uint64_t id) const { return inverseDepth() ? I(id) : L(id); }
+  // Map reuse works on point landmarks (an inverse depth has no world position of its own).
+  bool mapReuse() const { return opt.map_reuse && !inverseDepth(); }
 
   gtsam::Pose3 T_b_c(int cam) const { return T_b_c0.compose(T_c0_ci[cam]); }
 
@@ -472,6 +496,7 @@ struct VioEstimator::Impl {
       views.pop_back();  // the current view is added below with the others
     }
     const std::uint64_t id = insertLandmark(o.track_id, *p_w, views, lin, g);
+    if (mapReuse() && o.has_descriptor) landmark_descriptor[id] = o.descriptor;
     const gtsam::Point3 p_est_w = landmarkPositionW(id, g.values, lin);
     addLandmarkView(id, kf, px0, o.weight, g);
     int n = 1;
@@ -501,6 +526,7 @@ struct VioEstimator::Impl {
       return !a || lin.exists(X(a->kf));  // an inverse depth needs its anchor (they leave together)
     };
     int n = 0;
+    std::optional<CandidateView> candidates;  // map reuse: built at the first feature that asks
     for (const FeatureObs& o : ff.obs) {
       if (o.track_id < 0) continue;
       const std::optional<std::uint64_t> id = book.landmarkOf(o.track_id);
@@ -509,13 +535,210 @@ struct VioEstimator::Impl {
         continue;
       }
       if (id) book.forgetTrack(o.track_id);  // its landmark was marginalised: start afresh
-      n += startLandmark(o, T_w_b_pred, lin, g);
+      const int refound = refindLandmark(o, T_w_b_pred, ff, candidates, g);
+      n += refound > 0 ? refound : startLandmark(o, T_w_b_pred, lin, g);
     }
     // Tracks the front-end lost before they could be triangulated, and landmarks the smoother
     // has marginalised, leave the book (memory stays flat over long dives).
     book.prunePending(kf, [&](int k) { return lin.exists(X(k)); });
     if (kf % kLandmarkSweepEveryKeyframes == 0) book.pruneMarginalised(in_graph);
     return n;
+  }
+
+  // ------------------------------------------------------------------ map reuse
+
+  // The left camera's pixel of a world point at the predicted pose: in front of it, nearer than
+  // max_depth_m, within the image the principal point implies plus the search radius.
+  LocalMap::Projection leftProjection(const gtsam::Pose3& T_w_b_pred) const {
+    const gtsam::Pose3 T_w_c = T_w_b_pred.compose(T_b_c(0));
+    const CameraGeometry c = rig.cameras[0];
+    const double margin_px = opt.map_search_radius_px, max_depth_m = opt.max_depth_m, min_depth_m = opt.min_depth_m;
+    return [=](const gtsam::Point3& p_w) -> std::optional<gtsam::Point2> {
+      if ((p_w - T_w_c.translation()).norm() > max_depth_m) return std::nullopt;
+      const gtsam::Point3 p_c = T_w_c.transformTo(p_w);
+      if (p_c.z() < min_depth_m) return std::nullopt;
+      const gtsam::Point2 uv(c.fx * p_c.x() / p_c.z() + c.cx, c.fy * p_c.y() / p_c.z() + c.cy);
+      if (uv.x() < -margin_px || uv.y() < -margin_px || uv.x() > 2 * c.cx + margin_px || uv.y() > 2 * c.cy + margin_px)
+        return std::nullopt;
+      return uv;
+    };
+  }
+
+  // What a feature of this frame may be matched to: the map's free entries and the smoother's
+  // landmarks with a descriptor that no track of the frame sees, where the predicted pose sees them.
+  CandidateView candidatesInView(const FrameFeatures& ff, const gtsam::Pose3& T_w_b_pred,
+                                 const gtsam::Values& lin) const {
+    CandidateView view(opt.map_search_radius_px);
+    const LocalMap::Projection project = leftProjection(T_w_b_pred);
+    local_map.addInView(project, &view);
+    std::set<std::uint64_t> seen;
+    for (const FeatureObs& o : ff.obs) {
+      if (const auto id = book.landmarkOf(o.track_id)) seen.insert(*id);
+    }
+    for (const auto& [id, d] : landmark_descriptor) {
+      if (seen.count(id) || !lin.exists(L(id))) continue;
+      const gtsam::Point3 p_w = lin.at<gtsam::Point3>(L(id));
+      if (const auto px = project(p_w)) view.add({id, true, *px, p_w, d});
+    }
+    return view;
+  }
+
+  // A re-found landmark's prior: its stored covariance (sigmas x map_prior_sigma_scale, a 1-mm
+  // floor), under Huber so that a wrong match that passed the gates cannot pull hard.
+  gtsam::SharedNoiseModel mapPriorNoise(const gtsam::Matrix3& cov_w) const {
+    gtsam::Matrix3 cov = 0.5 * (cov_w + cov_w.transpose()) * opt.map_prior_sigma_scale * opt.map_prior_sigma_scale;
+    cov += gtsam::Matrix3::Identity() * kMapMinVarianceM2;
+    auto base = gtsam::noiseModel::Gaussian::Covariance(cov);
+    return gtsam::noiseModel::Robust::Create(gtsam::noiseModel::mEstimator::Huber::Create(opt.huber_k), base);
+  }
+
+  // Whether feature `o` at the predicted pose is consistent with a candidate at p_w (its position
+  // sigma_m) beyond the descriptor: both views within max_reprojection_px, and a stereo
+  // feature's own triangulation near p_w.
+  bool matchAgrees(const FeatureObs& o, const gtsam::Point3& p_w, double sigma_m,
+                   const gtsam::Pose3& T_w_b_pred) const {
+    if (reprojectionErrorPx(0, T_w_b_pred, p_w, pixelOf(0, o.xn0)) > opt.max_reprojection_px) return false;
+    if (!stereo() || !o.has_right) return true;
+    if (reprojectionErrorPx(1, T_w_b_pred, p_w, pixelOf(1, o.xn1)) > opt.max_reprojection_px) return false;
+    const std::optional<gtsam::Point3> p_tri_w = triangulateStereo(o, T_w_b_pred);
+    if (!p_tri_w) return true;
+    const double depth_m = T_w_b_pred.compose(T_b_c0).transformTo(*p_tri_w).z();
+    return (*p_tri_w - p_w).norm() <= kMapStereoGateFractionOfDepth * depth_m + 3.0 * sigma_m;
+  }
+
+  // A map entry re-enters the smoother for feature `o`: a new landmark at the stored position with
+  // the stored covariance as its prior, observed by the feature's track. Returns the factors added.
+  int reenterMapLandmark(const FeatureObs& o, std::uint64_t entry, GraphUpdate& g) {
+    const MapLandmark& m = local_map.at(entry);
+    const std::uint64_t id = book.addLandmark(o.track_id, 1);
+    g.values.insert(L(id), m.p_w);
+    g.stamps[L(id)] = nsToSeconds(kf_t_ns);
+    g.graph.addPrior(L(id), m.p_w, mapPriorNoise(m.cov_w));
+    landmark_descriptor[id] = m.descriptor;
+    map_entry_of_landmark[id] = entry;
+    local_map.take(entry);
+    ++map_stats.refound;
+    addLandmarkView(id, kf, pixelOf(0, o.xn0), o.weight, g);
+    if (!stereo() || !o.has_right) return 1;
+    addProjection(1, pixelOf(1, o.xn1), o.weight, X(kf), L(id), g.graph);
+    return 2;
+  }
+
+  // A feature without a landmark matched (descriptor near the predicted pixel, matchAgrees) to a
+  // map entry, which re-enters the smoother, or to a smoother landmark no track sees, which the
+  // feature's track observes from now on. Returns the factors added (0: no match; the feature
+  // starts a new landmark).
+  int refindLandmark(const FeatureObs& o, const gtsam::Pose3& T_w_b_pred, const FrameFeatures& ff,
+                     std::optional<CandidateView>& view, GraphUpdate& g) {
+    if (!mapReuse() || !o.has_descriptor) return 0;
+    const gtsam::Values& lin = smoother->getLinearizationPoint();
+    if (!view) view = candidatesInView(ff, T_w_b_pred, lin);
+    if (view->empty()) return 0;
+    const MapMatchGates gates{opt.map_search_radius_px, opt.map_max_hamming_bits};
+    const std::optional<size_t> i = view->match(o.descriptor, pixelOf(0, o.xn0), gates);
+    if (!i) return 0;
+    MapCandidate& c = view->at(*i);
+    const double sigma_m = c.in_window ? 0.0 : std::sqrt(local_map.at(c.id).cov_w.trace());
+    if (!matchAgrees(o, c.p_w, sigma_m, T_w_b_pred)) {
+      ++map_stats.refused;
+      return 0;
+    }
+    c.taken = true;
+    book.erasePending(o.track_id);  // the track has its landmark: no triangulation to wait for
+    if (!c.in_window) return reenterMapLandmark(o, c.id, g);
+    book.linkTrack(o.track_id, c.id);
+    ++map_stats.rejoined;
+    return observeLandmark(o, c.id, c.p_w, T_w_b_pred, g);
+  }
+
+  // The information on each of `keys` from the smoother's factors at the linearisation point,
+  // the other variables held (its conditional, one pass over the factors). iSAM2's marginal
+  // took ~40 ms per keyframe on tank_survey (docs/estimator.md, "Map reuse").
+  std::map<gtsam::Key, gtsam::Matrix3> heldInformation(const std::set<gtsam::Key>& keys) const {
+    std::map<gtsam::Key, gtsam::Matrix3> info;
+    const gtsam::Values& lin = smoother->getLinearizationPoint();
+    for (const auto& f : smoother->getFactors()) {
+      if (!f) continue;
+      for (const gtsam::Key k : f->keys()) {
+        if (!keys.count(k)) continue;
+        boost::shared_ptr<gtsam::JacobianFactor> jf;
+        try {
+          jf = boost::dynamic_pointer_cast<gtsam::JacobianFactor>(f->linearize(lin));
+        } catch (const std::exception&) {  // e.g. a point behind a camera: no information from it
+          continue;
+        }
+        if (!jf) continue;
+        const gtsam::Matrix A = jf->getA(jf->find(k));  // whitened (and Huber-weighted)
+        info.emplace(k, gtsam::Matrix3::Zero()).first->second += A.transpose() * A;
+      }
+    }
+    return info;
+  }
+
+  // Landmark `id` leaves the window in this update: its estimate and the covariance of
+  // `info_w` go to the map (a re-found one updates its entry; an indeterminate one keeps the
+  // entry's stored estimate).
+  void archiveLandmark(std::uint64_t id, const FeatureDescriptor& d, const gtsam::Matrix3& info_w) {
+    const auto entry = map_entry_of_landmark.find(id);
+    const bool refound = entry != map_entry_of_landmark.end();
+    MapLandmark m;
+    m.p_w = smoother->calculateEstimate<gtsam::Point3>(L(id));
+    const Eigen::LDLT<gtsam::Matrix3> ldlt(info_w);
+    const bool ok =
+        m.p_w.allFinite() && ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0;
+    if (!ok) {
+      if (refound) local_map.release(entry->second);
+      return;
+    }
+    m.cov_w = ldlt.solve(gtsam::Matrix3::Identity());
+    m.descriptor = d;
+    m.t_left_ns = kf_t_ns;
+    m.n_views = book.views(id);
+    if (refound) {
+      local_map.update(entry->second, m);
+    } else {
+      local_map.add(m);
+    }
+    ++map_stats.archived;
+  }
+
+  // Before the update that marginalises them: the smoother's landmarks older than the window
+  // that this keyframe did not see again go to the map where seen in kMinViewsToMap keyframes
+  // (or re-found); those already gone leave the books.
+  void archiveLeavingLandmarks(const GraphUpdate& g) {
+    if (!mapReuse()) return;
+    const double cutoff_s = nsToSeconds(kf_t_ns) - opt.lag_s;
+    const auto& stamps = smoother->timestamps();
+    std::set<gtsam::Key> leaving;
+    for (auto it = landmark_descriptor.begin(); it != landmark_descriptor.end();) {
+      const gtsam::Key key = L(it->first);
+      const auto s = stamps.find(key);
+      const bool in_smoother = s != stamps.end();
+      if (g.values.exists(key) || (in_smoother && (s->second >= cutoff_s || g.stamps.count(key)))) {
+        ++it;
+        continue;
+      }
+      const auto e = map_entry_of_landmark.find(it->first);
+      if (in_smoother && (e != map_entry_of_landmark.end() || book.views(it->first) >= kMinViewsToMap)) {
+        leaving.insert(key);  // archived below, then dropped from the books
+        ++it;
+        continue;
+      }
+      if (e != map_entry_of_landmark.end()) local_map.release(e->second);
+      map_entry_of_landmark.erase(it->first);
+      it = landmark_descriptor.erase(it);
+    }
+    if (!leaving.empty()) {
+      const std::map<gtsam::Key, gtsam::Matrix3> info = heldInformation(leaving);
+      for (const gtsam::Key key : leaving) {
+        const std::uint64_t id = gtsam::Symbol(key).index();
+        const auto i = info.find(key);
+        archiveLandmark(id, landmark_descriptor.at(id), i == info.end() ? gtsam::Matrix3::Zero() : i->second);
+        map_entry_of_landmark.erase(id);
+        landmark_descriptor.erase(id);
+      }
+    }
+    map_stats.entries = static_cast<int>(local_map.size());
   }
 
   // ------------------------------------------------------------------ checks
@@ -921,6 +1144,7 @@ struct VioEstimator::Impl {
     if (!wantsKeyframe(ff.t_ns, ff.is_keyframe && enough)) return stateOut(ff.t_ns, predicted, kf_bias, false);
     GraphUpdate g;
     const int n_visual = buildKeyframeGraph(ff, predicted, *pim, enough, g);
+    archiveLeavingLandmarks(g);
     EstimatorState out = solveAndCheck(ff.t_ns, predicted, g);
     out.n_visual_factors = n_visual;
     return out;
@@ -973,6 +1197,10 @@ std::vector<EstimatorState> VioEstimator::takeDelayedStates() {
   out.swap(impl_->delayed);
   return out;
 }
+
+bool VioEstimator::wantsDescriptors() const { return impl_->mapReuse(); }
+
+MapReuseStats VioEstimator::mapReuseStats() const { return impl_->map_stats; }
 
 bool VioEstimator::wantsKeyframe(TimeNs t_ns, bool frontend_keyframe) const {
   return impl_->wantsKeyframe(t_ns, frontend_keyframe);

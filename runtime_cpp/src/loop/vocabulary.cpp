@@ -9,6 +9,7 @@
 #include <random>
 
 #include "hvio/core/errors.h"
+#include "hvio/core/features.h"
 
 namespace hvio::loop {
 
@@ -24,17 +25,6 @@ constexpr int kMaxBranching = 64, kMaxLevels = 8;
 
 using Centre = std::array<std::uint8_t, 32>;
 
-int hamming(const std::uint8_t* a, const std::uint8_t* b) {
-  int d = 0;
-  for (int i = 0; i < 4; ++i) {
-    std::uint64_t x, y;
-    std::memcpy(&x, a + 8 * i, 8);
-    std::memcpy(&y, b + 8 * i, 8);
-    d += __builtin_popcountll(x ^ y);
-  }
-  return d;
-}
-
 Centre toCentre(const std::uint8_t* d) {
   Centre c;
   std::memcpy(c.data(), d, 32);
@@ -48,7 +38,7 @@ std::vector<Centre> seedCentres(const std::vector<const std::uint8_t*>& ds, int 
   while (static_cast<int>(centres.size()) < k) {
     double total = 0;
     for (size_t i = 0; i < ds.size(); ++i) {
-      const double d = hamming(ds[i], centres.back().data());
+      const double d = hammingBits(ds[i], centres.back().data());
       d2[i] = std::min(d2[i], d * d);
       total += d2[i];
     }
@@ -72,7 +62,7 @@ std::vector<std::vector<const std::uint8_t*>> kMajority(const std::vector<const 
     for (size_t i = 0; i < ds.size(); ++i) {
       int best = 0, best_d = std::numeric_limits<int>::max();
       for (size_t c = 0; c < centres.size(); ++c) {
-        const int d = hamming(ds[i], centres[c].data());
+        const int d = hammingBits(ds[i], centres[c].data());
         if (d < best_d) best_d = d, best = static_cast<int>(c);
       }
       changed |= assign[i] != best;
@@ -196,7 +186,7 @@ int Vocabulary::wordOf(const std::uint8_t* d) const {
   while (nodes_[node].n_children > 0) {
     int best = nodes_[node].first_child, best_d = std::numeric_limits<int>::max();
     for (int c = nodes_[node].first_child; c < nodes_[node].first_child + nodes_[node].n_children; ++c) {
-      const int dist = hamming(d, nodes_[c].centre.data());
+      const int dist = hammingBits(d, nodes_[c].centre.data());
       if (dist < best_d) best_d = dist, best = c;
     }
     node = best;

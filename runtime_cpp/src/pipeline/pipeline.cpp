@@ -9,6 +9,7 @@
 #include "hvio/core/errors.h"
 #include "hvio/core/format.h"
 #include "hvio/core/thread_clock.h"
+#include "hvio/frontend/feature_descriptors.h"
 #include "hvio/frontend/frontend.h"
 #include "hvio/frontend/reliability_weight.h"
 #include "hvio/pipeline/gyro_rotation.h"
@@ -375,6 +376,10 @@ struct Pipeline::Impl {
     countWarnings(fr);
     normalise(fr.features.obs);
     if (learned_weight) learned_weight->apply(&fr.features.obs);  // one batch per frame (M3)
+    // Map reuse (estimator.map_reuse, docs/estimator.md): descriptors where a keyframe may come.
+    if (est->wantsDescriptors() && est->wantsKeyframe(t, fr.features.is_keyframe)) {
+      frontend::describeFeatures(job.left, &fr.features.obs);
+    }
     if (options.stream.features_csv) sink->onFeatures(fr.features);
     const double fe_ms = msSince(t0);
     const auto t1 = Clock::now();

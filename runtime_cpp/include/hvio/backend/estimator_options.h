@@ -56,6 +56,15 @@ struct EstimatorOptions {
   /// compares them, and GTSAM's smart factors).
   MonoLandmarks mono_landmarks = MonoLandmarks::Point;
 
+  // Map reuse (local_map.h, docs/estimator.md): point landmarks that leave the window keep their
+  // position, covariance and descriptor; features matched to them later bring them back with
+  // that covariance as a prior. Off: landmarks are forgotten when they leave.
+  bool map_reuse = false;
+  int map_capacity = 20000;            ///< map landmarks kept outside the window (oldest go first)
+  double map_search_radius_px = 10.0;  ///< from the map landmark's projection at the predicted pose
+  int map_max_hamming_bits = 50;       ///< descriptor distance of a match, of 256 bits
+  double map_prior_sigma_scale = 1.0;  ///< the stored covariance's sigmas times this as the prior
+
   // Priors and initialisation.
   double init_velocity_sigma_mps = 0.3;  ///< unknown start speed (AUVs move at 0.2-0.6 m/s)
   double init_accel_bias_sigma = 0.05;   ///< m/s^2

@@ -36,6 +36,9 @@ class LandmarkBook {
   void forgetTrack(std::int64_t track);
   /// A new landmark for `track` seen in `n_views` keyframes; returns its index (never reused).
   std::uint64_t addLandmark(std::int64_t track, int n_views);
+  /// Links `track` to the existing landmark `id` (a re-detected feature re-found it); the
+  /// landmark's earlier track (lost) no longer names it.
+  void linkTrack(std::int64_t track, std::uint64_t id);
   /// One more keyframe view of landmark `id`.
   void addView(std::uint64_t id) { ++views_[id]; }
   void setAnchor(std::uint64_t id, const Anchor& a) { anchors_[id] = a; }

@@ -86,6 +86,15 @@ struct LandmarkEstimate {
   int n_observations;
 };
 
+/// estimator.map_reuse: what the local map did over the run.
+struct MapReuseStats {
+  int archived = 0;  ///< landmarks stored as they left the window (re-found ones again each time)
+  int refound = 0;   ///< features matched to a map landmark that re-entered the smoother
+  int rejoined = 0;  ///< features matched to a smoother landmark no track saw (a re-detected track)
+  int refused = 0;   ///< descriptor matches refused by the reprojection / stereo gates
+  int entries = 0;   ///< map landmarks now
+};
+
 class VioEstimator {
  public:
   /// `bounds`: what the divergence checks and the IMU sample check take as physically possible.
@@ -111,6 +120,11 @@ class VioEstimator {
   /// keyframe_interval_s is due, or for a front-end keyframe min_keyframe_interval_s after the
   /// last one. addFrame decides with the same rule (and may still refuse for too few features).
   bool wantsKeyframe(TimeNs t_ns, bool frontend_keyframe) const;
+
+  /// Whether features need descriptors (FeatureObs::descriptor) at keyframes: estimator.map_reuse
+  /// on point landmarks. The pipeline computes them (frontend/feature_descriptors.h).
+  bool wantsDescriptors() const;
+  MapReuseStats mapReuseStats() const;
 
   const std::vector<EstimatorEvent>& events() const { return events_; }
   /// Keyframe poses, the latest estimate of each (smoothed while in the window).

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -31,6 +32,22 @@ struct FeatureEvidence {
   }
 };
 
+/// A binary descriptor of a feature's left-image patch (ORB's rBRIEF, 256 bits): what the
+/// estimator's local map re-finds landmarks by (estimator.map_reuse).
+using FeatureDescriptor = std::array<std::uint8_t, 32>;
+
+/// Hamming distance between two 32-byte binary descriptors (ORB rows), bits (0..256).
+inline int hammingBits(const std::uint8_t* a, const std::uint8_t* b) {
+  int bits = 0;
+  for (int i = 0; i < 4; ++i) {
+    std::uint64_t x, y;
+    std::memcpy(&x, a + 8 * i, 8);
+    std::memcpy(&y, b + 8 * i, 8);
+    bits += __builtin_popcountll(x ^ y);
+  }
+  return bits;
+}
+
 /// One feature seen in one (stereo) frame.
 struct FeatureObs {
   std::int64_t track_id = -1;  ///< stable across frames while the track lives
@@ -40,8 +57,10 @@ struct FeatureObs {
   cv::Point2f uv1;  ///< pixel in camera 1, valid if has_right
   cv::Point2f xn1;  ///< camera 1, undistorted normalised plane, valid if has_right
   FeatureEvidence evidence;
-  float weight = 1.f;  ///< reliability w in (0, 1] (uniform, hand-made M3 or learned)
-  cv::Mat patch;       ///< small grey patch (CV_8U) for the learned model; may be empty
+  float weight = 1.f;           ///< reliability w in (0, 1] (uniform, hand-made M3 or learned)
+  cv::Mat patch;                ///< small grey patch (CV_8U) for the learned model; may be empty
+  bool has_descriptor = false;  ///< descriptor valid (keyframes with estimator.map_reuse only)
+  FeatureDescriptor descriptor{};
 };
 
 /// Everything the front-end says about one frame.
