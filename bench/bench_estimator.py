@@ -23,6 +23,7 @@ and on any scene:
   map_reuse         estimator.map_reuse: true (the local map re-finds landmarks that left the
                     fixed-lag window; docs/estimator.md, "Map reuse")
   map_reuse_loose   the same with map_prior_sigma_scale: 2 (the stored covariance's sigmas doubled)
+  map_reuse_r3      the same with map_search_radius_px: 3 (matches within 3 px of the prediction)
 
   .venv/bin/python bench/bench_estimator.py --scenes tank_survey --seeds 1 2 3 --duration 60
 
@@ -72,6 +73,7 @@ VARIANTS = {
     # covariance with doubled sigmas as the prior.
     "map_reuse": {"map_reuse": "true"},
     "map_reuse_loose": {"map_reuse": "true", "map_prior_sigma_scale": "2.0"},
+    "map_reuse_r3": {"map_reuse": "true", "map_search_radius_px": "3.0"},
 }
 DEFAULT_VARIANTS = ["handmade", "uniform", "no_huber"]
 
