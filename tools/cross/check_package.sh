@@ -24,10 +24,14 @@ file -b "$PKG/bin/hvio-run" | grep -q 'ARM aarch64' || { log "bin/hvio-run is no
 cd "$WORK"  # not the repository: nothing may resolve relative to it
 SEQ="$REPO_ROOT/build/cross-demo/sequence"
 
-# exercise NAME CMD...: runs the package's commands through CMD, logging loads to ld.NAME.*
+# guest_debug NAME: qemu options that make the guest's loader log its loads to ld.NAME.* (set
+# for the guest only: the launcher's host shell must not log its own x86_64 libraries there)
+guest_debug() { echo "-E LD_DEBUG=files -E LD_DEBUG_OUTPUT=$WORK/ld.$1"; }
+
+# exercise NAME CMD...: runs the package's commands through CMD
 exercise() {
   local name="$1"; shift
-  local run=(env LD_DEBUG=files LD_DEBUG_OUTPUT="$WORK/ld.$name" "$@") model
+  local run=("$@") model
   "${run[@]}" version >"$WORK/version-$name.json"
   log "package check ($name): hvio-run version: $(tr -d '\n ' <"$WORK/version-$name.json" | cut -c1-120)"
   while read -r model; do
@@ -57,13 +61,13 @@ loaded_from() {
   log "package check ($name): ${#loaded[@]} libraries loaded, all from the package or $*; ok"
 }
 
-exercise current "$QEMU" -L "$WORK/vehicle-root" "$PKG/bin/hvio-run"
+# shellcheck disable=SC2046  # guest_debug's words are options
+exercise current "$QEMU" -L "$WORK/vehicle-root" $(guest_debug current) "$PKG/bin/hvio-run"
 loaded_from current /lib/aarch64-linux-gnu /lib
 if "$QEMU" -L "$WORK/old-vehicle-root" "$PKG/bin/hvio-run" version >/dev/null 2>"$WORK/old-direct.err"; then
   log "package check (older glibc): bin/hvio-run ran directly on glibc 2.31"
 else
   log "package check (older glibc): bin/hvio-run directly is refused, as expected: $(grep -om1 "GLIBC_[0-9.]*' not found" "$WORK/old-direct.err" || head -c 120 "$WORK/old-direct.err")"
 fi
-export HVIO_EXEC_WRAPPER="$QEMU -L $WORK/old-vehicle-root"
-exercise older "$PKG/bin/hvio-run.sh"
+exercise older env HVIO_EXEC_WRAPPER="$QEMU -L $WORK/old-vehicle-root $(guest_debug older)" "$PKG/bin/hvio-run.sh"
 loaded_from older "$PKG/lib/glibc"

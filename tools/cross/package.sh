@@ -77,7 +77,7 @@ GLIBC_MIN="$(for f in "$STAGE"/bin/hvio-run "$STAGE"/lib/*.so*; do aarch64-linux
   | grep -o 'GLIBC_[0-9.]*' | sort -uV | tail -n1)"
 {
   echo "# $NAME: built $(date -u +%Y-%m-%dT%H:%MZ) by tools/cross/package.sh"
-  echo "# needs on the vehicle: aarch64 Linux with glibc >= ${GLIBC_MIN#GLIBC_} (the newest symbol version used)"
+  echo "# needs on the vehicle: aarch64 Linux; bin/hvio-run with the vehicle's glibc >= ${GLIBC_MIN#GLIBC_} (the newest symbol version used), bin/hvio-run.sh with any (it brings lib/glibc)"
   echo "# size_bytes sha256 path"
   (cd "$STAGE" && find . -type f ! -name MANIFEST.txt | sort | while read -r f; do
     printf '%s %s %s\n' "$(stat -c %s "$f")" "$(sha256sum "$f" | cut -c1-16)" "${f#./}"; done)
