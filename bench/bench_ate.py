@@ -40,9 +40,21 @@ def main() -> None:
     ap.add_argument("--align", default="se3", choices=("none", "se3", "sim3", "posyaw"))
     a = ap.parse_args()
     gt = lissajous(a.poses, 200.0, seed=0)
-    est = perturb(gt, Perturbation(scale=1.05, rotvec_rad=(0.0, 0.0, 0.5), translation_m=(1, 2, 0),
-                                   position_noise_m=0.02, rotation_noise_rad=0.002, drift_m_per_s=(1e-3, 0, 0),
-                                   time_offset_s=0.0, stamp_jitter_s=0.001, keep_fraction=0.9, seed=1))
+    est = perturb(
+        gt,
+        Perturbation(
+            scale=1.05,
+            rotvec_rad=(0.0, 0.0, 0.5),
+            translation_m=(1, 2, 0),
+            position_noise_m=0.02,
+            rotation_noise_rad=0.002,
+            drift_m_per_s=(1e-3, 0, 0),
+            time_offset_s=0.0,
+            stamp_jitter_s=0.001,
+            keep_fraction=0.9,
+            seed=1,
+        ),
+    )
 
     def full_ate():
         pair = associate(gt, est, 0.01, 0.0)
@@ -74,8 +86,7 @@ def main() -> None:
         t_write, _ = best_of(1, lambda: write_tum(path, est))
         t_read, _ = best_of(1, lambda: read_tum(path))
     print(f"  (files, not in the target: write TUM {t_write * 1e3:.0f} ms, read TUM {t_read * 1e3:.0f} ms)")
-    print(f"  ATE rmse {res2.trans.rmse:.4f} m, rotation rmse {np.degrees(res2.rot.rmse):.3f} deg "
-          f"(best of {a.repeat} runs each)")
+    print(f"  ATE rmse {res2.trans.rmse:.4f} m, rotation rmse {np.degrees(res2.rot.rmse):.3f} deg (best of {a.repeat} runs each)")
 
 
 if __name__ == "__main__":

@@ -62,7 +62,10 @@ def main() -> int:
     img400 = cv2.resize(img, (400, 300), interpolation=cv2.INTER_AREA)
     x, _ = det.preprocess(at_input)
     report = {
-        "model": a.model, "input_size_wh": [w, h], "threads": 1, "runs": a.runs,
+        "model": a.model,
+        "input_size_wh": [w, h],
+        "threads": 1,
+        "runs": a.runs,
         "detect_at_input_size": _stats(lambda: det.detect(at_input), a.runs),
         "detect_400x300": _stats(lambda: det.detect(img400), a.runs),
         "graph_only": _stats(lambda: det.infer(x), a.runs),
@@ -70,9 +73,11 @@ def main() -> int:
     }
     print(json.dumps(report, indent=2))
     r = report["detect_at_input_size"]
-    print(f"C++ detector {w}x{h}, 1 thread: median {r['median_ms']:.2f} ms ({r['fps_median']:.1f} FPS), "
-          f"p99 {r['p99_ms']:.2f} ms ({r['fps_p99']:.1f} FPS); target >= 30 FPS: "
-          f"{'met' if r['fps_median'] >= 30 else 'NOT met'} at the median")
+    print(
+        f"C++ detector {w}x{h}, 1 thread: median {r['median_ms']:.2f} ms ({r['fps_median']:.1f} FPS), "
+        f"p99 {r['p99_ms']:.2f} ms ({r['fps_p99']:.1f} FPS); target >= 30 FPS: "
+        f"{'met' if r['fps_median'] >= 30 else 'NOT met'} at the median"
+    )
     return 0
 
 

@@ -50,21 +50,22 @@ def comparison_figure(world, frames_dir: Path, ann_path: Path, out_png: Path, pe
                 continue
             seen.add(a["instance_id"])
             pair = []
-            for img, (x, y, w, h) in ((cv2.imread(str(root / "train" / inst.file_name)), inst.bbox_xywh),
-                                      (cv2.imread(str(frames_dir / files[a["image_id"]])), a["bbox"])):
+            for img, (x, y, w, h) in (
+                (cv2.imread(str(root / "train" / inst.file_name)), inst.bbox_xywh),
+                (cv2.imread(str(frames_dir / files[a["image_id"]])), a["bbox"]),
+            ):
                 m = 0.25 * max(w, h)
                 x0, y0 = int(max(0, x - m)), int(max(0, y - m))
-                pair.append(cv2.resize(img[y0:int(y + h + m), x0:int(x + w + m)], (160, 160), interpolation=cv2.INTER_AREA))
+                pair.append(cv2.resize(img[y0 : int(y + h + m), x0 : int(x + w + m)], (160, 160), interpolation=cv2.INTER_AREA))
             tile = np.concatenate(pair, 1)
-            cv2.putText(tile, f"{SPECIES[k]} UODD {inst.ann_id} | render", (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.35,
-                        (255, 255, 255), 1)
+            cv2.putText(tile, f"{SPECIES[k]} UODD {inst.ann_id} | render", (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1)
             tiles.append(tile)
     if not tiles:
         return
     while len(tiles) % 3:
         tiles.append(np.zeros_like(tiles[0]))
     out_png.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(out_png), np.concatenate([np.concatenate(tiles[i:i + 3], 1) for i in range(0, len(tiles), 3)]))
+    cv2.imwrite(str(out_png), np.concatenate([np.concatenate(tiles[i : i + 3], 1) for i in range(0, len(tiles), 3)]))
 
 
 def main() -> int:
@@ -100,8 +101,10 @@ def main() -> int:
     for m in models:  # the mean over scenes and seeds, each set weighing the same
         mine = [r for r in rows if r["model"] == str(m)]
         per = {s: float(np.mean([r["per_class_map50"][s] for r in mine if r["boxes"][s]] or [np.nan])) for s in SPECIES}
-        print(f"{m.name:<22} {'mean':<14} {len(mine):>4} {'':>12} {np.mean([r['map50'] for r in mine]):8.3f} "
-              + " ".join(f"{v:12.3f}" for v in per.values()))
+        print(
+            f"{m.name:<22} {'mean':<14} {len(mine):>4} {'':>12} {np.mean([r['map50'] for r in mine]):8.3f} "
+            + " ".join(f"{v:12.3f}" for v in per.values())
+        )
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
     return 0
@@ -117,8 +120,15 @@ def measure(model: Path, scene: str, seed: int, frames: Path, ann: Path) -> dict
     per = {s: rep["per_class"].get(s, {}).get("map50") for s in SPECIES}
     cells = " ".join(f"{v:12.3f}" if v is not None and n[k] else f"{'-':>12}" for k, v in enumerate(per.values()))
     print(f"{Path(model).name:<22} {scene:<14} {seed:>4} {'/'.join(map(str, n)):>12} {rep['map50']:8.3f} {cells}", flush=True)
-    return {"model": str(model), "scene": scene, "seed": seed, "boxes": dict(zip(SPECIES, n)), "map50": rep["map50"],
-            "per_class_map50": per, "seconds": round(time.perf_counter() - t0, 1)}
+    return {
+        "model": str(model),
+        "scene": scene,
+        "seed": seed,
+        "boxes": dict(zip(SPECIES, n)),
+        "map50": rep["map50"],
+        "per_class_map50": per,
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
 
 
 if __name__ == "__main__":

@@ -79,8 +79,14 @@ DEFAULT_VARIANTS = ["handmade", "uniform", "no_huber"]
 
 
 # Issue 7, acceptance 2: ATE RMSE as % of path length (SE3 alignment).
-TARGET_PERCENT = {"tank_survey": 0.3, "pool_repetitive": 0.5, "harbor_turbid": 1.0, "agile_blur": 2.0,
-                  "blackout": 2.0, "harbor_aqualoc": 1.0}
+TARGET_PERCENT = {
+    "tank_survey": 0.3,
+    "pool_repetitive": 0.5,
+    "harbor_turbid": 1.0,
+    "agile_blur": 2.0,
+    "blackout": 2.0,
+    "harbor_aqualoc": 1.0,
+}
 
 
 def variant_config(scene: str, variant: str, out_dir: Path) -> Path:
@@ -95,8 +101,24 @@ def variant_config(scene: str, variant: str, out_dir: Path) -> Path:
 def simulate(scene: str, seed: int, duration: float, scale: float, out: Path) -> None:
     if (out / "mav0" / "state_groundtruth_estimate0" / "data.csv").exists():
         return
-    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "simulate", "--scene", scene, "--seed", str(seed),
-           "--duration", str(duration), "--scale", str(scale), "--no-depth", "--out", str(out), "--overwrite"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "hybrid_vio.cli.main",
+        "simulate",
+        "--scene",
+        scene,
+        "--seed",
+        str(seed),
+        "--duration",
+        str(duration),
+        "--scale",
+        str(scale),
+        "--no-depth",
+        "--out",
+        str(out),
+        "--overwrite",
+    ]
     print("[bench] simulating:", " ".join(cmd[3:]), flush=True)
     subprocess.run(cmd, check=True, cwd=REPO)
 
@@ -111,8 +133,7 @@ def ate_percent(run_dir: Path, seq_root: Path, name: str) -> float:
     try:
         gt = read_trajectory(find_groundtruth(seq_root, name))
         est = read_trajectory(run_dir / "trajectory.tum", "tum")
-        return evaluate_trajectory(gt, est, EvalOptions(align="se3", rpe_deltas=()),
-                                   skip_empty_rpe=True).ate_percent_of_path
+        return evaluate_trajectory(gt, est, EvalOptions(align="se3", rpe_deltas=()), skip_empty_rpe=True).ate_percent_of_path
     except (InputError, OSError, ValueError):
         return float("nan")
 
@@ -123,8 +144,7 @@ def run_pipeline(seq: Path, config: Path, out: Path) -> dict:
     import os
     import time
 
-    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "run", "--seq", str(seq), "--config", str(config),
-           "--out", str(out), "--overwrite"]
+    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "run", "--seq", str(seq), "--config", str(config), "--out", str(out), "--overwrite"]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _, status, usage = os.wait4(proc.pid, 0)
@@ -136,11 +156,18 @@ def run_pipeline(seq: Path, config: Path, out: Path) -> dict:
     if proc.returncode not in (0, 5) or "timing" not in info:
         return {"failed": stderr.strip().splitlines()[-1] if stderr.strip() else f"exit {proc.returncode}"}
     seq_s = info["timing"]["sequence_s"]
-    return {"timing": info["timing"], "counts": info["counts"], "failures": info["failures"],
-            "status": info["status"], "process_cpu_s": usage.ru_utime + usage.ru_stime,
-            "realtime_factor_cpu": info["timing"]["realtime_factor_cpu"],
-            "end_to_end_wall_s": wall_s, "realtime_factor_end_to_end": seq_s / wall_s if wall_s > 0 else 0.0,
-            "peak_rss_mb": usage.ru_maxrss / 1024, "stdout_tail": stdout[-200:]}
+    return {
+        "timing": info["timing"],
+        "counts": info["counts"],
+        "failures": info["failures"],
+        "status": info["status"],
+        "process_cpu_s": usage.ru_utime + usage.ru_stime,
+        "realtime_factor_cpu": info["timing"]["realtime_factor_cpu"],
+        "end_to_end_wall_s": wall_s,
+        "realtime_factor_end_to_end": seq_s / wall_s if wall_s > 0 else 0.0,
+        "peak_rss_mb": usage.ru_maxrss / 1024,
+        "stdout_tail": stdout[-200:],
+    }
 
 
 def stage_means_ms(out: Path) -> dict:
@@ -151,8 +178,11 @@ def stage_means_ms(out: Path) -> dict:
         lines = (out / "timing.csv").read_text().splitlines()
         header = lines[0].split(",")
         # CPU time of the pipeline thread where timing.csv has it (load-independent), else wall.
-        i_fe, i_be = ((header.index("frontend_cpu_ms"), header.index("backend_cpu_ms")) if "frontend_cpu_ms" in header
-                      else (header.index("frontend_ms"), header.index("backend_ms")))
+        i_fe, i_be = (
+            (header.index("frontend_cpu_ms"), header.index("backend_cpu_ms"))
+            if "frontend_cpu_ms" in header
+            else (header.index("frontend_ms"), header.index("backend_ms"))
+        )
         for line in lines[1:]:
             cells = line.split(",")
             fe.append(float(cells[i_fe]))
@@ -174,11 +204,13 @@ def finished(out: Path) -> dict | None:
 
 
 def summary_lines(rows: list[dict]) -> list[str]:
-    lines = ["| scene | variant | seeds | ATE % mean | ATE % worst | target % | met | re-inits | rt x end-to-end "
-             "(hvio run, wall, slowest / median) | rt x pipeline wall (median) "
-             "| rt x CPU (pipeline thread) | frame CPU ms median | p99 | front-end CPU ms mean | back-end CPU ms mean "
-             "| decode CPU s | peak RSS MB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| scene | variant | seeds | ATE % mean | ATE % worst | target % | met | re-inits | rt x end-to-end "
+        "(hvio run, wall, slowest / median) | rt x pipeline wall (median) "
+        "| rt x CPU (pipeline thread) | frame CPU ms median | p99 | front-end CPU ms mean | back-end CPU ms mean "
+        "| decode CPU s | peak RSS MB |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     keys = sorted({(r["scene"], r["variant"]) for r in rows}, key=lambda k: (k[0], list(VARIANTS).index(k[1])))
     for scene, variant in keys:
         cell = [r for r in rows if r["scene"] == scene and r["variant"] == variant]
@@ -199,7 +231,8 @@ def summary_lines(rows: list[dict]) -> list[str]:
             f"{med('total_cpu_ms_median'):.1f} | {med('total_cpu_ms_p99'):.1f} | "
             f"{statistics.mean([r.get('frontend_ms_mean', 0.0) for r in cell]):.1f} | "
             f"{statistics.mean([r.get('backend_ms_mean', 0.0) for r in cell]):.2f} | {med('decode_cpu_s'):.1f} | "
-            f"{max(r.get('peak_rss_mb', 0) for r in cell):.0f} |")
+            f"{max(r.get('peak_rss_mb', 0) for r in cell):.0f} |"
+        )
     return lines
 
 
@@ -208,14 +241,22 @@ def main() -> int:
     # harbor_aqualoc (a real ROV's path from the shared data, a long dive) is asked for by name
     ap.add_argument("--scenes", nargs="+", default=[s for s in TARGET_PERCENT if s != "harbor_aqualoc"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
-    ap.add_argument("--duration", type=float, default=60.0, help="seconds per sequence (the scenes' full runs are "
-                                                                 "a few minutes: pass e.g. 300 to use them whole)")
+    ap.add_argument(
+        "--duration",
+        type=float,
+        default=60.0,
+        help="seconds per sequence (the scenes' full runs are a few minutes: pass e.g. 300 to use them whole)",
+    )
     ap.add_argument("--scale", type=float, default=1.0, help="image scale of the simulation")
     ap.add_argument("--variants", nargs="+", default=DEFAULT_VARIANTS, choices=list(VARIANTS))
     ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_estimator")
     ap.add_argument("--resume", action="store_true", help="keep runs of --work that already finished")
-    ap.add_argument("--sim-cache", type=Path, default=None,
-                    help="folder of simulated sequences <scene>_s<seed>_<duration>s[_x<scale>], filled and reused")
+    ap.add_argument(
+        "--sim-cache",
+        type=Path,
+        default=None,
+        help="folder of simulated sequences <scene>_s<seed>_<duration>s[_x<scale>], filled and reused",
+    )
     a = ap.parse_args()
 
     from hybrid_vio.eval.evaluate import EvalOptions, RpeDelta
@@ -251,15 +292,18 @@ def main() -> int:
                 r.update(scene=scene, seed=seed, variant=variant)
                 rows.append(r)
                 t = r.get("timing", {})
-                print(f"[bench] {name:22s} {variant:9s} ATE {r.get('ate_percent', float('nan')):7.3f} % "
-                      f"(target {TARGET_PERCENT.get(scene, float('nan'))})  re-inits "
-                      f"{r.get('counts', {}).get('reinitialisations', '-')}  end-to-end x{r.get('realtime_factor_end_to_end', 0):5.2f} "
-                      f"rt x{t.get('realtime_factor', 0):5.2f} "
-                      f"(CPU x{t.get('realtime_factor_cpu', 0):5.2f})  frame CPU ms median "
-                      f"{t.get('total_cpu_ms_median', 0):6.1f} p99 {t.get('total_cpu_ms_p99', 0):6.1f} "
-                      f"(mean front {r.get('frontend_ms_mean', 0):5.1f} back {r.get('backend_ms_mean', 0):5.2f})  "
-                      f"peak RSS {r.get('peak_rss_mb', 0):6.0f} MB  divergences "
-                      f"{r.get('failures', {}).get('divergences', '-')}  {r.get('failed', '')}", flush=True)
+                print(
+                    f"[bench] {name:22s} {variant:9s} ATE {r.get('ate_percent', float('nan')):7.3f} % "
+                    f"(target {TARGET_PERCENT.get(scene, float('nan'))})  re-inits "
+                    f"{r.get('counts', {}).get('reinitialisations', '-')}  end-to-end x{r.get('realtime_factor_end_to_end', 0):5.2f} "
+                    f"rt x{t.get('realtime_factor', 0):5.2f} "
+                    f"(CPU x{t.get('realtime_factor_cpu', 0):5.2f})  frame CPU ms median "
+                    f"{t.get('total_cpu_ms_median', 0):6.1f} p99 {t.get('total_cpu_ms_p99', 0):6.1f} "
+                    f"(mean front {r.get('frontend_ms_mean', 0):5.1f} back {r.get('backend_ms_mean', 0):5.2f})  "
+                    f"peak RSS {r.get('peak_rss_mb', 0):6.0f} MB  divergences "
+                    f"{r.get('failures', {}).get('divergences', '-')}  {r.get('failed', '')}",
+                    flush=True,
+                )
     options = EvalOptions(align="se3", rpe_deltas=(RpeDelta(1, "m"),))
     res = evaluate_suite(run_root, seq_root, options)
     table = suite_rows(res)

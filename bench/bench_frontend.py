@@ -38,8 +38,16 @@ from hybrid_vio import _runtime as rt  # noqa: E402
 from hybrid_vio.errors import InputError  # noqa: E402
 
 # Columns of the evidence array: the order of hvio::FeatureEvidence (core/features.h).
-EVIDENCE_NAMES = ("rms_contrast", "gradient_snr", "fb_error_px", "track_length", "stereo_residual_px",
-                  "reprojection_rms_px", "patch_mean", "patch_saturation")
+EVIDENCE_NAMES = (
+    "rms_contrast",
+    "gradient_snr",
+    "fb_error_px",
+    "track_length",
+    "stereo_residual_px",
+    "reprojection_rms_px",
+    "patch_mean",
+    "patch_saturation",
+)
 
 
 # OpenCV's default undistortion stops after 5 iterations: far from exact in the corners of a
@@ -62,14 +70,17 @@ class Cam:
         text = "\n".join(line for line in path.read_text().splitlines() if not line.startswith("%YAML"))
         y = yaml.safe_load(text)
         fu, fv, cu, cv = y["intrinsics"]
-        model = {"radial-tangential": "radtan", "radtan": "radtan", "equidistant": "equidistant",
-                 "none": "none"}.get(y["distortion_model"])
+        model = {"radial-tangential": "radtan", "radtan": "radtan", "equidistant": "equidistant", "none": "none"}.get(y["distortion_model"])
         if model is None:
             raise InputError(f"{path}: distortion_model '{y['distortion_model']}' unknown")
-        return Cam(K=np.array([[fu, 0, cu], [0, fv, cv], [0, 0, 1.0]]),
-                   D=np.array(y.get("distortion_coefficients", [0, 0, 0, 0]), np.float64),
-                   model=model, T_b_c=np.array(y["T_BS"]["data"], np.float64).reshape(4, 4),
-                   width=int(y["resolution"][0]), height=int(y["resolution"][1]))
+        return Cam(
+            K=np.array([[fu, 0, cu], [0, fv, cv], [0, 0, 1.0]]),
+            D=np.array(y.get("distortion_coefficients", [0, 0, 0, 0]), np.float64),
+            model=model,
+            T_b_c=np.array(y["T_BS"]["data"], np.float64).reshape(4, 4),
+            width=int(y["resolution"][0]),
+            height=int(y["resolution"][1]),
+        )
 
     def project(self, p_c: np.ndarray) -> np.ndarray:
         """[N, 3] camera-frame points -> [N, 2] pixels (NaN behind the camera)."""
@@ -91,8 +102,9 @@ class Cam:
         if self.model == "equidistant":
             xy = cv2.fisheye.undistortPoints(pts, self.K, self.D, criteria=_EXACT)
         else:
-            xy = cv2.undistortPoints(pts, self.K, self.D if self.model == "radtan" else np.zeros(4),
-                                     R=np.eye(3), P=np.eye(3), criteria=_EXACT)
+            xy = cv2.undistortPoints(
+                pts, self.K, self.D if self.model == "radtan" else np.zeros(4), R=np.eye(3), P=np.eye(3), criteria=_EXACT
+            )
         return xy.reshape(-1, 2)
 
 
@@ -134,7 +146,7 @@ def sample_depth_m(depth_mm: np.ndarray, uv: np.ndarray) -> np.ndarray:
     x0, y0, ax, ay = x0[ok], y0[ok], uv[ok, 0] - x0[ok], uv[ok, 1] - y0[ok]
     d = depth_mm.astype(np.float64)
     q = np.stack([d[y0, x0], d[y0, x0 + 1], d[y0 + 1, x0], d[y0 + 1, x0 + 1]], axis=1)
-    val = ((1 - ax) * (1 - ay) * q[:, 0] + ax * (1 - ay) * q[:, 1] + (1 - ax) * ay * q[:, 2] + ax * ay * q[:, 3])
+    val = (1 - ax) * (1 - ay) * q[:, 0] + ax * (1 - ay) * q[:, 1] + (1 - ax) * ay * q[:, 2] + ax * ay * q[:, 3]
     good = (q > 0).all(axis=1)
     res = np.where(good, val * 1e-3, np.nan)
     out[np.flatnonzero(ok)] = res
@@ -197,22 +209,22 @@ class Report:
     frames: int = 0
     features_per_frame: list = field(default_factory=list)
     tracked_per_frame: list = field(default_factory=list)  # continued from the previous frame
-    stage_ms: dict = field(default_factory=dict)        # thread CPU per front-end stage
-    load: list = field(default_factory=list)            # 1-min load average, sampled
-    step_err_xy: list = field(default_factory=list)   # frame-to-frame error (u, v), px
+    stage_ms: dict = field(default_factory=dict)  # thread CPU per front-end stage
+    load: list = field(default_factory=list)  # 1-min load average, sampled
+    step_err_xy: list = field(default_factory=list)  # frame-to-frame error (u, v), px
     step_weight: list = field(default_factory=list)
     step_fb: list = field(default_factory=list)
     step_evidence: list = field(default_factory=list)  # evidence rows of the step observations
-    drift_err: list = field(default_factory=list)     # per observation: error vs truth from birth, px
+    drift_err: list = field(default_factory=list)  # per observation: error vs truth from birth, px
     drift_weight: list = field(default_factory=list)
-    track_drift: dict = field(default_factory=dict)   # id -> max error vs truth from birth, px
-    track_life: dict = field(default_factory=dict)    # id -> frames
+    track_drift: dict = field(default_factory=dict)  # id -> max error vs truth from birth, px
+    track_life: dict = field(default_factory=dict)  # id -> frames
     stereo_err: list = field(default_factory=list)
     elapsed_ms: list = field(default_factory=list)
     cpu_ms: list = field(default_factory=list)
     warnings: int = 0
     keyframes: int = 0
-    noise_sigma: list = field(default_factory=list)   # the front-end's estimate of the image noise, grey levels
+    noise_sigma: list = field(default_factory=list)  # the front-end's estimate of the image noise, grey levels
 
     def step_error_px(self) -> np.ndarray:
         return np.linalg.norm(np.array(self.step_err_xy).reshape(-1, 2), axis=1)
@@ -224,33 +236,41 @@ class Report:
         fpf = np.array(self.features_per_frame)
         tpf = np.array(self.tracked_per_frame)
         multi = life[life >= 2] if len(life) else life
-        s = dict(frames=self.frames, keyframes=self.keyframes, warnings=self.warnings,
-                 features_per_frame_mean=float(fpf.mean()) if len(fpf) else 0.0,
-                 features_per_frame_min=int(fpf[1:].min()) if len(fpf) > 1 else 0,
-                 observations_with_truth=int(len(err)),
-                 step_precision_1px=float((err < 1.0).mean()) if len(err) else float("nan"),
-                 step_error_median_px=float(np.median(err)) if len(err) else float("nan"),
-                 # Bias vs noise: the mean error vector, and per axis 1.4826 * MAD (sigma if Gaussian).
-                 step_error_mean_px=np.mean(self.step_err_xy, axis=0).tolist() if self.step_err_xy else [],
-                 step_error_robust_sigma_px=(1.4826 * np.median(np.abs(np.array(self.step_err_xy) - np.median(
-                     self.step_err_xy, axis=0)), axis=0)).tolist() if self.step_err_xy else [],
-                 tracks_evaluated=int(len(drift)),
-                 track_precision_1px=float((drift < 1.0).mean()) if len(drift) else float("nan"),
-                 track_lifetime_mean_frames=float(life.mean()) if len(life) else 0.0,
-                 track_lifetime_median_frames=float(np.median(life)) if len(life) else 0.0,
-                 tracked_per_frame_mean=float(tpf[1:].mean()) if len(tpf) > 1 else 0.0,
-                 tracked_per_frame_min=int(tpf[1:].min()) if len(tpf) > 1 else 0,
-                 continued_track_lifetime_mean_frames=float(multi.mean()) if len(multi) else 0.0,
-                 continued_track_lifetime_median_frames=float(np.median(multi)) if len(multi) else 0.0,
-                 load_average_1min=float(np.mean(self.load)) if self.load else float("nan"),
-                 image_noise_sigma_median=float(np.median(self.noise_sigma)) if self.noise_sigma else float("nan"))
+        s = dict(
+            frames=self.frames,
+            keyframes=self.keyframes,
+            warnings=self.warnings,
+            features_per_frame_mean=float(fpf.mean()) if len(fpf) else 0.0,
+            features_per_frame_min=int(fpf[1:].min()) if len(fpf) > 1 else 0,
+            observations_with_truth=int(len(err)),
+            step_precision_1px=float((err < 1.0).mean()) if len(err) else float("nan"),
+            step_error_median_px=float(np.median(err)) if len(err) else float("nan"),
+            # Bias vs noise: the mean error vector, and per axis 1.4826 * MAD (sigma if Gaussian).
+            step_error_mean_px=np.mean(self.step_err_xy, axis=0).tolist() if self.step_err_xy else [],
+            step_error_robust_sigma_px=(
+                1.4826 * np.median(np.abs(np.array(self.step_err_xy) - np.median(self.step_err_xy, axis=0)), axis=0)
+            ).tolist()
+            if self.step_err_xy
+            else [],
+            tracks_evaluated=int(len(drift)),
+            track_precision_1px=float((drift < 1.0).mean()) if len(drift) else float("nan"),
+            track_lifetime_mean_frames=float(life.mean()) if len(life) else 0.0,
+            track_lifetime_median_frames=float(np.median(life)) if len(life) else 0.0,
+            tracked_per_frame_mean=float(tpf[1:].mean()) if len(tpf) > 1 else 0.0,
+            tracked_per_frame_min=int(tpf[1:].min()) if len(tpf) > 1 else 0,
+            continued_track_lifetime_mean_frames=float(multi.mean()) if len(multi) else 0.0,
+            continued_track_lifetime_median_frames=float(np.median(multi)) if len(multi) else 0.0,
+            load_average_1min=float(np.mean(self.load)) if self.load else float("nan"),
+            image_noise_sigma_median=float(np.median(self.noise_sigma)) if self.noise_sigma else float("nan"),
+        )
         if len(err) > 2:
             s["spearman_weight_vs_error"] = float(spearmanr(self.step_weight, err).statistic)
             s["spearman_fb_vs_error"] = float(spearmanr(self.step_fb, err).statistic)
             ev = np.array(self.step_evidence)
             s["spearman_evidence_vs_error"] = {
                 name: float(spearmanr(ev[:, k], err).statistic) if np.ptp(ev[:, k]) > 0 else float("nan")
-                for k, name in enumerate(EVIDENCE_NAMES)}
+                for k, name in enumerate(EVIDENCE_NAMES)
+            }
         if len(self.drift_err) > 2:
             s["spearman_weight_vs_drift"] = float(spearmanr(self.drift_weight, self.drift_err).statistic)
         st = np.array(self.stereo_err)
@@ -342,13 +362,18 @@ def _score_stereo(rep: Report, truth: Truth, r: dict, t: int) -> None:
 def _dump_observations(rep: Report, dump: str) -> None:
     """Per-observation evidence, weight and true error (e.g. to fit the weight), written whole."""
     tmp = dump + ".tmp.npz"
-    np.savez(tmp, evidence=np.array(rep.step_evidence, np.float32).reshape(-1, 8),
-             weight=np.array(rep.step_weight, np.float32), error_px=rep.step_error_px().astype(np.float32))
+    np.savez(
+        tmp,
+        evidence=np.array(rep.step_evidence, np.float32).reshape(-1, 8),
+        weight=np.array(rep.step_weight, np.float32),
+        error_px=rep.step_error_px().astype(np.float32),
+    )
     os.replace(tmp, dump)
 
 
-def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = True, dump: str | None = None,
-             stereo_keyframes_only: bool = False) -> dict:
+def evaluate(
+    seq: Path, config: str = "", max_frames: int = 0, stereo: bool = True, dump: str | None = None, stereo_keyframes_only: bool = False
+) -> dict:
     truth = Truth(seq)
     mav0 = seq / "mav0"
     left = rt.read_euroc_camera(str(mav0 / "cam0" / "sensor.yaml"), "cam0")
@@ -371,8 +396,7 @@ def evaluate(seq: Path, config: str = "", max_frames: int = 0, stereo: bool = Tr
         if stereo:
             if t not in paths1:
                 continue
-            r = fe.process_stereo(t, img0, cv2.imread(paths1[t], cv2.IMREAD_GRAYSCALE),
-                                  stereo_on_keyframes_only=stereo_keyframes_only)
+            r = fe.process_stereo(t, img0, cv2.imread(paths1[t], cv2.IMREAD_GRAYSCALE), stereo_on_keyframes_only=stereo_keyframes_only)
         else:
             r = fe.process_mono(t, img0)
         _record_frame(rep, r, i, birth, prev, t)
@@ -400,8 +424,9 @@ def stereo_epipolar(seq: Path, config: str = "") -> dict:
     T_c1_c0 = np.linalg.inv(c1.T_b_c) @ c0.T_b_c
     R, t = T_c1_c0[:3, :3], T_c1_c0[:3, 3]
     E = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]]) @ R
-    fe = rt.Frontend(rt.read_euroc_camera(str(mav0 / "cam0" / "sensor.yaml")),
-                     rt.read_euroc_camera(str(mav0 / "cam1" / "sensor.yaml")), config)
+    fe = rt.Frontend(
+        rt.read_euroc_camera(str(mav0 / "cam0" / "sensor.yaml")), rt.read_euroc_camera(str(mav0 / "cam1" / "sensor.yaml")), config
+    )
     t0, p0, _ = rt.read_asl_images(str(mav0 / "cam0"))
     t1, p1, _ = rt.read_asl_images(str(mav0 / "cam1"))
     right = {int(a): b for a, b in zip(t1, p1)}
@@ -409,8 +434,7 @@ def stereo_epipolar(seq: Path, config: str = "") -> dict:
     for t_ns, path in zip(t0, p0):
         if int(t_ns) not in right:
             continue
-        r = fe.process_stereo(int(t_ns), cv2.imread(path, cv2.IMREAD_GRAYSCALE),
-                              cv2.imread(right[int(t_ns)], cv2.IMREAD_GRAYSCALE))
+        r = fe.process_stereo(int(t_ns), cv2.imread(path, cv2.IMREAD_GRAYSCALE), cv2.imread(right[int(t_ns)], cv2.IMREAD_GRAYSCALE))
         m = r["has_right"]
         features.append(len(m))
         matches.append(int(m.sum()))
@@ -421,43 +445,67 @@ def stereo_epipolar(seq: Path, config: str = "") -> dict:
         lines = h0 @ E.T
         errors += (np.abs(np.sum(h1 * lines, axis=1)) / np.linalg.norm(lines[:, :2], axis=1) * c1.K[0, 0]).tolist()
     e = np.array(errors)
-    return dict(sequence=str(seq), frames=len(features), features_per_frame_mean=float(np.mean(features)),
-                stereo_matches_per_frame_mean=float(np.mean(matches)), epipolar_median_px=float(np.median(e)),
-                epipolar_p95_px=float(np.percentile(e, 95)), epipolar_max_px=float(e.max()))
+    return dict(
+        sequence=str(seq),
+        frames=len(features),
+        features_per_frame_mean=float(np.mean(features)),
+        stereo_matches_per_frame_mean=float(np.mean(matches)),
+        epipolar_median_px=float(np.median(e)),
+        epipolar_p95_px=float(np.percentile(e, 95)),
+        epipolar_max_px=float(e.max()),
+    )
 
 
 def print_summary(s: dict) -> None:
-    print(f"sequence {s['sequence']}  ({s['resolution']}, {'stereo' if s['stereo'] else 'mono'}, "
-          f"{s['frames']} frames, {s['keyframes']} keyframes, {s['warnings']} warnings)")
+    print(
+        f"sequence {s['sequence']}  ({s['resolution']}, {'stereo' if s['stereo'] else 'mono'}, "
+        f"{s['frames']} frames, {s['keyframes']} keyframes, {s['warnings']} warnings)"
+    )
     print(f"  features per frame          mean {s['features_per_frame_mean']:.1f}  min {s['features_per_frame_min']}")
-    print(f"  tracked per frame           mean {s['tracked_per_frame_mean']:.1f}  min {s['tracked_per_frame_min']}"
-          f"  (continued from the previous frame; the rest are new)")
-    print(f"  track precision (<1 px)     {s['track_precision_1px']:.3f}  over {s['tracks_evaluated']} tracks "
-          f"(max error vs truth propagated from birth)")
-    print(f"  step precision (<1 px)      {s['step_precision_1px']:.3f}  median step error "
-          f"{s['step_error_median_px']:.3f} px  ({s['observations_with_truth']} observations)")
+    print(
+        f"  tracked per frame           mean {s['tracked_per_frame_mean']:.1f}  min {s['tracked_per_frame_min']}"
+        f"  (continued from the previous frame; the rest are new)"
+    )
+    print(
+        f"  track precision (<1 px)     {s['track_precision_1px']:.3f}  over {s['tracks_evaluated']} tracks "
+        f"(max error vs truth propagated from birth)"
+    )
+    print(
+        f"  step precision (<1 px)      {s['step_precision_1px']:.3f}  median step error "
+        f"{s['step_error_median_px']:.3f} px  ({s['observations_with_truth']} observations)"
+    )
     if s["step_error_mean_px"]:
         m, r = s["step_error_mean_px"], s["step_error_robust_sigma_px"]
-        print(f"  step error (u, v)           mean ({m[0]:+.3f}, {m[1]:+.3f}) px, robust sigma ({r[0]:.3f}, {r[1]:.3f}) px"
-              f"  (bias vs noise)")
-    print(f"  track lifetime              mean {s['track_lifetime_mean_frames']:.1f}  median "
-          f"{s['track_lifetime_median_frames']:.1f} frames;  tracks seen >= 2 frames: mean "
-          f"{s['continued_track_lifetime_mean_frames']:.1f}  median {s['continued_track_lifetime_median_frames']:.1f}")
-    print(f"  image noise (left camera)   median {s['image_noise_sigma_median']:.2f} grey levels "
-          f"(the front-end's estimate, Immerkaer's Laplacian: what limits KLT in weak texture)")
+        print(
+            f"  step error (u, v)           mean ({m[0]:+.3f}, {m[1]:+.3f}) px, robust sigma ({r[0]:.3f}, {r[1]:.3f}) px  (bias vs noise)"
+        )
+    print(
+        f"  track lifetime              mean {s['track_lifetime_mean_frames']:.1f}  median "
+        f"{s['track_lifetime_median_frames']:.1f} frames;  tracks seen >= 2 frames: mean "
+        f"{s['continued_track_lifetime_mean_frames']:.1f}  median {s['continued_track_lifetime_median_frames']:.1f}"
+    )
+    print(
+        f"  image noise (left camera)   median {s['image_noise_sigma_median']:.2f} grey levels "
+        f"(the front-end's estimate, Immerkaer's Laplacian: what limits KLT in weak texture)"
+    )
     if "spearman_weight_vs_error" in s:
-        print(f"  Spearman rho(weight, error) {s['spearman_weight_vs_error']:+.3f}   "
-              f"(rho(e_fb, error) {s['spearman_fb_vs_error']:+.3f});  vs error from birth "
-              f"{s.get('spearman_weight_vs_drift', float('nan')):+.3f}")
-        print("  rho(evidence, error)        " + "  ".join(
-            f"{k} {v:+.2f}" for k, v in s["spearman_evidence_vs_error"].items()))
+        print(
+            f"  Spearman rho(weight, error) {s['spearman_weight_vs_error']:+.3f}   "
+            f"(rho(e_fb, error) {s['spearman_fb_vs_error']:+.3f});  vs error from birth "
+            f"{s.get('spearman_weight_vs_drift', float('nan')):+.3f}"
+        )
+        print("  rho(evidence, error)        " + "  ".join(f"{k} {v:+.2f}" for k, v in s["spearman_evidence_vs_error"].items()))
     if s["stereo"]:
         print(f"  stereo precision (<1 px)    {s['stereo_precision_1px']:.3f}  over {s['stereo_matches_with_truth']}")
     if "elapsed_ms_median" in s:
-        print(f"  time per frame, 1 thread    wall median {s['elapsed_ms_median']:.2f} ms  p99 {s['elapsed_ms_p99']:.2f} ms"
-              f";  thread CPU median {s['cpu_ms_median']:.2f} ms  p99 {s['cpu_ms_p99']:.2f} ms  (target < 8 ms)")
-        print(f"  machine load (1-min avg)    {s['load_average_1min']:.2f} on {os.cpu_count()} CPUs;  stage CPU medians: " +
-              "  ".join(f"{k[:-3]} {v:.2f}" for k, v in s["stage_cpu_ms_median"].items()))
+        print(
+            f"  time per frame, 1 thread    wall median {s['elapsed_ms_median']:.2f} ms  p99 {s['elapsed_ms_p99']:.2f} ms"
+            f";  thread CPU median {s['cpu_ms_median']:.2f} ms  p99 {s['cpu_ms_p99']:.2f} ms  (target < 8 ms)"
+        )
+        print(
+            f"  machine load (1-min avg)    {s['load_average_1min']:.2f} on {os.cpu_count()} CPUs;  stage CPU medians: "
+            + "  ".join(f"{k[:-3]} {v:.2f}" for k, v in s["stage_cpu_ms_median"].items())
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -472,30 +520,37 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise", type=float, default=1.0, help="synthetic: sensor noise, grey levels")
     ap.add_argument("--particles", type=int, default=0, help="synthetic: marine-snow blobs per frame")
     ap.add_argument("--distortion", default="radtan", choices=["none", "radtan", "equidistant"])
-    ap.add_argument("--stereo-keyframes-only", action="store_true",
-                    help="match stereo on the front-end's keyframes only, as the pipeline does for the estimator's")
+    ap.add_argument(
+        "--stereo-keyframes-only",
+        action="store_true",
+        help="match stereo on the front-end's keyframes only, as the pipeline does for the estimator's",
+    )
     ap.add_argument("--json", help="also write the figures to this JSON file")
-    ap.add_argument("--epipolar", action="store_true",
-                    help="real stereo without ground truth: only the epipolar error of the matches")
+    ap.add_argument("--epipolar", action="store_true", help="real stereo without ground truth: only the epipolar error of the matches")
     ap.add_argument("--dump", help="write per-observation evidence, weight and true error to this .npz")
     a = ap.parse_args(argv)
     if a.synthetic:
         from bench.plane_sequence import PlaneSequenceSpec, write_plane_sequence
-        seq = write_plane_sequence(a.synthetic, PlaneSequenceSpec(
-            n_frames=a.frames, turbidity=a.turbidity, noise_sigma=a.noise, particles=a.particles,
-            distortion_model=a.distortion))
+
+        seq = write_plane_sequence(
+            a.synthetic,
+            PlaneSequenceSpec(
+                n_frames=a.frames, turbidity=a.turbidity, noise_sigma=a.noise, particles=a.particles, distortion_model=a.distortion
+            ),
+        )
     elif a.sequence:
         seq = Path(a.sequence)
     else:
         ap.error("give a SEQUENCE folder or --synthetic DIR")
     if a.epipolar:
         e = stereo_epipolar(Path(seq), a.config)
-        print(f"sequence {e['sequence']}: {e['frames']} stereo pairs, features/frame {e['features_per_frame_mean']:.1f}, "
-              f"stereo matches/frame {e['stereo_matches_per_frame_mean']:.1f}; epipolar error median "
-              f"{e['epipolar_median_px']:.3f} px, p95 {e['epipolar_p95_px']:.3f} px, max {e['epipolar_max_px']:.3f} px")
+        print(
+            f"sequence {e['sequence']}: {e['frames']} stereo pairs, features/frame {e['features_per_frame_mean']:.1f}, "
+            f"stereo matches/frame {e['stereo_matches_per_frame_mean']:.1f}; epipolar error median "
+            f"{e['epipolar_median_px']:.3f} px, p95 {e['epipolar_p95_px']:.3f} px, max {e['epipolar_max_px']:.3f} px"
+        )
         return 0
-    s = evaluate(Path(seq), a.config, a.max_frames, stereo=not a.mono, dump=a.dump,
-                 stereo_keyframes_only=a.stereo_keyframes_only)
+    s = evaluate(Path(seq), a.config, a.max_frames, stereo=not a.mono, dump=a.dump, stereo_keyframes_only=a.stereo_keyframes_only)
     print_summary(s)
     if a.json:
         tmp = a.json + ".tmp"

@@ -34,8 +34,10 @@ def _rig(width: int, height: int):
     T0 = np.eye(4)
     T1 = np.eye(4)
     T1[0, 3] = 0.12
-    cams = tuple(CameraModel(f"cam{k}", width, height, 400.0, 400.0, width / 2, height / 2, "radtan",
-                             (-0.1, 0.01, 0.0, 0.0), T, rate_hz=30.0) for k, T in enumerate((T0, T1)))
+    cams = tuple(
+        CameraModel(f"cam{k}", width, height, 400.0, 400.0, width / 2, height / 2, "radtan", (-0.1, 0.01, 0.0, 0.0), T, rate_hz=30.0)
+        for k, T in enumerate((T0, T1))
+    )
     return Rig("bench", cams, ImuModel(1.7e-4, 2e-3, 2e-5, 3e-3, 200.0), PressureModel(rate_hz=10.0))
 
 
@@ -142,35 +144,48 @@ def main() -> int:
     for p in (asl, back):
         shutil.rmtree(p, ignore_errors=True)
     mcap.unlink(missing_ok=True)
-    print(f"hvio bench_io: {a.minutes:g} min, stereo {a.width}x{a.height} @ 30 Hz, IMU 200 Hz, pressure 10 Hz; "
-          f"data in {work}")
+    print(f"hvio bench_io: {a.minutes:g} min, stereo {a.width}x{a.height} @ 30 Hz, IMU 200 Hz, pressure 10 Hz; data in {work}")
     rows, ok = [], True
     try:
         gen, s, rss = run_phase(["generate", str(asl), str(a.minutes), str(a.width), str(a.height)])
         print(f"  generate            {s:8.1f} s  peak RSS {rss:7.1f} MB  ({gen}, ASL {_du(asl) / 1e6:.0f} MB)")
-        for label, args, size_of in (("read ASL (decoded)", ["read", str(asl)], asl),
-                                     ("convert ASL->MCAP", ["convert", str(asl), str(mcap), "mcap"], asl),
-                                     ("read MCAP (decoded)", ["read", str(mcap)], mcap),
-                                     ("convert MCAP->ASL", ["convert", str(mcap), str(back), "asl"], mcap)):
+        for label, args, size_of in (
+            ("read ASL (decoded)", ["read", str(asl)], asl),
+            ("convert ASL->MCAP", ["convert", str(asl), str(mcap), "mcap"], asl),
+            ("read MCAP (decoded)", ["read", str(mcap)], mcap),
+            ("convert MCAP->ASL", ["convert", str(mcap), str(back), "asl"], mcap),
+        ):
             res, s, rss = run_phase(args)
             mb = _du(size_of) / 1e6
             passed = rss < a.max_rss_mb
             ok &= passed
-            rows.append({"phase": label, "seconds": s, "messages": res["messages"], "msgs_per_s": res["messages"] / s,
-                         "input_mb": mb, "mb_per_s": mb / s, "peak_rss_mb": rss})
-            print(f"  {label:19s} {s:8.1f} s  {res['messages'] / s:9.0f} msg/s  {mb / s:7.1f} MB/s  "
-                  f"peak RSS {rss:7.1f} MB  {'ok' if passed else 'OVER LIMIT'}")
+            rows.append(
+                {
+                    "phase": label,
+                    "seconds": s,
+                    "messages": res["messages"],
+                    "msgs_per_s": res["messages"] / s,
+                    "input_mb": mb,
+                    "mb_per_s": mb / s,
+                    "peak_rss_mb": rss,
+                }
+            )
+            print(
+                f"  {label:19s} {s:8.1f} s  {res['messages'] / s:9.0f} msg/s  {mb / s:7.1f} MB/s  "
+                f"peak RSS {rss:7.1f} MB  {'ok' if passed else 'OVER LIMIT'}"
+            )
         t0 = time.perf_counter()
         lossless = True
         for cam in ("cam0", "cam1"):
             names = sorted(os.listdir(asl / "mav0" / cam / "data"))
-            _, mismatch, errors = filecmp.cmpfiles(asl / "mav0" / cam / "data", back / "mav0" / cam / "data", names,
-                                                   shallow=False)
+            _, mismatch, errors = filecmp.cmpfiles(asl / "mav0" / cam / "data", back / "mav0" / cam / "data", names, shallow=False)
             lossless &= bool(names) and not mismatch and not errors
         for rel in ("imu0/data.csv", "pressure0/data.csv", "cam0/data.csv", "cam1/data.csv"):
             lossless &= filecmp.cmp(asl / "mav0" / rel, back / "mav0" / rel, shallow=False)
-        print(f"  round trip ASL->MCAP->ASL byte-identical: {lossless} ({time.perf_counter() - t0:.1f} s to check); "
-              f"MCAP {_du(mcap) / 1e6:.0f} MB")
+        print(
+            f"  round trip ASL->MCAP->ASL byte-identical: {lossless} ({time.perf_counter() - t0:.1f} s to check); "
+            f"MCAP {_du(mcap) / 1e6:.0f} MB"
+        )
         ok &= lossless
         print(f"  peak RSS limit {a.max_rss_mb:.0f} MB: {'PASS' if ok else 'FAIL'}")
     finally:

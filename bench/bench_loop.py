@@ -45,8 +45,24 @@ REVISIT_M = 0.5  # a revisit: the camera's footprint (about 1 m at the tanks' al
 def simulate(scene: str, seed: int, duration: float, out: Path, scale: float = 1.0) -> None:
     if (out / "mav0" / "state_groundtruth_estimate0" / "data.csv").exists():
         return
-    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "simulate", "--scene", scene, "--seed", str(seed),
-           "--duration", str(duration), "--no-depth", "--out", str(out), "--overwrite", "--scale", str(scale)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "hybrid_vio.cli.main",
+        "simulate",
+        "--scene",
+        scene,
+        "--seed",
+        str(seed),
+        "--duration",
+        str(duration),
+        "--no-depth",
+        "--out",
+        str(out),
+        "--overwrite",
+        "--scale",
+        str(scale),
+    ]
     print("[bench] simulating:", " ".join(cmd[3:]), flush=True)
     subprocess.run(cmd, check=True, cwd=REPO)
 
@@ -85,9 +101,16 @@ def loop_errors(gt, loops_csv: Path) -> list[dict]:
         T[:3, 3] = [float(x) for x in c[2:5]]
         truth = np.linalg.inv(gt_pose(gt, int(c[0]))) @ gt_pose(gt, int(c[1]))
         E = np.linalg.inv(truth) @ T
-        rows.append({"t_query_ns": int(c[0]), "accepted": c[11] == "1", "reason": c[12], "inliers": int(c[9]),
-                     "err_m": float(np.linalg.norm(E[:3, 3])),
-                     "err_deg": float(np.degrees(Rotation.from_matrix(E[:3, :3]).magnitude()))})
+        rows.append(
+            {
+                "t_query_ns": int(c[0]),
+                "accepted": c[11] == "1",
+                "reason": c[12],
+                "inliers": int(c[9]),
+                "err_m": float(np.linalg.norm(E[:3, 3])),
+                "err_deg": float(np.degrees(Rotation.from_matrix(E[:3, :3]).magnitude())),
+            }
+        )
     return rows
 
 
@@ -121,8 +144,24 @@ def revisit_recall(gt, nodes_tum: Path, loops: list[dict], min_age_s: float) -> 
 def run_one(seq: Path, config: Path, out: Path, reuse: bool) -> dict:
     if reuse and (out / "run.json").exists():
         return json.loads((out / "run.json").read_text())
-    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "run", "--seq", str(seq), "--config", str(config),
-           "--out", str(out), "--overwrite", "--no-mcap", "--set", "loop.enabled=true", "--set", "census.enabled=false"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "hybrid_vio.cli.main",
+        "run",
+        "--seq",
+        str(seq),
+        "--config",
+        str(config),
+        "--out",
+        str(out),
+        "--overwrite",
+        "--no-mcap",
+        "--set",
+        "loop.enabled=true",
+        "--set",
+        "census.enabled=false",
+    ]
     subprocess.run(cmd, cwd=REPO, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     return json.loads((out / "run.json").read_text())
 
@@ -133,19 +172,20 @@ def main() -> int:
     ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     ap.add_argument("--duration", type=float, default=100.0)
     ap.add_argument("--scale", type=float, default=1.0, help="image scale of the simulation (hvio simulate --scale)")
-    ap.add_argument("--variants", nargs="+", choices=["radius", "bow"], default=["radius"],
-                    help="loop.place_recognition of each run")
+    ap.add_argument("--variants", nargs="+", choices=["radius", "bow"], default=["radius"], help="loop.place_recognition of each run")
     ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_loop")
-    ap.add_argument("--sim-cache", type=Path, default=None,
-                    help="folder of sequences <scene>_s<seed>_<duration>s[_x<scale>]")
+    ap.add_argument("--sim-cache", type=Path, default=None, help="folder of sequences <scene>_s<seed>_<duration>s[_x<scale>]")
     ap.add_argument("--reuse", action="store_true", help="keep runs of --work that finished")
-    ap.add_argument("--set", action="append", default=[],
-                    help="extra overrides for the run, section.key=value (e.g. estimator.map_reuse=true)")
+    ap.add_argument(
+        "--set", action="append", default=[], help="extra overrides for the run, section.key=value (e.g. estimator.map_reuse=true)"
+    )
     a = ap.parse_args()
 
-    print("| scene | seed | variant | ATE % live | ATE % loop | accepted | true | false | worst accepted err m / deg "
-          "| refused (by reason) | refused rows false / true | recall | loop CPU s | loop CPU / s of sequence "
-          "| pipeline CPU s |")
+    print(
+        "| scene | seed | variant | ATE % live | ATE % loop | accepted | true | false | worst accepted err m / deg "
+        "| refused (by reason) | refused rows false / true | recall | loop CPU s | loop CPU / s of sequence "
+        "| pipeline CPU s |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for scene in a.scenes:
         for seed in a.seeds:
@@ -194,9 +234,11 @@ def bench_row(a, scene: str, seed: int, variant: str) -> str:
     seg = info["loop"]["segments"][0] if info["loop"].get("segments") else {}
     seq_s = info["timing"]["sequence_s"]
     cpu = info["loop"].get("thread_cpu_s", 0.0)
-    return (f"| {scene} | {seed} | {variant} | {live:.3f} | {loop:.3f} | {len(acc)} | {len(acc) - len(false)} | "
-            f"{len(false)} | {worst} | {json.dumps(seg.get('refused', {}))} | {n_bad} / {len(refused) - n_bad} | "
-            f"{found} / {revisits} | {cpu:.1f} | {cpu / seq_s if seq_s else 0:.3f} | {info['timing']['pipeline_cpu_s']:.1f} |")
+    return (
+        f"| {scene} | {seed} | {variant} | {live:.3f} | {loop:.3f} | {len(acc)} | {len(acc) - len(false)} | "
+        f"{len(false)} | {worst} | {json.dumps(seg.get('refused', {}))} | {n_bad} / {len(refused) - n_bad} | "
+        f"{found} / {revisits} | {cpu:.1f} | {cpu / seq_s if seq_s else 0:.3f} | {info['timing']['pipeline_cpu_s']:.1f} |"
+    )
 
 
 if __name__ == "__main__":

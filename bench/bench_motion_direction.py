@@ -74,11 +74,18 @@ def evaluate(seq: Path, config: str, gap: int, max_frames: int = 0) -> dict:
     if len(err_deg) < 3:
         raise SystemExit(f"{seq}: only {len(err_deg)} frame pairs share 20 tracks at gap {gap}")
     e, ee, et = np.array(err_deg), np.array(elev_est), np.array(elev_true)
-    return {"sequence": str(seq), "config": config, "gap_frames": gap, "pairs": int(len(e)),
-            "direction_error_deg_median": float(np.median(e)), "direction_error_deg_mean": float(e.mean()),
-            "elevation_error_deg_mean": float((ee - et).mean()), "elevation_error_deg_std": float((ee - et).std()),
-            "true_elevation_deg_std": float(et.std()),
-            "elevation_slope": float(np.polyfit(et, ee, 1)[0])}
+    return {
+        "sequence": str(seq),
+        "config": config,
+        "gap_frames": gap,
+        "pairs": int(len(e)),
+        "direction_error_deg_median": float(np.median(e)),
+        "direction_error_deg_mean": float(e.mean()),
+        "elevation_error_deg_mean": float((ee - et).mean()),
+        "elevation_error_deg_std": float((ee - et).std()),
+        "true_elevation_deg_std": float(et.std()),
+        "elevation_slope": float(np.polyfit(et, ee, 1)[0]),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -90,10 +97,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, help="also write the figures here")
     a = ap.parse_args(argv)
     s = evaluate(a.sequence, a.config, a.gap, a.max_frames)
-    print(f"{a.sequence.name} ({Path(a.config).name}, gap {a.gap}, {s['pairs']} pairs): direction error median "
-          f"{s['direction_error_deg_median']:.2f} deg; elevation error {s['elevation_error_deg_mean']:+.2f} "
-          f"+- {s['elevation_error_deg_std']:.2f} deg (true elevation spread {s['true_elevation_deg_std']:.2f}); "
-          f"slope est/true {s['elevation_slope']:.3f}")
+    print(
+        f"{a.sequence.name} ({Path(a.config).name}, gap {a.gap}, {s['pairs']} pairs): direction error median "
+        f"{s['direction_error_deg_median']:.2f} deg; elevation error {s['elevation_error_deg_mean']:+.2f} "
+        f"+- {s['elevation_error_deg_std']:.2f} deg (true elevation spread {s['true_elevation_deg_std']:.2f}); "
+        f"slope est/true {s['elevation_slope']:.3f}"
+    )
     if a.json:
         a.json.write_text(json.dumps(s, indent=2))
     return 0

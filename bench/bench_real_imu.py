@@ -63,10 +63,8 @@ def main() -> int:
         errs_r.append(np.degrees((R_pred.inv() * R_gt[j]).magnitude()))
     errs_p, errs_r = np.array(errs_p), np.array(errs_r)
     print(f"{len(errs_p)} windows of {a.window_s:.1f} s over {gt.t_s[-1] - gt.t_s[0]:.0f} s of real motion")
-    print(f"position error  median {np.median(errs_p):.4f} m  p90 {np.percentile(errs_p, 90):.4f} m  "
-          f"max {errs_p.max():.4f} m")
-    print(f"rotation error  median {np.median(errs_r):.4f} deg  p90 {np.percentile(errs_r, 90):.4f} deg  "
-          f"max {errs_r.max():.4f} deg")
+    print(f"position error  median {np.median(errs_p):.4f} m  p90 {np.percentile(errs_p, 90):.4f} m  max {errs_p.max():.4f} m")
+    print(f"rotation error  median {np.median(errs_r):.4f} deg  p90 {np.percentile(errs_r, 90):.4f} deg  max {errs_r.max():.4f} deg")
     return 0
 
 

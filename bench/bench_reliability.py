@@ -42,8 +42,10 @@ def table_lines(rows: dict[tuple[str, str], dict[int, float]]) -> list[str]:
     """Per scene and variant: ATE % per seed, mean, worst, and the mean against hand-made's
     (over the seeds the scene has; '-' where a variant lacks one)."""
     seeds = sorted({s for v in rows.values() for s in v})
-    lines = ["| scene | variant | " + " | ".join(f"seed {s}" for s in seeds) + " | mean | worst | mean vs hand-made |",
-             "|---|---|" + "---|" * (len(seeds) + 3)]
+    lines = [
+        "| scene | variant | " + " | ".join(f"seed {s}" for s in seeds) + " | mean | worst | mean vs hand-made |",
+        "|---|---|" + "---|" * (len(seeds) + 3),
+    ]
     for scene, variant in sorted(rows, key=lambda k: (k[0], k[1] != "handmade", k[1])):
         ate = rows[(scene, variant)]
         own = [s for s in seeds if s in ate]
@@ -85,8 +87,10 @@ def main() -> int:
             weight.weights(x)
             per_frame.append((time.perf_counter() - t0) * 1e3)
         per_frame.sort()
-        print(f"[bench] {n:4d} features/frame: median {statistics.median(per_frame):.4f} ms, "
-              f"p99 {per_frame[int(0.99 * len(per_frame))]:.4f} ms per frame (wall, one thread, incl. the Python call)")
+        print(
+            f"[bench] {n:4d} features/frame: median {statistics.median(per_frame):.4f} ms, "
+            f"p99 {per_frame[int(0.99 * len(per_frame))]:.4f} ms per frame (wall, one thread, incl. the Python call)"
+        )
     return 0
 
 

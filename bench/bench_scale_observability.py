@@ -26,8 +26,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from hybrid_vio.io.asl import AslSequence  # noqa: E402
 
 
-def scale_fit(t_ns: np.ndarray, depth_m: np.ndarray, gt_t_ns: np.ndarray, gt_z_m: np.ndarray,
-              window_s: float) -> tuple[float, float, float]:
+def scale_fit(
+    t_ns: np.ndarray, depth_m: np.ndarray, gt_t_ns: np.ndarray, gt_z_m: np.ndarray, window_s: float
+) -> tuple[float, float, float]:
     """(s, sigma_s, rms heave) over the first window_s seconds of pressure."""
     m = (t_ns - t_ns[0]) < window_s * 1e9
     z = np.interp(t_ns[m], gt_t_ns, gt_z_m)

@@ -28,8 +28,9 @@ def main() -> int:
     ap.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=0, help="also time N rendering processes (0: skip)")
-    ap.add_argument("--appearance-cost", action="store_true",
-                    help="also: the renderer with the UODD animals vs the procedural ones, interleaved")
+    ap.add_argument(
+        "--appearance-cost", action="store_true", help="also: the renderer with the UODD animals vs the procedural ones, interleaved"
+    )
     args = ap.parse_args()
 
     import torch
@@ -51,26 +52,27 @@ def main() -> int:
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     cpu0 = time.process_time()
-    for i, off in enumerate(offs[1: args.frames + 1]):
+    for i, off in enumerate(offs[1 : args.frames + 1]):
         render_frame(world, off * 1e-9, i + 1)
     wall = time.perf_counter() - t0
     cpu = time.process_time() - cpu0
     stages: dict[str, float] = {}
-    for i, off in enumerate(offs[1: args.frames + 1]):  # again, with per-stage CPU clocks
+    for i, off in enumerate(offs[1 : args.frames + 1]):  # again, with per-stage CPU clocks
         render_frame(world, off * 1e-9, i + 1, cpu_s=stages)
     cams = world.rig.cameras
-    n = len(offs[1: args.frames + 1])
+    n = len(offs[1 : args.frames + 1])
     kind = "stereo" if len(cams) > 1 else "mono"
     print(f"scene {scene.name}: {kind} {cams[0].width}x{cams[0].height}, {n} frames, torch threads {args.threads}")
     print(f"world build (textures, backscatter tables): {t_build:.2f} s")
-    print(f"rendered {kind} frames/s: {n / wall:.2f}  (wall {wall / n * 1e3:.0f} ms/frame, "
-          f"CPU {cpu / n * 1e3:.0f} ms/frame -> {n / max(cpu, 1e-9):.2f} frames per CPU-second)")
+    print(
+        f"rendered {kind} frames/s: {n / wall:.2f}  (wall {wall / n * 1e3:.0f} ms/frame, "
+        f"CPU {cpu / n * 1e3:.0f} ms/frame -> {n / max(cpu, 1e-9):.2f} frames per CPU-second)"
+    )
     print(f"load average (1 min) at start/end: {load0:.2f} / {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    n_s = len(offs[1: args.frames + 1])
-    print("CPU ms per frame by stage (all cameras): " +
-          ", ".join(f"{k} {v / n_s * 1e3:.1f}" for k, v in stages.items()))
+    n_s = len(offs[1 : args.frames + 1])
+    print("CPU ms per frame by stage (all cameras): " + ", ".join(f"{k} {v / n_s * 1e3:.1f}" for k, v in stages.items()))
     if args.appearance_cost:
-        _appearance_cost(world, scene, offs[1: args.frames + 1])
+        _appearance_cost(world, scene, offs[1 : args.frames + 1])
     if args.workers > 1:
         _time_workers(world, kind, args.workers, args.frames)
     return 0
@@ -105,9 +107,11 @@ def _time_workers(world, kind: str, workers: int, frames: int) -> None:
         n_got += 1
     wall_w = time.perf_counter() - t1
     it.close()  # shuts the pool down (the frames in flight finish first)
-    print(f"{workers} worker processes: {n_got / wall_w:.2f} {kind} frames/s over {n_got} frames "
-          f"(start-up and {warm} warm-up frames {t_first:.1f} s, not counted); "
-          f"load {load0:.2f} / {os.getloadavg()[0]:.2f}")
+    print(
+        f"{workers} worker processes: {n_got / wall_w:.2f} {kind} frames/s over {n_got} frames "
+        f"(start-up and {warm} warm-up frames {t_first:.1f} s, not counted); "
+        f"load {load0:.2f} / {os.getloadavg()[0]:.2f}"
+    )
 
 
 def _appearance_cost(world, scene, offs) -> None:
@@ -123,18 +127,15 @@ def _appearance_cost(world, scene, offs) -> None:
     for link in world.kin.camera_links:
         T_c_b = np.linalg.inv(world.kin.T_b(link))
         T_c_lamps.append([T_c_b @ world.kin.T_b(lk) for lk in world.kin.light_links])
-    procedural = Renderer(scene, list(world.rig.cameras), T_c_lamps, world.seabed, world.animals,
-                          real_appearance=False)
+    procedural = Renderer(scene, list(world.rig.cameras), T_c_lamps, world.seabed, world.animals, real_appearance=False)
     acc = {"UODD instances": 0.0, "procedural": 0.0}
     for off in offs:
-        T = [sensor_poses(world.traj.matrices(np.array([off * 1e-9])), world.kin.T_b(lk))[0]
-             for lk in world.kin.camera_links]
+        T = [sensor_poses(world.traj.matrices(np.array([off * 1e-9])), world.kin.T_b(lk))[0] for lk in world.kin.camera_links]
         for name, r in (("UODD instances", world.renderer), ("procedural", procedural)):
             t0 = time.process_time()
             r.render(T)
             acc[name] += time.process_time() - t0
-    print("ray cast + shading + water, CPU ms per frame: " +
-          ", ".join(f"{k} {v / max(len(offs), 1) * 1e3:.1f}" for k, v in acc.items()))
+    print("ray cast + shading + water, CPU ms per frame: " + ", ".join(f"{k} {v / max(len(offs), 1) * 1e3:.1f}" for k, v in acc.items()))
 
 
 if __name__ == "__main__":

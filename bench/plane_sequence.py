@@ -26,8 +26,8 @@ from scipy.spatial.transform import Rotation
 
 DISTORTION = {
     "none": [0.0, 0.0, 0.0, 0.0],
-    "radtan": [-0.28, 0.07, 0.0002, 0.00002],          # EuRoC-like
-    "equidistant": [-0.013, 0.021, -0.012, 0.0024],    # Kalibr fisheye-like (k1..k4)
+    "radtan": [-0.28, 0.07, 0.0002, 0.00002],  # EuRoC-like
+    "equidistant": [-0.013, 0.021, -0.012, 0.0024],  # Kalibr fisheye-like (k1..k4)
 }
 
 
@@ -48,9 +48,9 @@ class PlaneSequenceSpec:
     baseline_m: float = 0.12
     altitude_m: float = 2.0
     speed_mps: float = 0.35
-    turbidity: float = 0.0      # beta of (M7), 1/m; 0 = clear water
-    noise_sigma: float = 1.0    # grey levels
-    particles: int = 0          # marine snow blobs per frame
+    turbidity: float = 0.0  # beta of (M7), 1/m; 0 = clear water
+    noise_sigma: float = 1.0  # grey levels
+    particles: int = 0  # marine snow blobs per frame
     seed: int = 0
 
 
@@ -72,8 +72,7 @@ def _pose(spec: PlaneSequenceSpec, t: float) -> np.ndarray:
     """T_w_b at time t: body (= camera 0 up to T_b_c0) looking down, moving along x."""
     T = np.eye(4)
     down = Rotation.from_euler("x", 180, degrees=True)  # camera z -> world -z
-    wobble = Rotation.from_euler("xyz", [4 * np.sin(1.3 * t), 3 * np.sin(0.9 * t + 1), 8 * np.sin(0.5 * t)],
-                                 degrees=True)
+    wobble = Rotation.from_euler("xyz", [4 * np.sin(1.3 * t), 3 * np.sin(0.9 * t + 1), 8 * np.sin(0.5 * t)], degrees=True)
     T[:3, :3] = (wobble * down).as_matrix()
     T[:3, 3] = [spec.speed_mps * t, 0.4 * np.sin(0.6 * t), spec.altitude_m + 0.25 * np.sin(0.8 * t)]
     return T
@@ -89,8 +88,7 @@ def _rays(cam: dict) -> np.ndarray:
     if cam["model"] == "equidistant":
         xy = cv2.fisheye.undistortPoints(pts, K, D, criteria=_EXACT)
     else:
-        xy = cv2.undistortPoints(pts, K, D if cam["model"] == "radtan" else np.zeros(4), R=np.eye(3), P=np.eye(3),
-                                 criteria=_EXACT)
+        xy = cv2.undistortPoints(pts, K, D if cam["model"] == "radtan" else np.zeros(4), R=np.eye(3), P=np.eye(3), criteria=_EXACT)
     xy = xy.reshape(h, w, 2)
     return np.concatenate([xy, np.ones((h, w, 1))], axis=2)
 
@@ -135,10 +133,21 @@ def write_plane_sequence(out_dir: str | Path, spec: PlaneSequenceSpec = PlaneSeq
     T_c0_c1[:3, 3] = [spec.baseline_m, 0.002, -0.001]
     cams = []
     for k, T_b_c in enumerate((T_b_c0, T_b_c0 @ T_c0_c1)):
-        cams.append(dict(name=f"cam{k}", width=spec.width, height=spec.height, fx=spec.fx, fy=spec.fy,
-                         cx=(spec.width - 1) / 2 + 3.0 * k, cy=(spec.height - 1) / 2 - 2.0 * k,
-                         model=spec.distortion_model, distortion=DISTORTION[spec.distortion_model],
-                         T_b_c=T_b_c, rate_hz=spec.rate_hz))
+        cams.append(
+            dict(
+                name=f"cam{k}",
+                width=spec.width,
+                height=spec.height,
+                fx=spec.fx,
+                fy=spec.fy,
+                cx=(spec.width - 1) / 2 + 3.0 * k,
+                cy=(spec.height - 1) / 2 - 2.0 * k,
+                model=spec.distortion_model,
+                distortion=DISTORTION[spec.distortion_model],
+                T_b_c=T_b_c,
+                rate_hz=spec.rate_hz,
+            )
+        )
     rays = [_rays(c) for c in cams]
     mav0 = out / "mav0"
     for c in cams:
@@ -150,24 +159,24 @@ def write_plane_sequence(out_dir: str | Path, spec: PlaneSequenceSpec = PlaneSeq
     t0_ns = 1_700_000_000_000_000_000
     dt_ns = int(round(1e9 / spec.rate_hz))
     csv = ["#timestamp [ns],filename"]
-    gt = ["#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z [], "
-          "v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], b_w_RS_S_y [rad s^-1], "
-          "b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], b_a_RS_S_z [m s^-2]"]
+    gt = [
+        "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z [], "
+        "v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], b_w_RS_S_y [rad s^-1], "
+        "b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], b_a_RS_S_z [m s^-2]"
+    ]
     for i in range(spec.n_frames):
         t_ns = t0_ns + i * dt_ns
         t = i * dt_ns * 1e-9
         T_w_b = _pose(spec, t)
         v = (_pose(spec, t + 1e-3)[:3, 3] - _pose(spec, t - 1e-3)[:3, 3]) / 2e-3
         q = Rotation.from_matrix(T_w_b[:3, :3]).as_quat()  # x y z w
-        gt.append(f"{t_ns}," + ",".join(f"{x:.9f}" for x in (*T_w_b[:3, 3], q[3], q[0], q[1], q[2], *v)) +
-                  ",0,0,0,0,0,0")
-        particles = [(rng.uniform(0, spec.width), rng.uniform(0, spec.height), rng.uniform(1.5, 4.0))
-                     for _ in range(spec.particles)]
+        gt.append(f"{t_ns}," + ",".join(f"{x:.9f}" for x in (*T_w_b[:3, 3], q[3], q[0], q[1], q[2], *v)) + ",0,0,0,0,0,0")
+        particles = [(rng.uniform(0, spec.width), rng.uniform(0, spec.height), rng.uniform(1.5, 4.0)) for _ in range(spec.particles)]
         for k, c in enumerate(cams):
             T_w_c = T_w_b @ c["T_b_c"]
             R, p = T_w_c[:3, :3], T_w_c[:3, 3]
-            d_w = rays[k] @ R.T                      # ray directions (x, y, 1)_c in the world
-            s = -p[2] / d_w[..., 2]                  # plane z = 0; s = depth along the optical axis
+            d_w = rays[k] @ R.T  # ray directions (x, y, 1)_c in the world
+            s = -p[2] / d_w[..., 2]  # plane z = 0; s = depth along the optical axis
             X = p[None, None, :] + s[..., None] * d_w
             mapx = ((X[..., 0] - tex_origin[0]) / tex_res_m).astype(np.float32)
             mapy = ((X[..., 1] - tex_origin[1]) / tex_res_m).astype(np.float32)
@@ -175,9 +184,9 @@ def write_plane_sequence(out_dir: str | Path, spec: PlaneSequenceSpec = PlaneSeq
             J = 0.15 + 0.7 * J
             dist = s * np.linalg.norm(rays[k], axis=2)  # camera-object distance for (M7)
             att = np.exp(-spec.turbidity * dist)
-            img = J * att + 0.45 * (1.0 - att)           # (M7) with B = 0.45
+            img = J * att + 0.45 * (1.0 - att)  # (M7) with B = 0.45
             img = img * 255.0 + rng.normal(0.0, spec.noise_sigma, img.shape)
-            for (u, vv, r) in particles:  # the same snow in both eyes, slightly offset
+            for u, vv, r in particles:  # the same snow in both eyes, slightly offset
                 cv2.circle(img, (int(u + 6 * k), int(vv)), int(r), 250.0, -1, cv2.LINE_AA)
             img8 = np.clip(img, 0, 255).astype(np.uint8)
             ok, png = cv2.imencode(".png", img8)

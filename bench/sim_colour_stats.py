@@ -22,8 +22,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 BINS_M = (0.5, 1.0, 1.4, 1.8, 2.3, 3.0, 4.5)
-DOC_TIMES_S = {"tank_survey": 2.5, "harbor_turbid": 40.0, "pool_repetitive": 30.0, "agile_blur": None,
-               "blackout": None}
+DOC_TIMES_S = {"tank_survey": 2.5, "harbor_turbid": 40.0, "pool_repetitive": 30.0, "agile_blur": None, "blackout": None}
 
 
 def channel_stats(images_rgb: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -81,8 +80,10 @@ def main() -> int:
     if uodd:
         ims = [cv2.cvtColor(cv2.resize(cv2.imread(f), (400, 300)), cv2.COLOR_BGR2RGB) for f in uodd]
         m, s = channel_stats(ims)
-        print(f"uodd/val ({len(ims)} images) RGB mean {fmt(m.mean(0))} [p5 {fmt(np.percentile(m, 5, 0))} .. "
-              f"p95 {fmt(np.percentile(m, 95, 0))}]  std {fmt(s.mean(0))}")
+        print(
+            f"uodd/val ({len(ims)} images) RGB mean {fmt(m.mean(0))} [p5 {fmt(np.percentile(m, 5, 0))} .. "
+            f"p95 {fmt(np.percentile(m, 95, 0))}]  std {fmt(s.mean(0))}"
+        )
     pile = sorted(glob.glob(str(data / "seathru_pile" / "images" / "*.png")))
     if pile:
         for f in pile:
@@ -94,8 +95,10 @@ def main() -> int:
             beta, B, d = fit_water(rgb, depth)
             grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
             lum = 0.299 * m[0, 0] + 0.587 * m[0, 1] + 0.114 * m[0, 2]
-            print(f"seathru_pile {stamp}: RGB mean {fmt(m[0])} std {fmt(s[0])} grey mean {lum:5.1f} "
-                  f"std {grey.std():5.1f}; M7 fit (linear): B_c {np.round(B, 3)}, beta_c {np.round(beta, 2)} /m (pile at {d:.2f} m)")
+            print(
+                f"seathru_pile {stamp}: RGB mean {fmt(m[0])} std {fmt(s[0])} grey mean {lum:5.1f} "
+                f"std {grey.std():5.1f}; M7 fit (linear): B_c {np.round(B, 3)}, beta_c {np.round(beta, 2)} /m (pile at {d:.2f} m)"
+            )
             print(f"   contrast (std/mean of grey) per distance bin {BINS_M}: {' '.join(contrast_vs_distance(grey, depth))}")
     if args.real_only:
         return 0
@@ -116,8 +119,7 @@ def main() -> int:
             conts.append(contrast_vs_distance(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), dist))
         m, s = channel_stats(ims)
         grey = np.mean([cv2.cvtColor(im, cv2.COLOR_RGB2GRAY).std() for im in ims])
-        print(f"{name}: RGB mean {fmt(m.mean(0))} [min {fmt(m.min(0))} .. max {fmt(m.max(0))}]  std {fmt(s.mean(0))}"
-              f" grey std {grey:5.1f}")
+        print(f"{name}: RGB mean {fmt(m.mean(0))} [min {fmt(m.min(0))} .. max {fmt(m.max(0))}]  std {fmt(s.mean(0))} grey std {grey:5.1f}")
         print(f"   contrast per distance bin {BINS_M}: {' '.join(conts[len(conts) // 2])}")
         if args.write_docs:
             docs.mkdir(parents=True, exist_ok=True)
@@ -129,8 +131,7 @@ def save_small_png(bgr: np.ndarray, path: Path) -> None:
     """A 256-colour palette PNG (a few tens of KB): small enough for the repository."""
     from PIL import Image
 
-    Image.fromarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)).quantize(256, dither=Image.Dither.NONE).save(
-        path, optimize=True)
+    Image.fromarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)).quantize(256, dither=Image.Dither.NONE).save(path, optimize=True)
 
 
 def write_doc_frame(name: str, docs: Path) -> None:
@@ -158,8 +159,7 @@ def write_doc_frame(name: str, docs: Path) -> None:
         images, _ = render_frame(world, t, k)
         for im in images[: (2 if (len(images) > 1 and len(times) == 1) else 1)]:
             im = im if im.ndim == 3 else cv2.cvtColor(im, cv2.COLOR_GRAY2BGR)
-            tiles.append(cv2.resize(im, (320, int(round(320 * im.shape[0] / im.shape[1]))),
-                                    interpolation=cv2.INTER_AREA))
+            tiles.append(cv2.resize(im, (320, int(round(320 * im.shape[0] / im.shape[1]))), interpolation=cv2.INTER_AREA))
     save_small_png(np.hstack(tiles), docs / f"{name}.png")
     print(f"   wrote {docs / (name + '.png')} (t = {', '.join(f'{t:.1f}' for t in times)} s)")
 

@@ -36,8 +36,7 @@ def main() -> int:
     for i, (t, path) in enumerate(zip(t0, p0)):
         if int(t) not in right_of:
             continue
-        r = fe.process_stereo(int(t), cv2.imread(path, cv2.IMREAD_GRAYSCALE),
-                              cv2.imread(right_of[int(t)], cv2.IMREAD_GRAYSCALE))
+        r = fe.process_stereo(int(t), cv2.imread(path, cv2.IMREAD_GRAYSCALE), cv2.imread(right_of[int(t)], cv2.IMREAD_GRAYSCALE))
         if i % a.every == 0:
             s = r["stats"]
             print(f"{i} {(int(t) - int(t0[0])) * 1e-9:.2f} {s['tracked']} {s['detected']} {s['stereo_matched']}")

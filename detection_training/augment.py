@@ -20,14 +20,16 @@ class UnderwaterAugment(torch.nn.Module):
         b = x.shape[0]
         # colour cast: water absorbs red first; random per-channel gains, red the most variable
         cast = torch.rand(b, 1, 1, 1) < self.aug.colour_cast
-        gains = torch.stack([torch.empty(b).uniform_(0.6, 1.2), torch.empty(b).uniform_(0.85, 1.15),
-                             torch.empty(b).uniform_(0.85, 1.15)], 1).view(b, 3, 1, 1)
+        gains = torch.stack(
+            [torch.empty(b).uniform_(0.6, 1.2), torch.empty(b).uniform_(0.85, 1.15), torch.empty(b).uniform_(0.85, 1.15)], 1
+        ).view(b, 3, 1, 1)
         x = torch.where(cast, x * gains, x)
         # haze / turbidity: blend towards a green-blue water colour
         hazy = torch.rand(b, 1, 1, 1) < self.aug.haze
         t = torch.empty(b, 1, 1, 1).uniform_(0.0, self.aug.haze_max)
-        water = torch.stack([torch.empty(b).uniform_(0.05, 0.3), torch.empty(b).uniform_(0.4, 0.7),
-                             torch.empty(b).uniform_(0.35, 0.65)], 1).view(b, 3, 1, 1)
+        water = torch.stack(
+            [torch.empty(b).uniform_(0.05, 0.3), torch.empty(b).uniform_(0.4, 0.7), torch.empty(b).uniform_(0.35, 0.65)], 1
+        ).view(b, 3, 1, 1)
         x = torch.where(hazy, x * (1 - t) + water * t, x)
         # brightness / contrast / saturation jitter (cheap tensor ops; the per-channel gains above
         # already shift the hue the way water does)

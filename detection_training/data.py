@@ -80,8 +80,7 @@ def read_coco(annotations: str | Path, class_names: list[str], max_images: int =
 class LetterboxCache:
     """All images of a split, letterboxed to the input size, as one uint8 array [N, H, W, 3]."""
 
-    def __init__(self, split: CocoSplit, image_dir: str | Path, input_w: int, input_h: int, cache_dir: str | Path,
-                 progress=None) -> None:
+    def __init__(self, split: CocoSplit, image_dir: str | Path, input_w: int, input_h: int, cache_dir: str | Path, progress=None) -> None:
         image_dir = Path(image_dir)
         names = "|".join(im["file_name"] for im in split.images)
         key = hashlib.sha1((names + f"|{image_dir.resolve()}|{input_w}x{input_h}").encode()).hexdigest()[:16]
@@ -96,7 +95,7 @@ class LetterboxCache:
             images = np.empty((len(split.images), input_h, input_w, 3), np.uint8)
             scales = np.empty(len(split.images), np.float64)
             iterator = range(len(split.images))
-            for i in (progress(iterator, desc="caching images") if progress else iterator):
+            for i in progress(iterator, desc="caching images") if progress else iterator:
                 file = image_dir / split.images[i]["file_name"]
                 bgr = cv2.imread(str(file), cv2.IMREAD_COLOR)
                 if bgr is None:
@@ -114,8 +113,9 @@ class LetterboxCache:
         return len(self.images)
 
 
-def jitter_sample(image: np.ndarray, boxes: np.ndarray, labels: np.ndarray, rng: np.random.Generator, aug,
-                  min_side_px: float = 3.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def jitter_sample(
+    image: np.ndarray, boxes: np.ndarray, labels: np.ndarray, rng: np.random.Generator, aug, min_side_px: float = 3.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Random scale + placement + flips of one letterboxed sample (input size kept)."""
     h, w = image.shape[:2]
     s = float(rng.uniform(aug.scale_min, aug.scale_max))
@@ -127,7 +127,7 @@ def jitter_sample(image: np.ndarray, boxes: np.ndarray, labels: np.ndarray, rng:
     out = np.full_like(image, PAD_VALUE)
     x0, y0 = max(dx, 0), max(dy, 0)
     x1, y1 = min(dx + nw, w), min(dy + nh, h)
-    out[y0:y1, x0:x1] = resized[y0 - dy:y1 - dy, x0 - dx:x1 - dx]
+    out[y0:y1, x0:x1] = resized[y0 - dy : y1 - dy, x0 - dx : x1 - dx]
     b = boxes * (nw / w) if len(boxes) else boxes.copy()
     if len(b):
         b = b.copy()
@@ -160,7 +160,7 @@ def mosaic_sample(cache: LetterboxCache, idx: list[int], rng: np.random.Generato
         img, b, l = jitter_sample(cache.images[i], cache.boxes[i], cache.labels[i], rng, aug)
         small = cv2.resize(img, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
         ox, oy = (k % 2) * (w // 2), (k // 2) * (h // 2)
-        out[oy:oy + h // 2, ox:ox + w // 2] = small
+        out[oy : oy + h // 2, ox : ox + w // 2] = small
         if len(b):
             b = b * 0.5 + np.array([ox, oy, ox, oy], np.float32)
             keep = ((b[:, 2] - b[:, 0]) >= 3) & ((b[:, 3] - b[:, 1]) >= 3)

@@ -51,8 +51,9 @@ def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarr
     return np.array(keep, np.int64)
 
 
-def decode(raw: np.ndarray, points: np.ndarray, scale: float, image_w: int, image_h: int,
-           params: DecodeParams = DecodeParams()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def decode(
+    raw: np.ndarray, points: np.ndarray, scale: float, image_w: int, image_h: int, params: DecodeParams = DecodeParams()
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One image's raw output [N, 5 + C] -> (boxes [K, 4] xyxy original px, scores [K], classes [K]).
 
     score = sqrt(sigmoid(class) * sigmoid(centre-ness)); candidates above the threshold, the

@@ -6,8 +6,15 @@ import torch
 import torch.nn.functional as F
 
 
-def assign(points: torch.Tensor, strides: torch.Tensor, level_lo: torch.Tensor, level_hi: torch.Tensor,
-           boxes: torch.Tensor, labels: torch.Tensor, radius: float):
+def assign(
+    points: torch.Tensor,
+    strides: torch.Tensor,
+    level_lo: torch.Tensor,
+    level_hi: torch.Tensor,
+    boxes: torch.Tensor,
+    labels: torch.Tensor,
+    radius: float,
+):
     """Per point: the class (-1 = background) and the box it regresses to ([N], [N, 4]).
 
     A point is positive for a box when it lies inside the box and within ``radius`` strides of
@@ -66,8 +73,7 @@ class DetectionLoss:
 
     def __call__(self, pred: torch.Tensor, boxes: list[torch.Tensor], labels: list[torch.Tensor]) -> dict:
         b = pred.shape[0]
-        cls_t, box_t = zip(*[assign(self.points, self.strides, self.lo, self.hi, bx, lb, self.radius)
-                             for bx, lb in zip(boxes, labels)])
+        cls_t, box_t = zip(*[assign(self.points, self.strides, self.lo, self.hi, bx, lb, self.radius) for bx, lb in zip(boxes, labels)])
         cls_t = torch.stack(cls_t)  # [B, N]
         box_t = torch.stack(box_t)  # [B, N, 4]
         pos = cls_t >= 0
@@ -82,8 +88,10 @@ class DetectionLoss:
             tbox = box_t[pos]
             lt = pts - tbox[:, :2]
             rb = tbox[:, 2:] - pts
-            ctr_t = torch.sqrt((torch.min(lt[:, 0], rb[:, 0]) / torch.max(lt[:, 0], rb[:, 0])).clamp(min=0)
-                               * (torch.min(lt[:, 1], rb[:, 1]) / torch.max(lt[:, 1], rb[:, 1])).clamp(min=0))
+            ctr_t = torch.sqrt(
+                (torch.min(lt[:, 0], rb[:, 0]) / torch.max(lt[:, 0], rb[:, 0])).clamp(min=0)
+                * (torch.min(lt[:, 1], rb[:, 1]) / torch.max(lt[:, 1], rb[:, 1])).clamp(min=0)
+            )
             loss_box = (giou_loss(pbox, tbox) * ctr_t).sum() / ctr_t.sum().clamp(min=1e-6)
             loss_ctr = F.binary_cross_entropy_with_logits(pred[..., 4][pos], ctr_t, reduction="sum") / num_pos
         else:

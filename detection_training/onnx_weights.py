@@ -65,12 +65,16 @@ def load_onnx_weights(model: nn.Module, path: str | Path, input_hw: tuple[int, i
     path = Path(path)
     ours, theirs = _convs_in_call_order(model, input_hw), _onnx_convs(path)
     if len(ours) != len(theirs):
-        raise ModelError(f"{path}: {len(theirs)} Conv nodes, the configured model has {len(ours)} convolutions "
-                         f"(model.widths/depths/fpn_channels must be those of the export)")
+        raise ModelError(
+            f"{path}: {len(theirs)} Conv nodes, the configured model has {len(ours)} convolutions "
+            f"(model.widths/depths/fpn_channels must be those of the export)"
+        )
     for k, ((conv, bn), (name, w, b)) in enumerate(zip(ours, theirs)):
         if tuple(conv.weight.shape) != w.shape:
-            raise ModelError(f"{path}: Conv node {k} ('{name}') weight {list(w.shape)} does not fit the model's "
-                             f"convolution {k} {list(conv.weight.shape)}")
+            raise ModelError(
+                f"{path}: Conv node {k} ('{name}') weight {list(w.shape)} does not fit the model's "
+                f"convolution {k} {list(conv.weight.shape)}"
+            )
         conv.weight.copy_(torch.from_numpy(np.array(w)))
         bias = torch.from_numpy(np.array(b)) if b is not None else torch.zeros(w.shape[0])
         if bn is None:

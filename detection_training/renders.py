@@ -20,8 +20,17 @@ SPECIES = ("sea_cucumber", "sea_urchin", "scallop")
 TRAIN_MIN_SEED = 100  # evaluation uses seeds below this (1-6, 51-53): training never sees them
 
 
-def render_set(scene_name: str, seed: int, frames: int, every_s: float, out: Path, procedural: bool,
-               start_s: float = 1.0, cameras: int = 1, scale: float = 1.0):
+def render_set(
+    scene_name: str,
+    seed: int,
+    frames: int,
+    every_s: float,
+    out: Path,
+    procedural: bool,
+    start_s: float = 1.0,
+    cameras: int = 1,
+    scale: float = 1.0,
+):
     """PNG frames of the first ``cameras`` cameras every ``every_s`` from ``start_s`` and their
     COCO annotations (detector species only); returns the json's path and the world.
     ``scale`` < 1 renders smaller images (as ``hvio simulate --scale``): 0.5 gives 320 x 240,
@@ -76,8 +85,7 @@ def main(argv: list[str] | None = None) -> int:
             if (d / "annotations.json").exists():
                 print(f"{d}: done before, kept", flush=True)
                 continue
-            ann, _ = render_set(scene, seed, args.frames, args.every_s, d, not args.uodd_look, args.start_s, args.cameras,
-                               args.scale)
+            ann, _ = render_set(scene, seed, args.frames, args.every_s, d, not args.uodd_look, args.start_s, args.cameras, args.scale)
             n = [sum(a["category_id"] == k for a in json.loads(ann.read_text())["annotations"]) for k in range(3)]
             print(f"{d}: boxes c/u/s {n} in {time.perf_counter() - t0:.0f} s", flush=True)
     return 0

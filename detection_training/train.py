@@ -80,7 +80,7 @@ def evaluate(model: torch.nn.Module, cache: LetterboxCache, split, gt, batch: in
     pts = grid_points(h, w)
     dets = []
     for i0 in range(0, len(cache), batch):
-        raw = model(normalise(to_input(cache.images[i0:i0 + batch]), MEAN, STD)).numpy()
+        raw = model(normalise(to_input(cache.images[i0 : i0 + batch]), MEAN, STD)).numpy()
         for j, r in enumerate(raw):
             im = split.images[i0 + j]
             boxes, scores, classes = decode(r, pts, float(cache.scales[i0 + j]), im["width"], im["height"], DecodeParams())
@@ -121,8 +121,7 @@ def plot_curves(log: list[dict], path: Path) -> None:
     os.replace(tmp, path)
 
 
-def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progress=None, log_fn=print,
-          stop_after_epoch: int = 0) -> dict:
+def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progress=None, log_fn=print, stop_after_epoch: int = 0) -> dict:
     """Trains (or resumes) into cfg.out_dir; returns the summary of the last epoch.
 
     ``stop_after_epoch`` > 0 ends this call after that epoch (as an interruption would); the
@@ -147,8 +146,10 @@ def train(cfg: DetectorTrainConfig, config_dir: Path, resume: bool = True, progr
         log = json.loads((out / "train_log.json").read_text()) if (out / "train_log.json").exists() else []
         log = [r for r in log if r["epoch"] <= start_epoch]
         log_fn(f"resumed from {ckpt_path} at epoch {start_epoch}")
-    log_fn(f"model: {count_parameters(model) / 1e6:.2f} M parameters, input {mc.input_width}x{mc.input_height}, "
-           f"{run.iters_per_epoch} iterations/epoch, {cfg.optim.epochs} epochs")
+    log_fn(
+        f"model: {count_parameters(model) / 1e6:.2f} M parameters, input {mc.input_width}x{mc.input_height}, "
+        f"{run.iters_per_epoch} iterations/epoch, {cfg.optim.epochs} epochs"
+    )
     summary = log[-1] if log else {}
     run.t0 = time.time()
     for epoch in range(start_epoch, cfg.optim.epochs):
@@ -190,8 +191,13 @@ def _load_data(cfg: DetectorTrainConfig, config_dir: Path, progress, log_fn) -> 
     t_start = time.time()
     train_split = read_coco(root / cfg.data.train_annotations, names, cfg.data.max_train_images)
     val_split = read_coco(root / cfg.data.val_annotations, names, cfg.data.max_val_images)
-    train_cache = _train_pool(cfg, config_dir, LetterboxCache(train_split, root / cfg.data.train_images, mc.input_width,
-                                                              mc.input_height, cfg.data.cache_dir, progress), progress, log_fn)
+    train_cache = _train_pool(
+        cfg,
+        config_dir,
+        LetterboxCache(train_split, root / cfg.data.train_images, mc.input_width, mc.input_height, cfg.data.cache_dir, progress),
+        progress,
+        log_fn,
+    )
     val_cache = LetterboxCache(val_split, root / cfg.data.val_images, mc.input_width, mc.input_height, cfg.data.cache_dir, progress)
     val_gt = load_coco_ground_truth(root / cfg.data.val_annotations)
     log_fn(f"data: {len(train_cache)} train / {len(val_cache)} val images cached in {time.time() - t_start:.1f} s")
@@ -202,8 +208,9 @@ def _optimizer(model, optim) -> torch.optim.Optimizer:
     decay, no_decay = [], []
     for _, p in model.named_parameters():
         (no_decay if p.ndim <= 1 else decay).append(p)
-    return torch.optim.AdamW([{"params": decay, "weight_decay": optim.weight_decay},
-                              {"params": no_decay, "weight_decay": 0.0}], lr=optim.lr)
+    return torch.optim.AdamW(
+        [{"params": decay, "weight_decay": optim.weight_decay}, {"params": no_decay, "weight_decay": 0.0}], lr=optim.lr
+    )
 
 
 class _Run:
@@ -265,7 +272,7 @@ def _train_epoch(run: _Run, epoch: int) -> dict:
     bar = run.progress(it_range, desc=f"epoch {epoch + 1}/{cfg.optim.epochs}", leave=False) if run.progress else it_range
     te = time.time()
     for it in bar:
-        x, bxs, lbs = _batch(run, order[it * cfg.optim.batch_size:(it + 1) * cfg.optim.batch_size], rng)
+        x, bxs, lbs = _batch(run, order[it * cfg.optim.batch_size : (it + 1) * cfg.optim.batch_size], rng)
         step = epoch * run.iters_per_epoch + it
         # with a wall-clock budget the cosine follows whichever runs out first, iterations or
         # minutes, so a run cut by the budget still ends annealed (deterministic only without one)
@@ -287,21 +294,35 @@ def _train_epoch(run: _Run, epoch: int) -> dict:
             break  # budget spent: finish this epoch's bookkeeping and stop
         if run.progress:
             bar.set_postfix(loss=f"{float(losses['loss']):.3f}", lr=f"{lr:.2e}")
-    return {"epoch": epoch + 1, **{k: v / (it + 1) for k, v in sums.items()}, "iterations": it + 1,
-            "lr": lr, "epoch_seconds": round(time.time() - te, 1)}
+    return {
+        "epoch": epoch + 1,
+        **{k: v / (it + 1) for k, v in sums.items()},
+        "iterations": it + 1,
+        "lr": lr,
+        "epoch_seconds": round(time.time() - te, 1),
+    }
 
 
 def _checkpoint(run: _Run, epoch: int, record: dict, best: float, out: Path) -> float:
     """Writes last.pt (and best.pt when the EMA's val mAP50 improved); returns the best so far."""
     cfg = run.cfg
-    state = {"model": run.model.state_dict(), "ema": run.ema.model.state_dict(), "ema_updates": run.ema.updates,
-             "optimizer": run.opt.state_dict(), "epoch": epoch + 1, "best_map50": best,
-             "train_seconds": run.elapsed_s(), "config": json.dumps(asdict(cfg))}
+    state = {
+        "model": run.model.state_dict(),
+        "ema": run.ema.model.state_dict(),
+        "ema_updates": run.ema.updates,
+        "optimizer": run.opt.state_dict(),
+        "epoch": epoch + 1,
+        "best_map50": best,
+        "train_seconds": run.elapsed_s(),
+        "config": json.dumps(asdict(cfg)),
+    }
     if "val" in record and record["val"]["map50"] > best:
         best = record["val"]["map50"]
         state["best_map50"] = best
-        _save({"model": run.ema.model.state_dict(), "epoch": epoch + 1, "val": json.dumps(record["val"]),
-               "config": json.dumps(asdict(cfg))}, out / BEST)
+        _save(
+            {"model": run.ema.model.state_dict(), "epoch": epoch + 1, "val": json.dumps(record["val"]), "config": json.dumps(asdict(cfg))},
+            out / BEST,
+        )
     _save(state, out / CHECKPOINT)
     return best
 
@@ -314,12 +335,15 @@ def _write_log(log: list, out: Path) -> None:
 
 
 def _epoch_message(epoch: int, record: dict, train_seconds: float) -> str:
-    msg = (f"epoch {epoch + 1}: loss {record['loss']:.3f} (cls {record['cls']:.3f} box {record['box']:.3f} "
-           f"ctr {record['ctr']:.3f}) {record['epoch_seconds']} s")
+    msg = (
+        f"epoch {epoch + 1}: loss {record['loss']:.3f} (cls {record['cls']:.3f} box {record['box']:.3f} "
+        f"ctr {record['ctr']:.3f}) {record['epoch_seconds']} s"
+    )
     if "val" in record:
         v = record["val"]
         msg += f" | val mAP50 {v['map50']:.3f} mAP50-95 {v['map50_95']:.3f} " + " ".join(
-            f"{n} {pc['map50'] or 0:.3f}" for n, pc in v["per_class"].items())
+            f"{n} {pc['map50'] or 0:.3f}" for n, pc in v["per_class"].items()
+        )
     return msg + f" | {train_seconds / 60:.1f} min total"
 
 
@@ -331,8 +355,7 @@ def _train_pool(cfg: DetectorTrainConfig, config_dir: Path, uodd: LetterboxCache
     for entry in cfg.data.extra_train:
         for folder in coco_sets_under(_resolve(entry, config_dir)):
             split = read_coco(folder / "annotations.json", list(cfg.class_names))
-            caches.append(LetterboxCache(split, folder, cfg.model.input_width, cfg.model.input_height,
-                                         cfg.data.cache_dir, progress))
+            caches.append(LetterboxCache(split, folder, cfg.model.input_width, cfg.model.input_height, cfg.data.cache_dir, progress))
             repeats.append(cfg.data.extra_repeat)
     n_extra = sum(len(c) for c in caches[1:])
     log_fn(f"data: + {n_extra} images from {len(caches) - 1} extra sets, each shown {cfg.data.extra_repeat}x per epoch")

@@ -63,8 +63,9 @@ def load_checkpoint(path: str | Path) -> tuple[Detector, dict]:
     return model.eval(), cfg
 
 
-def export_detector(model: Detector, out_path: str | Path, class_names: list[str], input_w: int, input_h: int,
-                    model_version: str) -> ModelContract:
+def export_detector(
+    model: Detector, out_path: str | Path, class_names: list[str], input_w: int, input_h: int, model_version: str
+) -> ModelContract:
     """Writes ``out_path`` atomically and returns its contract."""
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
@@ -74,8 +75,15 @@ def export_detector(model: Detector, out_path: str | Path, class_names: list[str
     os.close(fd)
     try:
         with torch.no_grad():
-            torch.onnx.export(model, (torch.zeros(1, 3, input_h, input_w),), tmp, input_names=[INPUT_NAME],
-                              output_names=[OUTPUT_NAME], opset_version=OPSET, dynamo=False)
+            torch.onnx.export(
+                model,
+                (torch.zeros(1, 3, input_h, input_w),),
+                tmp,
+                input_names=[INPUT_NAME],
+                output_names=[OUTPUT_NAME],
+                opset_version=OPSET,
+                dynamo=False,
+            )
         attach_contract(tmp, contract)
         os.chmod(tmp, 0o644)  # mkstemp makes it private; a shipped model is readable by all
         os.replace(tmp, out_path)

@@ -109,8 +109,9 @@ class Reporter:
 class Bar:
     """A count towards ``total`` (None: unknown) with rate and ETA; see the module text."""
 
-    def __init__(self, reporter: Reporter, label: str, total: int | None, unit: str, leave: bool = True,
-                 iterable: Iterable | None = None) -> None:
+    def __init__(
+        self, reporter: Reporter, label: str, total: int | None, unit: str, leave: bool = True, iterable: Iterable | None = None
+    ) -> None:
         self.reporter, self.label, self.total, self.unit, self.leave = reporter, label, total, unit, leave
         self.n = 0
         self.postfix = ""

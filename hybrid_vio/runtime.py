@@ -33,9 +33,7 @@ if not os.environ.get("HVIO_ORT_LIBRARY"):
 try:
     from hybrid_vio import _runtime as native  # noqa: E402
 except ImportError as exc:  # pragma: no cover - depends on the build state
-    raise RuntimeFailure(
-        f"the C++ runtime extension hybrid_vio._runtime is not built ({exc}); run `make setup`"
-    ) from None
+    raise RuntimeFailure(f"the C++ runtime extension hybrid_vio._runtime is not built ({exc}); run `make setup`") from None
 
 
 def hvio_run_path() -> str:

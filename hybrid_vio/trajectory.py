@@ -38,8 +38,7 @@ class Trajectory:
             raise InputError(f"{self.source}: timestamps must be a 1-D integer (ns) array, got {t.dtype} {t.shape}")
         n = t.shape[0]
         if p.shape != (n, 3) or q.shape != (n, 4):
-            raise InputError(f"{self.source}: expected positions [{n}, 3] and quaternions [{n}, 4], "
-                             f"got {p.shape} and {q.shape}")
+            raise InputError(f"{self.source}: expected positions [{n}, 3] and quaternions [{n}, 4], got {p.shape} and {q.shape}")
         if not (np.isfinite(p).all() and np.isfinite(q).all()):
             bad = int(np.flatnonzero(~(np.isfinite(p).all(1) & np.isfinite(q).all(1)))[0])
             raise InputError(f"{self.source}: pose {bad} (t = {int(t[bad])} ns) is not finite")
@@ -51,8 +50,7 @@ class Trajectory:
         if n > 1 and bad_step.any():
             bad = int(np.flatnonzero(bad_step)[0]) + 1
             rule = "non-decreasing" if self.repeated_stamps_ok else "strictly increasing"
-            raise InputError(f"{self.source}: timestamps not {rule} at pose {bad} "
-                             f"({int(t[bad - 1])} ns then {int(t[bad])} ns)")
+            raise InputError(f"{self.source}: timestamps not {rule} at pose {bad} ({int(t[bad - 1])} ns then {int(t[bad])} ns)")
         object.__setattr__(self, "t_ns", t.astype(np.int64))
         object.__setattr__(self, "p_w", p)
         object.__setattr__(self, "q_w_xyzw", q / norms[:, None] if n else q)
@@ -77,5 +75,13 @@ class Trajectory:
         return T
 
     def subset(self, index: np.ndarray) -> Trajectory:
-        return Trajectory(self.t_ns[index], self.p_w[index], self.q_w_xyzw[index], self.frame, self.source,
-                          None if self.v_w is None else self.v_w[index], self.repeated_stamps_ok, self.notes)
+        return Trajectory(
+            self.t_ns[index],
+            self.p_w[index],
+            self.q_w_xyzw[index],
+            self.frame,
+            self.source,
+            None if self.v_w is None else self.v_w[index],
+            self.repeated_stamps_ok,
+            self.notes,
+        )

@@ -49,8 +49,23 @@ def _cli(args: list[str], what: str, must_write: Path | None = None) -> None:
 def simulate(job: Job, sim_cache: Path) -> Path:
     seq = sim_cache / job.name
     if not (seq / "mav0" / "state_groundtruth_estimate0" / "data.csv").exists():
-        _cli(["simulate", "--scene", job.scene, "--seed", str(job.seed), "--duration", str(job.duration_s),
-              "--scale", str(job.scale), "--out", str(seq), "--overwrite"], f"simulating {job.name}")
+        _cli(
+            [
+                "simulate",
+                "--scene",
+                job.scene,
+                "--seed",
+                str(job.seed),
+                "--duration",
+                str(job.duration_s),
+                "--scale",
+                str(job.scale),
+                "--out",
+                str(seq),
+                "--overwrite",
+            ],
+            f"simulating {job.name}",
+        )
     return seq
 
 
@@ -74,8 +89,21 @@ def collect_one(job: Job, sim_cache: Path, round_dir: Path, model: Path | None, 
         obs = observations_of_run(run, seq, window_frames)
         _save(cached, obs)
         return obs
-    _cli(["run", "--seq", str(seq), "--config", str(REPO / "configs" / "runtime" / f"{job.scene}.yaml"),
-          "--out", str(run), "--overwrite", *run_settings(model)], f"running {job.name}", run / "features.csv")
+    _cli(
+        [
+            "run",
+            "--seq",
+            str(seq),
+            "--config",
+            str(REPO / "configs" / "runtime" / f"{job.scene}.yaml"),
+            "--out",
+            str(run),
+            "--overwrite",
+            *run_settings(model),
+        ],
+        f"running {job.name}",
+        run / "features.csv",
+    )
     obs = observations_of_run(run, seq, window_frames)
     _save(cached, obs)
     return obs
@@ -86,8 +114,9 @@ def _save(path: Path, obs: Observations) -> None:
     np.savez_compressed(path, **{k: getattr(obs, k) for k in ("evidence", "err2_px2", "n_axes", "weight", "t_ns", "track_id")})
 
 
-def collect(jobs: list[Job], sim_cache: Path, round_dir: Path, model: Path | None, workers: int,
-            progress=None, window_frames: int = 0) -> dict[Job, Observations]:
+def collect(
+    jobs: list[Job], sim_cache: Path, round_dir: Path, model: Path | None, workers: int, progress=None, window_frames: int = 0
+) -> dict[Job, Observations]:
     """All jobs' observations, in job order; `progress(job)` after each."""
     out: dict[Job, Observations] = {}
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:

@@ -46,8 +46,9 @@ class Observations:
     def concatenate(parts: list[Observations]) -> Observations:
         if not parts:
             raise InputError("no observations to concatenate")
-        return Observations(*(np.concatenate([getattr(p, f) for p in parts]) for f in
-                              ("evidence", "err2_px2", "n_axes", "weight", "t_ns", "track_id")))
+        return Observations(
+            *(np.concatenate([getattr(p, f) for p in parts]) for f in ("evidence", "err2_px2", "n_axes", "weight", "t_ns", "track_id"))
+        )
 
 
 def read_features_csv(path: Path) -> dict[str, np.ndarray]:
@@ -75,8 +76,7 @@ def poses_at(gt, t_ns: np.ndarray) -> np.ndarray:
 
     t = np.asarray(t_ns, dtype=np.int64)
     if len(gt) < 2 or t.min() < gt.t_ns[0] or t.max() > gt.t_ns[-1]:
-        raise InputError(f"{gt.source}: ground truth does not cover the frames "
-                         f"[{int(t.min())}, {int(t.max())}] ns")
+        raise InputError(f"{gt.source}: ground truth does not cover the frames [{int(t.min())}, {int(t.max())}] ns")
     rel = (t - gt.t_ns[0]).astype(np.float64)
     t_gt = (gt.t_ns - gt.t_ns[0]).astype(np.float64)
     T = np.tile(np.eye(4), (len(t), 1, 1))
@@ -90,7 +90,7 @@ def depth_at(depth_m: np.ndarray, u: float, v: float) -> float:
     x0, y0 = int(np.floor(u)), int(np.floor(v))
     if x0 < 0 or y0 < 0 or x0 + 1 >= depth_m.shape[1] or y0 + 1 >= depth_m.shape[0]:
         return float("nan")
-    q = depth_m[y0:y0 + 2, x0:x0 + 2].astype(np.float64)
+    q = depth_m[y0 : y0 + 2, x0 : x0 + 2].astype(np.float64)
     if not np.isfinite(q).all() or q.max() - q.min() > MAX_DEPTH_SPREAD * q.min():
         return float("nan")
     a, b = u - x0, v - y0
@@ -169,16 +169,16 @@ def observations_of_run(run_dir: Path, seq_root: Path, window_frames: int = 0) -
     has = ~first_mask
     p_w[has] = points[slot[ref[has]]]
     e0 = _reprojection_px(T_w_c0, p_w, np.stack([cols["xn0_x"], cols["xn0_y"]], 1), cams[0].fx, cams[0].fy)
-    sq = np.sum(e0 ** 2, axis=1)
+    sq = np.sum(e0**2, axis=1)
     n_axes = np.full(len(ids), 2, dtype=np.int64)
     right = cols["has_right"] > 0.5
     if len(cams) > 1 and right.any():
         T_w_c1 = T_w_b[right] @ cams[1].T_b_c
-        e1 = _reprojection_px(T_w_c1, p_w[right], np.stack([cols["xn1_x"], cols["xn1_y"]], 1)[right],
-                              cams[1].fx, cams[1].fy)
-        sq[right] += np.sum(e1 ** 2, axis=1)
+        e1 = _reprojection_px(T_w_c1, p_w[right], np.stack([cols["xn1_x"], cols["xn1_y"]], 1)[right], cams[1].fx, cams[1].fy)
+        sq[right] += np.sum(e1**2, axis=1)
         n_axes[right] = 4
     keep = ~first_mask & np.isfinite(sq)
     evidence = np.stack([cols[name] for name in EVIDENCE_FEATURES], axis=1).astype(np.float32)
-    return Observations(evidence[keep], (sq / n_axes)[keep], n_axes[keep], cols["weight"][keep].astype(np.float32),
-                        cols["t_ns"][keep], ids[keep])
+    return Observations(
+        evidence[keep], (sq / n_axes)[keep], n_axes[keep], cols["weight"][keep].astype(np.float32), cols["t_ns"][keep], ids[keep]
+    )

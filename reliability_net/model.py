@@ -22,14 +22,14 @@ from torch import nn
 
 # Evidence per observation, raw units; order is part of the model contract.
 EVIDENCE_FEATURES: tuple[str, ...] = (
-    "rms_contrast",          # patch intensity std / mean, unitless
-    "gradient_snr",          # patch gradient energy / image noise level, unitless
-    "fb_error_px",           # forward-backward KLT error ("perceptual asymmetry"), px
-    "track_length",          # frames the track has lived
-    "stereo_residual_px",    # left-right epipolar residual, px (0 for mono)
-    "reprojection_rms_px",   # history of reprojection residuals of the landmark, px
-    "patch_mean",            # mean patch intensity, 0..1
-    "patch_saturation",      # fraction of saturated patch pixels, 0..1
+    "rms_contrast",  # patch intensity std / mean, unitless
+    "gradient_snr",  # patch gradient energy / image noise level, unitless
+    "fb_error_px",  # forward-backward KLT error ("perceptual asymmetry"), px
+    "track_length",  # frames the track has lived
+    "stereo_residual_px",  # left-right epipolar residual, px (0 for mono)
+    "reprojection_rms_px",  # history of reprojection residuals of the landmark, px
+    "patch_mean",  # mean patch intensity, 0..1
+    "patch_saturation",  # fraction of saturated patch pixels, 0..1
 )
 
 
@@ -48,9 +48,7 @@ class ReliabilityNet(nn.Module):
         self.register_buffer("feature_mean", torch.zeros(n))
         self.register_buffer("feature_std", torch.ones(n))
         self.register_buffer("log_var_ref", torch.tensor(2.0 * math.log(sigma_ref_px)))
-        self.mlp = nn.Sequential(
-            nn.Linear(n, hidden), nn.SiLU(), nn.Linear(hidden, hidden), nn.SiLU(), nn.Linear(hidden, 1)
-        )
+        self.mlp = nn.Sequential(nn.Linear(n, hidden), nn.SiLU(), nn.Linear(hidden, hidden), nn.SiLU(), nn.Linear(hidden, 1))
 
     @staticmethod
     def transform(evidence: torch.Tensor) -> torch.Tensor:

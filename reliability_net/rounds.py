@@ -40,25 +40,28 @@ def _jobs(cfg: ReliabilityTrainConfig, scenes: list[str], seeds: list[int]) -> l
     return [Job(scene, seed, cfg.duration_s, cfg.scale) for scene in scenes for seed in seeds]
 
 
-def dev_metrics(model: ReliabilityNet, dev: dict[Job, Observations], handmade: dict[Job, Observations],
-                nu: float) -> dict:
+def dev_metrics(model: ReliabilityNet, dev: dict[Job, Observations], handmade: dict[Job, Observations], nu: float) -> dict:
     """Per dev scene: Spearman rho of the weight against the true error (|e| per axis) for the
     learned net and for the hand-made weight (round 1's runs), and the learned NLL."""
     out = {}
     for scene in sorted({j.scene for j in dev}):
         obs = Observations.concatenate([o for j, o in dev.items() if j.scene == scene])
         hm = Observations.concatenate([o for j, o in handmade.items() if j.scene == scene])
-        out[scene] = {"n": len(obs), "val_nll": evaluate_nll(model, obs, nu),
-                      "spearman_learned": spearman(learned_weight(model, obs.evidence), np.sqrt(obs.err2_px2)),
-                      "spearman_handmade": spearman(hm.weight, np.sqrt(hm.err2_px2)),
-                      "median_error_px": float(np.median(np.sqrt(obs.err2_px2))),
-                      "median_weight_learned": float(np.median(learned_weight(model, obs.evidence))),
-                      "median_weight_handmade": float(np.median(hm.weight))}
+        out[scene] = {
+            "n": len(obs),
+            "val_nll": evaluate_nll(model, obs, nu),
+            "spearman_learned": spearman(learned_weight(model, obs.evidence), np.sqrt(obs.err2_px2)),
+            "spearman_handmade": spearman(hm.weight, np.sqrt(hm.err2_px2)),
+            "median_error_px": float(np.median(np.sqrt(obs.err2_px2))),
+            "median_weight_learned": float(np.median(learned_weight(model, obs.evidence))),
+            "median_weight_handmade": float(np.median(hm.weight)),
+        }
     return out
 
 
-def _train_round(cfg, rdir: Path, replay: ObservationReplay, dev_obs: Observations, handmade: list[Observations],
-                 resume: bool, say) -> ReliabilityNet:
+def _train_round(
+    cfg, rdir: Path, replay: ObservationReplay, dev_obs: Observations, handmade: list[Observations], resume: bool, say
+) -> ReliabilityNet:
     o = cfg.train
     state = rdir / "state.pt"
     if resume and state.exists():
@@ -67,11 +70,17 @@ def _train_round(cfg, rdir: Path, replay: ObservationReplay, dev_obs: Observatio
         model.sigma_ref_px = float(torch.exp(0.5 * model.log_var_ref))
         say(f"[train] {rdir.name}: kept the trained net of an earlier run ({state})")
         return model.eval()
-    model, log = fit(replay, dev_obs, o, progress=lambda r: say(
-        f"[train] {rdir.name} epoch {r['epoch']:3d}: train NLL {r['train_nll']:.4f}  dev NLL {r['val_nll']:.4f}"))
+    model, log = fit(
+        replay,
+        dev_obs,
+        o,
+        progress=lambda r: say(f"[train] {rdir.name} epoch {r['epoch']:3d}: train NLL {r['train_nll']:.4f}  dev NLL {r['val_nll']:.4f}"),
+    )
     if o.scale_to_handmade:
-        say(f"[train] {rdir.name}: sigma_ref {calibrate_weight_scale(model, handmade):.3f} px "
-            "(each training run's typical observation gets the hand-made weight's typical value)")
+        say(
+            f"[train] {rdir.name}: sigma_ref {calibrate_weight_scale(model, handmade):.3f} px "
+            "(each training run's typical observation gets the hand-made weight's typical value)"
+        )
     torch.save(model.state_dict(), state)
     (rdir / "epochs.json").write_text(json.dumps(log, indent=1))
     return model
@@ -83,9 +92,16 @@ def train_rounds(cfg: ReliabilityTrainConfig, out: Path, resume: bool, say=print
     out.mkdir(parents=True, exist_ok=True)
     sim_cache = Path(cfg.sim_cache).resolve()
     train_jobs, dev_jobs = _jobs(cfg, cfg.scenes, cfg.train_seeds), _jobs(cfg, cfg.dev_scenes or cfg.scenes, cfg.dev_seeds)
-    trained_on = {"simulator": "hybrid_vio.sim", "scenes": cfg.scenes, "train_seeds": cfg.train_seeds,
-                  "duration_s": cfg.duration_s, "scale": cfg.scale, "rounds": cfg.rounds,
-                  "truth_window_frames": cfg.truth_window_frames, "scene_repeats": cfg.scene_repeats}
+    trained_on = {
+        "simulator": "hybrid_vio.sim",
+        "scenes": cfg.scenes,
+        "train_seeds": cfg.train_seeds,
+        "duration_s": cfg.duration_s,
+        "scale": cfg.scale,
+        "rounds": cfg.rounds,
+        "truth_window_frames": cfg.truth_window_frames,
+        "scene_repeats": cfg.scene_repeats,
+    }
     o = cfg.train
     scale = "handmade" if o.scale_to_handmade else "fixed"
     shutil.rmtree(out / "replay", ignore_errors=True)  # rebuilt from the rounds' cached observations
@@ -113,19 +129,26 @@ def train_rounds(cfg: ReliabilityTrainConfig, out: Path, resume: bool, say=print
         model_path = rdir / "reliability.onnx"
         export_reliability_net(model, model_path, f"{cfg.model_version}-round{r}", trained_on=trained_on, weight_scale=scale)
         metrics = dev_metrics(model, dev, handmade_dev, cfg.train.nu)
-        rounds_log.append({"round": r, "collected_with": weight, "observations_added": len(added),
-                           "observations_total": len(replay), "sigma_ref_px": model.sigma_ref_px,
-                           "median_error_px_added": float(np.median(np.sqrt(added.err2_px2))),
-                           "dev": metrics})
-        say(f"[train] round {r} dev: " + json.dumps({s: {k: round(v, 3) for k, v in m.items() if k != "n"}
-                                                     for s, m in metrics.items()}))
+        rounds_log.append(
+            {
+                "round": r,
+                "collected_with": weight,
+                "observations_added": len(added),
+                "observations_total": len(replay),
+                "sigma_ref_px": model.sigma_ref_px,
+                "median_error_px_added": float(np.median(np.sqrt(added.err2_px2))),
+                "dev": metrics,
+            }
+        )
+        say(f"[train] round {r} dev: " + json.dumps({s: {k: round(v, 3) for k, v in m.items() if k != "n"} for s, m in metrics.items()}))
     export_reliability_net(model, out / "reliability.onnx", cfg.model_version, trained_on=trained_on, weight_scale=scale)
     torch.save(model.state_dict(), out / "reliability.pt")
     train_obs = Observations.concatenate(seen)
-    bins = {"train": calibration_bins(predicted_sigma_px(model, train_obs.evidence), train_obs.err2_px2),
-            "dev": calibration_bins(predicted_sigma_px(model, dev_obs.evidence), dev_obs.err2_px2)}
+    bins = {
+        "train": calibration_bins(predicted_sigma_px(model, train_obs.evidence), train_obs.err2_px2),
+        "dev": calibration_bins(predicted_sigma_px(model, dev_obs.evidence), dev_obs.err2_px2),
+    }
     plot_calibration(bins, out / "calibration.png")
-    summary = {"config": asdict(cfg), "rounds": rounds_log, "calibration": bins,
-               "model": str(out / "reliability.onnx")}
+    summary = {"config": asdict(cfg), "rounds": rounds_log, "calibration": bins, "model": str(out / "reliability.onnx")}
     (out / "train_log.json").write_text(json.dumps(summary, indent=1))
     return summary

@@ -55,8 +55,9 @@ class TrainOptions:
     scale_to_handmade: bool = True  # sigma_ref from the hand-made weight's typical value (calibrate_weight_scale)
 
 
-def student_t_nll(log_var: torch.Tensor, err2_px2: torch.Tensor, n_axes: torch.Tensor, nu: float,
-                  weight: torch.Tensor | None = None) -> torch.Tensor:
+def student_t_nll(
+    log_var: torch.Tensor, err2_px2: torch.Tensor, n_axes: torch.Tensor, nu: float, weight: torch.Tensor | None = None
+) -> torch.Tensor:
     """Mean NLL (constants dropped; weighted mean with importance weights); err2_px2 is
     |e|^2 / d, so |e|^2 = d err2."""
     d = n_axes.to(log_var.dtype)
@@ -77,11 +78,16 @@ class ObservationReplay:
 
         if capacity < 1 or batch_size < 1 or alpha < 0:
             raise ValueError(f"replay: capacity {capacity}, batch_size {batch_size} must be >= 1, alpha {alpha} >= 0")
-        storage = (LazyTensorStorage(capacity) if scratch_dir is None
-                   else LazyMemmapStorage(capacity, scratch_dir=str(scratch_dir), existsok=True))
+        storage = (
+            LazyTensorStorage(capacity) if scratch_dir is None else LazyMemmapStorage(capacity, scratch_dir=str(scratch_dir), existsok=True)
+        )
         self.buffer = TensorDictReplayBuffer(
-            storage=storage, sampler=PrioritizedSampler(capacity, alpha=alpha, beta=1.0), priority_key="priority",
-            batch_size=batch_size, generator=torch.Generator().manual_seed(seed))
+            storage=storage,
+            sampler=PrioritizedSampler(capacity, alpha=alpha, beta=1.0),
+            priority_key="priority",
+            batch_size=batch_size,
+            generator=torch.Generator().manual_seed(seed),
+        )
 
     def __len__(self) -> int:
         return len(self.buffer)
@@ -90,8 +96,9 @@ class ObservationReplay:
         from tensordict import TensorDict
 
         x, e2, d = _tensors(obs)
-        self.buffer.extend(TensorDict({"evidence": x, "err2_px2": e2, "n_axes": d, "priority": 1.0 + torch.sqrt(e2)},
-                                      batch_size=[len(obs)]))
+        self.buffer.extend(
+            TensorDict({"evidence": x, "err2_px2": e2, "n_axes": d, "priority": 1.0 + torch.sqrt(e2)}, batch_size=[len(obs)])
+        )
 
     def evidence(self) -> torch.Tensor:
         """Every stored observation's evidence (for the normalisation statistics)."""
@@ -107,8 +114,11 @@ class ObservationReplay:
 
 
 def _tensors(obs: Observations) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    return (torch.from_numpy(obs.evidence.astype(np.float32)), torch.from_numpy(obs.err2_px2.astype(np.float32)),
-            torch.from_numpy(obs.n_axes))
+    return (
+        torch.from_numpy(obs.evidence.astype(np.float32)),
+        torch.from_numpy(obs.err2_px2.astype(np.float32)),
+        torch.from_numpy(obs.n_axes),
+    )
 
 
 def evaluate_nll(model: ReliabilityNet, obs: Observations, nu: float) -> float:
@@ -117,8 +127,7 @@ def evaluate_nll(model: ReliabilityNet, obs: Observations, nu: float) -> float:
         return float(student_t_nll(model.log_variance(x)[:, 0], e2, d, nu))
 
 
-def fit(train: Observations | ObservationReplay, val: Observations | None, o: TrainOptions,
-        progress=None) -> tuple[ReliabilityNet, list]:
+def fit(train: Observations | ObservationReplay, val: Observations | None, o: TrainOptions, progress=None) -> tuple[ReliabilityNet, list]:
     """Trains a fresh net on the replay buffer's observations (Observations are put in a fresh
     in-memory one); an epoch is len / batch_size minibatches. Seeded: the same data and options
     give the same weights on one machine. Returns the net and per-epoch {epoch, train_nll, val_nll}."""
@@ -149,8 +158,11 @@ def fit(train: Observations | ObservationReplay, val: Observations | None, o: Tr
             total += loss.item()
         sched.step()
         model.eval()
-        row = {"epoch": epoch + 1, "train_nll": total / steps,
-               "val_nll": evaluate_nll(model, val, o.nu) if val is not None and len(val) else None}
+        row = {
+            "epoch": epoch + 1,
+            "train_nll": total / steps,
+            "val_nll": evaluate_nll(model, val, o.nu) if val is not None and len(val) else None,
+        }
         log.append(row)
         if progress is not None:
             progress(row)
@@ -207,8 +219,14 @@ def calibration_bins(sigma_px: np.ndarray, err2_px2: np.ndarray, n_bins: int = 1
         if m.sum() < 10:
             continue
         e = np.sqrt(err2_px2[m])
-        rows.append({"n": int(m.sum()), "predicted_sigma_px": float(np.median(sigma_px[m])),
-                     "measured_robust_sigma_px": float(np.median(e) / 0.6745), "measured_rms_px": float(np.sqrt(np.mean(err2_px2[m])))})
+        rows.append(
+            {
+                "n": int(m.sum()),
+                "predicted_sigma_px": float(np.median(sigma_px[m])),
+                "measured_robust_sigma_px": float(np.median(e) / 0.6745),
+                "measured_rms_px": float(np.sqrt(np.mean(err2_px2[m]))),
+            }
+        )
     return rows
 
 

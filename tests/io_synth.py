@@ -24,8 +24,9 @@ def mono_rig(offset_ns: int = -40_000_000) -> Rig:
     T = np.eye(4)
     T[:3, :3] = rot_x(90.0)  # AQUALOC's IMU is mounted sideways
     T[:3, 3] = [0.05, -0.02, 0.1]
-    cam = CameraModel("cam0", 64, 48, 50.5, 50.25, 32.1, 23.9, "equidistant", (-0.01, 0.002, -0.0003, 0.00004), T,
-                      time_offset_ns=offset_ns, rate_hz=20.0)
+    cam = CameraModel(
+        "cam0", 64, 48, 50.5, 50.25, 32.1, 23.9, "equidistant", (-0.01, 0.002, -0.0003, 0.00004), T, time_offset_ns=offset_ns, rate_hz=20.0
+    )
     return Rig("aqualoc_like", (cam,), ImuModel(1.1e-3, 2.2e-2, 3.3e-5, 4.4e-4, 200.0), PressureModel(rate_hz=10.0))
 
 
@@ -33,8 +34,9 @@ def stereo_rig(baseline_m: float = 0.12) -> Rig:
     T0c = np.array([[0.0, 0.0, 1.0, 0.0], [-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 0.0], [0, 0, 0, 1.0]])
     T01 = np.eye(4)
     T01[0, 3] = baseline_m
-    cams = tuple(CameraModel(f"cam{k}", 64, 40, 40.0, 40.0, 31.5, 19.5, "none", (), T, rate_hz=30.0)
-                 for k, T in enumerate((T0c, T0c @ T01)))
+    cams = tuple(
+        CameraModel(f"cam{k}", 64, 40, 40.0, 40.0, 31.5, 19.5, "none", (), T, rate_hz=30.0) for k, T in enumerate((T0c, T0c @ T01))
+    )
     return Rig("haud_like", cams, ImuModel(8.6e-5, 1.4e-3, 2.2e-6, 8.0e-5, 400.0))
 
 
@@ -42,14 +44,16 @@ def image(rng: np.random.Generator, cam: CameraModel) -> np.ndarray:
     return rng.integers(0, 256, (cam.height, cam.width), dtype=np.uint8)
 
 
-def streams(rig: Rig, seconds: float = 1.0, imu_hz: float | None = None, cam_hz: float | None = None,
-            pressure_hz: float = 10.0, seed: int = 0):
+def streams(
+    rig: Rig, seconds: float = 1.0, imu_hz: float | None = None, cam_hz: float | None = None, pressure_hz: float = 10.0, seed: int = 0
+):
     """(imu samples, frames, pressure samples, body ground truth) on the IMU clock."""
     rng = np.random.default_rng(seed)
     imu_hz = imu_hz or rig.imu.rate_hz
     cam_hz = cam_hz or rig.cameras[0].rate_hz
-    imu = [ImuSample(T0 + int(i * 1e9 / imu_hz), rng.normal(0, 0.1, 3), rng.normal([0, -9.81, 0], 0.2))
-           for i in range(int(seconds * imu_hz))]
+    imu = [
+        ImuSample(T0 + int(i * 1e9 / imu_hz), rng.normal(0, 0.1, 3), rng.normal([0, -9.81, 0], 0.2)) for i in range(int(seconds * imu_hz))
+    ]
     frames = []
     for i in range(int(seconds * cam_hz)):
         t = T0 + 3_000_000 + int(i * 1e9 / cam_hz)
@@ -57,12 +61,19 @@ def streams(rig: Rig, seconds: float = 1.0, imu_hz: float | None = None, cam_hz:
             frames.append(StereoFrame(t, image(rng, rig.cameras[0]), image(rng, rig.cameras[1])))
         else:
             frames.append(MonoFrame(t, 0, image(rng, rig.cameras[0])))
-    pressure = [PressureSample(T0 + 1_000_000 + int(i * 1e9 / pressure_hz), 101325.0 + 1e4 * (1 + 0.01 * i), 1.0 + 0.01 * i)
-                for i in range(int(seconds * pressure_hz))] if rig.pressure else []
+    pressure = (
+        [
+            PressureSample(T0 + 1_000_000 + int(i * 1e9 / pressure_hz), 101325.0 + 1e4 * (1 + 0.01 * i), 1.0 + 0.01 * i)
+            for i in range(int(seconds * pressure_hz))
+        ]
+        if rig.pressure
+        else []
+    )
     n = 50
     q = rng.normal(size=(n, 4))
-    gt = Trajectory(T0 + np.arange(n, dtype=np.int64) * 20_000_000, rng.normal(size=(n, 3)),
-                    q / np.linalg.norm(q, axis=1, keepdims=True), frame="b")
+    gt = Trajectory(
+        T0 + np.arange(n, dtype=np.int64) * 20_000_000, rng.normal(size=(n, 3)), q / np.linalg.norm(q, axis=1, keepdims=True), frame="b"
+    )
     return imu, frames, pressure, gt
 
 

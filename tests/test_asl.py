@@ -20,8 +20,7 @@ def test_real_euroc_micro_loads(euroc_micro):
     assert seq.rig.imu.gyro_noise_density == pytest.approx(1.6968e-4)
     frames = list(seq.iter_frames())
     assert len(frames) == 45 and all(isinstance(f, StereoFrame) for f in frames)
-    n_rows = sum(1 for line in (euroc_micro / "mav0/imu0/data.csv").read_text().splitlines()
-                 if line and not line.startswith("#"))
+    n_rows = sum(1 for line in (euroc_micro / "mav0/imu0/data.csv").read_text().splitlines() if line and not line.startswith("#"))
     assert sum(1 for _ in seq.iter_imu()) == n_rows
 
 

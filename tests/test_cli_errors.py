@@ -74,13 +74,14 @@ BAD_FLAGS = [
     (["eval", "traj", "--gt", "G", "--est", "E", "--t-max-diff", "-1"], "argument --t-max-diff: -1 is outside >= 0"),
     (["eval", "traj", "--gt", "G", "--est", "E", "--t-offset", "nan"], "argument --t-offset: 'nan' is not a finite"),
     (["eval", "traj", "--gt", "G", "--est", "E", "--align-first", "0"], "argument --align-first: 0 is outside >= 1"),
-    (["eval", "traj", "--gt", "G", "--est", "E", "--rpe", "0.5f"], ("argument --rpe: RPE delta in frames must be an "
-                                                                      "integer >= 1, got 0.5")),
+    (
+        ["eval", "traj", "--gt", "G", "--est", "E", "--rpe", "0.5f"],
+        ("argument --rpe: RPE delta in frames must be an integer >= 1, got 0.5"),
+    ),
     (["eval", "traj", "--gt", "", "--est", "E"], "argument --gt: empty path"),
     (["eval", "traj", "--gt", "G", "--est", "E", "--bogus"], "unrecognized arguments: --bogus"),
     (["eval", "suite", "R", "--gt-root", "G", "--t-max-diff", "x"], "argument --t-max-diff: 'x' is not a number"),
-    (["eval", "detector", "--images", "I", "--annotations", "A", "--max-images", "-3"],
-     "argument --max-images: -3 is outside >= 0"),
+    (["eval", "detector", "--images", "I", "--annotations", "A", "--max-images", "-3"], "argument --max-images: -3 is outside >= 0"),
     (["convert", "S", "D", "--to", "asl", "--max-imu-gap-ms", "0"], "argument --max-imu-gap-ms: 0 ms is outside > 0"),
     (["convert", "S", "D", "--to", "zip"], "argument --to: invalid choice: 'zip'"),
     (["simulate", "--scene", "tank_survey", "--out", "O", "--scale", "5"], "argument --scale: 5 is outside [0.1, 1]"),
@@ -88,8 +89,7 @@ BAD_FLAGS = [
     (["simulate", "--scene", "tank_survey", "--out", "O", "--seed", "-1"], "argument --seed: -1 is outside >= 0"),
     (["simulate", "--scene", "tank_survey", "--out", "O", "--workers", "100"], "argument --workers: 100 is outside [0, 64]"),
     (["simulate", "--scene", "tank_survey", "--out", "O", "--seed", "1.5"], "argument --seed: '1.5' is not an integer"),
-    (["calib", "import", "--euroc", "M", "--out", "O", "--camera-rate-hz", "0"],
-     "argument --camera-rate-hz: 0 Hz is outside > 0"),
+    (["calib", "import", "--euroc", "M", "--out", "O", "--camera-rate-hz", "0"], "argument --camera-rate-hz: 0 Hz is outside > 0"),
     (["export", "reliability", "--init-seed", "-4", "--out", "O"], "argument --init-seed: -4 is outside"),
     (["train", "detector", "--config", " "], "argument --config: empty path"),
     (["demo", "--out", ""], "argument --out: empty path"),
@@ -105,6 +105,7 @@ def test_bad_flag_exits_2_naming_flag_and_value(capsys, argv, message):
 
 
 # ---- unwritable outputs: exit 1, the path and the OS reason ----------------------------------
+
 
 def test_eval_traj_json_and_plot_into_an_unwritable_place(tmp_path, traj_pair, capsys):
     gt, est = traj_pair
@@ -130,8 +131,9 @@ def suite_runs(tmp_path, traj_pair):
 
 def test_eval_suite_into_an_unwritable_place(tmp_path, suite_runs, capsys):
     for place, reason in unwritable_places(tmp_path):
-        code, err = run_cli(capsys, "eval", "suite", str(suite_runs[0]), "--gt-root", str(suite_runs[1]),
-                            "--out", str(place / "suite"), "--no-plots")
+        code, err = run_cli(
+            capsys, "eval", "suite", str(suite_runs[0]), "--gt-root", str(suite_runs[1]), "--out", str(place / "suite"), "--no-plots"
+        )
         assert code == 1, err
         assert f"{place / 'suite'}" in err and "cannot write" in err and reason in err
 
@@ -139,8 +141,9 @@ def test_eval_suite_into_an_unwritable_place(tmp_path, suite_runs, capsys):
 def test_eval_detector_json_is_checked_before_the_detector_runs(tmp_path, capsys):
     for place, reason in unwritable_places(tmp_path):
         out = place / "report.json"
-        code, err = run_cli(capsys, "eval", "detector", "--images", str(tmp_path), "--annotations",
-                            str(tmp_path / "a.json"), "--json", str(out))
+        code, err = run_cli(
+            capsys, "eval", "detector", "--images", str(tmp_path), "--annotations", str(tmp_path / "a.json"), "--json", str(out)
+        )
         assert code == 1, err
         assert f"{out}: cannot write" in err and reason in err
 
@@ -237,8 +240,16 @@ def test_export_into_an_unwritable_place_and_onto_its_checkpoint(tmp_path, capsy
 
 def test_train_detector_out_dir_is_checked_before_training(tmp_path, capsys):
     for place, reason in unwritable_places(tmp_path):
-        code, err = run_cli(capsys, "train", "detector", "--config", str(REPO / "configs" / "train" / "detector.yaml"),
-                            "--out-dir", str(place / "train"), "--no-progress")
+        code, err = run_cli(
+            capsys,
+            "train",
+            "detector",
+            "--config",
+            str(REPO / "configs" / "train" / "detector.yaml"),
+            "--out-dir",
+            str(place / "train"),
+            "--no-progress",
+        )
         assert code == 1, err
         assert f"{place / 'train'}: cannot write" in err and reason in err
 
@@ -267,6 +278,7 @@ def test_eval_traj_json_onto_its_own_input(traj_pair, capsys):
 
 
 # ---- output folders: refused when foreign, replaced whole ------------------------------------
+
 
 def test_eval_suite_replaces_its_own_output_and_refuses_a_foreign_one(tmp_path, suite_runs, capsys):
     out = tmp_path / "report"
@@ -314,6 +326,7 @@ def test_a_failed_staged_folder_leaves_the_old_output_whole(tmp_path):
 
 # ---- permissions follow the umask ------------------------------------------------------------
 
+
 @pytest.fixture
 def umask():
     old = os.umask(0o022)
@@ -333,8 +346,7 @@ def test_outputs_honour_the_umask(tmp_path, traj_pair, umask, capsys, mask):
     with staged_folder(out / "folder") as tmp:
         (tmp / "f").write_text("y")
     assert stat.S_IMODE((out / "folder").stat().st_mode) == 0o777 & ~mask
-    assert main(["eval", "traj", "--gt", str(gt), "--est", str(est), "--json", str(out / "r.json"),
-                 "--plot", str(out / "r.png")]) == 0
+    assert main(["eval", "traj", "--gt", str(gt), "--est", str(est), "--json", str(out / "r.json"), "--plot", str(out / "r.png")]) == 0
     for name in ("r.json", "r.png"):
         assert stat.S_IMODE((out / name).stat().st_mode) == 0o666 & ~mask, name
 
@@ -366,16 +378,39 @@ def test_export_honours_the_umask(tmp_path, umask, capsys):
 
 # ---- the real program: exit code and stderr of a separate process ----------------------------
 
+
 def test_no_traceback_from_the_real_program(tmp_path, traj_pair):
     gt, est = traj_pair
     out = tmp_path / "file.txt"
     out.write_text("x")
-    p = subprocess.run([sys.executable, "-m", "hybrid_vio.cli.main", "eval", "traj", "--gt", str(gt), "--est", str(est),
-                        "--json", str(out / "sub" / "r.json")], capture_output=True, text=True, cwd=REPO, check=False)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hybrid_vio.cli.main",
+            "eval",
+            "traj",
+            "--gt",
+            str(gt),
+            "--est",
+            str(est),
+            "--json",
+            str(out / "sub" / "r.json"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        check=False,
+    )
     assert p.returncode == 1
     assert "Traceback" not in p.stderr and "cannot write (Not a directory: " in p.stderr
-    p = subprocess.run([sys.executable, "-m", "hybrid_vio.cli.main", "eval", "traj", "--gt", str(gt), "--est", str(est),
-                        "--t-max-diff", "-1"], capture_output=True, text=True, cwd=REPO, check=False)
+    p = subprocess.run(
+        [sys.executable, "-m", "hybrid_vio.cli.main", "eval", "traj", "--gt", str(gt), "--est", str(est), "--t-max-diff", "-1"],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        check=False,
+    )
     assert p.returncode == 2 and "argument --t-max-diff: -1 is outside >= 0" in p.stderr
 
 

@@ -197,8 +197,10 @@ def test_check_config_list_prints_every_key(capsys):
 @pytest.mark.parametrize(
     "args,fragment",
     [
-        (["run", "--seq", "s", "--config", "c", "--out", "o", "--max-duration-s", "abc"],
-         "--max-duration-s must be a number of seconds >= 0, got 'abc'"),
+        (
+            ["run", "--seq", "s", "--config", "c", "--out", "o", "--max-duration-s", "abc"],
+            "--max-duration-s must be a number of seconds >= 0, got 'abc'",
+        ),
         (["run", "--seq", "s", "--config", "c", "--out", "o", "--max-duration-s", "-1"], "got '-1'"),
         (["run", "--seq", "s", "--config", "c", "--out", "o", "--max-durations", "3"], "unknown flag --max-durations"),
         (["check-config", "--config", "c", "--seq", "s"], "unknown flag --seq"),
@@ -214,15 +216,40 @@ def test_hvio_run_refuses_bad_flags_with_exit_2(args, fragment):
 
 
 def test_hvio_run_run_takes_set_through_the_same_checks(tmp_path):
-    run = _hvio_run("run", "--seq", str(tmp_path), "--config", str(DEFAULT), "--out", str(tmp_path / "o"),
-                    "--set", "estimator.weight_mode=bogus")
+    run = _hvio_run(
+        "run", "--seq", str(tmp_path), "--config", str(DEFAULT), "--out", str(tmp_path / "o"), "--set", "estimator.weight_mode=bogus"
+    )
     assert run.returncode == 3 and "key 'estimator.weight_mode' has value 'bogus'" in run.stderr, run.stderr
     assert not (tmp_path / "o").exists()
 
 
 # ------------------------------------------------------------------ fuzzing both loaders
-_BAD_VALUES = ["abc", "1.5", "-1", "0", ".nan", ".inf", "-.inf", "[1, 2]", "{a: 1}", "", "~", "true", "1e400",
-               '"3"', "99999999999999999999", "0x1F", "- x", ": :", "'", "\"", "&a", "*a", "!!binary AA", "\t"]
+_BAD_VALUES = [
+    "abc",
+    "1.5",
+    "-1",
+    "0",
+    ".nan",
+    ".inf",
+    "-.inf",
+    "[1, 2]",
+    "{a: 1}",
+    "",
+    "~",
+    "true",
+    "1e400",
+    '"3"',
+    "99999999999999999999",
+    "0x1F",
+    "- x",
+    ": :",
+    "'",
+    '"',
+    "&a",
+    "*a",
+    "!!binary AA",
+    "\t",
+]
 
 
 @st.composite
@@ -271,16 +298,23 @@ def test_fuzzed_configs_load_or_fail_with_a_config_error(data):
             try:
                 result = load()
             except ConfigError as exc:
-                assert d in str(exc) and ("key '" in str(exc) or "YAML" in str(exc) or "top level" in str(exc)
-                                          or "UTF-8" in str(exc) or "not found" in str(exc)
-                                          or "not a name" in str(exc)), str(exc)
+                assert d in str(exc) and (
+                    "key '" in str(exc)
+                    or "YAML" in str(exc)
+                    or "top level" in str(exc)
+                    or "UTF-8" in str(exc)
+                    or "not found" in str(exc)
+                    or "not a name" in str(exc)
+                ), str(exc)
             else:
                 assert result is None or isinstance(result, (dict, list, str, int, float))
 
 
 @_FUZZ
-@given(key=st.one_of(st.sampled_from([r["key"] for r in _TABLE]), st.text(max_size=30)),
-       value=st.one_of(st.sampled_from(_BAD_VALUES), st.text(max_size=20)))
+@given(
+    key=st.one_of(st.sampled_from([r["key"] for r in _TABLE]), st.text(max_size=30)),
+    value=st.one_of(st.sampled_from(_BAD_VALUES), st.text(max_size=20)),
+)
 @example(key="name", value='"\\\x80')  # a cut escape: yaml-cpp quotes half a UTF-8 character
 def test_fuzzed_overrides_resolve_or_fail_naming_the_set(key, value):
     assignment = f"{key}={value}"
@@ -288,7 +322,6 @@ def test_fuzzed_overrides_resolve_or_fail_naming_the_set(key, value):
         resolved = native.resolve_config(str(DEFAULT), [assignment])
     except ConfigError as exc:
         # A bad value names its --set; a relation it breaks names both keys and where each came from.
-        assert (str(exc).startswith("--set ") or str(DEFAULT) in str(exc)
-                or f"from --set {assignment}" in str(exc)), str(exc)
+        assert str(exc).startswith("--set ") or str(DEFAULT) in str(exc) or f"from --set {assignment}" in str(exc), str(exc)
     else:
         assert _leaves(resolved).keys() == {r["key"] for r in _TABLE}

@@ -52,7 +52,8 @@ def tiny_config(root: Path, tmp: Path, epochs: int) -> DetectorTrainConfig:
         out_dir=str(tmp / "out"),
         model=ModelConfig(input_width=128, input_height=96, widths=[8, 16, 16, 32, 32], depths=[1, 1, 1, 1], fpn_channels=16),
         optim=OptimConfig(epochs=epochs, batch_size=4, warmup_iters=1),
-        eval_every=1, threads=1,
+        eval_every=1,
+        threads=1,
     )
 
 
@@ -112,14 +113,27 @@ def test_coco_map_perfect_and_shifted(shared_data):
     gt = load_coco_ground_truth(shared_data / "uodd" / "annotations" / "instances_val.json")
     ids = sorted(gt.getImgIds())[:10]
     anns = gt.loadAnns(gt.getAnnIds(imgIds=ids))
-    perfect = [DetectionRecord(a["image_id"], a["category_id"], 0.9,
-                               (a["bbox"][0], a["bbox"][1], a["bbox"][0] + a["bbox"][2], a["bbox"][1] + a["bbox"][3]))
-               for a in anns]
+    perfect = [
+        DetectionRecord(
+            a["image_id"], a["category_id"], 0.9, (a["bbox"][0], a["bbox"][1], a["bbox"][0] + a["bbox"][2], a["bbox"][1] + a["bbox"][3])
+        )
+        for a in anns
+    ]
     r = coco_map(gt, perfect, ids)
     assert r["map50"] == pytest.approx(1.0) and r["map50_95"] == pytest.approx(1.0)
     # boxes shifted by 60 % of their width: IoU < 0.5, so nothing matches at 0.5
-    shifted = [dataclasses.replace(d, box_xyxy=(d.box_xyxy[0] + 0.6 * (d.box_xyxy[2] - d.box_xyxy[0]), d.box_xyxy[1],
-                                                 d.box_xyxy[2] + 0.6 * (d.box_xyxy[2] - d.box_xyxy[0]), d.box_xyxy[3])) for d in perfect]
+    shifted = [
+        dataclasses.replace(
+            d,
+            box_xyxy=(
+                d.box_xyxy[0] + 0.6 * (d.box_xyxy[2] - d.box_xyxy[0]),
+                d.box_xyxy[1],
+                d.box_xyxy[2] + 0.6 * (d.box_xyxy[2] - d.box_xyxy[0]),
+                d.box_xyxy[3],
+            ),
+        )
+        for d in perfect
+    ]
     assert coco_map(gt, shifted, ids)["map50"] < 0.05
 
 
@@ -200,15 +214,18 @@ def _edit_contract(src: Path, dst: Path, edit) -> Path:
     return dst
 
 
-@pytest.mark.parametrize("edit, field", [
-    (lambda c: c["class_names"].append("starfish"), "class_names"),
-    (lambda c: c["inputs"][0].__setitem__("shape", [1, 3, 320, 320]), "inputs[0].shape"),
-    (lambda c: c["extra"].pop("strides"), "extra.strides"),
-    (lambda c: c["extra"].__setitem__("strides", [8, 16]), "outputs[0].shape"),
-    (lambda c: c["extra"].__setitem__("layout", "xyxy"), "extra.layout"),
-    (lambda c: c.__setitem__("model_kind", "reliability_net"), "model_kind"),
-    (lambda c: c["normalisation"].__setitem__("std", [1.0, 0.0, 1.0]), "normalisation.std"),
-])
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (lambda c: c["class_names"].append("starfish"), "class_names"),
+        (lambda c: c["inputs"][0].__setitem__("shape", [1, 3, 320, 320]), "inputs[0].shape"),
+        (lambda c: c["extra"].pop("strides"), "extra.strides"),
+        (lambda c: c["extra"].__setitem__("strides", [8, 16]), "outputs[0].shape"),
+        (lambda c: c["extra"].__setitem__("layout", "xyxy"), "extra.layout"),
+        (lambda c: c.__setitem__("model_kind", "reliability_net"), "model_kind"),
+        (lambda c: c["normalisation"].__setitem__("std", [1.0, 0.0, 1.0]), "normalisation.std"),
+    ],
+)
 def test_mismatched_contract_is_refused_naming_the_field(seeded_onnx, native, tmp_path, edit, field):
     path, _ = seeded_onnx
     bad = _edit_contract(path, tmp_path / "bad.onnx", edit)
@@ -232,8 +249,13 @@ def test_eval_detector_cli_handler(shared_data, tmp_path, capsys):
 
     uodd = shared_data / "uodd"
     out = tmp_path / "report.json"
-    args = argparse.Namespace(model=str(_shipped_or_skip()), images=str(uodd / "val"),
-                              annotations=str(uodd / "annotations" / "instances_val.json"), json=str(out), max_images=6)
+    args = argparse.Namespace(
+        model=str(_shipped_or_skip()),
+        images=str(uodd / "val"),
+        annotations=str(uodd / "annotations" / "instances_val.json"),
+        json=str(out),
+        max_images=6,
+    )
     assert run_eval_detector(args) == 0
     report = json.loads(out.read_text())
     assert report["n_images"] == 6 and 0.0 <= report["map50_95"] <= report["map50"] <= 1.0

@@ -25,7 +25,7 @@ REL_TOL = 1e-5
 
 def _onnx_out(x: torch.Tensor) -> np.ndarray:
     sess = ort.InferenceSession(str(SHIPPED), providers=["CPUExecutionProvider"])
-    return np.concatenate([sess.run(None, {"image": x[i:i + 1].numpy()})[0] for i in range(len(x))])
+    return np.concatenate([sess.run(None, {"image": x[i : i + 1].numpy()})[0] for i in range(len(x))])
 
 
 def _rel_err(y: np.ndarray, ref: np.ndarray) -> float:

@@ -14,8 +14,10 @@ from hybrid_vio.runtime import native
 
 def _tum(path):
     rows = [line.split() for line in path.read_text().splitlines() if line and not line.startswith("#")]
-    t_ns = np.array([int(r[0].replace(".", "")) if "." in r[0] and len(r[0].split(".")[1]) == 9
-                     else int(round(float(r[0]) * 1e9)) for r in rows], dtype=np.int64)
+    t_ns = np.array(
+        [int(r[0].replace(".", "")) if "." in r[0] and len(r[0].split(".")[1]) == 9 else int(round(float(r[0]) * 1e9)) for r in rows],
+        dtype=np.int64,
+    )
     data = np.array([[float(v) for v in r[1:8]] for r in rows])
     return t_ns, data[:, :3], data[:, 3:7]
 

@@ -48,8 +48,9 @@ def test_constant_offset_unaligned_gives_its_length(tmp_path, real_gt, capsys):
 
 def test_se3_alignment_undoes_a_rigid_motion_and_leaves_the_noise(tmp_path, real_gt, capsys):
     sigma = 0.02
-    est = _perturbed(tmp_path, real_gt, Perturbation(rotvec_rad=(0.05, -0.02, 0.9), translation_m=(3, -1, 0.5),
-                                                     position_noise_m=sigma, seed=11))
+    est = _perturbed(
+        tmp_path, real_gt, Perturbation(rotvec_rad=(0.05, -0.02, 0.9), translation_m=(3, -1, 0.5), position_noise_m=sigma, seed=11)
+    )
     r = _eval(capsys, real_gt, est, "--align", "se3")
     # isotropic noise of sigma per axis: rmse -> sigma * sqrt(3) (2895 samples: within 3 %)
     assert r["ate_trans_m"]["rmse"] == pytest.approx(sigma * np.sqrt(3), rel=0.03)
@@ -117,6 +118,7 @@ def test_asl_folder_as_ground_truth(tmp_path, capsys):
 
 # ---- acceptance 4: bad input -------------------------------------------------------------------
 
+
 def _fails(capsys, *argv) -> str:
     code = main(["eval", "traj", *argv])
     err = capsys.readouterr().err
@@ -173,14 +175,17 @@ def test_too_few_matches_for_the_alignment(tmp_path, pair_files, capsys):
     assert "'sim3' needs at least 3" in err
 
 
-@pytest.mark.parametrize("bad,expect", [
-    ("1403715274.0 nan 0 0 0 0 0 1", "line 3: pose is not finite"),
-    ("1403715274.0 0 inf 0 0 0 0 1", "line 3: pose is not finite"),
-    ("1403715274.0 0 0 0 0 0 0.5 0.5", "line 3: quaternion [0.0, 0.0, 0.5, 0.5] has norm 0.707107, not 1"),
-    ("1403715270.0 0 0 0 0 0 0 1", "line 3: timestamp goes back (1403715273.000000000 s on line 2"),
-    ("1403715274.0 0 0 0 0 0 1", "line 3: expected 8 columns"),
-    ("1403715274.0 0 0 zero 0 0 0 1", "line 3: pose values"),
-])
+@pytest.mark.parametrize(
+    "bad,expect",
+    [
+        ("1403715274.0 nan 0 0 0 0 0 1", "line 3: pose is not finite"),
+        ("1403715274.0 0 inf 0 0 0 0 1", "line 3: pose is not finite"),
+        ("1403715274.0 0 0 0 0 0 0.5 0.5", "line 3: quaternion [0.0, 0.0, 0.5, 0.5] has norm 0.707107, not 1"),
+        ("1403715270.0 0 0 0 0 0 0 1", "line 3: timestamp goes back (1403715273.000000000 s on line 2"),
+        ("1403715274.0 0 0 0 0 0 1", "line 3: expected 8 columns"),
+        ("1403715274.0 0 0 zero 0 0 0 1", "line 3: pose values"),
+    ],
+)
 def test_bad_lines_are_named(tmp_path, pair_files, capsys, bad, expect):
     _, g = pair_files
     est = _write_lines(tmp_path / "est.tum", ["1403715273.0 0 0 0 0 0 0 1", bad, "1403715275.0 0 0 0 0 0 0 1"])
@@ -205,8 +210,9 @@ def test_bad_rpe_delta(tmp_path, pair_files, capsys):
 def test_exit_code_and_no_traceback_from_the_real_program(tmp_path, pair_files):
     _, g = pair_files
     est = _write_lines(tmp_path / "est.tum", ["1403715273.0 0 0 0 0 0 0 1", "1403715272.0 0 0 0 0 0 0 1"])
-    p = subprocess.run([sys.executable, "-m", "hybrid_vio.cli.main", "eval", "traj", "--gt", str(g), "--est", str(est)],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        [sys.executable, "-m", "hybrid_vio.cli.main", "eval", "traj", "--gt", str(g), "--est", str(est)], capture_output=True, text=True
+    )
     assert p.returncode == 1
     assert "Traceback" not in p.stderr and "hvio eval: error:" in p.stderr and "line 3: timestamp goes back" in p.stderr
 

@@ -34,7 +34,7 @@ def test_association_agrees_with_evo_on_random_stamps():
     matched = 0
     for trial in range(20):
         a = np.cumsum(rng.integers(1_000_000, 60_000_000, rng.integers(50, 400)))
-        b = np.cumsum(rng.integers(1_000_000, 60_000_000, rng.integers(50, 400))) + rng.integers(-10**8, 10**8)
+        b = np.cumsum(rng.integers(1_000_000, 60_000_000, rng.integers(50, 400))) + rng.integers(-(10**8), 10**8)
         offset_s = float(rng.choice([0.0, 0.013, -0.02]))
         gt, est = _traj(a + 10**9), _traj(b + 10**9)
         try:
@@ -44,8 +44,7 @@ def test_association_agrees_with_evo_on_random_stamps():
             got = []
         longer = len(est) > len(gt)
         short, long_ = (gt, est) if longer else (est, gt)
-        i_s, i_l = sync.matching_time_indices(short.t_ns * 1e-9, long_.t_ns * 1e-9, 0.01,
-                                              offset_s if longer else -offset_s)
+        i_s, i_l = sync.matching_time_indices(short.t_ns * 1e-9, long_.t_ns * 1e-9, 0.01, offset_s if longer else -offset_s)
         want = sorted(zip(i_s, i_l) if longer else zip(i_l, i_s))
         # float seconds vs int ns can only disagree within a microsecond of the tolerance
         assert got == want or _near_boundary(gt, est, got, want, offset_s), trial
@@ -77,8 +76,7 @@ def test_posyaw_is_the_least_squares_optimum():
     y = Rotation.from_rotvec([0.02, -0.03, 2.0]).apply(x) + [4, -1, 0.3] + rng.normal(0, 0.05, (200, 3))
     R, t = posyaw(x, y)
     cost = lambda v: ((y - (x @ Rotation.from_rotvec([0, 0, v[0]]).as_matrix().T + v[1:])) ** 2).sum()  # noqa: E731
-    best = minimize(cost, np.r_[1.5, 0, 0, 0], method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-12,
-                                                                               "maxiter": 20000}).x
+    best = minimize(cost, np.r_[1.5, 0, 0, 0], method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 20000}).x
     assert np.arctan2(R[1, 0], R[0, 0]) == pytest.approx(best[0], abs=1e-6)
     np.testing.assert_allclose(t, best[1:], atol=1e-5)
     np.testing.assert_allclose(R[2], [0, 0, 1])  # only yaw

@@ -37,18 +37,61 @@ def _pairs():
     dense_gt = lissajous(3000, 100.0, seed=2, source="gt100")
     return [
         ("noise", gt, perturb(gt, Perturbation(position_noise_m=0.05, rotation_noise_rad=0.01, seed=3)), 0.0),
-        ("drift", gt, perturb(gt, Perturbation(drift_m_per_s=(0.01, -0.004, 0.002), yaw_drift_rad_per_s=0.002,
-                                               position_noise_m=0.01, rotvec_rad=(0.0, 0.0, 0.8),
-                                               translation_m=(2.0, -1.0, 0.3), seed=4)), 0.0),
-        ("scale", gt, perturb(gt, Perturbation(scale=1.37, rotvec_rad=(0.2, -0.1, 1.9), translation_m=(5, 1, -2),
-                                               position_noise_m=0.02, body_rotvec_rad=(0.02, 0.0, -0.03),
-                                               seed=5)), 0.0),
-        ("time_offset", gt, perturb(gt, Perturbation(time_offset_s=0.25, stamp_jitter_s=0.004, keep_fraction=0.7,
-                                                     position_noise_m=0.03, rotation_noise_rad=0.005, seed=6)), -0.25),
+        (
+            "drift",
+            gt,
+            perturb(
+                gt,
+                Perturbation(
+                    drift_m_per_s=(0.01, -0.004, 0.002),
+                    yaw_drift_rad_per_s=0.002,
+                    position_noise_m=0.01,
+                    rotvec_rad=(0.0, 0.0, 0.8),
+                    translation_m=(2.0, -1.0, 0.3),
+                    seed=4,
+                ),
+            ),
+            0.0,
+        ),
+        (
+            "scale",
+            gt,
+            perturb(
+                gt,
+                Perturbation(
+                    scale=1.37,
+                    rotvec_rad=(0.2, -0.1, 1.9),
+                    translation_m=(5, 1, -2),
+                    position_noise_m=0.02,
+                    body_rotvec_rad=(0.02, 0.0, -0.03),
+                    seed=5,
+                ),
+            ),
+            0.0,
+        ),
+        (
+            "time_offset",
+            gt,
+            perturb(
+                gt,
+                Perturbation(
+                    time_offset_s=0.25, stamp_jitter_s=0.004, keep_fraction=0.7, position_noise_m=0.03, rotation_noise_rad=0.005, seed=6
+                ),
+            ),
+            -0.25,
+        ),
         # the estimate is the longer trajectory here: evo walks the ground truth instead
-        ("dense_est", lissajous(240, 8.0, seed=2, source="gt8"),
-         perturb(dense_gt, Perturbation(scale=0.8, drift_m_per_s=(0.0, 0.02, 0.0), position_noise_m=0.02,
-                                        stamp_jitter_s=0.001, time_offset_s=0.1, seed=7)), -0.1),
+        (
+            "dense_est",
+            lissajous(240, 8.0, seed=2, source="gt8"),
+            perturb(
+                dense_gt,
+                Perturbation(
+                    scale=0.8, drift_m_per_s=(0.0, 0.02, 0.0), position_noise_m=0.02, stamp_jitter_s=0.001, time_offset_s=0.1, seed=7
+                ),
+            ),
+            -0.1,
+        ),
     ]
 
 
@@ -82,8 +125,7 @@ def test_ate_and_rpe_match_evo_python_api(name, gt, est, offset, mode):
     for d, r in zip(DELTAS, ours.rpe):
         unit = evo_metrics.Unit.frames if d.unit == "frames" else evo_metrics.Unit.meters
         for rel, stats in ((PR.translation_part, r.trans), (PR.rotation_angle_rad, r.rot)):
-            res = evo_rpe(copy.deepcopy(ref_s), copy.deepcopy(est_s), rel, delta=d.value, delta_unit=unit,
-                          align=al, correct_scale=cs)
+            res = evo_rpe(copy.deepcopy(ref_s), copy.deepcopy(est_s), rel, delta=d.value, delta_unit=unit, align=al, correct_scale=cs)
             assert stats.count == res.np_arrays["error_array"].size, f"{name}/{mode} RPE {d.label()} pair count"
             _assert_stats(stats, res.stats, f"{name}/{mode} RPE {d.label()} {rel.value}")
 
@@ -111,8 +153,7 @@ def _evo_cli(tool: str, args: list[str], home: Path) -> dict:
     assert exe.exists(), f"{exe} missing: evo is a pinned dependency (requirements/lock.txt)"
     out = home / f"{tool}_{abs(hash(tuple(args)))}.zip"
     env = {**os.environ, "HOME": str(home), "MPLBACKEND": "Agg"}
-    subprocess.run([str(exe), *args, "--save_results", str(out), "--no_warnings"], check=True, env=env,
-                   capture_output=True, text=True)
+    subprocess.run([str(exe), *args, "--save_results", str(out), "--no_warnings"], check=True, env=env, capture_output=True, text=True)
     with zipfile.ZipFile(out) as z:
         return json.loads(z.read("stats.json"))
 
@@ -139,15 +180,38 @@ def test_hvio_matches_evo_executables_on_files(tmp_path, evo_home, name, mode, r
     write_tum(g, gt)
     write_tum(e, est)
     js = tmp_path / "ours.json"
-    assert main(["eval", "traj", "--gt", str(g), "--est", str(e), "--align", mode, "--t-offset", str(offset),
-                 "--rpe", "1f", "--rpe", "1m", "--json", str(js)]) == 0
+    assert (
+        main(
+            [
+                "eval",
+                "traj",
+                "--gt",
+                str(g),
+                "--est",
+                str(e),
+                "--align",
+                mode,
+                "--t-offset",
+                str(offset),
+                "--rpe",
+                "1f",
+                "--rpe",
+                "1m",
+                "--json",
+                str(js),
+            ]
+        )
+        == 0
+    )
     ours = json.loads(js.read_text())
     flags = {"se3": ["-a"], "sim3": ["-a", "-s"]}[mode]
     common = [str(g), str(e), *flags, "--t_offset", str(offset), "--t_max_diff", "0.01"]
-    calls = {"ape_t": ("evo_ape", [], ours["ate_trans_m"]),
-             "ape_r": ("evo_ape", ["-r", "angle_rad"], ours["ate_rot_rad"]),
-             "rpe_m": ("evo_rpe", ["-d", "1", "-u", "m"], ours["rpe"][1]["trans_m"]),
-             "rpe_fr": ("evo_rpe", ["-d", "1", "-u", "f", "-r", "angle_rad"], ours["rpe"][0]["rot_rad"])}
+    calls = {
+        "ape_t": ("evo_ape", [], ours["ate_trans_m"]),
+        "ape_r": ("evo_ape", ["-r", "angle_rad"], ours["ate_rot_rad"]),
+        "rpe_m": ("evo_rpe", ["-d", "1", "-u", "m"], ours["rpe"][1]["trans_m"]),
+        "rpe_fr": ("evo_rpe", ["-d", "1", "-u", "f", "-r", "angle_rad"], ours["rpe"][0]["rot_rad"]),
+    }
     for run in runs:
         tool, extra, mine = calls[run]
         theirs = _evo_cli(tool, ["tum", *common, *extra], evo_home)

@@ -37,8 +37,7 @@ def _pose(k: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def write_tum_groundtruth(path: Path, n: int = 220) -> None:
-    lines = ["# ground truth trajectory", "# file: 'rgbd_dataset_freiburg2_desk.bag'",
-             "# timestamp tx ty tz qx qy qz qw"]
+    lines = ["# ground truth trajectory", "# file: 'rgbd_dataset_freiburg2_desk.bag'", "# timestamp tx ty tz qx qy qz qw"]
     for k in range(n):
         p, q = _pose(k)
         stamp = f"{T0_S + k * 0.01:.4f}"
@@ -73,15 +72,22 @@ def fr2_desk_like(tmp_path):
 
 
 def _evo_figures(gt: Path, est: Path, align: bool, scale: bool) -> dict:
-    ref, e = sync.associate_trajectories(file_interface.read_tum_trajectory_file(str(gt)),
-                                         file_interface.read_tum_trajectory_file(str(est)), max_diff=0.01)
+    ref, e = sync.associate_trajectories(
+        file_interface.read_tum_trajectory_file(str(gt)), file_interface.read_tum_trajectory_file(str(est)), max_diff=0.01
+    )
     PR = evo_metrics.PoseRelation
     out = {"matched": ref.num_poses}
-    out["ate"] = evo_ape(copy.deepcopy(ref), copy.deepcopy(e), PR.translation_part, align=align,
-                         correct_scale=scale).stats
-    out["rpe"] = evo_rpe(copy.deepcopy(ref), copy.deepcopy(e), PR.translation_part, delta=1,
-                         delta_unit=evo_metrics.Unit.frames, align=align, correct_scale=scale,
-                         all_pairs=False).stats
+    out["ate"] = evo_ape(copy.deepcopy(ref), copy.deepcopy(e), PR.translation_part, align=align, correct_scale=scale).stats
+    out["rpe"] = evo_rpe(
+        copy.deepcopy(ref),
+        copy.deepcopy(e),
+        PR.translation_part,
+        delta=1,
+        delta_unit=evo_metrics.Unit.frames,
+        align=align,
+        correct_scale=scale,
+        all_pairs=False,
+    ).stats
     return out
 
 
@@ -95,8 +101,7 @@ def test_the_fixture_repeats_stamps_as_tum_does(fr2_desk_like):
 
 
 @pytest.mark.parametrize("mode,align,scale", [("none", False, False), ("se3", True, False), ("sim3", True, True)])
-def test_eval_traj_gives_evos_figures_on_a_ground_truth_with_repeated_stamps(tmp_path, fr2_desk_like, capsys, mode,
-                                                                               align, scale):
+def test_eval_traj_gives_evos_figures_on_a_ground_truth_with_repeated_stamps(tmp_path, fr2_desk_like, capsys, mode, align, scale):
     gt, est = fr2_desk_like
     out = tmp_path / "r.json"
     code = main(["eval", "traj", "--gt", str(gt), "--est", str(est), "--align", mode, "--rpe", "1f", "--json", str(out)])
@@ -125,8 +130,9 @@ def test_which_repeat_is_matched_is_evos_choice(fr2_desk_like):
     assert pair.i_est.tolist() == i_ref and pair.i_gt.tolist() == i_est
     line_of = lambda k: k + sum(1 for r in REPEAT_ROWS if r < k)
     picked = dict(zip(pair.i_est.tolist(), pair.i_gt.tolist()))
-    on, after, before = (int(np.argmin(np.abs(est.t_ns - round((T0_S + r * 0.01 + d) * 1e9))))
-                         for r, d in zip(REPEAT_ROWS, (0.0, 0.002, -0.002)))
+    on, after, before = (
+        int(np.argmin(np.abs(est.t_ns - round((T0_S + r * 0.01 + d) * 1e9)))) for r, d in zip(REPEAT_ROWS, (0.0, 0.002, -0.002))
+    )
     assert picked[on] == line_of(REPEAT_ROWS[0]) + 1 and picked[after] == line_of(REPEAT_ROWS[1]) + 1
     assert picked[before] == line_of(REPEAT_ROWS[2])
 

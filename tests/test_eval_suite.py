@@ -18,8 +18,7 @@ SEQS = ("seq_asl", "seq_tum", "seq_csv")
 
 def _euroc_csv(path, tr):
     q = np.roll(tr.q_w_xyzw, 1, axis=1)
-    rows = [f"{t},{p[0]:.9f},{p[1]:.9f},{p[2]:.9f},{a[0]:.9f},{a[1]:.9f},{a[2]:.9f},{a[3]:.9f}"
-            for t, p, a in zip(tr.t_ns, tr.p_w, q)]
+    rows = [f"{t},{p[0]:.9f},{p[1]:.9f},{p[2]:.9f},{a[0]:.9f},{a[1]:.9f},{a[2]:.9f},{a[3]:.9f}" for t, p, a in zip(tr.t_ns, tr.p_w, q)]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("#timestamp [ns],p_x,p_y,p_z,q_w,q_x,q_y,q_z\n" + "\n".join(rows) + "\n")
 
@@ -43,11 +42,16 @@ def suite(tmp_path):
                 (d / "run.json").write_text(json.dumps({"status": status, "error": "tracking lost" if status != "ok" else None}))
                 if method == "vio_a" and seq == "seq_csv" and k == 0:
                     continue  # crashed before writing a trajectory
-                pert = Perturbation(position_noise_m=0.01 * (mi + 1), drift_m_per_s=(0.002 * (k + 1), 0, 0),
-                                    rotvec_rad=(0, 0, 0.3 * si), seed=100 * mi + 10 * si + k)
+                pert = Perturbation(
+                    position_noise_m=0.01 * (mi + 1),
+                    drift_m_per_s=(0.002 * (k + 1), 0, 0),
+                    rotvec_rad=(0, 0, 0.3 * si),
+                    seed=100 * mi + 10 * si + k,
+                )
                 write_tum(d / "trajectory.tum", perturb(gts[seq], pert))
-                (d / "timing.csv").write_text("t_ns,frontend_ms,backend_ms,total_ms\n" +
-                                              "".join(f"{i},{8 + mi},{4},{12.5 + 2 * mi}\n" for i in range(50)))
+                (d / "timing.csv").write_text(
+                    "t_ns,frontend_ms,backend_ms,total_ms\n" + "".join(f"{i},{8 + mi},{4},{12.5 + 2 * mi}\n" for i in range(50))
+                )
                 expected_runs[(method, seq, f"run_{k}")] = status
     return runs, gt_root, expected_runs
 
@@ -69,8 +73,23 @@ def test_suite_table_matches_eval_traj(tmp_path, suite, capsys):
             if expected.get((method, seq, f"run_{k}")) != "ok":
                 continue
             js = tmp_path / f"{method}_{seq}_{k}.json"
-            assert main(["eval", "traj", "--gt", str(gt), "--est", str(runs / method / seq / f"run_{k}" / "trajectory.tum"),
-                         "--rpe", "1f", "--json", str(js)]) == 0
+            assert (
+                main(
+                    [
+                        "eval",
+                        "traj",
+                        "--gt",
+                        str(gt),
+                        "--est",
+                        str(runs / method / seq / f"run_{k}" / "trajectory.tum"),
+                        "--rpe",
+                        "1f",
+                        "--json",
+                        str(js),
+                    ]
+                )
+                == 0
+            )
             per_run.append(json.loads(js.read_text()))
         capsys.readouterr()
         ate = [r["ate_trans_m"]["rmse"] for r in per_run]
@@ -122,8 +141,8 @@ def test_eval_plugins_are_discovered(tmp_path, monkeypatch, capsys):
     import hybrid_vio.cli as package
 
     plugin = tmp_path / "eval_zz_probe.py"
-    plugin.write_text("def register_eval(kinds):\n"
-                      "    p = kinds.add_parser('zz-probe', help='probe')\n"
-                      "    p.set_defaults(handler=lambda args: 7)\n")
+    plugin.write_text(
+        "def register_eval(kinds):\n    p = kinds.add_parser('zz-probe', help='probe')\n    p.set_defaults(handler=lambda args: 7)\n"
+    )
     monkeypatch.setattr(package, "__path__", [*package.__path__, str(tmp_path)])
     assert main(["eval", "zz-probe"]) == 7

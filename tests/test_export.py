@@ -18,8 +18,7 @@ from reliability_net.model import EVIDENCE_FEATURES, ReliabilityNet
 def exported(tmp_path_factory):
     torch.manual_seed(11)
     model = ReliabilityNet()
-    model.set_normalisation(torch.arange(len(EVIDENCE_FEATURES), dtype=torch.float32),
-                            torch.full((len(EVIDENCE_FEATURES),), 2.0))
+    model.set_normalisation(torch.arange(len(EVIDENCE_FEATURES), dtype=torch.float32), torch.full((len(EVIDENCE_FEATURES),), 2.0))
     path = tmp_path_factory.mktemp("m") / "rel.onnx"
     export_reliability_net(model, path, model_version="test")
     return model, path

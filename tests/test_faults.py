@@ -31,8 +31,9 @@ def _run(survey, fault: Fault):
     name = f"{fault.kind}_{fault.size:g}"
     seq = inject(src, root / f"seq_{name}", fault, duration_s=DURATION_S)
     out = root / f"run_{name}"
-    proc = subprocess.run([hvio_run_path(), "run", "--seq", str(seq), "--config", str(config), "--out", str(out)],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [hvio_run_path(), "run", "--seq", str(seq), "--config", str(config), "--out", str(out)], capture_output=True, text=True, timeout=300
+    )
     info = json.loads((out / "run.json").read_text())
     return proc, info, seq, out
 
@@ -64,14 +65,16 @@ def test_clock_jump_restarts_in_a_new_segment_as_good_as_the_clean_run(survey, c
     assert "# segment 1" in (out / "trajectory.tum").read_text()
     segs = segment_errors(out, read_euroc_csv(seq / "mav0" / GT_CSV))
     _, clean_seq, clean_out = clean
-    reference = span_error(clean_out, read_euroc_csv(clean_seq / "mav0" / GT_CSV), _t_fault(clean_seq),
-                           np.iinfo(np.int64).max).ate_rmse_m
+    reference = span_error(clean_out, read_euroc_csv(clean_seq / "mav0" / GT_CSV), _t_fault(clean_seq), np.iinfo(np.int64).max).ate_rmse_m
     assert segs[1].ate_rmse_m <= 5 * reference, (segs[1], reference)
     assert max(s.max_step_m for s in segs) < MAX_STEP_M
 
 
-@pytest.mark.parametrize("fault", [Fault("imu_spikes", FAULT_AT_S, 5), Fault("stamp_outlier", FAULT_AT_S, 7e18),
-                                   Fault("imu_nan", FAULT_AT_S, 5)], ids=lambda f: f.kind)
+@pytest.mark.parametrize(
+    "fault",
+    [Fault("imu_spikes", FAULT_AT_S, 5), Fault("stamp_outlier", FAULT_AT_S, 7e18), Fault("imu_nan", FAULT_AT_S, 5)],
+    ids=lambda f: f.kind,
+)
 def test_bad_imu_rows_are_rejected_and_the_trajectory_stays_whole(survey, clean, fault):
     proc, info, seq, out = _run(survey, fault)
     assert proc.returncode == 0 and info["status"] == "degraded", (proc.stderr, info["reasons"])

@@ -27,8 +27,18 @@ def _sensor_yaml(path: Path) -> dict:
 
 
 def _calibration(name: str, model: str, dist: list[float]) -> rt.CameraCalibration:
-    return rt.CameraCalibration(name=name, width=752, height=480, fx=458.654, fy=457.296, cx=367.215, cy=248.375,
-                                distortion_model=model, distortion=dist, T_b_c=np.eye(4))
+    return rt.CameraCalibration(
+        name=name,
+        width=752,
+        height=480,
+        fx=458.654,
+        fy=457.296,
+        cx=367.215,
+        cy=248.375,
+        distortion_model=model,
+        distortion=dist,
+        T_b_c=np.eye(4),
+    )
 
 
 # ---------------------------------------------------------------- acceptance 3: real EuRoC
@@ -36,8 +46,9 @@ def test_euroc_stereo_matches_satisfy_the_real_epipolar_constraint(euroc_micro: 
     mav0 = euroc_micro / "mav0"
     y0, y1 = _sensor_yaml(mav0 / "cam0" / "sensor.yaml"), _sensor_yaml(mav0 / "cam1" / "sensor.yaml")
     # Independent of the code under test: the calibration as numpy, OpenCV's undistortion.
-    K = [np.array([[y["intrinsics"][0], 0, y["intrinsics"][2]], [0, y["intrinsics"][1], y["intrinsics"][3]],
-                   [0, 0, 1.0]]) for y in (y0, y1)]
+    K = [
+        np.array([[y["intrinsics"][0], 0, y["intrinsics"][2]], [0, y["intrinsics"][1], y["intrinsics"][3]], [0, 0, 1.0]]) for y in (y0, y1)
+    ]
     D = [np.array(y["distortion_coefficients"]) for y in (y0, y1)]
     assert y0["distortion_model"] == "radial-tangential"
     T_b_c0 = np.array(y0["T_BS"]["data"]).reshape(4, 4)
@@ -46,8 +57,9 @@ def test_euroc_stereo_matches_satisfy_the_real_epipolar_constraint(euroc_micro: 
     R, t = T_c1_c0[:3, :3], T_c1_c0[:3, 3]
     E = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]]) @ R
 
-    fe = rt.Frontend(rt.read_euroc_camera(str(mav0 / "cam0" / "sensor.yaml")),
-                     rt.read_euroc_camera(str(mav0 / "cam1" / "sensor.yaml")), DEFAULT_CONFIG)
+    fe = rt.Frontend(
+        rt.read_euroc_camera(str(mav0 / "cam0" / "sensor.yaml")), rt.read_euroc_camera(str(mav0 / "cam1" / "sensor.yaml")), DEFAULT_CONFIG
+    )
     t0, p0, missing0 = rt.read_asl_images(str(mav0 / "cam0"))
     t1, p1, _ = rt.read_asl_images(str(mav0 / "cam1"))
     assert missing0 == 0 and len(t0) == 45 and list(t0) == list(t1)
@@ -58,10 +70,12 @@ def test_euroc_stereo_matches_satisfy_the_real_epipolar_constraint(euroc_micro: 
         m = r["has_right"]
         per_frame.append(int(m.sum()))
         exact = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-14)
-        x0 = cv2.undistortPoints(r["uv0"][m].reshape(-1, 1, 2).astype(np.float64), K[0], D[0],
-                                  R=np.eye(3), P=np.eye(3), criteria=exact).reshape(-1, 2)
-        x1 = cv2.undistortPoints(r["uv1"][m].reshape(-1, 1, 2).astype(np.float64), K[1], D[1],
-                                  R=np.eye(3), P=np.eye(3), criteria=exact).reshape(-1, 2)
+        x0 = cv2.undistortPoints(
+            r["uv0"][m].reshape(-1, 1, 2).astype(np.float64), K[0], D[0], R=np.eye(3), P=np.eye(3), criteria=exact
+        ).reshape(-1, 2)
+        x1 = cv2.undistortPoints(
+            r["uv1"][m].reshape(-1, 1, 2).astype(np.float64), K[1], D[1], R=np.eye(3), P=np.eye(3), criteria=exact
+        ).reshape(-1, 2)
         h0 = np.c_[x0, np.ones(len(x0))]
         h1 = np.c_[x1, np.ones(len(x1))]
         lines = h0 @ E.T
@@ -101,8 +115,18 @@ def test_degenerate_frames_give_zero_features_and_a_warning(value: int) -> None:
     c0 = _calibration("cam0", "radtan", [-0.28, 0.07, 0.0002, 0.00002])
     T = np.eye(4)
     T[0, 3] = 0.11
-    c1 = rt.CameraCalibration(name="cam1", width=752, height=480, fx=458.654, fy=457.296, cx=367.215, cy=248.375,
-                              distortion_model="radtan", distortion=[-0.28, 0.07, 0.0002, 0.00002], T_b_c=T)
+    c1 = rt.CameraCalibration(
+        name="cam1",
+        width=752,
+        height=480,
+        fx=458.654,
+        fy=457.296,
+        cx=367.215,
+        cy=248.375,
+        distortion_model="radtan",
+        distortion=[-0.28, 0.07, 0.0002, 0.00002],
+        T_b_c=T,
+    )
     fe = rt.Frontend(c0, c1)
     img = np.full((480, 752), value, np.uint8)
     r = fe.process_stereo(1_000_000_000, img, img)
@@ -115,8 +139,9 @@ def test_degenerate_frames_give_zero_features_and_a_warning(value: int) -> None:
 
 
 # ---------------------------------------------------------------- camera models and config
-@pytest.mark.parametrize("model,dist", [("radtan", [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]),
-                                        ("equidistant", [-0.0138, 0.0214, -0.0121, 0.0024])])
+@pytest.mark.parametrize(
+    "model,dist", [("radtan", [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]), ("equidistant", [-0.0138, 0.0214, -0.0121, 0.0024])]
+)
 def test_camera_model_matches_opencv(model: str, dist: list[float]) -> None:
     cam = _calibration("cam0", model, dist)
     rng = np.random.default_rng(0)
@@ -163,8 +188,9 @@ def test_bench_truth_and_metrics_on_a_synthetic_sequence(tmp_path: Path) -> None
     from bench.bench_frontend import Truth, evaluate
     from bench.plane_sequence import PlaneSequenceSpec, write_plane_sequence
 
-    seq = write_plane_sequence(tmp_path / "plane", PlaneSequenceSpec(n_frames=8, width=320, height=240, fx=200.0,
-                                                                      fy=200.0, particles=3, seed=1))
+    seq = write_plane_sequence(
+        tmp_path / "plane", PlaneSequenceSpec(n_frames=8, width=320, height=240, fx=200.0, fy=200.0, particles=3, seed=1)
+    )
     truth = Truth(seq)
     t = sorted(int(p.stem) for p in (seq / "mav0" / "cam0" / "depth").glob("*.png"))
     uv = np.array([[50.0, 60.0], [160.5, 120.25], [300.0, 200.0]])
@@ -184,6 +210,7 @@ def test_bench_truth_and_metrics_on_a_synthetic_sequence(tmp_path: Path) -> None
     # The measure can fail: with every other ground-truth attitude turned by 1 degree, the
     # (correct) tracks disagree with the truth.
     from scipy.spatial.transform import Rotation
+
     gt = seq / "mav0" / "state_groundtruth_estimate0" / "data.csv"
     lines = gt.read_text().splitlines()
     out = [lines[0]]
@@ -201,4 +228,5 @@ def test_bench_truth_and_metrics_on_a_synthetic_sequence(tmp_path: Path) -> None
 
 def test_evidence_columns_follow_the_learned_models_order() -> None:
     from bench.bench_frontend import EVIDENCE_NAMES
+
     assert tuple(EVIDENCE_NAMES) == tuple(EVIDENCE_FEATURES)

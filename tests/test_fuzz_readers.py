@@ -57,8 +57,16 @@ def run_property(fixture, n: int, shrink: bool = True, read=None, names: tuple[s
     cases ended 'clean' and in an 'error'."""
     phases = list(Phase) if shrink else [Phase.generate]
 
-    @settings(max_examples=max(1, int(n * SCALE)), deadline=None, derandomize=True, database=None, phases=phases,
-              report_multiple_bugs=False, suppress_health_check=list(HealthCheck), print_blob=False)
+    @settings(
+        max_examples=max(1, int(n * SCALE)),
+        deadline=None,
+        derandomize=True,
+        database=None,
+        phases=phases,
+        report_multiple_bugs=False,
+        suppress_health_check=list(HealthCheck),
+        print_blob=False,
+    )
     @given(edits=fixture.cases)
     def prop(edits):
         outcomes[fixture.check(edits, read or fixture.read, names)] += 1
@@ -77,23 +85,86 @@ BYTE_MUTATION = st.one_of(
     st.tuples(st.just("splice"), _FRAC, st.binary(min_size=1, max_size=8)),
     st.tuples(st.just("delete"), _FRAC, st.integers(1, 64)),
 )
-BAD_CELLS = ("nan", "NaN", "inf", "-inf", "+Infinity", "1e999", "-1e999", "", " ", "abc", "0x1f", "1_0", "--1",
-             "9" * 25, "-1", "0", "1.5", "1600000000", "1e18", "\x00", "\u00e9", "1600000000000000000.5")
-BAD_VALUES = ("nan", ".nan", ".inf", "-.inf", "-1", "0", "1e400", "[]", "{}", "[1, 2]", "[.nan, 1, 2, 3]", "null",
-              "abc", "true", "'12'", "[[1, 2], [3]]", "{a: 1}", "9" * 25, "&a [*a]", "!!binary AAAA", "[1, 2, 3, 4]",
-              "[0, 0]", "[64, 40]", "[-64, 40]", "pinhole", "omni", "radtan", "fisheye", "none", "- x", ": :")
-_BAD_CELL = st.tuples(st.just("cell"), _FRAC, st.integers(0, 17),
-                      st.one_of(st.sampled_from(BAD_CELLS), st.sampled_from(("nan", "inf", "-inf")), st.text(max_size=6)))
+BAD_CELLS = (
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "+Infinity",
+    "1e999",
+    "-1e999",
+    "",
+    " ",
+    "abc",
+    "0x1f",
+    "1_0",
+    "--1",
+    "9" * 25,
+    "-1",
+    "0",
+    "1.5",
+    "1600000000",
+    "1e18",
+    "\x00",
+    "\u00e9",
+    "1600000000000000000.5",
+)
+BAD_VALUES = (
+    "nan",
+    ".nan",
+    ".inf",
+    "-.inf",
+    "-1",
+    "0",
+    "1e400",
+    "[]",
+    "{}",
+    "[1, 2]",
+    "[.nan, 1, 2, 3]",
+    "null",
+    "abc",
+    "true",
+    "'12'",
+    "[[1, 2], [3]]",
+    "{a: 1}",
+    "9" * 25,
+    "&a [*a]",
+    "!!binary AAAA",
+    "[1, 2, 3, 4]",
+    "[0, 0]",
+    "[64, 40]",
+    "[-64, 40]",
+    "pinhole",
+    "omni",
+    "radtan",
+    "fisheye",
+    "none",
+    "- x",
+    ": :",
+)
+_BAD_CELL = st.tuples(
+    st.just("cell"),
+    _FRAC,
+    st.integers(0, 17),
+    st.one_of(st.sampled_from(BAD_CELLS), st.sampled_from(("nan", "inf", "-inf")), st.text(max_size=6)),
+)
 CSV_MUTATION = st.one_of(
-    _BAD_CELL, _BAD_CELL, _BAD_CELL,  # the most telling edit: weighted up
-    st.tuples(st.just("swap"), _FRAC), st.tuples(st.just("repeat"), _FRAC), st.tuples(st.just("drop"), _FRAC),
-    st.tuples(st.just("drop_cell"), _FRAC), st.tuples(st.just("add_cell"), _FRAC, st.sampled_from(BAD_CELLS)),
+    _BAD_CELL,
+    _BAD_CELL,
+    _BAD_CELL,  # the most telling edit: weighted up
+    st.tuples(st.just("swap"), _FRAC),
+    st.tuples(st.just("repeat"), _FRAC),
+    st.tuples(st.just("drop"), _FRAC),
+    st.tuples(st.just("drop_cell"), _FRAC),
+    st.tuples(st.just("add_cell"), _FRAC, st.sampled_from(BAD_CELLS)),
     st.tuples(st.just("stamp"), _FRAC, st.integers(-2 * 10**9, 2 * 10**9)),
     st.tuples(st.just("bytes"), BYTE_MUTATION),
 )
 YAML_MUTATION = st.one_of(
     st.tuples(st.just("value"), _FRAC, st.one_of(st.sampled_from(BAD_VALUES), st.text(max_size=6))),
-    st.tuples(st.just("drop"), _FRAC), st.tuples(st.just("repeat"), _FRAC), st.tuples(st.just("indent"), _FRAC),
+    st.tuples(st.just("drop"), _FRAC),
+    st.tuples(st.just("repeat"), _FRAC),
+    st.tuples(st.just("indent"), _FRAC),
     st.tuples(st.just("bytes"), BYTE_MUTATION),
 )
 IMAGE_MUTATION = st.one_of(
@@ -112,15 +183,15 @@ def _pos(data, frac: float, end_ok: bool = False) -> int:
 def mutate_bytes(data: bytes, m) -> bytes:
     kind = m[0]
     if kind == "cut":
-        return data[:_pos(data, m[1], end_ok=True)]
+        return data[: _pos(data, m[1], end_ok=True)]
     if not data:
         return data
     i = _pos(data, m[1])
     if kind == "flip":
-        return data[:i] + bytes([data[i] ^ m[2]]) + data[i + 1:]
+        return data[:i] + bytes([data[i] ^ m[2]]) + data[i + 1 :]
     if kind == "splice":
         return data[:i] + m[2] + data[i:]
-    return data[:i] + data[i + m[2]:]  # delete
+    return data[:i] + data[i + m[2] :]  # delete
 
 
 def mutate_csv(data: bytes, m) -> bytes:
@@ -183,9 +254,13 @@ def mutate_image(data: bytes, m) -> bytes:
     img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_GRAYSCALE) if data else None
     if img is None:  # an earlier edit broke it already
         img = np.zeros((40, 64), np.uint8)
-    return {"uint16": lambda: _png(img.astype(np.uint16) * 200), "bgr": lambda: _png(cv2.merge([img] * 3)),
-            "jpeg": lambda: cv2.imencode(".jpg", img)[1].tobytes(), "empty": lambda: b"",
-            "text": lambda: b"not an image\n"}[m[1]]()
+    return {
+        "uint16": lambda: _png(img.astype(np.uint16) * 200),
+        "bgr": lambda: _png(cv2.merge([img] * 3)),
+        "jpeg": lambda: cv2.imencode(".jpg", img)[1].tobytes(),
+        "empty": lambda: b"",
+        "text": lambda: b"not an image\n",
+    }[m[1]]()
 
 
 MUTATORS = {"csv": mutate_csv, "yaml": mutate_yaml, "png": mutate_image, "txt": mutate_csv}
@@ -252,6 +327,7 @@ def watchdog(seconds: float | None = None):
 
 # ----------------------------------------------------------------------------- the property
 
+
 def check_rig(rig: Rig) -> None:
     """A rig from a clean read holds only finite numbers."""
     for c in rig.cameras:
@@ -259,8 +335,7 @@ def check_rig(rig: Rig) -> None:
         assert all(math.isfinite(v) for v in values), f"{c.name}: non-finite calibration {values}"
         assert c.width > 0 and c.height > 0 and isinstance(c.time_offset_ns, int)
     i = rig.imu
-    assert all(math.isfinite(v) for v in (i.gyro_noise_density, i.accel_noise_density, i.gyro_random_walk,
-                                          i.accel_random_walk, i.rate_hz))
+    assert all(math.isfinite(v) for v in (i.gyro_noise_density, i.accel_noise_density, i.gyro_random_walk, i.accel_random_walk, i.rate_hz))
     if rig.pressure is not None:
         p = rig.pressure
         assert all(math.isfinite(v) for v in (p.rate_hz, p.noise_pa, p.water_density_kgpm3, p.surface_pressure_pa))
@@ -313,6 +388,7 @@ def typed_or_clean(read, names: tuple[str, ...]) -> str:
 
 
 # ----------------------------------------------------------------------------- ASL / EuRoC
+
 
 class FileFixture:
     """A recording's files (relative name -> kind, original bytes) under root."""
@@ -368,8 +444,8 @@ def asl(fast_tmp) -> FileFixture:
     return fx
 
 
-
 # ----------------------------------------------------------------------------- Kalibr, rig YAML
+
 
 @pytest.fixture(scope="module")
 def kalibr(fast_tmp) -> FileFixture:
@@ -380,9 +456,9 @@ def kalibr(fast_tmp) -> FileFixture:
     def read():
         cams = read_camchain(fx.root / "site_imu_camera_calib.yaml")
         check_rig(Rig("kalibr", cams, read_imu_yaml(fx.root / "site_imu_noises.yaml")))
+
     fx.read = read
     return fx
-
 
 
 @pytest.fixture(scope="module")
@@ -393,8 +469,8 @@ def rig_yaml(fast_tmp) -> FileFixture:
     return fx
 
 
-
 # ----------------------------------------------------------------------------- AQUALOC raw archives
+
 
 @pytest.fixture(scope="module")
 def aqualoc_raw(fast_tmp) -> FileFixture:
@@ -409,8 +485,8 @@ def aqualoc_raw(fast_tmp) -> FileFixture:
     return fx
 
 
-
 # ----------------------------------------------------------------------------- ROS 1 bags, MCAP
+
 
 class Capture:
     """A container that keeps what a RosWriter writes: (topic, msgtype, bytes, log time) records."""
@@ -454,8 +530,22 @@ def write_container(path: Path, kind: str, records, metadata) -> None:
 
 _FLOATS = (math.nan, math.inf, -math.inf, 0.0, -1.0, 1e30, 1e-30, 5e4, 2.0e7)
 _INTS = (0, 1, 7, 32, 40, 63, 64, 65, 100, 2**31 - 1, 2**32 - 1, -1)
-_STRS = ("", "mono16", "rgb8", "bgr8", "8UC3", "16UC1", "jpeg", "png", "yuv422", "xyz", "equidistant",
-         "rational_polynomial", "plumb_bob", "\u00e9")
+_STRS = (
+    "",
+    "mono16",
+    "rgb8",
+    "bgr8",
+    "8UC3",
+    "16UC1",
+    "jpeg",
+    "png",
+    "yuv422",
+    "xyz",
+    "equidistant",
+    "rational_polynomial",
+    "plumb_bob",
+    "\u00e9",
+)
 
 
 def _leaves(obj, path=()):
@@ -511,7 +601,9 @@ def mutate_message(raw: bytes, msgtype: str, ros_version: int, m) -> bytes:
 RECORD_EDIT = st.one_of(
     st.tuples(st.just("field"), _FRAC, _FRAC, YAML_MUTATION, st.integers(0, 1000)),
     st.tuples(st.just("raw"), _FRAC, BYTE_MUTATION),
-    st.tuples(st.just("swap"), _FRAC), st.tuples(st.just("repeat"), _FRAC), st.tuples(st.just("drop"), _FRAC),
+    st.tuples(st.just("swap"), _FRAC),
+    st.tuples(st.just("repeat"), _FRAC),
+    st.tuples(st.just("drop"), _FRAC),
     st.tuples(st.just("meta"), YAML_MUTATION),
     st.tuples(st.just("file"), BYTE_MUTATION),
     st.tuples(st.just("image"), _FRAC, st.integers(1, 80), st.integers(1, 60)),  # valid, of another size
@@ -553,8 +645,7 @@ def edit_records(records: list, metadata: dict, ros_version: int, e) -> None:
     elif kind == "image":
         images = [j for j, r in enumerate(records) if r[1] in (rm.IMAGE, rm.COMPRESSED)]
         j = images[_pos(images, e[1])]
-        records[j] = (records[j][0], records[j][1], resized_image(records[j][2], records[j][1], ros_version, e[2], e[3]),
-                      records[j][3])
+        records[j] = (records[j][0], records[j][1], resized_image(records[j][2], records[j][1], ros_version, e[2], e[3]), records[j][3])
     elif kind == "repeat":
         records.insert(k + 1, records[k])
     elif kind == "drop":
@@ -592,8 +683,9 @@ class ContainerFixture:
             return typed_or_clean(read, (str(self.root), *names))
 
 
-def captured(rig: Rig, ros_version: int, has_metadata: bool, topic_map=None, write_rig: bool = True,
-             seconds: float = 0.07, gt: bool = True) -> Capture:
+def captured(
+    rig: Rig, ros_version: int, has_metadata: bool, topic_map=None, write_rig: bool = True, seconds: float = 0.07, gt: bool = True
+) -> Capture:
     from hybrid_vio.io.ros_writer import RosWriter
 
     imu, frames, pressure, traj = streams(rig, seconds=seconds, imu_hz=200.0, pressure_hz=50.0)
@@ -605,8 +697,7 @@ def captured(rig: Rig, ros_version: int, has_metadata: bool, topic_map=None, wri
 
 def container_fixture(folder: Path, name: str, kind: str, **kw) -> ContainerFixture:
     folder.mkdir(parents=True)
-    cap = captured(dataclasses.replace(stereo_rig(), pressure=PressureModel()), 1 if kind != "mcap2" else 2,
-                   kind != "bag", **kw)
+    cap = captured(dataclasses.replace(stereo_rig(), pressure=PressureModel()), 1 if kind != "mcap2" else 2, kind != "bag", **kw)
     fx = ContainerFixture(folder, name, kind, cap, side_kinds={})
     fx.read = lambda: read_fully(open_sequence(fx.path))
     return fx
@@ -627,9 +718,6 @@ def bag(fast_tmp) -> ContainerFixture:
     return container_fixture(fast_tmp / "bag", "dive.bag", "bag")
 
 
-
-
-
 @pytest.fixture(scope="module")
 def haud_bag(fast_tmp) -> ContainerFixture:
     """A HAUD-layout bag without an embedded rig: the rig comes from camera_info and the topic
@@ -644,7 +732,6 @@ def haud_bag(fast_tmp) -> ContainerFixture:
     fx = ContainerFixture(folder, "pool.bag", "bag", cap)
     fx.read = lambda: read_fully(open_sequence(fx.path, topic_map=folder / "topics.yaml"))
     return fx
-
 
 
 @pytest.fixture(scope="module")
@@ -667,8 +754,17 @@ def aqualoc_bag(fast_tmp) -> ContainerFixture:
 
 # reader fixture -> cases per run (~2-4 ms a case on one core)
 # (the ROS 1 bag reader gets bag + haud_bag + aqualoc_bag, the MCAP reader mcap2 + mcap1)
-READERS = {"asl": 3000, "aqualoc_raw": 2000, "kalibr": 2000, "rig_yaml": 2000, "mcap2": 1300, "mcap1": 700,
-           "bag": 1000, "haud_bag": 1000, "aqualoc_bag": 1000}
+READERS = {
+    "asl": 3000,
+    "aqualoc_raw": 2000,
+    "kalibr": 2000,
+    "rig_yaml": 2000,
+    "mcap2": 1300,
+    "mcap1": 700,
+    "bag": 1000,
+    "haud_bag": 1000,
+    "aqualoc_bag": 1000,
+}
 
 
 @pytest.mark.parametrize("reader", READERS)
@@ -714,22 +810,30 @@ def test_conversion_of_bad_input_leaves_nothing_half_written(reader, to, request
     out_dir = fast_tmp / f"out_{reader}_{to}"
     out_dir.mkdir()
     path = fixture.path if hasattr(fixture, "path") else fixture.root
-    outcomes = run_property(fixture, 150, names=(str(out_dir),),
-                            read=lambda: convert_and_read_back(lambda: open_sequence(path), out_dir, to))
+    outcomes = run_property(
+        fixture, 150, names=(str(out_dir),), read=lambda: convert_and_read_back(lambda: open_sequence(path), out_dir, to)
+    )
     assert min(outcomes["clean"], outcomes["error"]) > 0, outcomes
 
 
 # ----------------------------------------------------------------------------- the tests catch regressions
+
 
 class BareError(ValueError):
     """Stands in for the bare exception a regression would raise instead of the typed error."""
 
 
 # (module, its typed error, a fixture whose cases reach that module's raise statements)
-MUTANTS = [("hybrid_vio.io.asl", "InputError", "asl"), ("hybrid_vio.io.aqualoc", "InputError", "aqualoc_raw"),
-           ("hybrid_vio.io.kalibr", "InputError", "kalibr"), ("hybrid_vio.io.rig_yaml", "ConfigError", "rig_yaml"),
-           ("hybrid_vio.io.ros_msgs", "InputError", "mcap2"), ("hybrid_vio.io.mcap_io", "InputError", "mcap1"),
-           ("hybrid_vio.io.rosbag1_io", "InputError", "bag"), ("hybrid_vio.io.ros_sequence", "InputError", "haud_bag")]
+MUTANTS = [
+    ("hybrid_vio.io.asl", "InputError", "asl"),
+    ("hybrid_vio.io.aqualoc", "InputError", "aqualoc_raw"),
+    ("hybrid_vio.io.kalibr", "InputError", "kalibr"),
+    ("hybrid_vio.io.rig_yaml", "ConfigError", "rig_yaml"),
+    ("hybrid_vio.io.ros_msgs", "InputError", "mcap2"),
+    ("hybrid_vio.io.mcap_io", "InputError", "mcap1"),
+    ("hybrid_vio.io.rosbag1_io", "InputError", "bag"),
+    ("hybrid_vio.io.ros_sequence", "InputError", "haud_bag"),
+]
 
 
 @pytest.mark.parametrize("module,error,reader", MUTANTS)

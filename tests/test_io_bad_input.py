@@ -37,8 +37,7 @@ def aqualoc_bag(tmp_path, imu_stamps=None, images=None, pressure_values=None):
     rng = np.random.default_rng(0)
     for k, t in enumerate(imu_stamps if imu_stamps is not None else [T0 + i * 5_000_000 for i in range(100)]):
         arrival = T0 + k * 5_000_000 + 2_000_000  # the bag's record time: arrival order, whatever the header says
-        w.write_raw(AQ.imu, rm.IMU, codec.encode(codec.imu(ImuSample(t, np.zeros(3), np.ones(3)), "imu", k), rm.IMU),
-                    arrival)
+        w.write_raw(AQ.imu, rm.IMU, codec.encode(codec.imu(ImuSample(t, np.zeros(3), np.ones(3)), "imu", k), rm.IMU), arrival)
     for k, img in enumerate(images if images is not None else [rng.integers(0, 255, (48, 64), np.uint8)] * 5):
         t = T0 + 1_000_000 + k * 50_000_000
         enc = EncodedImage.from_array(img) if img.size else EncodedImage(b"", "raw", "x", 64, 48, "mono8", 64)
@@ -82,8 +81,11 @@ def test_missing_topic(tmp_path):
     bag = tmp_path / "noimu.bag"
     with bag_writer(bag, rig, tm, write_rig=False) as w:
         write_all(w, imu, frames, [])
-    with pytest.raises(InputError, match=rf"{bag}: topic /zed2/zed_node/imu/data \(imu\) is not in the file; "
-                                         r"topics in it: .*/some/other/imu"):
+    with pytest.raises(
+        InputError,
+        match=rf"{bag}: topic /zed2/zed_node/imu/data \(imu\) is not in the file; "
+        r"topics in it: .*/some/other/imu",
+    ):
         open_sequence(bag, kind="haud")
 
 
@@ -106,18 +108,27 @@ def test_empty_png_in_asl(tmp_path):
 
 def test_wrong_image_size(tmp_path):
     bag = aqualoc_bag(tmp_path, images=[np.zeros((24, 32), np.uint8)])
-    with pytest.raises(InputError, match=r"topic /camera/image_raw: image at \d+ ns is 32x24, cam0's calibrated "
-                                         r"resolution is 64x48"):
+    with pytest.raises(
+        InputError,
+        match=r"topic /camera/image_raw: image at \d+ ns is 32x24, cam0's calibrated "
+        r"resolution is 64x48",
+    ):
         drain(open_sequence(bag))
 
 
-@pytest.mark.parametrize("stamps,message", [
-    ([T0, T0 + 5_000_000, T0 + 4_000_000], r"stamp 1600000000004000000 ns is not increasing \(previous 1600000000005000000 ns\)"),
-    ([T0, T0 + 5_000_000, T0 + 5_000_000], r"stamp 1600000000005000000 ns is duplicated"),
-    ([T0, T0 + 5_000_000, T0 + 505_000_000], r"IMU gap of 500.0 ms between 1600000000005000000 ns and "
-                                             r"1600000000505000000 ns \(at most 100.0 ms allowed\)"),
-    ([1_600_000_000, 1_600_000_001], r"stamp 1600000000 ns looks like seconds"),
-])
+@pytest.mark.parametrize(
+    "stamps,message",
+    [
+        ([T0, T0 + 5_000_000, T0 + 4_000_000], r"stamp 1600000000004000000 ns is not increasing \(previous 1600000000005000000 ns\)"),
+        ([T0, T0 + 5_000_000, T0 + 5_000_000], r"stamp 1600000000005000000 ns is duplicated"),
+        (
+            [T0, T0 + 5_000_000, T0 + 505_000_000],
+            r"IMU gap of 500.0 ms between 1600000000005000000 ns and "
+            r"1600000000505000000 ns \(at most 100.0 ms allowed\)",
+        ),
+        ([1_600_000_000, 1_600_000_001], r"stamp 1600000000 ns looks like seconds"),
+    ],
+)
 def test_bad_imu_stamps_in_a_bag(tmp_path, stamps, message):
     bag = aqualoc_bag(tmp_path, imu_stamps=stamps)
     with pytest.raises(InputError, match=rf"{bag}: topic /rtimulib_node/imu: {message}"):
@@ -150,15 +161,21 @@ def test_groundtruth_index_past_the_last_image(tmp_path):
     bag = aqualoc_bag(tmp_path)  # 5 images
     gt = bag.parent / "harbor_groundtruth_files" / "new_harbor_colmap_traj_sequence_01.txt"
     write_colmap(gt, [0, 4, 5])
-    with pytest.raises(InputError, match=rf"{gt}: line 3: column 'img_number' value 5 points past the last image "
-                                         r"\(5 images in .*topic /camera/image_raw"):
+    with pytest.raises(
+        InputError,
+        match=rf"{gt}: line 3: column 'img_number' value 5 points past the last image "
+        r"\(5 images in .*topic /camera/image_raw",
+    ):
         _ = open_sequence(bag).groundtruth
 
 
 def test_pressure_in_the_wrong_unit(tmp_path):
     bag = aqualoc_bag(tmp_path, pressure_values=[1013.25, 1014.0])  # a driver publishing mbar
-    with pytest.raises(InputError, match=r"topic /barometer_node/pressure field 'fluid_pressure' = 1013.25 .*"
-                                         r"\(set pressure_scale_to_pa"):
+    with pytest.raises(
+        InputError,
+        match=r"topic /barometer_node/pressure field 'fluid_pressure' = 1013.25 .*"
+        r"\(set pressure_scale_to_pa",
+    ):
         list(open_sequence(bag).iter_pressure())
 
 

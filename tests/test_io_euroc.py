@@ -24,8 +24,7 @@ def test_open_sequence_reads_the_real_fixture(euroc_micro):
     assert cam1.T_b_c[1, 3] == pytest.approx(0.0453689425024)
     assert seq.rig.imu.accel_random_walk == pytest.approx(3.0e-3)
     assert seq.rig.T_c0_c1()[0, 3] == pytest.approx(0.110, abs=0.002)  # EuRoC's 11 cm baseline
-    n_imu = sum(1 for line in (euroc_micro / "mav0/imu0/data.csv").read_text().splitlines()
-                if line and not line.startswith("#"))
+    n_imu = sum(1 for line in (euroc_micro / "mav0/imu0/data.csv").read_text().splitlines() if line and not line.startswith("#"))
     counts = {"imu": 0, "frames": 0}
     last = -1
     for m in seq.iter_messages():

@@ -41,8 +41,12 @@ def assert_same_frames(a, b):
 
 def assert_same_cameras(r1, r2, exact=True):
     for c1, c2 in zip(r1.cameras, r2.cameras, strict=True):
-        assert (c1.width, c1.height, c1.distortion_model, c1.time_offset_ns) == \
-            (c2.width, c2.height, c2.distortion_model, c2.time_offset_ns)
+        assert (c1.width, c1.height, c1.distortion_model, c1.time_offset_ns) == (
+            c2.width,
+            c2.height,
+            c2.distortion_model,
+            c2.time_offset_ns,
+        )
         np.testing.assert_allclose([c1.fx, c1.fy, c1.cx, c1.cy], [c2.fx, c2.fy, c2.cx, c2.cy], rtol=0, atol=0 if exact else 1e-12)
         np.testing.assert_allclose(c1.distortion, c2.distortion, atol=0 if exact else 1e-15)
         np.testing.assert_allclose(c1.T_b_c, c2.T_b_c, atol=0 if exact else 1e-12)
@@ -125,8 +129,7 @@ def test_mcap_reads_back(tmp_path, ros_version):
     assert rig_to_mapping(seq.rig) == rig_to_mapping(rig)  # embedded rig: exact
     assert_same_imu(list(seq.iter_imu()), imu)
     assert_same_frames(list(seq.iter_frames()), frames)
-    assert [(s.t_ns, s.pressure_pa, s.depth_m) for s in seq.iter_pressure()] == \
-        [(s.t_ns, s.pressure_pa, s.depth_m) for s in pressure]
+    assert [(s.t_ns, s.pressure_pa, s.depth_m) for s in seq.iter_pressure()] == [(s.t_ns, s.pressure_pa, s.depth_m) for s in pressure]
     np.testing.assert_array_equal(seq.groundtruth.q_w_xyzw, gt.q_w_xyzw)
 
 
@@ -159,9 +162,11 @@ def test_foreign_mcap_with_kalibr_calibration(tmp_path):
 
     rig = stereo_rig()
     imu, frames, _, _ = streams(rig, seconds=0.2)
-    tm = dataclasses.replace(default_topic_map(2, False, False), cameras=[
-        CameraTopics("/stereo/left/image_raw/compressed"), CameraTopics("/stereo/right/image_raw/compressed")],
-        imu="/vehicle/imu")
+    tm = dataclasses.replace(
+        default_topic_map(2, False, False),
+        cameras=[CameraTopics("/stereo/left/image_raw/compressed"), CameraTopics("/stereo/right/image_raw/compressed")],
+        imu="/vehicle/imu",
+    )
     path = tmp_path / "own.mcap"
     with mcap_writer(path, rig, tm, write_rig=False) as w:
         write_all(w, imu, frames, [])
@@ -185,8 +190,14 @@ def test_asl_mcap_asl_is_lossless(tmp_path):
     assert names and names == sorted(p.name for p in (b / "cam0" / "data").iterdir())
     _, mismatch, errors = filecmp.cmpfiles(a / "cam0" / "data", b / "cam0" / "data", names, shallow=False)
     assert not mismatch and not errors  # images byte-identical
-    for rel in ("imu0/data.csv", "cam0/data.csv", "pressure0/data.csv", "state_groundtruth_estimate0/data.csv",
-                "cam0/sensor.yaml", "imu0/sensor.yaml"):
+    for rel in (
+        "imu0/data.csv",
+        "cam0/data.csv",
+        "pressure0/data.csv",
+        "state_groundtruth_estimate0/data.csv",
+        "cam0/sensor.yaml",
+        "imu0/sensor.yaml",
+    ):
         assert (a / rel).read_bytes() == (b / rel).read_bytes(), rel
 
 
@@ -242,8 +253,7 @@ def test_convert_to_the_aqualoc_layout_reads_back_without_kalibr_files(tmp_path)
     with AslWriter(tmp_path / "src", rig) as w:
         write_all(w, imu, frames, pressure)
     dst = tmp_path / "harbor_sequence_07.bag"
-    assert main(["convert", str(tmp_path / "src"), str(dst), "--to", "bag", "--out-topic-map", "aqualoc",
-                 "--no-progress"]) == 0
+    assert main(["convert", str(tmp_path / "src"), str(dst), "--to", "bag", "--out-topic-map", "aqualoc", "--no-progress"]) == 0
     seq = open_sequence(dst)
     assert isinstance(seq, AqualocBag) and rig_to_mapping(seq.rig) == rig_to_mapping(rig)
     assert seq.container.topics["/camera/image_raw"] == "sensor_msgs/msg/Image"  # raw mono8, as published

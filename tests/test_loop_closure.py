@@ -24,9 +24,11 @@ def circuit(tmp_path_factory):
     scene = load_scene("tank_circuit")
     # A 3 x 1 m circuit at 0.3 m/s: the start comes back after about 25 s.
     small = dataclasses.replace(
-        scene, seabed=dataclasses.replace(scene.seabed, size_m=(6.0, 4.0)),
+        scene,
+        seabed=dataclasses.replace(scene.seabed, size_m=(6.0, 4.0)),
         animals=dataclasses.replace(scene.animals, counts={"scallop": 4, "sea_urchin": 4}),
-        trajectory=dataclasses.replace(scene.trajectory, speed_mps=0.3, lane_spacing_m=1.0))
+        trajectory=dataclasses.replace(scene.trajectory, speed_mps=0.3, lane_spacing_m=1.0),
+    )
     root = tmp_path_factory.mktemp("loop")
     simulate(small, seed=4, out_dir=root / "seq", duration_s=36.0, render_scale=0.5, write_depth=False)
     return root / "seq"
@@ -51,8 +53,20 @@ def test_loop_closed_trajectory_beats_the_open_loop_one(circuit, tmp_path, repo_
     from hybrid_vio.io.trajectory_formats import read_trajectory
 
     out = tmp_path / "run"
-    code = main(["run", "--seq", str(circuit), "--config", str(repo_root / "configs/runtime/tank_circuit.yaml"),
-                 "--out", str(out), "--no-mcap", "--set", f"loop.place_recognition={place_recognition}"])
+    code = main(
+        [
+            "run",
+            "--seq",
+            str(circuit),
+            "--config",
+            str(repo_root / "configs/runtime/tank_circuit.yaml"),
+            "--out",
+            str(out),
+            "--no-mcap",
+            "--set",
+            f"loop.place_recognition={place_recognition}",
+        ]
+    )
     assert code == 0
     info = json.loads((out / "run.json").read_text())
     assert info["loop"]["enabled"] and info["loop"]["accepted"] >= 1, info["loop"]

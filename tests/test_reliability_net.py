@@ -31,11 +31,10 @@ def synthetic_observations(n: int, seed: int) -> Observations:
     rng = np.random.default_rng(seed)
     ev = np.abs(rng.normal(1.0, 1.0, size=(n, F))).astype(np.float32)
     ev[:, EVIDENCE_FEATURES.index("gradient_snr")] *= 20
-    sigma = 0.3 + 2.0 * ev[:, EVIDENCE_FEATURES.index("fb_error_px")] \
-        + 5.0 / (1.0 + ev[:, EVIDENCE_FEATURES.index("gradient_snr")])
+    sigma = 0.3 + 2.0 * ev[:, EVIDENCE_FEATURES.index("fb_error_px")] + 5.0 / (1.0 + ev[:, EVIDENCE_FEATURES.index("gradient_snr")])
     e = rng.standard_t(4, size=(n, 2)) * sigma[:, None]
     z = np.zeros(n, dtype=np.int64)
-    return Observations(ev, (e ** 2).mean(1), np.full(n, 2, np.int64), np.ones(n, np.float32), z, z)
+    return Observations(ev, (e**2).mean(1), np.full(n, 2, np.int64), np.ones(n, np.float32), z, z)
 
 
 def test_training_lowers_the_held_out_nll_and_ranks_errors():
@@ -89,8 +88,7 @@ def test_weight_scale_gives_the_typical_observation_the_hand_made_weight():
     runs = []
     for k, w_typical in enumerate((0.2, 0.3)):
         o = synthetic_observations(2000, 20 + k)
-        runs.append(Observations(o.evidence, o.err2_px2, o.n_axes, np.full(len(o), w_typical, np.float32),
-                                 o.t_ns, o.track_id))
+        runs.append(Observations(o.evidence, o.err2_px2, o.n_axes, np.full(len(o), w_typical, np.float32), o.t_ns, o.track_id))
     sigma_ref = calibrate_weight_scale(model, runs)
     assert sigma_ref == pytest.approx(float(torch.exp(0.5 * model.log_var_ref)))
     medians = [float(np.median(learned_weight(model, o.evidence))) for o in runs]
@@ -132,10 +130,16 @@ def _with_contract(src, dst, **changes):
     c = read_contract(src)
     c.update(changes)
     dst.write_bytes(src.read_bytes())
-    attach_contract(dst, ModelContract(
-        model_kind=c["model_kind"], model_version=c["model_version"],
-        inputs=[TensorSpec(**t) for t in c["inputs"]], outputs=[TensorSpec(**t) for t in c["outputs"]],
-        extra=c["extra"]))
+    attach_contract(
+        dst,
+        ModelContract(
+            model_kind=c["model_kind"],
+            model_version=c["model_version"],
+            inputs=[TensorSpec(**t) for t in c["inputs"]],
+            outputs=[TensorSpec(**t) for t in c["outputs"]],
+            extra=c["extra"],
+        ),
+    )
 
 
 def test_cpp_refuses_a_model_whose_feature_list_differs(trained_onnx, tmp_path):
@@ -172,9 +176,21 @@ def test_run_with_a_mismatched_model_exits_4(trained_onnx, euroc_micro, repo_roo
     extra["evidence_features"] = list(EVIDENCE_FEATURES[:-1]) + ["image_noise"]
     bad = tmp_path / "other_features.onnx"
     _with_contract(path, bad, extra=extra)
-    code = main(["run", "--seq", str(euroc_micro), "--config", str(repo_root / "configs/runtime/euroc.yaml"),
-                 "--out", str(tmp_path / "run"), "--set", "estimator.weight_mode=learned",
-                 "--set", f"inference.reliability_model={bad}"])
+    code = main(
+        [
+            "run",
+            "--seq",
+            str(euroc_micro),
+            "--config",
+            str(repo_root / "configs/runtime/euroc.yaml"),
+            "--out",
+            str(tmp_path / "run"),
+            "--set",
+            "estimator.weight_mode=learned",
+            "--set",
+            f"inference.reliability_model={bad}",
+        ]
+    )
     assert code == 4
     assert "extra.evidence_features" in capsys.readouterr().err
 
@@ -200,7 +216,6 @@ def test_depth_lookup_refuses_edges_and_holes():
     assert np.isnan(depth_at(depth, 9.5, 1.0))  # the bilinear 2x2 leaves the image
 
 
-
 def test_export_cli_rescales_sigma_ref(trained_onnx, tmp_path):
     from hybrid_vio.cli.main import main
 
@@ -216,8 +231,7 @@ def test_export_cli_rescales_sigma_ref(trained_onnx, tmp_path):
     free = (w_one > model.w_min) & (w_one < 0.25)  # neither result clamped
     assert free.any()
     np.testing.assert_allclose(w_two[free, 0], 4.0 * w_one[free], rtol=1e-5)
-    assert main(["export", "reliability", "--checkpoint", str(ckpt), "--sigma-ref-px", "-1",
-                 "--out", str(tmp_path / "bad.onnx")]) == 1
+    assert main(["export", "reliability", "--checkpoint", str(ckpt), "--sigma-ref-px", "-1", "--out", str(tmp_path / "bad.onnx")]) == 1
 
 
 def test_train_config_refuses_a_bad_scene_repeat(tmp_path):

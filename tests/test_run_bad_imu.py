@@ -21,8 +21,7 @@ def _bad_imu_sequence(euroc_micro, tmp_path):
         (dst / cam).mkdir()
         shutil.copy(src / cam / "sensor.yaml", dst / cam / "sensor.yaml")
         (dst / cam / "data").symlink_to(src / cam / "data")
-        names = [r.split(",")[1] for r in (src / cam / "data.csv").read_text().splitlines()
-                 if r and not r.startswith("#")]
+        names = [r.split(",")[1] for r in (src / cam / "data.csv").read_text().splitlines() if r and not r.startswith("#")]
         lines = ["#timestamp [ns],filename"] + [f"{t0 + i * 100_000_000},{n}" for i, n in enumerate(names)]
         (dst / cam / "data.csv").write_text("\n".join(lines) + "\n")
     shutil.copy(src / "imu0" / "sensor.yaml", dst / "imu0" / "sensor.yaml")
@@ -49,8 +48,7 @@ def _bad_imu_sequence(euroc_micro, tmp_path):
 def test_bad_imu_is_reported_and_the_run_goes_on(euroc_micro, repo_root, tmp_path, capsys):
     seq = _bad_imu_sequence(euroc_micro, tmp_path)
     out = tmp_path / "run"
-    code = main(["run", "--seq", str(seq), "--config", str(repo_root / "configs/runtime/euroc.yaml"),
-                 "--out", str(out)])
+    code = main(["run", "--seq", str(seq), "--config", str(repo_root / "configs/runtime/euroc.yaml"), "--out", str(out)])
     assert code == 0, capsys.readouterr().err
     run = json.loads((out / "run.json").read_text())
     kinds = [e["kind"] for e in run["events"]]

@@ -11,8 +11,7 @@ from hybrid_vio.eval.suite import evaluate_suite
 
 def test_run_folder_on_real_euroc(euroc_micro, repo_root, tmp_path, capsys):
     out = tmp_path / "runs" / "hvio" / "V101" / "run_0"
-    code = main(["run", "--seq", str(euroc_micro), "--config", str(repo_root / "configs/runtime/euroc.yaml"),
-                 "--out", str(out)])
+    code = main(["run", "--seq", str(euroc_micro), "--config", str(repo_root / "configs/runtime/euroc.yaml"), "--out", str(out)])
     assert code == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed["counts"]["frames"] == 45
@@ -40,8 +39,9 @@ def test_bad_config_stops_before_running(euroc_micro, repo_root, tmp_path, capsy
 
 
 def test_not_a_sequence_is_an_input_error(tmp_path, repo_root, capsys):
-    assert main(["run", "--seq", str(tmp_path), "--config", str(repo_root / "configs/runtime/euroc.yaml"),
-                 "--out", str(tmp_path / "r")]) == 1
+    assert (
+        main(["run", "--seq", str(tmp_path), "--config", str(repo_root / "configs/runtime/euroc.yaml"), "--out", str(tmp_path / "r")]) == 1
+    )
     assert "neither ASL/EuRoC" in capsys.readouterr().err
 
 

@@ -21,13 +21,17 @@ def test_ctrl_c_stops_a_run_within_a_second(tank_survey_20s, tmp_path, program):
     out = tmp_path / "run"
     config = REPO_ROOT / "configs" / "runtime" / "tank_survey.yaml"
     head = [sys.executable, "-m", "hybrid_vio.cli.main"] if program == "hvio" else [hvio_run_path()]
-    proc = subprocess.Popen(head + ["run", "--seq", str(tank_survey_20s), "--config", str(config), "--out", str(out)],
-                            cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        head + ["run", "--seq", str(tank_survey_20s), "--config", str(config), "--out", str(out)],
+        cwd=REPO_ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     # Into the run: its streams exist in the staged folder once the pipeline runs (a fixed delay
     # can land while the CLI is still importing on a loaded machine).
     deadline = time.monotonic() + 60.0
-    while (not any(tmp_path.glob(".run.partial-*/trajectory.tum.partial")) and proc.poll() is None
-           and time.monotonic() < deadline):
+    while not any(tmp_path.glob(".run.partial-*/trajectory.tum.partial")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     time.sleep(0.5)
     assert proc.poll() is None, "the run ended before it could be interrupted"

@@ -65,10 +65,19 @@ def test_an_aqualoc_raw_archive_runs_directly(tank, tmp_path, repo_root, no_asl_
     left = [type("F", (), {"t_ns": f.t_ns, "image": f.left})() for f in frames]
     top = tmp_path / "Harbor_sites_sequences"
     write_kalibr(top / "harbor_calibration_files", "harbor", rig)
-    raw = write_aqualoc_raw(top / "harbor_sequence_1_raw_data", "harbor", 1, rig, list(src.iter_imu()), left,
-                            list(src.iter_pressure()))
-    code = main(["run", "--seq", str(raw), "--config", str(repo_root / "configs" / "runtime" / "harbor_turbid.yaml"),
-                 "--out", str(tmp_path / "run"), "--no-mcap"])
+    raw = write_aqualoc_raw(top / "harbor_sequence_1_raw_data", "harbor", 1, rig, list(src.iter_imu()), left, list(src.iter_pressure()))
+    code = main(
+        [
+            "run",
+            "--seq",
+            str(raw),
+            "--config",
+            str(repo_root / "configs" / "runtime" / "harbor_turbid.yaml"),
+            "--out",
+            str(tmp_path / "run"),
+            "--no-mcap",
+        ]
+    )
     info = json.loads((tmp_path / "run" / "run.json").read_text())
     assert info["source_format"] == "aqualoc_raw" and info["mode"] == "mono"
     assert info["counts"]["frames"] == len(frames), info["counts"]

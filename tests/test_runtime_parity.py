@@ -12,13 +12,11 @@ from hybrid_vio import __version__
 from hybrid_vio.errors import InputError
 from hybrid_vio.runtime import hvio_run_path, native
 
-HEADER = ("#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
-          "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]")
+HEADER = "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]"
 
 
 def _write_imu(path, t_ns, gyro, accel):
-    rows = [HEADER] + [",".join([str(int(t))] + [repr(float(v)) for v in (*g, *a)])
-                       for t, g, a in zip(t_ns, gyro, accel)]
+    rows = [HEADER] + [",".join([str(int(t))] + [repr(float(v)) for v in (*g, *a)]) for t, g, a in zip(t_ns, gyro, accel)]
     path.write_text("\n".join(rows) + "\n")
 
 

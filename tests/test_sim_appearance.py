@@ -55,7 +55,7 @@ def test_map_colours_are_those_of_its_box(uodd):
     def box_chroma(inst):
         img = cv2.imread(str(uodd / "train" / inst.file_name))[..., ::-1].astype(np.float64) / 255
         x, y, w, h = (int(v) for v in inst.bbox_xywh)
-        c = img[y + h // 4:y + 3 * h // 4, x + w // 4:x + 3 * w // 4].reshape(-1, 3).mean(0)
+        c = img[y + h // 4 : y + 3 * h // 4, x + w // 4 : x + 3 * w // 4].reshape(-1, 3).mean(0)
         return c / c.sum()
 
     def map_chroma(inst):

@@ -12,8 +12,26 @@ from hybrid_vio.io.open_sequence import open_sequence
 
 def test_simulate_writes_a_bag_that_reads_back(tmp_path, capsys):
     out = tmp_path / "seq"
-    assert main(["simulate", "--scene", "harbor_turbid", "--short", "--duration", "0.5", "--scale", "0.25",
-                 "--no-depth", "--out", str(out), "--bag", "aqualoc"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--scene",
+                "harbor_turbid",
+                "--short",
+                "--duration",
+                "0.5",
+                "--scale",
+                "0.25",
+                "--no-depth",
+                "--out",
+                str(out),
+                "--bag",
+                "aqualoc",
+            ]
+        )
+        == 0
+    )
     bag = tmp_path / "seq.bag"
     assert bag.exists()
     asl_imu = [m for m in AslSequence(out).iter_messages() if isinstance(m, ImuSample)]

@@ -33,8 +33,7 @@ def _preintegration_error(out, span_s: float = 10.0):
     Rj = Ri @ Rotation.from_rotvec(r["delta_rotvec_rad"]).as_matrix()
     vj = vi + G_W * dt + Ri @ np.array(r["delta_v_mps"])
     pj = pi + vi * dt + 0.5 * G_W * dt * dt + Ri @ np.array(r["delta_p_m"])
-    rot = np.rad2deg(np.linalg.norm(Rotation.from_matrix(Rj.T @ Rotation.from_quat(gt.q_w_xyzw[j]).as_matrix())
-                                    .as_rotvec()))
+    rot = np.rad2deg(np.linalg.norm(Rotation.from_matrix(Rj.T @ Rotation.from_quat(gt.q_w_xyzw[j]).as_matrix()).as_rotvec()))
     return float(np.linalg.norm(pj - gt.p_w[j])), float(rot), float(np.linalg.norm(vj - gt.v_w[j]))
 
 

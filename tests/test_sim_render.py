@@ -23,10 +23,12 @@ from hybrid_vio.sim.simulate import simulate
 def _dense_tank(**render):
     """The tank with a crowded ranch so that every frame sees animals."""
     s = load_scene("tank_survey")
-    s = replace(s, animals=replace(s.animals, counts={"sea_cucumber": 70, "sea_urchin": 70, "scallop": 60,
-                                                      "starfish": 30}),
-                seabed=replace(s.seabed, size_m=(10.0, 6.0), walls_height_m=2.0),
-                trajectory=replace(s.trajectory, lanes=2, lane_spacing_m=2.0, margin_m=1.8))
+    s = replace(
+        s,
+        animals=replace(s.animals, counts={"sea_cucumber": 70, "sea_urchin": 70, "scallop": 60, "starfish": 30}),
+        seabed=replace(s.seabed, size_m=(10.0, 6.0), walls_height_m=2.0),
+        trajectory=replace(s.trajectory, lanes=2, lane_spacing_m=2.0, margin_m=1.8),
+    )
     if render:
         s = replace(s, render=replace(s.render, **render))
     return s
@@ -54,8 +56,7 @@ def test_animals_project_into_their_rendered_boxes(dense_seq):
     checked = inside = 0
     for k, cam in enumerate(seq.rig.cameras):
         coco = json.loads((dense_seq / "mav0" / f"cam{k}" / "annotations.json").read_text())
-        assert {c["id"]: c["name"] for c in coco["categories"]} == {0: "sea_cucumber", 1: "sea_urchin",
-                                                                     2: "scallop", 3: "starfish"}
+        assert {c["id"]: c["name"] for c in coco["categories"]} == {0: "sea_cucumber", 1: "sea_urchin", 2: "scallop", 3: "starfish"}
         images = {im["id"]: im for im in coco["images"]}
         assert all((dense_seq / "mav0" / f"cam{k}" / "data" / im["file_name"]).exists() for im in images.values())
         dist = np.array(cam.distortion)
@@ -93,8 +94,9 @@ def test_stereo_disparity_matches_groundtruth_depth(tmp_path):
     frame = next(iter(seq.iter_frames()))
     left = cv2.cvtColor(frame.left, cv2.COLOR_BGR2GRAY)
     right = cv2.cvtColor(frame.right, cv2.COLOR_BGR2GRAY)
-    sgbm = cv2.StereoSGBM_create(minDisparity=0, numDisparities=96, blockSize=7, P1=8 * 49, P2=32 * 49,
-                                 uniquenessRatio=10, speckleWindowSize=50, speckleRange=2)
+    sgbm = cv2.StereoSGBM_create(
+        minDisparity=0, numDisparities=96, blockSize=7, P1=8 * 49, P2=32 * 49, uniquenessRatio=10, speckleWindowSize=50, speckleRange=2
+    )
     disp = sgbm.compute(left, right).astype(np.float32) / 16.0
     depth = seq.depth(0, frame.t_ns)
     assert depth is not None
@@ -152,16 +154,22 @@ def test_bad_parameters_are_typed_errors(tmp_path, capsys):
     assert not (tmp_path / "z").exists()
     # a rig without cameras
     urdf = tmp_path / "nocam.urdf"
-    urdf.write_text('<robot name="r"><link name="base_link"/><link name="imu_link"/>'
-                    '<joint name="j" type="fixed"><parent link="base_link"/><child link="imu_link"/></joint></robot>')
+    urdf.write_text(
+        '<robot name="r"><link name="base_link"/><link name="imu_link"/>'
+        '<joint name="j" type="fixed"><parent link="base_link"/><child link="imu_link"/></joint></robot>'
+    )
     s = load_scene("tank_survey")
     s = replace(s, rig=replace(s.rig, urdf=str(urdf)))
     with pytest.raises(InputError, match="nocam.urdf: the rig has no camera"):
         simulate(s, seed=0, out_dir=tmp_path / "w", duration_s=1.0)
     # a scene file with a typo in a key names the file and the key
     bad = tmp_path / "bad.yaml"
-    bad.write_text((Path(__file__).parents[1] / "configs/bench/tank_survey.yaml").read_text()
-                   .replace("name: tank_survey", "name: bad").replace("speed_mps", "speed_mph"))
+    bad.write_text(
+        (Path(__file__).parents[1] / "configs/bench/tank_survey.yaml")
+        .read_text()
+        .replace("name: tank_survey", "name: bad")
+        .replace("speed_mps", "speed_mph")
+    )
     with pytest.raises(ConfigError, match="bad.yaml: unknown key 'trajectory.speed_mph'"):
         load_scene(str(bad))
 
@@ -193,10 +201,10 @@ def test_marine_snow_splat_is_centred_on_the_particle_and_non_negative():
     depth = np.full((cam.height, cam.width), np.inf, dtype=np.float32)
     img = snow.render(cam, T_w_c, [], s.lights, s.water, 1.0, 0.0, depth)[1]  # green channel
     assert img.min() >= 0.0
-    (u, v), = project(cam, p_c)[0]
+    ((u, v),) = project(cam, p_c)[0]
     near = np.zeros_like(img, dtype=bool)
-    near[int(v) - 3:int(v) + 4, int(u) - 3:int(u) + 4] = True
+    near[int(v) - 3 : int(v) + 4, int(u) - 3 : int(u) + 4] = True
     w = np.where(near, img, 0.0)
-    vv, uu = np.mgrid[0:cam.height, 0:cam.width]
+    vv, uu = np.mgrid[0 : cam.height, 0 : cam.width]
     assert abs((w * uu).sum() / w.sum() - u) < 1e-3
     assert abs((w * vv).sum() / w.sum() - v) < 1e-3

@@ -13,8 +13,7 @@ import pytest
 from hybrid_vio.cli.main import main
 from hybrid_vio.report import browser as chromium
 
-SECTIONS = ("overview", "trajectory", "accuracy", "health", "loops", "census", "detections", "specimens", "files",
-            "provenance")
+SECTIONS = ("overview", "trajectory", "accuracy", "health", "loops", "census", "detections", "specimens", "files", "provenance")
 
 
 @pytest.fixture(scope="module")
@@ -24,8 +23,7 @@ def tiny_seq(tmp_path_factory) -> Path:
     from hybrid_vio.sim.simulate import simulate
 
     root = tmp_path_factory.mktemp("survey_seq")
-    simulate(load_scene("tank_survey"), seed=2, out_dir=root / "seq", duration_s=4.0, render_scale=0.35,
-             write_depth=False, workers=1)
+    simulate(load_scene("tank_survey"), seed=2, out_dir=root / "seq", duration_s=4.0, render_scale=0.35, write_depth=False, workers=1)
     return root / "seq"
 
 
@@ -33,8 +31,26 @@ def tiny_seq(tmp_path_factory) -> Path:
 def survey_dir(tiny_seq, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("survey_out") / "report"
     config = Path(__file__).resolve().parents[1] / "configs" / "runtime" / "tank_survey.yaml"
-    assert main(["survey", "--seq", str(tiny_seq), "--config", str(config), "--out", str(out), "--no-mcap",
-                 "--reconstruct", "1", "--reconstruct-budget-s", "3", "-q"]) == 0
+    assert (
+        main(
+            [
+                "survey",
+                "--seq",
+                str(tiny_seq),
+                "--config",
+                str(config),
+                "--out",
+                str(out),
+                "--no-mcap",
+                "--reconstruct",
+                "1",
+                "--reconstruct-budget-s",
+                "3",
+                "-q",
+            ]
+        )
+        == 0
+    )
     return out
 
 
@@ -43,8 +59,16 @@ def _config(repo_root: Path) -> str:
 
 
 def test_survey_writes_the_report_and_its_files(survey_dir):
-    for name in ("report.html", "report.md", "survey.json", "run/run.json", "run/trajectory.tum",
-                 "figures/trajectory.png", "figures/accuracy.png", "figures/detections/detections.csv"):
+    for name in (
+        "report.html",
+        "report.md",
+        "survey.json",
+        "run/run.json",
+        "run/trajectory.tum",
+        "figures/trajectory.png",
+        "figures/accuracy.png",
+        "figures/detections/detections.csv",
+    ):
         assert (survey_dir / name).is_file(), name
     assert (survey_dir / "census.csv").read_text().startswith("species,count,coverage_area_m2,density_per_m2")
     html = (survey_dir / "report.html").read_text()
@@ -64,8 +88,7 @@ def test_report_numbers_are_those_of_the_individual_commands(survey_dir, tiny_se
     assert info["health"]["frames"] == run["counts"]["frames"] and info["health"]["keyframes"] == run["counts"]["keyframes"]
     assert info["health"]["realtime_factor"] == pytest.approx(run["timing"]["realtime_factor"])
     out = tmp_path / "ev.json"
-    assert main(["eval", "traj", "--est", str(survey_dir / "run" / "trajectory.tum"), "--gt", str(tiny_seq),
-                 "--json", str(out)]) == 0
+    assert main(["eval", "traj", "--est", str(survey_dir / "run" / "trajectory.tum"), "--gt", str(tiny_seq), "--json", str(out)]) == 0
     ev = json.loads(out.read_text())
     acc = info["accuracy"]
     assert acc["ate_rmse_m"] == pytest.approx(ev["ate_trans_m"]["rmse"], rel=1e-12)
@@ -95,9 +118,9 @@ def test_stages_say_whether_they_ran(survey_dir):
     md = (survey_dir / "report.md").read_text()
     assert "<strong>loop closure: not run.</strong>" in html and "loop.enabled" in html  # off in tank_survey
     assert "**loop closure: not run.**" in md
-    census = html[html.index('<section id="census"'):html.index('<section id="detections"')]
+    census = html[html.index('<section id="census"') : html.index('<section id="detections"')]
     assert 'id="census-table"' in census and "Table 2" in census  # the census ran (tank_survey config)
-    specimens = html[html.index('<section id="specimens"'):html.index('<section id="files"')]
+    specimens = html[html.index('<section id="specimens"') : html.index('<section id="files"')]
     assert 'id="specimens-table"' in specimens  # --reconstruct 1: the census animal seen most often
     rows = json.loads((survey_dir / "survey.json").read_text())["specimens"]["rows"]
     assert len(rows) == 1 and rows[0]["observations"] > 0
@@ -133,8 +156,7 @@ def test_a_failing_stage_leaves_nothing_in_dir(tiny_seq, tmp_path, repo_root, mo
     out = tmp_path / "out"
     out.mkdir()
     (out / "survey.json").write_text("{}")  # an earlier survey: kept whole when the new one fails
-    code = main(["survey", "--seq", str(tiny_seq), "--config", _config(repo_root), "--out", str(out), "--no-mcap",
-                 "-q"])
+    code = main(["survey", "--seq", str(tiny_seq), "--config", _config(repo_root), "--out", str(out), "--no-mcap", "-q"])
     assert code == 4 and "broken on purpose" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["survey.json"]
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no staging folder left
@@ -178,8 +200,10 @@ def test_the_browser_checks_can_fail(tmp_path):
     from hybrid_vio.report.render import CHECK_SCRIPT
 
     broken = tmp_path / "broken.html"
-    broken.write_text(f'<html><body><img src="data:image/png;base64,AAAA"><script>{CHECK_SCRIPT}</script>'
-                      "<script>undefinedFunction();</script></body></html>")
+    broken.write_text(
+        f'<html><body><img src="data:image/png;base64,AAAA"><script>{CHECK_SCRIPT}</script>'
+        "<script>undefinedFunction();</script></body></html>"
+    )
     dom, console = chromium.dump_dom(broken)
     assert 'data-images-loaded="0"' in dom and 'data-images-total="1"' in dom
     assert any("undefinedFunction" in line for line in console)
@@ -200,7 +224,7 @@ def test_demo_is_the_survey_on_its_built_in_example(tmp_path, monkeypatch, capsy
     assert summary["survey"]["report"] == str(out / "survey" / "report.html") and (out / "survey" / "report.html").is_file()
     assert summary["survey"]["ate_rmse_m"] == pytest.approx(survey["accuracy"]["ate_rmse_m"], abs=1e-4)
     assert summary["simulate"]["frames"] == survey["health"]["frames"] == 60
-    tail = stdout[stdout.index("run status"):]
+    tail = stdout[stdout.index("run status") :]
     assert "species" in tail and "detections" in tail and f"report: {(out / 'survey' / 'report.html').resolve()}" in tail
 
 
@@ -210,8 +234,7 @@ def test_an_mcap_recording_needs_no_conversion_and_gives_the_same_report(survey_
     mcap = tmp_path / "seq.mcap"
     assert main(["convert", str(tiny_seq), str(mcap), "--to", "mcap", "-q"]) == 0
     out = tmp_path / "report"
-    assert main(["survey", "--seq", str(mcap), "--config", _config(repo_root), "--out", str(out), "--no-mcap",
-                 "-q"]) == 0
+    assert main(["survey", "--seq", str(mcap), "--config", _config(repo_root), "--out", str(out), "--no-mcap", "-q"]) == 0
     asl = json.loads((survey_dir / "survey.json").read_text())
     got = json.loads((out / "survey.json").read_text())
     assert got["meta"]["source_format"] == "mcap"
@@ -222,8 +245,9 @@ def test_an_mcap_recording_needs_no_conversion_and_gives_the_same_report(survey_
 
 def test_a_failed_run_still_gets_its_report_and_exits_5(tiny_seq, tmp_path, repo_root, capsys):
     out = tmp_path / "report"
-    code = main(["survey", "--seq", str(tiny_seq), "--config", _config(repo_root), "--out", str(out),
-                 "--max-duration-s", "0.1", "--no-mcap", "-q"])  # 3 frames: the estimator cannot start
+    code = main(
+        ["survey", "--seq", str(tiny_seq), "--config", _config(repo_root), "--out", str(out), "--max-duration-s", "0.1", "--no-mcap", "-q"]
+    )  # 3 frames: the estimator cannot start
     assert code == 5 and "never initialised" in capsys.readouterr().err
     info = json.loads((out / "survey.json").read_text())
     assert info["health"]["status"] == "failed" and info["health"]["reasons"]

@@ -32,7 +32,7 @@ def _views(floor: np.ndarray, folder, offsets) -> list[str]:
     paths = []
     for i, (x, y) in enumerate(offsets):
         p = folder / f"{i:03d}.png"
-        cv2.imwrite(str(p), floor[y:y + 300, x:x + 400])
+        cv2.imwrite(str(p), floor[y : y + 300, x : x + 400])
         paths.append(str(p))
     return paths
 
@@ -43,8 +43,9 @@ def trained(tmp_path_factory):
     _views(_floor(99), root / "train_a", [(40 * i, 20 * (i % 5)) for i in range(12)])
     _views(_floor(98), root / "train_b" / "nested", [(30 * i, 200 + 10 * i) for i in range(8)])
     out = root / "vocabulary.bow"
-    code = main(["train", "vocabulary", "--images", str(root / "train_a"), str(root / "train_b"), "--out", str(out),
-                 "--max-per-source", "10"])
+    code = main(
+        ["train", "vocabulary", "--images", str(root / "train_a"), str(root / "train_b"), "--out", str(out), "--max-per-source", "10"]
+    )
     assert code == 0
     return root, out
 
@@ -58,7 +59,7 @@ def test_training_writes_the_vocabulary_and_its_provenance(trained):
     assert [s["images_used"] for s in prov["sources"]] == [10, 8] and prov["sources"][0]["images_found"] == 12
     assert prov["params"]["branching"] == 10 and prov["vocabulary"]["training_images"] == 18
     assert native.describe_vocabulary(str(out)) == {k: v for k, v in prov["vocabulary"].items() if k != "descriptors"}
-    assert 1000 < prov["vocabulary"]["words"] <= 10 ** 4
+    assert 1000 < prov["vocabulary"]["words"] <= 10**4
 
 
 def test_a_place_seen_again_scores_above_other_places(trained):

@@ -26,6 +26,7 @@ def _number(text: str, kind, what: str):
 
 def float_in(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, unit: str = ""):
     """A finite float within [lo, hi] (``lo_open``: lo itself excluded)."""
+
     def parse(text: str) -> float:
         v = _number(text, float, "a number")
         low_bad = lo is not None and (v <= lo if lo_open else v < lo)
@@ -80,7 +81,9 @@ def refuse_own_input(out_flag: str, out: str | os.PathLike | None, inputs: dict[
     if out is None:
         return
     for flag, value in inputs.items():
-        for path in (value if isinstance(value, (list, tuple)) else [value]):
+        for path in value if isinstance(value, (list, tuple)) else [value]:
             if path is not None and clobbers(out, path):
-                raise UsageError(f"{out_flag} {out} is the input {flag} {path} (or a folder holding it): "
-                                 "an output must not overwrite what the command reads")
+                raise UsageError(
+                    f"{out_flag} {out} is the input {flag} {path} (or a folder holding it): "
+                    "an output must not overwrite what the command reads"
+                )

@@ -35,8 +35,7 @@ def run_import(args) -> int:
     from hybrid_vio.data.rig import Rig
     from hybrid_vio.io.rig_yaml import write_rig
 
-    refuse_own_input("--out", args.out, {"--kalibr": args.kalibr, "--euroc": args.euroc,
-                                         "--from-sequence": args.from_sequence})
+    refuse_own_input("--out", args.out, {"--kalibr": args.kalibr, "--euroc": args.euroc, "--from-sequence": args.from_sequence})
     from hybrid_vio.io.atomic import check_writable, file_mode
 
     check_writable(args.out)
@@ -44,8 +43,9 @@ def run_import(args) -> int:
         from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
 
         camchain, imu = args.kalibr
-        rig = Rig(name=args.name or Path(camchain).stem, cameras=read_camchain(camchain, rate_hz=args.camera_rate_hz),
-                  imu=read_imu_yaml(imu))
+        rig = Rig(
+            name=args.name or Path(camchain).stem, cameras=read_camchain(camchain, rate_hz=args.camera_rate_hz), imu=read_imu_yaml(imu)
+        )
         origin = f"Kalibr {camchain} + {imu}"
     else:
         from hybrid_vio.io import open_sequence

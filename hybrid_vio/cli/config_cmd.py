@@ -14,14 +14,22 @@ ORDER = 90
 
 
 def register(sub) -> None:
-    p = sub.add_parser("check-config", help="validate a configs/runtime/*.yaml file and print it resolved",
-                       description="Resolve a runtime config (base: chain, then --set overrides) with the C++ "
-                                   "loader and print every value as JSON, or list every key (--list).")
+    p = sub.add_parser(
+        "check-config",
+        help="validate a configs/runtime/*.yaml file and print it resolved",
+        description="Resolve a runtime config (base: chain, then --set overrides) with the C++ "
+        "loader and print every value as JSON, or list every key (--list).",
+    )
     p.add_argument("path", nargs="?", help="runtime config YAML")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="override one key (repeatable), e.g. --set estimator.weight_mode=uniform")
-    p.add_argument("--list", action="store_true",
-                   help="print every key (type, allowed values, built-in default, doc) as a Markdown table")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override one key (repeatable), e.g. --set estimator.weight_mode=uniform",
+    )
+    p.add_argument("--list", action="store_true", help="print every key (type, allowed values, built-in default, doc) as a Markdown table")
     p.set_defaults(handler=run)
 
 

@@ -25,9 +25,13 @@ DEMO_RENDER_SCALE = 0.5  # 320 x 240 px
 
 def register(sub) -> None:
     p = sub.add_parser("demo", help="hvio survey on a built-in short simulated survey; prints where the report is")
-    p.add_argument("--out", default="runs/demo", type=path_arg,
-                   help="run folder (default: runs/demo); an earlier demo there is replaced, any other non-empty "
-                        "folder is refused without --overwrite")
+    p.add_argument(
+        "--out",
+        default="runs/demo",
+        type=path_arg,
+        help="run folder (default: runs/demo); an earlier demo there is replaced, any other non-empty "
+        "folder is refused without --overwrite",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty --out that is not a demo folder")
     add_progress_args(p)
     p.set_defaults(handler=run)
@@ -40,9 +44,12 @@ def demo_scene():
 
     s = load_scene("tank_survey")
     return dataclasses.replace(
-        s, name="demo_tank", seabed=dataclasses.replace(s.seabed, size_m=(8.0, 4.6)),
+        s,
+        name="demo_tank",
+        seabed=dataclasses.replace(s.seabed, size_m=(8.0, 4.6)),
         animals=dataclasses.replace(s.animals, counts={"sea_cucumber": 10, "sea_urchin": 10, "scallop": 8}),
-        trajectory=dataclasses.replace(s.trajectory, lanes=2, margin_m=1.5, revisit=False))
+        trajectory=dataclasses.replace(s.trajectory, lanes=2, margin_m=1.5, revisit=False),
+    )
 
 
 def _stage_simulate(out: Path, reporter: Reporter) -> dict:
@@ -50,12 +57,21 @@ def _stage_simulate(out: Path, reporter: Reporter) -> dict:
     from hybrid_vio.sim.simulate import simulate
 
     with reporter.bar("simulate", None, "frame") as bar:
+
         def progress(i: int, n: int) -> None:
             bar.total = n
             bar.set(i)
 
-        return simulate(demo_scene(), seed=0, out_dir=out / "sequence", duration_s=DEMO_DURATION_S, overwrite=True,
-                        render_scale=DEMO_RENDER_SCALE, write_depth=False, progress=progress)
+        return simulate(
+            demo_scene(),
+            seed=0,
+            out_dir=out / "sequence",
+            duration_s=DEMO_DURATION_S,
+            overwrite=True,
+            render_scale=DEMO_RENDER_SCALE,
+            write_depth=False,
+            progress=progress,
+        )
 
 
 def _survey(out: Path, reporter: Reporter):
@@ -64,8 +80,7 @@ def _survey(out: Path, reporter: Reporter):
     from hybrid_vio.cli.survey_cmd import command_line, survey
 
     config = Path(__file__).resolve().parents[2] / "configs" / "runtime" / "tank_survey.yaml"
-    args = build_parser().parse_args(["survey", "--seq", str(out / "sequence"), "--config", str(config),
-                                      "--out", str(out / "survey")])
+    args = build_parser().parse_args(["survey", "--seq", str(out / "sequence"), "--config", str(config), "--out", str(out / "survey")])
     return survey(args, reporter, command_line(args))
 
 
@@ -92,21 +107,31 @@ def _stage_reliability_model(out: Path, reporter: Reporter) -> dict:
     t0 = time.perf_counter()
     (weights,) = model.run([evidence])
     dt_ms = (time.perf_counter() - t0) * 1e3
-    return {"model": str(path), "n_features": int(weights.shape[0]),
-            "weight_range": [float(weights.min()), float(weights.max())], "cpp_inference_ms": round(dt_ms, 3)}
+    return {
+        "model": str(path),
+        "n_features": int(weights.shape[0]),
+        "weight_range": [float(weights.min()), float(weights.max())],
+        "cpp_inference_ms": round(dt_ms, 3),
+    }
 
 
 def _survey_summary(report, out: Path) -> dict:
     """demo.json's survey entry: where the report is and its headline numbers."""
     from hybrid_vio.report.results import AccuracyResult, DetectionResult
 
-    entry = {"report": str(out / "survey" / "report.html"), "numbers": str(out / "survey" / "survey.json"),
-             "status": report.health.status, "frames": report.health.frames,
-             "realtime_factor": round(report.health.realtime_factor, 2)}
+    entry = {
+        "report": str(out / "survey" / "report.html"),
+        "numbers": str(out / "survey" / "survey.json"),
+        "status": report.health.status,
+        "frames": report.health.frames,
+        "realtime_factor": round(report.health.realtime_factor, 2),
+    }
     if isinstance(report.accuracy, AccuracyResult):
-        entry.update(ate_rmse_m=round(report.accuracy.ate_rmse_m, 4),
-                     ate_percent_of_path=round(report.accuracy.ate_percent_of_path, 3),
-                     path_m=round(report.accuracy.path_length_m, 3))
+        entry.update(
+            ate_rmse_m=round(report.accuracy.ate_rmse_m, 4),
+            ate_percent_of_path=round(report.accuracy.ate_percent_of_path, 3),
+            path_m=round(report.accuracy.path_length_m, 3),
+        )
     if isinstance(report.detections, DetectionResult):
         entry["detections_per_species"] = dict(zip(report.detections.species, report.detections.detections_per_species))
     return entry

@@ -17,9 +17,11 @@ from hybrid_vio.cli.args import finite_float, float_in, int_in, path_arg, refuse
 ORDER = 60
 SUITE_MARKER = "suite.json"  # marks a folder as an earlier suite output (replaced without --overwrite)
 
-ALIGN_HELP = ("alignment of the estimate before measuring: se3 (default; Umeyama rotation+translation, as "
-              "published EuRoC tables), sim3 (with scale, monocular), posyaw (translation + yaw, the 4 DoF "
-              "VIO cannot observe), none")
+ALIGN_HELP = (
+    "alignment of the estimate before measuring: se3 (default; Umeyama rotation+translation, as "
+    "published EuRoC tables), sim3 (with scale, monocular), posyaw (translation + yaw, the 4 DoF "
+    "VIO cannot observe), none"
+)
 GT_RULE = """\
 ground truth of sequence S under --gt-root: the first that exists of
   S/      an ASL folder (S/mav0/state_groundtruth_estimate0/data.csv)
@@ -46,30 +48,47 @@ def _add_metric_options(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--align", choices=ALIGN_MODES, default=DEFAULT_ALIGN, help=ALIGN_HELP)
     p.add_argument("--align-first", type=int_in(1), metavar="N", help="align on the first N matched poses only")
-    p.add_argument("--t-max-diff", type=float_in(0.0), default=DEFAULT_T_MAX_DIFF_S, metavar="S",
-                   help=f"largest stamp difference of a matched pair, s (default {DEFAULT_T_MAX_DIFF_S}, as evo)")
-    p.add_argument("--t-offset", type=finite_float, default=0.0, metavar="S",
-                   help="added to the estimate's stamps before matching, s (default 0)")
-    p.add_argument("--rpe", action="append", metavar="DELTA", type=_rpe_delta,
-                   help="RPE pair spacing: '10f' (frames) or '1m' (metres of path); repeatable "
-                        "(default: 1f and 1m; a default that finds no pair is skipped)")
-    p.add_argument("--rpe-pairs-from", choices=("est", "gt"), default="est",
-                   help="whose travelled path picks the distance pairs (default est, as evo)")
+    p.add_argument(
+        "--t-max-diff",
+        type=float_in(0.0),
+        default=DEFAULT_T_MAX_DIFF_S,
+        metavar="S",
+        help=f"largest stamp difference of a matched pair, s (default {DEFAULT_T_MAX_DIFF_S}, as evo)",
+    )
+    p.add_argument(
+        "--t-offset", type=finite_float, default=0.0, metavar="S", help="added to the estimate's stamps before matching, s (default 0)"
+    )
+    p.add_argument(
+        "--rpe",
+        action="append",
+        metavar="DELTA",
+        type=_rpe_delta,
+        help="RPE pair spacing: '10f' (frames) or '1m' (metres of path); repeatable "
+        "(default: 1f and 1m; a default that finds no pair is skipped)",
+    )
+    p.add_argument(
+        "--rpe-pairs-from", choices=("est", "gt"), default="est", help="whose travelled path picks the distance pairs (default est, as evo)"
+    )
 
 
 def register(sub) -> None:
-    p = sub.add_parser("eval", help="trajectory error (ATE/RPE, evo conventions) and suites of runs",
-                       description="Evaluate estimates against ground truth. Numbers follow evo's definitions "
-                                   "(docs/evaluation.md).")
+    p = sub.add_parser(
+        "eval",
+        help="trajectory error (ATE/RPE, evo conventions) and suites of runs",
+        description="Evaluate estimates against ground truth. Numbers follow evo's definitions (docs/evaluation.md).",
+    )
     kinds = p.add_subparsers(dest="eval_kind", metavar="WHAT")
     kinds.required = True
 
-    t = kinds.add_parser("traj", help="ATE and RPE of one estimate against one ground truth",
-                         formatter_class=argparse.RawDescriptionHelpFormatter,
-                         description="ATE and RPE of one estimate against a ground truth.",
-                         epilog="formats: tum (t[s] tx ty tz qx qy qz qw), euroc (ASL data.csv, or the ASL "
-                                "sequence folder), aqualoc (COLMAP img_number ... + image csv), kitti "
-                                "(3x4 poses + times file); auto guesses from name and columns.")
+    t = kinds.add_parser(
+        "traj",
+        help="ATE and RPE of one estimate against one ground truth",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="ATE and RPE of one estimate against a ground truth.",
+        epilog="formats: tum (t[s] tx ty tz qx qy qz qw), euroc (ASL data.csv, or the ASL "
+        "sequence folder), aqualoc (COLMAP img_number ... + image csv), kitti "
+        "(3x4 poses + times file); auto guesses from name and columns.",
+    )
     t.add_argument("--est", required=True, type=path_arg, help="estimated trajectory (file)")
     t.add_argument("--gt", required=True, type=path_arg, help="ground-truth trajectory: a file or an ASL sequence folder")
     from hybrid_vio.io.trajectory_formats import FORMATS
@@ -83,18 +102,24 @@ def register(sub) -> None:
     t.add_argument("--plot", metavar="OUT.png", type=path_arg, help="write a PNG: top view and error over time")
     t.set_defaults(handler=run_traj)
 
-    s = kinds.add_parser("suite", help="every method x sequence x run under a folder: tables and plots",
-                         formatter_class=argparse.RawDescriptionHelpFormatter,
-                         description="Score every run folder <root>/<method>/<sequence>/<run_k>/ (trajectory.tum, "
-                                     "run.json, timing.csv) and write suite.md, suite.csv, suite.json and "
-                                     "plots/*.png.",
-                         epilog=GT_RULE)
+    s = kinds.add_parser(
+        "suite",
+        help="every method x sequence x run under a folder: tables and plots",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Score every run folder <root>/<method>/<sequence>/<run_k>/ (trajectory.tum, "
+        "run.json, timing.csv) and write suite.md, suite.csv, suite.json and "
+        "plots/*.png.",
+        epilog=GT_RULE,
+    )
     s.add_argument("runs_dir", metavar="RUNS_DIR", type=path_arg)
-    s.add_argument("--gt-root", required=True, metavar="DIR", type=path_arg,
-                   help="folder with the ground truth of each sequence")
-    s.add_argument("--out", metavar="DIR", type=path_arg,
-                   help="output folder (default RUNS_DIR/eval), replaced whole; a non-empty folder that is not an "
-                        "earlier suite output is refused without --overwrite")
+    s.add_argument("--gt-root", required=True, metavar="DIR", type=path_arg, help="folder with the ground truth of each sequence")
+    s.add_argument(
+        "--out",
+        metavar="DIR",
+        type=path_arg,
+        help="output folder (default RUNS_DIR/eval), replaced whole; a non-empty folder that is not an "
+        "earlier suite output is refused without --overwrite",
+    )
     s.add_argument("--overwrite", action="store_true", help="replace a non-empty --out that is not a suite output")
     s.add_argument("--no-plots", action="store_true", help="tables only")
     _add_metric_options(s)
@@ -120,8 +145,14 @@ def _options(args):
     from hybrid_vio.eval.evaluate import EvalOptions, RpeDelta
 
     deltas = tuple(args.rpe) if args.rpe else (RpeDelta.parse("1f"), RpeDelta.parse("1m"))
-    return EvalOptions(align=args.align, t_max_diff_s=args.t_max_diff, t_offset_s=args.t_offset,
-                       align_first=args.align_first, rpe_deltas=deltas, rpe_pairs_from=args.rpe_pairs_from)
+    return EvalOptions(
+        align=args.align,
+        t_max_diff_s=args.t_max_diff,
+        t_offset_s=args.t_offset,
+        align_first=args.align_first,
+        rpe_deltas=deltas,
+        rpe_pairs_from=args.rpe_pairs_from,
+    )
 
 
 def run_traj(args) -> int:
@@ -129,8 +160,14 @@ def run_traj(args) -> int:
     from hybrid_vio.eval.report import to_json, traj_text, write_text_atomic
     from hybrid_vio.io.trajectory_formats import read_trajectory
 
-    inputs = {"--gt": args.gt, "--est": args.est, "--gt-times": args.gt_times, "--est-times": args.est_times,
-              "--gt-images": args.gt_images, "--est-images": args.est_images}
+    inputs = {
+        "--gt": args.gt,
+        "--est": args.est,
+        "--gt-times": args.gt_times,
+        "--est-times": args.est_times,
+        "--gt-images": args.gt_images,
+        "--est-images": args.est_images,
+    }
     refuse_own_input("--json", args.json, inputs)
     refuse_own_input("--plot", args.plot, inputs)
     if args.json and args.plot and Path(args.json).resolve() == Path(args.plot).resolve():

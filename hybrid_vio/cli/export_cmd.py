@@ -54,8 +54,16 @@ def run_reliability(args) -> int:
     export_reliability_net(model, args.out, args.model_version)
     _honour_umask(args.out)
     info = native.model_info(args.out)  # the C++ runtime must accept what we wrote
-    print(json.dumps({"written": args.out, "contract": info["contract"],
-                      "checked_by": f"C++ runtime with onnxruntime {info['onnxruntime_version']}"}, indent=2))
+    print(
+        json.dumps(
+            {
+                "written": args.out,
+                "contract": info["contract"],
+                "checked_by": f"C++ runtime with onnxruntime {info['onnxruntime_version']}",
+            },
+            indent=2,
+        )
+    )
     return 0
 
 
@@ -66,12 +74,16 @@ def run_detector(args) -> int:
 
     model, cfg = load_checkpoint(args.checkpoint)
     m = cfg["model"]
-    export_detector(model, args.out, cfg["class_names"], m["input_width"], m["input_height"],
-                    args.model_version or cfg.get("model_version", "0.0.0"))
+    export_detector(
+        model, args.out, cfg["class_names"], m["input_width"], m["input_height"], args.model_version or cfg.get("model_version", "0.0.0")
+    )
     _honour_umask(args.out)
     detector = native.Detector(args.out)  # the C++ runtime must accept what we wrote
-    print(json.dumps({"written": args.out, "contract": json.loads(detector.contract_json),
-                      "checked_by": "C++ hvio::perception::Detector"}, indent=2))
+    print(
+        json.dumps(
+            {"written": args.out, "contract": json.loads(detector.contract_json), "checked_by": "C++ hvio::perception::Detector"}, indent=2
+        )
+    )
     return 0
 
 

@@ -30,6 +30,7 @@ def _command_modules():
     modules = [importlib.import_module(f"hybrid_vio.cli.{n}") for n in names]
     return sorted(modules, key=lambda m: (getattr(m, "ORDER", 100), m.__name__))
 
+
 DESCRIPTION = """\
 hybrid_vio: visual-inertial localisation and census of marine ranches for small AUVs.
 
@@ -41,8 +42,7 @@ failure.
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hvio", description=DESCRIPTION,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(prog="hvio", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"hvio {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True

@@ -21,19 +21,25 @@ SENSOR_TAIL_NS = 100_000_000  # IMU and pressure pushed 0.1 s past the last fram
 
 
 def register(sub) -> None:
-    p = sub.add_parser("run", help="run the estimator on a recording and write a run folder",
-                       description="Front-end + visual-inertial estimator on a recording: an ASL/EuRoC folder, an "
-                                   "MCAP file, a ROS 1 bag, an AQUALOC raw archive or bag. Writes trajectory.tum "
-                                   "(every frame, T_w_b, body = IMU), keyframes.tum, landmarks.ply, timing.csv, "
-                                   "run.json (status, config echo, versions, events) and run.mcap into --out. "
-                                   "Exit code 5 when run.json's status is 'failed'.")
+    p = sub.add_parser(
+        "run",
+        help="run the estimator on a recording and write a run folder",
+        description="Front-end + visual-inertial estimator on a recording: an ASL/EuRoC folder, an "
+        "MCAP file, a ROS 1 bag, an AQUALOC raw archive or bag. Writes trajectory.tum "
+        "(every frame, T_w_b, body = IMU), keyframes.tum, landmarks.ply, timing.csv, "
+        "run.json (status, config echo, versions, events) and run.mcap into --out. "
+        "Exit code 5 when run.json's status is 'failed'.",
+    )
     add_pipeline_args(p)
     p.add_argument("--out", required=True, help="run folder to write")
     p.add_argument("--overwrite", action="store_true", help="replace --out if it exists and is not empty")
     p.add_argument("--no-mcap", action="store_true", help="skip run.mcap (poses, landmarks, images for Foxglove)")
-    p.add_argument("--oracle-boxes", action="store_true",
-                   help="census on the simulator's true boxes (the sequence's mav0/cam0/annotations.json) instead "
-                        "of the detector: separates detector errors from mapping errors (docs/census.md)")
+    p.add_argument(
+        "--oracle-boxes",
+        action="store_true",
+        help="census on the simulator's true boxes (the sequence's mav0/cam0/annotations.json) instead "
+        "of the detector: separates detector errors from mapping errors (docs/census.md)",
+    )
     add_progress_args(p)
     p.set_defaults(handler=run)
 
@@ -45,22 +51,28 @@ def add_pipeline_args(p) -> None:
 
     p.add_argument("--seq", required=True, help="recording: ASL folder, MCAP, ROS 1 bag, AQUALOC raw folder or bag")
     p.add_argument("--config", required=True, help="runtime config, configs/runtime/<name>.yaml")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="override one config key (repeatable), checked as a line of the file; echoed in run.json")
-    p.add_argument("--max-duration-s", type=float_in(0.0, unit="s"), default=0.0,
-                   help="stop after this much sequence time (0: all)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override one config key (repeatable), checked as a line of the file; echoed in run.json",
+    )
+    p.add_argument("--max-duration-s", type=float_in(0.0, unit="s"), default=0.0, help="stop after this much sequence time (0: all)")
     p.add_argument("--kind", choices=KINDS, help="recording format (default: detected)")
     p.add_argument("--topic-map", help="topic map YAML or a name in configs/datasets/ (haud, aqualoc)")
-    p.add_argument("--calib", nargs=2, metavar=("CAMCHAIN", "IMU_YAML"),
-                   help="Kalibr camchain-imucam and imu YAML for the recording")
+    p.add_argument("--calib", nargs=2, metavar=("CAMCHAIN", "IMU_YAML"), help="Kalibr camchain-imucam and imu YAML for the recording")
     p.add_argument("--rig", help="rig YAML (hvio calib import) for the recording")
 
 
 def _calibrations(rig):
     from hybrid_vio.runtime import native
 
-    return [native.CameraCalibration(c.name, c.width, c.height, c.fx, c.fy, c.cx, c.cy, c.distortion_model,
-                                     list(c.distortion), c.T_b_c) for c in rig.cameras]
+    return [
+        native.CameraCalibration(c.name, c.width, c.height, c.fx, c.fy, c.cx, c.cy, c.distortion_model, list(c.distortion), c.T_b_c)
+        for c in rig.cameras
+    ]
 
 
 def stream_sequence(seq, run, max_duration_s: float = 0.0) -> None:
@@ -95,8 +107,9 @@ def _run_stream(args, kind: str, out_dir: str) -> dict:
     from hybrid_vio.runtime import native
 
     # The pipeline judges gaps and jumps itself (events, segments): the reader passes them on.
-    seq = open_sequence(args.seq, kind=kind, topic_map=args.topic_map,
-                        calib=tuple(args.calib) if args.calib else None, rig=args.rig, max_imu_gap_ns=None)
+    seq = open_sequence(
+        args.seq, kind=kind, topic_map=args.topic_map, calib=tuple(args.calib) if args.calib else None, rig=args.rig, max_imu_gap_ns=None
+    )
     context = {"sequence": str(args.seq), "source_format": kind, "config_path": str(args.config)}
     run = native.RecordingRun(out_dir, str(args.config), _calibrations(seq.rig), context, args.overrides)
     try:
@@ -132,8 +145,7 @@ def run_pipeline(args, kind: str, out: str, overwrite: bool, mcap: bool, reporte
     try:
         with _FrameWatcher(Path(folder.path) / "timing.csv.partial", reporter.bar("run", total, "frame")):
             if kind == "asl":
-                summary = native.run_sequence(str(seq_path), str(args.config), folder.path, args.max_duration_s,
-                                              args.overrides)
+                summary = native.run_sequence(str(seq_path), str(args.config), folder.path, args.max_duration_s, args.overrides)
             else:
                 summary = _run_stream(args, kind, folder.path)
     except BaseException:  # Ctrl-C too: the interrupted or failed run says so in its run.json
@@ -212,9 +224,18 @@ def run(args) -> int:
 
 
 def _report(out: str, summary: dict) -> int:
-    print(json.dumps({"run": str(out), "status": summary["status"], "counts": summary["counts"],
-                      "timing": summary["timing"],
-                      "failures": {k: v for k, v in summary["failures"].items() if k != "bad_frames"}}, indent=2))
+    print(
+        json.dumps(
+            {
+                "run": str(out),
+                "status": summary["status"],
+                "counts": summary["counts"],
+                "timing": summary["timing"],
+                "failures": {k: v for k, v in summary["failures"].items() if k != "bad_frames"},
+            },
+            indent=2,
+        )
+    )
     if summary["status"] != "ok":
         print(f"hvio run: {summary['status']}: " + "; ".join(summary.get("reasons", [])), file=sys.stderr)
     return 5 if summary["status"] == "failed" else 0

@@ -27,17 +27,30 @@ ORDER = 25
 def register(sub) -> None:
     from hybrid_vio.cli.run_cmd import add_pipeline_args
 
-    p = sub.add_parser("survey", help="run, evaluate and detect on a recording; write DIR/report.html",
-                       description=__doc__.split("\n\n")[2].replace("\n", " "))
+    p = sub.add_parser(
+        "survey",
+        help="run, evaluate and detect on a recording; write DIR/report.html",
+        description=__doc__.split("\n\n")[2].replace("\n", " "),
+    )
     add_pipeline_args(p)
-    p.add_argument("--out", required=True, type=path_arg, metavar="DIR",
-                   help="report folder; an earlier survey there is replaced, any other non-empty folder is "
-                        "refused without --overwrite")
+    p.add_argument(
+        "--out",
+        required=True,
+        type=path_arg,
+        metavar="DIR",
+        help="report folder; an earlier survey there is replaced, any other non-empty folder is refused without --overwrite",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty DIR that is not a survey output")
-    p.add_argument("--reconstruct", type=int_in(0), default=0, metavar="N",
-                   help="rebuild the N animals the census saw most often as 3D Gaussians (simulated sequences)")
-    p.add_argument("--reconstruct-budget-s", type=float_in(1, None), default=110.0, metavar="S",
-                   help="training time per specimen (default 110 s)")
+    p.add_argument(
+        "--reconstruct",
+        type=int_in(0),
+        default=0,
+        metavar="N",
+        help="rebuild the N animals the census saw most often as 3D Gaussians (simulated sequences)",
+    )
+    p.add_argument(
+        "--reconstruct-budget-s", type=float_in(1, None), default=110.0, metavar="S", help="training time per specimen (default 110 s)"
+    )
     p.add_argument("--no-detect", action="store_true", help="skip the species detector")
     p.add_argument("--no-mcap", action="store_true", help="skip DIR/run/run.mcap")
     add_progress_args(p)
@@ -52,13 +65,15 @@ def survey(args, reporter: Reporter, command: str):
     from hybrid_vio.report.survey import SURVEY_MARKER, SurveyOptions, run_survey, write_report
 
     out = Path(args.out)
-    refuse_own_input("--out", out, {"--seq": args.seq, "--config": args.config, "--rig": args.rig,
-                                    "--topic-map": args.topic_map, "--calib": args.calib})
+    refuse_own_input(
+        "--out", out, {"--seq": args.seq, "--config": args.config, "--rig": args.rig, "--topic-map": args.topic_map, "--calib": args.calib}
+    )
     kind = check_inputs(args)  # the config and the recording, before any work
     check_replaceable(out, args.overwrite, SURVEY_MARKER)
     check_writable(out, folder=True)
-    options = SurveyOptions(reconstruct=args.reconstruct, reconstruct_budget_s=args.reconstruct_budget_s,
-                            detect=not args.no_detect, mcap=not args.no_mcap)
+    options = SurveyOptions(
+        reconstruct=args.reconstruct, reconstruct_budget_s=args.reconstruct_budget_s, detect=not args.no_detect, mcap=not args.no_mcap
+    )
     with staged_folder(out, overwrite=args.overwrite, owned_marker=SURVEY_MARKER) as tmp:
         report = run_survey(args, kind, tmp, options, reporter, command)
         write_report(report, tmp)

@@ -16,9 +16,12 @@ def register_train(kinds) -> None:
     p.add_argument("--out-dir", "--out", dest="out_dir", type=path_arg, help="override out_dir (checkpoints, log, curves)")
     start = p.add_mutually_exclusive_group()
     start.add_argument("--fresh", action="store_true", help="ignore an existing checkpoint in out_dir and start over")
-    start.add_argument("--resume", action="store_true",
-                       help="continue from out_dir's last checkpoint (an error if there is none; without either flag "
-                            "an existing checkpoint is resumed too)")
+    start.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue from out_dir's last checkpoint (an error if there is none; without either flag "
+        "an existing checkpoint is resumed too)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar (log lines only)")
     p.add_argument("-v", "--verbose", action="store_true", help="more detail while training")
     p.set_defaults(handler=run_train_detector)
@@ -45,7 +48,8 @@ def run_train_detector(args) -> int:
     from hybrid_vio.progress import Reporter
 
     reporter = Reporter.from_args(args)  # --no-progress: bars off, the log lines stay (they are the result)
-    summary = train(cfg, Path(args.config).resolve().parent, resume=not args.fresh,
-                    progress=None if args.no_progress else reporter, log_fn=reporter.log)
+    summary = train(
+        cfg, Path(args.config).resolve().parent, resume=not args.fresh, progress=None if args.no_progress else reporter, log_fn=reporter.log
+    )
     print(json.dumps({"out_dir": cfg.out_dir, "last_epoch": summary.get("epoch"), "val": summary.get("val")}, indent=1))
     return 0

@@ -31,8 +31,7 @@ def run_train_reliability(args) -> int:
     bar = None if args.no_progress else tqdm(total=n_jobs, desc="runs", unit="run")
     say = tqdm.write if bar is not None else (lambda m: print(m, flush=True))
     try:
-        summary = train_rounds(cfg, Path(args.out), args.resume, say=say,
-                               progress=(lambda job: bar.update(1)) if bar is not None else None)
+        summary = train_rounds(cfg, Path(args.out), args.resume, say=say, progress=(lambda job: bar.update(1)) if bar is not None else None)
     finally:
         if bar is not None:
             bar.close()

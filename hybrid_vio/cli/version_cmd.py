@@ -19,7 +19,11 @@ def run(args) -> int:
     from hybrid_vio import __version__
     from hybrid_vio.runtime import native
 
-    info = {"hybrid_vio": __version__, "runtime": native.versions(),
-            "onnxruntime_python": onnxruntime.__version__, "torch": torch.__version__}
+    info = {
+        "hybrid_vio": __version__,
+        "runtime": native.versions(),
+        "onnxruntime_python": onnxruntime.__version__,
+        "torch": torch.__version__,
+    }
     print(json.dumps(info, indent=2))
     return 0

@@ -7,8 +7,7 @@ dataclasses generated from its option table (:mod:`hybrid_vio.config.schema`); o
 
 from hybrid_vio.config.loader import from_mapping, load_config, load_runtime_config, load_yaml
 
-_GENERATED = ("RuntimeConfig", "ImuNoiseConfig", "SmootherConfig", "EstimatorConfig", "InferenceConfig",
-              "FrontendConfig")
+_GENERATED = ("RuntimeConfig", "ImuNoiseConfig", "SmootherConfig", "EstimatorConfig", "InferenceConfig", "FrontendConfig")
 
 
 def __getattr__(name: str):

@@ -103,8 +103,7 @@ def from_mapping(data: Any, cls: type[T], source: str = "<mapping>", key_path: s
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for key in data:
         if key not in fields:
-            raise ConfigError(f"{source}: unknown key '{_join(key_path, str(key))}'"
-                              f" (known: {', '.join(sorted(fields))})")
+            raise ConfigError(f"{source}: unknown key '{_join(key_path, str(key))}' (known: {', '.join(sorted(fields))})")
     kwargs = {}
     for name, field in fields.items():
         dotted = _join(key_path, name)

@@ -5,6 +5,18 @@ from hybrid_vio.data.messages import ImuSample, Message, MonoFrame, PressureSamp
 from hybrid_vio.data.rig import CameraModel, ImuModel, PressureModel, Rig
 from hybrid_vio.data.sequence import ReadReport, Sequence
 
-__all__ = ["ImuSample", "Message", "MonoFrame", "PressureSample", "StereoFrame",
-           "CameraModel", "ImuModel", "PressureModel", "Rig", "EncodedFrame", "EncodedImage",
-           "ReadReport", "Sequence"]
+__all__ = [
+    "ImuSample",
+    "Message",
+    "MonoFrame",
+    "PressureSample",
+    "StereoFrame",
+    "CameraModel",
+    "ImuModel",
+    "PressureModel",
+    "Rig",
+    "EncodedFrame",
+    "EncodedImage",
+    "ReadReport",
+    "Sequence",
+]

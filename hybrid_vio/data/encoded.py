@@ -16,8 +16,14 @@ import numpy as np
 from hybrid_vio.errors import InputError
 
 ImageFormat = Literal["png", "jpeg", "raw"]
-RAW_ENCODINGS = {"mono8": (np.uint8, 1), "8UC1": (np.uint8, 1), "bgr8": (np.uint8, 3), "rgb8": (np.uint8, 3),
-                 "mono16": (np.uint16, 1), "16UC1": (np.uint16, 1)}
+RAW_ENCODINGS = {
+    "mono8": (np.uint8, 1),
+    "8UC1": (np.uint8, 1),
+    "bgr8": (np.uint8, 3),
+    "rgb8": (np.uint8, 3),
+    "mono16": (np.uint16, 1),
+    "16UC1": (np.uint16, 1),
+}
 _PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
@@ -50,15 +56,16 @@ class EncodedImage:
             raise InputError(f"{self.source}: image is empty (0 bytes)")
         if self.format == "raw":
             if self.encoding not in RAW_ENCODINGS:
-                raise InputError(f"{self.source}: image encoding '{self.encoding}' is not one of "
-                                 f"{sorted(RAW_ENCODINGS)}")
+                raise InputError(f"{self.source}: image encoding '{self.encoding}' is not one of {sorted(RAW_ENCODINGS)}")
             dtype, ch = RAW_ENCODINGS[self.encoding]
             item = np.dtype(dtype).itemsize
             row = self.width * ch * item
             step = self.step or row
             if self.width <= 0 or self.height <= 0 or step < row or len(self.data) < step * self.height:
-                raise InputError(f"{self.source}: image of {self.width}x{self.height} {self.encoding} (step {step}) "
-                                 f"needs {step * self.height} bytes, has {len(self.data)}")
+                raise InputError(
+                    f"{self.source}: image of {self.width}x{self.height} {self.encoding} (step {step}) "
+                    f"needs {step * self.height} bytes, has {len(self.data)}"
+                )
             buf = np.frombuffer(self.data, dtype=np.uint8, count=step * self.height).reshape(self.height, step)
             img = np.ascontiguousarray(buf[:, :row]).view(dtype).reshape(self.height, self.width, ch)
             img = img[:, :, 0] if ch == 1 else img
@@ -66,8 +73,7 @@ class EncodedImage:
         try:
             img = cv2.imdecode(np.frombuffer(self.data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
         except cv2.error as exc:  # OpenCV refuses a header with an absurd size this way
-            raise InputError(f"{self.source}: {self.format} image ({len(self.data)} bytes) does not decode "
-                             f"({exc.err})") from None
+            raise InputError(f"{self.source}: {self.format} image ({len(self.data)} bytes) does not decode ({exc.err})") from None
         if img is None or img.size == 0:
             raise InputError(f"{self.source}: {self.format} image ({len(self.data)} bytes) is not decodable")
         return img
@@ -83,8 +89,9 @@ class EncodedImage:
             enc = "bgr8"
         else:
             raise InputError(f"{source}: unsupported image array {img.dtype} {img.shape}")
-        return EncodedImage(img.tobytes(), "raw", source, img.shape[1], img.shape[0], enc,
-                            img.shape[1] * img.itemsize * (1 if img.ndim == 2 else 3))
+        return EncodedImage(
+            img.tobytes(), "raw", source, img.shape[1], img.shape[0], enc, img.shape[1] * img.itemsize * (1 if img.ndim == 2 else 3)
+        )
 
     def to_png(self, compression: int = 1) -> bytes:
         if self.format == "png":

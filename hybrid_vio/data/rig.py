@@ -37,20 +37,31 @@ class CameraModel:
             raise InputError(f"camera {self.name}: resolution {self.width}x{self.height} is not positive")
         if not (self.fx > 0 and self.fy > 0):
             raise InputError(f"camera {self.name}: focal lengths fx={self.fx}, fy={self.fy} must be > 0")
-        values = {"fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy, "rate_hz": self.rate_hz,
-                  **{f"distortion[{k}]": d for k, d in enumerate(self.distortion)}}
+        values = {
+            "fx": self.fx,
+            "fy": self.fy,
+            "cx": self.cx,
+            "cy": self.cy,
+            "rate_hz": self.rate_hz,
+            **{f"distortion[{k}]": d for k, d in enumerate(self.distortion)},
+        }
         bad = {k: v for k, v in values.items() if not np.isfinite(v)}
         if bad:  # a NaN would pass every comparison below and reach the estimator
             raise InputError(f"camera {self.name}: {', '.join(f'{k}={v}' for k, v in bad.items())} not finite")
         if self.distortion_model not in _N_COEFFS:
-            raise InputError(f"camera {self.name}: distortion model '{self.distortion_model}' is not one of "
-                             f"{sorted(_N_COEFFS)}")
+            raise InputError(f"camera {self.name}: distortion model '{self.distortion_model}' is not one of {sorted(_N_COEFFS)}")
         if len(self.distortion) != _N_COEFFS[self.distortion_model]:
-            raise InputError(f"camera {self.name}: {self.distortion_model} needs {_N_COEFFS[self.distortion_model]} "
-                             f"coefficients, got {len(self.distortion)}")
+            raise InputError(
+                f"camera {self.name}: {self.distortion_model} needs {_N_COEFFS[self.distortion_model]} "
+                f"coefficients, got {len(self.distortion)}"
+            )
         T = np.asarray(self.T_b_c, dtype=np.float64)
-        if T.shape != (4, 4) or not np.isfinite(T).all() or not np.allclose(T[3], [0, 0, 0, 1]) or \
-                not np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6):
+        if (
+            T.shape != (4, 4)
+            or not np.isfinite(T).all()
+            or not np.allclose(T[3], [0, 0, 0, 1])
+            or not np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6)
+        ):
             raise InputError(f"camera {self.name}: T_b_c is not a rigid 4x4 transform")
         object.__setattr__(self, "T_b_c", T)
         object.__setattr__(self, "distortion", tuple(float(d) for d in self.distortion))

@@ -65,8 +65,10 @@ def checked_stream(messages, where: str, max_gap_ns: int | None = None):
             if t < prev:
                 raise InputError(f"{where}: stamp {t} ns is not increasing (previous {prev} ns)")
             if max_gap_ns is not None and t - prev > max_gap_ns:
-                raise InputError(f"{where}: IMU gap of {(t - prev) / 1e6:.1f} ms between {prev} ns and {t} ns "
-                                 f"(at most {max_gap_ns / 1e6:.1f} ms allowed)")
+                raise InputError(
+                    f"{where}: IMU gap of {(t - prev) / 1e6:.1f} ms between {prev} ns and {t} ns "
+                    f"(at most {max_gap_ns / 1e6:.1f} ms allowed)"
+                )
         prev = t
         yield m
 
@@ -113,20 +115,24 @@ class Sequence(ABC):
         for f in checked_stream(self._read_images(cam_id), where):
             w, h = f.image.size()
             if (w, h) != (cam.width, cam.height):
-                raise InputError(f"{f.image.source}: image at {f.t_ns} ns is {w}x{h}, {cam.name}'s calibrated "
-                                 f"resolution is {cam.width}x{cam.height}")
+                raise InputError(
+                    f"{f.image.source}: image at {f.t_ns} ns is {w}x{h}, {cam.name}'s calibrated resolution is {cam.width}x{cam.height}"
+                )
             yield f
 
     def _decode(self, f: EncodedFrame) -> np.ndarray:
         img = f.image.decode()
         cam = self.rig.cameras[f.cam_id]
         if img.shape[:2] != (cam.height, cam.width):
-            raise InputError(f"{f.image.source}: image at {f.t_ns} ns is {img.shape[1]}x{img.shape[0]}, "
-                             f"{cam.name}'s calibrated resolution is {cam.width}x{cam.height}")
+            raise InputError(
+                f"{f.image.source}: image at {f.t_ns} ns is {img.shape[1]}x{img.shape[0]}, "
+                f"{cam.name}'s calibrated resolution is {cam.width}x{cam.height}"
+            )
         if not (img.ndim == 2 or (img.ndim == 3 and img.shape[2] == 3)) or img.dtype not in (np.uint8, np.uint16):
             channels = 1 if img.ndim == 2 else img.shape[2]
-            raise InputError(f"{f.image.source}: image at {f.t_ns} ns has {channels} channels of {img.dtype}; "
-                             f"expected grey or BGR, 8 or 16 bits")
+            raise InputError(
+                f"{f.image.source}: image at {f.t_ns} ns has {channels} channels of {img.dtype}; expected grey or BGR, 8 or 16 bits"
+            )
         return img
 
     def iter_frames(self) -> Iterator[MonoFrame | StereoFrame]:
@@ -151,28 +157,33 @@ class Sequence(ABC):
         rest = sum(1 for _ in left) + sum(1 for _ in right) + (a is not None) + (b is not None)
         self.report.unpaired_stereo += rest
         if self.report.unpaired_stereo:
-            self.report.note(f"{self.source}: {self.report.unpaired_stereo} images without a stereo partner "
-                             f"at the same stamp; skipped")
+            self.report.note(f"{self.source}: {self.report.unpaired_stereo} images without a stereo partner at the same stamp; skipped")
 
     def iter_messages(self) -> Iterator[Message]:
         """All messages merged by time; at equal stamps IMU comes first, then pressure, then
         the frame, so a frame always follows the IMU reading that reaches it."""
-        streams = [((m.t_ns, 0, m) for m in self.iter_imu()),
-                   ((m.t_ns, 1, m) for m in self.iter_pressure()),
-                   ((m.t_ns, 2, m) for m in self.iter_frames())]
+        streams = [
+            ((m.t_ns, 0, m) for m in self.iter_imu()),
+            ((m.t_ns, 1, m) for m in self.iter_pressure()),
+            ((m.t_ns, 2, m) for m in self.iter_frames()),
+        ]
         for _, _, m in heapq.merge(*streams, key=lambda x: x[:2]):
             yield m
 
     def iter_encoded(self) -> Iterator[ImuSample | PressureSample | EncodedFrame]:
         """Like iter_messages but each camera's images stay encoded and unpaired (converters)."""
-        streams = [((m.t_ns, 0, m) for m in self.iter_imu()),
-                   ((m.t_ns, 1, m) for m in self.iter_pressure())]
+        streams = [((m.t_ns, 0, m) for m in self.iter_imu()), ((m.t_ns, 1, m) for m in self.iter_pressure())]
         streams += [((f.t_ns, 2 + k, f) for f in self.iter_images(k)) for k in range(len(self.rig.cameras))]
         for _, _, m in heapq.merge(*streams, key=lambda x: x[:2]):
             yield m
 
     def describe(self) -> dict:
         gt = self.groundtruth
-        return {"source": self.source, "format": type(self).__name__, "rig": self.rig.name,
-                "cameras": [f"{c.name} {c.width}x{c.height} {c.distortion_model}" for c in self.rig.cameras],
-                "pressure": self.rig.pressure is not None, "groundtruth_poses": 0 if gt is None else len(gt)}
+        return {
+            "source": self.source,
+            "format": type(self).__name__,
+            "rig": self.rig.name,
+            "cameras": [f"{c.name} {c.width}x{c.height} {c.distortion_model}" for c in self.rig.cameras],
+            "pressure": self.rig.pressure is not None,
+            "groundtruth_poses": 0 if gt is None else len(gt),
+        }

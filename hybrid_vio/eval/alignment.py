@@ -56,8 +56,10 @@ def umeyama(x: np.ndarray, y: np.ndarray, with_scale: bool) -> tuple[np.ndarray,
     cov = yc.T @ xc / n
     U, d, Vt = np.linalg.svd(cov)
     if np.count_nonzero(d > np.finfo(d.dtype).eps) < 2:
-        raise InputError(f"the {n} matched positions are (nearly) collinear or coincident: a rotation cannot be "
-                         "estimated from them; use --align none (or posyaw for motion along a line)")
+        raise InputError(
+            f"the {n} matched positions are (nearly) collinear or coincident: a rotation cannot be "
+            "estimated from them; use --align none (or posyaw for motion along a line)"
+        )
     S = np.eye(3)
     if np.linalg.det(U) * np.linalg.det(Vt) < 0.0:  # a reflection: flip the weakest axis
         S[2, 2] = -1.0
@@ -91,8 +93,10 @@ def align(p_est: np.ndarray, p_gt: np.ndarray, mode: str, n_first: int | None = 
         p_est, p_gt = p_est[:n_first], p_gt[:n_first]
     n = p_est.shape[0]
     if n < MIN_POSES[mode]:
-        raise InputError(f"alignment '{mode}' needs at least {MIN_POSES[mode]} matched poses, got {n} "
-                         "(check --t-max-diff and --t-offset, or use --align none)")
+        raise InputError(
+            f"alignment '{mode}' needs at least {MIN_POSES[mode]} matched poses, got {n} "
+            "(check --t-max-diff and --t-offset, or use --align none)"
+        )
     if mode == "none":
         return Alignment(mode, np.eye(3), np.zeros(3), 1.0)
     if mode == "posyaw":

@@ -43,8 +43,9 @@ class PosePair:
 
     def with_estimate(self, p_est: np.ndarray, R_est: np.ndarray) -> PosePair:
         """The same matches with transformed estimate poses (after alignment)."""
-        return PosePair(self.t_ns, self.t_est_ns, self.p_gt, self.R_gt, p_est, R_est, self.i_gt, self.i_est,
-                        self.t_max_diff_s, self.t_offset_s)
+        return PosePair(
+            self.t_ns, self.t_est_ns, self.p_gt, self.R_gt, p_est, R_est, self.i_gt, self.i_est, self.t_max_diff_s, self.t_offset_s
+        )
 
 
 def _nearest_within(short_ns: np.ndarray, long_ns: np.ndarray, max_diff_ns: int) -> tuple[np.ndarray, np.ndarray]:
@@ -66,26 +67,31 @@ def _nearest_within(short_ns: np.ndarray, long_ns: np.ndarray, max_diff_ns: int)
 def _no_overlap_message(gt: Trajectory, est: Trajectory, t_max_diff_s: float, t_offset_s: float) -> str:
     g0, g1 = gt.t_s[0], gt.t_s[-1]
     e0, e1 = est.t_s[0] + t_offset_s, est.t_s[-1] + t_offset_s
-    msg = (f"no matching timestamps between ground truth {gt.source} ({g0:.3f} s to {g1:.3f} s) and estimate "
-           f"{est.source} ({est.t_s[0]:.3f} s to {est.t_s[-1]:.3f} s, offset {t_offset_s} s applied) "
-           f"with --t-max-diff {t_max_diff_s} s")
+    msg = (
+        f"no matching timestamps between ground truth {gt.source} ({g0:.3f} s to {g1:.3f} s) and estimate "
+        f"{est.source} ({est.t_s[0]:.3f} s to {est.t_s[-1]:.3f} s, offset {t_offset_s} s applied) "
+        f"with --t-max-diff {t_max_diff_s} s"
+    )
     span_g, span_e = max(g1 - g0, 1e-9), max(e1 - e0, 1e-9)
     mid_g, mid_e = 0.5 * (g0 + g1), 0.5 * (e0 + e1)
     ratio = abs(mid_e) / max(abs(mid_g), 1e-12) if mid_g else np.inf
     if 1e6 < ratio < 1e12 or 1e-12 < ratio < 1e-6 or 1e6 < span_e / span_g or span_e / span_g < 1e-6:
-        msg += ("; the ranges differ by a factor of about 1e9: one file probably stores nanoseconds where "
-                "seconds are expected (TUM files hold seconds)")
+        msg += (
+            "; the ranges differ by a factor of about 1e9: one file probably stores nanoseconds where "
+            "seconds are expected (TUM files hold seconds)"
+        )
     elif e1 < g0 or e0 > g1:
         gap = g0 - e0
-        msg += (f"; the ranges do not overlap: the clocks probably differ by an offset (about {gap:.3f} s "
-                f"between the starts; try --t-offset {gap:.3f})")
+        msg += (
+            f"; the ranges do not overlap: the clocks probably differ by an offset (about {gap:.3f} s "
+            f"between the starts; try --t-offset {gap:.3f})"
+        )
     else:
         msg += "; the ranges overlap but no stamps are close enough: try a larger --t-max-diff"
     return msg
 
 
-def associate(gt: Trajectory, est: Trajectory, t_max_diff_s: float = DEFAULT_T_MAX_DIFF_S,
-              t_offset_s: float = 0.0) -> PosePair:
+def associate(gt: Trajectory, est: Trajectory, t_max_diff_s: float = DEFAULT_T_MAX_DIFF_S, t_offset_s: float = 0.0) -> PosePair:
     """Match poses by time as evo does; ``t_offset_s`` is added to the estimate's stamps."""
     if not (np.isfinite(t_max_diff_s) and t_max_diff_s >= 0):
         raise InputError(f"--t-max-diff must be a finite number >= 0 s, got {t_max_diff_s}")
@@ -107,5 +113,6 @@ def associate(gt: Trajectory, est: Trajectory, t_max_diff_s: float = DEFAULT_T_M
 
     R_gt = Rotation.from_quat(gt.q_w_xyzw[i_gt]).as_matrix()
     R_est = Rotation.from_quat(est.q_w_xyzw[i_est]).as_matrix()
-    return PosePair(gt.t_ns[i_gt], est.t_ns[i_est], gt.p_w[i_gt], R_gt, est.p_w[i_est], R_est,
-                    i_gt, i_est, float(t_max_diff_s), float(t_offset_s))
+    return PosePair(
+        gt.t_ns[i_gt], est.t_ns[i_est], gt.p_w[i_gt], R_gt, est.p_w[i_est], R_est, i_gt, i_est, float(t_max_diff_s), float(t_offset_s)
+    )

@@ -49,9 +49,20 @@ def coco_map(gt, detections: list[DetectionRecord], image_ids: list[int] | None 
     if not detections:
         result.update(map50=0.0, map50_95=0.0, per_class={names[c]: {"map50": 0.0, "map50_95": 0.0} for c in cats})
         return result
-    dets = [{"image_id": int(d.image_id), "category_id": int(d.category_id), "score": float(d.score),
-             "bbox": [float(d.box_xyxy[0]), float(d.box_xyxy[1]), float(d.box_xyxy[2] - d.box_xyxy[0]),
-                      float(d.box_xyxy[3] - d.box_xyxy[1])]} for d in detections]
+    dets = [
+        {
+            "image_id": int(d.image_id),
+            "category_id": int(d.category_id),
+            "score": float(d.score),
+            "bbox": [
+                float(d.box_xyxy[0]),
+                float(d.box_xyxy[1]),
+                float(d.box_xyxy[2] - d.box_xyxy[0]),
+                float(d.box_xyxy[3] - d.box_xyxy[1]),
+            ],
+        }
+        for d in detections
+    ]
     with contextlib.redirect_stdout(io.StringIO()):
         dt = gt.loadRes(dets)
         ev = COCOeval(gt, dt, "bbox")
@@ -68,7 +79,10 @@ def coco_map(gt, detections: list[DetectionRecord], image_ids: list[int] | None 
 
     per_class = {}
     for k, c in enumerate(ev.params.catIds):
-        per_class[names[c]] = {"map50": ap(precision[iou50, :, k, 0, -1]), "map50_95": ap(precision[:, :, k, 0, -1]),
-                               "n_gt": len(gt.getAnnIds(imgIds=ids, catIds=[c]))}
+        per_class[names[c]] = {
+            "map50": ap(precision[iou50, :, k, 0, -1]),
+            "map50_95": ap(precision[:, :, k, 0, -1]),
+            "n_gt": len(gt.getAnnIds(imgIds=ids, catIds=[c])),
+        }
     result.update(map50=float(ev.stats[1]), map50_95=float(ev.stats[0]), per_class=per_class)
     return result

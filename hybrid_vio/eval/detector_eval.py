@@ -14,8 +14,7 @@ EVAL_SCORE_THRESHOLD = 0.05  # COCO practice: keep low-score detections, the met
 EVAL_MAX_DETECTIONS = 100
 
 
-def evaluate_detector(model: str | Path, images: str | Path, annotations: str | Path, max_images: int = 0,
-                      progress=None) -> dict:
+def evaluate_detector(model: str | Path, images: str | Path, annotations: str | Path, max_images: int = 0, progress=None) -> dict:
     """mAP@0.5 and mAP@0.5:0.95 (overall, per class) of ``model`` run by hvio::perception::Detector."""
     from hybrid_vio.runtime import native
 
@@ -44,9 +43,13 @@ def evaluate_detector(model: str | Path, images: str | Path, annotations: str | 
         t_infer += time.perf_counter() - t0
         records += [DetectionRecord(im["id"], by_name[d.class_name], d.score, d.box_px) for d in dets]
     result = coco_map(gt, records, [im["id"] for im in entries])
-    result.update(model=str(model), contract_model_version=_model_version(detector),
-                  runtime="C++ hvio::perception::Detector (ONNX Runtime, 1 thread)",
-                  score_threshold=EVAL_SCORE_THRESHOLD, mean_ms_per_image_incl_jpeg_decode=round(1e3 * t_infer / max(1, len(entries)), 2))
+    result.update(
+        model=str(model),
+        contract_model_version=_model_version(detector),
+        runtime="C++ hvio::perception::Detector (ONNX Runtime, 1 thread)",
+        score_threshold=EVAL_SCORE_THRESHOLD,
+        mean_ms_per_image_incl_jpeg_decode=round(1e3 * t_infer / max(1, len(entries)), 2),
+    )
     return result
 
 

@@ -87,43 +87,60 @@ class TrajectoryEvaluation:
         o = self.options
         return {
             "header": header_dict(o),
-            "ground_truth": self.gt_source, "estimate": self.est_source,
+            "ground_truth": self.gt_source,
+            "estimate": self.est_source,
             "poses": {"ground_truth": self.n_gt, "estimate": self.n_est, "matched": len(self.pair)},
-            "alignment": {"mode": self.alignment.mode, "scale": self.alignment.s,
-                          "yaw_deg": float(np.degrees(self.alignment.yaw_rad)),
-                          "sim3_matrix": self.alignment.matrix().tolist(),
-                          "aligned_on_first": o.align_first},
+            "alignment": {
+                "mode": self.alignment.mode,
+                "scale": self.alignment.s,
+                "yaw_deg": float(np.degrees(self.alignment.yaw_rad)),
+                "sim3_matrix": self.alignment.matrix().tolist(),
+                "aligned_on_first": o.align_first,
+            },
             "gt_path_length_m": self.gt_path_length_m,
             "ate_trans_m": self.ate.trans.as_dict(),
             "ate_rot_rad": self.ate.rot.as_dict(),
             "ate_rmse_percent_of_path": self.ate_percent_of_path,
-            "rpe": [{"delta": r.delta, "delta_unit": r.delta_unit, "pairs_from": r.pairs_from,
-                     "trans_m": r.trans.as_dict(), "rot_rad": r.rot.as_dict()} for r in self.rpe],
+            "rpe": [
+                {
+                    "delta": r.delta,
+                    "delta_unit": r.delta_unit,
+                    "pairs_from": r.pairs_from,
+                    "trans_m": r.trans.as_dict(),
+                    "rot_rad": r.rot.as_dict(),
+                }
+                for r in self.rpe
+            ],
             "rpe_skipped": list(self.rpe_skipped),
             "warnings": list(self.warnings),
         }
 
 
 def header_dict(o: EvalOptions) -> dict:
-    return {"alignment": o.align, "aligned_on_first": o.align_first,
-            "association": "nearest stamp (evo associate_trajectories)",
-            "t_max_diff_s": o.t_max_diff_s, "t_offset_s": o.t_offset_s,
-            "rpe_pairs": f"consecutive (not all pairs); distance pairs on the {o.rpe_pairs_from} path",
-            "units": {"translation": "m", "rotation": "rad", "time": "s"}}
+    return {
+        "alignment": o.align,
+        "aligned_on_first": o.align_first,
+        "association": "nearest stamp (evo associate_trajectories)",
+        "t_max_diff_s": o.t_max_diff_s,
+        "t_offset_s": o.t_offset_s,
+        "rpe_pairs": f"consecutive (not all pairs); distance pairs on the {o.rpe_pairs_from} path",
+        "units": {"translation": "m", "rotation": "rad", "time": "s"},
+    }
 
 
 def header_lines(o: EvalOptions) -> list[str]:
     first = f" on the first {o.align_first} matches" if o.align_first else ""
-    return [f"alignment: {o.align}{first} (Umeyama for se3/sim3; posyaw = translation + yaw)",
-            f"association: nearest stamp within t_max_diff = {o.t_max_diff_s} s, estimate offset "
-            f"t_offset = {o.t_offset_s} s (evo's rule)",
-            f"RPE: consecutive pairs, deltas {', '.join(d.label() for d in o.rpe_deltas)}; distance pairs "
-            f"on the {o.rpe_pairs_from} path",
-            "units: translation m, rotation rad (deg where labelled), time s"]
+    return [
+        f"alignment: {o.align}{first} (Umeyama for se3/sim3; posyaw = translation + yaw)",
+        f"association: nearest stamp within t_max_diff = {o.t_max_diff_s} s, estimate offset t_offset = {o.t_offset_s} s (evo's rule)",
+        f"RPE: consecutive pairs, deltas {', '.join(d.label() for d in o.rpe_deltas)}; distance pairs on the {o.rpe_pairs_from} path",
+        "units: translation m, rotation rad (deg where labelled), time s",
+    ]
 
 
-def evaluate_trajectory(gt: Trajectory, est: Trajectory, options: EvalOptions = EvalOptions(),
-                        skip_empty_rpe: bool = False) -> TrajectoryEvaluation:
+def evaluate_trajectory(
+    gt: Trajectory, est: Trajectory, options: EvalOptions = EvalOptions(), skip_empty_rpe: bool = False
+) -> TrajectoryEvaluation:
     """Associate, align and measure. ``skip_empty_rpe``: a delta that finds no pose pair is
     reported in ``rpe_skipped`` instead of raising (for defaults on short runs)."""
     pair = associate(gt, est, options.t_max_diff_s, options.t_offset_s)
@@ -140,8 +157,11 @@ def evaluate_trajectory(gt: Trajectory, est: Trajectory, options: EvalOptions = 
             skipped.append(f"{d.label()}: {exc}")
     warnings = [*gt.notes, *est.notes]  # what the readers let through (repeated stamps), said once here
     if gt.frame != est.frame:
-        warnings.append(f"the ground truth tracks frame '{gt.frame}' and the estimate frame '{est.frame}': "
-                        "errors include the offset between the two frames")
+        warnings.append(
+            f"the ground truth tracks frame '{gt.frame}' and the estimate frame '{est.frame}': "
+            "errors include the offset between the two frames"
+        )
     gt_len = float(np.linalg.norm(np.diff(pair.p_gt, axis=0), axis=1).sum()) if len(pair) > 1 else 0.0
-    return TrajectoryEvaluation(options, gt.source, est.source, len(gt), len(est), aligned, al, ate(aligned),
-                                tuple(rpes), tuple(skipped), gt_len, tuple(warnings))
+    return TrajectoryEvaluation(
+        options, gt.source, est.source, len(gt), len(est), aligned, al, ate(aligned), tuple(rpes), tuple(skipped), gt_len, tuple(warnings)
+    )

@@ -42,8 +42,16 @@ class ErrorStats:
         if e.size == 0:
             raise InputError("no errors to summarise (empty set of pose pairs)")
         sq = e * e
-        return ErrorStats(float(np.sqrt(sq.mean())), float(e.mean()), float(np.median(e)), float(e.std()),
-                          float(e.min()), float(e.max()), float(sq.sum()), int(e.size))
+        return ErrorStats(
+            float(np.sqrt(sq.mean())),
+            float(e.mean()),
+            float(np.median(e)),
+            float(e.std()),
+            float(e.min()),
+            float(e.max()),
+            float(sq.sum()),
+            int(e.size),
+        )
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -139,10 +147,14 @@ def rpe(pair: PosePair, delta: float, delta_unit: str = "frames", pairs_from: st
         raise InputError(f"unknown RPE delta unit '{delta_unit}' (choose frames or m)")
     if pairs.shape[0] == 0:
         span = "matched poses" if delta_unit == "frames" else "metres of path"
-        have = n if delta_unit == "frames" else (
-            float(np.linalg.norm(np.diff(pair.p_est if pairs_from == "est" else pair.p_gt, axis=0), axis=1).sum()))
-        raise InputError(f"RPE with delta {delta} {delta_unit} finds no pose pair: the trajectory has only "
-                         f"{have:.6g} {span}; use a smaller delta")
+        have = (
+            n
+            if delta_unit == "frames"
+            else (float(np.linalg.norm(np.diff(pair.p_est if pairs_from == "est" else pair.p_gt, axis=0), axis=1).sum()))
+        )
+        raise InputError(
+            f"RPE with delta {delta} {delta_unit} finds no pose pair: the trajectory has only {have:.6g} {span}; use a smaller delta"
+        )
     i, j = pairs[:, 0], pairs[:, 1]
     Rg_i_T = np.transpose(pair.R_gt[i], (0, 2, 1))
     Re_i_T = np.transpose(pair.R_est[i], (0, 2, 1))
@@ -153,5 +165,4 @@ def rpe(pair: PosePair, delta: float, delta_unit: str = "frames", pairs_from: st
     # E = Q_rel^-1 P_rel: R_E = Rq^T Rp, t_E = Rq^T (tp - tq), and ||t_E|| = ||tp - tq||.
     trans = np.linalg.norm(tp - tq, axis=1)
     rot = rotation_angle_rad(np.transpose(Rq, (0, 2, 1)) @ Rp)
-    return RpeResult(float(delta), delta_unit, pairs_from, pairs, pair.t_ns[j], trans, rot,
-                     ErrorStats.of(trans), ErrorStats.of(rot))
+    return RpeResult(float(delta), delta_unit, pairs_from, pairs, pair.t_ns[j], trans, rot, ErrorStats.of(trans), ErrorStats.of(rot))

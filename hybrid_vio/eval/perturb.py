@@ -62,8 +62,9 @@ def perturb(traj: Trajectory, pert: Perturbation, source: str = "<perturbed>") -
     return Trajectory(t_ns, p, q, frame=traj.frame, source=source)
 
 
-def lissajous(n: int, rate_hz: float = 20.0, t0_ns: int = 1_403_715_273_262_140_000, seed: int = 0,
-              source: str = "<lissajous>") -> Trajectory:
+def lissajous(
+    n: int, rate_hz: float = 20.0, t0_ns: int = 1_403_715_273_262_140_000, seed: int = 0, source: str = "<lissajous>"
+) -> Trajectory:
     """A smooth 3-D trajectory with turning orientation (a vehicle surveying a patch)."""
     rng = np.random.default_rng(seed)
     t = np.arange(n) / rate_hz

@@ -49,8 +49,10 @@ def plot_traj_evaluation(ev: TrajectoryEvaluation, path: str | os.PathLike, titl
     ax1.set_xlabel("time since first match [s]"), ax1.set_ylabel("error [m]"), ax1.grid(alpha=0.3)
     ax1.set_title("absolute translation error"), ax1.legend(loc="upper left")
     o = ev.options
-    fig.suptitle((title + "\n" if title else "") + f"align {o.align}, t_max_diff {o.t_max_diff_s} s, "
-                 f"t_offset {o.t_offset_s} s, {len(pr)} matches", fontsize=10)
+    fig.suptitle(
+        (title + "\n" if title else "") + f"align {o.align}, t_max_diff {o.t_max_diff_s} s, t_offset {o.t_offset_s} s, {len(pr)} matches",
+        fontsize=10,
+    )
     fig.tight_layout()
     _save(fig, path)
 
@@ -65,8 +67,7 @@ def plot_suite_top_view(sequence: str, evaluations: dict[str, TrajectoryEvaluati
         if not gt_drawn or ev.gt_source != first.gt_source:
             ax.plot(ev.pair.p_gt[:, 0], ev.pair.p_gt[:, 1], "k-", lw=2.0, label="ground truth" if not gt_drawn else None)
             gt_drawn = True
-        ax.plot(ev.pair.p_est[:, 0], ev.pair.p_est[:, 1], "-", lw=1.0, color=f"C{k}",
-                label=f"{method} (ATE {ev.ate.trans.rmse:.3f} m)")
+        ax.plot(ev.pair.p_est[:, 0], ev.pair.p_est[:, 1], "-", lw=1.0, color=f"C{k}", label=f"{method} (ATE {ev.ate.trans.rmse:.3f} m)")
     ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3), ax.legend(loc="best", fontsize=8)
     ax.set_title(f"{sequence}: top view, first good run of each method, aligned ({first.options.align})", fontsize=10)
@@ -99,8 +100,7 @@ def plot_suite_box(ate_by_method_sequence: dict[str, dict[str, list[float]]], pa
         pos = [i + (k - (len(methods) - 1) / 2) * width for i in range(len(sequences))]
         keep = [(p, d) for p, d in zip(pos, data) if d]
         if keep:
-            bp = ax.boxplot([d for _, d in keep], positions=[p for p, _ in keep], widths=width * 0.8,
-                            patch_artist=True, manage_ticks=False)
+            bp = ax.boxplot([d for _, d in keep], positions=[p for p, _ in keep], widths=width * 0.8, patch_artist=True, manage_ticks=False)
             for b in bp["boxes"]:
                 b.set_facecolor(f"C{k}"), b.set_alpha(0.6)
             for p, d in keep:  # the runs themselves: with few runs a box hides them

@@ -31,17 +31,25 @@ def to_json(obj) -> str:
 
 def traj_text(ev: TrajectoryEvaluation) -> str:
     o = ev.options
-    out = ["# hvio eval traj", *[f"# {h}" for h in header_lines(o)],
-           f"ground truth: {ev.gt_source} ({ev.n_gt} poses)", f"estimate:     {ev.est_source} ({ev.n_est} poses)",
-           f"matched poses: {len(ev.pair)}   ground-truth path over the matches: {ev.gt_path_length_m:.3f} m"]
+    out = [
+        "# hvio eval traj",
+        *[f"# {h}" for h in header_lines(o)],
+        f"ground truth: {ev.gt_source} ({ev.n_gt} poses)",
+        f"estimate:     {ev.est_source} ({ev.n_est} poses)",
+        f"matched poses: {len(ev.pair)}   ground-truth path over the matches: {ev.gt_path_length_m:.3f} m",
+    ]
     al = ev.alignment
     if al.mode != "none":
-        out.append(f"alignment {al.mode}: scale {al.s:.6f}, yaw {np.degrees(al.yaw_rad):.3f} deg, "
-                   f"translation [{al.t[0]:.4f}, {al.t[1]:.4f}, {al.t[2]:.4f}] m")
+        out.append(
+            f"alignment {al.mode}: scale {al.s:.6f}, yaw {np.degrees(al.yaw_rad):.3f} deg, "
+            f"translation [{al.t[0]:.4f}, {al.t[1]:.4f}, {al.t[2]:.4f}] m"
+        )
 
     def stats_line(name, st, unit, scale=1.0):
-        return (f"{name:<24} rmse {st.rmse * scale:.6f}  mean {st.mean * scale:.6f}  median {st.median * scale:.6f}  "
-                f"std {st.std * scale:.6f}  min {st.min * scale:.6f}  max {st.max * scale:.6f} {unit}  (n {st.count})")
+        return (
+            f"{name:<24} rmse {st.rmse * scale:.6f}  mean {st.mean * scale:.6f}  median {st.median * scale:.6f}  "
+            f"std {st.std * scale:.6f}  min {st.min * scale:.6f}  max {st.max * scale:.6f} {unit}  (n {st.count})"
+        )
 
     out.append(stats_line("ATE translation", ev.ate.trans, "m"))
     out.append(stats_line("ATE rotation", ev.ate.rot, "deg", 180 / np.pi))
@@ -57,9 +65,24 @@ def traj_text(ev: TrajectoryEvaluation) -> str:
 
 # ---- suite -----------------------------------------------------------------------------------
 
-SUITE_COLUMNS = ("method", "sequence", "runs", "failed", "ate_rmse_m_mean", "ate_rmse_m_std", "ate_rmse_m_runs",
-                 "ate_rot_rmse_deg_mean", "rpe_label", "rpe_trans_rmse_m_mean", "rpe_rot_rmse_deg_mean",
-                 "gt_path_length_m", "ate_percent_of_path", "rate_hz", "frame_ms", "failures")
+SUITE_COLUMNS = (
+    "method",
+    "sequence",
+    "runs",
+    "failed",
+    "ate_rmse_m_mean",
+    "ate_rmse_m_std",
+    "ate_rmse_m_runs",
+    "ate_rot_rmse_deg_mean",
+    "rpe_label",
+    "rpe_trans_rmse_m_mean",
+    "rpe_rot_rmse_deg_mean",
+    "gt_path_length_m",
+    "ate_percent_of_path",
+    "rate_hz",
+    "frame_ms",
+    "failures",
+)
 
 
 def _mean(v):
@@ -73,6 +96,7 @@ def suite_rows(res: SuiteResult) -> list[dict]:
 
     def first_rpe(ev):  # the table's RPE column is the first requested delta (None where it was skipped)
         return next((r for r in ev.rpe if d0 and (r.delta, r.delta_unit) == (float(d0.value), d0.unit)), None)
+
     for m in res.methods():
         for s in res.sequences():
             cell = res.cell(m, s)
@@ -86,18 +110,26 @@ def suite_rows(res: SuiteResult) -> list[dict]:
             path = _mean([r.evaluation.gt_path_length_m for r in ok])
             rates = [r.rate_hz for r in cell if math.isfinite(r.rate_hz)]
             ms = [r.frame_ms for r in cell if math.isfinite(r.frame_ms)]
-            rows.append({
-                "method": m, "sequence": s, "runs": len(cell), "failed": len(cell) - len(ok),
-                "ate_rmse_m_mean": _mean(ate), "ate_rmse_m_std": float(np.std(ate)) if ate else math.nan,
-                "ate_rmse_m_runs": ate,
-                "ate_rot_rmse_deg_mean": _mean([np.degrees(r.evaluation.ate.rot.rmse) for r in ok]),
-                "rpe_label": first_delta if rpe_t else "",
-                "rpe_trans_rmse_m_mean": _mean(rpe_t), "rpe_rot_rmse_deg_mean": _mean(rpe_r),
-                "gt_path_length_m": path,
-                "ate_percent_of_path": 100.0 * _mean(ate) / path if ate and path > 0 else math.nan,
-                "rate_hz": _mean(rates), "frame_ms": _mean(ms),
-                "failures": [f"{r.run.run}: {r.failure}" for r in cell if r.failure],
-            })
+            rows.append(
+                {
+                    "method": m,
+                    "sequence": s,
+                    "runs": len(cell),
+                    "failed": len(cell) - len(ok),
+                    "ate_rmse_m_mean": _mean(ate),
+                    "ate_rmse_m_std": float(np.std(ate)) if ate else math.nan,
+                    "ate_rmse_m_runs": ate,
+                    "ate_rot_rmse_deg_mean": _mean([np.degrees(r.evaluation.ate.rot.rmse) for r in ok]),
+                    "rpe_label": first_delta if rpe_t else "",
+                    "rpe_trans_rmse_m_mean": _mean(rpe_t),
+                    "rpe_rot_rmse_deg_mean": _mean(rpe_r),
+                    "gt_path_length_m": path,
+                    "ate_percent_of_path": 100.0 * _mean(ate) / path if ate and path > 0 else math.nan,
+                    "rate_hz": _mean(rates),
+                    "frame_ms": _mean(ms),
+                    "failures": [f"{r.run.run}: {r.failure}" for r in cell if r.failure],
+                }
+            )
     return rows
 
 
@@ -111,11 +143,9 @@ def suite_markdown(res: SuiteResult, rows: list[dict]) -> str:
     o = res.options
     out = ["# Trajectory evaluation suite", "", f"Runs: `{res.root}`; ground truth: `{res.gt_root}`.", ""]
     out += [f"- {h}" for h in header_lines(o)]
-    out += ["- ATE RMSE is the mean over the successful runs of each cell; a run that failed counts in "
-            "'failed' and not in the mean.", ""]
+    out += ["- ATE RMSE is the mean over the successful runs of each cell; a run that failed counts in 'failed' and not in the mean.", ""]
     methods, seqs = res.methods(), res.sequences()
-    out += ["## ATE RMSE [m] (mean over runs)", "", "| sequence | " + " | ".join(methods) + " |",
-            "|---|" + "---|" * len(methods)]
+    out += ["## ATE RMSE [m] (mean over runs)", "", "| sequence | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
     by = {(r["method"], r["sequence"]): r for r in rows}
     for s in seqs:
         cells = []
@@ -131,15 +161,21 @@ def suite_markdown(res: SuiteResult, rows: list[dict]) -> str:
                 txt += f" ({r['failed']}/{r['runs']})"
             cells.append(txt)
         out.append(f"| {s} | " + " | ".join(cells) + " |")
-    out += ["", "## Details", "",
-            "| method | sequence | runs | failed | ATE RMSE [m] mean ± std | ATE rot [deg] | "
-            f"RPE {rows[0]['rpe_label'] if rows else ''} trans [m] | RPE rot [deg] | path [m] | ATE % of path | rate [Hz] |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out += [
+        "",
+        "## Details",
+        "",
+        "| method | sequence | runs | failed | ATE RMSE [m] mean ± std | ATE rot [deg] | "
+        f"RPE {rows[0]['rpe_label'] if rows else ''} trans [m] | RPE rot [deg] | path [m] | ATE % of path | rate [Hz] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        out.append(f"| {r['method']} | {r['sequence']} | {r['runs']} | {r['failed']} | "
-                   f"{_fmt(r['ate_rmse_m_mean'])} ± {_fmt(r['ate_rmse_m_std'])} | {_fmt(r['ate_rot_rmse_deg_mean'], 3)} | "
-                   f"{_fmt(r['rpe_trans_rmse_m_mean'])} | {_fmt(r['rpe_rot_rmse_deg_mean'], 3)} | "
-                   f"{_fmt(r['gt_path_length_m'], 2)} | {_fmt(r['ate_percent_of_path'], 2)} | {_fmt(r['rate_hz'], 1)} |")
+        out.append(
+            f"| {r['method']} | {r['sequence']} | {r['runs']} | {r['failed']} | "
+            f"{_fmt(r['ate_rmse_m_mean'])} ± {_fmt(r['ate_rmse_m_std'])} | {_fmt(r['ate_rot_rmse_deg_mean'], 3)} | "
+            f"{_fmt(r['rpe_trans_rmse_m_mean'])} | {_fmt(r['rpe_rot_rmse_deg_mean'], 3)} | "
+            f"{_fmt(r['gt_path_length_m'], 2)} | {_fmt(r['ate_percent_of_path'], 2)} | {_fmt(r['rate_hz'], 1)} |"
+        )
     fails = [(r["method"], r["sequence"], f) for r in rows for f in r["failures"]]
     if fails:
         out += ["", "## Failures", ""] + [f"- {m} / {s} / {f}" for m, s, f in fails]
@@ -166,8 +202,26 @@ def suite_csv(res: SuiteResult, rows: list[dict]) -> str:
 
 
 def suite_json(res: SuiteResult, rows: list[dict]) -> str:
-    runs = [{"method": r.run.method, "sequence": r.run.sequence, "run": r.run.run, "path": str(r.run.path),
-             "failure": r.failure, "rate_hz": r.rate_hz, "frame_ms": r.frame_ms,
-             "evaluation": r.evaluation.summary() if r.evaluation else None} for r in res.runs]
-    return to_json({"header": header_dict(res.options), "root": str(res.root), "gt_root": str(res.gt_root),
-                    "ground_truth": res.gt_paths, "table": rows, "runs": runs})
+    runs = [
+        {
+            "method": r.run.method,
+            "sequence": r.run.sequence,
+            "run": r.run.run,
+            "path": str(r.run.path),
+            "failure": r.failure,
+            "rate_hz": r.rate_hz,
+            "frame_ms": r.frame_ms,
+            "evaluation": r.evaluation.summary() if r.evaluation else None,
+        }
+        for r in res.runs
+    ]
+    return to_json(
+        {
+            "header": header_dict(res.options),
+            "root": str(res.root),
+            "gt_root": str(res.gt_root),
+            "ground_truth": res.gt_paths,
+            "table": rows,
+            "runs": runs,
+        }
+    )

@@ -45,8 +45,7 @@ def discover_runs(root: str | Path) -> list[RunFolder]:
             for r in sorted(p for p in s.iterdir() if p.is_dir() and not p.name.startswith(".")):
                 runs.append(RunFolder(m.name, s.name, r.name, r))
     if not runs:
-        raise InputError(f"{root}: no run folders found (expected <root>/<method>/<sequence>/<run_k>/ "
-                         "holding trajectory.tum and run.json)")
+        raise InputError(f"{root}: no run folders found (expected <root>/<method>/<sequence>/<run_k>/ holding trajectory.tum and run.json)")
     return runs
 
 

@@ -67,13 +67,11 @@ def find_calibration(start: Path, site: str) -> tuple[Path, Path]:
     """(*_imu_camera_calib.yaml, *_imu_noises.yaml) from the nearest *_calibration_files/."""
     d = _search_up(start, "*calibration_files*", site)
     if d is None:
-        raise InputError(f"{start}: no *_calibration_files/ folder found beside it or above it; "
-                         f"pass the Kalibr files explicitly")
+        raise InputError(f"{start}: no *_calibration_files/ folder found beside it or above it; pass the Kalibr files explicitly")
     cam = sorted(d.glob("*imu_camera_calib.yaml"))
     noise = sorted(d.glob("*imu_noise*.yaml"))
     if not cam or not noise:
-        raise InputError(f"{d}: needs *_imu_camera_calib.yaml and *_imu_noises.yaml, has "
-                         f"{sorted(p.name for p in d.iterdir())}")
+        raise InputError(f"{d}: needs *_imu_camera_calib.yaml and *_imu_noises.yaml, has {sorted(p.name for p in d.iterdir())}")
     return cam[0], noise[0]
 
 
@@ -92,12 +90,16 @@ def aqualoc_rig(camchain: Path, imu_noises: Path, site: str, name: str) -> Rig:
     cams = read_camchain(camchain, rate_hz=rate)
     imu = read_imu_yaml(imu_noises)
     pressure = PressureModel(rate_hz=10.0 if site == "harbor" else 60.0)
-    return Rig(name=name, cameras=cams[:1], imu=imu, pressure=pressure,
-               extra={"camchain": str(camchain), "imu_noises": str(imu_noises), "site": site})
+    return Rig(
+        name=name,
+        cameras=cams[:1],
+        imu=imu,
+        pressure=pressure,
+        extra={"camchain": str(camchain), "imu_noises": str(imu_noises), "site": site},
+    )
 
 
-def read_colmap_groundtruth(path: Path, image_stamps_ns: np.ndarray, image_list: str,
-                            index_base: int = 0) -> Trajectory:
+def read_colmap_groundtruth(path: Path, image_stamps_ns: np.ndarray, image_list: str, index_base: int = 0) -> Trajectory:
     """COLMAP trajectory joined to image stamps: T_w_c0 poses at the indexed images' times."""
     from hybrid_vio.io.trajectory_formats import colmap_poses_at_images
 
@@ -107,9 +109,16 @@ def read_colmap_groundtruth(path: Path, image_stamps_ns: np.ndarray, image_list:
 class AqualocBag(RosSequence):
     """An AQUALOC ROS 1 bag with the Kalibr files and ground truth of its site folder."""
 
-    def __init__(self, path: str | Path, camchain: Path | None = None, imu_noises: Path | None = None,
-                 groundtruth: Path | None = None, gt_index_base: int = 0, topic_map=None,
-                 max_imu_gap_ns: int | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        camchain: Path | None = None,
+        imu_noises: Path | None = None,
+        groundtruth: Path | None = None,
+        gt_index_base: int = 0,
+        topic_map=None,
+        max_imu_gap_ns: int | None = None,
+    ) -> None:
         path = Path(path)
         site = site_of(path)
         rig = None
@@ -139,8 +148,7 @@ class AqualocBag(RosSequence):
         v = self.container.ros_version(topic)
         offset = self.rig.cameras[0].time_offset_ns
         where = f"{self.path}: topic {topic}"
-        stamps = np.fromiter((rm.header_stamp_ns(raw, v, where) + offset for raw in self.container.iter_raw(topic)),
-                             dtype=np.int64)
+        stamps = np.fromiter((rm.header_stamp_ns(raw, v, where) + offset for raw in self.container.iter_raw(topic)), dtype=np.int64)
         return read_colmap_groundtruth(self.gt_path, stamps, f"{self.path}: topic {topic}", self.gt_index_base)
 
 
@@ -159,8 +167,7 @@ def _csv_rows(path: Path, n_cols: int) -> Iterator[tuple[int, list[str]]]:
             except StopIteration:
                 return
             except UnicodeDecodeError as exc:
-                raise InputError(f"{path}:{line_no + 1}: not UTF-8 text ({exc.reason} at byte {exc.start} "
-                                 f"of the block read)") from None
+                raise InputError(f"{path}:{line_no + 1}: not UTF-8 text ({exc.reason} at byte {exc.start} of the block read)") from None
             cells = [c.strip() for c in line.strip().split(",")]
             if not cells or not cells[0] or cells[0].startswith("#"):
                 continue
@@ -192,9 +199,16 @@ def _int_stamp(cell: str, path: Path, line_no: int) -> int:
 class AqualocRaw(Sequence):
     """An AQUALOC raw archive folder (either site's layout), streamed from its csv files."""
 
-    def __init__(self, root: str | Path, number: int | None = None, camchain: Path | None = None,
-                 imu_noises: Path | None = None, groundtruth: Path | None = None, gt_index_base: int = 0,
-                 max_imu_gap_ns: int | None = None) -> None:
+    def __init__(
+        self,
+        root: str | Path,
+        number: int | None = None,
+        camchain: Path | None = None,
+        imu_noises: Path | None = None,
+        groundtruth: Path | None = None,
+        gt_index_base: int = 0,
+        max_imu_gap_ns: int | None = None,
+    ) -> None:
         self.root = Path(root)
         self.source = str(self.root)
         self.report = ReadReport()
@@ -218,12 +232,15 @@ class AqualocRaw(Sequence):
                 if n is not None and (number is None or n == number):
                     found[(site, n)] = p
         if len(found) != 1:
-            what = "no image list (harbor_img_sequence_0N.csv or img_sequence_N.csv)" if not found else \
-                f"several sequences {sorted(found)}; pick one with number="
+            what = (
+                "no image list (harbor_img_sequence_0N.csv or img_sequence_N.csv)"
+                if not found
+                else f"several sequences {sorted(found)}; pick one with number="
+            )
             raise InputError(f"{self.root}: {what}")
         (self.site, self.number), self.img_csv = next(iter(found.items()))
         d = self.img_csv.parent
-        nn = self.img_csv.name[len("harbor_img_"):-4] if self.site == "harbor" else self.img_csv.name[len("img_"):-4]
+        nn = self.img_csv.name[len("harbor_img_") : -4] if self.site == "harbor" else self.img_csv.name[len("img_") : -4]
         prefix = "harbor_" if self.site == "harbor" else ""
         self.imu_csv = d / f"{prefix}imu_{nn}.csv"
         self.depth_csv = d / f"harbor_depth_{nn}.csv" if self.site == "harbor" else None

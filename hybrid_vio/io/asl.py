@@ -39,24 +39,33 @@ from hybrid_vio.errors import InputError
 from hybrid_vio.io.fields import INT64_MAX, matrix4, naming, number, numbers, read_text
 from hybrid_vio.trajectory import Trajectory
 
-IMU_HEADER = ("#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
-              "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]")
+IMU_HEADER = (
+    "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]"
+)
 CAM_HEADER = "#timestamp [ns],filename"
 PRESSURE_HEADER = "#timestamp [ns],pressure [Pa],depth [m]"
-GT_HEADER = ("#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z [], "
-             "v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
-             "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
-             "b_a_RS_S_z [m s^-2]")
+GT_HEADER = (
+    "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z [], "
+    "v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
+    "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
+    "b_a_RS_S_z [m s^-2]"
+)
 DEPTH_SCALE_MM = 1000.0
 _MIN_PLAUSIBLE_NS = 100 * 1_000_000_000  # stamps below 100 s in ns are almost surely seconds
 
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: ~10x faster, same safe subset
 
-_DISTORTION_NAMES = {"radial-tangential": "radtan", "radtan": "radtan", "equidistant": "equidistant",
-                     "fisheye": "equidistant", "none": "none"}
+_DISTORTION_NAMES = {
+    "radial-tangential": "radtan",
+    "radtan": "radtan",
+    "equidistant": "equidistant",
+    "fisheye": "equidistant",
+    "none": "none",
+}
 
 
 # ----------------------------------------------------------------------------- sensor.yaml
+
 
 def read_sensor_yaml(path: Path) -> dict:
     """Reads an EuRoC/OpenCV-style sensor.yaml (``%YAML:1.0`` header allowed)."""
@@ -107,10 +116,20 @@ def camera_from_sensor_yaml(path: Path, name: str, time_offset_ns: int | None = 
     width, height = numbers(_field(d, "resolution", path), str(path), "resolution", 2, integer=True)
     distortion = numbers(d.get("distortion_coefficients", []), str(path), "distortion_coefficients")
     with naming(path):
-        return CameraModel(name=name, width=width, height=height, fx=fu, fy=fv, cx=cu, cy=cv,
-                           distortion_model=_DISTORTION_NAMES[model],  # type: ignore[arg-type]
-                           distortion=tuple(distortion), T_b_c=_matrix4(d, "T_BS", path),
-                           time_offset_ns=time_offset_ns, rate_hz=_num(d, "rate_hz", path, 20.0))
+        return CameraModel(
+            name=name,
+            width=width,
+            height=height,
+            fx=fu,
+            fy=fv,
+            cx=cu,
+            cy=cv,
+            distortion_model=_DISTORTION_NAMES[model],  # type: ignore[arg-type]
+            distortion=tuple(distortion),
+            T_b_c=_matrix4(d, "T_BS", path),
+            time_offset_ns=time_offset_ns,
+            rate_hz=_num(d, "rate_hz", path, 20.0),
+        )
 
 
 def imu_from_sensor_yaml(path: Path) -> ImuModel:
@@ -119,19 +138,24 @@ def imu_from_sensor_yaml(path: Path) -> ImuModel:
     if not np.allclose(T, np.eye(4), atol=1e-9):
         raise InputError(f"{path}: field 'T_BS' of the IMU must be identity (body = IMU frame), got {T.tolist()}")
     with naming(path):
-        return ImuModel(gyro_noise_density=_num(d, "gyroscope_noise_density", path),
-                        accel_noise_density=_num(d, "accelerometer_noise_density", path),
-                        gyro_random_walk=_num(d, "gyroscope_random_walk", path),
-                        accel_random_walk=_num(d, "accelerometer_random_walk", path),
-                        rate_hz=_num(d, "rate_hz", path, 200.0))
+        return ImuModel(
+            gyro_noise_density=_num(d, "gyroscope_noise_density", path),
+            accel_noise_density=_num(d, "accelerometer_noise_density", path),
+            gyro_random_walk=_num(d, "gyroscope_random_walk", path),
+            accel_random_walk=_num(d, "accelerometer_random_walk", path),
+            rate_hz=_num(d, "rate_hz", path, 200.0),
+        )
 
 
 def pressure_from_sensor_yaml(path: Path) -> PressureModel:
     p = read_sensor_yaml(path)
     with naming(path):
-        return PressureModel(rate_hz=_num(p, "rate_hz", path, 10.0), noise_pa=_num(p, "noise_pa", path, 0.0),
-                             water_density_kgpm3=_num(p, "water_density_kgpm3", path, 1025.0),
-                             surface_pressure_pa=_num(p, "surface_pressure_pa", path, 101325.0))
+        return PressureModel(
+            rate_hz=_num(p, "rate_hz", path, 10.0),
+            noise_pa=_num(p, "noise_pa", path, 0.0),
+            water_density_kgpm3=_num(p, "water_density_kgpm3", path, 1025.0),
+            surface_pressure_pa=_num(p, "surface_pressure_pa", path, 101325.0),
+        )
 
 
 def _yaml_matrix(T: np.ndarray) -> str:
@@ -141,24 +165,29 @@ def _yaml_matrix(T: np.ndarray) -> str:
 
 def camera_sensor_yaml(cam: CameraModel) -> str:
     model = {"radtan": "radial-tangential", "equidistant": "equidistant", "none": "none"}[cam.distortion_model]
-    return ("%YAML:1.0\nsensor_type: camera\ncomment: written by hybrid_vio\n\n" + _yaml_matrix(cam.T_b_c) +
-            f"\nrate_hz: {cam.rate_hz:g}\nresolution: [{cam.width}, {cam.height}]\ncamera_model: pinhole\n"
-            f"intrinsics: [{cam.fx!r}, {cam.fy!r}, {cam.cx!r}, {cam.cy!r}] #fu, fv, cu, cv\n"
-            f"distortion_model: {model}\n"
-            f"distortion_coefficients: [{', '.join(repr(c) for c in cam.distortion)}]\n"
-            f"time_offset_ns: {cam.time_offset_ns}  # hybrid_vio: t_imu = t_cam + offset\n")
+    return (
+        "%YAML:1.0\nsensor_type: camera\ncomment: written by hybrid_vio\n\n"
+        + _yaml_matrix(cam.T_b_c)
+        + f"\nrate_hz: {cam.rate_hz:g}\nresolution: [{cam.width}, {cam.height}]\ncamera_model: pinhole\n"
+        f"intrinsics: [{cam.fx!r}, {cam.fy!r}, {cam.cx!r}, {cam.cy!r}] #fu, fv, cu, cv\n"
+        f"distortion_model: {model}\n"
+        f"distortion_coefficients: [{', '.join(repr(c) for c in cam.distortion)}]\n"
+        f"time_offset_ns: {cam.time_offset_ns}  # hybrid_vio: t_imu = t_cam + offset\n"
+    )
 
 
 def imu_sensor_yaml(imu: ImuModel) -> str:
-    return ("%YAML:1.0\nsensor_type: imu\ncomment: written by hybrid_vio\n\n" + _yaml_matrix(np.eye(4)) +
-            f"rate_hz: {imu.rate_hz:g}\n\n"
-            f"gyroscope_noise_density: {imu.gyro_noise_density:.6e}     # [ rad / s / sqrt(Hz) ]\n"
-            f"gyroscope_random_walk: {imu.gyro_random_walk:.6e}       # [ rad / s^2 / sqrt(Hz) ]\n"
-            f"accelerometer_noise_density: {imu.accel_noise_density:.6e}  # [ m / s^2 / sqrt(Hz) ]\n"
-            f"accelerometer_random_walk: {imu.accel_random_walk:.6e}    # [ m / s^3 / sqrt(Hz) ]\n")
+    return (
+        "%YAML:1.0\nsensor_type: imu\ncomment: written by hybrid_vio\n\n" + _yaml_matrix(np.eye(4)) + f"rate_hz: {imu.rate_hz:g}\n\n"
+        f"gyroscope_noise_density: {imu.gyro_noise_density:.6e}     # [ rad / s / sqrt(Hz) ]\n"
+        f"gyroscope_random_walk: {imu.gyro_random_walk:.6e}       # [ rad / s^2 / sqrt(Hz) ]\n"
+        f"accelerometer_noise_density: {imu.accel_noise_density:.6e}  # [ m / s^2 / sqrt(Hz) ]\n"
+        f"accelerometer_random_walk: {imu.accel_random_walk:.6e}    # [ m / s^3 / sqrt(Hz) ]\n"
+    )
 
 
 # ----------------------------------------------------------------------------- CSV helpers
+
 
 def _read_rows(path: Path, n_cols: int, what: str) -> Iterator[tuple[int, list[str]]]:
     """Yields (line number, cells) of a headered CSV, checking the column count."""
@@ -221,6 +250,7 @@ def _is_file(path: Path) -> bool:
 
 # ----------------------------------------------------------------------------- reader
 
+
 class AslSequence(Sequence):
     """Streams an ASL folder as time-ordered messages without loading the dive into memory."""
 
@@ -252,7 +282,7 @@ class AslSequence(Sequence):
         if body.exists():  # our writer records the rig's name there
             for line in body.read_text(encoding="utf-8", errors="replace").splitlines():
                 if line.startswith("comment: hybrid_vio rig "):
-                    name = line[len("comment: hybrid_vio rig "):].strip() or name
+                    name = line[len("comment: hybrid_vio rig ") :].strip() or name
         return Rig(name=name, cameras=tuple(cams), imu=imu, pressure=pressure)
 
     def _where(self, stream: str) -> str:
@@ -310,8 +340,7 @@ class AslSequence(Sequence):
         for line_no, cells in _read_rows(path, 3, "pressure data"):
             t = _stamp(cells[0], path, line_no, prev)
             prev = t
-            pa, depth = (_floats([c], path, line_no, (n,))[0] if c else None
-                         for c, n in zip(cells[1:3], ("pressure", "depth")))
+            pa, depth = (_floats([c], path, line_no, (n,))[0] if c else None for c, n in zip(cells[1:3], ("pressure", "depth")))
             if pa is None and depth is None:
                 raise InputError(f"{path}:{line_no}: columns 'pressure' and 'depth' are both empty")
             yield PressureSample(t, pa, depth)
@@ -333,8 +362,14 @@ class AslSequence(Sequence):
             q.append([vals[4], vals[5], vals[6], vals[3]])  # file: w x y z -> memory: x y z w
             if len(vals) >= 10:
                 v.append(vals[7:10])
-        return Trajectory(np.array(t, dtype=np.int64), np.array(p), np.array(q), frame="b", source=str(path),
-                          v_w=np.array(v) if len(v) == len(t) else None)
+        return Trajectory(
+            np.array(t, dtype=np.int64),
+            np.array(p),
+            np.array(q),
+            frame="b",
+            source=str(path),
+            v_w=np.array(v) if len(v) == len(t) else None,
+        )
 
     def depth(self, cam_id: int, t_ns: int) -> np.ndarray | None:
         """Depth map in metres (NaN where unknown) for a frame stamp on the IMU clock."""
@@ -349,14 +384,16 @@ class AslSequence(Sequence):
         if raw is None or raw.dtype != np.uint16 or raw.ndim != 2:
             raise InputError(f"{path}: depth map must be a 16-bit single-channel PNG (mm)")
         if raw.shape != (cam.height, cam.width):
-            raise InputError(f"{path}: depth map is {raw.shape[1]}x{raw.shape[0]}, {cam.name}'s calibrated "
-                             f"resolution is {cam.width}x{cam.height}")
+            raise InputError(
+                f"{path}: depth map is {raw.shape[1]}x{raw.shape[0]}, {cam.name}'s calibrated resolution is {cam.width}x{cam.height}"
+            )
         out = raw.astype(np.float32) / DEPTH_SCALE_MM
         out[raw == 0] = np.nan
         return out
 
 
 # ----------------------------------------------------------------------------- writer
+
 
 class AslWriter:
     """Writes an ASL folder atomically: everything goes to a temporary sibling folder that is
@@ -401,7 +438,8 @@ class AslWriter:
             (d / "sensor.yaml").write_text(
                 "%YAML:1.0\nsensor_type: pressure\ncomment: hybrid_vio extension of the ASL layout\n"
                 f"rate_hz: {p.rate_hz:g}\nnoise_pa: {p.noise_pa:g}\nwater_density_kgpm3: {p.water_density_kgpm3:g}\n"
-                f"surface_pressure_pa: {p.surface_pressure_pa:g}\n")
+                f"surface_pressure_pa: {p.surface_pressure_pa:g}\n"
+            )
             self._open("pressure0", d / "data.csv", PRESSURE_HEADER)
 
     def _open(self, key: str, path: Path, header: str) -> None:
@@ -426,8 +464,10 @@ class AslWriter:
         for cam_id, image in images:
             cam = self.rig.cameras[cam_id]
             if image.shape[:2] != (cam.height, cam.width):
-                raise InputError(f"{self.root}: cam{cam_id} image at {frame.t_ns} ns is "
-                                 f"{image.shape[1]}x{image.shape[0]}, the rig says {cam.width}x{cam.height}")
+                raise InputError(
+                    f"{self.root}: cam{cam_id} image at {frame.t_ns} ns is "
+                    f"{image.shape[1]}x{image.shape[0]}, the rig says {cam.width}x{cam.height}"
+                )
             t_cam = frame.t_ns - cam.time_offset_ns
             key = f"cam{cam_id}"
             self._check_time(key, t_cam)
@@ -451,8 +491,7 @@ class AslWriter:
         cam = self.rig.cameras[frame.cam_id]
         w, h = frame.image.size()
         if (w, h) != (cam.width, cam.height):
-            raise InputError(f"{self.root}: cam{frame.cam_id} image at {frame.t_ns} ns is {w}x{h}, "
-                             f"the rig says {cam.width}x{cam.height}")
+            raise InputError(f"{self.root}: cam{frame.cam_id} image at {frame.t_ns} ns is {w}x{h}, the rig says {cam.width}x{cam.height}")
         self.write_image_bytes(frame.cam_id, frame.t_ns, frame.image.to_png(self.png_params[1]))
 
     def write_depth(self, cam_id: int, t_ns: int, depth_m: np.ndarray) -> None:
@@ -476,8 +515,9 @@ class AslWriter:
         """Body poses T_w_b (+ velocity, biases) in the EuRoC ground-truth layout."""
         d = self.mav0 / "state_groundtruth_estimate0"
         d.mkdir(exist_ok=True)
-        (d / "sensor.yaml").write_text("%YAML:1.0\nsensor_type: visual-inertial\ncomment: hybrid_vio ground truth\n"
-                                       + _yaml_matrix(np.eye(4)))
+        (d / "sensor.yaml").write_text(
+            "%YAML:1.0\nsensor_type: visual-inertial\ncomment: hybrid_vio ground truth\n" + _yaml_matrix(np.eye(4))
+        )
         n = len(traj)
         v = traj.v_w if traj.v_w is not None else np.zeros((n, 3))
         bg = np.zeros((n, 3)) if b_g is None else np.broadcast_to(b_g, (n, 3))

@@ -63,8 +63,7 @@ def make_parent(path: Path) -> None:
         # a regular file on the way gives ENOTDIR or, one level up, a misleading EEXIST: name it
         blocker = next((p for p in path.parents if p.is_file()), None)
         if blocker is not None:
-            raise OutputError(f"{path}: cannot write ({os.strerror(errno.ENOTDIR)}: {blocker} is a file, "
-                              "not a folder)") from None
+            raise OutputError(f"{path}: cannot write ({os.strerror(errno.ENOTDIR)}: {blocker} is a file, not a folder)") from None
         raise cannot_write(path, exc) from None
 
 
@@ -143,8 +142,7 @@ def check_replaceable(dst: Path, overwrite: bool, owned_marker: str | None = Non
     if not dst.exists() and not dst.is_symlink():
         return
     if dst.is_dir() and clobbers(dst, Path.cwd()):
-        raise OutputError(f"{dst}: is the current folder or holds it; an output folder is replaced whole, so "
-                          "choose a folder of its own")
+        raise OutputError(f"{dst}: is the current folder or holds it; an output folder is replaced whole, so choose a folder of its own")
     if overwrite:
         return
     if dst.is_dir():
@@ -152,8 +150,7 @@ def check_replaceable(dst: Path, overwrite: bool, owned_marker: str | None = Non
         if not entries or (owned_marker is not None and (dst / owned_marker).is_file()):
             return
         count = f"{len(entries)} entr{'y' if len(entries) == 1 else 'ies'}"
-        raise OutputError(f"{dst}: output folder is not empty ({count}, e.g. {entries[0].name}); "
-                          "pass --overwrite to replace it")
+        raise OutputError(f"{dst}: output folder is not empty ({count}, e.g. {entries[0].name}); pass --overwrite to replace it")
     raise OutputError(f"{dst}: output exists and is not a folder; pass --overwrite to replace it")
 
 

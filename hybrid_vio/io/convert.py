@@ -36,8 +36,15 @@ class ConvertStats:
     skipped: int = 0
 
 
-def make_writer(to: str, dst: Path, seq: Sequence, overwrite: bool = False, topic_map: TopicMap | None = None,
-                ros_version: int = 2, embed_rig: bool = True):
+def make_writer(
+    to: str,
+    dst: Path,
+    seq: Sequence,
+    overwrite: bool = False,
+    topic_map: TopicMap | None = None,
+    ros_version: int = 2,
+    embed_rig: bool = True,
+):
     rig = seq.rig
     if to == "asl":
         from hybrid_vio.io.asl import AslWriter
@@ -65,12 +72,19 @@ def body_trajectory(traj: Trajectory, seq: Sequence) -> Trajectory:
     from scipy.spatial.transform import Rotation
 
     T = traj.matrices() @ np.linalg.inv(seq.rig.cameras[0].T_b_c)
-    return Trajectory(traj.t_ns, T[:, :3, 3], Rotation.from_matrix(T[:, :3, :3]).as_quat(), frame="b",
-                      source=traj.source)
+    return Trajectory(traj.t_ns, T[:, :3, 3], Rotation.from_matrix(T[:, :3, :3]).as_quat(), frame="b", source=traj.source)
 
 
-def convert(seq: Sequence, dst: str | Path, to: str, overwrite: bool = False, topic_map: TopicMap | None = None,
-            ros_version: int = 2, embed_rig: bool = True, progress=None) -> ConvertStats:
+def convert(
+    seq: Sequence,
+    dst: str | Path,
+    to: str,
+    overwrite: bool = False,
+    topic_map: TopicMap | None = None,
+    ros_version: int = 2,
+    embed_rig: bool = True,
+    progress=None,
+) -> ConvertStats:
     """Streams ``seq`` into ``dst``; ``progress`` is called with each message (a tqdm update).
     A ``dst`` that is the source (or a folder holding it) is refused before anything is opened:
     replacing it would delete the source's files that the target format does not carry."""

@@ -63,8 +63,7 @@ def read_camchain(path: str | Path, rate_hz: float = 20.0, require_imu: bool = T
     """Cameras of a Kalibr camchain(-imucam); ``require_imu`` demands cam0's T_cam_imu."""
     path = Path(path)
     d = _load(path)
-    names = sorted((k for k in d if isinstance(k, str) and k.startswith("cam") and k[3:].isdigit()),
-                   key=lambda k: int(k[3:]))
+    names = sorted((k for k in d if isinstance(k, str) and k.startswith("cam") and k[3:].isdigit()), key=lambda k: int(k[3:]))
     if not names or names[0] != "cam0":
         raise InputError(f"{path}: no 'cam0' entry (keys: {sorted(map(str, d))})")
     cams: list[CameraModel] = []
@@ -77,8 +76,7 @@ def read_camchain(path: str | Path, rate_hz: float = 20.0, require_imu: bool = T
     return tuple(cams)
 
 
-def _camera(c: dict, n: str, path: Path, previous: CameraModel | None, rate_hz: float,
-            require_imu: bool) -> CameraModel:
+def _camera(c: dict, n: str, path: Path, previous: CameraModel | None, rate_hz: float, require_imu: bool) -> CameraModel:
     """One camN entry of a camchain; ``previous`` is cam(N-1) (for T_cn_cnm1)."""
     model = str(c.get("camera_model", "pinhole"))
     if model != "pinhole":
@@ -100,10 +98,20 @@ def _camera(c: dict, n: str, path: Path, previous: CameraModel | None, rate_hz: 
     if abs(shift) > 1.0:
         raise InputError(f"{path}: field '{n}.timeshift_cam_imu' is {shift} s; expected seconds below 1")
     distortion = numbers(c.get("distortion_coeffs", []), str(path), f"{n}.distortion_coeffs")
-    return CameraModel(name=n, width=width, height=height, fx=fu, fy=fv, cx=pu, cy=pv,
-                       distortion_model=_MODELS[dist], distortion=tuple(distortion),  # type: ignore[arg-type]
-                       T_b_c=_inverse(T_c_b, path, f"{n}.T_cam_imu"), time_offset_ns=int(s_to_ns(shift)),
-                       rate_hz=rate_hz)
+    return CameraModel(
+        name=n,
+        width=width,
+        height=height,
+        fx=fu,
+        fy=fv,
+        cx=pu,
+        cy=pv,
+        distortion_model=_MODELS[dist],
+        distortion=tuple(distortion),  # type: ignore[arg-type]
+        T_b_c=_inverse(T_c_b, path, f"{n}.T_cam_imu"),
+        time_offset_ns=int(s_to_ns(shift)),
+        rate_hz=rate_hz,
+    )
 
 
 def read_imu_yaml(path: str | Path) -> ImuModel:
@@ -118,18 +126,27 @@ def read_imu_yaml(path: str | Path) -> ImuModel:
             raise InputError(f"{path}: field '{(where + '.') if where else ''}{key}' is missing")
         return number(v, str(path), f"{(where + '.') if where else ''}{key}", minimum=0.0)
 
-    return ImuModel(gyro_noise_density=num("gyroscope_noise_density"), accel_noise_density=num("accelerometer_noise_density"),
-                    gyro_random_walk=num("gyroscope_random_walk"), accel_random_walk=num("accelerometer_random_walk"),
-                    rate_hz=num("update_rate", 200.0))
+    return ImuModel(
+        gyro_noise_density=num("gyroscope_noise_density"),
+        accel_noise_density=num("accelerometer_noise_density"),
+        gyro_random_walk=num("gyroscope_random_walk"),
+        accel_random_walk=num("accelerometer_random_walk"),
+        rate_hz=num("update_rate", 200.0),
+    )
 
 
 def camchain_yaml(cameras, topics: list[str] | None = None) -> str:
     out = {}
     for k, c in enumerate(cameras):
-        e = {"camera_model": "pinhole", "intrinsics": [c.fx, c.fy, c.cx, c.cy],
-             "distortion_model": c.distortion_model, "distortion_coeffs": list(c.distortion),
-             "resolution": [c.width, c.height], "T_cam_imu": np.linalg.inv(c.T_b_c).tolist(),
-             "timeshift_cam_imu": c.time_offset_ns * 1e-9}
+        e = {
+            "camera_model": "pinhole",
+            "intrinsics": [c.fx, c.fy, c.cx, c.cy],
+            "distortion_model": c.distortion_model,
+            "distortion_coeffs": list(c.distortion),
+            "resolution": [c.width, c.height],
+            "T_cam_imu": np.linalg.inv(c.T_b_c).tolist(),
+            "timeshift_cam_imu": c.time_offset_ns * 1e-9,
+        }
         if k:
             e["T_cn_cnm1"] = (np.linalg.inv(c.T_b_c) @ cameras[k - 1].T_b_c).tolist()
         if topics and k < len(topics):
@@ -139,8 +156,14 @@ def camchain_yaml(cameras, topics: list[str] | None = None) -> str:
 
 
 def imu_yaml(imu: ImuModel, topic: str = "/imu0") -> str:
-    return yaml.safe_dump({"accelerometer_noise_density": imu.accel_noise_density,
-                           "accelerometer_random_walk": imu.accel_random_walk,
-                           "gyroscope_noise_density": imu.gyro_noise_density,
-                           "gyroscope_random_walk": imu.gyro_random_walk,
-                           "rostopic": topic, "update_rate": imu.rate_hz}, sort_keys=False)
+    return yaml.safe_dump(
+        {
+            "accelerometer_noise_density": imu.accel_noise_density,
+            "accelerometer_random_walk": imu.accel_random_walk,
+            "gyroscope_noise_density": imu.gyro_noise_density,
+            "gyroscope_random_walk": imu.gyro_random_walk,
+            "rostopic": topic,
+            "update_rate": imu.rate_hz,
+        },
+        sort_keys=False,
+    )

@@ -28,14 +28,12 @@ class McapSource:
                 reader = make_reader(f)
                 summary = reader.get_summary()
                 if summary is None:
-                    raise InputError(f"{self.path}: MCAP has no summary section (truncated recording?); "
-                                     f"repair it with `mcap recover`")
+                    raise InputError(f"{self.path}: MCAP has no summary section (truncated recording?); repair it with `mcap recover`")
                 self.metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         except InputError:
             raise
         except Exception as exc:  # mcap raises its own EndOfFile, InvalidMagic, struct.error ...
-            raise InputError(f"{self.path}: not a readable MCAP file, truncated or corrupt "
-                             f"({type(exc).__name__}: {exc})") from None
+            raise InputError(f"{self.path}: not a readable MCAP file, truncated or corrupt ({type(exc).__name__}: {exc})") from None
         self.topics: dict[str, str] = {}
         self._version: dict[str, int] = {}
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
@@ -63,8 +61,7 @@ class McapSource:
         except InputError:
             raise
         except Exception as exc:
-            raise InputError(f"{self.path}: topic {topic}: MCAP is truncated or corrupt "
-                             f"({type(exc).__name__}: {exc})") from None
+            raise InputError(f"{self.path}: topic {topic}: MCAP is truncated or corrupt ({type(exc).__name__}: {exc})") from None
 
 
 class McapWriter:
@@ -73,8 +70,9 @@ class McapWriter:
 
     has_metadata = True
 
-    def __init__(self, path: str | Path, ros_version: int = 2, overwrite: bool = False,
-                 compression: str = "zstd", chunk_size: int = 4 << 20) -> None:
+    def __init__(
+        self, path: str | Path, ros_version: int = 2, overwrite: bool = False, compression: str = "zstd", chunk_size: int = 4 << 20
+    ) -> None:
         from mcap.writer import CompressionType, Writer
 
         from hybrid_vio.io.ros_msgs import Codec
@@ -100,10 +98,13 @@ class McapWriter:
             sid = self._schemas.get(msgtype)
             if sid is None:
                 sid = self._schemas[msgtype] = self._w.register_schema(
-                    name=self.codec.schema_name(msgtype), encoding="ros2msg" if self.ros_version == 2 else "ros1msg",
-                    data=self.codec.msgdef(msgtype).encode())
+                    name=self.codec.schema_name(msgtype),
+                    encoding="ros2msg" if self.ros_version == 2 else "ros1msg",
+                    data=self.codec.msgdef(msgtype).encode(),
+                )
             cid = self._channels[topic] = self._w.register_channel(
-                topic=topic, message_encoding="cdr" if self.ros_version == 2 else "ros1", schema_id=sid)
+                topic=topic, message_encoding="cdr" if self.ros_version == 2 else "ros1", schema_id=sid
+            )
         seq = self._seq[topic] = self._seq.get(topic, -1) + 1
         self._w.add_message(cid, log_time=int(t_ns), data=data, publish_time=int(t_ns), sequence=seq)
 

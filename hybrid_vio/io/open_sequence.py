@@ -19,8 +19,9 @@ def detect_kind(path: Path) -> str:
         for pattern in ("harbor_img_sequence_*.csv", "img_sequence_*.csv"):
             if any(path.glob(pattern)) or any(path.glob(f"*/{pattern}")):
                 return "aqualoc_raw"
-        raise InputError(f"{path}: folder is neither ASL/EuRoC (mav0/) nor an AQUALOC raw archive "
-                         f"(img_sequence_N.csv, harbor_img_sequence_0N.csv)")
+        raise InputError(
+            f"{path}: folder is neither ASL/EuRoC (mav0/) nor an AQUALOC raw archive (img_sequence_N.csv, harbor_img_sequence_0N.csv)"
+        )
     from hybrid_vio.io.mcap_io import McapSource, open_container
 
     container = open_container(path)
@@ -45,14 +46,24 @@ def _calibrated_rig(calib: tuple[str | Path, str | Path] | None, rig: str | Path
         from hybrid_vio.io.kalibr import read_camchain, read_imu_yaml
 
         camchain, imu_yaml = calib
-        return Rig(name=Path(camchain).stem, cameras=read_camchain(camchain), imu=read_imu_yaml(imu_yaml),
-                   extra={"camchain": str(camchain), "imu": str(imu_yaml)})
+        return Rig(
+            name=Path(camchain).stem,
+            cameras=read_camchain(camchain),
+            imu=read_imu_yaml(imu_yaml),
+            extra={"camchain": str(camchain), "imu": str(imu_yaml)},
+        )
     return None
 
 
-def open_sequence(path: str | Path, kind: str | None = None, topic_map: TopicMap | str | Path | None = None,
-                  calib: tuple[str | Path, str | Path] | None = None, rig: str | Path | Rig | None = None,
-                  groundtruth: str | Path | None = None, max_imu_gap_ns: int | None = None) -> Sequence:
+def open_sequence(
+    path: str | Path,
+    kind: str | None = None,
+    topic_map: TopicMap | str | Path | None = None,
+    calib: tuple[str | Path, str | Path] | None = None,
+    rig: str | Path | Rig | None = None,
+    groundtruth: str | Path | None = None,
+    max_imu_gap_ns: int | None = None,
+) -> Sequence:
     """Opens any supported recording. ``kind`` (one of KINDS) skips detection; ``topic_map``
     (a TopicMap, a YAML path or a name in configs/datasets/) overrides a file's topics;
     ``calib`` = (Kalibr camchain-imucam, Kalibr imu yaml) or ``rig`` (rig YAML) overrides the
@@ -79,10 +90,10 @@ def open_sequence(path: str | Path, kind: str | None = None, topic_map: TopicMap
         camchain, imu_noises = calib if calib else (None, None)
         gt = Path(groundtruth) if groundtruth else None
         if kind == "aqualoc_raw":
-            return AqualocRaw(path, camchain=camchain, imu_noises=imu_noises, groundtruth=gt,
-                              max_imu_gap_ns=max_imu_gap_ns)
-        return AqualocBag(path, camchain=camchain, imu_noises=imu_noises, groundtruth=gt, topic_map=topic_map,
-                          max_imu_gap_ns=max_imu_gap_ns)
+            return AqualocRaw(path, camchain=camchain, imu_noises=imu_noises, groundtruth=gt, max_imu_gap_ns=max_imu_gap_ns)
+        return AqualocBag(
+            path, camchain=camchain, imu_noises=imu_noises, groundtruth=gt, topic_map=topic_map, max_imu_gap_ns=max_imu_gap_ns
+        )
     from hybrid_vio.io.ros_sequence import RosSequence
 
     if kind == "haud" and topic_map is None:

@@ -78,19 +78,41 @@ class RigConfig:
 
 
 def rig_to_mapping(rig: Rig) -> dict:
-    cams = [{"name": c.name, "width": c.width, "height": c.height, "intrinsics": [c.fx, c.fy, c.cx, c.cy],
-             "distortion_model": c.distortion_model, "distortion": list(c.distortion),
-             "T_b_c": [[float(v) for v in row] for row in c.T_b_c], "time_offset_ns": int(c.time_offset_ns),
-             "rate_hz": float(c.rate_hz)} for c in rig.cameras]
+    cams = [
+        {
+            "name": c.name,
+            "width": c.width,
+            "height": c.height,
+            "intrinsics": [c.fx, c.fy, c.cx, c.cy],
+            "distortion_model": c.distortion_model,
+            "distortion": list(c.distortion),
+            "T_b_c": [[float(v) for v in row] for row in c.T_b_c],
+            "time_offset_ns": int(c.time_offset_ns),
+            "rate_hz": float(c.rate_hz),
+        }
+        for c in rig.cameras
+    ]
     i = rig.imu
-    out = {"name": rig.name, "cameras": cams,
-           "imu": {"gyro_noise_density": i.gyro_noise_density, "accel_noise_density": i.accel_noise_density,
-                   "gyro_random_walk": i.gyro_random_walk, "accel_random_walk": i.accel_random_walk,
-                   "rate_hz": i.rate_hz}, "pressure": None}
+    out = {
+        "name": rig.name,
+        "cameras": cams,
+        "imu": {
+            "gyro_noise_density": i.gyro_noise_density,
+            "accel_noise_density": i.accel_noise_density,
+            "gyro_random_walk": i.gyro_random_walk,
+            "accel_random_walk": i.accel_random_walk,
+            "rate_hz": i.rate_hz,
+        },
+        "pressure": None,
+    }
     if rig.pressure is not None:
         p = rig.pressure
-        out["pressure"] = {"rate_hz": p.rate_hz, "noise_pa": p.noise_pa, "water_density_kgpm3": p.water_density_kgpm3,
-                           "surface_pressure_pa": p.surface_pressure_pa}
+        out["pressure"] = {
+            "rate_hz": p.rate_hz,
+            "noise_pa": p.noise_pa,
+            "water_density_kgpm3": p.water_density_kgpm3,
+            "surface_pressure_pa": p.surface_pressure_pa,
+        }
     return out
 
 
@@ -109,8 +131,7 @@ class _Dumper(yaml.SafeDumper):
 
 
 def _flow_list(dumper, data):
-    return dumper.represent_sequence("tag:yaml.org,2002:seq", data,
-                                     flow_style=all(not isinstance(v, (dict, list)) for v in data))
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=all(not isinstance(v, (dict, list)) for v in data))
 
 
 _Dumper.add_representer(list, _flow_list)
@@ -119,15 +140,27 @@ _Dumper.add_representer(list, _flow_list)
 def rig_from_mapping(data, source: str) -> Rig:
     cfg = from_mapping(data, RigConfig, source=source)
     try:
-        cams = tuple(CameraModel(name=c.name, width=c.width, height=c.height, fx=c.intrinsics[0], fy=c.intrinsics[1],
-                                 cx=c.intrinsics[2], cy=c.intrinsics[3], distortion_model=c.distortion_model,
-                                 distortion=tuple(c.distortion), T_b_c=np.array(c.T_b_c, dtype=np.float64),
-                                 time_offset_ns=c.time_offset_ns, rate_hz=c.rate_hz) for c in cfg.cameras)
+        cams = tuple(
+            CameraModel(
+                name=c.name,
+                width=c.width,
+                height=c.height,
+                fx=c.intrinsics[0],
+                fy=c.intrinsics[1],
+                cx=c.intrinsics[2],
+                cy=c.intrinsics[3],
+                distortion_model=c.distortion_model,
+                distortion=tuple(c.distortion),
+                T_b_c=np.array(c.T_b_c, dtype=np.float64),
+                time_offset_ns=c.time_offset_ns,
+                rate_hz=c.rate_hz,
+            )
+            for c in cfg.cameras
+        )
         i = cfg.imu
         imu = ImuModel(i.gyro_noise_density, i.accel_noise_density, i.gyro_random_walk, i.accel_random_walk, i.rate_hz)
         p = cfg.pressure
-        pressure = None if p is None else PressureModel(p.rate_hz, p.noise_pa, p.water_density_kgpm3,
-                                                        p.surface_pressure_pa)
+        pressure = None if p is None else PressureModel(p.rate_hz, p.noise_pa, p.water_density_kgpm3, p.surface_pressure_pa)
         return Rig(name=cfg.name, cameras=cams, imu=imu, pressure=pressure)
     except InputError as exc:
         raise ConfigError(f"{source}: {exc}") from None

@@ -86,18 +86,30 @@ class Codec:
         orient_cov = cov.copy()
         orient_cov[0] = -1.0  # REP 145: no orientation estimate
         g, a = s.gyro_b_radps, s.accel_b_mps2
-        return T[IMU](header=self.header(s.t_ns, frame_id, seq), orientation=q(x=0.0, y=0.0, z=0.0, w=0.0),
-                      orientation_covariance=orient_cov, angular_velocity=v3(x=float(g[0]), y=float(g[1]), z=float(g[2])),
-                      angular_velocity_covariance=cov, linear_acceleration=v3(x=float(a[0]), y=float(a[1]), z=float(a[2])),
-                      linear_acceleration_covariance=cov.copy())
+        return T[IMU](
+            header=self.header(s.t_ns, frame_id, seq),
+            orientation=q(x=0.0, y=0.0, z=0.0, w=0.0),
+            orientation_covariance=orient_cov,
+            angular_velocity=v3(x=float(g[0]), y=float(g[1]), z=float(g[2])),
+            angular_velocity_covariance=cov,
+            linear_acceleration=v3(x=float(a[0]), y=float(a[1]), z=float(a[2])),
+            linear_acceleration_covariance=cov.copy(),
+        )
 
     def image(self, img: EncodedImage, t_ns: int, frame_id: str, seq: int = 0):
         """(msgtype, message): PNG/JPEG as CompressedImage with the bytes unchanged, raw as Image."""
         T = self.ts.types
         data = np.frombuffer(img.data, dtype=np.uint8)
         if img.format == "raw":
-            return IMAGE, T[IMAGE](header=self.header(t_ns, frame_id, seq), height=img.height, width=img.width,
-                                   encoding=img.encoding, is_bigendian=0, step=img.step, data=data)
+            return IMAGE, T[IMAGE](
+                header=self.header(t_ns, frame_id, seq),
+                height=img.height,
+                width=img.width,
+                encoding=img.encoding,
+                is_bigendian=0,
+                step=img.step,
+                data=data,
+            )
         return COMPRESSED, T[COMPRESSED](header=self.header(t_ns, frame_id, seq), format=img.format, data=data)
 
     def camera_info(self, cam: CameraModel, t_ns: int, frame_id: str, seq: int = 0, tx_m: float = 0.0):
@@ -113,19 +125,26 @@ class Codec:
         roi = T["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
         names = ("D", "K", "R", "P") if self.ros_version == 1 else ("d", "k", "r", "p")
         fields = dict(zip(names, (D, K, np.eye(3).reshape(-1), P)))
-        return T[CAMERA_INFO](header=self.header(t_ns, frame_id, seq), height=cam.height, width=cam.width,
-                              distortion_model=model, binning_x=0, binning_y=0, roi=roi, **fields)
+        return T[CAMERA_INFO](
+            header=self.header(t_ns, frame_id, seq),
+            height=cam.height,
+            width=cam.width,
+            distortion_model=model,
+            binning_x=0,
+            binning_y=0,
+            roi=roi,
+            **fields,
+        )
 
     def fluid_pressure(self, t_ns: int, value: float, frame_id: str, seq: int = 0):
-        return self.ts.types[FLUID_PRESSURE](header=self.header(t_ns, frame_id, seq), fluid_pressure=float(value),
-                                             variance=0.0)
+        return self.ts.types[FLUID_PRESSURE](header=self.header(t_ns, frame_id, seq), fluid_pressure=float(value), variance=0.0)
 
     def pose_stamped(self, t_ns: int, p, q_xyzw, frame_id: str, seq: int = 0):
         T = self.ts.types
         pose = T["geometry_msgs/msg/Pose"](
             position=T["geometry_msgs/msg/Point"](x=float(p[0]), y=float(p[1]), z=float(p[2])),
-            orientation=T["geometry_msgs/msg/Quaternion"](x=float(q_xyzw[0]), y=float(q_xyzw[1]),
-                                                          z=float(q_xyzw[2]), w=float(q_xyzw[3])))
+            orientation=T["geometry_msgs/msg/Quaternion"](x=float(q_xyzw[0]), y=float(q_xyzw[1]), z=float(q_xyzw[2]), w=float(q_xyzw[3])),
+        )
         return T[POSE_STAMPED](header=self.header(t_ns, frame_id, seq), pose=pose)
 
     def string(self, text: str):
@@ -133,6 +152,7 @@ class Codec:
 
 
 # --- parsers -----------------------------------------------------------------------------
+
 
 def stamp_ns(msg) -> int:
     st = msg.header.stamp
@@ -158,8 +178,9 @@ def imu_sample(msg, t_ns: int, where: str = "sensor_msgs/Imu") -> ImuSample:
     accel = np.array([a.x, a.y, a.z], dtype=np.float64)
     if not (np.isfinite(gyro).all() and np.isfinite(accel).all()):
         field = "angular_velocity" if not np.isfinite(gyro).all() else "linear_acceleration"
-        raise InputError(f"{where}: field '{field}' at {t_ns} ns is not finite "
-                         f"({(gyro if field == 'angular_velocity' else accel).tolist()})")
+        raise InputError(
+            f"{where}: field '{field}' at {t_ns} ns is not finite ({(gyro if field == 'angular_velocity' else accel).tolist()})"
+        )
     return ImuSample(t_ns, gyro, accel)
 
 
@@ -187,13 +208,14 @@ def pose_of(msg, msgtype: str) -> tuple[np.ndarray, np.ndarray]:
         t, r = msg.transform.translation, msg.transform.rotation
         return np.array([t.x, t.y, t.z]), np.array([r.x, r.y, r.z, r.w])
     pose = msg.pose.pose if msgtype == ODOMETRY else msg.pose
-    return (np.array([pose.position.x, pose.position.y, pose.position.z]),
-            np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w]))
+    return (
+        np.array([pose.position.x, pose.position.y, pose.position.z]),
+        np.array([pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w]),
+    )
 
 
 def camera_info_values(msg, ros_version: int) -> dict:
     K = np.asarray(msg.K if ros_version == 1 else msg.k, dtype=np.float64)
     D = np.asarray(msg.D if ros_version == 1 else msg.d, dtype=np.float64)
     P = np.asarray(msg.P if ros_version == 1 else msg.p, dtype=np.float64)
-    return {"width": int(msg.width), "height": int(msg.height), "K": K, "D": D, "P": P,
-            "distortion_model": str(msg.distortion_model)}
+    return {"width": int(msg.width), "height": int(msg.height), "K": K, "D": D, "P": P, "distortion_model": str(msg.distortion_model)}

@@ -31,8 +31,7 @@ DEPTH_RANGE_M = (-50.0, 11000.0)
 META_NAME = "hybrid_vio"
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: the layout is ~10 kB of YAML
 
-_ROLE_TYPES = {"imu": (rm.IMU,), "pressure": (rm.FLUID_PRESSURE,), "depth": (rm.FLUID_PRESSURE,),
-               "groundtruth": rm.POSE_TYPES}
+_ROLE_TYPES = {"imu": (rm.IMU,), "pressure": (rm.FLUID_PRESSURE,), "depth": (rm.FLUID_PRESSURE,), "groundtruth": rm.POSE_TYPES}
 
 
 def embedded_layout(container) -> tuple[dict | None, dict | None]:
@@ -44,8 +43,7 @@ def embedded_layout(container) -> tuple[dict | None, dict | None]:
     elif "/hvio/rig" in container.topics:
         raw = next(iter(container.iter_raw("/hvio/rig")), None)
         if raw is not None:
-            text = rm.Codec(container.ros_version("/hvio/rig")).decode(raw, rm.STRING,
-                                                                       f"{container.path}: topic /hvio/rig").data
+            text = rm.Codec(container.ros_version("/hvio/rig")).decode(raw, rm.STRING, f"{container.path}: topic /hvio/rig").data
     if not text:
         return None, None
     try:
@@ -65,13 +63,16 @@ def auto_topic_map(container) -> TopicMap:
     listing = ", ".join(f"{k} ({v})" for k, v in sorted(container.topics.items()))
     imus = by_type.get(rm.IMU, [])
     if len(imus) != 1:
-        raise InputError(f"{container.path}: cannot tell the IMU topic ({len(imus)} sensor_msgs/Imu topics); "
-                         f"pass a topic map. Topics: {listing}")
-    images = sorted(by_type.get(rm.IMAGE, []) + by_type.get(rm.COMPRESSED, []),
-                    key=lambda t: (0 if "left" in t else 1 if "right" in t else 2, t))
+        raise InputError(
+            f"{container.path}: cannot tell the IMU topic ({len(imus)} sensor_msgs/Imu topics); pass a topic map. Topics: {listing}"
+        )
+    images = sorted(
+        by_type.get(rm.IMAGE, []) + by_type.get(rm.COMPRESSED, []), key=lambda t: (0 if "left" in t else 1 if "right" in t else 2, t)
+    )
     if not 1 <= len(images) <= 2:
-        raise InputError(f"{container.path}: cannot tell the camera topics ({len(images)} image topics); "
-                         f"pass a topic map. Topics: {listing}")
+        raise InputError(
+            f"{container.path}: cannot tell the camera topics ({len(images)} image topics); pass a topic map. Topics: {listing}"
+        )
     infos = by_type.get(rm.CAMERA_INFO, [])
     cams = []
     for img in images:
@@ -81,15 +82,26 @@ def auto_topic_map(container) -> TopicMap:
     fluid = by_type.get(rm.FLUID_PRESSURE, [])
     depth = [t for t in fluid if "depth" in t]
     pressure = [t for t in fluid if "depth" not in t]
-    gts = [t for ty in rm.POSE_TYPES for t in by_type.get(ty, [])
-           if any(k in t.lower() for k in ("groundtruth", "ground_truth", "mocap", "vrpn", "vicon"))]
-    return TopicMap(name="auto", cameras=cams, imu=imus[0], pressure=pressure[0] if len(pressure) == 1 else "",
-                    depth=depth[0] if len(depth) == 1 else "", groundtruth=gts[0] if len(gts) == 1 else "")
+    gts = [
+        t
+        for ty in rm.POSE_TYPES
+        for t in by_type.get(ty, [])
+        if any(k in t.lower() for k in ("groundtruth", "ground_truth", "mocap", "vrpn", "vicon"))
+    ]
+    return TopicMap(
+        name="auto",
+        cameras=cams,
+        imu=imus[0],
+        pressure=pressure[0] if len(pressure) == 1 else "",
+        depth=depth[0] if len(depth) == 1 else "",
+        groundtruth=gts[0] if len(gts) == 1 else "",
+    )
 
 
 class RosSequence(Sequence):
-    def __init__(self, path: str | Path, topic_map: TopicMap | None = None, rig: Rig | None = None,
-                 max_imu_gap_ns: int | None = None) -> None:
+    def __init__(
+        self, path: str | Path, topic_map: TopicMap | None = None, rig: Rig | None = None, max_imu_gap_ns: int | None = None
+    ) -> None:
         self.path = Path(path)
         self.source = str(self.path)
         self.container = open_container(self.path)
@@ -107,8 +119,10 @@ class RosSequence(Sequence):
             rig = rig_from_mapping(rig_map, f"{self.path} (embedded rig)")
         self.rig = rig or self._rig_from_camera_info()
         if len(self.rig.cameras) != len(self.topic_map.cameras):  # each camera needs its topic, and back
-            raise InputError(f"{self.path}: the topic map lists {len(self.topic_map.cameras)} cameras, "
-                             f"the rig {self.rig.name} has {len(self.rig.cameras)}")
+            raise InputError(
+                f"{self.path}: the topic map lists {len(self.topic_map.cameras)} cameras, "
+                f"the rig {self.rig.name} has {len(self.rig.cameras)}"
+            )
         self._gt: Trajectory | None | bool = False
 
     # --- set-up ------------------------------------------------------------------------
@@ -128,10 +142,8 @@ class RosSequence(Sequence):
             else:
                 allowed = _ROLE_TYPES[role]
             if have[topic] not in allowed:
-                raise InputError(f"{self.path}: topic {topic} ({role}) has type {have[topic]}, expected "
-                                 f"{' or '.join(allowed)}")
-            if (role == "imu" or (role.startswith("cam") and not role.endswith("_info"))) \
-                    and self.container.counts.get(topic, 1) == 0:
+                raise InputError(f"{self.path}: topic {topic} ({role}) has type {have[topic]}, expected {' or '.join(allowed)}")
+            if (role == "imu" or (role.startswith("cam") and not role.endswith("_info"))) and self.container.counts.get(topic, 1) == 0:
                 raise InputError(f"{self.path}: topic {topic} ({role}) has no messages")
         self.topic_map = tm
 
@@ -156,9 +168,11 @@ class RosSequence(Sequence):
     def _rig_from_camera_info(self) -> Rig:
         tm = self.topic_map
         if not all(c.camera_info for c in tm.cameras) or not tm.T_b_c0 or tm.imu_noise is None:
-            raise InputError(f"{self.path}: no calibration: the file holds no hybrid_vio rig and the topic map "
-                             f"'{tm.name}' lacks camera_info topics, T_b_c0 or imu_noise; pass Kalibr files "
-                             f"(--calib camchain-imucam.yaml --imu-calib imu.yaml) or a rig YAML (--rig)")
+            raise InputError(
+                f"{self.path}: no calibration: the file holds no hybrid_vio rig and the topic map "
+                f"'{tm.name}' lacks camera_info topics, T_b_c0 or imu_noise; pass Kalibr files "
+                f"(--calib camchain-imucam.yaml --imu-calib imu.yaml) or a rig YAML (--rig)"
+            )
         T_b_c0 = np.array(tm.T_b_c0, dtype=np.float64)
         cams = []
         for k, ct in enumerate(tm.cameras):
@@ -170,8 +184,7 @@ class RosSequence(Sequence):
                 kind, coeffs = "none", ()
             elif model in ("plumb_bob", "rational_polynomial", "radtan"):
                 if np.any(D[4:]):
-                    raise InputError(f"{where}: field 'D' = {D.tolist()} has k3 or higher terms; only radtan "
-                                     f"(k1 k2 p1 p2) is supported")
+                    raise InputError(f"{where}: field 'D' = {D.tolist()} has k3 or higher terms; only radtan (k1 k2 p1 p2) is supported")
                 kind, coeffs = "radtan", tuple(D[:4])
             elif model in ("equidistant", "fisheye"):
                 kind, coeffs = "equidistant", tuple(D[:4])
@@ -186,14 +199,27 @@ class RosSequence(Sequence):
                 T_c0_ck[0, 3] = -P[3] / P[0]
                 T_b_c = T_b_c0 @ T_c0_ck
             try:
-                cams.append(CameraModel(name=f"cam{k}", width=info["width"], height=info["height"], fx=K[0], fy=K[4],
-                                        cx=K[2], cy=K[5], distortion_model=kind, distortion=coeffs, T_b_c=T_b_c))
+                cams.append(
+                    CameraModel(
+                        name=f"cam{k}",
+                        width=info["width"],
+                        height=info["height"],
+                        fx=K[0],
+                        fy=K[4],
+                        cx=K[2],
+                        cy=K[5],
+                        distortion_model=kind,
+                        distortion=coeffs,
+                        T_b_c=T_b_c,
+                    )
+                )
             except InputError as exc:
                 raise InputError(f"{where}: {exc}") from None
         n = tm.imu_noise
         imu = ImuModel(n.gyro_noise_density, n.accel_noise_density, n.gyro_random_walk, n.accel_random_walk, n.rate_hz)
-        return Rig(name=f"{tm.name}:{self.path.stem}", cameras=tuple(cams), imu=imu,
-                   extra={"calibration": "camera_info + topic map defaults"})
+        return Rig(
+            name=f"{tm.name}:{self.path.stem}", cameras=tuple(cams), imu=imu, extra={"calibration": "camera_info + topic map defaults"}
+        )
 
     # --- streams -------------------------------------------------------------------------
     def _where(self, stream: str) -> str:
@@ -223,10 +249,11 @@ class RosSequence(Sequence):
         for msg in self._decoded(topic):
             v = float(msg.fluid_pressure) * scale
             if not lo <= v <= hi:
-                hint = " (set pressure_scale_to_pa in the topic map if the driver publishes mbar)" \
-                    if what == "pressure" else ""
-                raise InputError(f"{self.path}: topic {topic} field 'fluid_pressure' = {msg.fluid_pressure} at "
-                                 f"{rm.stamp_ns(msg)} ns gives {what} {v:g}, outside [{lo:g}, {hi:g}]{hint}")
+                hint = " (set pressure_scale_to_pa in the topic map if the driver publishes mbar)" if what == "pressure" else ""
+                raise InputError(
+                    f"{self.path}: topic {topic} field 'fluid_pressure' = {msg.fluid_pressure} at "
+                    f"{rm.stamp_ns(msg)} ns gives {what} {v:g}, outside [{lo:g}, {hi:g}]{hint}"
+                )
             yield rm.stamp_ns(msg), v
 
     def _read_pressure(self) -> Iterator[PressureSample]:
@@ -264,5 +291,10 @@ class RosSequence(Sequence):
             q.append(qi)
         if not t:
             return None
-        return Trajectory(np.array(t, dtype=np.int64), np.array(p), np.array(q), frame=self.topic_map.groundtruth_frame,
-                          source=f"{self.path}: topic {topic}")
+        return Trajectory(
+            np.array(t, dtype=np.int64),
+            np.array(p),
+            np.array(q),
+            frame=self.topic_map.groundtruth_frame,
+            source=f"{self.path}: topic {topic}",
+        )

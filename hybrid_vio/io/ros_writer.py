@@ -25,14 +25,12 @@ from hybrid_vio.trajectory import Trajectory
 
 
 class RosWriter:
-    def __init__(self, container, rig: Rig, topic_map: TopicMap | None = None, write_rig: bool = True,
-                 png_compression: int = 1) -> None:
+    def __init__(self, container, rig: Rig, topic_map: TopicMap | None = None, write_rig: bool = True, png_compression: int = 1) -> None:
         self.c = container
         self.rig = rig
         self.tm = topic_map or default_topic_map(len(rig.cameras), rig.pressure is not None, groundtruth=True)
         if len(self.tm.cameras) != len(rig.cameras):
-            raise InputError(f"topic map '{self.tm.name}' has {len(self.tm.cameras)} cameras, rig {rig.name} "
-                             f"has {len(rig.cameras)}")
+            raise InputError(f"topic map '{self.tm.name}' has {len(self.tm.cameras)} cameras, rig {rig.name} has {len(rig.cameras)}")
         self.codec = rm.Codec(container.ros_version)
         self.png_compression = png_compression
         self._seq: dict[str, int] = {}
@@ -61,8 +59,7 @@ class RosWriter:
         cam, ct = self.rig.cameras[f.cam_id], self.tm.cameras[f.cam_id]
         w, h = f.image.size()
         if (w, h) != (cam.width, cam.height):
-            raise InputError(f"{self.c.path}: cam{f.cam_id} image at {f.t_ns} ns is {w}x{h}, "
-                             f"the rig says {cam.width}x{cam.height}")
+            raise InputError(f"{self.c.path}: cam{f.cam_id} image at {f.t_ns} ns is {w}x{h}, the rig says {cam.width}x{cam.height}")
         img = f.image
         if self.tm.image_transport == "raw" and img.format != "raw":
             img = EncodedImage.from_array(img.decode(), img.source)
@@ -85,16 +82,28 @@ class RosWriter:
     def write_pressure(self, s: PressureSample) -> None:
         wrote = False
         if s.pressure_pa is not None and self.tm.pressure:
-            self._put(self.tm.pressure, rm.FLUID_PRESSURE, self.codec.fluid_pressure(
-                s.t_ns, s.pressure_pa / self.tm.pressure_scale_to_pa, "pressure", self._next_seq(self.tm.pressure)), s.t_ns)
+            self._put(
+                self.tm.pressure,
+                rm.FLUID_PRESSURE,
+                self.codec.fluid_pressure(
+                    s.t_ns, s.pressure_pa / self.tm.pressure_scale_to_pa, "pressure", self._next_seq(self.tm.pressure)
+                ),
+                s.t_ns,
+            )
             wrote = True
         if s.depth_m is not None and self.tm.depth:
-            self._put(self.tm.depth, rm.FLUID_PRESSURE, self.codec.fluid_pressure(
-                s.t_ns, s.depth_m, "pressure", self._next_seq(self.tm.depth)), s.t_ns)
+            self._put(
+                self.tm.depth,
+                rm.FLUID_PRESSURE,
+                self.codec.fluid_pressure(s.t_ns, s.depth_m, "pressure", self._next_seq(self.tm.depth)),
+                s.t_ns,
+            )
             wrote = True
         if not wrote:
-            raise InputError(f"{self.c.path}: topic map '{self.tm.name}' has no topic for this pressure sample "
-                             f"at {s.t_ns} ns (pressure_pa={s.pressure_pa}, depth_m={s.depth_m})")
+            raise InputError(
+                f"{self.c.path}: topic map '{self.tm.name}' has no topic for this pressure sample "
+                f"at {s.t_ns} ns (pressure_pa={s.pressure_pa}, depth_m={s.depth_m})"
+            )
 
     def write_groundtruth(self, traj: Trajectory, b_g=None, b_a=None) -> None:
         if not self.tm.groundtruth:
@@ -102,26 +111,24 @@ class RosWriter:
         self.tm = dataclasses.replace(self.tm, groundtruth_frame=traj.frame)  # recorded in the embedded map
         for i in range(len(traj)):
             t = int(traj.t_ns[i])
-            self._put(self.tm.groundtruth, rm.POSE_STAMPED,
-                      self.codec.pose_stamped(t, traj.p_w[i], traj.q_w_xyzw[i], "world", i), t)
+            self._put(self.tm.groundtruth, rm.POSE_STAMPED, self.codec.pose_stamped(t, traj.p_w[i], traj.q_w_xyzw[i], "world", i), t)
 
     def _written_map(self) -> TopicMap:
         """The topic map pruned to the topics that got messages (what a reader will find)."""
         tm = self.tm
-        cams = [dataclasses.replace(c, camera_info=c.camera_info if c.camera_info in self._last else "")
-                for c in tm.cameras]
+        cams = [dataclasses.replace(c, camera_info=c.camera_info if c.camera_info in self._last else "") for c in tm.cameras]
         keep = {k: (getattr(tm, k) if getattr(tm, k) in self._last else "") for k in ("pressure", "depth", "groundtruth")}
         return dataclasses.replace(tm, cameras=cams, **keep)
 
     def close(self) -> None:
         if self.write_rig:
-            layout = yaml.safe_dump({"rig": rig_to_mapping(self.rig), "topic_map": dataclasses.asdict(self._written_map())},
-                                    sort_keys=False)
+            layout = yaml.safe_dump(
+                {"rig": rig_to_mapping(self.rig), "topic_map": dataclasses.asdict(self._written_map())}, sort_keys=False
+            )
             if self.c.has_metadata:
                 self.c.add_metadata(META_NAME, {"layout": layout})
             else:  # a bag has no metadata record: the layout is a message at the first stamp
-                self.c.write_raw(self.tm.rig_topic, rm.STRING, self.codec.encode(self.codec.string(layout), rm.STRING),
-                                 self._first_t or 1)
+                self.c.write_raw(self.tm.rig_topic, rm.STRING, self.codec.encode(self.codec.string(layout), rm.STRING), self._first_t or 1)
         self.c.close()
 
     def abort(self) -> None:
@@ -137,16 +144,21 @@ class RosWriter:
             self.abort()
 
 
-def bag_writer(path, rig: Rig, topic_map: TopicMap | None = None, write_rig: bool = True,
-               overwrite: bool = False) -> RosWriter:
+def bag_writer(path, rig: Rig, topic_map: TopicMap | None = None, write_rig: bool = True, overwrite: bool = False) -> RosWriter:
     from hybrid_vio.io.rosbag1_io import Bag1Writer
 
     return RosWriter(Bag1Writer(path, overwrite=overwrite), rig, topic_map, write_rig)
 
 
-def mcap_writer(path, rig: Rig, topic_map: TopicMap | None = None, write_rig: bool = True, ros_version: int = 2,
-                overwrite: bool = False, compression: str = "zstd") -> RosWriter:
+def mcap_writer(
+    path,
+    rig: Rig,
+    topic_map: TopicMap | None = None,
+    write_rig: bool = True,
+    ros_version: int = 2,
+    overwrite: bool = False,
+    compression: str = "zstd",
+) -> RosWriter:
     from hybrid_vio.io.mcap_io import McapWriter
 
-    return RosWriter(McapWriter(path, ros_version=ros_version, overwrite=overwrite, compression=compression),
-                     rig, topic_map, write_rig)
+    return RosWriter(McapWriter(path, ros_version=ros_version, overwrite=overwrite, compression=compression), rig, topic_map, write_rig)

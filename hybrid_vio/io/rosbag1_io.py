@@ -34,8 +34,9 @@ class Bag1Source:
                 for c in r.connections:
                     self.counts[c.topic] = self.counts.get(c.topic, 0) + c.msgcount
         except _reader_errors() as exc:
-            raise InputError(f"{self.path}: not a readable ROS 1 bag, truncated or not indexed "
-                             f"({type(exc).__name__}: {exc}); try `rosbag reindex`") from None
+            raise InputError(
+                f"{self.path}: not a readable ROS 1 bag, truncated or not indexed ({type(exc).__name__}: {exc}); try `rosbag reindex`"
+            ) from None
         self.metadata: dict[str, dict[str, str]] = {}
 
     def ros_version(self, topic: str) -> int:
@@ -50,8 +51,7 @@ class Bag1Source:
                 for _, _, raw in r.messages(connections=conns):
                     yield raw
         except _reader_errors() as exc:
-            raise InputError(f"{self.path}: topic {topic}: bag is truncated or corrupt "
-                             f"({type(exc).__name__}: {exc})") from None
+            raise InputError(f"{self.path}: topic {topic}: bag is truncated or corrupt ({type(exc).__name__}: {exc})") from None
 
 
 class Bag1Writer:

@@ -24,7 +24,7 @@ POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
 def _read_ply_xyz(path: Path) -> np.ndarray:
     lines = path.read_text().splitlines()
     end = lines.index("end_header")
-    rows = [ln.split()[:3] for ln in lines[end + 1:] if ln.strip()]
+    rows = [ln.split()[:3] for ln in lines[end + 1 :] if ln.strip()]
     return np.array(rows, dtype=np.float32).reshape(-1, 3)
 
 
@@ -37,22 +37,37 @@ def write_run_mcap(run_dir: str | Path, sequence_dir: str | Path | None = None, 
         codec, T = w.codec, w.codec.ts.types
         for i in range(len(traj)):
             t = int(traj.t_ns[i])
-            w.write_raw("/hvio/pose", POSE_STAMPED,
-                        codec.encode(codec.pose_stamped(t, traj.p_w[i], traj.q_w_xyzw[i], "world", i), POSE_STAMPED), t)
+            w.write_raw(
+                "/hvio/pose", POSE_STAMPED, codec.encode(codec.pose_stamped(t, traj.p_w[i], traj.q_w_xyzw[i], "world", i), POSE_STAMPED), t
+            )
         kf_path = run_dir / "keyframes.tum"
         if kf_path.exists() and kf_path.stat().st_size > 0:
             kfs = read_tum(kf_path)
             for i in range(len(kfs)):
                 t = int(kfs.t_ns[i])
-                w.write_raw("/hvio/keyframes", POSE_STAMPED,
-                            codec.encode(codec.pose_stamped(t, kfs.p_w[i], kfs.q_w_xyzw[i], "world", i), POSE_STAMPED), t)
+                w.write_raw(
+                    "/hvio/keyframes",
+                    POSE_STAMPED,
+                    codec.encode(codec.pose_stamped(t, kfs.p_w[i], kfs.q_w_xyzw[i], "world", i), POSE_STAMPED),
+                    t,
+                )
         t_end = int(traj.t_ns[-1]) if len(traj) else 0
         pts = _read_ply_xyz(run_dir / "landmarks.ply") if (run_dir / "landmarks.ply").exists() else np.zeros((0, 3), np.float32)
-        fields = [T["sensor_msgs/msg/PointField"](name=n, offset=4 * k, datatype=7, count=1)  # 7 = FLOAT32
-                  for k, n in enumerate("xyz")]
-        cloud = T[POINTCLOUD2](header=codec.header(t_end, "world"), height=1, width=len(pts), fields=fields,
-                               is_bigendian=False, point_step=12, row_step=12 * len(pts),
-                               data=np.frombuffer(np.ascontiguousarray(pts).tobytes(), dtype=np.uint8), is_dense=True)
+        fields = [
+            T["sensor_msgs/msg/PointField"](name=n, offset=4 * k, datatype=7, count=1)  # 7 = FLOAT32
+            for k, n in enumerate("xyz")
+        ]
+        cloud = T[POINTCLOUD2](
+            header=codec.header(t_end, "world"),
+            height=1,
+            width=len(pts),
+            fields=fields,
+            is_bigendian=False,
+            point_step=12,
+            row_step=12 * len(pts),
+            data=np.frombuffer(np.ascontiguousarray(pts).tobytes(), dtype=np.uint8),
+            is_dense=True,
+        )
         w.write_raw("/hvio/landmarks", POINTCLOUD2, codec.encode(cloud, POINTCLOUD2), t_end)
         if sequence_dir is not None:
             cam = Path(sequence_dir) / "mav0" / "cam0"

@@ -64,8 +64,13 @@ class TopicMap:
         """role -> topic for every topic in use."""
         out = {f"cam{k}": c.image for k, c in enumerate(self.cameras)}
         out.update({f"cam{k}_info": c.camera_info for k, c in enumerate(self.cameras) if c.camera_info})
-        out.update({k: v for k, v in (("imu", self.imu), ("pressure", self.pressure), ("depth", self.depth),
-                                      ("groundtruth", self.groundtruth)) if v})
+        out.update(
+            {
+                k: v
+                for k, v in (("imu", self.imu), ("pressure", self.pressure), ("depth", self.depth), ("groundtruth", self.groundtruth))
+                if v
+            }
+        )
         return out
 
 
@@ -89,9 +94,14 @@ def builtin_topic_map(name: str) -> TopicMap:
 
 def default_topic_map(n_cameras: int, pressure: bool, groundtruth: bool) -> TopicMap:
     """The layout hybrid_vio writes into MCAP and bags of its own."""
-    cams = [CameraTopics(image=f"/cam{k}/image", camera_info=f"/cam{k}/camera_info", frame_id=f"cam{k}")
-            for k in range(n_cameras)]
-    return TopicMap(name="hvio", cameras=cams, imu="/imu0", pressure="/pressure0" if pressure else "",
-                    depth="/depth0" if pressure else "",
-                    groundtruth="/groundtruth/pose" if groundtruth else "", groundtruth_frame="b",
-                    image_transport="compressed")
+    cams = [CameraTopics(image=f"/cam{k}/image", camera_info=f"/cam{k}/camera_info", frame_id=f"cam{k}") for k in range(n_cameras)]
+    return TopicMap(
+        name="hvio",
+        cameras=cams,
+        imu="/imu0",
+        pressure="/pressure0" if pressure else "",
+        depth="/depth0" if pressure else "",
+        groundtruth="/groundtruth/pose" if groundtruth else "",
+        groundtruth_frame="b",
+        image_transport="compressed",
+    )

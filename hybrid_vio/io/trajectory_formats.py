@@ -53,8 +53,10 @@ def _seconds_to_ns(token: str, where: str) -> int:
         raise InputError(f"{where}: timestamp '{token}' is not finite")
     ns = int((d * 1_000_000_000).to_integral_value(rounding=ROUND_HALF_EVEN))
     if abs(ns) >= 2**63:
-        raise InputError(f"{where}: timestamp {token} s is beyond the int64 nanosecond range (292 years): it looks "
-                         "like nanoseconds, but this format stores seconds")
+        raise InputError(
+            f"{where}: timestamp {token} s is beyond the int64 nanosecond range (292 years): it looks "
+            "like nanoseconds, but this format stores seconds"
+        )
     return ns
 
 
@@ -109,8 +111,9 @@ def _check_columns(rows, allowed: tuple[int, ...], path: Path, layout: str, at_l
             raise InputError(f"{path}: line {lineno}: expected {want} columns ({layout}), got {n}")
 
 
-def _validated(t_ns: np.ndarray, p: np.ndarray, q_xyzw: np.ndarray, lines: list[int], path: Path, frame: str,
-               v: np.ndarray | None = None) -> Trajectory:
+def _validated(
+    t_ns: np.ndarray, p: np.ndarray, q_xyzw: np.ndarray, lines: list[int], path: Path, frame: str, v: np.ndarray | None = None
+) -> Trajectory:
     """Checks with line numbers (finite, unit quaternions, increasing stamps), then the value."""
     finite = np.isfinite(p).all(1) & np.isfinite(q_xyzw).all(1)
     if not finite.all():
@@ -120,16 +123,19 @@ def _validated(t_ns: np.ndarray, p: np.ndarray, q_xyzw: np.ndarray, lines: list[
     bad = np.abs(norms - 1.0) > QUAT_NORM_TOL
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{path}: line {lines[k]}: quaternion {q_xyzw[k].tolist()} has norm {norms[k]:.6f}, "
-                         f"not 1 (tolerance {QUAT_NORM_TOL}); {int(bad.sum())} such lines")
+        raise InputError(
+            f"{path}: line {lines[k]}: quaternion {q_xyzw[k].tolist()} has norm {norms[k]:.6f}, "
+            f"not 1 (tolerance {QUAT_NORM_TOL}); {int(bad.sum())} such lines"
+        )
     dt = np.diff(t_ns)
     if (dt < 0).any():
         k = int(np.flatnonzero(dt < 0)[0]) + 1
-        raise InputError(f"{path}: line {lines[k]}: timestamp goes back ({_seconds(t_ns[k - 1])} s on line "
-                         f"{lines[k - 1]}, then {_seconds(t_ns[k])} s); the file must be sorted by time")
+        raise InputError(
+            f"{path}: line {lines[k]}: timestamp goes back ({_seconds(t_ns[k - 1])} s on line "
+            f"{lines[k - 1]}, then {_seconds(t_ns[k])} s); the file must be sorted by time"
+        )
     notes = (_repeats_note(t_ns, lines, path),) if (dt == 0).any() else ()
-    return Trajectory(t_ns, p, q_xyzw, frame=frame, source=str(path), v_w=v, repeated_stamps_ok=bool(notes),
-                      notes=notes)
+    return Trajectory(t_ns, p, q_xyzw, frame=frame, source=str(path), v_w=v, repeated_stamps_ok=bool(notes), notes=notes)
 
 
 def _seconds(t_ns) -> str:
@@ -142,9 +148,11 @@ def _repeats_note(t_ns: np.ndarray, lines: list[int], path: Path) -> str:
     """Public ground truths repeat a stamp now and then (TUM fr2_desk): kept, as evo keeps it."""
     rep = np.flatnonzero(np.diff(t_ns) == 0) + 1
     k = int(rep[0])
-    return (f"{path}: line {lines[k]}: timestamp {_seconds(t_ns[k])} s repeats line {lines[k - 1]} "
-            f"({rep.size} repeated stamp{'s' if rep.size != 1 else ''} in the file); every pose is kept, as evo "
-            "keeps it, and a pose matched by time takes the nearest of them by evo's rule")
+    return (
+        f"{path}: line {lines[k]}: timestamp {_seconds(t_ns[k])} s repeats line {lines[k - 1]} "
+        f"({rep.size} repeated stamp{'s' if rep.size != 1 else ''} in the file); every pose is kept, as evo "
+        "keeps it, and a pose matched by time takes the nearest of them by evo's rule"
+    )
 
 
 def read_tum(path: str | os.PathLike, frame: str = "b") -> Trajectory:
@@ -182,8 +190,7 @@ def asl_groundtruth_csv(folder: str | os.PathLike) -> Path:
     for cand in (folder / ASL_GT_RELPATH, folder / ASL_GT_RELPATH.relative_to("mav0")):
         if cand.is_file():
             return cand
-    raise InputError(f"{folder}: a folder given as a trajectory must be an ASL sequence holding "
-                     f"{ASL_GT_RELPATH} (not found)")
+    raise InputError(f"{folder}: a folder given as a trajectory must be an ASL sequence holding {ASL_GT_RELPATH} (not found)")
 
 
 def read_image_stamps(path: str | os.PathLike) -> np.ndarray:
@@ -201,8 +208,7 @@ def read_image_stamps(path: str | os.PathLike) -> np.ndarray:
     return stamps
 
 
-def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike | None,
-                        index_base: int = 0) -> Trajectory:
+def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike | None, index_base: int = 0) -> Trajectory:
     """AQUALOC ground truth: COLMAP poses T_w_c by image number, stamped from the image csv.
 
     ``img_number`` n is row ``n - index_base`` of the image csv (0-based rows by default, the
@@ -210,13 +216,13 @@ def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike |
     """
     path = Path(path)
     if images_csv is None:
-        raise InputError(f"{path}: AQUALOC ground truth is indexed by image number; give the image csv "
-                         "(t_ns,filename) with --gt-images / --est-images")
+        raise InputError(
+            f"{path}: AQUALOC ground truth is indexed by image number; give the image csv (t_ns,filename) with --gt-images / --est-images"
+        )
     return colmap_poses_at_images(path, read_image_stamps(images_csv), str(images_csv), index_base)
 
 
-def colmap_poses_at_images(path: str | os.PathLike, stamps: np.ndarray, stamps_source: str,
-                           index_base: int = 0) -> Trajectory:
+def colmap_poses_at_images(path: str | os.PathLike, stamps: np.ndarray, stamps_source: str, index_base: int = 0) -> Trajectory:
     """The join behind AQUALOC ground truth: line ``img_number tx ty tz qx qy qz qw`` gets the
     stamp of image ``img_number - index_base`` in ``stamps`` (from ``stamps_source``: a csv or
     a bag topic, named in errors)."""
@@ -230,9 +236,11 @@ def colmap_poses_at_images(path: str | os.PathLike, stamps: np.ndarray, stamps_s
         except ValueError:
             raise InputError(f"{path}: line {ln}: image number '{f[0]}' is not a number") from None
         if not 0 <= idx[k] < stamps.size:
-            raise InputError(f"{path}: line {ln}: column 'img_number' value {f[0]} points past the last image "
-                             f"({stamps.size} images in {stamps_source}, numbers {index_base}.."
-                             f"{stamps.size - 1 + index_base})")
+            raise InputError(
+                f"{path}: line {ln}: column 'img_number' value {f[0]} points past the last image "
+                f"({stamps.size} images in {stamps_source}, numbers {index_base}.."
+                f"{stamps.size - 1 + index_base})"
+            )
     order = np.argsort(idx, kind="stable")  # COLMAP lists images in its own order
     dup = np.flatnonzero(np.diff(idx[order]) == 0)
     if dup.size:
@@ -249,8 +257,7 @@ def read_kitti(path: str | os.PathLike, times: str | os.PathLike) -> Trajectory:
 
     path = Path(path)
     if times is None:
-        raise InputError(f"{path}: KITTI poses carry no stamps; give the sequence's times.txt with "
-                         "--gt-times / --est-times")
+        raise InputError(f"{path}: KITTI poses carry no stamps; give the sequence's times.txt with --gt-times / --est-times")
     times = Path(times)
     rows = _read_rows(path, None)
     _check_columns(rows, (12,), path, "r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz")
@@ -273,8 +280,7 @@ def read_kitti(path: str | os.PathLike, times: str | os.PathLike) -> Trajectory:
     dt = np.diff(t_ns)
     if (dt < 0).any():
         k = int(np.flatnonzero(dt < 0)[0]) + 1
-        raise InputError(f"{times}: line {trows[k][0]}: stamp goes back "
-                         f"({_seconds(t_ns[k - 1])} s then {_seconds(t_ns[k])} s)")
+        raise InputError(f"{times}: line {trows[k][0]}: stamp goes back ({_seconds(t_ns[k - 1])} s then {_seconds(t_ns[k])} s)")
     return _validated(t_ns, M[:, :, 3], q, lines, path, "c0")
 
 
@@ -296,8 +302,10 @@ def detect_format(path: str | os.PathLike) -> str:
         return "tum"
     if n == 12:
         return "kitti"
-    raise InputError(f"{path}: cannot tell the format from line {lineno} ({n} fields); "
-                     f"name it with --gt-format / --est-format ({', '.join(FORMATS[1:])})")
+    raise InputError(
+        f"{path}: cannot tell the format from line {lineno} ({n} fields); "
+        f"name it with --gt-format / --est-format ({', '.join(FORMATS[1:])})"
+    )
 
 
 def _first_data_line(path: Path) -> tuple[int, str]:
@@ -311,8 +319,14 @@ def _first_data_line(path: Path) -> tuple[int, str]:
     raise InputError(f"{path}: no data lines")
 
 
-def read_trajectory(path: str | os.PathLike, fmt: str = "auto", *, times: str | os.PathLike | None = None,
-                    images: str | os.PathLike | None = None, frame: str = "b") -> Trajectory:
+def read_trajectory(
+    path: str | os.PathLike,
+    fmt: str = "auto",
+    *,
+    times: str | os.PathLike | None = None,
+    images: str | os.PathLike | None = None,
+    frame: str = "b",
+) -> Trajectory:
     """Any supported trajectory file (or ASL folder); ``frame`` is the TUM file's tracked frame."""
     if fmt not in FORMATS:
         raise InputError(f"unknown trajectory format '{fmt}' (choose one of {', '.join(FORMATS)})")
@@ -333,8 +347,7 @@ def read_trajectory(path: str | os.PathLike, fmt: str = "auto", *, times: str | 
 def format_tum(traj: Trajectory) -> str:
     lines = ["# timestamp[s] tx ty tz qx qy qz qw"]
     for t, p, q in zip(traj.t_ns.tolist(), traj.p_w, traj.q_w_xyzw):
-        lines.append(f"{_seconds(t)} {p[0]:.9f} {p[1]:.9f} {p[2]:.9f} "
-                     f"{q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}")
+        lines.append(f"{_seconds(t)} {p[0]:.9f} {p[1]:.9f} {p[2]:.9f} {q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}")
     return "\n".join(lines) + "\n"
 
 

@@ -50,8 +50,7 @@ def source_images(path: Path, max_images: int) -> Source:
     return Source(str(path), len(found), [str(p) for p in used])
 
 
-def train_vocabulary(sources: list[Path], out: Path, params: VocabularyParams, max_per_source: int,
-                     command: str | None = None) -> dict:
+def train_vocabulary(sources: list[Path], out: Path, params: VocabularyParams, max_per_source: int, command: str | None = None) -> dict:
     """Trains the vocabulary on the sources' images; writes ``out`` and ``out`` + ``.json``
     (``command``: how it was made, for the provenance)."""
     from hybrid_vio.io.atomic import check_writable, write_text_atomic
@@ -60,8 +59,9 @@ def train_vocabulary(sources: list[Path], out: Path, params: VocabularyParams, m
     check_writable(out)
     picked = [source_images(Path(s), max_per_source) for s in sources]
     images = [p for s in picked for p in s.used]
-    described = native.train_vocabulary(images, params.branching, params.levels, params.iterations,
-                                         params.seed, params.orb_features, str(out))
+    described = native.train_vocabulary(
+        images, params.branching, params.levels, params.iterations, params.seed, params.orb_features, str(out)
+    )
     provenance = {
         "format": "HVIOBOW1 (runtime_cpp/src/loop/vocabulary.cpp)",
         "sha256": hashlib.sha256(out.read_bytes()).hexdigest(),

@@ -59,8 +59,10 @@ class Section:
 def _img_html(fig: Figure, folder: Path) -> str:
     data = base64.b64encode((folder / fig.file).read_bytes()).decode("ascii")
     cap = html.escape(fig.caption)
-    return (f'<figure><img src="data:image/png;base64,{data}" alt="{cap}" data-file="{html.escape(fig.file)}">'
-            f"<figcaption>{cap}</figcaption></figure>")
+    return (
+        f'<figure><img src="data:image/png;base64,{data}" alt="{cap}" data-file="{html.escape(fig.file)}">'
+        f"<figcaption>{cap}</figcaption></figure>"
+    )
 
 
 def block_html(b: Block, folder: Path) -> str:
@@ -76,8 +78,10 @@ def block_html(b: Block, folder: Path) -> str:
         return '<div class="gallery">' + "".join(_img_html(f, folder) for f in b.figures) + "</div>"
     head = "<thead><tr>" + "".join(f"<th>{e(h)}</th>" for h in b.header) + "</tr></thead>" if b.header else ""
     cell = "th" if not b.header else "td"  # a key-value table: the keys are row headers
-    body = "".join("<tr>" + "".join(f"<{cell if k == 0 else 'td'}>{e(c)}</{cell if k == 0 else 'td'}>"
-                                    for k, c in enumerate(row)) + "</tr>" for row in b.rows)
+    body = "".join(
+        "<tr>" + "".join(f"<{cell if k == 0 else 'td'}>{e(c)}</{cell if k == 0 else 'td'}>" for k, c in enumerate(row)) + "</tr>"
+        for row in b.rows
+    )
     tid = f' id="{e(b.table_id)}"' if b.table_id else ""
     cap = f"<caption>{e(b.caption)}</caption>" if b.caption else ""
     return f"<table{tid}{'' if b.header else ' class=kv'}>{cap}{head}<tbody>{body}</tbody></table>"

@@ -16,9 +16,20 @@ from pathlib import Path
 
 from hybrid_vio.errors import InputError, RuntimeFailure
 
-FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync", "--hide-scrollbars",
-         "--enable-logging=stderr", "--v=0", "--virtual-time-budget=5000")
+FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--hide-scrollbars",
+    "--enable-logging=stderr",
+    "--v=0",
+    "--virtual-time-budget=5000",
+)
 TIMEOUT_S = 120
 WINDOW_EXTRA_PX = 200
 
@@ -35,8 +46,12 @@ def _run(page: Path, *extra: str) -> subprocess.CompletedProcess:
     if not page.is_file():
         raise InputError(f"{page}: no such page")
     with tempfile.TemporaryDirectory(prefix="hvio-chromium-") as profile:
-        proc = subprocess.run([chromium(), *FLAGS, f"--user-data-dir={profile}", *extra, page.resolve().as_uri()],
-                              capture_output=True, text=True, timeout=TIMEOUT_S)
+        proc = subprocess.run(
+            [chromium(), *FLAGS, f"--user-data-dir={profile}", *extra, page.resolve().as_uri()],
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT_S,
+        )
     if proc.returncode != 0:
         raise RuntimeFailure(f"chromium exited with {proc.returncode} on {page}: {proc.stderr[-1000:]}")
     return proc

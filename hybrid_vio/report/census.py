@@ -11,8 +11,9 @@ from pathlib import Path
 
 from hybrid_vio.report.results import Figure, NotRun
 
-CENSUS_OFF = NotRun("the run's config has census.enabled false, or the census wrote no census.json "
-                    "(see Run health); no number is shown in its place.")
+CENSUS_OFF = NotRun(
+    "the run's config has census.enabled false, or the census wrote no census.json (see Run health); no number is shown in its place."
+)
 
 
 @dataclass(frozen=True)
@@ -51,8 +52,13 @@ def _truth(run_dir: Path, seq: Path | None) -> dict | None:
 
 def _row(name: str, s: dict) -> CensusRow:
     c = s.get("density_centre")
-    return CensusRow(name, int(s["count"]), float(s["coverage_area_m2"]), float(s["density_per_m2"]),
-                     (float(c["xy_m"][0]), float(c["xy_m"][1])) if c else None)
+    return CensusRow(
+        name,
+        int(s["count"]),
+        float(s["coverage_area_m2"]),
+        float(s["density_per_m2"]),
+        (float(c["xy_m"][0]), float(c["xy_m"][1])) if c else None,
+    )
 
 
 def census_stage(run_dir: Path, out: Path, seq: Path | None = None) -> CensusResult | NotRun:
@@ -76,7 +82,16 @@ def census_stage(run_dir: Path, out: Path, seq: Path | None = None) -> CensusRes
     fig = None
     png = run_dir / "census_map.png"
     if png.is_file():
-        fig = Figure(str(png.relative_to(out)), "Trajectory, counted animals by species, density contours and "
-                                                "the centre of maximum density (census.json world frame).")
-    return CensusResult(doc.get("source", ""), doc["world_frame"], tuple(rows), float(doc["grid"]["cell_m"]),
-                        densest, figure=fig, truth=_truth(run_dir, seq))
+        fig = Figure(
+            str(png.relative_to(out)),
+            "Trajectory, counted animals by species, density contours and the centre of maximum density (census.json world frame).",
+        )
+    return CensusResult(
+        doc.get("source", ""),
+        doc["world_frame"],
+        tuple(rows),
+        float(doc["grid"]["cell_m"]),
+        densest,
+        figure=fig,
+        truth=_truth(run_dir, seq),
+    )

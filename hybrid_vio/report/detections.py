@@ -57,8 +57,9 @@ def _truth(cam_dir: Path | None):
     return gt, {int(im["timestamp_ns"]): im["id"] for im in gt.loadImgs(gt.getImgIds()) if "timestamp_ns" in im}
 
 
-def detect_keyframes(seq, keyframes_t_ns: list[int], model: Path, out_dir: Path, rel_dir: str, reporter,
-                     cam_dir: Path | None = None) -> DetectionResult:
+def detect_keyframes(
+    seq, keyframes_t_ns: list[int], model: Path, out_dir: Path, rel_dir: str, reporter, cam_dir: Path | None = None
+) -> DetectionResult:
     """Runs the detector on cam0's keyframes; writes the example PNGs and detections.csv into
     ``out_dir`` (= the report folder / ``rel_dir``)."""
     from hybrid_vio.eval.detector_eval import EVAL_MAX_DETECTIONS, EVAL_SCORE_THRESHOLD
@@ -81,17 +82,25 @@ def detect_keyframes(seq, keyframes_t_ns: list[int], model: Path, out_dir: Path,
     scored = _score(truth, frames, species, str(cam_dir / "annotations.json")) if truth else None
     out_dir.mkdir(parents=True, exist_ok=True)
     csv_name = "detections.csv"
-    counts = tuple((f.t_ns, tuple(sum(1 for d in ds if d.class_name == s) for s in species))
-                   for f, ds in zip(frames, shown))
+    counts = tuple((f.t_ns, tuple(sum(1 for d in ds if d.class_name == s) for s in species)) for f, ds in zip(frames, shown))
     _write_csv(out_dir / csv_name, counts, shown, species)
     examples = _examples(frames, shown, truth, out_dir, rel_dir)
     version = json.loads(detector.contract_json).get("model_version", "")
-    return DetectionResult(model=model.name, model_version=version, score_threshold=SHOWN_SCORE,
-                           frames_examined=len(frames), frames_with_detections=sum(1 for ds in shown if ds),
-                           species=species, detections_per_species=tuple(per_species),
-                           frames_per_species=tuple(frames_per_species),
-                           mean_ms_per_frame=1e3 * t_detect / max(1, len(frames)), examples=examples,
-                           csv_file=f"{rel_dir}/{csv_name}", truth=scored, keyframe_counts=counts)
+    return DetectionResult(
+        model=model.name,
+        model_version=version,
+        score_threshold=SHOWN_SCORE,
+        frames_examined=len(frames),
+        frames_with_detections=sum(1 for ds in shown if ds),
+        species=species,
+        detections_per_species=tuple(per_species),
+        frames_per_species=tuple(frames_per_species),
+        mean_ms_per_frame=1e3 * t_detect / max(1, len(frames)),
+        examples=examples,
+        csv_file=f"{rel_dir}/{csv_name}",
+        truth=scored,
+        keyframe_counts=counts,
+    )
 
 
 def _score(truth, frames: list[_Frame], species: tuple[str, ...], source: str) -> DetectionTruth:
@@ -106,8 +115,13 @@ def _score(truth, frames: list[_Frame], species: tuple[str, ...], source: str) -
     visible = tuple(sum(1 for a in anns if name_of[a["category_id"]] == s) for s in species)
     if not anns:
         return DetectionTruth(source, visible, None, tuple(None for _ in species))
-    records = [DetectionRecord(id_of[f.t_ns], cat_of[d.class_name], d.score, d.box_px)
-               for f in frames if f.t_ns in id_of for d in f.dets if d.class_name in cat_of]
+    records = [
+        DetectionRecord(id_of[f.t_ns], cat_of[d.class_name], d.score, d.box_px)
+        for f in frames
+        if f.t_ns in id_of
+        for d in f.dets
+        if d.class_name in cat_of
+    ]
     rep = coco_map(gt, records, ids)
     per = tuple(rep["per_class"].get(s, {}).get("map50") for s in species)
     return DetectionTruth(source, visible, rep["map50"], per)
@@ -148,8 +162,9 @@ def _examples(frames: list[_Frame], shown: list[list], truth, out_dir: Path, rel
         for d in shown[i]:  # red: detections, with species and score
             x0, y0, x1, y1 = (int(round(v * scale)) for v in d.box_px)
             cv2.rectangle(img, (x0, y0), (x1, y1), (0, 0, 255), 2)
-            cv2.putText(img, f"{d.class_name} {d.score:.2f}", (x0, max(12, y0 - 4)), cv2.FONT_HERSHEY_SIMPLEX,
-                        0.45, (0, 0, 255), 1, cv2.LINE_AA)
+            cv2.putText(
+                img, f"{d.class_name} {d.score:.2f}", (x0, max(12, y0 - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 255), 1, cv2.LINE_AA
+            )
         name = f"keyframe_{f.t_ns}.png"
         ok, png = cv2.imencode(".png", img)
         if not ok:
@@ -158,6 +173,7 @@ def _examples(frames: list[_Frame], shown: list[list], truth, out_dir: Path, rel
         names = [d.class_name for d in shown[i]]
         what = ", ".join(f"{names.count(n)} {n}" for n in dict.fromkeys(names))
         when = f"{(f.t_ns - frames[0].t_ns) * 1e-9:.2f} s after the first keyframe"
-        examples.append(DetectionExample(f.t_ns, Figure(f"{rel_dir}/{name}", f"{when}: {what}"),
-                                         tuple((d.class_name, d.score) for d in shown[i])))
+        examples.append(
+            DetectionExample(f.t_ns, Figure(f"{rel_dir}/{name}", f"{when}: {what}"), tuple((d.class_name, d.score) for d in shown[i]))
+        )
     return tuple(examples)

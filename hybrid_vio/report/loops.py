@@ -6,8 +6,7 @@ from dataclasses import dataclass
 
 from hybrid_vio.report.results import NotRun
 
-COUNTS = ("nodes", "queries", "candidates", "verified", "accepted", "refused", "optimisations",
-          "failed_optimisations")
+COUNTS = ("nodes", "queries", "candidates", "verified", "accepted", "refused", "optimisations", "failed_optimisations")
 
 
 @dataclass(frozen=True)
@@ -25,5 +24,4 @@ def loops_stage(run_info: dict, run_dir) -> LoopResult | NotRun:
         return NotRun("loop closure was off for this run (loop.enabled in the config)" + (f": {note}" if note else "."))
     segs = loop.get("segments", [])
     counts = tuple((k, int(sum(int(s.get(k, 0)) for s in segs))) for k in COUNTS)
-    return LoopResult(counts, len(segs), float(loop.get("thread_cpu_s", 0.0)),
-                      (run_dir / "trajectory_optimised.tum").is_file())
+    return LoopResult(counts, len(segs), float(loop.get("thread_cpu_s", 0.0)), (run_dir / "trajectory_optimised.tum").is_file())

@@ -49,11 +49,16 @@ def page_html(title: str, subtitle: str, sections: list[Section], folder: Path) 
     nav = "".join(f'<a href="#{e(s.section_id)}">{e(s.title)}</a>' for s in sections)
     body = "".join(
         f'<section id="{e(s.section_id)}" data-status="{e(s.status)}"><h2>{e(s.title)}{_badge(s.status)}</h2>'
-        + "".join(block_html(b, folder) for b in s.blocks) + "</section>" for s in sections)
-    return (f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
-            f'<meta name="viewport" content="width=device-width,initial-scale=1"><title>{e(title)}</title>'
-            f"<style>{CSS}</style></head><body><header><h1>{e(title)}</h1><p>{e(subtitle)}</p></header>"
-            f"<nav>{nav}</nav><main>{body}</main><script>{CHECK_SCRIPT}</script></body></html>\n")
+        + "".join(block_html(b, folder) for b in s.blocks)
+        + "</section>"
+        for s in sections
+    )
+    return (
+        f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
+        f'<meta name="viewport" content="width=device-width,initial-scale=1"><title>{e(title)}</title>'
+        f"<style>{CSS}</style></head><body><header><h1>{e(title)}</h1><p>{e(subtitle)}</p></header>"
+        f"<nav>{nav}</nav><main>{body}</main><script>{CHECK_SCRIPT}</script></body></html>\n"
+    )
 
 
 def page_md(title: str, subtitle: str, sections: list[Section]) -> str:

@@ -73,8 +73,7 @@ def _rebuild(seq: Path, true_id: int, out: Path, rel: str, budget_s: float, repo
     m = reconstruct(seq, true_id, None, out, cfg, log=reporter.detail)
     morph = json.loads((out / "morphometrics.json").read_text())
     rel_err = morph.get("rel_error", {})
-    rows = tuple((k, float(morph[k]), rel_err.get(k)) for k in ("length_m", "width_m", "height_m", "volume_m3")
-                 if k in morph)
+    rows = tuple((k, float(morph[k]), rel_err.get(k)) for k in ("length_m", "width_m", "height_m", "volume_m3") if k in morph)
     renders = sorted((out / "heldout").glob("*_render.png"))
     fig = Figure(f"{rel}/heldout/{renders[0].name}", "A held-out view rendered from the Gaussians.") if renders else None
     return float(m["psnr_db_mean"]), rows, fig, morph.get("error", "")
@@ -86,8 +85,10 @@ def specimens_stage(seq: Path, run_dir: Path, out: Path, n: int, budget_s: float
     if not (run_dir / "animals.csv").is_file():
         return NotRun(f"--reconstruct {n} was asked, but the run made no census (census.enabled).")
     if not (seq / "sim.json").is_file():
-        return NotRun(f"--reconstruct {n} was asked; the reconstruction needs a simulated sequence today "
-                      "(the simulator's poses and depth, docs/reconstruction.md).")
+        return NotRun(
+            f"--reconstruct {n} was asked; the reconstruction needs a simulated sequence today "
+            "(the simulator's poses and depth, docs/reconstruction.md)."
+        )
     counted, ids = _census_animals(run_dir)
     rows = []
     for i in np.argsort(-counted.observations, kind="stable")[:n]:
@@ -95,8 +96,7 @@ def specimens_stage(seq: Path, run_dir: Path, out: Path, n: int, budget_s: float
         true_id = _true_match(seq, run_dir, species, counted.p_w[i])
         base = dict(census_id=int(ids[i]), species=species, observations=obs, true_id=true_id)
         if true_id is None:
-            rows.append(SpecimenRow(**base, psnr_db=None, morph=(), render=None,
-                                    note=f"no true {species} within {MATCH_RADIUS_M} m of it"))
+            rows.append(SpecimenRow(**base, psnr_db=None, morph=(), render=None, note=f"no true {species} within {MATCH_RADIUS_M} m of it"))
             continue
         rel = f"specimens/animal_{int(ids[i])}"
         reporter.write(f"[survey] reconstructing census animal {int(ids[i])} ({species}, true id {true_id})")

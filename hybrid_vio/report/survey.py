@@ -23,6 +23,7 @@ SURVEY_MARKER = "survey.json"  # marks a folder as an earlier survey output (rep
 RUN_DIR = "run"
 FIG_DIR = "figures"
 
+
 @dataclass(frozen=True)
 class SurveyOptions:
     reconstruct: int = 0  # the N best-seen specimens to rebuild (#22)
@@ -87,8 +88,11 @@ def _trajectory_figure(est, ev, detections, out: Path) -> Figure | NotRun:
     name = f"{FIG_DIR}/trajectory.png"
     title = "top view: estimate" + (" and ground truth" if ev is not None else "") + ", keyframes with detections"
     plot_survey_top_view(p_est, out / name, title, ev.pair.p_gt if ev is not None else None, marks)
-    caption = ("Top view of the estimated path" + (" (aligned to the ground truth, black)" if ev is not None else "")
-               + "; markers: the keyframes where the detector saw each species.")
+    caption = (
+        "Top view of the estimated path"
+        + (" (aligned to the ground truth, black)" if ev is not None else "")
+        + "; markers: the keyframes where the detector saw each species."
+    )
     return Figure(name, caption)
 
 
@@ -102,15 +106,23 @@ def _detections(args, kind, seq, out: Path, options: SurveyOptions, reporter) ->
     if kf is None:
         return NotRun("the run selected no keyframes (see Run health).")
     cam_dir = Path(args.seq) / "mav0" / "cam0" if kind == "asl" else None
-    return detect_keyframes(seq, [int(t) for t in kf.t_ns], Path(options.detector_model or DEFAULT_MODEL),
-                            out / FIG_DIR / "detections", f"{FIG_DIR}/detections", reporter, cam_dir)
+    return detect_keyframes(
+        seq,
+        [int(t) for t in kf.t_ns],
+        Path(options.detector_model or DEFAULT_MODEL),
+        out / FIG_DIR / "detections",
+        f"{FIG_DIR}/detections",
+        reporter,
+        cam_dir,
+    )
 
 
 def _open(args, kind):
     from hybrid_vio.io import open_sequence
 
-    return open_sequence(args.seq, kind=kind, topic_map=args.topic_map,
-                         calib=tuple(args.calib) if args.calib else None, rig=args.rig, max_imu_gap_ns=None)
+    return open_sequence(
+        args.seq, kind=kind, topic_map=args.topic_map, calib=tuple(args.calib) if args.calib else None, rig=args.rig, max_imu_gap_ns=None
+    )
 
 
 def run_survey(args, kind: str, out: Path, options: SurveyOptions, reporter, command: str) -> SurveyReport:
@@ -122,8 +134,10 @@ def run_survey(args, kind: str, out: Path, options: SurveyOptions, reporter, com
     reporter.write(f"[survey] 1/4 pipeline on {args.seq}")
     info = run_pipeline(args, kind, str(out / RUN_DIR), False, options.mcap, reporter)
     health = health_from_run_json(info, str(out / RUN_DIR / "run.json"))
-    reporter.write(f"[survey] run: {health.status}, {health.frames} frames, {health.keyframes} keyframes, "
-                   f"real-time factor {health.realtime_factor:.2f}")
+    reporter.write(
+        f"[survey] run: {health.status}, {health.frames} frames, {health.keyframes} keyframes, "
+        f"real-time factor {health.realtime_factor:.2f}"
+    )
     seq = _open(args, kind)
     est = _read_trajectory(out / RUN_DIR / "trajectory.tum")
     reporter.write("[survey] 2/4 evaluation against ground truth")
@@ -133,8 +147,9 @@ def run_survey(args, kind: str, out: Path, options: SurveyOptions, reporter, com
 
         name = f"{FIG_DIR}/accuracy.png"
         plot_traj_evaluation(ev, out / name, title=f"{Path(args.seq).name}: estimate vs ground truth")
-        accuracy = dataclasses.replace(accuracy, figure=Figure(name, "Matched poses (left) and the absolute "
-                                                                     "translation error over time (right)."))
+        accuracy = dataclasses.replace(
+            accuracy, figure=Figure(name, "Matched poses (left) and the absolute translation error over time (right).")
+        )
     reporter.write("[survey] 3/4 species detector on the keyframes")
     detections = _detections(args, kind, seq, out, options, reporter)
     from hybrid_vio.report.census import census_stage  # issue 21 (docs/census.md)
@@ -144,25 +159,45 @@ def run_survey(args, kind: str, out: Path, options: SurveyOptions, reporter, com
     from hybrid_vio.report.specimens import specimens_stage
 
     loops = loops_stage(info, out / RUN_DIR)
-    specimens = specimens_stage(Path(args.seq), out / RUN_DIR, out, options.reconstruct, options.reconstruct_budget_s,
-                                reporter)
+    specimens = specimens_stage(Path(args.seq), out / RUN_DIR, out, options.reconstruct, options.reconstruct_budget_s, reporter)
     reporter.write("[survey] 4/4 figures and report")
     trajectory = _trajectory_figure(est, ev, detections, out)
-    meta = SurveyMeta(sequence=str(args.seq), source_format=kind, config=str(args.config), run_folder=RUN_DIR,
-                      mode=str(info.get("mode", "")), versions=dict(info.get("versions", {})), command=command,
-                      created_utc=time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime()))
+    meta = SurveyMeta(
+        sequence=str(args.seq),
+        source_format=kind,
+        config=str(args.config),
+        run_folder=RUN_DIR,
+        mode=str(info.get("mode", "")),
+        versions=dict(info.get("versions", {})),
+        command=command,
+        created_utc=time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime()),
+    )
     reporter.detail(f"[survey] stages took {time.perf_counter() - t0:.1f} s")
-    return SurveyReport(meta=meta, health=health, trajectory=trajectory, accuracy=accuracy, detections=detections,
-                        census=census, loops=loops, specimens=specimens, files=_files(out, detections, census))
+    return SurveyReport(
+        meta=meta,
+        health=health,
+        trajectory=trajectory,
+        accuracy=accuracy,
+        detections=detections,
+        census=census,
+        loops=loops,
+        specimens=specimens,
+        files=_files(out, detections, census),
+    )
 
 
 def _files(out: Path, detections, census=None) -> tuple[tuple[str, str], ...]:
-    rows = [("report.html", "this report, one self-contained file"),
-            ("report.md", "the same report as Markdown (figures beside it)"),
-            (SURVEY_MARKER, "every number of the report, for scripts"),
-            (f"{RUN_DIR}/", "the run folder of `hvio run`: trajectory.tum, keyframes.tum, run.json, timing.csv, "
-                            "landmarks.ply" + (", run.mcap" if (out / RUN_DIR / "run.mcap").exists() else "")),
-            (f"{FIG_DIR}/", "the figures of the report as PNG")]
+    rows = [
+        ("report.html", "this report, one self-contained file"),
+        ("report.md", "the same report as Markdown (figures beside it)"),
+        (SURVEY_MARKER, "every number of the report, for scripts"),
+        (
+            f"{RUN_DIR}/",
+            "the run folder of `hvio run`: trajectory.tum, keyframes.tum, run.json, timing.csv, "
+            "landmarks.ply" + (", run.mcap" if (out / RUN_DIR / "run.mcap").exists() else ""),
+        ),
+        (f"{FIG_DIR}/", "the figures of the report as PNG"),
+    ]
     if isinstance(detections, DetectionResult):
         rows.append((detections.csv_file, "detections per keyframe and species (not a census)"))
     if census is not None and not isinstance(census, NotRun):
@@ -170,8 +205,13 @@ def _files(out: Path, detections, census=None) -> tuple[tuple[str, str], ...]:
     else:
         rows.append(("census.csv", "not written: the run made no census (census.enabled)"))
     if (out / "specimens").is_dir():
-        rows.append(("specimens/", "per rebuilt animal: specimen.ply (3DGS layout), points.ply, morphometrics.json, "
-                                   "metrics.json, held-out renders beside their targets"))
+        rows.append(
+            (
+                "specimens/",
+                "per rebuilt animal: specimen.ply (3DGS layout), points.ply, morphometrics.json, "
+                "metrics.json, held-out renders beside their targets",
+            )
+        )
     return tuple(rows)
 
 
@@ -183,8 +223,10 @@ def write_report(report: SurveyReport, out: Path) -> None:
 
     sections = all_sections(report)
     title = f"Survey report: {'/'.join(Path(report.meta.sequence).parts[-3:])}"
-    subtitle = (f"hvio survey, {report.meta.created_utc} UTC; run status {report.health.status}; "
-                "a stage that did not run is marked 'not run', with why")
+    subtitle = (
+        f"hvio survey, {report.meta.created_utc} UTC; run status {report.health.status}; "
+        "a stage that did not run is marked 'not run', with why"
+    )
     write_text_atomic(out / "report.html", page_html(title, subtitle, sections, out))
     write_text_atomic(out / "report.md", page_md(title, subtitle, sections))
     write_text_atomic(out / SURVEY_MARKER, json.dumps(dataclasses.asdict(report), indent=1, default=str) + "\n")

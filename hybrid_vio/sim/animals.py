@@ -57,16 +57,30 @@ class Animal:
         return float(np.linalg.norm(self.semi_axes_m) * 1.02)
 
     def to_json(self) -> dict:
-        return {"id": self.id, "class": self.cls, "category_id": self.class_id,
-                "T_w_animal": [[float(v) for v in row] for row in self.T_w_a],
-                "p_w_m": [float(v) for v in self.T_w_a[:3, 3]],
-                "size_m": {"length": float(2 * self.semi_axes_m[0]), "width": float(2 * self.semi_axes_m[1]),
-                           "height": float(2 * self.semi_axes_m[2])},
-                "extent_m": [float(2 * v) for v in self.semi_axes_m]}
+        return {
+            "id": self.id,
+            "class": self.cls,
+            "category_id": self.class_id,
+            "T_w_animal": [[float(v) for v in row] for row in self.T_w_a],
+            "p_w_m": [float(v) for v in self.T_w_a[:3, 3]],
+            "size_m": {
+                "length": float(2 * self.semi_axes_m[0]),
+                "width": float(2 * self.semi_axes_m[1]),
+                "height": float(2 * self.semi_axes_m[2]),
+            },
+            "extent_m": [float(2 * v) for v in self.semi_axes_m],
+        }
 
 
-def place_animals(counts: dict[str, int], size_m: tuple[float, float], height_at, seed: int,
-                  clustered: bool = True, margin_m: float = 0.8, first_patch_xy=None) -> list[Animal]:
+def place_animals(
+    counts: dict[str, int],
+    size_m: tuple[float, float],
+    height_at,
+    seed: int,
+    clustered: bool = True,
+    margin_m: float = 0.8,
+    first_patch_xy=None,
+) -> list[Animal]:
     """Animals on the floor, in ranch-like patches when ``clustered``, never interpenetrating.
 
     ``height_at(xy [N, 2]) -> z [N]`` gives the floor height; animals rest on it.
@@ -106,8 +120,7 @@ def place_animals(counts: dict[str, int], size_m: tuple[float, float], height_at
             T[:3, 3] = [xy[0], xy[1], z_floor + semi[2] * (0.55 if cls != "sea_urchin" else 0.75)]
             a, b = _TONES[cls]
             jitter = rng.uniform(0.8, 1.2)
-            out.append(Animal(len(out), cls, T, semi, tuple(float(v) * jitter for v in a),
-                              tuple(float(v) * jitter for v in b)))
+            out.append(Animal(len(out), cls, T, semi, tuple(float(v) * jitter for v in a), tuple(float(v) * jitter for v in b)))
     return out
 
 
@@ -117,11 +130,12 @@ def write_animals_json(path, animals: list[Animal], scene: str, seed: int, worn:
 
     docs = [a.to_json() for a in animals]
     for d, inst in zip(docs, worn or [None] * len(animals)):
-        d["appearance"] = ({"source": "uodd_train", "annotation_id": inst.ann_id, "image": inst.file_name}
-                           if inst is not None else {"source": "procedural"})
-    doc = {"scene": scene, "seed": seed, "frame": "world (z up), metres",
-           "classes": {c: i for c, i in CLASS_ID.items()},
-           "animals": docs}
+        d["appearance"] = (
+            {"source": "uodd_train", "annotation_id": inst.ann_id, "image": inst.file_name}
+            if inst is not None
+            else {"source": "procedural"}
+        )
+    doc = {"scene": scene, "seed": seed, "frame": "world (z up), metres", "classes": {c: i for c, i in CLASS_ID.items()}, "animals": docs}
     tmp = f"{path}.tmp"
     with open(tmp, "w", encoding="utf-8") as f:
         json.dump(doc, f, indent=1)

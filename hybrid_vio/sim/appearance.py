@@ -107,7 +107,7 @@ def _foreground(crop_bgr: np.ndarray, rect: tuple[int, int, int, int]) -> np.nda
     # prior: the ellipse inscribed in the box probably the animal, the rest of the box probably
     # seabed, outside the box seabed (GrabCut from the rectangle alone keeps most of the box)
     mask = np.full(crop_bgr.shape[:2], cv2.GC_BGD, np.uint8)
-    mask[y:y + h, x:x + w] = cv2.GC_PR_BGD
+    mask[y : y + h, x : x + w] = cv2.GC_PR_BGD
     cv2.ellipse(mask, (x + w // 2, y + h // 2), (max(w // 2, 1), max(h // 2, 1)), 0, 0, 360, cv2.GC_PR_FGD, -1)
     cv2.ellipse(mask, (x + w // 2, y + h // 2), (max(w // 5, 1), max(h // 5, 1)), 0, 0, 360, cv2.GC_FGD, -1)
     bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
@@ -149,7 +149,6 @@ def _upright(crop: np.ndarray, fg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ys, xs = np.nonzero(fg_r)
     y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
     return crop_r[y0:y1, x0:x1], fg_r[y0:y1, x0:x1]
-
 
 
 def segment_instance(root: Path, inst: UoddInstance) -> dict[str, np.ndarray]:
@@ -222,8 +221,7 @@ def appearance_map(seg: dict[str, np.ndarray], cls: str, floor_albedo_rgb: np.nd
     h = cv2.GaussianBlur(h.astype(np.float32), (3, 3), 0.7) * inside  # smooth slopes, sharp silhouette
     h = np.where(inside, np.maximum(h, 0.08), 0.0).astype(np.float32)
     dh_dv, dh_du = np.gradient(h, 2.0 / MAP_N)
-    return np.concatenate([albedo.astype(np.float32), h[..., None], dh_du[..., None], dh_dv[..., None]],
-                          -1).astype(np.float32)
+    return np.concatenate([albedo.astype(np.float32), h[..., None], dh_du[..., None], dh_dv[..., None]], -1).astype(np.float32)
 
 
 _warned = False
@@ -234,8 +232,7 @@ def _data_present(root: Path) -> bool:
     if (root / "annotations" / "instances_train.json").is_file():
         return True
     if not _warned:
-        print(f"[sim] UODD not found at {root} (set HVIO_SHARED_DATA): animals keep the procedural texture",
-              file=sys.stderr)
+        print(f"[sim] UODD not found at {root} (set HVIO_SHARED_DATA): animals keep the procedural texture", file=sys.stderr)
         _warned = True
     return False
 

@@ -33,8 +33,8 @@ def pixel_rays(cam: CameraModel) -> np.ndarray:
         thd = np.sqrt(xd * xd + yd * yd)
         th = thd.copy()
         for _ in range(30):
-            f = th * (1 + k1 * th ** 2 + k2 * th ** 4 + k3 * th ** 6 + k4 * th ** 8) - thd
-            fp = 1 + 3 * k1 * th ** 2 + 5 * k2 * th ** 4 + 7 * k3 * th ** 6 + 9 * k4 * th ** 8
+            f = th * (1 + k1 * th**2 + k2 * th**4 + k3 * th**6 + k4 * th**8) - thd
+            fp = 1 + 3 * k1 * th**2 + 5 * k2 * th**4 + 7 * k3 * th**6 + 9 * k4 * th**8
             th = np.clip(th - f / fp, 0.0, 1.55)
         s = np.where(thd > 1e-12, np.tan(th) / np.maximum(thd, 1e-12), 1.0)
         x, y = xd * s, yd * s
@@ -51,8 +51,7 @@ def _distort(cam: CameraModel, x, y, xp):
         k1, k2, p1, p2 = d
         r2 = x * x + y * y
         radial = 1 + k1 * r2 + k2 * r2 * r2
-        return (x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
-                y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y)
+        return (x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x), y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y)
     if cam.distortion_model == "equidistant":
         k1, k2, k3, k4 = d
         r = xp.sqrt(x * x + y * y)

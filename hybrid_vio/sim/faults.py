@@ -20,8 +20,18 @@ from hybrid_vio.errors import InputError
 
 NS = 1_000_000_000
 GT_CSV = "state_groundtruth_estimate0/data.csv"
-FAULT_KINDS = ("clean", "clock_jump", "stamp_outlier", "imu_spikes", "imu_nan", "imu_gap", "cam0_missing",
-               "cam1_short", "imu_short", "late_start")
+FAULT_KINDS = (
+    "clean",
+    "clock_jump",
+    "stamp_outlier",
+    "imu_spikes",
+    "imu_nan",
+    "imu_gap",
+    "cam0_missing",
+    "cam1_short",
+    "imu_short",
+    "late_start",
+)
 
 
 @dataclass(frozen=True)
@@ -35,15 +45,18 @@ class Fault:
             raise InputError(f"fault kind '{self.kind}' is not one of {', '.join(FAULT_KINDS)}")
 
     def label(self) -> str:
-        return {"clean": "clean", "clock_jump": f"clock jump +{self.size:g} s at {self.at_s:g} s (all sensors)",
-                "stamp_outlier": f"one IMU stamp {self.size:.3g} ns at {self.at_s:g} s",
-                "imu_spikes": f"{int(self.size)} IMU rows of 1e20-1e30 at {self.at_s:g} s",
-                "imu_nan": f"{int(self.size)} IMU rows of NaN at {self.at_s:g} s",
-                "imu_gap": f"IMU gap of {self.size:g} s at {self.at_s:g} s",
-                "cam0_missing": "every cam0 image missing",
-                "cam1_short": f"cam1 list ends at {self.at_s:g} s",
-                "imu_short": f"IMU ends at {self.at_s:g} s",
-                "late_start": f"the recording starts at {self.at_s:g} s (no fault: a start while moving)"}[self.kind]
+        return {
+            "clean": "clean",
+            "clock_jump": f"clock jump +{self.size:g} s at {self.at_s:g} s (all sensors)",
+            "stamp_outlier": f"one IMU stamp {self.size:.3g} ns at {self.at_s:g} s",
+            "imu_spikes": f"{int(self.size)} IMU rows of 1e20-1e30 at {self.at_s:g} s",
+            "imu_nan": f"{int(self.size)} IMU rows of NaN at {self.at_s:g} s",
+            "imu_gap": f"IMU gap of {self.size:g} s at {self.at_s:g} s",
+            "cam0_missing": "every cam0 image missing",
+            "cam1_short": f"cam1 list ends at {self.at_s:g} s",
+            "imu_short": f"IMU ends at {self.at_s:g} s",
+            "late_start": f"the recording starts at {self.at_s:g} s (no fault: a start while moving)",
+        }[self.kind]
 
 
 def _rows(path: Path) -> tuple[list[str], list[list[str]]]:
@@ -136,8 +149,10 @@ def inject(src: str | Path, dst: str | Path, fault: Fault, duration_s: float | N
         _keep_between(mav0, t_at, np.iinfo(np.int64).max)
     elif fault.kind != "clean":
         _fault_imu(mav0, fault, t_at)
-    (dst / "fault.json").write_text(json.dumps({"kind": fault.kind, "at_s": fault.at_s, "size": fault.size,
-                                                "label": fault.label(), "source": str(src)}, indent=2) + "\n")
+    (dst / "fault.json").write_text(
+        json.dumps({"kind": fault.kind, "at_s": fault.at_s, "size": fault.size, "label": fault.label(), "source": str(src)}, indent=2)
+        + "\n"
+    )
     return dst
 
 
@@ -162,8 +177,16 @@ def _span_error(est, groundtruth, mask: np.ndarray, index: int, t_start_ns: int)
     part = Trajectory(est.t_ns[mask], est.p_w[mask], est.q_w_xyzw[mask], est.frame, f"{est.source}[segment {index}]")
     ev = evaluate_trajectory(groundtruth, part, EvalOptions(align="se3"), skip_empty_rpe=True)
     steps = np.linalg.norm(np.diff(part.p_w, axis=0), axis=1)
-    return SegmentError(index, t_start_ns, int(mask.sum()), float(ev.ate.trans.rmse), ev.gt_path_length_m,
-                        float(steps.max()), int(part.t_ns[0]), int(part.t_ns[-1]))
+    return SegmentError(
+        index,
+        t_start_ns,
+        int(mask.sum()),
+        float(ev.ate.trans.rmse),
+        ev.gt_path_length_m,
+        float(steps.max()),
+        int(part.t_ns[0]),
+        int(part.t_ns[-1]),
+    )
 
 
 def segment_errors(run_dir: str | Path, groundtruth) -> list[SegmentError]:
@@ -175,8 +198,7 @@ def segment_errors(run_dir: str | Path, groundtruth) -> list[SegmentError]:
     est = read_tum(run_dir / "trajectory.tum")
     starts = [int(s["t_start_ns"]) for s in info.get("segments", [])] or [int(est.t_ns[0])]
     bounds = starts[1:] + [np.iinfo(np.int64).max]
-    return [_span_error(est, groundtruth, (est.t_ns >= t0) & (est.t_ns < t1), k, t0)
-            for k, (t0, t1) in enumerate(zip(starts, bounds))]
+    return [_span_error(est, groundtruth, (est.t_ns >= t0) & (est.t_ns < t1), k, t0) for k, (t0, t1) in enumerate(zip(starts, bounds))]
 
 
 def span_error(run_dir: str | Path, groundtruth, t_from_ns: int, t_to_ns: int) -> SegmentError:

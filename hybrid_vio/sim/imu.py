@@ -50,8 +50,7 @@ def ideal_imu(traj: SmoothTrajectory, t_s: np.ndarray, t_next_s: np.ndarray) -> 
     return gyro, accel
 
 
-def synthesize_imu(traj: SmoothTrajectory, cfg: ImuSimConfig, rng: np.random.Generator | None,
-                   noise: bool = True) -> ImuSeries:
+def synthesize_imu(traj: SmoothTrajectory, cfg: ImuSimConfig, rng: np.random.Generator | None, noise: bool = True) -> ImuSeries:
     off_ns = sample_offsets_ns(traj.duration_s, cfg.rate_hz)
     stamps_s = off_ns * 1e-9  # evaluate at the stamps as written (ns), not at k / rate
     t, t_next = stamps_s[:-1], stamps_s[1:]

@@ -8,7 +8,8 @@ from hybrid_vio.errors import RuntimeFailure
 try:
     from hybrid_vio.sim import _native as native
 except ImportError as exc:  # not built (fresh clone, or HVIO_BUILD_SIM=OFF)
-    raise RuntimeFailure(f"the simulator's C++ kernels hybrid_vio/sim/_native are not built ({exc}): run "
-                         "`make setup` (CMake option HVIO_BUILD_SIM=ON)") from None
+    raise RuntimeFailure(
+        f"the simulator's C++ kernels hybrid_vio/sim/_native are not built ({exc}): run `make setup` (CMake option HVIO_BUILD_SIM=ON)"
+    ) from None
 
 __all__ = ["native"]

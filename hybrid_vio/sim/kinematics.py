@@ -103,12 +103,23 @@ def build_rig(name: str, cfg: RigSimConfig, kin: RigKinematics | None = None) ->
     cams = []
     for k, link in enumerate(kin.camera_links):
         if link not in by_link:
-            raise ConfigError(f"rig.cameras: no intrinsics for the URDF camera link '{link}' "
-                              f"(configured: {', '.join(by_link) or 'none'})")
+            raise ConfigError(f"rig.cameras: no intrinsics for the URDF camera link '{link}' (configured: {', '.join(by_link) or 'none'})")
         c = by_link[link]
-        cams.append(CameraModel(name=f"cam{k}", width=c.width, height=c.height, fx=c.fx, fy=c.fy, cx=c.cx, cy=c.cy,
-                                distortion_model=c.distortion_model, distortion=c.distortion,
-                                T_b_c=kin.T_b(link), rate_hz=cfg.camera_rate_hz))
+        cams.append(
+            CameraModel(
+                name=f"cam{k}",
+                width=c.width,
+                height=c.height,
+                fx=c.fx,
+                fy=c.fy,
+                cx=c.cx,
+                cy=c.cy,
+                distortion_model=c.distortion_model,
+                distortion=c.distortion,
+                T_b_c=kin.T_b(link),
+                rate_hz=cfg.camera_rate_hz,
+            )
+        )
     extra = set(by_link) - set(kin.camera_links)
     if extra:
         raise ConfigError(f"rig.cameras: links {sorted(extra)} are not cameras of {kin.urdf_path}")
@@ -116,8 +127,13 @@ def build_rig(name: str, cfg: RigSimConfig, kin: RigKinematics | None = None) ->
     imu = ImuModel(i.gyro_noise_density, i.accel_noise_density, i.gyro_random_walk, i.accel_random_walk, i.rate_hz)
     p = cfg.pressure
     pressure = None if p is None else PressureModel(p.rate_hz, p.noise_pa, p.water_density_kgpm3, p.surface_pressure_pa)
-    return Rig(name=name, cameras=tuple(cams), imu=imu, pressure=pressure,
-               extra={"urdf": str(kin.urdf_path), "camera_tilt_deg": cfg.camera_tilt_deg})
+    return Rig(
+        name=name,
+        cameras=tuple(cams),
+        imu=imu,
+        pressure=pressure,
+        extra={"urdf": str(kin.urdf_path), "camera_tilt_deg": cfg.camera_tilt_deg},
+    )
 
 
 def sensor_poses(T_w_b: np.ndarray, T_b_s: np.ndarray) -> np.ndarray:

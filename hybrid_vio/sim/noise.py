@@ -16,10 +16,9 @@ def value_noise(h: int, w: int, cell_px: float, gen: torch.Generator) -> torch.T
     """[h, w] smooth noise in about [-1, 1] with features of ``cell_px`` pixels."""
     gh, gw = max(2, int(math.ceil(h / cell_px)) + 3), max(2, int(math.ceil(w / cell_px)) + 3)
     lattice = torch.rand(1, 1, gh, gw, generator=gen) * 2.0 - 1.0
-    out = F.interpolate(lattice, size=(int(round(gh * cell_px)), int(round(gw * cell_px))), mode="bicubic",
-                        align_corners=False)
+    out = F.interpolate(lattice, size=(int(round(gh * cell_px)), int(round(gw * cell_px))), mode="bicubic", align_corners=False)
     off = int(cell_px)  # skip one cell: bicubic borders are biased
-    return out[0, 0, off:off + h, off:off + w].contiguous()
+    return out[0, 0, off : off + h, off : off + w].contiguous()
 
 
 def fbm(h: int, w: int, cell_px: float, octaves: int, gen: torch.Generator, persistence: float = 0.5) -> torch.Tensor:

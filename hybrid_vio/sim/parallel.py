@@ -62,8 +62,9 @@ def render_frames(world, t_s: np.ndarray, workers: int = 1) -> Iterator[Rendered
             yield render_one(world, i, float(t))
         return
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
-                             initargs=(world.scene, world.seed, world.traj.duration_s)) as pool:
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_init_worker, initargs=(world.scene, world.seed, world.traj.duration_s)
+    ) as pool:
         pending: deque = deque()
         next_i = 0
         while next_i < len(t_s) or pending:

@@ -15,8 +15,9 @@ from hybrid_vio.sim.imu import sample_offsets_ns
 from hybrid_vio.sim.trajectory import SmoothTrajectory
 
 
-def synthesize_pressure(traj: SmoothTrajectory, cfg: PressureSimConfig, surface_z_m: float, t0_ns: int,
-                        rng: np.random.Generator) -> list[PressureSample]:
+def synthesize_pressure(
+    traj: SmoothTrajectory, cfg: PressureSimConfig, surface_z_m: float, t0_ns: int, rng: np.random.Generator
+) -> list[PressureSample]:
     off = sample_offsets_ns(traj.duration_s, cfg.rate_hz)[:-1]
     z = traj.position(off * 1e-9)[:, 2]
     depth_true = surface_z_m - z

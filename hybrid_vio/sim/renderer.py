@@ -68,8 +68,16 @@ def _hwc(m: torch.Tensor) -> np.ndarray:
 
 
 class Renderer:
-    def __init__(self, scene: SceneConfig, cameras: list[CameraModel], T_c_lamps: list[list[np.ndarray]],
-                 seabed: Seabed, animals: list[Animal], appearance_seed: int = 0, real_appearance: bool = False) -> None:
+    def __init__(
+        self,
+        scene: SceneConfig,
+        cameras: list[CameraModel],
+        T_c_lamps: list[list[np.ndarray]],
+        seabed: Seabed,
+        animals: list[Animal],
+        appearance_seed: int = 0,
+        real_appearance: bool = False,
+    ) -> None:
         """``real_appearance``: the animals of UODD species wear real instances picked with
         ``appearance_seed`` (hybrid_vio.sim.appearance); False keeps the procedural texture."""
         self.scene = scene
@@ -82,13 +90,22 @@ class Renderer:
         # below 1 mm), relief with mounds needs 4
         self.newton_steps = 2 if scene.seabed.relief_m <= 0.1 else NEWTON_STEPS
         self.kernel = _native.Raycaster(
-            height=_hwc(seabed.height), albedo0=_hwc(seabed.albedo[0]), albedo2=_hwc(seabed.albedo[2]),
-            size_m=tuple(seabed.size_m), texel_m=seabed.texel_m, newton_steps=self.newton_steps,
-            wall=None if seabed.wall is None else _hwc(seabed.wall), wall_texel_m=seabed.wall_texel_m,
-            walls_height_m=seabed.walls_height_m, surface_z_m=scene.water.surface_z_m,
-            beta_per_m=scene.water.beta_per_m, veil_rgb=scene.water.veil_rgb, ambient_rgb=scene.water.ambient_rgb,
+            height=_hwc(seabed.height),
+            albedo0=_hwc(seabed.albedo[0]),
+            albedo2=_hwc(seabed.albedo[2]),
+            size_m=tuple(seabed.size_m),
+            texel_m=seabed.texel_m,
+            newton_steps=self.newton_steps,
+            wall=None if seabed.wall is None else _hwc(seabed.wall),
+            wall_texel_m=seabed.wall_texel_m,
+            walls_height_m=seabed.walls_height_m,
+            surface_z_m=scene.water.surface_z_m,
+            beta_per_m=scene.water.beta_per_m,
+            veil_rgb=scene.water.veil_rgb,
+            ambient_rgb=scene.water.ambient_rgb,
             tex_freq=np.stack([f.numpy() for f, _ in waves]).astype(np.float32),
-            tex_phase=np.stack([p.numpy() for _, p in waves]).astype(np.float32))
+            tex_phase=np.stack([p.numpy() for _, p in waves]).astype(np.float32),
+        )
         self.cams: list[CameraState] = []
         for cam, lamps_T in zip(cameras, T_c_lamps):
             rays = pixel_rays(cam)
@@ -99,23 +116,31 @@ class Renderer:
             ray_len = np.linalg.norm(rt, axis=1).astype(np.float32)
             lamp_arr = np.array([[*l.p_c, *l.axis_c] for l in lamps], dtype=np.float32).reshape(-1, 6)
             idx = self.kernel.add_camera(
-                rays_c=rt, ray_len=ray_len, width=cam.width, height=cam.height, fx=cam.fx, lamps=lamp_arr,
-                lamp_rgb=scene.lights.colour_rgb, intensity=scene.lights.intensity,
-                cone_half_angle_rad=math.radians(scene.lights.cone_half_angle_deg), bs_table=table,
-                d_min_m=D_MIN_M, d_max_m=D_MAX_M)
-            self.cams.append(CameraState(cam, rt, ray_len, lamps, table,
-                                         vignette(cam, ray_len, scene.render.vignetting), idx))
+                rays_c=rt,
+                ray_len=ray_len,
+                width=cam.width,
+                height=cam.height,
+                fx=cam.fx,
+                lamps=lamp_arr,
+                lamp_rgb=scene.lights.colour_rgb,
+                intensity=scene.lights.intensity,
+                cone_half_angle_rad=math.radians(scene.lights.cone_half_angle_deg),
+                bs_table=table,
+                d_min_m=D_MIN_M,
+                d_max_m=D_MAX_M,
+            )
+            self.cams.append(CameraState(cam, rt, ray_len, lamps, table, vignette(cam, ray_len, scene.render.vignetting), idx))
         # per animal, the kernel's float row: R_w_a (9), centre (3), semi-axes (3), tones (3 + 3)
-        self._animal_rows = np.array([[*a.T_w_a[:3, :3].reshape(-1), *a.T_w_a[:3, 3], *a.semi_axes_m, *a.tone_a,
-                                       *a.tone_b] for a in animals], dtype=np.float32).reshape(-1, 21)
+        self._animal_rows = np.array(
+            [[*a.T_w_a[:3, :3].reshape(-1), *a.T_w_a[:3, 3], *a.semi_axes_m, *a.tone_a, *a.tone_b] for a in animals], dtype=np.float32
+        ).reshape(-1, 21)
         self._centres = np.array([a.T_w_a[:3, 3] for a in animals]).reshape(-1, 3)
         self._radii = np.array([a.bounding_radius_m for a in animals])
         self._appearance_index = np.full(len(animals), -1, dtype=np.int32)  # -1: procedural texture
         self.appearance_instances: list = [None] * len(animals)  # the UODD instance each animal wears
         if real_appearance and animals:
             floor_rgb = seabed.albedo[0][0].reshape(3, -1).mean(1).numpy().astype(np.float64)
-            atlas, self._appearance_index, self.appearance_instances = animal_appearances(
-                animals, appearance_seed, floor_rgb)
+            atlas, self._appearance_index, self.appearance_instances = animal_appearances(animals, appearance_seed, floor_rgb)
             if len(atlas):
                 self.kernel.set_appearances(atlas)
         self.ambient_on = 1.0
@@ -162,8 +187,14 @@ class Renderer:
         for cs, T_w_c in zip(self.cams, T_w_cams):
             af, ai = self._animals_in_view(cs.cam, T_w_c)
             rad, depth, inst = self.kernel.render(
-                camera=cs.index, R_w_c=np.ascontiguousarray(T_w_c[:3, :3], dtype=np.float32),
-                o_w=T_w_c[:3, 3].astype(np.float32), ambient_on=self.ambient_on, lamps_on=self.lamps_on,
-                animals_f=af, animals_i=ai, true_radiance=true_radiance)
+                camera=cs.index,
+                R_w_c=np.ascontiguousarray(T_w_c[:3, :3], dtype=np.float32),
+                o_w=T_w_c[:3, 3].astype(np.float32),
+                ambient_on=self.ambient_on,
+                lamps_on=self.lamps_on,
+                animals_f=af,
+                animals_i=ai,
+                true_radiance=true_radiance,
+            )
             outs.append(RenderOut(rad, depth, inst))
         return outs

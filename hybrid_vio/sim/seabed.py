@@ -38,8 +38,7 @@ def sample_grid(grid: torch.Tensor, xy: torch.Tensor, size_m: tuple[float, float
     """Bilinear lookup of a [1, C, H, W] map covering [0, sx] x [0, sy] at world xy [..., 2]."""
     shape = xy.shape[:-1]
     g = torch.stack([xy[..., 0] / size_m[0] * 2.0 - 1.0, xy[..., 1] / size_m[1] * 2.0 - 1.0], dim=-1)
-    out = F.grid_sample(grid, g.reshape(1, 1, -1, 2).to(grid.dtype), mode="bilinear", padding_mode="border",
-                        align_corners=False)
+    out = F.grid_sample(grid, g.reshape(1, 1, -1, 2).to(grid.dtype), mode="bilinear", padding_mode="border", align_corners=False)
     return out[0, :, 0].T.reshape(*shape, grid.shape[1])
 
 

@@ -60,9 +60,18 @@ def scaled_scene(scene: SceneConfig, scale: float) -> SceneConfig:
         return scene
     if not 0.1 <= scale <= 1.0:
         raise InputError(f"render scale {scale} must be within 0.1..1")
-    cams = tuple(replace(c, width=int(round(c.width * scale)), height=int(round(c.height * scale)),
-                         fx=c.fx * scale, fy=c.fy * scale, cx=(c.cx + 0.5) * scale - 0.5, cy=(c.cy + 0.5) * scale - 0.5)
-                 for c in scene.rig.cameras)
+    cams = tuple(
+        replace(
+            c,
+            width=int(round(c.width * scale)),
+            height=int(round(c.height * scale)),
+            fx=c.fx * scale,
+            fy=c.fy * scale,
+            cx=(c.cx + 0.5) * scale - 0.5,
+            cy=(c.cy + 0.5) * scale - 0.5,
+        )
+        for c in scene.rig.cameras
+    )
     return replace(scene, rig=replace(scene.rig, cameras=cams))
 
 
@@ -86,15 +95,25 @@ def build_world(scene: SceneConfig, seed: int, duration_s: float, render: bool =
     except ValueError as exc:
         raise InputError(f"scene {scene.name}: trajectory: {exc}") from None
     ahead = traj.position(0.0)[:2] + traj.rotation(0.0).apply([1.6, 0.0, 0.0])[:2]
-    animals = place_animals(scene.animals.counts, scene.seabed.size_m,
-                            lambda xy: seabed.height_at(torch.as_tensor(xy, dtype=torch.float32)).numpy(),
-                            seed, scene.animals.clustered, first_patch_xy=ahead)
+    animals = place_animals(
+        scene.animals.counts,
+        scene.seabed.size_m,
+        lambda xy: seabed.height_at(torch.as_tensor(xy, dtype=torch.float32)).numpy(),
+        seed,
+        scene.animals.clustered,
+        first_patch_xy=ahead,
+    )
     T_c_lamps = []
     for link in kin.camera_links:
         T_c_b = np.linalg.inv(kin.T_b(link))
         T_c_lamps.append([T_c_b @ kin.T_b(l) for l in kin.light_links])
-    renderer = (Renderer(scene, list(rig.cameras), T_c_lamps, seabed, animals, appearance_seed=seed,
-                         real_appearance=scene.animals.appearance == "uodd") if render else None)
+    renderer = (
+        Renderer(
+            scene, list(rig.cameras), T_c_lamps, seabed, animals, appearance_seed=seed, real_appearance=scene.animals.appearance == "uodd"
+        )
+        if render
+        else None
+    )
     snow = MarineSnow(scene.water.snow_per_m3, seed)
     return World(scene, seed, rig, kin, seabed, animals, traj, renderer, snow)
 
@@ -103,8 +122,7 @@ def camera_offsets_ns(world: World) -> np.ndarray:
     """Frame stamps (mid-exposure) from the start, leaving half an exposure at both ends."""
     rate = world.scene.rig.camera_rate_hz
     half = world.scene.render.exposure_s / 2
-    offs = np.rint(np.arange(int(np.floor((world.traj.duration_s - 2 * half) * rate)) + 1) * (1e9 / rate)
-                   + half * 1e9).astype(np.int64)
+    offs = np.rint(np.arange(int(np.floor((world.traj.duration_s - 2 * half) * rate)) + 1) * (1e9 / rate) + half * 1e9).astype(np.int64)
     return offs[offs * 1e-9 <= world.traj.duration_s - half]
 
 
@@ -120,8 +138,7 @@ def in_blackout(world: World, t_s: float) -> bool:
     return a <= t_s < b
 
 
-def render_frame(world: World, t_s: float, frame_index: int,
-                 cpu_s: dict[str, float] | None = None) -> tuple[list[np.ndarray], list]:
+def render_frame(world: World, t_s: float, frame_index: int, cpu_s: dict[str, float] | None = None) -> tuple[list[np.ndarray], list]:
     """Images (uint8) and the RenderOut of every camera at time t_s (mid-exposure).
     ``cpu_s``: if given, the process CPU seconds of each stage are added to it (bench)."""
     scene = world.scene
@@ -139,8 +156,9 @@ def render_frame(world: World, t_s: float, frame_index: int,
     for k, (cs, out, T_w_c) in enumerate(zip(r.cams, outs, T_w_cs)):
         img = out.radiance
         if scene.water.snow_per_m3 > 0:
-            img = world.snow.render(cs.cam, T_w_c, cs.lamps, scene.lights, scene.water, r.ambient_on,
-                                    r.lamps_on, out.depth_m, out=img.copy())
+            img = world.snow.render(
+                cs.cam, T_w_c, cs.lamps, scene.lights, scene.water, r.ambient_on, r.lamps_on, out.depth_m, out=img.copy()
+            )
             clock.lap("marine snow")
         if taps > 1:
             half = scene.render.exposure_s / 2
@@ -168,9 +186,20 @@ class _StageClock:
             self.t = now
 
 
-def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: float | None = None,
-             short: bool = False, write_depth: bool = True, imu_noise: bool = True, overwrite: bool = False,
-             render_scale: float = 1.0, frames: bool = True, progress=None, workers: int = 0) -> dict:
+def simulate(
+    scene: SceneConfig,
+    seed: int,
+    out_dir: str | Path,
+    duration_s: float | None = None,
+    short: bool = False,
+    write_depth: bool = True,
+    imu_noise: bool = True,
+    overwrite: bool = False,
+    render_scale: float = 1.0,
+    frames: bool = True,
+    progress=None,
+    workers: int = 0,
+) -> dict:
     """Writes the sequence; returns a summary (counts, timings). ``frames=False`` writes the
     inertial part only (IMU, pressure, ground truth, animals): for IMU checks in seconds.
     ``workers`` > 1 renders frames in that many processes (same bytes as one); 0 chooses."""
@@ -196,8 +225,7 @@ def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: flo
             w.write_imu(ImuSample(int(imu_ns[k]), imu.gyro_b_radps[k], imu.accel_b_mps2[k]))
         _write_groundtruth(w, world, imu, imu_ns)
         if rig.pressure is not None:
-            for s in synthesize_pressure(world.traj, scene.rig.pressure, scene.water.surface_z_m, t0,
-                                         np.random.default_rng([seed, 2])):
+            for s in synthesize_pressure(world.traj, scene.rig.pressure, scene.water.surface_z_m, t0, np.random.default_rng([seed, 2])):
                 w.write_pressure(s)
         cocos = [CocoWriter(cam) for cam in rig.cameras]
         t1 = time.perf_counter()
@@ -220,11 +248,19 @@ def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: flo
             coco.write(w.mav0 / f"cam{k}" / "annotations.json")
         worn = pick_instances(world.animals, seed) if frames else None
         write_animals_json(w.tmp / "animals.json", world.animals, scene.name, seed, worn)
-        summary = {"scene": scene.name, "seed": seed, "duration_s": world.traj.duration_s,
-                   "frames": len(cam_ns), "cameras": len(rig.cameras), "imu_samples": len(imu.t_s),
-                   "animals": len(world.animals), "imu_noise": imu_noise, "depth_maps": write_depth,
-                   "path_length_m": float(np.linalg.norm(np.diff(world.traj.position(imu.t_s), axis=0), axis=1).sum()),
-                   "blackout_window_s": list(blackout_window(world))}
+        summary = {
+            "scene": scene.name,
+            "seed": seed,
+            "duration_s": world.traj.duration_s,
+            "frames": len(cam_ns),
+            "cameras": len(rig.cameras),
+            "imu_samples": len(imu.t_s),
+            "animals": len(world.animals),
+            "imu_noise": imu_noise,
+            "depth_maps": write_depth,
+            "path_length_m": float(np.linalg.norm(np.diff(world.traj.position(imu.t_s), axis=0), axis=1).sum()),
+            "blackout_window_s": list(blackout_window(world)),
+        }
         tmp = w.tmp / "sim.json.tmp"
         tmp.write_text(json.dumps(summary, indent=1))  # no timings here: same seed, same bytes
         os.replace(tmp, w.tmp / "sim.json")
@@ -236,8 +272,7 @@ def simulate(scene: SceneConfig, seed: int, out_dir: str | Path, duration_s: flo
 def _write_groundtruth(w: AslWriter, world: World, imu: ImuSeries, imu_ns: np.ndarray) -> None:
     t = imu.t_s
     q = world.traj.rotation(t).as_quat()
-    traj = Trajectory(imu_ns, world.traj.position(t), q, frame="b", source=f"sim:{world.scene.name}",
-                      v_w=world.traj.velocity(t))
+    traj = Trajectory(imu_ns, world.traj.position(t), q, frame="b", source=f"sim:{world.scene.name}", v_w=world.traj.velocity(t))
     w.write_groundtruth(traj, imu.b_g, imu.b_a)
 
 

@@ -39,13 +39,22 @@ def true_radiance_images(world, t_s: float, linear: bool = False) -> list[np.nda
     images = []
     for cs, o in zip(r.cams, outs):
         zero = np.zeros((3 if colour else 1, *o.radiance.shape[1:]), dtype=np.float32)
-        images.append(_native.expose(radiance=o.radiance, vignette=cs.vignette, noise=zero, gain=cfg.gain,
-                                     shot_noise=0.0, read_noise=0.0, gamma=cfg.gamma, colour=colour))
+        images.append(
+            _native.expose(
+                radiance=o.radiance,
+                vignette=cs.vignette,
+                noise=zero,
+                gain=cfg.gain,
+                shot_noise=0.0,
+                read_noise=0.0,
+                gamma=cfg.gamma,
+                colour=colour,
+            )
+        )
     return images
 
 
-def write_true_radiance(world, seq_dir: str | Path, t0_ns: int, offsets_ns: np.ndarray,
-                        frame_indices: list[int]) -> list[Path]:
+def write_true_radiance(world, seq_dir: str | Path, t0_ns: int, offsets_ns: np.ndarray, frame_indices: list[int]) -> list[Path]:
     """``<seq>/mav0/cam<k>/true_radiance/<stamp_ns>.png`` for the chosen frame indices (the
     stamps of the recorded frames: ``t0_ns + offsets_ns[i]``). Returns the paths written."""
     written = []

@@ -46,13 +46,14 @@ def _hg(cos_theta: torch.Tensor, g: float = HG_G) -> torch.Tensor:
 
 def spot(cos_off_axis: torch.Tensor, half_angle_deg: float) -> torch.Tensor:
     ang = torch.acos(cos_off_axis.clamp(-1.0, 1.0))
-    return torch.exp(-(ang / math.radians(half_angle_deg)) ** 2)
+    return torch.exp(-((ang / math.radians(half_angle_deg)) ** 2))
 
 
-def backscatter_table(rays_c: np.ndarray, lamps: list[Lamp], water: WaterConfig, lights: LightsConfig,
-                      stride: int = 8, n_steps: int = 160) -> torch.Tensor:
+def backscatter_table(
+    rays_c: np.ndarray, lamps: list[Lamp], water: WaterConfig, lights: LightsConfig, stride: int = 8, n_steps: int = 160
+) -> torch.Tensor:
     """[1, 3, N_D, h, w] cumulative lamp backscatter S(pixel, d) on a coarse pixel grid."""
-    r = torch.as_tensor(rays_c[stride // 2::stride, stride // 2::stride], dtype=torch.float64)
+    r = torch.as_tensor(rays_c[stride // 2 :: stride, stride // 2 :: stride], dtype=torch.float64)
     h, w = r.shape[:2]
     dirs = r / r.norm(dim=-1, keepdim=True)  # unit
     s = torch.logspace(math.log10(0.01), math.log10(D_MAX_M), n_steps, dtype=torch.float64)
@@ -67,12 +68,17 @@ def backscatter_table(rays_c: np.ndarray, lamps: list[Lamp], water: WaterConfig,
         sp = spot((Ld * torch.as_tensor(lamp.axis_c)).sum(-1), lights.cone_half_angle_deg)
         # scattering angle between the lamp's light and the direction back to the camera
         phase = _hg((Ld * -dirs[:, :, None, :]).sum(-1))
-        e = lights.intensity * sp / rl ** 2
+        e = lights.intensity * sp / rl**2
         integrand += (e * phase)[..., None] * col * torch.exp(-beta * (rl[..., None] + s[None, None, :, None]))
     integrand *= water.scatter_albedo * beta
     ds = torch.diff(s)
-    cum = torch.cat([torch.zeros(h, w, 1, 3, dtype=torch.float64),
-                     torch.cumsum(0.5 * (integrand[:, :, 1:] + integrand[:, :, :-1]) * ds[None, None, :, None], 2)], 2)
+    cum = torch.cat(
+        [
+            torch.zeros(h, w, 1, 3, dtype=torch.float64),
+            torch.cumsum(0.5 * (integrand[:, :, 1:] + integrand[:, :, :-1]) * ds[None, None, :, None], 2),
+        ],
+        2,
+    )
     nodes = torch.logspace(math.log10(D_MIN_M), math.log10(D_MAX_M), N_D, dtype=torch.float64)
     idx = torch.searchsorted(s, nodes).clamp(1, n_steps - 1)
     s0, s1 = s[idx - 1], s[idx]

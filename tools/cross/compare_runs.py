@@ -36,13 +36,18 @@ def compare(seq: Path, x86_tum: Path, arm_tum: Path) -> dict:
     ate_x86 = evaluate_trajectory(gt, x86, EvalOptions(align="se3"), skip_empty_rpe=True).ate.trans
     ate_arm = evaluate_trajectory(gt, arm, EvalOptions(align="se3"), skip_empty_rpe=True).ate.trans
     same_stamps = len(x86) == len(arm) and bool(np.array_equal(x86.t_ns, arm.t_ns))
-    result = {"poses": {"x86_64": len(x86), "aarch64": len(arm)}, "same_stamps": same_stamps,
-              "ate_vs_gt_rmse_m": {"x86_64": ate_x86.rmse, "aarch64": ate_arm.rmse}}
+    result = {
+        "poses": {"x86_64": len(x86), "aarch64": len(arm)},
+        "same_stamps": same_stamps,
+        "ate_vs_gt_rmse_m": {"x86_64": ate_x86.rmse, "aarch64": ate_arm.rmse},
+    }
     if same_stamps:
         diff_m = np.linalg.norm(arm.p_w - x86.p_w, axis=1)
-        result["aarch64_vs_x86_64"] = {"ate_rmse_m": float(np.sqrt(np.mean(diff_m**2))),
-                                       "max_position_diff_m": float(diff_m.max()),
-                                       "bit_equal": bool(np.array_equal(arm.p_w, x86.p_w) and np.array_equal(arm.q_w_xyzw, x86.q_w_xyzw))}
+        result["aarch64_vs_x86_64"] = {
+            "ate_rmse_m": float(np.sqrt(np.mean(diff_m**2))),
+            "max_position_diff_m": float(diff_m.max()),
+            "bit_equal": bool(np.array_equal(arm.p_w, x86.p_w) and np.array_equal(arm.q_w_xyzw, x86.q_w_xyzw)),
+        }
     return result
 
 
@@ -51,18 +56,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seq", required=True, type=Path, help="ASL sequence folder (ground truth)")
     ap.add_argument("--x86", required=True, type=Path, help="trajectory.tum of the x86_64 run")
     ap.add_argument("--arm", required=True, type=Path, help="trajectory.tum of the aarch64 run")
-    ap.add_argument("--max-diff-of-ate", type=float, default=DEFAULT_MAX_DIFF_OF_ATE,
-                    help=f"largest allowed position difference, times the x86 ATE RMSE (default {DEFAULT_MAX_DIFF_OF_ATE})")
-    ap.add_argument("--max-ate-change", type=float, default=DEFAULT_MAX_ATE_CHANGE,
-                    help=f"largest allowed relative change of the ATE RMSE (default {DEFAULT_MAX_ATE_CHANGE})")
+    ap.add_argument(
+        "--max-diff-of-ate",
+        type=float,
+        default=DEFAULT_MAX_DIFF_OF_ATE,
+        help=f"largest allowed position difference, times the x86 ATE RMSE (default {DEFAULT_MAX_DIFF_OF_ATE})",
+    )
+    ap.add_argument(
+        "--max-ate-change",
+        type=float,
+        default=DEFAULT_MAX_ATE_CHANGE,
+        help=f"largest allowed relative change of the ATE RMSE (default {DEFAULT_MAX_ATE_CHANGE})",
+    )
     args = ap.parse_args(argv)
     result = compare(args.seq, args.x86, args.arm)
     ate_x86, ate_arm = result["ate_vs_gt_rmse_m"]["x86_64"], result["ate_vs_gt_rmse_m"]["aarch64"]
-    result["tolerance"] = {"max_position_diff_m": args.max_diff_of_ate * ate_x86,
-                           "max_ate_change_m": args.max_ate_change * ate_x86}
+    result["tolerance"] = {"max_position_diff_m": args.max_diff_of_ate * ate_x86, "max_ate_change_m": args.max_ate_change * ate_x86}
     diff = result.get("aarch64_vs_x86_64", {}).get("max_position_diff_m", float("inf"))
-    result["within_tolerance"] = (result["same_stamps"] and diff <= result["tolerance"]["max_position_diff_m"]
-                                  and abs(ate_arm - ate_x86) <= result["tolerance"]["max_ate_change_m"])
+    result["within_tolerance"] = (
+        result["same_stamps"]
+        and diff <= result["tolerance"]["max_position_diff_m"]
+        and abs(ate_arm - ate_x86) <= result["tolerance"]["max_ate_change_m"]
+    )
     print(json.dumps(result, indent=2))
     return 0 if result["within_tolerance"] else 1
 

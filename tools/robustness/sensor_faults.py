@@ -24,17 +24,27 @@ from hybrid_vio.sim.faults import GT_CSV, Fault, inject, original_stamp_ns, segm
 
 def cases(duration_s: float) -> list[Fault]:
     at = duration_s / 2
-    return [Fault("clean"), Fault("clock_jump", at, 3600.0), Fault("clock_jump", at, 7.0e9),
-            Fault("stamp_outlier", at, 7.0e18), Fault("imu_spikes", at, 5), Fault("imu_nan", at, 5),
-            Fault("imu_gap", at, 1.0), Fault("cam0_missing"), Fault("cam1_short", at), Fault("imu_short", at)]
+    return [
+        Fault("clean"),
+        Fault("clock_jump", at, 3600.0),
+        Fault("clock_jump", at, 7.0e9),
+        Fault("stamp_outlier", at, 7.0e18),
+        Fault("imu_spikes", at, 5),
+        Fault("imu_nan", at, 5),
+        Fault("imu_gap", at, 1.0),
+        Fault("cam0_missing"),
+        Fault("cam1_short", at),
+        Fault("imu_short", at),
+    ]
 
 
 def run_case(seq: Path, fault: Fault, work: Path, config: Path) -> dict:
     name = f"{fault.kind}_{fault.at_s:g}_{fault.size:g}"
     faulted = inject(seq, work / f"seq_{name}", fault)
     out = work / f"run_{name}"
-    proc = subprocess.run([hvio_run_path(), "run", "--seq", str(faulted), "--config", str(config), "--out", str(out)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [hvio_run_path(), "run", "--seq", str(faulted), "--config", str(config), "--out", str(out)], capture_output=True, text=True
+    )
     row = {"case": fault.label(), "exit": proc.returncode, "stderr": proc.stderr.strip().splitlines()[-1:] or [""]}
     info_path = out / "run.json"
     info = json.loads(info_path.read_text()) if info_path.exists() else {}
@@ -67,21 +77,30 @@ def first_imu_stamp_ns(seq: Path) -> int:
 
 def table(rows: list[dict], duration_s: float, seed: int, late_starts: list[float]) -> str:
     clean = rows[0]["segments"][0]["ate_rmse_m"] if rows[0]["segments"] else float("nan")
-    lines = [f"## Sensor faults (tank_survey, {duration_s:g} s, seed {seed}, `hvio-run run`)", "",
-             "Produced by `.venv/bin/python tools/robustness/sensor_faults.py "
-             f"--duration {duration_s:g} --seed {seed}"
-             + (" --late-starts " + " ".join(f"{s:g}" for s in late_starts) if late_starts else "")
-             + "`. ATE: SE3-aligned per segment (a restart of the estimator "
-             f"starts a new world frame); the clean run's ATE is {clean:.3f} m.", "",
-             "x clean: the segment's ATE over the clean run's on the same span (aligned on its own).", "",
-             "| case | status | exit | segments: poses, ATE m (clean on the span m, x clean, % of path) "
-             "| largest step m | reasons |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        f"## Sensor faults (tank_survey, {duration_s:g} s, seed {seed}, `hvio-run run`)",
+        "",
+        "Produced by `.venv/bin/python tools/robustness/sensor_faults.py "
+        f"--duration {duration_s:g} --seed {seed}"
+        + (" --late-starts " + " ".join(f"{s:g}" for s in late_starts) if late_starts else "")
+        + "`. ATE: SE3-aligned per segment (a restart of the estimator "
+        f"starts a new world frame); the clean run's ATE is {clean:.3f} m.",
+        "",
+        "x clean: the segment's ATE over the clean run's on the same span (aligned on its own).",
+        "",
+        "| case | status | exit | segments: poses, ATE m (clean on the span m, x clean, % of path) | largest step m | reasons |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        segs = "; ".join(f"{s['n_poses']}, {s['ate_rmse_m']:.3f} ({s['clean_ate_m']:.3f}, "
-                         f"{s['ate_rmse_m'] / s['clean_ate_m']:.1f}x, "
-                         f"{100 * s['ate_rmse_m'] / max(s['path_m'], 1e-9):.2f} % of path)"
-                         for s in r["segments"]) or "-"
+        segs = (
+            "; ".join(
+                f"{s['n_poses']}, {s['ate_rmse_m']:.3f} ({s['clean_ate_m']:.3f}, "
+                f"{s['ate_rmse_m'] / s['clean_ate_m']:.1f}x, "
+                f"{100 * s['ate_rmse_m'] / max(s['path_m'], 1e-9):.2f} % of path)"
+                for s in r["segments"]
+            )
+            or "-"
+        )
         step = max((s["max_step_m"] for s in r["segments"]), default=float("nan"))
         reasons = "; ".join(r["reasons"]) or "-"
         lines.append(f"| {r['case']} | {r['status']} | {r['exit']} | {segs} | {step:.3f} | {reasons} |")
@@ -94,16 +113,20 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--scale", type=float, default=1.0, help="image scale of the simulation")
     ap.add_argument("--out", default=str(REPO / "docs" / "robustness_faults.md"))
-    ap.add_argument("--late-starts", type=float, nargs="*", default=[],
-                    help="also run the recording cut to start at these seconds (no fault), ATE printed")
+    ap.add_argument(
+        "--late-starts",
+        type=float,
+        nargs="*",
+        default=[],
+        help="also run the recording cut to start at these seconds (no fault), ATE printed",
+    )
     args = ap.parse_args()
     from hybrid_vio.sim.config import load_scene
     from hybrid_vio.sim.simulate import simulate
 
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        simulate(load_scene("tank_survey"), seed=args.seed, out_dir=work / "seq", duration_s=args.duration,
-                 render_scale=args.scale)
+        simulate(load_scene("tank_survey"), seed=args.seed, out_dir=work / "seq", duration_s=args.duration, render_scale=args.scale)
         config = REPO / "configs" / "runtime" / "tank_survey.yaml"
         rows = []
         gt, t_imu0_ns = read_euroc_csv(work / "seq" / "mav0" / GT_CSV), first_imu_stamp_ns(work / "seq")
