@@ -30,6 +30,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "bench"))
+
+from bench_estimator import simulate  # noqa: E402  (one simulation rule for every bench)
 
 MODES = {
     "detector": [],
@@ -37,31 +40,6 @@ MODES = {
     "oracle-M6off": ["--oracle-boxes", "--set", "census.deform_on_loop=false"],
     "off": ["--set", "census.enabled=false"],
 }
-
-
-def simulate(scene: str, seed: int, duration: float, scale: float, out: Path) -> None:
-    if (out / "animals.json").exists():
-        return
-    cmd = [
-        sys.executable,
-        "-m",
-        "hybrid_vio.cli.main",
-        "simulate",
-        "--scene",
-        scene,
-        "--seed",
-        str(seed),
-        "--duration",
-        str(duration),
-        "--scale",
-        str(scale),
-        "--no-depth",
-        "--out",
-        str(out),
-        "--overwrite",
-    ]
-    print("[bench] simulating:", " ".join(cmd[3:]), flush=True)
-    subprocess.run(cmd, check=True, cwd=REPO, stdout=subprocess.DEVNULL)
 
 
 def run_one(seq: Path, config: Path, out: Path, extra: list[str], reuse: bool) -> dict:
@@ -145,7 +123,7 @@ def main() -> int:
         for seed in a.seeds:
             name = f"{scene}_s{seed}_{a.duration:g}s" + (f"_x{a.scale:g}" if a.scale != 1 else "")
             seq = (a.sim_cache or a.work / "sequences") / name
-            simulate(scene, seed, a.duration, a.scale, seq)
+            simulate(scene, seed, a.duration, a.scale, seq, quiet=True)
             config = REPO / "configs" / "runtime" / f"{scene}.yaml"
             infos = {m: run_one(seq, config, a.work / "runs" / f"{name}_{m}", MODES[m], a.reuse) for m in a.modes}
             off_cpu = infos["off"]["timing"]["pipeline_cpu_s"] if "off" in infos else None

@@ -98,29 +98,14 @@ def variant_config(scene: str, variant: str, out_dir: Path) -> Path:
     return path
 
 
-def simulate(scene: str, seed: int, duration: float, scale: float, out: Path) -> None:
-    if (out / "mav0" / "state_groundtruth_estimate0" / "data.csv").exists():
+def simulate(scene: str, seed: int, duration: float, scale: float, out: Path, quiet: bool = False) -> None:
+    """The scene's sequence in ``out`` (kept if it is there), as every bench simulates it."""
+    if (out / "mav0" / "state_groundtruth_estimate0" / "data.csv").exists() and (out / "animals.json").exists():
         return
-    cmd = [
-        sys.executable,
-        "-m",
-        "hybrid_vio.cli.main",
-        "simulate",
-        "--scene",
-        scene,
-        "--seed",
-        str(seed),
-        "--duration",
-        str(duration),
-        "--scale",
-        str(scale),
-        "--no-depth",
-        "--out",
-        str(out),
-        "--overwrite",
-    ]
+    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "simulate", "--scene", scene, "--seed", str(seed)]
+    cmd += ["--duration", str(duration), "--scale", str(scale), "--no-depth", "--out", str(out), "--overwrite"]
     print("[bench] simulating:", " ".join(cmd[3:]), flush=True)
-    subprocess.run(cmd, check=True, cwd=REPO)
+    subprocess.run(cmd, check=True, cwd=REPO, stdout=subprocess.DEVNULL if quiet else None)
 
 
 def ate_percent(run_dir: Path, seq_root: Path, name: str) -> float:

@@ -35,36 +35,12 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "bench"))
+
+from bench_estimator import simulate  # noqa: E402  (one simulation rule for every bench)
 
 FALSE_LOOP_M, FALSE_LOOP_DEG = 0.3, 5.0  # issue 19's definition of a false loop
-
-
 REVISIT_M = 0.5  # a revisit: the camera's footprint (about 1 m at the tanks' altitude) half over an old one
-
-
-def simulate(scene: str, seed: int, duration: float, out: Path, scale: float = 1.0) -> None:
-    if (out / "mav0" / "state_groundtruth_estimate0" / "data.csv").exists():
-        return
-    cmd = [
-        sys.executable,
-        "-m",
-        "hybrid_vio.cli.main",
-        "simulate",
-        "--scene",
-        scene,
-        "--seed",
-        str(seed),
-        "--duration",
-        str(duration),
-        "--no-depth",
-        "--out",
-        str(out),
-        "--overwrite",
-        "--scale",
-        str(scale),
-    ]
-    print("[bench] simulating:", " ".join(cmd[3:]), flush=True)
-    subprocess.run(cmd, check=True, cwd=REPO)
 
 
 def ate_percent(gt, run_dir: Path, name: str) -> float:
@@ -217,7 +193,7 @@ def bench_row(a, scene: str, seed: int, variant: str) -> str:
 
     name = f"{scene}_s{seed}_{a.duration:g}s" + (f"_x{a.scale:g}" if a.scale != 1.0 else "")
     seq = (a.sim_cache or a.work / "sequences") / name
-    simulate(scene, seed, a.duration, seq, a.scale)
+    simulate(scene, seed, a.duration, a.scale, seq)
     out = a.work / "runs" / f"{name}_{variant}"
     info = run_one(seq, run_config(a, scene, name, variant), out, a.reuse)
     gt = read_trajectory(find_groundtruth(seq.parent, name))
