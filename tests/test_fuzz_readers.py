@@ -844,8 +844,11 @@ def test_a_reader_raising_a_bare_exception_fails_the_property(module, error, rea
     mod = importlib.import_module(module)
     assert getattr(mod, error) in (InputError, ConfigError)
     monkeypatch.setattr(mod, error, BareError)
+    # It stops at the first case that reaches a raise; ros_sequence's sit behind the bag
+    # reader's own checks, and 200-400 cases did not always reach them (the cases change
+    # with the test's source, hypothesis' derandomised seed): room enough.
     with pytest.raises(BareError):
-        run_property(fixture, 400, shrink=False)
+        run_property(fixture, 2000, shrink=False)
 
 
 def test_a_nan_let_through_fails_the_property(asl, monkeypatch):
