@@ -369,13 +369,17 @@ struct VioEstimator::Impl {
     return T_w_b.compose(T_b_c0).transformFrom(p_c0);
   }
 
+  // Camera `cam`'s (undistorted, pinhole) pixel of a point in its frame, in front of it.
+  gtsam::Point2 pinholePx(int cam, const gtsam::Point3& p_c) const {
+    const auto& c = rig.cameras[cam];
+    return {c.fx * p_c.x() / p_c.z() + c.cx, c.fy * p_c.y() / p_c.z() + c.cy};
+  }
+
   double reprojectionErrorPx(int cam, const gtsam::Pose3& T_w_b, const gtsam::Point3& p_w,
                              const gtsam::Point2& measured) const {
     const gtsam::Point3 p_c = T_w_b.compose(T_b_c(cam)).transformTo(p_w);
     if (p_c.z() <= kMinPointDepthM) return std::numeric_limits<double>::infinity();
-    const auto& c = rig.cameras[cam];
-    const gtsam::Point2 uv(c.fx * p_c.x() / p_c.z() + c.cx, c.fy * p_c.y() / p_c.z() + c.cy);
-    return (uv - measured).norm();
+    return (pinholePx(cam, p_c) - measured).norm();
   }
 
   // Multi-view triangulation of a left-camera track: the current view (last in `views`, at the
@@ -551,13 +555,13 @@ struct VioEstimator::Impl {
   // max_depth_m, within the image the principal point implies plus the search radius.
   LocalMap::Projection leftProjection(const gtsam::Pose3& T_w_b_pred) const {
     const gtsam::Pose3 T_w_c = T_w_b_pred.compose(T_b_c(0));
-    const CameraGeometry c = rig.cameras[0];
+    const CameraGeometry& c = rig.cameras[0];
     const double margin_px = opt.map_search_radius_px, max_depth_m = opt.max_depth_m, min_depth_m = opt.min_depth_m;
-    return [=](const gtsam::Point3& p_w) -> std::optional<gtsam::Point2> {
+    return [=, &c](const gtsam::Point3& p_w) -> std::optional<gtsam::Point2> {
       if ((p_w - T_w_c.translation()).norm() > max_depth_m) return std::nullopt;
       const gtsam::Point3 p_c = T_w_c.transformTo(p_w);
       if (p_c.z() < min_depth_m) return std::nullopt;
-      const gtsam::Point2 uv(c.fx * p_c.x() / p_c.z() + c.cx, c.fy * p_c.y() / p_c.z() + c.cy);
+      const gtsam::Point2 uv = pinholePx(0, p_c);
       if (uv.x() < -margin_px || uv.y() < -margin_px || uv.x() > 2 * c.cx + margin_px || uv.y() > 2 * c.cy + margin_px)
         return std::nullopt;
       return uv;
