@@ -23,8 +23,6 @@ time (run.json `timing.rss_mb_per_minute`).
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -32,7 +30,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "bench"))
 
-from bench_estimator import simulate  # noqa: E402  (one simulation rule for every bench)
+from bench_estimator import hvio_run, simulate  # noqa: E402  (one way to simulate and run for every bench)
 
 MODES = {
     "detector": [],
@@ -40,29 +38,6 @@ MODES = {
     "oracle-M6off": ["--oracle-boxes", "--set", "census.deform_on_loop=false"],
     "off": ["--set", "census.enabled=false"],
 }
-
-
-def run_one(seq: Path, config: Path, out: Path, extra: list[str], reuse: bool) -> dict:
-    if not (reuse and (out / "run.json").exists()):
-        cmd = [
-            sys.executable,
-            "-m",
-            "hybrid_vio.cli.main",
-            "run",
-            "--seq",
-            str(seq),
-            "--config",
-            str(config),
-            "--out",
-            str(out),
-            "--overwrite",
-            "--no-mcap",
-            *extra,
-        ]
-        p = subprocess.run(cmd, cwd=REPO, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        if not (out / "run.json").exists():
-            raise SystemExit(f"[bench] run failed: {' '.join(cmd)}\n{p.stderr[-2000:]}")
-    return json.loads((out / "run.json").read_text())
 
 
 SHORT = {"sea_cucumber": "cuc", "sea_urchin": "urc", "scallop": "sca"}
@@ -125,7 +100,7 @@ def main() -> int:
             seq = (a.sim_cache or a.work / "sequences") / name
             simulate(scene, seed, a.duration, a.scale, seq, quiet=True)
             config = REPO / "configs" / "runtime" / f"{scene}.yaml"
-            infos = {m: run_one(seq, config, a.work / "runs" / f"{name}_{m}", MODES[m], a.reuse) for m in a.modes}
+            infos = {m: hvio_run(seq, config, a.work / "runs" / f"{name}_{m}", MODES[m], a.reuse) for m in a.modes}
             off_cpu = infos["off"]["timing"]["pipeline_cpu_s"] if "off" in infos else None
             for m, info in infos.items():
                 rep = None if m == "off" else evaluate_census(a.work / "runs" / f"{name}_{m}", seq)

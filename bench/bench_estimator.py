@@ -108,6 +108,18 @@ def simulate(scene: str, seed: int, duration: float, scale: float, out: Path, qu
     subprocess.run(cmd, check=True, cwd=REPO, stdout=subprocess.DEVNULL if quiet else None)
 
 
+def hvio_run(seq: Path, config: Path, out: Path, extra: list[str], reuse: bool = False) -> dict:
+    """`hvio run` of ``seq`` with ``config`` and ``extra`` arguments into ``out`` (no run.mcap);
+    its run.json, kept from an earlier run with ``reuse``. No run.json stops the bench."""
+    if not (reuse and (out / "run.json").exists()):
+        cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "run", "--seq", str(seq), "--config", str(config)]
+        cmd += ["--out", str(out), "--overwrite", "--no-mcap", *extra]
+        p = subprocess.run(cmd, cwd=REPO, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if not (out / "run.json").exists():
+            raise SystemExit(f"[bench] run failed: {' '.join(cmd)}\n{p.stderr[-2000:]}")
+    return json.loads((out / "run.json").read_text())
+
+
 def ate_percent(run_dir: Path, seq_root: Path, name: str) -> float:
     """ATE RMSE in % of path for one run, by the evaluation suite's readers and rules."""
     from hybrid_vio.errors import InputError

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -37,7 +36,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "bench"))
 
-from bench_estimator import simulate  # noqa: E402  (one simulation rule for every bench)
+from bench_estimator import hvio_run, simulate  # noqa: E402  (one way to simulate and run for every bench)
 
 FALSE_LOOP_M, FALSE_LOOP_DEG = 0.3, 5.0  # issue 19's definition of a false loop
 REVISIT_M = 0.5  # a revisit: the camera's footprint (about 1 m at the tanks' altitude) half over an old one
@@ -117,31 +116,6 @@ def revisit_recall(gt, nodes_tum: Path, loops: list[dict], min_age_s: float) -> 
     return found, episodes
 
 
-def run_one(seq: Path, config: Path, out: Path, reuse: bool) -> dict:
-    if reuse and (out / "run.json").exists():
-        return json.loads((out / "run.json").read_text())
-    cmd = [
-        sys.executable,
-        "-m",
-        "hybrid_vio.cli.main",
-        "run",
-        "--seq",
-        str(seq),
-        "--config",
-        str(config),
-        "--out",
-        str(out),
-        "--overwrite",
-        "--no-mcap",
-        "--set",
-        "loop.enabled=true",
-        "--set",
-        "census.enabled=false",
-    ]
-    subprocess.run(cmd, cwd=REPO, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    return json.loads((out / "run.json").read_text())
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", nargs="+", default=["tank_circuit"])
@@ -170,21 +144,12 @@ def main() -> int:
     return 0
 
 
-def run_config(a, scene: str, name: str, variant: str) -> Path:
-    """The scene's runtime config with the variant and --set overrides as an overlay (a key
-    without a section is a loop.* key)."""
-    sections: dict[str, list[str]] = {}
-    for kv in [*a.set, f"loop.place_recognition={variant}"]:
-        key, value = kv.split("=", 1)
-        section, leaf = key.split(".", 1) if "." in key else ("loop", key)
-        sections.setdefault(section, []).append(f"  {leaf}: {value}")
-    config = a.work / f"{name}_{variant}.yaml"
-    config.parent.mkdir(parents=True, exist_ok=True)
-    body = [f"base: {REPO / 'configs' / 'runtime' / f'{scene}.yaml'}"]
-    for section, lines in sections.items():
-        body += [f"{section}:", *lines]
-    config.write_text("\n".join(body) + "\n")
-    return config
+def run_overrides(a, variant: str) -> list[str]:
+    """The run's --set arguments: the user's (a key without a section is a loop.* key), the
+    variant's place recognition, then the bench's own (loop closure on, no census)."""
+    sets = [kv if "." in kv.split("=", 1)[0] else f"loop.{kv}" for kv in a.set]
+    sets += [f"loop.place_recognition={variant}", "loop.enabled=true", "census.enabled=false"]
+    return [arg for kv in sets for arg in ("--set", kv)]
 
 
 def bench_row(a, scene: str, seed: int, variant: str) -> str:
@@ -195,7 +160,7 @@ def bench_row(a, scene: str, seed: int, variant: str) -> str:
     seq = (a.sim_cache or a.work / "sequences") / name
     simulate(scene, seed, a.duration, a.scale, seq)
     out = a.work / "runs" / f"{name}_{variant}"
-    info = run_one(seq, run_config(a, scene, name, variant), out, a.reuse)
+    info = hvio_run(seq, REPO / "configs" / "runtime" / f"{scene}.yaml", out, run_overrides(a, variant), a.reuse)
     gt = read_trajectory(find_groundtruth(seq.parent, name))
     live = ate_percent(gt, out, "trajectory.tum")
     loop = ate_percent(gt, out, "trajectory_optimised.tum")

@@ -222,6 +222,15 @@ def read_aqualoc_colmap(path: str | os.PathLike, images_csv: str | os.PathLike |
     return colmap_poses_at_images(path, read_image_stamps(images_csv), str(images_csv), index_base)
 
 
+def colmap_poses_at_rate(path: str | os.PathLike, rate_hz: float, index_base: int = 0) -> Trajectory:
+    """AQUALOC-style ground truth without its image list: image n at (n - index_base) / rate_hz s
+    (a recording at a constant camera rate, e.g. as the simulator's recorded path)."""
+    numbers = [int(float(f[0])) - index_base for _, f in _read_rows(Path(path), None) if _is_number(f[0])]
+    n = max(max(numbers, default=-1) + 1, 0)
+    stamps = np.round(np.arange(n) * 1e9 / rate_hz).astype(np.int64)
+    return colmap_poses_at_images(path, stamps, f"{n} images at {rate_hz:g} Hz", index_base)
+
+
 def colmap_poses_at_images(path: str | os.PathLike, stamps: np.ndarray, stamps_source: str, index_base: int = 0) -> Trajectory:
     """The join behind AQUALOC ground truth: line ``img_number tx ty tz qx qy qz qw`` gets the
     stamp of image ``img_number - index_base`` in ``stamps`` (from ``stamps_source``: a csv or

@@ -164,37 +164,20 @@ def shared_data_root() -> Path:
 def read_recorded_path(traj: TrajectoryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A real vehicle's recorded poses (``recorded_path``): stamps [N] s, positions [N, 3] m and
     the cameras' optical axes [N, 3], all in the recording's world frame."""
-    from hybrid_vio.io.trajectory_formats import colmap_poses_at_images, read_tum
+    from hybrid_vio.io.trajectory_formats import colmap_poses_at_rate, read_tum
 
     path = Path(traj.recorded_path)
     path = path if path.is_absolute() else shared_data_root() / path
     if not path.is_file():
         raise ValueError(f"recorded_path {path} is not a file (HVIO_SHARED_DATA moves the shared data folder)")
     if traj.recorded_frame_rate_hz > 0:
-        n_frames = 1 + max(
-            (
-                int(float(line.split()[0]))
-                for line in path.read_text().splitlines()
-                if line.strip() and not line.startswith("#") and _leads_with_number(line)
-            ),
-            default=0,
-        )
-        stamps_ns = np.round(np.arange(n_frames) * 1e9 / traj.recorded_frame_rate_hz).astype(np.int64)
-        rec = colmap_poses_at_images(path, stamps_ns, f"{n_frames} frames at {traj.recorded_frame_rate_hz} Hz")
+        rec = colmap_poses_at_rate(path, traj.recorded_frame_rate_hz)
     else:
         rec = read_tum(path, frame="c0")
     if len(rec.t_ns) < 8:
         raise ValueError(f"recorded_path {path}: {len(rec.t_ns)} poses, at least 8 needed")
     axes = Rotation.from_quat(rec.q_w_xyzw).apply([0.0, 0.0, 1.0])
     return (rec.t_ns - rec.t_ns[0]) * 1e-9, rec.p_w, axes
-
-
-def _leads_with_number(line: str) -> bool:
-    try:
-        float(line.split()[0])
-        return True
-    except ValueError:
-        return False
 
 
 def recorded_survey(traj: TrajectoryConfig, seabed: SeabedConfig, n: int) -> tuple[np.ndarray, np.ndarray]:
