@@ -656,8 +656,8 @@ struct VioEstimator::Impl {
   }
 
   // The information on each of `keys` from the smoother's factors at the linearisation point,
-  // the other variables held (its conditional, one pass over the factors). iSAM2's marginal
-  // took ~40 ms per keyframe on tank_survey (docs/estimator.md, "Map reuse").
+  // the other variables held (its conditional, one pass over the factors): iSAM2's marginal
+  // costs far more per keyframe (docs/estimator.md, "Map reuse").
   std::map<gtsam::Key, gtsam::Matrix3> heldInformation(const std::set<gtsam::Key>& keys) const {
     std::map<gtsam::Key, gtsam::Matrix3> info;
     const gtsam::Values& lin = smoother->getLinearizationPoint();
