@@ -59,6 +59,11 @@ VARIANTS = {
     "uniform": {"weight_mode": "uniform"},
     "no_huber": {"use_huber": "false"},
     "learned": {"weight_mode": "learned"},
+    # The net as a correction of the hand-made weight: w = w_handmade^(1 - s) * w_net^s.
+    "learned_s0.5": {"weight_mode": "learned", "learned_share": "0.5"},
+    "learned_s0.3": {"weight_mode": "learned", "learned_share": "0.3"},
+    # Sensitivity: the hand-made weight with every visual sigma 10 % larger (all w / 1.21).
+    "handmade_px1.1": {"pixel_sigma_px": "1.1"},
     # Mono only (stereo configs ignore the key): the start from the priors (v = 0) or after the
     # visual-inertial alignment over the first 4 s (runtime_cpp/.../mono_alignment.h).
     "mono_prior_start": {"mono_init_window_s": "0.0"},

@@ -5,7 +5,7 @@ and scale, so a rerun or the next round reuses it), runs the C++ pipeline with
 ``stream.features_csv`` and the round's weight (round 1 the hand-made one, later rounds the
 model the previous round exported: the evidence depends on the weights in use), and keeps the
 observations with their true errors as an .npz beside the run (features.csv is kept, so that
-another truth window, truth_window_frames, needs no new run). Jobs run in a local process
+another truth, reliability_net.dataset.Truth, needs no new run). Jobs run in a local process
 pool (each job is itself a child process of `python -m hybrid_vio.cli.main`).
 """
 
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from hybrid_vio.errors import RuntimeFailure
-from reliability_net.dataset import Observations, observations_of_run
+from reliability_net.dataset import FIRST_RAY, Observations, Truth, observations_of_run
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -77,16 +77,16 @@ def run_settings(model: Path | None) -> list[str]:
     return [arg for s in sets for arg in ("--set", s)]
 
 
-def collect_one(job: Job, sim_cache: Path, round_dir: Path, model: Path | None, window_frames: int = 0) -> Observations:
-    # The truth's window is part of the cached file's name (the same run, another error).
-    cached = round_dir / "observations" / (f"{job.name}.npz" if window_frames <= 0 else f"{job.name}_w{window_frames}.npz")
+def collect_one(job: Job, sim_cache: Path, round_dir: Path, model: Path | None, truth: Truth = FIRST_RAY) -> Observations:
+    # The truth is part of the cached file's name (the same run, another error).
+    cached = round_dir / "observations" / f"{job.name}{truth.tag()}.npz"
     if cached.exists():
         with np.load(cached) as z:
             return Observations(**{k: z[k] for k in z.files})
     seq = simulate(job, sim_cache)
     run = round_dir / "runs" / job.name
-    if (run / "features.csv").exists():  # kept from a run with another truth window
-        obs = observations_of_run(run, seq, window_frames)
+    if (run / "features.csv").exists():  # kept from a run with another truth
+        obs = observations_of_run(run, seq, truth)
         _save(cached, obs)
         return obs
     _cli(
@@ -104,7 +104,7 @@ def collect_one(job: Job, sim_cache: Path, round_dir: Path, model: Path | None, 
         f"running {job.name}",
         run / "features.csv",
     )
-    obs = observations_of_run(run, seq, window_frames)
+    obs = observations_of_run(run, seq, truth)
     _save(cached, obs)
     return obs
 
@@ -115,12 +115,12 @@ def _save(path: Path, obs: Observations) -> None:
 
 
 def collect(
-    jobs: list[Job], sim_cache: Path, round_dir: Path, model: Path | None, workers: int, progress=None, window_frames: int = 0
+    jobs: list[Job], sim_cache: Path, round_dir: Path, model: Path | None, workers: int, progress=None, truth: Truth = FIRST_RAY
 ) -> dict[Job, Observations]:
     """All jobs' observations, in job order; `progress(job)` after each."""
     out: dict[Job, Observations] = {}
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        futures = {job: pool.submit(collect_one, job, sim_cache, round_dir, model, window_frames) for job in jobs}
+        futures = {job: pool.submit(collect_one, job, sim_cache, round_dir, model, truth) for job in jobs}
         for job, fut in futures.items():
             out[job] = fut.result()
             if progress is not None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from reliability_net.dataset import Truth, TruthKind
 from reliability_net.train import TrainOptions
 
 SCENES = ("tank_survey", "pool_repetitive", "harbor_turbid", "agile_blur", "blackout")
@@ -16,7 +17,11 @@ class ReliabilityTrainConfig:
     dev_seeds: list[int] = field(default_factory=lambda: [1])  # validation (the bench's seeds 1-6)
     dev_scenes: list[str] | None = None  # scenes of the dev runs; None: every training scene
     duration_s: float = 6.0
-    truth_window_frames: int = 0  # 0: error against the track's first ray; N: against the ray N frames earlier
+    # The seabed point of a track's true error (reliability_net/dataset.py Truth): "ray", window
+    # 0 the track's first ray, N the ray N frames earlier; "landmark", the mean of the track's
+    # seabed points within N frames either side (0: the whole track).
+    truth_kind: str = "ray"
+    truth_window_frames: int = 0
     # Copies of each training observation of a scene in the replay buffer (default 1): a scene
     # with few observations (mono harbor_turbid) is otherwise a small share of every minibatch.
     scene_repeats: dict[str, int] = field(default_factory=dict)
@@ -44,7 +49,13 @@ class ReliabilityTrainConfig:
             raise ValueError("dev_seeds: overlaps train_seeds")
         if self.rounds < 1:
             raise ValueError(f"rounds: {self.rounds} < 1")
+        if self.truth_kind not in {k.value for k in TruthKind}:
+            raise ValueError(f"truth_kind: {self.truth_kind!r} (known: {', '.join(k.value for k in TruthKind)})")
         if self.truth_window_frames < 0:
             raise ValueError(f"truth_window_frames: {self.truth_window_frames} < 0")
         if not self.duration_s > 0 or not self.scale > 0:
             raise ValueError("duration_s, scale: must be positive")
+
+    @property
+    def truth(self) -> Truth:
+        return Truth(TruthKind(self.truth_kind), self.truth_window_frames)

@@ -15,6 +15,7 @@ its whole track out, since the point it tracks is ambiguous.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
 from pathlib import Path
 
 import numpy as np
@@ -126,28 +127,115 @@ def _reprojection_px(T_w_c: np.ndarray, p_w: np.ndarray, xn: np.ndarray, fx: flo
     return (xn - proj) * np.array([fx, fy])
 
 
+class TruthKind(str, Enum):
+    """Which seabed point an observation's true error is measured against."""
+
+    RAY = "ray"  # where one earlier ray of the track meets the rendered seabed
+    LANDMARK = "landmark"  # the mean of the track's seabed points over a window (the estimator's landmark)
+
+
+@dataclass(frozen=True)
+class Truth:
+    """RAY, window_frames 0: the track's first ray (the drift since the track was born); RAY, N:
+    the ray N frames earlier. LANDMARK, N: the mean of the seabed points of the track's
+    observations within N frames either side (0: the whole track): what a landmark triangulated
+    from those observations with true poses would be, so the error is the residual the smoother
+    sees, not the drift since one chosen ray."""
+
+    kind: TruthKind = TruthKind.RAY
+    window_frames: int = 0
+
+    def tag(self) -> str:
+        """Suffix of cached observation files (empty for the first-ray truth, as before)."""
+        if self.kind is TruthKind.RAY:
+            return "" if self.window_frames <= 0 else f"_w{self.window_frames}"
+        return f"_lm{self.window_frames}"
+
+
+FIRST_RAY = Truth()  # the default truth (frozen, so one shared instance is safe)
+
+
+def _track_order(ids: np.ndarray, t_ns: np.ndarray):
+    """(rows sorted by track then time, start and end (exclusive) of each sorted row's track)."""
+    order = np.lexsort((t_ns, ids))
+    n = len(ids)
+    new_track = np.ones(n, bool)
+    new_track[1:] = ids[order[1:]] != ids[order[:-1]]
+    start = np.maximum.accumulate(np.where(new_track, np.arange(n), 0))
+    last = np.ones(n, bool)
+    last[:-1] = new_track[1:]
+    end = np.minimum.accumulate(np.where(last, np.arange(n) + 1, n)[::-1])[::-1]
+    return order, start, end
+
+
 def reference_rows(ids: np.ndarray, t_ns: np.ndarray, window_frames: int) -> tuple[np.ndarray, np.ndarray]:
     """Per observation the row whose ray defines its true point: the track's first observation
     (window_frames 0), else the track's observation window_frames earlier (the first while the
     track is younger). Returns (reference row per row, mask of first observations)."""
-    order = np.lexsort((t_ns, ids))
-    new_track = np.ones(len(ids), bool)
-    new_track[1:] = ids[order[1:]] != ids[order[:-1]]
-    start = np.maximum.accumulate(np.where(new_track, np.arange(len(ids)), 0))
-    pos = np.arange(len(ids)) - start
+    order, start, _ = _track_order(ids, t_ns)
+    i = np.arange(len(ids))
+    pos = i - start
     back = pos if window_frames <= 0 else np.minimum(pos, window_frames)
     ref = np.empty(len(ids), dtype=np.int64)
-    ref[order] = order[np.arange(len(ids)) - back]
+    ref[order] = order[i - back]
     first = np.zeros(len(ids), bool)
-    first[order[new_track]] = True
+    first[order[pos == 0]] = True
     return ref, first
 
 
-def observations_of_run(run_dir: Path, seq_root: Path, window_frames: int = 0) -> Observations:
-    """The observations of one run (its features.csv) against its simulated sequence's truth.
-    window_frames 0: the true point is the track's first ray's (the error is the drift since the
-    track was born); N > 0: the ray of the observation N frames earlier (the drift over a window
-    like the smoother's, which does not grow without bound with the track's age)."""
+def _seabed_points(cols: dict, seq, T_w_c0: np.ndarray) -> np.ndarray:
+    """[N, 3] world point where each observation's own left ray meets the rendered seabed (NaN: an edge)."""
+    t_all = cols["t_ns"]
+    points = np.full((len(t_all), 3), np.nan)
+    for t in np.unique(t_all):
+        depth = seq.depth(0, int(t))
+        if depth is None:
+            raise InputError(f"{seq.root}: no depth map for cam0 at {int(t)} ns (simulate without --no-depth)")
+        for row in np.flatnonzero(t_all == t):
+            z = depth_at(depth, cols["u0"][row], cols["v0"][row])
+            if np.isfinite(z):
+                p_c = np.array([cols["xn0_x"][row] * z, cols["xn0_y"][row] * z, z, 1.0])
+                points[row] = (T_w_c0[row] @ p_c)[:3]
+    return points
+
+
+def landmark_points(ids: np.ndarray, t_ns: np.ndarray, seabed_w: np.ndarray, window_frames: int) -> np.ndarray:
+    """[N, 3] per observation the mean of its track's seabed points within window_frames
+    observations either side (0: the whole track), NaN where fewer than two are known."""
+    order, start, end = _track_order(ids, t_ns)
+    n = len(ids)
+    pts = seabed_w[order]
+    ok = np.isfinite(pts).all(axis=1)
+    csum = np.vstack([np.zeros((1, 3)), np.cumsum(np.where(ok[:, None], pts, 0.0), axis=0)])
+    ccount = np.concatenate([[0], np.cumsum(ok)])
+    i = np.arange(n)
+    lo, hi = (start, end) if window_frames <= 0 else (np.maximum(start, i - window_frames), np.minimum(end, i + window_frames + 1))
+    count = ccount[hi] - ccount[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = (csum[hi] - csum[lo]) / count[:, None]
+    mean[count < 2] = np.nan
+    out = np.empty_like(mean)
+    out[order] = mean
+    return out
+
+
+def _ray_points(cols: dict, ids: np.ndarray, seq, T_w_c0: np.ndarray, window_frames: int):
+    """(per observation its true point from an earlier ray, mask of rows that have one)."""
+    ref, first_mask = reference_rows(ids, cols["t_ns"], window_frames)
+    refs = np.unique(ref[~first_mask])
+    refs = refs[np.argsort(cols["t_ns"][refs], kind="stable")]
+    points = _points_of_tracks(cols, refs, seq, T_w_c0)
+    p_w = np.full((len(ids), 3), np.nan)
+    slot = np.full(len(ids), -1, dtype=np.int64)
+    slot[refs] = np.arange(len(refs))
+    has = ~first_mask
+    p_w[has] = points[slot[ref[has]]]
+    return p_w, has
+
+
+def observations_of_run(run_dir: Path, seq_root: Path, truth: Truth = FIRST_RAY) -> Observations:
+    """The observations of one run (its features.csv) against its simulated sequence's truth
+    (see Truth; a ray truth leaves out the rows that define the point)."""
     from hybrid_vio.io.asl import AslSequence
 
     cols = read_features_csv(Path(run_dir) / "features.csv")
@@ -159,15 +247,11 @@ def observations_of_run(run_dir: Path, seq_root: Path, window_frames: int = 0) -
     T_w_b = poses_at(gt, cols["t_ns"])
     T_w_c0 = T_w_b @ cams[0].T_b_c
     ids = cols["track_id"].astype(np.int64)
-    ref, first_mask = reference_rows(ids, cols["t_ns"], window_frames)
-    refs = np.unique(ref[~first_mask])
-    refs = refs[np.argsort(cols["t_ns"][refs], kind="stable")]
-    points = _points_of_tracks(cols, refs, seq, T_w_c0)
-    p_w = np.full((len(ids), 3), np.nan)
-    slot = np.full(len(ids), -1, dtype=np.int64)
-    slot[refs] = np.arange(len(refs))
-    has = ~first_mask
-    p_w[has] = points[slot[ref[has]]]
+    if truth.kind is TruthKind.LANDMARK:
+        p_w = landmark_points(ids, cols["t_ns"], _seabed_points(cols, seq, T_w_c0), truth.window_frames)
+        has = np.ones(len(ids), bool)
+    else:
+        p_w, has = _ray_points(cols, ids, seq, T_w_c0, truth.window_frames)
     e0 = _reprojection_px(T_w_c0, p_w, np.stack([cols["xn0_x"], cols["xn0_y"]], 1), cams[0].fx, cams[0].fy)
     sq = np.sum(e0**2, axis=1)
     n_axes = np.full(len(ids), 2, dtype=np.int64)
@@ -177,7 +261,7 @@ def observations_of_run(run_dir: Path, seq_root: Path, window_frames: int = 0) -
         e1 = _reprojection_px(T_w_c1, p_w[right], np.stack([cols["xn1_x"], cols["xn1_y"]], 1)[right], cams[1].fx, cams[1].fy)
         sq[right] += np.sum(e1**2, axis=1)
         n_axes[right] = 4
-    keep = ~first_mask & np.isfinite(sq)
+    keep = has & np.isfinite(sq)
     evidence = np.stack([cols[name] for name in EVIDENCE_FEATURES], axis=1).astype(np.float32)
     return Observations(
         evidence[keep], (sq / n_axes)[keep], n_axes[keep], cols["weight"][keep].astype(np.float32), cols["t_ns"][keep], ids[keep]

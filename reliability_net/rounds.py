@@ -99,6 +99,7 @@ def train_rounds(cfg: ReliabilityTrainConfig, out: Path, resume: bool, say=print
         "duration_s": cfg.duration_s,
         "scale": cfg.scale,
         "rounds": cfg.rounds,
+        "truth_kind": cfg.truth_kind,
         "truth_window_frames": cfg.truth_window_frames,
         "scene_repeats": cfg.scene_repeats,
     }
@@ -114,8 +115,8 @@ def train_rounds(cfg: ReliabilityTrainConfig, out: Path, resume: bool, say=print
         rdir = out / f"round_{r}"
         weight = "hand-made" if model_path is None else str(model_path)
         say(f"[train] round {r}: collecting {len(train_jobs)} training + {len(dev_jobs)} dev runs with {weight}")
-        tr = collect(train_jobs, sim_cache, rdir, model_path, cfg.workers, progress, cfg.truth_window_frames)
-        dev = collect(dev_jobs, sim_cache, rdir, model_path, cfg.workers, progress, cfg.truth_window_frames)
+        tr = collect(train_jobs, sim_cache, rdir, model_path, cfg.workers, progress, cfg.truth)
+        dev = collect(dev_jobs, sim_cache, rdir, model_path, cfg.workers, progress, cfg.truth)
         if r == 1:
             handmade_dev, handmade_train = dev, list(tr.values())
         added = Observations.concatenate(list(tr.values()))

@@ -10,7 +10,7 @@ import torch
 from export.contract import ModelContract, TensorSpec, attach_contract, read_contract
 from export.reliability import INPUT_NAME, export_reliability_net
 from hybrid_vio.errors import ConfigError, ModelError
-from reliability_net.dataset import Observations, depth_at, reference_rows
+from reliability_net.dataset import Observations, depth_at, landmark_points, reference_rows
 from reliability_net.model import EVIDENCE_FEATURES, ReliabilityNet
 from reliability_net.train import ObservationReplay, TrainOptions, calibrate_weight_scale, evaluate_nll, fit, learned_weight, spearman
 
@@ -206,6 +206,23 @@ def test_reference_rows_first_ray_or_a_window_back():
     assert ref.tolist() == [0, 0, 2, 0, 2, 1, 2, 3]
 
 
+def test_landmark_points_average_the_track_within_the_window():
+    # Track 7 at t 0..3 with seabed x 0, 2, 4 and an edge (NaN) last; track 9 interleaved, one known point.
+    ids = np.array([7, 9, 7, 9, 7, 7])
+    t = np.array([0, 0, 1, 1, 2, 3])
+    x = np.array([0.0, 10.0, 2.0, np.nan, 4.0, np.nan])
+    seabed = np.stack([x, np.zeros(6), np.ones(6)], axis=1)
+    near = landmark_points(ids, t, seabed, 1)  # the observation and one either side
+    assert near[[0, 2, 4], 0].tolist() == [1.0, 2.0, 3.0]
+    assert np.isnan(near[5, 0])  # only one known point in its window: no landmark
+    assert np.isnan(near[1]).all() and np.isnan(near[3]).all()  # track 9 knows one point
+    whole = landmark_points(ids, t, seabed, 0)
+    assert whole[[0, 2, 4, 5], 0].tolist() == [2.0, 2.0, 2.0, 2.0]
+    assert whole[[0, 2, 4, 5], 2].tolist() == [1.0, 1.0, 1.0, 1.0]
+    shuffled = np.array([5, 3, 0, 4, 1, 2])  # row order must not matter
+    assert np.allclose(landmark_points(ids[shuffled], t[shuffled], seabed[shuffled], 1), near[shuffled], equal_nan=True)
+
+
 def test_depth_lookup_refuses_edges_and_holes():
     depth = np.full((10, 10), 2.0, dtype=np.float32)
     assert depth_at(depth, 4.3, 5.6) == pytest.approx(2.0)
@@ -246,3 +263,18 @@ def test_train_config_refuses_a_bad_scene_repeat(tmp_path):
         path.write_text(f"scenes: [harbor_turbid, blackout]\nscene_repeats: {bad}\n")
         with pytest.raises(ConfigError, match="scene_repeats"):
             load_config(path, ReliabilityTrainConfig)
+
+
+def test_train_config_truth_kind_is_checked_and_typed(tmp_path):
+    from hybrid_vio.config import load_config
+    from reliability_net.config import ReliabilityTrainConfig
+    from reliability_net.dataset import Truth, TruthKind
+
+    good = tmp_path / "good.yaml"
+    good.write_text("truth_kind: landmark\ntruth_window_frames: 20\n")
+    assert load_config(good, ReliabilityTrainConfig).truth == Truth(TruthKind.LANDMARK, 20)
+    assert Truth(TruthKind.LANDMARK, 20).tag() == "_lm20" and Truth().tag() == ""  # cached files differ per truth
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("truth_kind: median\n")
+    with pytest.raises(ConfigError, match="truth_kind"):
+        load_config(bad, ReliabilityTrainConfig)

@@ -4,6 +4,7 @@
 // weight in one batch, and refuses a model whose contract is not the runtime's evidence.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -50,6 +51,26 @@ TEST(LearnedWeight, SetsEveryObservationInOneBatch) {
   for (std::size_t i = 0; i < obs.size(); ++i) EXPECT_NEAR(obs[i].weight, torch_w[i], 1e-5);
   std::vector<hvio::FeatureObs> none;
   w.apply(&none);  // a frame without features: no call, no error
+}
+
+TEST(LearnedWeight, AShareBelowOneMixesTheHandMadeWeightInLogs) {
+  LearnedWeight w(kDir + "/reliability_net.onnx", {});
+  const auto x = readFloats(kDir + "/input.f32");
+  const auto torch_w = readFloats(kDir + "/torch.f32");
+  std::vector<hvio::FeatureObs> obs(3);
+  const float handmade[3] = {0.05f, 0.3f, 1.0f};
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    const float* r = &x[i * hvio::FeatureEvidence::kSize];
+    obs[i].evidence = {r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]};
+    obs[i].weight = handmade[i];
+  }
+  auto zero = obs;
+  w.apply(&obs, 0.25);
+  w.apply(&zero, 0.0);
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    EXPECT_NEAR(obs[i].weight, std::pow(handmade[i], 0.75) * std::pow(torch_w[i], 0.25), 1e-5) << "row " << i;
+    EXPECT_FLOAT_EQ(zero[i].weight, handmade[i]);  // share 0: the hand-made weight unchanged
+  }
 }
 
 TEST(LearnedWeight, DefaultModelPathIsTheRepositorysUnlessConfigured) {

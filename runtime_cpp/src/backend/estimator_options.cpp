@@ -17,6 +17,7 @@ const options::Table<EstimatorOptions>& EstimatorOptions::table() {
       flag("use_huber", &E::use_huber, "Huber loss on reprojection factors"),
       number("huber_k", &E::huber_k, Bounds::positive(), "Huber threshold in units of sigma"),
       choice("weight_mode", &E::weight_mode, {{WeightMode::Uniform, "uniform"}, {WeightMode::Handmade, "handmade"}, {WeightMode::Learned, "learned"}}, "reliability weight w of visual factors (uniform: w = 1)"),
+      number("learned_share", &E::learned_share, Bounds::closed(0, 1), "weight_mode learned: w = w_handmade^(1 - s) * w_net^s; 1: the net alone"),
       number("min_weight", &E::min_weight, Bounds::positive(), "floor of w, so no factor gets an infinite sigma"),
       number("min_track_observations", &E::min_track_observations, Bounds::atLeast(1), "keyframe observations before a mono landmark enters"),
       number("min_depth_m", &E::min_depth_m, Bounds::positive(), "nearest accepted stereo triangulation depth, m"),

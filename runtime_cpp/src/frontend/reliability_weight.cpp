@@ -80,7 +80,7 @@ std::vector<float> LearnedWeight::weights(const std::vector<float>& rows) const 
   return model_.run({in})[0].data;
 }
 
-void LearnedWeight::apply(std::vector<FeatureObs>* obs) const {
+void LearnedWeight::apply(std::vector<FeatureObs>* obs, double share) const {
   if (obs->empty()) return;
   std::vector<float> rows;
   rows.reserve(obs->size() * FeatureEvidence::kSize);
@@ -89,7 +89,11 @@ void LearnedWeight::apply(std::vector<FeatureObs>* obs) const {
     rows.insert(rows.end(), e.begin(), e.end());
   }
   const std::vector<float> w = weights(rows);
-  for (std::size_t i = 0; i < obs->size(); ++i) (*obs)[i].weight = w[i];
+  for (std::size_t i = 0; i < obs->size(); ++i) {
+    float& wi = (*obs)[i].weight;
+    // Both weights are in [w_min, 1] (positive), so the geometric mix is too.
+    wi = share >= 1.0 ? w[i] : static_cast<float>(std::pow(wi, 1.0 - share) * std::pow(w[i], share));
+  }
 }
 
 std::string reliabilityModelPath(const std::string& configured) {

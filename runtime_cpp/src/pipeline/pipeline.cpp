@@ -375,7 +375,8 @@ struct Pipeline::Impl {
     }
     countWarnings(fr);
     normalise(fr.features.obs);
-    if (learned_weight) learned_weight->apply(&fr.features.obs);  // one batch per frame (M3)
+    if (learned_weight)
+      learned_weight->apply(&fr.features.obs, options.estimator.learned_share);  // one batch per frame (M3)
     // Map reuse (estimator.map_reuse, docs/estimator.md): descriptors where a keyframe may come.
     if (est->wantsDescriptors() && est->wantsKeyframe(t, fr.features.is_keyframe)) {
       frontend::describeFeatures(job.left, &fr.features.obs);

@@ -42,11 +42,14 @@ struct EstimatorOptions {
   bool use_huber = true;
   double huber_k = 1.345;                         ///< in units of sigma
   WeightMode weight_mode = WeightMode::Handmade;  ///< uniform: w = 1; else w as the front-end set it
-  double min_weight = 0.05;                       ///< floor of w, so no factor gets an infinite sigma
-  int min_track_observations = 2;                 ///< keyframe observations before a mono landmark enters
-  double min_depth_m = 0.2, max_depth_m = 25.0;   ///< accepted stereo triangulation depths
-  double max_reprojection_px = 8.0;               ///< observations further than this from the estimate are dropped
-  int min_features = 12;                          ///< below this a frame is a visual gap (IMU-only)
+  /// weight_mode learned: the net's share s of log w, w = w_handmade^(1 - s) * w_net^s (1: the
+  /// net alone). Below 1 the net corrects the hand-made weight instead of replacing it.
+  double learned_share = 1.0;
+  double min_weight = 0.05;                      ///< floor of w, so no factor gets an infinite sigma
+  int min_track_observations = 2;                ///< keyframe observations before a mono landmark enters
+  double min_depth_m = 0.2, max_depth_m = 25.0;  ///< accepted stereo triangulation depths
+  double max_reprojection_px = 8.0;              ///< observations further than this from the estimate are dropped
+  int min_features = 12;                         ///< below this a frame is a visual gap (IMU-only)
   /// Prior on each new landmark's world position where it was triangulated. Stereo: 1 m. Mono:
   /// 10 m with factorization qr, as the prior holds the scale the trajectory had at that
   /// moment (test MonoWithPressureKeepsTheScale prints the effect).

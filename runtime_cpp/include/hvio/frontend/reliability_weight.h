@@ -40,8 +40,9 @@ class LearnedWeight {
   /// extra.evidence_features equal to evidenceFeatureNames(). ModelError naming what differs.
   LearnedWeight(const std::string& model_path, const inference::OnnxRuntimeOptions& options);
 
-  /// Sets every observation's weight from its evidence, in one batch (no call when empty).
-  void apply(std::vector<FeatureObs>* obs) const;
+  /// Sets every observation's weight from its evidence, in one batch (no call when empty):
+  /// w = w^(1 - share) * w_net^share, w the hand-made weight the front-end set (share 1: w_net).
+  void apply(std::vector<FeatureObs>* obs, double share = 1.0) const;
   /// The weights of raw evidence rows [N, F] (row-major), N = rows.size() / F.
   std::vector<float> weights(const std::vector<float>& rows) const;
 
