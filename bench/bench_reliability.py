@@ -5,11 +5,12 @@ observations, exactly as the pipeline calls it.
   .venv/bin/python bench/bench_reliability.py [--model models/reliability/reliability.onnx]
 
 With --table it instead prints the per-seed ATE table of docs/reliability.md from the runs.json
-of one or more bench/bench_estimator.py work folders (a learned model measured in its own
-folder is labelled by --labels):
+of one or more bench/bench_estimator.py work folders, or from the work folders themselves
+(every finished run's bench.json, whichever invocation made it); a learned model measured in
+its own folder is labelled by --labels; --seeds keeps only those seeds:
 
   .venv/bin/python bench/bench_reliability.py --table runs/bench_estimator/report/runs.json \
-      runs/bench_learned/report/runs.json --labels "" v2
+      runs/bench_learned --labels "" v2 [--seeds 1 2 3 4 5 6]
 """
 
 from __future__ import annotations
@@ -28,23 +29,37 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 
-def ate_rows(paths: list[Path], labels: list[str]) -> dict[tuple[str, str], dict[int, float]]:
-    """{(scene, variant[@label]): {seed: ATE %}} from bench_estimator runs.json files."""
+def finished_runs(work: Path) -> list[dict]:
+    """The bench.json of every finished run of a bench_estimator work folder, with its scene,
+    seed and variant from the folder layout (runs/<variant>/<scene>_s<seed>/run_0)."""
+    rows = []
+    for path in sorted(Path(work).glob("runs/*/*_s*/run_0/bench.json")):
+        scene, _, seed = path.parents[1].name.rpartition("_s")
+        rows.append({**json.loads(path.read_text()), "scene": scene, "seed": int(seed), "variant": path.parents[2].name})
+    return rows
+
+
+def ate_rows(paths: list[Path], labels: list[str], seeds: list[int] | None = None) -> dict[tuple[str, str], dict[int, float]]:
+    """{(scene, variant[@label]): {seed: ATE %}} from bench_estimator runs.json files or work folders."""
     out: dict[tuple[str, str], dict[int, float]] = {}
     for path, label in zip(paths, labels + [""] * (len(paths) - len(labels))):
-        for r in json.loads(Path(path).read_text()):
+        runs = finished_runs(path) if Path(path).is_dir() else json.loads(Path(path).read_text())
+        for r in runs:
+            if seeds and int(r["seed"]) not in seeds:
+                continue
             name = r["variant"] + (f"@{label}" if label else "")
             out.setdefault((r["scene"], name), {})[int(r["seed"])] = float(r.get("ate_percent", math.nan))
     return out
 
 
 def table_lines(rows: dict[tuple[str, str], dict[int, float]]) -> list[str]:
-    """Per scene and variant: ATE % per seed, mean, worst, and the mean against hand-made's
+    """Per scene and variant: ATE % per seed, mean, median (chaotic scenes: one divergent seed
+    dominates the mean), worst, and the mean against hand-made's
     (over the seeds the scene has; '-' where a variant lacks one)."""
     seeds = sorted({s for v in rows.values() for s in v})
     lines = [
-        "| scene | variant | " + " | ".join(f"seed {s}" for s in seeds) + " | mean | worst | mean vs hand-made |",
-        "|---|---|" + "---|" * (len(seeds) + 3),
+        "| scene | variant | " + " | ".join(f"seed {s}" for s in seeds) + " | mean | median | worst | mean vs hand-made |",
+        "|---|---|" + "---|" * (len(seeds) + 4),
     ]
     for scene, variant in sorted(rows, key=lambda k: (k[0], k[1] != "handmade", k[1])):
         ate = rows[(scene, variant)]
@@ -55,7 +70,8 @@ def table_lines(rows: dict[tuple[str, str], dict[int, float]]) -> list[str]:
         base_mean = statistics.mean([base.get(s, math.nan) for s in own]) if base else math.nan
         change = f"{100 * (mean / base_mean - 1):+.0f} %" if variant != "handmade" and base_mean == base_mean else ""
         cells = " | ".join(f"{ate[s]:.3f}" if s in ate else "-" for s in seeds)
-        lines.append(f"| {scene} | {variant} | {cells} | {mean:.3f} | {max(vals, default=math.nan):.3f} | {change} |")
+        median = statistics.median(vals) if vals else math.nan
+        lines.append(f"| {scene} | {variant} | {cells} | {mean:.3f} | {median:.3f} | {max(vals, default=math.nan):.3f} | {change} |")
     return lines
 
 
@@ -64,11 +80,12 @@ def main() -> int:
     ap.add_argument("--model", type=Path, default=REPO / "models" / "reliability" / "reliability.onnx")
     ap.add_argument("--features", type=int, nargs="+", default=[50, 200, 400])
     ap.add_argument("--frames", type=int, default=2000)
-    ap.add_argument("--table", type=Path, nargs="+", help="bench_estimator runs.json files: print the ATE table")
+    ap.add_argument("--table", type=Path, nargs="+", help="bench_estimator runs.json files or work folders: print the ATE table")
     ap.add_argument("--labels", nargs="+", default=[], help="a label per --table file (appended to its variants)")
+    ap.add_argument("--seeds", type=int, nargs="+", help="--table: only these seeds")
     a = ap.parse_args()
     if a.table:
-        print("\n".join(table_lines(ate_rows(a.table, a.labels))))
+        print("\n".join(table_lines(ate_rows(a.table, a.labels, a.seeds))))
         return 0
 
     from hybrid_vio.runtime import native

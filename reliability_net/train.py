@@ -236,6 +236,7 @@ def plot_calibration(rows_by_set: dict[str, list[dict]], path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     fig, ax = plt.subplots(figsize=(5.5, 4.5), dpi=110)
     lo, hi = 1e9, 0.0
@@ -247,6 +248,10 @@ def plot_calibration(rows_by_set: dict[str, list[dict]], path) -> None:
     ax.plot([lo, hi], [lo, hi], "k--", lw=1, label="ideal")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):  # plain numbers; minor labels of a narrow log range overlap
+        axis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("predicted sigma, px (bin median)")
     ax.set_ylabel("measured error per axis, px")
     ax.set_title("reliability_net calibration (binned by prediction)")

@@ -1,15 +1,20 @@
-# The learned reliability weight (hvio train reliability --config configs/train/reliability.yaml
-# --out DIR): simulate -> run -> train rounds on all bench scenes; seeds >= 100 train, the dev
-# seeds validate. See reliability_net/rounds.py and models/reliability/MODEL_CARD.md.
+# The shipped learned weight, model 3.0.0 (hvio train reliability --config configs/train/reliability.yaml
+# --out DIR; models/reliability/MODEL_CARD.md): one collection round with the hand-made weight on
+# all bench scenes, training seeds 100-101 (>= 100: never evaluated), dev seed 1; the error against
+# the track's first ray. The runtime mixes it with the hand-made weight (estimator.learned_share).
 scenes: [tank_survey, pool_repetitive, harbor_turbid, agile_blur, blackout]
-train_seeds: [100]
+train_seeds: [100, 101]
 dev_seeds: [1]
+dev_scenes: [harbor_turbid, blackout]
 duration_s: 20.0   # the bench's length: blackout's dark window (9-11 s) and long tracks are in the data
+truth_kind: ray
+truth_window_frames: 0
+scene_repeats: {harbor_turbid: 4}   # mono harbor_turbid is otherwise 8 % of every minibatch
 scale: 1.0
-rounds: 2          # round 1 collects with the hand-made weight, round 2 with round 1's model
-workers: 1         # one run at a time: the machine is shared
+rounds: 1          # round 2 (collect with round 1's model) was not run for this model
+workers: 2
 sim_cache: runs/sim
-model_version: "2.0.0"
+model_version: "3.0.0"
 train:
   hidden: 32
   w_min: 0.05

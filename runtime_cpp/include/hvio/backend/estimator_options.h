@@ -43,8 +43,9 @@ struct EstimatorOptions {
   double huber_k = 1.345;                         ///< in units of sigma
   WeightMode weight_mode = WeightMode::Handmade;  ///< uniform: w = 1; else w as the front-end set it
   /// weight_mode learned: the net's share s of log w, w = w_handmade^(1 - s) * w_net^s (1: the
-  /// net alone). Below 1 the net corrects the hand-made weight instead of replacing it.
-  double learned_share = 1.0;
+  /// net alone). Below 1 the net corrects the hand-made weight instead of replacing it; the
+  /// shipped model was chosen at 0.5 (docs/reliability.md).
+  double learned_share = 0.5;
   double min_weight = 0.05;                      ///< floor of w, so no factor gets an infinite sigma
   int min_track_observations = 2;                ///< keyframe observations before a mono landmark enters
   double min_depth_m = 0.2, max_depth_m = 25.0;  ///< accepted stereo triangulation depths
