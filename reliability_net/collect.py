@@ -5,21 +5,23 @@ and scale, so a rerun or the next round reuses it), runs the C++ pipeline with
 ``stream.features_csv`` and the round's weight (round 1 the hand-made one, later rounds the
 model the previous round exported: the evidence depends on the weights in use), and keeps the
 observations with their true errors as an .npz beside the run (features.csv is kept, so that
-another truth, reliability_net.dataset.Truth, needs no new run). Jobs run in a local process
-pool (each job is itself a child process of `python -m hybrid_vio.cli.main`).
+another truth, reliability_net.dataset.Truth, needs no new run). Jobs run on an executor of
+hybrid_vio/jobs (a local process pool unless one is given: Ray on a cluster too); each job's
+simulate and run are hybrid_vio.jobs' own, cached by their key (docs/evaluation.md).
 """
 
 from __future__ import annotations
 
-import subprocess
-import sys
-from concurrent.futures import ThreadPoolExecutor
+import contextlib
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from hybrid_vio.errors import RuntimeFailure
+from hybrid_vio.jobs import Executor, RunJob, SimJob, make_executor, run_job, simulate_job
+from hybrid_vio.jobs.cache import digest_of
+from hybrid_vio.jobs.tasks import run_key
 from reliability_net.dataset import FIRST_RAY, Observations, Truth, observations_of_run
 
 REPO = Path(__file__).resolve().parents[1]
@@ -37,38 +39,6 @@ class Job:
         return f"{self.scene}_s{self.seed}_{self.duration_s:g}s_x{self.scale:g}"
 
 
-def _cli(args: list[str], what: str, must_write: Path | None = None) -> None:
-    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", *args]
-    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
-    # Exit 5 (a run judged failed) still wrote its features; what it must write is checked.
-    if proc.returncode not in (0, 5) or (must_write is not None and not must_write.exists()):
-        tail = (proc.stderr.strip().splitlines() or [f"exit {proc.returncode}"])[-1]
-        raise RuntimeFailure(f"{what} failed (exit {proc.returncode}): {tail}")
-
-
-def simulate(job: Job, sim_cache: Path) -> Path:
-    seq = sim_cache / job.name
-    if not (seq / "mav0" / "state_groundtruth_estimate0" / "data.csv").exists():
-        _cli(
-            [
-                "simulate",
-                "--scene",
-                job.scene,
-                "--seed",
-                str(job.seed),
-                "--duration",
-                str(job.duration_s),
-                "--scale",
-                str(job.scale),
-                "--out",
-                str(seq),
-                "--overwrite",
-            ],
-            f"simulating {job.name}",
-        )
-    return seq
-
-
 def run_settings(model: Path | None) -> list[str]:
     """--set lines of a collection run: features.csv, and the learned weight where a model is given."""
     sets = ["stream.features_csv=true"]
@@ -77,35 +47,28 @@ def run_settings(model: Path | None) -> list[str]:
     return [arg for s in sets for arg in ("--set", s)]
 
 
+def _sim_job(job: Job, sim_cache: Path) -> SimJob:
+    # With depth maps: the truth of an observation is the depth along its ray.
+    return SimJob(job.scene, job.seed, job.duration_s, job.scale, depth=True, out=sim_cache / job.name)
+
+
 def collect_one(job: Job, sim_cache: Path, round_dir: Path, model: Path | None, truth: Truth = FIRST_RAY) -> Observations:
     # The truth is part of the cached file's name (the same run, another error).
     cached = round_dir / "observations" / f"{job.name}{truth.tag()}.npz"
-    if cached.exists():
+    seq = Path(simulate_job(_sim_job(job, sim_cache)).seq)
+    config = REPO / "configs" / "runtime" / f"{job.scene}.yaml"
+    run = RunJob(seq, config, round_dir / "runs" / job.name, tuple(run_settings(model)), must_write=("features.csv",))
+    digest = digest_of(run_key(run))
+    stamp = cached.with_name(cached.name + ".run")  # the digest of the run the observations are of
+    if cached.exists() and not stamp.exists():  # from before the cache: kept, from now on under this key
+        stamp.write_text(digest + "\n")
+    if cached.exists() and stamp.read_text().strip() == digest:
         with np.load(cached) as z:
             return Observations(**{k: z[k] for k in z.files})
-    seq = simulate(job, sim_cache)
-    run = round_dir / "runs" / job.name
-    if (run / "features.csv").exists():  # kept from a run with another truth
-        obs = observations_of_run(run, seq, truth)
-        _save(cached, obs)
-        return obs
-    _cli(
-        [
-            "run",
-            "--seq",
-            str(seq),
-            "--config",
-            str(REPO / "configs" / "runtime" / f"{job.scene}.yaml"),
-            "--out",
-            str(run),
-            "--overwrite",
-            *run_settings(model),
-        ],
-        f"running {job.name}",
-        run / "features.csv",
-    )
-    obs = observations_of_run(run, seq, truth)
+    run_job(run, adopt=True)  # a run folder from before the cache is kept, as then
+    obs = observations_of_run(run.out, seq, truth)
     _save(cached, obs)
+    stamp.write_text(digest + "\n")
     return obs
 
 
@@ -115,14 +78,24 @@ def _save(path: Path, obs: Observations) -> None:
 
 
 def collect(
-    jobs: list[Job], sim_cache: Path, round_dir: Path, model: Path | None, workers: int, progress=None, truth: Truth = FIRST_RAY
+    jobs: list[Job],
+    sim_cache: Path,
+    round_dir: Path,
+    model: Path | None,
+    workers: int,
+    progress=None,
+    truth: Truth = FIRST_RAY,
+    executor: Executor | None = None,
 ) -> dict[Job, Observations]:
-    """All jobs' observations, in job order; `progress(job)` after each."""
+    """All jobs' observations, in job order; `progress(job)` after each. The jobs run on
+    ``executor`` (default: a local pool of ``workers`` processes)."""
+    fn = functools.partial(collect_one, sim_cache=sim_cache, round_dir=round_dir, model=model, truth=truth)
     out: dict[Job, Observations] = {}
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        futures = {job: pool.submit(collect_one, job, sim_cache, round_dir, model, truth) for job in jobs}
-        for job, fut in futures.items():
-            out[job] = fut.result()
+    with contextlib.ExitStack() as stack:
+        if executor is None:
+            executor = stack.enter_context(make_executor("local", max(1, workers)))
+        for job, obs in executor.map(fn, jobs):
+            out[job] = obs
             if progress is not None:
                 progress(job)
     return out
