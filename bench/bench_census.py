@@ -28,9 +28,8 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "bench"))
 
-from bench_estimator import hvio_run, simulate  # noqa: E402  (one way to simulate and run for every bench)
+from hybrid_vio.jobs import RunJob, SimJob, run_job, simulate_job  # noqa: E402  (one simulate and run for every bench)
 
 MODES = {
     "detector": [],
@@ -82,7 +81,7 @@ def main() -> int:
     ap.add_argument("--modes", nargs="+", choices=tuple(MODES), default=list(MODES))
     ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_census")
     ap.add_argument("--sim-cache", type=Path, default=None, help="folder of sequences <scene>_s<seed>_<duration>s")
-    ap.add_argument("--reuse", action="store_true", help="keep runs of --work that finished")
+    ap.add_argument("--reuse", action="store_true", help="keep runs of --work whose key (sequence, config, binary) is unchanged")
     a = ap.parse_args()
 
     from hybrid_vio.census.evaluate import evaluate_census
@@ -98,9 +97,10 @@ def main() -> int:
         for seed in a.seeds:
             name = f"{scene}_s{seed}_{a.duration:g}s" + (f"_x{a.scale:g}" if a.scale != 1 else "")
             seq = (a.sim_cache or a.work / "sequences") / name
-            simulate(scene, seed, a.duration, a.scale, seq, quiet=True)
+            simulate_job(SimJob(scene, seed, a.duration, a.scale, depth=False, out=seq))
             config = REPO / "configs" / "runtime" / f"{scene}.yaml"
-            infos = {m: hvio_run(seq, config, a.work / "runs" / f"{name}_{m}", MODES[m], a.reuse) for m in a.modes}
+            jobs = {m: RunJob(seq, config, a.work / "runs" / f"{name}_{m}", tuple(MODES[m]), must_write=("run.json",)) for m in a.modes}
+            infos = {m: run_job(job, fresh=not a.reuse, adopt=a.reuse).run_json() for m, job in jobs.items()}
             off_cpu = infos["off"]["timing"]["pipeline_cpu_s"] if "off" in infos else None
             for m, info in infos.items():
                 rep = None if m == "off" else evaluate_census(a.work / "runs" / f"{name}_{m}", seq)

@@ -27,11 +27,17 @@ and on any scene:
 
   .venv/bin/python bench/bench_estimator.py --scenes tank_survey --seeds 1 2 3 --duration 60
 
-The whole suite (5 scenes x 3 seeds x 3 variants) is one command; --resume keeps runs that
-already finished (a long suite survives an interruption), --sim-cache reuses sequences
+The whole suite (5 scenes x 3 seeds x 3 variants) is one command. Its simulate and run jobs go
+through hybrid_vio/jobs (docs/evaluation.md, "Running many jobs"): --executor local (default, a
+pool of --workers processes here) or ray (a one-node Ray started here, or the cluster at
+--address). A sequence is kept while its key (scene, seed, duration, scale, scene file) is
+unchanged; --resume keeps each run whose key (sequence, resolved config and the models it
+loads, runtime binary) is unchanged, so a rerun computes only what changed and a long suite
+survives an interruption; without it every run is measured again. --sim-cache reuses sequences
 simulated elsewhere (named <scene>_s<seed>_<duration>s[_x<scale>]):
 
   nice -n 10 .venv/bin/python bench/bench_estimator.py --duration 20 --resume
+  .venv/bin/python bench/bench_estimator.py --executor ray --address ray://head:10001 --workers 16 --resume
 
 Printed per run: ATE RMSE (% of path), re-initialisations, real-time factor end to end (`hvio
 run` as a user starts it, wall clock: start-up, decoding, run.mcap), of the pipeline (wall), and
@@ -45,9 +51,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
@@ -103,28 +107,6 @@ def variant_config(scene: str, variant: str, out_dir: Path) -> Path:
     return path
 
 
-def simulate(scene: str, seed: int, duration: float, scale: float, out: Path, quiet: bool = False) -> None:
-    """The scene's sequence in ``out`` (kept if it is there), as every bench simulates it."""
-    if (out / "mav0" / "state_groundtruth_estimate0" / "data.csv").exists() and (out / "animals.json").exists():
-        return
-    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "simulate", "--scene", scene, "--seed", str(seed)]
-    cmd += ["--duration", str(duration), "--scale", str(scale), "--no-depth", "--out", str(out), "--overwrite"]
-    print("[bench] simulating:", " ".join(cmd[3:]), flush=True)
-    subprocess.run(cmd, check=True, cwd=REPO, stdout=subprocess.DEVNULL if quiet else None)
-
-
-def hvio_run(seq: Path, config: Path, out: Path, extra: list[str], reuse: bool = False) -> dict:
-    """`hvio run` of ``seq`` with ``config`` and ``extra`` arguments into ``out`` (no run.mcap);
-    its run.json, kept from an earlier run with ``reuse``. No run.json stops the bench."""
-    if not (reuse and (out / "run.json").exists()):
-        cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "run", "--seq", str(seq), "--config", str(config)]
-        cmd += ["--out", str(out), "--overwrite", "--no-mcap", *extra]
-        p = subprocess.run(cmd, cwd=REPO, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        if not (out / "run.json").exists():
-            raise SystemExit(f"[bench] run failed: {' '.join(cmd)}\n{p.stderr[-2000:]}")
-    return json.loads((out / "run.json").read_text())
-
-
 def ate_percent(run_dir: Path, seq_root: Path, name: str) -> float:
     """ATE RMSE in % of path for one run, by the evaluation suite's readers and rules."""
     from hybrid_vio.errors import InputError
@@ -140,35 +122,26 @@ def ate_percent(run_dir: Path, seq_root: Path, name: str) -> float:
         return float("nan")
 
 
-def run_pipeline(seq: Path, config: Path, out: Path) -> dict:
-    """One `hvio run` as a user starts it (a child process: start-up, decoding, run.mcap
-    included), timed by wall clock; its peak RSS and CPU are its own (wait4)."""
-    import os
-    import time
-
-    cmd = [sys.executable, "-m", "hybrid_vio.cli.main", "run", "--seq", str(seq), "--config", str(config), "--out", str(out), "--overwrite"]
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall_s = time.perf_counter() - t0
-    stdout, stderr = proc.stdout.read(), proc.stderr.read()
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    info_path = out / "run.json"
+def run_figures(res) -> dict:
+    """The bench's figures of one `hvio run` (a RunResult of hybrid_vio.jobs: the child process
+    as a user starts it, start-up, decoding and run.mcap included, timed by wall clock; its
+    peak RSS and CPU its own)."""
+    info_path = Path(res.out) / "run.json"
     info = json.loads(info_path.read_text()) if info_path.exists() else {}
-    if proc.returncode not in (0, 5) or "timing" not in info:
-        return {"failed": stderr.strip().splitlines()[-1] if stderr.strip() else f"exit {proc.returncode}"}
+    if res.exit_code not in (0, 5) or "timing" not in info:
+        return {"failed": res.stderr_tail.strip().splitlines()[-1] if res.stderr_tail.strip() else f"exit {res.exit_code}"}
     seq_s = info["timing"]["sequence_s"]
     return {
         "timing": info["timing"],
         "counts": info["counts"],
         "failures": info["failures"],
         "status": info["status"],
-        "process_cpu_s": usage.ru_utime + usage.ru_stime,
+        "process_cpu_s": res.cpu_s,
         "realtime_factor_cpu": info["timing"]["realtime_factor_cpu"],
-        "end_to_end_wall_s": wall_s,
-        "realtime_factor_end_to_end": seq_s / wall_s if wall_s > 0 else 0.0,
-        "peak_rss_mb": usage.ru_maxrss / 1024,
-        "stdout_tail": stdout[-200:],
+        "end_to_end_wall_s": res.wall_s,
+        "realtime_factor_end_to_end": seq_s / res.wall_s if res.wall_s > 0 else 0.0,
+        "peak_rss_mb": res.peak_rss_mb,
+        "cached": res.from_cache,
     }
 
 
@@ -193,16 +166,6 @@ def stage_means_ms(out: Path) -> dict:
         return {}
     n = max(len(fe), 1)
     return {"frontend_ms_mean": sum(fe) / n, "backend_ms_mean": sum(be) / n}
-
-
-def finished(out: Path) -> dict | None:
-    """The figures of a run that already finished (for --resume), else None."""
-    try:
-        info = json.loads((out / "run.json").read_text())
-        figures = json.loads((out / "bench.json").read_text())
-    except (OSError, ValueError):
-        return None
-    return figures if info.get("status") in ("ok", "degraded") else None
 
 
 def summary_lines(rows: list[dict]) -> list[str]:
@@ -238,7 +201,9 @@ def summary_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
-def main() -> int:
+def parse_args() -> argparse.Namespace:
+    from hybrid_vio.jobs import add_executor_args
+
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     # harbor_aqualoc (a real ROV's path from the shared data, a long dive) is asked for by name
     ap.add_argument("--scenes", nargs="+", default=[s for s in TARGET_PERCENT if s != "harbor_aqualoc"])
@@ -252,60 +217,93 @@ def main() -> int:
     ap.add_argument("--scale", type=float, default=1.0, help="image scale of the simulation")
     ap.add_argument("--variants", nargs="+", default=DEFAULT_VARIANTS, choices=list(VARIANTS))
     ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_estimator")
-    ap.add_argument("--resume", action="store_true", help="keep runs of --work that already finished")
+    ap.add_argument(
+        "--resume", action="store_true", help="keep runs of --work whose key (sequence, config, binary) is unchanged (the job cache)"
+    )
     ap.add_argument(
         "--sim-cache",
         type=Path,
         default=None,
         help="folder of simulated sequences <scene>_s<seed>_<duration>s[_x<scale>], filled and reused",
     )
-    a = ap.parse_args()
+    # One run at a time by default: each run's speed and memory are measured, and runs side by
+    # side share the cores.
+    add_executor_args(ap, default_workers=1)
+    return ap.parse_args()
 
+
+def sim_jobs(a: argparse.Namespace, seq_root: Path) -> list:
+    """One simulate job per scene and seed, into --sim-cache or the work folder."""
+    from hybrid_vio.jobs import SimJob
+
+    jobs = []
+    for scene in a.scenes:
+        for seed in a.seeds:
+            name = f"{scene}_s{seed}"
+            cached = a.sim_cache / (f"{name}_{a.duration:g}s" + (f"_x{a.scale:g}" if a.scale != 1.0 else "")) if a.sim_cache else None
+            jobs.append(SimJob(scene, seed, a.duration, a.scale, depth=False, out=cached or seq_root / name))
+    return jobs
+
+
+def print_row(name: str, variant: str, scene: str, r: dict) -> None:
+    t = r.get("timing", {})
+    print(
+        f"[bench] {name:22s} {variant:9s} ATE {r.get('ate_percent', float('nan')):7.3f} % "
+        f"(target {TARGET_PERCENT.get(scene, float('nan'))})  re-inits "
+        f"{r.get('counts', {}).get('reinitialisations', '-')}  end-to-end x{r.get('realtime_factor_end_to_end', 0):5.2f} "
+        f"rt x{t.get('realtime_factor', 0):5.2f} "
+        f"(CPU x{t.get('realtime_factor_cpu', 0):5.2f})  frame CPU ms median "
+        f"{t.get('total_cpu_ms_median', 0):6.1f} p99 {t.get('total_cpu_ms_p99', 0):6.1f} "
+        f"(mean front {r.get('frontend_ms_mean', 0):5.1f} back {r.get('backend_ms_mean', 0):5.2f})  "
+        f"peak RSS {r.get('peak_rss_mb', 0):6.0f} MB  divergences "
+        f"{r.get('failures', {}).get('divergences', '-')}  {'(cached) ' if r.get('cached') else ''}{r.get('failed', '')}",
+        flush=True,
+    )
+
+
+def run_suite(a: argparse.Namespace, executor, seq_root: Path, run_root: Path, cfg_dir: Path) -> list[dict]:
+    """Every sequence simulated (or kept), then every (sequence, variant) run (or kept, with
+    --resume) on ``executor``; the rows of the runs, in order."""
+    import functools
+
+    from hybrid_vio.jobs import RunJob, run_job, simulate_job
+
+    for job, sim in executor.map(simulate_job, sim_jobs(a, seq_root)):
+        seq = seq_root / f"{job.scene}_s{job.seed}"
+        if job.out != seq and not seq.exists():
+            seq.symlink_to(job.out.resolve(), target_is_directory=True)
+        how = "kept" if sim.from_cache else "adopted" if sim.adopted else f"simulated in {sim.wall_s:.0f} s"
+        print(f"[bench] sequence {seq.name}: {sim.frames} frames, {how}", flush=True)
+    labels = [(scene, seed, variant) for scene in a.scenes for seed in a.seeds for variant in a.variants]
+    runs = [
+        RunJob(seq_root / f"{sc}_s{se}", variant_config(sc, v, cfg_dir), run_root / v / f"{sc}_s{se}" / "run_0", mcap=True)
+        for sc, se, v in labels
+    ]
+    rows = []
+    results = executor.map(functools.partial(run_job, fresh=not a.resume), runs)
+    for (job, res), (scene, seed, variant) in zip(results, labels):
+        r = run_figures(res)
+        name = f"{scene}_s{seed}"
+        r["ate_percent"] = ate_percent(job.out, seq_root, name) if "failed" not in r else float("nan")
+        r.update(stage_means_ms(job.out))
+        r.update(scene=scene, seed=seed, variant=variant)
+        rows.append(r)
+        print_row(name, variant, scene, r)
+    return rows
+
+
+def main() -> int:
+    a = parse_args()
     from hybrid_vio.eval.evaluate import EvalOptions, RpeDelta
     from hybrid_vio.eval.report import suite_markdown, suite_rows, write_text_atomic
     from hybrid_vio.eval.suite import evaluate_suite
+    from hybrid_vio.jobs import make_executor
 
     seq_root, run_root, cfg_dir = a.work / "sequences", a.work / "runs", a.work / "configs"
     cfg_dir.mkdir(parents=True, exist_ok=True)
     seq_root.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for scene in a.scenes:
-        for seed in a.seeds:
-            name = f"{scene}_s{seed}"
-            seq = seq_root / name
-            if a.sim_cache is not None:
-                cached = a.sim_cache / (f"{name}_{a.duration:g}s" + (f"_x{a.scale:g}" if a.scale != 1.0 else ""))
-                simulate(scene, seed, a.duration, a.scale, cached)
-                if not seq.exists():
-                    seq.symlink_to(cached.resolve(), target_is_directory=True)
-            else:
-                simulate(scene, seed, a.duration, a.scale, seq)
-            for variant in a.variants:
-                out = run_root / variant / name / "run_0"
-                r = finished(out) if a.resume else None
-                if r is None:
-                    if out.exists():
-                        shutil.rmtree(out)
-                    r = run_pipeline(seq, variant_config(scene, variant, cfg_dir), out)
-                    r["ate_percent"] = ate_percent(out, seq_root, name) if "failed" not in r else float("nan")
-                    r.update(stage_means_ms(out))
-                    if "failed" not in r:
-                        (out / "bench.json").write_text(json.dumps(r))
-                r.update(scene=scene, seed=seed, variant=variant)
-                rows.append(r)
-                t = r.get("timing", {})
-                print(
-                    f"[bench] {name:22s} {variant:9s} ATE {r.get('ate_percent', float('nan')):7.3f} % "
-                    f"(target {TARGET_PERCENT.get(scene, float('nan'))})  re-inits "
-                    f"{r.get('counts', {}).get('reinitialisations', '-')}  end-to-end x{r.get('realtime_factor_end_to_end', 0):5.2f} "
-                    f"rt x{t.get('realtime_factor', 0):5.2f} "
-                    f"(CPU x{t.get('realtime_factor_cpu', 0):5.2f})  frame CPU ms median "
-                    f"{t.get('total_cpu_ms_median', 0):6.1f} p99 {t.get('total_cpu_ms_p99', 0):6.1f} "
-                    f"(mean front {r.get('frontend_ms_mean', 0):5.1f} back {r.get('backend_ms_mean', 0):5.2f})  "
-                    f"peak RSS {r.get('peak_rss_mb', 0):6.0f} MB  divergences "
-                    f"{r.get('failures', {}).get('divergences', '-')}  {r.get('failed', '')}",
-                    flush=True,
-                )
+    with make_executor(a.executor, a.workers, a.address) as executor:
+        rows = run_suite(a, executor, seq_root, run_root, cfg_dir)
     options = EvalOptions(align="se3", rpe_deltas=(RpeDelta(1, "m"),))
     res = evaluate_suite(run_root, seq_root, options)
     table = suite_rows(res)

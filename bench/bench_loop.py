@@ -34,9 +34,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "bench"))
 
-from bench_estimator import hvio_run, simulate  # noqa: E402  (one way to simulate and run for every bench)
+from hybrid_vio.jobs import RunJob, SimJob, run_job, simulate_job  # noqa: E402  (one simulate and run for every bench)
 
 FALSE_LOOP_M, FALSE_LOOP_DEG = 0.3, 5.0  # issue 19's definition of a false loop
 REVISIT_M = 0.5  # a revisit: the camera's footprint (about 1 m at the tanks' altitude) half over an old one
@@ -125,7 +124,7 @@ def main() -> int:
     ap.add_argument("--variants", nargs="+", choices=["radius", "bow"], default=["radius"], help="loop.place_recognition of each run")
     ap.add_argument("--work", type=Path, default=REPO / "runs" / "bench_loop")
     ap.add_argument("--sim-cache", type=Path, default=None, help="folder of sequences <scene>_s<seed>_<duration>s[_x<scale>]")
-    ap.add_argument("--reuse", action="store_true", help="keep runs of --work that finished")
+    ap.add_argument("--reuse", action="store_true", help="keep runs of --work whose key (sequence, config, binary) is unchanged")
     ap.add_argument(
         "--set", action="append", default=[], help="extra overrides for the run, section.key=value (e.g. estimator.map_reuse=true)"
     )
@@ -158,9 +157,12 @@ def bench_row(a, scene: str, seed: int, variant: str) -> str:
 
     name = f"{scene}_s{seed}_{a.duration:g}s" + (f"_x{a.scale:g}" if a.scale != 1.0 else "")
     seq = (a.sim_cache or a.work / "sequences") / name
-    simulate(scene, seed, a.duration, a.scale, seq)
+    simulate_job(SimJob(scene, seed, a.duration, a.scale, depth=False, out=seq))
     out = a.work / "runs" / f"{name}_{variant}"
-    info = hvio_run(seq, REPO / "configs" / "runtime" / f"{scene}.yaml", out, run_overrides(a, variant), a.reuse)
+    config = REPO / "configs" / "runtime" / f"{scene}.yaml"
+    info = run_job(
+        RunJob(seq, config, out, tuple(run_overrides(a, variant)), must_write=("run.json",)), fresh=not a.reuse, adopt=a.reuse
+    ).run_json()
     gt = read_trajectory(find_groundtruth(seq.parent, name))
     live = ate_percent(gt, out, "trajectory.tum")
     loop = ate_percent(gt, out, "trajectory_optimised.tum")
