@@ -28,6 +28,7 @@ from hybrid_vio.jobs.cache import REPO
 J = TypeVar("J")
 R = TypeVar("R")
 BACKENDS = ("local", "ray")
+START_ATTEMPTS = 2  # a one-node Ray's start-up, tried again once
 
 
 class Executor(abc.ABC):
@@ -94,18 +95,27 @@ class RayExecutor(Executor):
         self._ray = ray
         self._started = not ray.is_initialized()
         if self._started:
-            # Workers import this tree's code, as the local pool's processes do.
-            path = os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH", "")) if p)
-            runtime_env = {"env_vars": {"PYTHONPATH": path}}
-            where = f"the Ray cluster at {address}" if address else f"a one-node Ray ({workers} CPUs)"
+            self._init(address)
+
+    def _init(self, address: str | None) -> None:
+        # Workers import this tree's code, as the local pool's processes do.
+        path = os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH", "")) if p)
+        options = {"runtime_env": {"env_vars": {"PYTHONPATH": path}}, "logging_level": "WARNING"}
+        if address:
+            options["address"] = address
+        else:
+            options.update(num_cpus=self.workers, include_dashboard=False)
+        where = f"the Ray cluster at {address}" if address else f"a one-node Ray ({self.workers} CPUs)"
+        # Ray gives its own processes 30 s to register: a fully loaded machine can miss that
+        # once, so a one-node start is tried twice.
+        for _ in range(1 if address else START_ATTEMPTS):
             try:
-                if address:
-                    ray.init(address=address, runtime_env=runtime_env, logging_level="WARNING")
-                else:
-                    ray.init(num_cpus=workers, include_dashboard=False, runtime_env=runtime_env, logging_level="WARNING")
-            except Exception as exc:  # Ray raises bare Exception / ConnectionError kinds
-                # Ray waits 30 s for its own processes: a fully loaded machine can miss that.
-                raise RuntimeFailure(f"{where} did not start: {exc} (--executor local needs no start-up)") from None
+                self._ray.init(**options)
+                return
+            except Exception as exc:  # Ray raises bare Exception and ConnectionError kinds
+                self._ray.shutdown()
+                error = exc
+        raise RuntimeFailure(f"{where} did not start: {error} (--executor local needs no start-up)")
 
     def map(self, fn: Callable[[J], R], jobs: Sequence[J]) -> Iterator[tuple[J, R]]:
         task = self._ray.remote(num_cpus=1, max_retries=0)(_apply)
