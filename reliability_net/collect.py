@@ -67,8 +67,11 @@ def collect_one(job: Job, sim_cache: Path, round_dir: Path, model: Path | None, 
             return Observations(**{k: z[k] for k in z.files})
     run_job(run, adopt=True)  # a run folder from before the cache is kept, as then
     obs = observations_of_run(run.out, seq, truth)
-    _save(cached, obs)
+    # Stamp first, the old .npz gone: an interruption leaves no .npz under a wrong stamp.
+    cached.unlink(missing_ok=True)
+    cached.parent.mkdir(parents=True, exist_ok=True)
     stamp.write_text(digest + "\n")
+    _save(cached, obs)
     return obs
 
 
