@@ -111,6 +111,7 @@ def test_a_sequence_from_before_the_cache_is_adopted_only_if_it_is_the_jobs(tiny
         assert not _adoptable(dataclasses.replace(job, **change), summary), change
 
 
+@pytest.mark.slow  # a spawned worker imports reliability_net (torch) and runs with the census on
 def test_a_collection_round_runs_on_the_executor_and_keeps_its_observations(tiny_seq, tmp_path):
     from reliability_net.collect import Job, collect
 
