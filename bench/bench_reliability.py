@@ -6,7 +6,7 @@ observations, exactly as the pipeline calls it.
 
 With --table it instead prints the per-seed ATE table of docs/reliability.md from the runs.json
 of one or more bench/bench_estimator.py work folders, or from the work folders themselves
-(every finished run's bench.json, whichever invocation made it); a learned model measured in
+(every run there that wrote a trajectory, whichever invocation made it); a learned model measured in
 its own folder is labelled by --labels; --seeds keeps only those seeds:
 
   .venv/bin/python bench/bench_reliability.py --table runs/bench_estimator/report/runs.json \
@@ -30,12 +30,17 @@ sys.path.insert(0, str(REPO))
 
 
 def finished_runs(work: Path) -> list[dict]:
-    """The bench.json of every finished run of a bench_estimator work folder, with its scene,
-    seed and variant from the folder layout (runs/<variant>/<scene>_s<seed>/run_0)."""
+    """Every run of a bench_estimator work folder that wrote a trajectory, with its scene, seed
+    and variant from the folder layout (runs/<variant>/<scene>_s<seed>/run_0) and its ATE by
+    the bench's own rule (bench_estimator.ate_percent against work/sequences/<scene>_s<seed>)."""
+    from bench_estimator import ate_percent
+
     rows = []
-    for path in sorted(Path(work).glob("runs/*/*_s*/run_0/bench.json")):
-        scene, _, seed = path.parents[1].name.rpartition("_s")
-        rows.append({**json.loads(path.read_text()), "scene": scene, "seed": int(seed), "variant": path.parents[2].name})
+    for traj in sorted(Path(work).glob("runs/*/*_s*/run_0/trajectory.tum")):
+        run, name = traj.parent, traj.parents[1].name
+        scene, _, seed = name.rpartition("_s")
+        ate = ate_percent(run, Path(work) / "sequences", name)
+        rows.append({"scene": scene, "seed": int(seed), "variant": traj.parents[2].name, "ate_percent": ate})
     return rows
 
 
