@@ -28,6 +28,10 @@ class ReliabilityTrainConfig:
     scale: float = 1.0
     rounds: int = 2  # collect with the current weight, train, export; again with the new one
     workers: int = 2
+    # Where the collection jobs run (hybrid_vio/jobs): "local" (a pool of `workers` processes)
+    # or "ray" (a one-node Ray, or the cluster at `address`).
+    executor: str = "local"
+    address: str = ""
     sim_cache: str = "runs/train/reliability_sim"  # relative to the working directory
     model_version: str = "1.0.0"
     train: TrainOptions = field(default_factory=TrainOptions)
@@ -47,6 +51,10 @@ class ReliabilityTrainConfig:
             raise ValueError(f"train_seeds: seed {low[0]} < 100 (seeds below 100 are evaluation seeds)")
         if set(self.train_seeds) & set(self.dev_seeds):
             raise ValueError("dev_seeds: overlaps train_seeds")
+        if self.executor not in ("local", "ray"):
+            raise ValueError(f"executor: {self.executor!r} (known: local, ray)")
+        if self.address and self.executor != "ray":
+            raise ValueError(f"address: {self.address!r} needs executor: ray")
         if self.rounds < 1:
             raise ValueError(f"rounds: {self.rounds} < 1")
         if self.truth_kind not in {k.value for k in TruthKind}:

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from hybrid_vio.jobs import make_executor
 from reliability_net.collect import Job, collect
 from reliability_net.config import ReliabilityTrainConfig
 from reliability_net.dataset import Observations
@@ -111,37 +112,40 @@ def train_rounds(cfg: ReliabilityTrainConfig, out: Path, resume: bool, say=print
     handmade_dev: dict[Job, Observations] = {}
     handmade_train: list[Observations] = []
     rounds_log, model_path = [], None
-    for r in range(1, cfg.rounds + 1):
-        rdir = out / f"round_{r}"
-        weight = "hand-made" if model_path is None else str(model_path)
-        say(f"[train] round {r}: collecting {len(train_jobs)} training + {len(dev_jobs)} dev runs with {weight}")
-        tr = collect(train_jobs, sim_cache, rdir, model_path, cfg.workers, progress, cfg.truth)
-        dev = collect(dev_jobs, sim_cache, rdir, model_path, cfg.workers, progress, cfg.truth)
-        if r == 1:
-            handmade_dev, handmade_train = dev, list(tr.values())
-        added = Observations.concatenate(list(tr.values()))
-        seen.append(added)
-        for job, obs in tr.items():
-            for _ in range(cfg.scene_repeats.get(job.scene, 1)):
-                replay.add(obs)
-        dev_obs = Observations.concatenate(list(dev.values()))
-        say(f"[train] round {r}: {len(added)} observations added, {len(replay)} in the replay buffer; dev {len(dev_obs)}")
-        model = _train_round(cfg, rdir, replay, dev_obs, handmade_train, resume, say)
-        model_path = rdir / "reliability.onnx"
-        export_reliability_net(model, model_path, f"{cfg.model_version}-round{r}", trained_on=trained_on, weight_scale=scale)
-        metrics = dev_metrics(model, dev, handmade_dev, cfg.train.nu)
-        rounds_log.append(
-            {
-                "round": r,
-                "collected_with": weight,
-                "observations_added": len(added),
-                "observations_total": len(replay),
-                "sigma_ref_px": model.sigma_ref_px,
-                "median_error_px_added": float(np.median(np.sqrt(added.err2_px2))),
-                "dev": metrics,
-            }
-        )
-        say(f"[train] round {r} dev: " + json.dumps({s: {k: round(v, 3) for k, v in m.items() if k != "n"} for s, m in metrics.items()}))
+    with make_executor(cfg.executor, max(1, cfg.workers), cfg.address or None) as executor:
+        for r in range(1, cfg.rounds + 1):
+            rdir = out / f"round_{r}"
+            weight = "hand-made" if model_path is None else str(model_path)
+            say(f"[train] round {r}: collecting {len(train_jobs)} training + {len(dev_jobs)} dev runs with {weight}")
+            tr = collect(train_jobs, sim_cache, rdir, model_path, cfg.workers, progress, cfg.truth, executor)
+            dev = collect(dev_jobs, sim_cache, rdir, model_path, cfg.workers, progress, cfg.truth, executor)
+            if r == 1:
+                handmade_dev, handmade_train = dev, list(tr.values())
+            added = Observations.concatenate(list(tr.values()))
+            seen.append(added)
+            for job, obs in tr.items():
+                for _ in range(cfg.scene_repeats.get(job.scene, 1)):
+                    replay.add(obs)
+            dev_obs = Observations.concatenate(list(dev.values()))
+            say(f"[train] round {r}: {len(added)} observations added, {len(replay)} in the replay buffer; dev {len(dev_obs)}")
+            model = _train_round(cfg, rdir, replay, dev_obs, handmade_train, resume, say)
+            model_path = rdir / "reliability.onnx"
+            export_reliability_net(model, model_path, f"{cfg.model_version}-round{r}", trained_on=trained_on, weight_scale=scale)
+            metrics = dev_metrics(model, dev, handmade_dev, cfg.train.nu)
+            rounds_log.append(
+                {
+                    "round": r,
+                    "collected_with": weight,
+                    "observations_added": len(added),
+                    "observations_total": len(replay),
+                    "sigma_ref_px": model.sigma_ref_px,
+                    "median_error_px_added": float(np.median(np.sqrt(added.err2_px2))),
+                    "dev": metrics,
+                }
+            )
+            say(
+                f"[train] round {r} dev: " + json.dumps({s: {k: round(v, 3) for k, v in m.items() if k != "n"} for s, m in metrics.items()})
+            )
     export_reliability_net(model, out / "reliability.onnx", cfg.model_version, trained_on=trained_on, weight_scale=scale)
     torch.save(model.state_dict(), out / "reliability.pt")
     train_obs = Observations.concatenate(seen)

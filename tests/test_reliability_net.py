@@ -278,3 +278,18 @@ def test_train_config_truth_kind_is_checked_and_typed(tmp_path):
     bad.write_text("truth_kind: median\n")
     with pytest.raises(ConfigError, match="truth_kind"):
         load_config(bad, ReliabilityTrainConfig)
+
+
+def test_train_config_executor_is_checked(tmp_path):
+    from hybrid_vio.config import load_config
+    from reliability_net.config import ReliabilityTrainConfig
+
+    good = tmp_path / "good.yaml"
+    good.write_text("executor: ray\naddress: ray://head:10001\n")
+    cfg = load_config(good, ReliabilityTrainConfig)
+    assert (cfg.executor, cfg.address) == ("ray", "ray://head:10001")
+    for bad, key in (("executor: dask\n", "executor"), ("address: ray://head:10001\n", "address")):  # address needs ray
+        path = tmp_path / "bad.yaml"
+        path.write_text(bad)
+        with pytest.raises(ConfigError, match=key):
+            load_config(path, ReliabilityTrainConfig)
