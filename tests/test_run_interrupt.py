@@ -1,6 +1,7 @@
 """Ctrl-C on a long run (issue #17): `hvio run` and `hvio-run run` stop within a second, exit
 130, and leave a run folder whose run.json says interrupted and whose streams keep their
-.partial names (nothing that looks complete)."""
+.partial names (nothing that looks complete), also when they were started with SIGINT ignored
+(a shell's background job)."""
 
 from __future__ import annotations
 
@@ -27,6 +28,8 @@ def test_ctrl_c_stops_a_run_within_a_second(tank_survey_20s, tmp_path, program):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # Started as a shell starts a background job (SIGINT ignored): the run must still stop.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
     )
     # Into the run: its streams exist in the staged folder once the pipeline runs (a fixed delay
     # can land while the CLI is still importing on a loaded machine).
