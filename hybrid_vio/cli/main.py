@@ -16,7 +16,9 @@ import argparse
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+import threading
 import traceback
 
 from hybrid_vio import __version__
@@ -51,7 +53,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupt_on_sigint() -> None:
+    """SIGINT raises KeyboardInterrupt (answered below with 130), as hvio-run installs its own
+    handler: a shell starts background jobs with SIGINT ignored and Python keeps an inherited
+    SIG_IGN, so `kill -INT` of a backgrounded command would otherwise do nothing."""
+    if threading.current_thread() is threading.main_thread():  # only the main thread may set handlers
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def main(argv: list[str] | None = None) -> int:
+    _interrupt_on_sigint()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

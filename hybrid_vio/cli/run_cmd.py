@@ -134,24 +134,12 @@ def check_inputs(args) -> str:
     return args.kind or detect_kind(seq_path)
 
 
-def _stop_on_sigint() -> None:
-    """SIGINT raises KeyboardInterrupt, as hvio-run installs its own handler: a shell starts
-    background jobs with SIGINT ignored, and Python keeps an inherited SIG_IGN, so `kill -INT`
-    of a backgrounded `hvio run` would otherwise do nothing."""
-    import signal
-    import threading
-
-    if threading.current_thread() is threading.main_thread():  # only the main thread may set handlers
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-
-
 def run_pipeline(args, kind: str, out: str, overwrite: bool, mcap: bool, reporter: Reporter) -> dict:
     """The run folder ``out`` (staged, committed whole; a failed run's run.json is kept);
     returns run.json's content. Progress is read from the frames the runtime has timed."""
     from hybrid_vio.runtime import native
 
     seq_path = Path(args.seq)
-    _stop_on_sigint()
     folder = native.StagedFolder(str(out), overwrite)
     total = _frame_count(seq_path, kind) if not args.max_duration_s else None
     try:
