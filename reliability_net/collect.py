@@ -13,6 +13,7 @@ simulate and run are hybrid_vio.jobs' own, cached by their key (docs/evaluation.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,7 +78,7 @@ def collect_one(job: Job, sim_cache: Path, round_dir: Path, model: Path | None, 
 
 def _save(path: Path, obs: Observations) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, **{k: getattr(obs, k) for k in ("evidence", "err2_px2", "n_axes", "weight", "t_ns", "track_id")})
+    np.savez_compressed(path, **dataclasses.asdict(obs))
 
 
 def collect(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from hybrid_vio.jobs.executor import BACKENDS
 from reliability_net.dataset import Truth, TruthKind
 from reliability_net.train import TrainOptions
 
@@ -51,8 +52,8 @@ class ReliabilityTrainConfig:
             raise ValueError(f"train_seeds: seed {low[0]} < 100 (seeds below 100 are evaluation seeds)")
         if set(self.train_seeds) & set(self.dev_seeds):
             raise ValueError("dev_seeds: overlaps train_seeds")
-        if self.executor not in ("local", "ray"):
-            raise ValueError(f"executor: {self.executor!r} (known: local, ray)")
+        if self.executor not in BACKENDS:
+            raise ValueError(f"executor: {self.executor!r} (known: {', '.join(BACKENDS)})")
         if self.address and self.executor != "ray":
             raise ValueError(f"address: {self.address!r} needs executor: ray")
         if self.rounds < 1:

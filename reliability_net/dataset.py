@@ -14,7 +14,7 @@ its whole track out, since the point it tracks is ambiguous.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from enum import Enum
 from pathlib import Path
 
@@ -47,9 +47,7 @@ class Observations:
     def concatenate(parts: list[Observations]) -> Observations:
         if not parts:
             raise InputError("no observations to concatenate")
-        return Observations(
-            *(np.concatenate([getattr(p, f) for p in parts]) for f in ("evidence", "err2_px2", "n_axes", "weight", "t_ns", "track_id"))
-        )
+        return Observations(*(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Observations)))
 
 
 def read_features_csv(path: Path) -> dict[str, np.ndarray]:
@@ -96,25 +94,6 @@ def depth_at(depth_m: np.ndarray, u: float, v: float) -> float:
         return float("nan")
     a, b = u - x0, v - y0
     return float((1 - b) * ((1 - a) * q[0, 0] + a * q[0, 1]) + b * ((1 - a) * q[1, 0] + a * q[1, 1]))
-
-
-def _points_of_tracks(cols: dict, first: np.ndarray, seq, T_w_c0: np.ndarray) -> np.ndarray:
-    """[n_tracks, 3] world point of each track's first observation (NaN: ambiguous)."""
-    points = np.full((len(first), 3), np.nan)
-    depth_cache: dict[int, np.ndarray | None] = {}
-    for k, row in enumerate(first):
-        t = int(cols["t_ns"][row])
-        if t not in depth_cache:
-            depth_cache.clear()  # rows are in time order: one map at a time
-            depth_cache[t] = seq.depth(0, t)
-        depth = depth_cache[t]
-        if depth is None:
-            raise InputError(f"{seq.root}: no depth map for cam0 at {t} ns (simulate without --no-depth)")
-        z = depth_at(depth, cols["u0"][row], cols["v0"][row])
-        if np.isfinite(z):
-            p_c = np.array([cols["xn0_x"][row] * z, cols["xn0_y"][row] * z, z, 1.0])
-            points[k] = (T_w_c0[row] @ p_c)[:3]
-    return points
 
 
 def _reprojection_px(T_w_c: np.ndarray, p_w: np.ndarray, xn: np.ndarray, fx: float, fy: float) -> np.ndarray:
@@ -183,19 +162,25 @@ def reference_rows(ids: np.ndarray, t_ns: np.ndarray, window_frames: int) -> tup
     return ref, first
 
 
-def _seabed_points(cols: dict, seq, T_w_c0: np.ndarray) -> np.ndarray:
-    """[N, 3] world point where each observation's own left ray meets the rendered seabed (NaN: an edge)."""
-    t_all = cols["t_ns"]
-    points = np.full((len(t_all), 3), np.nan)
-    for t in np.unique(t_all):
-        depth = seq.depth(0, int(t))
+def _seabed_points(cols: dict, rows: np.ndarray, seq, T_w_c0: np.ndarray) -> np.ndarray:
+    """[len(rows), 3] world point where each row's own left ray meets the rendered seabed
+    (NaN off a smooth surface); each frame's depth map is read once."""
+    points = np.full((len(rows), 3), np.nan)
+    t_rows = cols["t_ns"][rows]
+    order = np.argsort(t_rows, kind="stable")
+    for group in np.split(order, np.flatnonzero(np.diff(t_rows[order])) + 1):
+        if len(group) == 0:
+            continue
+        t = int(t_rows[group[0]])
+        depth = seq.depth(0, t)
         if depth is None:
-            raise InputError(f"{seq.root}: no depth map for cam0 at {int(t)} ns (simulate without --no-depth)")
-        for row in np.flatnonzero(t_all == t):
+            raise InputError(f"{seq.root}: no depth map for cam0 at {t} ns (simulate without --no-depth)")
+        for k in group:
+            row = rows[k]
             z = depth_at(depth, cols["u0"][row], cols["v0"][row])
             if np.isfinite(z):
                 p_c = np.array([cols["xn0_x"][row] * z, cols["xn0_y"][row] * z, z, 1.0])
-                points[row] = (T_w_c0[row] @ p_c)[:3]
+                points[k] = (T_w_c0[row] @ p_c)[:3]
     return points
 
 
@@ -223,8 +208,7 @@ def _ray_points(cols: dict, ids: np.ndarray, seq, T_w_c0: np.ndarray, window_fra
     """(per observation its true point from an earlier ray, mask of rows that have one)."""
     ref, first_mask = reference_rows(ids, cols["t_ns"], window_frames)
     refs = np.unique(ref[~first_mask])
-    refs = refs[np.argsort(cols["t_ns"][refs], kind="stable")]
-    points = _points_of_tracks(cols, refs, seq, T_w_c0)
+    points = _seabed_points(cols, refs, seq, T_w_c0)
     p_w = np.full((len(ids), 3), np.nan)
     slot = np.full(len(ids), -1, dtype=np.int64)
     slot[refs] = np.arange(len(refs))
@@ -248,7 +232,7 @@ def observations_of_run(run_dir: Path, seq_root: Path, truth: Truth = FIRST_RAY)
     T_w_c0 = T_w_b @ cams[0].T_b_c
     ids = cols["track_id"].astype(np.int64)
     if truth.kind is TruthKind.LANDMARK:
-        p_w = landmark_points(ids, cols["t_ns"], _seabed_points(cols, seq, T_w_c0), truth.window_frames)
+        p_w = landmark_points(ids, cols["t_ns"], _seabed_points(cols, np.arange(len(ids)), seq, T_w_c0), truth.window_frames)
         has = np.ones(len(ids), bool)
     else:
         p_w, has = _ray_points(cols, ids, seq, T_w_c0, truth.window_frames)
